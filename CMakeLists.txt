@@ -1,0 +1,63 @@
+cmake_minimum_required(VERSION 3.25)
+project(handfit VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(HANDFIT_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(HANDFIT_BUILD_BENCH "Build the Google Benchmark suites" ON)
+option(HANDFIT_GL_TESTS "Build tests that need OSMesa" ON)
+option(HANDFIT_WERROR "Treat warnings as errors" OFF)
+option(HANDFIT_ASAN "Build with AddressSanitizer" OFF)
+option(HANDFIT_UBSAN "Build with UndefinedBehaviorSanitizer" OFF)
+option(HANDFIT_NAN_INIT "Initialise Eigen matrices with NaN (test builds)" OFF)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(HandfitHelpers)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(assimp REQUIRED)
+find_package(glm REQUIRED CONFIG)
+find_package(Ceres REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+find_package(Threads REQUIRED)
+
+if(HANDFIT_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+
+# Build-time facts the code needs at run time.
+execute_process(COMMAND git describe --always --dirty --tags
+                WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                OUTPUT_VARIABLE HANDFIT_GIT_DESCRIBE
+                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT HANDFIT_GIT_DESCRIBE)
+  set(HANDFIT_GIT_DESCRIBE "unknown")
+endif()
+
+add_subdirectory(core)
+add_subdirectory(hand)
+foreach(stage fitter renderer vision scenes reports)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/${stage}/CMakeLists.txt)
+    add_subdirectory(${stage})
+  endif()
+endforeach()
+add_subdirectory(apps)
+if(HANDFIT_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()
+if(HANDFIT_BUILD_BENCH AND EXISTS ${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,54 @@
+# Small functions (not macros: they would leak variables) that every stage uses.
+
+# Compile options shared by every handfit target.
+function(handfit_target_options target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wno-deprecated-declarations)
+  if(HANDFIT_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  if(HANDFIT_ASAN)
+    target_compile_options(${target} PRIVATE -fsanitize=address -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address)
+  endif()
+  if(HANDFIT_UBSAN)
+    target_compile_options(${target} PRIVATE -fsanitize=undefined -fno-sanitize-recover=undefined)
+    target_link_options(${target} PRIVATE -fsanitize=undefined)
+  endif()
+  if(HANDFIT_NAN_INIT)
+    target_compile_definitions(${target} PRIVATE EIGEN_INITIALIZE_MATRICES_BY_NAN)
+  endif()
+endfunction()
+
+# handfit_add_library(NAME handfit_x SRCS a.cc b.cc PUBLIC deps... PRIVATE deps...)
+# Declares the library, its alias handfit::x and its include root (the repository root).
+function(handfit_add_library)
+  cmake_parse_arguments(ARG "" "NAME" "SRCS;PUBLIC;PRIVATE" ${ARGN})
+  add_library(${ARG_NAME} STATIC ${ARG_SRCS})
+  string(REPLACE "handfit_" "" short ${ARG_NAME})
+  add_library(handfit::${short} ALIAS ${ARG_NAME})
+  target_include_directories(${ARG_NAME} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${ARG_NAME} PUBLIC ${ARG_PUBLIC} PRIVATE ${ARG_PRIVATE})
+  target_compile_definitions(${ARG_NAME} PUBLIC
+    HANDFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    HANDFIT_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets"
+    HANDFIT_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes")
+  handfit_target_options(${ARG_NAME})
+endfunction()
+
+# handfit_add_test(NAME stage/file_test SRCS file_test.cc LIBS deps... [LABELS l...])
+# One executable per test file; CTest names are prefixed "stage/file_test." by gtest discovery.
+function(handfit_add_test)
+  cmake_parse_arguments(ARG "" "NAME" "SRCS;LIBS;LABELS" ${ARGN})
+  string(REPLACE "/" "_" exe ${ARG_NAME})
+  add_executable(${exe} ${ARG_SRCS})
+  set_target_properties(${exe} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  target_link_libraries(${exe} PRIVATE ${ARG_LIBS} handfit_test_support GTest::gtest_main GTest::gmock)
+  handfit_target_options(${exe})
+  set(props ENVIRONMENT "HANDFIT_CLI=${PROJECT_BINARY_DIR}/bin/handfit")
+  if(ARG_LABELS)
+    list(APPEND props LABELS "${ARG_LABELS}")
+  endif()
+  # Tests that run the CLI need it built first.
+  add_dependencies(${exe} handfit)
+  gtest_discover_tests(${exe} TEST_PREFIX "${ARG_NAME}." DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
+endfunction()

@@ -1,0 +1,58 @@
+#include "core/json_io.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "core/check.h"
+
+namespace handfit {
+
+Json ReadJsonFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(StrCat("cannot open '", path, "'"));
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  try {
+    return Json::parse(buffer.str());
+  } catch (const Json::parse_error& e) {
+    throw std::runtime_error(StrCat("malformed JSON in '", path, "': ", e.what()));
+  }
+}
+
+void WriteTextFile(const std::string& path, const std::string& text) {
+  const std::filesystem::path target(path);
+  std::filesystem::path tmp = target;
+  tmp += ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw std::runtime_error(StrCat("cannot write '", tmp.string(), "'"));
+    out << text;
+    if (!out) throw std::runtime_error(StrCat("write failed for '", tmp.string(), "'"));
+  }
+  std::filesystem::rename(tmp, target);
+}
+
+void WriteJsonFile(const std::string& path, const Json& value) { WriteTextFile(path, value.dump(2) + "\n"); }
+
+void CheckKnownKeys(const Json& object, std::initializer_list<const char*> allowed, const std::string& context) {
+  HANDFIT_CHECK(object.is_object(), context << ": expected a JSON object, got " << object.type_name());
+  for (const auto& [key, value] : object.items()) {
+    bool known = false;
+    for (const char* a : allowed) known = known || key == a;
+    if (!known) {
+      std::string list;
+      for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
+      HANDFIT_CHECK(false, context << ": unknown key '" << key << "' (allowed: " << list << ")");
+    }
+  }
+}
+
+double RequireNumber(const Json& object, const std::string& key, const std::string& context) {
+  HANDFIT_CHECK(object.contains(key), context << ": missing key '" << key << "'");
+  const Json& v = object.at(key);
+  HANDFIT_CHECK(v.is_number(), context << ": '" << key << "' must be a number, got " << v.type_name());
+  return v.get<double>();
+}
+
+}  // namespace handfit

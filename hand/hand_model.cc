@@ -1,0 +1,130 @@
+#include "hand/hand_model.h"
+
+#include <cmath>
+#include <limits>
+
+#include "core/check.h"
+#include "core/units.h"
+
+namespace handfit {
+namespace {
+
+constexpr double kHalfPi = kPi / 2;
+
+// Phalanx proportions along the straight finger (docs/conventions.md).
+constexpr std::array<double, 3> kFingerProportions = {0.50, 0.30, 0.20};
+constexpr std::array<double, 3> kThumbProportions = {0.55, 0.45, 0.0};
+
+// A frame at `origin` with x along `x_dir` and y as close to `y_hint` as orthogonality allows.
+Eigen::Isometry3d FrameFromAxes(const Eigen::Vector3d& origin, const Eigen::Vector3d& x_dir,
+                                const Eigen::Vector3d& y_hint) {
+  const Eigen::Vector3d x = x_dir.normalized();
+  const Eigen::Vector3d y = (y_hint - y_hint.dot(x) * x).normalized();
+  Eigen::Isometry3d frame = Eigen::Isometry3d::Identity();
+  frame.linear().col(0) = x;
+  frame.linear().col(1) = y;
+  frame.linear().col(2) = x.cross(y);
+  frame.translation() = origin;
+  return frame;
+}
+
+std::array<JointLimit, kNumDofs> DefaultLimits() {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::array<JointLimit, kNumDofs> limits{};
+  for (int d = kWristTx; d <= kWristTz; ++d) limits[d] = {-kInf, kInf};
+  limits[kWristRx] = {-kPi, kPi};
+  limits[kWristRy] = {-kHalfPi, kHalfPi};
+  limits[kWristRz] = {-kPi, kPi};
+  limits[kThumbCmcRot] = {DegToRad(-15), DegToRad(60)};
+  limits[kThumbCmcFlex] = {DegToRad(0), DegToRad(70)};
+  limits[kThumbMcpAbd] = {DegToRad(-15), DegToRad(15)};
+  limits[kThumbMcpFlex] = {DegToRad(0), DegToRad(45)};   // §4.2
+  limits[kThumbIp] = {DegToRad(0), DegToRad(90)};        // §4.2
+  for (Finger f : {Finger::kIndex, Finger::kMiddle, Finger::kRing, Finger::kLittle}) {
+    const int d = FirstDof(f);
+    limits[d] = {DegToRad(-20), DegToRad(20)};      // MP abduction
+    limits[d + 1] = {DegToRad(0), DegToRad(90)};    // MP flexion, §4.2
+    limits[d + 2] = {DegToRad(0), DegToRad(90)};    // PIP, §4.2
+    limits[d + 3] = {DegToRad(0), DegToRad(60)};    // DIP = 2/3 PIP
+  }
+  return limits;
+}
+
+}  // namespace
+
+void HandScale::Check() const {
+  HANDFIT_CHECK(std::isfinite(uniform) && uniform >= 0.5 && uniform <= 2.0,
+                "hand scale " << uniform << " outside [0.5, 2]");
+  for (int f = 0; f < kNumFingers; ++f) {
+    HANDFIT_CHECK(std::isfinite(finger[f]) && finger[f] >= 0.5 && finger[f] <= 2.0,
+                  FingerName(static_cast<Finger>(f)) << " finger scale " << finger[f] << " outside [0.5, 2]");
+  }
+}
+
+Eigen::Isometry3d DhTransform(const DhRow& row, double theta_rad) {
+  const double ct = std::cos(theta_rad), st = std::sin(theta_rad);
+  const double ca = std::cos(row.alpha_rad), sa = std::sin(row.alpha_rad);
+  Eigen::Isometry3d a = Eigen::Isometry3d::Identity();
+  a.matrix() << ct, -st * ca, st * sa, row.a_mm * ct,  //
+      st, ct * ca, -ct * sa, row.a_mm * st,            //
+      0, sa, ca, row.d_mm,                             //
+      0, 0, 0, 1;
+  return a;
+}
+
+HandModel::HandModel(const HandScale& scale, const HandDimensions& dims)
+    : scale_(scale), limits_(DefaultLimits()) {
+  scale_.Check();
+  const double s = scale_.uniform;
+  const Eigen::Vector3d volar = Eigen::Vector3d::UnitY();
+  for (Finger f : kAllFingers) {
+    const int i = FingerIndex(f);
+    const double finger_s = s * scale_.finger[i];
+    const std::array<double, 3>& prop = f == Finger::kThumb ? kThumbProportions : kFingerProportions;
+    const double length = dims.mp_to_tip_mm[i] * finger_s;
+    const int d = FirstDof(f);
+    std::array<DhRow, kRowsPerFinger>& rows = rows_[i];
+    if (f == Finger::kThumb) {
+      const double yaw = dims.thumb_base_yaw_rad;
+      wrist_from_base_[i] = FrameFromAxes(s * dims.cmc_in_wrist[i], Eigen::Vector3d(std::cos(yaw), 0, std::sin(yaw)), volar);
+      rows[0] = {0.0, kHalfPi, 0.0, 0.0, kThumbCmcRot};
+      rows[1] = {s * dims.thumb_metacarpal_mm, -kHalfPi, 0.0, 0.0, kThumbCmcFlex};
+      rows[2] = {0.0, -kHalfPi, 0.0, 0.0, kThumbMcpAbd};
+      rows[3] = {length * prop[0], 0.0, 0.0, 0.0, kThumbMcpFlex};
+      rows[4] = {length * prop[1], 0.0, 0.0, 0.0, kThumbIp};
+    } else {
+      const Eigen::Vector3d cmc = s * dims.cmc_in_wrist[i];
+      const Eigen::Vector3d mcp = s * dims.mcp_in_wrist[i];
+      wrist_from_base_[i] = FrameFromAxes(cmc, mcp - cmc, volar);
+      rows[0] = {(mcp - cmc).norm(), kHalfPi, 0.0, 0.0, -1};
+      rows[1] = {0.0, -kHalfPi, 0.0, 0.0, d};
+      rows[2] = {length * prop[0], 0.0, 0.0, 0.0, d + 1};
+      rows[3] = {length * prop[1], 0.0, 0.0, 0.0, d + 2};
+      rows[4] = {length * prop[2], 0.0, 0.0, 0.0, d + 3};
+    }
+  }
+  parent_[0] = -1;
+  for (Finger f : kAllFingers) {
+    parent_[FrameIndex(f, 0)] = 0;
+    for (int k = 1; k < kFramesPerFinger; ++k) parent_[FrameIndex(f, k)] = FrameIndex(f, k - 1);
+  }
+  wrist_marker_in_wrist_ = s * dims.wrist_marker_in_wrist;
+  palm_marker_in_wrist_ = s * dims.palm_marker_in_wrist;
+}
+
+std::array<double, 3> HandModel::PhalanxLengthsMm(Finger f) const {
+  const auto& rows = Rows(f);
+  if (f == Finger::kThumb) return {rows[3].a_mm, rows[4].a_mm, 0.0};
+  return {rows[2].a_mm, rows[3].a_mm, rows[4].a_mm};
+}
+
+double HandModel::FingerLengthMm(Finger f) const {
+  const std::array<double, 3> p = PhalanxLengthsMm(f);
+  return p[0] + p[1] + p[2];
+}
+
+double HandModel::MetacarpalLengthMm(Finger f) const {
+  return f == Finger::kThumb ? Rows(f)[1].a_mm : Rows(f)[0].a_mm;
+}
+
+}  // namespace handfit

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs every Debian package that handfit's build, tests and reports need.
+# Idempotent: when all packages are present it does nothing (no apt-get update either).
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake pkg-config git
+  libeigen3-dev          # linear algebra, fixed-size geometry
+  libglm-dev             # GL-side matrices inside renderer/
+  libosmesa6-dev         # headless software OpenGL
+  libopencv-dev          # detection, calibration I/O, triangulation, PNG I/O
+  libassimp-dev          # mesh export/import (glTF 2.0, OBJ)
+  assimp-utils           # assimp's own CLI, used to cross-check exported files
+  libgtest-dev libgmock-dev
+  libbenchmark-dev
+  nlohmann-json3-dev     # JSON files (poses, markers, results, metrics)
+  libcli11-dev           # command-line parsing
+  libceres-dev           # nonlinear least squares (refined, generic fitters)
+  gnuplot-nox            # report figures (pngcairo terminal)
+  chromium               # headless check of the HTML report
+)
+
+missing=()
+# npm (for the WebXR hand asset) ships with the machine's Node.js; Debian's npm would conflict with it.
+command -v npm >/dev/null 2>&1 || PACKAGES+=(npm)
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  exit 0
+fi
+echo "install-deps: installing ${missing[*]}"
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
