@@ -1,0 +1,31 @@
+#pragma once
+// A triangle mesh as it crosses stage boundaries (mesh generator -> renderer, assimp I/O).
+// Positions in mm in the frame the producer states (posed meshes: world). Triangles are
+// counter-clockwise seen from outside (outward normals).
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace handfit {
+
+// Per-vertex labels; the renderer's instance mask uses the same values.
+inline constexpr uint8_t kLabelBackground = 0;
+inline constexpr uint8_t kLabelHand = 1;
+// Marker with id m (core/palette.h) has label kLabelFirstMarker + m (2..8).
+inline constexpr uint8_t kLabelFirstMarker = 2;
+
+struct Mesh {
+  std::vector<Eigen::Vector3f> positions;       // mm
+  std::vector<Eigen::Vector3f> normals;         // unit, one per vertex
+  std::vector<std::array<uint8_t, 3>> colors;   // sRGB per vertex
+  std::vector<uint8_t> labels;                  // one per vertex (see above)
+  std::vector<Eigen::Vector3i> triangles;       // vertex indices, CCW from outside
+
+  size_t NumVertices() const { return positions.size(); }
+  size_t NumTriangles() const { return triangles.size(); }
+};
+
+}  // namespace handfit
