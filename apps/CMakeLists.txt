@@ -1,7 +1,7 @@
 file(GLOB HANDFIT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(handfit ${HANDFIT_CLI_SOURCES})
 target_link_libraries(handfit PRIVATE handfit::hand CLI11::CLI11)
-foreach(stage fitter renderer vision scenes reports)
+foreach(stage fitter renderer vision scenes dataset reports)
   if(TARGET handfit_${stage})
     target_link_libraries(handfit PRIVATE handfit::${stage})
   endif()

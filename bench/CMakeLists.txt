@@ -8,7 +8,7 @@ function(handfit_add_bench)
   handfit_target_options(${ARG_NAME})
 endfunction()
 
-foreach(stage fitter renderer vision scenes reports)
+foreach(stage fitter renderer vision scenes dataset reports)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${stage}/CMakeLists.txt)
     add_subdirectory(${stage})
   endif()
