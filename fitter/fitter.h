@@ -1,0 +1,123 @@
+#pragma once
+// Fitting the 27-DOF hand model to seven measured 3-D markers (Lien & Huang 1998, §2-3).
+//
+// Methods (docs/fitter.md has the details and what goes beyond the paper):
+//   paper    the three phases of §3.2 (wrist, fingers II-V, thumb) with the regression IK of the
+//            solution functions (Eq. 7-10): approximate by design (≈1.5 deg on noise-free data);
+//   exact    the same phases with the exact planar finger IK (machine precision) and an exact
+//            wrist alignment, iterated: recovers noise-free poses to 1e-6 deg;
+//   refined  nonlinear least squares over the 20 reduced parameters on all marker residuals,
+//            started from `exact` (best on noisy markers);
+//   generic  the baseline without the paper: Ceres Levenberg-Marquardt over the same 20
+//            parameters from a neutral start pose.
+// Input markers may be in any rigid frame (mm); every output position is in that frame.
+//
+// Errors: bad options throw std::invalid_argument (tier 1). A fit never throws on numerical
+// trouble: degenerate, missing or unreachable markers are reported in FitResult::status and
+// ::message (tier 2). No output field is ever NaN.
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/json_io.h"
+#include "core/marker_set.h"
+#include "hand/hand_model.h"
+#include "hand/hand_pose.h"
+
+namespace handfit {
+
+enum class FitMethod { kPaper, kExact, kRefined, kGeneric };
+// "paper", "exact", "refined", "generic". FitMethodFromName throws std::invalid_argument
+// naming the value and the allowed names.
+FitMethod FitMethodFromName(const std::string& name);
+std::string FitMethodName(FitMethod method);
+inline constexpr std::array<FitMethod, 4> kAllFitMethods = {FitMethod::kPaper, FitMethod::kExact,
+                                                            FitMethod::kRefined, FitMethod::kGeneric};
+
+struct FitOptions {
+  FitMethod method = FitMethod::kExact;
+  // Uniform hand scale applied to the fitter's model (HandScale::uniform). nullopt: use the
+  // model given to HandFitter as is. Ignored when auto_hand_scale is set.
+  std::optional<double> hand_scale;
+  // Estimate a uniform scale from the markers (docs/fitter.md, "Hand size"), then fit with it.
+  bool auto_hand_scale = false;
+  // Wrist coarse grid (§3.2.1): number of samples per axis over phi_x, phi_y in [-pi, pi).
+  int wrist_grid_steps = 24;
+  // exact: maximum rounds of the wrist/finger/thumb phases (stops earlier when converged).
+  int max_exact_rounds = 30;
+  // refined / generic: maximum solver iterations.
+  int max_solver_iterations = 100;
+  // Record E(j) (Eq. 20) after every adjustment step (costs one FK per step).
+  bool record_error_steps = true;
+  // Throws std::invalid_argument naming the value when an option is out of range.
+  void Check() const;
+};
+
+enum class FitStatus {
+  kOk,
+  kClamped,  // some fingertip target was outside the reachable region and was clamped
+  kPartial,  // fitted without some markers (missing / non-finite); see message
+  kFailed,   // no fit possible (too few or degenerate markers); pose is the neutral pose
+};
+std::string FitStatusName(FitStatus status);  // "ok", "clamped", "partial", "failed"
+
+struct FitResult {
+  FitStatus status = FitStatus::kFailed;
+  std::string message;
+  FitMethod method = FitMethod::kExact;
+  HandPose pose;            // world (input frame) from wrist + 27 angles; constraints hold exactly
+  double hand_scale = 1.0;  // uniform scale used for the fit
+  std::array<Eigen::Vector3d, kNumMarkers> fitted_markers{};  // model marker sites, input frame, mm
+  std::array<Eigen::Vector3d, kNumKeypoints> keypoints{};     // input frame, mm
+  std::array<double, kNumFingers> tip_distance_mm{};           // |fitted tip - measured tip|, 0 if missing
+  double error_rate = 0.0;                                     // E of Eq. (20) over present tips
+  std::vector<double> error_rate_per_step;                     // E(j) after each adjustment step
+  std::vector<std::string> step_names;                         // same length: "wrist_coarse", ...
+  int iterations = 0;                                          // exact rounds or solver iterations
+  bool converged = true;                                       // refined/generic: solver converged
+  struct PhaseTimes {
+    double wrist_us = 0, fingers_us = 0, thumb_us = 0, refine_us = 0, total_us = 0;
+  } time;
+  // One line: status, method, E, max tip distance, iterations, total time.
+  std::string Summary() const;
+};
+
+class SolutionFunctions;  // fitter/solution_functions.h
+
+class HandFitter {
+ public:
+  // Builds the solution functions for `model` once (deterministic least squares fit over the
+  // §4.2 grid, a few ms). The fitter keeps its own copy of the model.
+  explicit HandFitter(const HandModel& model);
+  ~HandFitter();
+  HandFitter(const HandFitter&) = delete;
+  HandFitter& operator=(const HandFitter&) = delete;
+  HandFitter(HandFitter&&) noexcept;
+  HandFitter& operator=(HandFitter&&) noexcept;
+
+  // Fits one marker set. Throws only for invalid options (options.Check()). Thread-safe (const).
+  FitResult Fit(const MarkerSet& markers, const FitOptions& options) const;
+
+  const HandModel& model() const;
+  const SolutionFunctions& solution_functions() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Estimates a uniform hand scale from the markers (the distances wrist -> tips and palm ->
+// tips compared with the model's reach); nullopt when too few markers are present.
+std::optional<double> EstimateHandScale(const HandModel& model, const MarkerSet& markers);
+
+// The output object of `handfit fit` (docs/fitter.md, "Output"): status, message, method,
+// named angles in degrees, the wrist pose (translation mm, rotation deg and matrix), fitted
+// markers and keypoints (mm, input frame), tip distances, E, E(j), iterations, times (µs).
+Json FitResultToJson(const FitResult& result);
+
+}  // namespace handfit
