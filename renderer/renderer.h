@@ -1,0 +1,146 @@
+#pragma once
+// Headless rendering of a labelled triangle mesh (hand/mesh.h) through OSMesa (Mesa's
+// software rasteriser; no X display, no GPU). One Renderer owns one OSMesa context and its GL
+// objects; they persist across frames (vertex data is streamed with glBufferSubData). A
+// context is bound to one thread at a time: to render two views in parallel, use one Renderer
+// per thread. OSMesa and GLM stay inside renderer/ (PRIVATE); this API uses our types only.
+//
+// Camera convention (docs/renderer.md): OpenCV pinhole, x right, y down, z forward, lengths mm,
+// pixel centres at integer coordinates (pixel (u, v) covers [u - 0.5, u + 0.5) x
+// [v - 0.5, v + 0.5)). The GL projection is built from K so that a point projecting to pixel
+// (u, v) under ProjectToPixel (without distortion) lands in the centre of the GL fragment of
+// column u and GL row v. GL rows count bottom-up and glReadPixels returns them in that order,
+// so mapping image row v to GL row v (no flip in NDC) makes the read-back buffer top-row-first
+// as OpenCV wants, with no copy; the price is a mirrored winding (front faces are CW in GL
+// window coordinates). Image row 0 is the top row in every output. When the camera has lens
+// distortion, the scene is rendered undistorted at
+// the same K and remapped so that pixel p of the output shows what the distorted camera sees
+// at p (bilinear for RGB, nearest for depth and mask).
+//
+// Outputs per view:
+//   rgb      sRGB, 8 bits per channel.
+//   depth_mm metric depth along the camera z axis, float mm, 0 for background.
+//   mask     instance labels: 0 background, 1 hand, 2..8 marker id 0..6 (hand/mesh.h labels).
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "core/camera.h"
+#include "core/image.h"
+#include "hand/mesh.h"
+
+namespace handfit {
+
+// A directional light fixed in the world frame.
+struct DirectionalLight {
+  Eigen::Vector3d direction_to_light_in_world = Eigen::Vector3d(0, 1, 0);  // need not be unit
+  std::array<double, 3> color = {1.0, 1.0, 1.0};                           // linear RGB
+  double intensity = 1.0;
+};
+
+// Phong lighting: c = albedo * (ambient + sum_l I_l max(n.l, 0)) + specular * sum_l I_l
+// max(r.v, 0)^shininess, with albedo the vertex colour. Skin and markers use separate
+// specular settings (markers are glossy plastic, skin is mostly matte).
+struct Lighting {
+  std::vector<DirectionalLight> lights = {DirectionalLight{}};
+  double ambient = 0.25;
+  double skin_specular = 0.08;
+  double skin_shininess = 12.0;
+  double marker_specular = 0.25;
+  double marker_shininess = 40.0;
+  void Check() const;  // throws std::invalid_argument on negative or non-finite values
+};
+
+struct Background {
+  enum class Kind { kSolid, kGradient, kImage };
+  Kind kind = Kind::kSolid;
+  std::array<uint8_t, 3> color_top = {40, 40, 48};     // solid colour, or the gradient's top row
+  std::array<uint8_t, 3> color_bottom = {40, 40, 48};  // the gradient's bottom row
+  ImageRgb8 image;  // kImage: resized (nearest) to the view when the size differs
+};
+
+// Loads a PNG/JPEG as a background image. Throws std::runtime_error naming the file.
+ImageRgb8 LoadBackgroundImage(const std::string& path);
+
+struct RendererOptions {
+  // 0 or 1: no multisampling; otherwise the sample count for the RGB image (2, 4, 8). Depth and
+  // mask are always single-sample (one label and one depth per pixel centre).
+  int msaa_samples = 0;
+  // Near and far clip planes along z, mm. Geometry outside is not drawn.
+  double near_mm = 10.0;
+  double far_mm = 5000.0;
+  void Check() const;  // throws std::invalid_argument
+};
+
+struct RenderedView {
+  ImageRgb8 rgb;
+  ImageDepth32f depth_mm;
+  ImageGray8 mask;
+};
+
+// What to produce; skipping outputs saves read-back time.
+struct RenderOutputs {
+  bool rgb = true;
+  bool depth = true;
+  bool mask = true;
+};
+
+// Wall time of the last Render() call, split by phase, seconds.
+struct RenderTiming {
+  double upload_s = 0.0;
+  double draw_s = 0.0;      // draw calls + glFinish
+  double readback_s = 0.0;  // glReadPixels + flip
+  double distort_s = 0.0;   // remap for lens distortion (0 without distortion)
+};
+
+// True when an OSMesa context can be created here (tests use it to GTEST_SKIP).
+bool OsMesaAvailable();
+
+class Renderer {
+ public:
+  // Creates an OSMesa context (core profile 3.3 when available) and the GL objects for images
+  // up to the given size (resized on demand). Throws std::runtime_error with a clear message
+  // when no OSMesa/GL context can be created.
+  explicit Renderer(const RendererOptions& options = RendererOptions());
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  // Renders `mesh` (positions mm in the world frame) as seen by `camera` at `cam_from_world`.
+  // The image size is the camera's. Throws std::invalid_argument for a bad camera or mesh
+  // (sizes of the per-vertex arrays differ, index out of range) and std::runtime_error when GL
+  // reports an error or an incomplete framebuffer.
+  RenderedView Render(const Mesh& mesh,
+                      const CameraIntrinsics& camera,
+                      const Eigen::Isometry3d& cam_from_world,
+                      const Lighting& lighting,
+                      const Background& background,
+                      const RenderOutputs& outputs = RenderOutputs());
+
+  const RenderTiming& last_timing() const { return timing_; }
+  const RendererOptions& options() const { return options_; }
+  // "OpenGL 4.5 (Core Profile) Mesa 22.3.6, llvmpipe (LLVM 15.0.6, 256 bits)".
+  std::string GlInfo() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  RendererOptions options_;
+  RenderTiming timing_;
+};
+
+// The GL clip-from-camera projection that realises K exactly for a width x height viewport,
+// applied directly to OpenCV camera coordinates (x right, y down, z forward; w_clip = z):
+//   x_ndc = (2 (fx x/z + cx) + 1) / width - 1,   y_ndc = (2 (fy y/z + cy) + 1) / height - 1,
+//   z_ndc = -1 at z = near_mm, +1 at z = far_mm.
+// The +1 is the half-pixel shift: OpenCV's pixel u is centred at u, GL's fragment u at u + 0.5.
+// y_ndc grows with v, so image row v is GL row v (see the top of this file). Exposed for tests.
+Eigen::Matrix4d GlProjectionFromK(const CameraIntrinsics& camera, double near_mm, double far_mm);
+
+}  // namespace handfit
