@@ -1,0 +1,59 @@
+#pragma once
+// The report page: DIR/index.html with a header (seed, version, machine, date, run time), a
+// table of contents and one section per figure (its PNGs, its tables with the paper's number
+// beside ours). The page is self-contained (inline CSS, no network) and carries a small inline
+// script that, on window load, marks every <img> data-load="ok"/"failed" and fills
+// <div id="image-check" data-total data-loaded data-failed>, so a headless browser's dumped
+// DOM shows whether every figure loaded (tests/reports/report_html_chromium_test.cc).
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/json_io.h"
+
+namespace handfit {
+
+struct HtmlTable {
+  std::string caption;
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;  // plain text cells (escaped on output)
+  // Optional CSS class per row ("met", "missed", "note"); empty or shorter: no class.
+  std::vector<std::string> row_classes;
+};
+
+struct HtmlFigure {
+  std::string src;      // path relative to index.html
+  std::string caption;  // plain text
+};
+
+struct ReportSection {
+  std::string id;     // HTML anchor and metrics.json key
+  std::string title;  // "Fig. 13 - closed-form IK error"
+  std::vector<std::string> paragraphs;  // plain text, escaped on output
+  std::vector<HtmlFigure> figures;
+  std::vector<HtmlTable> tables;
+  // Non-empty: the section could not run (e.g. "renderer not built"); shown as a warning.
+  std::string unavailable;
+  Json metrics = Json::object();  // every number the section's tables show
+};
+
+struct ReportMeta {
+  std::string title = "handfit: Lien & Huang (1998) reproduced";
+  uint64_t seed = 0;
+  bool quick = false;
+  std::string version;   // git describe
+  std::string cpu_model;
+  int cores = 0;
+  std::string date_utc;  // ISO 8601
+  double run_time_s = 0.0;
+  std::string command;
+};
+
+std::string HtmlEscape(const std::string& text);
+// Fixed-point with `digits` decimals; "n/a" for a non-finite value.
+std::string FormatNumber(double value, int digits);
+
+std::string RenderReportHtml(const ReportMeta& meta, const std::vector<ReportSection>& sections);
+
+}  // namespace handfit

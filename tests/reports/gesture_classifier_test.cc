@@ -1,0 +1,68 @@
+#include "reports/gesture_classifier.h"
+
+#include <gtest/gtest.h>
+
+#include "core/units.h"
+#include "hand/pose_io.h"
+
+namespace handfit {
+namespace {
+
+TEST(GestureClassifier, EveryTemplateClassifiesAsItself) {
+  const HandModel model;
+  const GestureClassifier classifier = GestureClassifier::FromGestureFiles(model, kDefaultGestureRejectionDeg);
+  ASSERT_EQ(classifier.names().size(), 9u);
+  for (const std::string& name : classifier.names()) {
+    HandPose pose = LoadGesture(model, name);
+    pose[kWristRx] = 0.7;  // orientation is not part of a gesture
+    const GestureMatch m = classifier.Classify(pose);
+    EXPECT_EQ(m.name, name);
+    EXPECT_NEAR(m.distance_deg, 0.0, 1e-9);
+  }
+}
+
+TEST(GestureClassifier, ThresholdBelowHalfTheClosestTemplatePair) {
+  const HandModel model;
+  const GestureClassifier classifier = GestureClassifier::FromGestureFiles(model, kDefaultGestureRejectionDeg);
+  EXPECT_LT(kDefaultGestureRejectionDeg, 0.5 * classifier.MinTemplateDistanceDeg())
+      << "closest pair " << classifier.MinTemplateDistanceDeg() << " deg";
+}
+
+TEST(GestureClassifier, FarPoseIsNone) {
+  const HandModel model;
+  const GestureClassifier classifier = GestureClassifier::FromGestureFiles(model, kDefaultGestureRejectionDeg);
+  HandPose pose = LoadGesture(model, "open");
+  // Half-bent fingers with the thumb across: between every template.
+  for (int dof : {kIndexMcpFlex, kMiddleMcpFlex, kRingMcpFlex, kLittleMcpFlex}) pose[dof] = DegToRad(45);
+  for (int dof : {kIndexPip, kMiddlePip, kRingPip, kLittlePip}) pose[dof] = DegToRad(45);
+  const GestureMatch m = classifier.Classify(pose);
+  EXPECT_EQ(m.name, "none") << "nearest at " << m.distance_deg << " deg";
+  EXPECT_EQ(m.index, -1);
+}
+
+TEST(GestureClassifier, BadArgumentsThrow) {
+  const HandModel model;
+  const HandPose p = LoadGesture(model, "fist");
+  EXPECT_THROW(GestureClassifier({}, {}, 10.0), std::invalid_argument);
+  EXPECT_THROW(GestureClassifier({"a"}, {p, p}, 10.0), std::invalid_argument);
+  EXPECT_THROW(GestureClassifier({"a", "a"}, {p, p}, 10.0), std::invalid_argument);
+  EXPECT_THROW(GestureClassifier({"none"}, {p}, 10.0), std::invalid_argument);
+  EXPECT_THROW(GestureClassifier({"a"}, {p}, 0.0), std::invalid_argument);
+}
+
+TEST(ConfusionMatrix, CountsAndAccuracy) {
+  ConfusionMatrix m({"a", "b"});
+  m.Add(0, 0);
+  m.Add(1, 0);
+  m.Add(-1, -1);
+  m.Add(1, 1);
+  EXPECT_EQ(m.Total(), 4);
+  EXPECT_DOUBLE_EQ(m.Accuracy(), 0.75);
+  EXPECT_NEAR(m.GestureAccuracy(), 2.0 / 3.0, 1e-12);
+  EXPECT_EQ(m.counts[2][2], 1);
+  EXPECT_THROW(m.Add(2, 0), std::invalid_argument);
+  EXPECT_EQ(m.ToTable("x").rows.size(), 3u);
+}
+
+}  // namespace
+}  // namespace handfit
