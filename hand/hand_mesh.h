@@ -34,7 +34,7 @@ struct HandMeshOptions {
   std::array<uint8_t, 3> skin_srgb = {224, 172, 140};  // skin colour, 8-bit sRGB
   // Resolution knobs. The grid spacing is multiplied by the model's uniform scale, so the
   // triangle count does not depend on the hand size.
-  double grid_spacing_mm = 2.4;  // surface-nets cell size at scale 1 (about 12k triangles)
+  double grid_spacing_mm = 3.0;  // surface-nets cell size at scale 1 (about 14k skin triangles)
   int marker_subdivisions = 2;   // icosphere subdivision level of each marker sphere (320 tris)
   // Blending: smooth-minimum radius between phalanges and the palm (webbing), and between
   // consecutive phalanges of a finger (joint creases).
