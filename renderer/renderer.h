@@ -12,10 +12,14 @@
 // column u and GL row v. GL rows count bottom-up and glReadPixels returns them in that order,
 // so mapping image row v to GL row v (no flip in NDC) makes the read-back buffer top-row-first
 // as OpenCV wants, with no copy; the price is a mirrored winding (front faces are CW in GL
-// window coordinates). Image row 0 is the top row in every output. When the camera has lens
-// distortion, the scene is rendered undistorted at
-// the same K and remapped so that pixel p of the output shows what the distorted camera sees
-// at p (bilinear for RGB, nearest for depth and mask).
+// window coordinates). Image row 0 is the top row in every output.
+//
+// Lens distortion (OpenCV k1, k2, p1, p2, k3) is applied per vertex in the vertex shader: each
+// vertex lands exactly where ProjectToPixel puts it, and the rasteriser then samples RGB, depth
+// and label at the distorted image's pixel centres (no resampling, so masks stay exact). Edges
+// between vertices stay straight, which is accurate when triangles are small against the
+// distortion's curvature (hand-mesh triangles span ~3 px; a 3 px edge at k1 = -0.3 bends by
+// < 0.001 px). Large flat polygons (a wall, a table) would need a finer tessellation.
 //
 // Outputs per view:
 //   rgb      sRGB, 8 bits per channel.
@@ -25,6 +29,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -95,8 +100,7 @@ struct RenderOutputs {
 struct RenderTiming {
   double upload_s = 0.0;
   double draw_s = 0.0;      // draw calls + glFinish
-  double readback_s = 0.0;  // glReadPixels + flip
-  double distort_s = 0.0;   // remap for lens distortion (0 without distortion)
+  double readback_s = 0.0;  // glReadPixels + splitting RGBA into RGB and label
 };
 
 // True when an OSMesa context can be created here (tests use it to GTEST_SKIP).
@@ -142,5 +146,15 @@ class Renderer {
 // The +1 is the half-pixel shift: OpenCV's pixel u is centred at u, GL's fragment u at u + 0.5.
 // y_ndc grows with v, so image row v is GL row v (see the top of this file). Exposed for tests.
 Eigen::Matrix4d GlProjectionFromK(const CameraIntrinsics& camera, double near_mm, double far_mm);
+
+// The centroid (centre) of the image of a sphere: a sphere's silhouette under a pinhole is an
+// ellipse whose centre is not the projection of the sphere's centre. For a centre c = (X, Y, Z)
+// in the camera frame and radius r < |c|, the ellipse centre in normalised coordinates is
+// (X, Y) Z / (Z^2 - r^2) (the tangent cone's conic). With lens distortion the distorted centre
+// is returned (the distorted silhouette is no longer an ellipse; the error is second order in
+// r/Z). nullopt when the sphere is not entirely in front of the camera (Z <= r).
+std::optional<Eigen::Vector2d> SphereImageCentroidPx(const CameraIntrinsics& camera,
+                                                     const Eigen::Vector3d& center_in_cam,
+                                                     double radius_mm);
 
 }  // namespace handfit

@@ -1,0 +1,269 @@
+// Renderer tests that need an OSMesa context (skipped when none can be created). Scenes are
+// built from analytic test meshes (spheres, boxes) so that centroids and depths are known exactly.
+
+#include <cstdlib>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/camera.h"
+#include "renderer/renderer.h"
+#include "tests/matchers.h"
+#include "tests/renderer/test_meshes.h"
+
+namespace handfit {
+namespace {
+
+// A 48x24 UV sphere of radius 6 px covers ~110 pixels; the quantised centroid of such a disc
+// is within ~0.05 px of the true centre, the polygon's inscribed silhouette adds < 0.01 px.
+constexpr double kCentroidTolPx = 0.1;
+// Against a point-sampled ray-cast mask only the tessellation remains: silhouette pixels whose
+// centre lies between the inscribed polygon and the true sphere flip (one or two per sphere);
+// each flip moves a ~70-pixel disc's centroid by ~0.07 px.
+constexpr double kRayCastTolPx = 0.15;
+constexpr int kRayCastMaxPixelDiff = 4;
+// The sphere's tessellation (48 x 24) deviates from the true surface by r (1 - cos(pi/24)) at
+// most: 0.04 mm for r = 5 mm; the depth interpolation adds nothing (z is affine on a triangle).
+constexpr double kDepthTolMm = 0.1;
+
+class RendererGl : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    unsetenv("DISPLAY");  // the renderer must not need a display
+    if (!OsMesaAvailable()) GTEST_SKIP() << "OSMesa context creation failed: GL tests skipped";
+  }
+};
+
+CameraIntrinsics MakeCamera() {
+  CameraIntrinsics c;
+  c.width_px = 320;
+  c.height_px = 240;
+  c.fx_px = 400.0;
+  c.fy_px = 410.0;
+  c.cx_px = 161.3;
+  c.cy_px = 118.6;
+  return c;
+}
+
+struct Centroid {
+  Eigen::Vector2d px = Eigen::Vector2d::Zero();
+  int count = 0;
+};
+
+Centroid MaskCentroid(const ImageGray8& mask, uint8_t label) {
+  Centroid c;
+  for (int y = 0; y < mask.height; ++y) {
+    for (int x = 0; x < mask.width; ++x) {
+      if (*mask.Pixel(x, y) == label) {
+        c.px += Eigen::Vector2d(x, y);
+        ++c.count;
+      }
+    }
+  }
+  if (c.count > 0) c.px /= c.count;
+  return c;
+}
+
+// Depth of the ray through pixel centre `px` hitting the sphere, along z (pinhole camera).
+double RaySphereDepthMm(const CameraIntrinsics& camera, const Eigen::Vector2d& px, const Eigen::Vector3d& center,
+                        double radius) {
+  const Eigen::Vector3d d((px.x() - camera.cx_px) / camera.fx_px, (px.y() - camera.cy_px) / camera.fy_px, 1.0);
+  // |t d - c|^2 = r^2, smallest t; z = t.
+  const double a = d.squaredNorm();
+  const double b = -2.0 * d.dot(center);
+  const double c = center.squaredNorm() - radius * radius;
+  return (-b - std::sqrt(b * b - 4 * a * c)) / (2 * a);
+}
+
+// The mask a perfect sphere gives when each pixel centre is point-sampled: ray-cast through the
+// undistorted pixel centre. Its centroid is what the rendered mask's centroid should be, up to
+// the tessellation (silhouette pixels whose centre lies within the polygon's sagitta).
+Centroid RayCastSphereCentroid(const CameraIntrinsics& camera, const Eigen::Vector3d& center, double radius) {
+  Centroid c;
+  for (int v = 0; v < camera.height_px; ++v) {
+    for (int u = 0; u < camera.width_px; ++u) {
+      const Eigen::Vector2d xy =
+          UndistortNormalized(camera, Eigen::Vector2d((u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px));
+      const Eigen::Vector3d d = Eigen::Vector3d(xy.x(), xy.y(), 1.0).normalized();
+      const double along = d.dot(center);
+      if (along > 0 && (center - along * d).squaredNorm() < radius * radius) {
+        c.px += Eigen::Vector2d(u, v);
+        ++c.count;
+      }
+    }
+  }
+  if (c.count > 0) c.px /= c.count;
+  return c;
+}
+
+Mesh SpheresAndBox() {
+  Mesh mesh;
+  testing::AppendBox(mesh, Eigen::Vector3d(0, 0, 560), Eigen::Vector3d(60, 45, 10), kLabelHand, {200, 150, 120});
+  testing::AppendSphere(mesh, Eigen::Vector3d(-40, -30, 500), 6.0, kLabelFirstMarker + 0, {255, 213, 0});
+  testing::AppendSphere(mesh, Eigen::Vector3d(35, 25, 480), 5.0, kLabelFirstMarker + 3, {94, 255, 0});
+  return mesh;
+}
+
+TEST_F(RendererGl, ReportsCoreProfileContext) {
+  Renderer renderer;
+  EXPECT_THAT(renderer.GlInfo(), ::testing::HasSubstr("OpenGL"));
+}
+
+TEST_F(RendererGl, SphereCentroidMatchesConicCentreTopLeftAndBottomRight) {
+  // A sphere above-left of the principal point must appear in the top-left quadrant (y-flip),
+  // centred on the conic centre to a fraction of a pixel (half-pixel convention).
+  Renderer renderer;
+  const CameraIntrinsics camera = MakeCamera();
+  const Mesh mesh = SpheresAndBox();
+  const RenderedView view = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  ASSERT_EQ(view.mask.width, camera.width_px);
+  ASSERT_EQ(view.mask.height, camera.height_px);
+  const Centroid a = MaskCentroid(view.mask, kLabelFirstMarker + 0);
+  const Centroid d = MaskCentroid(view.mask, kLabelFirstMarker + 3);
+  ASSERT_GT(a.count, 50);
+  ASSERT_GT(d.count, 50);
+  EXPECT_LT(a.px.x(), camera.cx_px);
+  EXPECT_LT(a.px.y(), camera.cy_px);
+  EXPECT_THAT(a.px, EigenNear(*SphereImageCentroidPx(camera, Eigen::Vector3d(-40, -30, 500), 6.0), kCentroidTolPx));
+  EXPECT_THAT(a.px, EigenNear(RayCastSphereCentroid(camera, Eigen::Vector3d(-40, -30, 500), 6.0).px, kRayCastTolPx));
+  EXPECT_THAT(d.px, EigenNear(*SphereImageCentroidPx(camera, Eigen::Vector3d(35, 25, 480), 5.0), kCentroidTolPx));
+  EXPECT_GT(MaskCentroid(view.mask, kLabelHand).count, 1000);
+}
+
+TEST_F(RendererGl, HalfPixelShiftMovesCentroidByHalfPixel) {
+  // Moving cx by 0.5 px moves the rendered sphere by 0.5 px: the render follows K at sub-pixel level.
+  Renderer renderer;
+  CameraIntrinsics camera = MakeCamera();
+  Mesh mesh;
+  testing::AppendSphere(mesh, Eigen::Vector3d(0, 0, 400), 8.0, kLabelFirstMarker, {255, 0, 0});
+  const Centroid c0 = MaskCentroid(
+      renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background()).mask, kLabelFirstMarker);
+  camera.cx_px += 0.5;
+  camera.cy_px -= 0.5;
+  const Centroid c1 = MaskCentroid(
+      renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background()).mask, kLabelFirstMarker);
+  EXPECT_THAT(Eigen::Vector2d(c1.px - c0.px), EigenNear(Eigen::Vector2d(0.5, -0.5), kCentroidTolPx));
+}
+
+TEST_F(RendererGl, DepthIsFrontSurfaceAlongZ) {
+  Renderer renderer;
+  const CameraIntrinsics camera = MakeCamera();
+  const Eigen::Vector3d center(35, 25, 480);
+  const Mesh mesh = SpheresAndBox();
+  const RenderedView view = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  const Eigen::Vector2d px = *ProjectToPixel(camera, center);
+  const int u = static_cast<int>(std::lround(px.x()));
+  const int v = static_cast<int>(std::lround(px.y()));
+  EXPECT_EQ(*view.mask.Pixel(u, v), kLabelFirstMarker + 3);
+  EXPECT_NEAR(*view.depth_mm.Pixel(u, v), RaySphereDepthMm(camera, Eigen::Vector2d(u, v), center, 5.0), kDepthTolMm);
+  // The box's front face is at z = 550 everywhere it is seen.
+  EXPECT_NEAR(*view.depth_mm.Pixel(static_cast<int>(camera.cx_px) + 30, static_cast<int>(camera.cy_px)), 550.0,
+              kDepthTolMm);
+  EXPECT_EQ(*view.depth_mm.Pixel(0, 0), 0.0f);
+  EXPECT_EQ(*view.mask.Pixel(0, 0), kLabelBackground);
+}
+
+TEST_F(RendererGl, SameInputSameBytes) {
+  Renderer renderer;
+  const CameraIntrinsics camera = MakeCamera();
+  const Mesh mesh = SpheresAndBox();
+  const RenderedView a = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  const RenderedView b = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  Renderer other;
+  const RenderedView c = other.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  EXPECT_EQ(a.rgb.data, b.rgb.data);
+  EXPECT_EQ(a.mask.data, b.mask.data);
+  EXPECT_EQ(a.depth_mm.data, b.depth_mm.data);
+  EXPECT_EQ(a.rgb.data, c.rgb.data);
+}
+
+TEST_F(RendererGl, MultisamplingSmoothsRgbButKeepsMaskAndDepth) {
+  RendererOptions msaa;
+  msaa.msaa_samples = 4;
+  Renderer plain;
+  Renderer smooth(msaa);
+  const CameraIntrinsics camera = MakeCamera();
+  const Mesh mesh = SpheresAndBox();
+  const RenderedView a = plain.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  const RenderedView b = smooth.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  EXPECT_EQ(a.mask.data, b.mask.data);
+  EXPECT_EQ(a.depth_mm.data, b.depth_mm.data);
+  EXPECT_NE(a.rgb.data, b.rgb.data);
+}
+
+TEST_F(RendererGl, GradientBackground) {
+  Renderer renderer;
+  const CameraIntrinsics camera = MakeCamera();
+  Background bg;
+  bg.kind = Background::Kind::kGradient;
+  bg.color_top = {0, 0, 0};
+  bg.color_bottom = {240, 120, 60};
+  const RenderedView view = renderer.Render(Mesh(), camera, Eigen::Isometry3d::Identity(), Lighting(), bg);
+  EXPECT_LE(view.rgb.Pixel(5, 0)[0], 1);
+  EXPECT_GE(view.rgb.Pixel(5, camera.height_px - 1)[0], 238);
+  EXPECT_NEAR(view.rgb.Pixel(5, camera.height_px / 2)[1], 60, 2);
+}
+
+TEST_F(RendererGl, DistortedRenderPutsSphereAtDistortedProjection) {
+  Renderer renderer;
+  CameraIntrinsics camera = MakeCamera();
+  camera.distortion = {-0.25, 0.08, 0.001, -0.0015, 0.0};
+  Mesh mesh;
+  const Eigen::Vector3d center(-130, -95, 450);
+  testing::AppendSphere(mesh, center, 6.0, kLabelFirstMarker, {255, 0, 0});
+  const RenderedView view = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  ASSERT_EQ(view.rgb.width, camera.width_px);
+  const Centroid c = MaskCentroid(view.mask, kLabelFirstMarker);
+  ASSERT_GT(c.count, 30);
+  const Eigen::Vector2d expected = *SphereImageCentroidPx(camera, center, 6.0);
+  // The distorted silhouette is point-sampled at the output pixel centres (distortion is applied
+  // per vertex): its centroid matches the ray-cast mask's, and both lie near the distorted
+  // conic centre (the difference is the pixel quantisation of a ~100-pixel disc).
+  const Centroid ray_cast = RayCastSphereCentroid(camera, center, 6.0);
+  EXPECT_NEAR(c.count, ray_cast.count, kRayCastMaxPixelDiff);
+  EXPECT_THAT(c.px, EigenNear(ray_cast.px, kRayCastTolPx));
+  EXPECT_THAT(c.px, EigenNear(expected, 0.25));
+  // Far from the undistorted position: the distortion was applied.
+  CameraIntrinsics pinhole = camera;
+  pinhole.distortion = {0, 0, 0, 0, 0};
+  EXPECT_GT((c.px - *ProjectToPixel(pinhole, center)).norm(), 2.0);
+}
+
+TEST_F(RendererGl, TwoRenderersInTwoThreadsMatchSequential) {
+  Renderer left;
+  Renderer right;
+  const CameraIntrinsics camera = MakeCamera();
+  const Mesh mesh = SpheresAndBox();
+  Eigen::Isometry3d right_from_world = Eigen::Isometry3d::Identity();
+  right_from_world.translation() = Eigen::Vector3d(-60, 0, 0);
+  const RenderedView left_seq = left.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  const RenderedView right_seq = right.Render(mesh, camera, right_from_world, Lighting(), Background());
+  RenderedView left_par;
+  RenderedView right_par;
+  std::thread t([&] { right_par = right.Render(mesh, camera, right_from_world, Lighting(), Background()); });
+  left_par = left.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  t.join();
+  EXPECT_EQ(left_seq.rgb.data, left_par.rgb.data);
+  EXPECT_EQ(right_seq.rgb.data, right_par.rgb.data);
+  EXPECT_NE(left_par.rgb.data, right_par.rgb.data);
+}
+
+TEST_F(RendererGl, BadMeshThrowsNamingTheIndex) {
+  Renderer renderer;
+  Mesh mesh = SpheresAndBox();
+  mesh.triangles[3] = Eigen::Vector3i(0, 1, 999999);
+  try {
+    renderer.Render(mesh, MakeCamera(), Eigen::Isometry3d::Identity(), Lighting(), Background());
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("999999"));
+  }
+  mesh = SpheresAndBox();
+  mesh.labels.pop_back();
+  EXPECT_THROW(renderer.Render(mesh, MakeCamera(), Eigen::Isometry3d::Identity(), Lighting(), Background()),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace handfit
