@@ -5,7 +5,7 @@
 //   paper    the three phases of §3.2 (wrist, fingers II-V, thumb) with the regression IK of the
 //            solution functions (Eq. 7-10): approximate by design (≈1.5 deg on noise-free data);
 //   exact    the same phases with the exact planar finger IK (machine precision) and an exact
-//            wrist alignment, iterated: recovers noise-free poses to 1e-6 deg;
+//            closed-form wrist (a->b direction + middle-finger plane): recovers noise-free poses;
 //   refined  nonlinear least squares over the 20 reduced parameters on all marker residuals,
 //            started from `exact` (best on noisy markers);
 //   generic  the baseline without the paper: Ceres Levenberg-Marquardt over the same 20
@@ -48,8 +48,6 @@ struct FitOptions {
   bool auto_hand_scale = false;
   // Wrist coarse grid (§3.2.1): number of samples per axis over phi_x, phi_y in [-pi, pi).
   int wrist_grid_steps = 24;
-  // exact: maximum rounds of the wrist/finger/thumb phases (stops earlier when converged).
-  int max_exact_rounds = 30;
   // refined / generic: maximum solver iterations.
   int max_solver_iterations = 100;
   // Record E(j) (Eq. 20) after every adjustment step (costs one FK per step).
@@ -60,9 +58,9 @@ struct FitOptions {
 
 enum class FitStatus {
   kOk,
-  kClamped,  // some fingertip target was outside the reachable region and was clamped
+  kClamped,  // a usable fit, but some fingertip target was outside the reachable region (clamped)
   kPartial,  // fitted without some markers (missing / non-finite); see message
-  kFailed,   // no fit possible (too few or degenerate markers); pose is the neutral pose
+  kFailed,   // no fit possible (missing wrist/palm/middle marker, degenerate markers); pose is zero
 };
 std::string FitStatusName(FitStatus status);  // "ok", "clamped", "partial", "failed"
 

@@ -1,0 +1,776 @@
+// The three phases of Lien & Huang §3.2 (wrist, fingers II-V, thumb) and the four methods.
+// docs/fitter.md explains each step and where it goes beyond the paper.
+
+#include "fitter/fitter.h"
+
+#include <algorithm>
+#include <cassert>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <Eigen/Geometry>
+
+#include "core/check.h"
+#include "core/units.h"
+#include "fitter/refine.h"
+#include "fitter/solution_functions.h"
+#include "hand/kinematics.h"
+
+namespace handfit {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double MicrosSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::micro>(Clock::now() - start).count();
+}
+
+constexpr std::array<Finger, 4> kFingersIIToV = {Finger::kIndex, Finger::kMiddle, Finger::kRing, Finger::kLittle};
+constexpr int kTipMarker(Finger f) { return kThumbTip + FingerIndex(f); }
+
+// Reduced indices of each finger's (abduction, MP flexion, PIP/IP) parameters (-1: none).
+struct FingerParams {
+  int abd, flex, pip;
+};
+constexpr FingerParams ParamsOf(Finger f) {
+  switch (f) {
+    case Finger::kThumb: return {kRThumbCmcRot, kRThumbMcpFlex, kRThumbIp};
+    case Finger::kIndex: return {kRIndexMcpAbd, kRIndexMcpFlex, kRIndexPip};
+    case Finger::kMiddle: return {-1, kRMiddleMcpFlex, kRMiddlePip};
+    case Finger::kRing: return {kRRingMcpAbd, kRRingMcpFlex, kRRingPip};
+    default: return {kRLittleMcpAbd, kRLittleMcpFlex, kRLittlePip};
+  }
+}
+
+void SetWrist(const Eigen::Matrix3d& world_from_wrist_rot, const Eigen::Vector3d& t, ReducedPose* pose) {
+  const Eigen::Vector3d phi = EulerXyzFromRotation(world_from_wrist_rot);
+  (*pose)[kRWristTx] = t.x();
+  (*pose)[kRWristTy] = t.y();
+  (*pose)[kRWristTz] = t.z();
+  (*pose)[kRWristRx] = phi.x();
+  (*pose)[kRWristRy] = phi.y();
+  (*pose)[kRWristRz] = phi.z();
+}
+
+// Rotation about a unit axis.
+Eigen::Matrix3d AxisRotation(const Eigen::Vector3d& axis, double angle) {
+  return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+}
+
+// A rotation taking unit vector `from` onto unit vector `to`.
+Eigen::Matrix3d RotationBetween(const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
+  return Eigen::Quaterniond::FromTwoVectors(from, to).toRotationMatrix();
+}
+
+// The roots of A cos(x) + B sin(x) = C in (-pi, pi]; for |C| > hypot(A, B), the single x
+// nearest to a solution.
+std::array<double, 2> SolveCosSin(double a, double b, double c, int* count) {
+  const double rho = std::hypot(a, b);
+  const double base = std::atan2(b, a);
+  if (rho < 1e-300) {
+    *count = 1;
+    return {0.0, 0.0};
+  }
+  const double ratio = c / rho;
+  if (ratio >= 1.0 || ratio <= -1.0) {
+    *count = 1;
+    const double x = ratio >= 1.0 ? base : base + kPi;
+    return {std::remainder(x, 2 * kPi), 0.0};
+  }
+  const double d = std::acos(ratio);
+  *count = 2;
+  return {std::remainder(base + d, 2 * kPi), std::remainder(base - d, 2 * kPi)};
+}
+
+// One recorded adjustment step: its name and the pose after it (E computed at the end).
+struct StepLog {
+  std::vector<std::string> names;
+  std::vector<ReducedPose> poses;
+  void Add(const char* name, const ReducedPose& pose) {
+    names.emplace_back(name);
+    poses.push_back(pose);
+  }
+  void Append(const StepLog& other) {
+    names.insert(names.end(), other.names.begin(), other.names.end());
+    poses.insert(poses.end(), other.poses.begin(), other.poses.end());
+  }
+};
+
+struct Measured {
+  std::array<Eigen::Vector3d, kNumMarkers> p{};  // working frame (input / hand_scale), mm
+  std::array<bool, kNumMarkers> present{};
+};
+
+// Outcome of the fingers + thumb phases for one wrist candidate.
+struct LimbFit {
+  ReducedPose pose;
+  std::array<bool, kNumFingers> clamped{};
+  double tip_residual_mm = 0.0;  // sum of planar/3-D residuals of the IK (0 for reachable tips)
+  StepLog log;
+};
+
+}  // namespace
+
+struct HandFitter::Impl {
+  HandModel model;
+  SolutionFunctions functions;
+  std::array<JointLimit, kNumReduced> limits{};
+  std::array<Eigen::Isometry3d, kNumFingers> wrist_from_frame1;  // fingers II-V: after the metacarpal row
+  Eigen::Vector3d wrist_marker, palm_marker;                     // a, b in W
+  ReducedPose initial;                                           // §4.3: fingers II-IV bent
+  ReducedPose neutral;                                           // generic's start (fingers)
+  // Wrist coarse grid (Eq. 12-13), in W for the initial model.
+  std::array<Eigen::Vector3d, kNumFingers> joint1, cross12;
+  std::array<double, kNumFingers> weight{};
+  // phi_z (Fig. 6): model index and little tips of the initial model, in W.
+  Eigen::Vector3d index_tip0, little_tip0;
+  // Middle finger flexion plane in W (abduction 0): normal and a point on it.
+  Eigen::Vector3d middle_normal, middle_point;
+
+  explicit Impl(const HandModel& m) : model(m), functions(SolutionFunctions::Fit(m)), limits(ReducedLimits(m)) {
+    for (Finger f : kFingersIIToV) {
+      const DhRow& meta = model.Rows(f)[0];
+      wrist_from_frame1[FingerIndex(f)] = model.WristFromBase(f) * DhTransform(meta, meta.theta_offset_rad);
+      const DhRow& abd = model.Rows(f)[1];
+      (void)abd;
+      assert(abd.a_mm == 0 && abd.d_mm == 0 && std::abs(abd.alpha_rad + kPi / 2) < 1e-12);
+    }
+    wrist_marker = model.WristMarkerInWrist();
+    palm_marker = model.PalmMarkerInWrist();
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+      initial[i] = std::clamp(0.0, limits[i].lower, limits[i].upper);
+      neutral[i] = std::clamp(0.0, limits[i].lower, limits[i].upper);
+    }
+    for (Finger f : {Finger::kIndex, Finger::kMiddle, Finger::kRing}) {
+      initial[ParamsOf(f).flex] = DegToRad(30);
+      initial[ParamsOf(f).pip] = DegToRad(45);
+    }
+    for (Finger f : kAllFingers) {
+      neutral[ParamsOf(f).flex] = DegToRad(10);
+      neutral[ParamsOf(f).pip] = DegToRad(10);
+    }
+    neutral[kRThumbCmcRot] = std::clamp(DegToRad(20), limits[kRThumbCmcRot].lower, limits[kRThumbCmcRot].upper);
+    ReducedPose at_origin = initial;
+    for (int i = 0; i < 6; ++i) at_origin[i] = 0.0;
+    const HandKinematics kin = ForwardKinematics(model, ToFull(model, at_origin));
+    weight = {0.0, 0.25, 1.0, 0.25, 0.25};  // middle finger weighted most (Eq. 13)
+    for (Finger f : kFingersIIToV) {
+      const int i = FingerIndex(f);
+      joint1[i] = kin.WorldFromFrame(f, 0).translation();
+      const Eigen::Vector3d u1 = (kin.keypoints[TipKeypoint(f)] - joint1[i]).normalized();
+      const Eigen::Vector3d u2 = (kin.WorldFromFrame(f, 1).translation() - joint1[i]).normalized();
+      cross12[i] = u1.cross(u2);  // the little finger is straight: ~0, so it drops out as in the paper
+    }
+    index_tip0 = kin.keypoints[TipKeypoint(Finger::kIndex)];
+    little_tip0 = kin.keypoints[TipKeypoint(Finger::kLittle)];
+    const Eigen::Isometry3d mp = wrist_from_frame1[FingerIndex(Finger::kMiddle)] *
+                                 DhTransform(model.Rows(Finger::kMiddle)[1], model.Rows(Finger::kMiddle)[1].theta_offset_rad);
+    middle_normal = mp.linear().col(2);
+    middle_point = mp.translation();
+  }
+
+  // ---- wrist phase -------------------------------------------------------------------------
+
+  // U of Eq. (13) for world_from_wrist rotation `r` (translation from marker a).
+  double AlignmentU(const Measured& m, const Eigen::Matrix3d& r) const {
+    double u = 0.0;
+    for (Finger f : kFingersIIToV) {
+      const int i = FingerIndex(f);
+      if (!m.present[kTipMarker(f)] || weight[i] == 0.0) continue;
+      // Measured tip in W: r^T (tip - a) + a_in_W; u3 from the model's joint 1 to it (Eq. 12).
+      const Eigen::Vector3d v3 = r.transpose() * (m.p[kTipMarker(f)] - m.p[kWristMarker]) + wrist_marker - joint1[i];
+      const double n = v3.norm();
+      if (n > 1e-9) u += weight[i] * std::abs(cross12[i].dot(v3)) / n;
+    }
+    return u;
+  }
+
+  // Fig. 6 adapted to surface markers: phi_z such that the triple product of (model index
+  // tip, model little tip, measured b), all from the model wrist, equals the model's own.
+  double SolvePhiZ(const Measured& m, const Eigen::Vector3d& phi) const {
+    const Eigen::Matrix3d rxy = RotationFromEulerXyz({phi.x(), phi.y(), 0.0});
+    const Eigen::Vector3d w = rxy.transpose() * (m.p[kPalmMarker] - m.p[kWristMarker]);
+    const Eigen::Vector3d n = index_tip0.cross(little_tip0);
+    // Rz(-z) w = (c wx + s wy, -s wx + c wy, wz): n . (Rz(-z) w + a_W) = n . b_W.
+    const double a = n.x() * w.x() + n.y() * w.y();
+    const double b = n.x() * w.y() - n.y() * w.x();
+    const double c = n.dot(palm_marker - wrist_marker) - n.z() * w.z();
+    int count = 0;
+    const std::array<double, 2> roots = SolveCosSin(a, b, c, &count);
+    // Pick the root that puts the model's b direction nearest to the measured one.
+    const Eigen::Vector3d target = palm_marker - wrist_marker;
+    double best = roots[0], best_dot = -1e300;
+    for (int k = 0; k < count; ++k) {
+      const Eigen::Vector3d rw = Eigen::AngleAxisd(-roots[k], Eigen::Vector3d::UnitZ()) * w;
+      if (rw.dot(target) > best_dot) {
+        best_dot = rw.dot(target);
+        best = roots[k];
+      }
+    }
+    return best;
+  }
+
+  // Paper: coarse grid over (phi_x, phi_y), fine adjustment, phi_z; fine + phi_z once more.
+  Eigen::Matrix3d PaperWrist(const Measured& m, int grid_steps, const ReducedPose& fingers, StepLog* log) const {
+    const int nx = grid_steps, ny = grid_steps / 2 + 1;
+    double best_u = std::numeric_limits<double>::infinity();
+    Eigen::Vector3d phi(0, 0, 0);
+    for (int ix = 0; ix < nx; ++ix) {
+      const double px = -kPi + 2 * kPi * ix / nx;
+      for (int iy = 0; iy < ny; ++iy) {
+        const double py = -kPi / 2 + kPi * iy / (ny - 1);
+        const double u = AlignmentU(m, RotationFromEulerXyz({px, py, 0.0}));
+        if (u < best_u) {
+          best_u = u;
+          phi = {px, py, 0.0};
+        }
+      }
+    }
+    ReducedPose snapshot = fingers;
+    auto record = [&](const char* name) {
+      SetWrist(RotationFromEulerXyz(phi), WristTranslation(m, RotationFromEulerXyz(phi)), &snapshot);
+      if (log != nullptr) log->Add(name, snapshot);
+    };
+    record("wrist_coarse");
+    const double grid_step = 2 * kPi / nx;
+    for (int round = 0; round < 2; ++round) {
+      // Fine adjustment: pattern search on U in (phi_x, phi_y) with halving steps.
+      double u = AlignmentU(m, RotationFromEulerXyz(phi));
+      for (double step = 0.5 * grid_step; step > DegToRad(0.01); step *= 0.5) {
+        bool improved = true;
+        for (int pass = 0; pass < 8 && improved; ++pass) {
+          improved = false;
+          for (int axis = 0; axis < 2; ++axis) {
+            for (double sign : {1.0, -1.0}) {
+              Eigen::Vector3d cand = phi;
+              cand[axis] += sign * step;
+              const double cu = AlignmentU(m, RotationFromEulerXyz(cand));
+              if (cu < u) {
+                u = cu;
+                phi = cand;
+                improved = true;
+              }
+            }
+          }
+        }
+      }
+      record(round == 0 ? "wrist_fine" : "wrist_fine_2");
+      phi.z() = SolvePhiZ(m, phi);
+      record(round == 0 ? "wrist_phi_z" : "wrist_phi_z_2");
+    }
+    return RotationFromEulerXyz(phi);
+  }
+
+  Eigen::Vector3d WristTranslation(const Measured& m, const Eigen::Matrix3d& r) const {
+    return m.p[kWristMarker] - r * wrist_marker;
+  }
+
+  // Exact wrist (beyond the paper): R maps the model a->b direction onto the measured one and
+  // puts the measured middle tip in the middle finger's flexion plane. Up to two solutions.
+  std::vector<Eigen::Matrix3d> ExactWrist(const Measured& m) const {
+    const Eigen::Vector3d u_w = (palm_marker - wrist_marker).normalized();
+    const Eigen::Vector3d u_m = (m.p[kPalmMarker] - m.p[kWristMarker]).normalized();
+    const Eigen::Matrix3d r0 = RotationBetween(u_w, u_m);
+    const Eigen::Vector3d v = r0 * middle_normal;
+    const Eigen::Vector3d d = m.p[kMiddleTip] - m.p[kWristMarker];
+    // (Rot(u_m, psi) v) . d + n . (a_W - mp_point) = 0.
+    const double vu = v.dot(u_m);
+    const Eigen::Vector3d v_perp = v - vu * u_m;
+    const double a = v_perp.dot(d), b = u_m.cross(v).dot(d);
+    const double c = -middle_normal.dot(wrist_marker - middle_point) - vu * u_m.dot(d);
+    int count = 0;
+    const std::array<double, 2> psi = SolveCosSin(a, b, c, &count);
+    std::vector<Eigen::Matrix3d> out;
+    for (int k = 0; k < count; ++k) out.push_back(AxisRotation(u_m, psi[k]) * r0);
+    return out;
+  }
+
+  // ---- finger phase -----------------------------------------------------------------------
+
+  // Fits finger f (II-V) to the measured tip `tip_w` (in W). Returns the residual, mm.
+  double FitFinger(Finger f, const Eigen::Vector3d& tip_w, bool exact_ik, ReducedPose* pose, bool* clamped,
+                   bool abduction_only) const {
+    const FingerParams fp = ParamsOf(f);
+    const int i = FingerIndex(f);
+    const Eigen::Vector3d p1 = wrist_from_frame1[i].inverse() * tip_w;
+    double abd = 0.0;
+    if (fp.abd >= 0) {
+      // Eq. (15), Fig. 7: the abduction that turns the flexion plane onto the tip, in closed form.
+      const JointLimit& lim = limits[fp.abd];
+      const double a0 = std::atan2(p1.y(), p1.x());
+      const double a1 = std::remainder(a0 + kPi, 2 * kPi);
+      auto dist = [&lim](double x) { return x < lim.lower ? lim.lower - x : (x > lim.upper ? x - lim.upper : 0.0); };
+      abd = dist(a0) <= dist(a1) ? a0 : a1;
+      if (dist(abd) > 1e-9) *clamped = true;
+      abd = std::clamp(abd, lim.lower, lim.upper);
+      (*pose)[fp.abd] = abd;
+    }
+    if (abduction_only) return 0.0;
+    // Eq. (16)-(17): the tip in the MP frame.
+    const Eigen::Isometry3d wrist_from_mp =
+        wrist_from_frame1[i] * DhTransform(model.Rows(f)[1], model.Rows(f)[1].theta_offset_rad + abd);
+    const Eigen::Vector3d p_mp = wrist_from_mp.inverse() * tip_w;
+    return SolvePlanar(f, p_mp, exact_ik, fp, pose, clamped);
+  }
+
+  // (r, eta) -> (theta2, theta3) by the exact solver, or by the regression with the paper's
+  // forward-kinematics fine adjustment. Returns the 3-D residual to `p_mp`, mm.
+  double SolvePlanar(Finger f, const Eigen::Vector3d& p_mp, bool exact_ik, const FingerParams& fp, ReducedPose* pose,
+                     bool* clamped) const {
+    PlanarIkResult ik;
+    if (exact_ik) {
+      ik = ExactPlanarIk(model, f, p_mp.x(), p_mp.y());
+    } else {
+      const REta re = REtaFromTip(p_mp.x(), p_mp.y());
+      ik = functions.Solve(f, re.r_mm, re.eta_deg, model.scale().uniform / functions.fitted_scale());
+      FineAdjust(f, p_mp, fp, &ik);
+    }
+    if (ik.clamped) *clamped = true;
+    (*pose)[fp.flex] = ik.theta2_rad;
+    (*pose)[fp.pip] = ik.theta3_rad;
+    const Eigen::Vector3d tip = TipInMpFrame(model, f, Flex(f, ik.theta2_rad, ik.theta3_rad));
+    return (tip - p_mp).norm();
+  }
+
+  std::array<double, 3> Flex(Finger f, double t2, double t3) const {
+    return {t2, t3, f == Finger::kThumb ? 0.0 : model.constraints().dip_from_pip * t3};
+  }
+
+  // §3.2.2.4 (2): forward kinematics relocates the finger by small joint steps (1, 0.5, 0.25,
+  // 0.125 deg) while the tip distance decreases.
+  void FineAdjust(Finger f, const Eigen::Vector3d& p_mp, const FingerParams& fp, PlanarIkResult* ik) const {
+    const JointLimit& l2 = limits[fp.flex];
+    const JointLimit& l3 = limits[fp.pip];
+    auto dist2 = [&](double t2, double t3) {
+      return (TipInMpFrame(model, f, Flex(f, t2, t3)) - p_mp).head<2>().squaredNorm();
+    };
+    double best = dist2(ik->theta2_rad, ik->theta3_rad);
+    for (double step = DegToRad(1.0); step > DegToRad(0.1); step *= 0.5) {
+      bool improved = true;
+      for (int pass = 0; pass < 6 && improved; ++pass) {
+        improved = false;
+        for (int axis = 0; axis < 2; ++axis) {
+          for (double sign : {1.0, -1.0}) {
+            double t2 = ik->theta2_rad, t3 = ik->theta3_rad;
+            (axis == 0 ? t2 : t3) += sign * step;
+            t2 = std::clamp(t2, l2.lower, l2.upper);
+            t3 = std::clamp(t3, l3.lower, l3.upper);
+            const double d = dist2(t2, t3);
+            if (d < best) {
+              best = d;
+              ik->theta2_rad = t2;
+              ik->theta3_rad = t3;
+              improved = true;
+            }
+          }
+        }
+      }
+    }
+  }
+
+  // ---- thumb phase ------------------------------------------------------------------------
+
+  // W from the thumb's MP frame (frame 3) as a function of theta0 alone (Eq. 18 couplings).
+  Eigen::Isometry3d ThumbMpFrame(double theta0) const {
+    const HandConstraints& c = model.constraints();
+    const auto& rows = model.Rows(Finger::kThumb);
+    return model.WristFromBase(Finger::kThumb) * DhTransform(rows[0], rows[0].theta_offset_rad + theta0) *
+           DhTransform(rows[1], rows[1].theta_offset_rad + c.thumb_cmc_slope * theta0 + c.thumb_cmc_intercept_rad) *
+           DhTransform(rows[2], rows[2].theta_offset_rad + c.thumb_mcp_abd_from_cmc_rot * theta0);
+  }
+
+  // Coplanarity of the thumb tip with the thumb's flexion plane: signed distance, mm.
+  double ThumbPlaneDistance(double theta0, const Eigen::Vector3d& tip_w) const {
+    return (ThumbMpFrame(theta0).inverse() * tip_w).z();
+  }
+
+  // theta0 by the coplanar constraint (§3.2.2.5 step 1), theta1 and MP abduction from it
+  // (Eq. 18, constraint 5), theta2/theta3 by the thumb's solution functions or exactly.
+  double FitThumb(const Eigen::Vector3d& tip_w, bool exact_ik, ReducedPose* pose, bool* clamped, StepLog* log) const {
+    const JointLimit& lim = limits[kRThumbCmcRot];
+    constexpr int kScan = 12;
+    std::array<double, kScan + 1> xs{}, gs{};
+    for (int k = 0; k <= kScan; ++k) {
+      xs[k] = lim.lower + (lim.upper - lim.lower) * k / kScan;
+      gs[k] = ThumbPlaneDistance(xs[k], tip_w);
+    }
+    std::vector<double> candidates;
+    for (int k = 0; k < kScan; ++k) {
+      if (gs[k] == 0.0) candidates.push_back(xs[k]);
+      if ((gs[k] < 0) != (gs[k + 1] < 0) && gs[k + 1] != 0.0) {
+        // Illinois regula falsi on the bracket.
+        double a = xs[k], b = xs[k + 1], fa = gs[k], fb = gs[k + 1];
+        int side = 0;
+        for (int it = 0; it < 60 && std::abs(b - a) > 1e-15; ++it) {
+          const double x = (a * fb - b * fa) / (fb - fa);
+          const double fx = ThumbPlaneDistance(x, tip_w);
+          if (fx == 0.0) {
+            a = b = x;
+            break;
+          }
+          if ((fx < 0) == (fb < 0)) {
+            b = x;
+            fb = fx;
+            if (side == -1) fa *= 0.5;
+            side = -1;
+          } else {
+            a = x;
+            fa = fx;
+            if (side == 1) fb *= 0.5;
+            side = 1;
+          }
+          if (std::abs(fx) < 1e-13) {
+            a = b = x;
+            break;
+          }
+        }
+        candidates.push_back(std::abs(fa) < std::abs(fb) ? a : b);
+      }
+    }
+    if (gs[kScan] == 0.0) candidates.push_back(xs[kScan]);
+    if (candidates.empty()) {
+      // No exact coplanarity within the range: the scan minimum of |distance|, refined by
+      // golden-section search on the neighbouring intervals. Reported as clamped.
+      int k_best = 0;
+      for (int k = 1; k <= kScan; ++k) {
+        if (std::abs(gs[k]) < std::abs(gs[k_best])) k_best = k;
+      }
+      double a = xs[std::max(k_best - 1, 0)], b = xs[std::min(k_best + 1, kScan)];
+      const double gr = 0.5 * (std::sqrt(5.0) - 1);
+      for (int it = 0; it < 60 && b - a > 1e-12; ++it) {
+        const double x1 = b - gr * (b - a), x2 = a + gr * (b - a);
+        if (std::abs(ThumbPlaneDistance(x1, tip_w)) < std::abs(ThumbPlaneDistance(x2, tip_w))) b = x2; else a = x1;
+      }
+      candidates.push_back(0.5 * (a + b));
+      *clamped = true;
+    }
+    // Several roots: keep the one whose planar IK reaches the tip best.
+    const FingerParams fp = ParamsOf(Finger::kThumb);
+    double best_res = std::numeric_limits<double>::infinity();
+    ReducedPose best_pose = *pose;
+    bool best_clamped = false;
+    for (double theta0 : candidates) {
+      ReducedPose cand = *pose;
+      cand[kRThumbCmcRot] = theta0;
+      bool cand_clamped = false;
+      const Eigen::Vector3d p_mp = ThumbMpFrame(theta0).inverse() * tip_w;
+      const double res = SolvePlanar(Finger::kThumb, p_mp, true, fp, &cand, &cand_clamped);
+      if (res < best_res - 1e-9) {
+        best_res = res;
+        best_pose = cand;
+        best_clamped = cand_clamped;
+      }
+    }
+    ReducedPose cmc_only = *pose;
+    cmc_only[kRThumbCmcRot] = best_pose[kRThumbCmcRot];
+    if (log != nullptr) log->Add("thumb_cmc", cmc_only);
+    if (exact_ik) {
+      *pose = best_pose;
+      if (best_clamped) *clamped = true;
+    } else {
+      *pose = cmc_only;
+      const Eigen::Vector3d p_mp = ThumbMpFrame(cmc_only[kRThumbCmcRot]).inverse() * tip_w;
+      best_res = SolvePlanar(Finger::kThumb, p_mp, false, fp, pose, clamped);
+    }
+    if (log != nullptr) log->Add("thumb_ik", *pose);
+    return best_res;
+  }
+
+  // Fingers II-V then the thumb, for a fixed wrist.
+  LimbFit FitLimbs(const Measured& m, const Eigen::Matrix3d& r, const Eigen::Vector3d& t, const ReducedPose& start,
+                   bool exact_ik, double* fingers_us, double* thumb_us) const {
+    const Clock::time_point t0 = Clock::now();
+    LimbFit out;
+    out.pose = start;
+    SetWrist(r, t, &out.pose);
+    std::array<Eigen::Vector3d, kNumFingers> tip_w;
+    for (Finger f : kAllFingers) tip_w[FingerIndex(f)] = r.transpose() * (m.p[kTipMarker(f)] - t);
+    for (Finger f : kFingersIIToV) {
+      if (m.present[kTipMarker(f)]) {
+        FitFinger(f, tip_w[FingerIndex(f)], exact_ik, &out.pose, &out.clamped[FingerIndex(f)], true);
+      }
+    }
+    out.log.Add("mp_abduction", out.pose);
+    for (Finger f : kFingersIIToV) {
+      if (m.present[kTipMarker(f)]) {
+        out.tip_residual_mm +=
+            FitFinger(f, tip_w[FingerIndex(f)], exact_ik, &out.pose, &out.clamped[FingerIndex(f)], false);
+      }
+    }
+    out.log.Add(exact_ik ? "finger_ik" : "finger_ik_fk_adjust", out.pose);
+    const Clock::time_point t1 = Clock::now();
+    *fingers_us += std::chrono::duration<double, std::micro>(t1 - t0).count();
+    if (m.present[kThumbTip]) {
+      out.tip_residual_mm +=
+          FitThumb(tip_w[FingerIndex(Finger::kThumb)], exact_ik, &out.pose, &out.clamped[0], &out.log);
+    }
+    *thumb_us += MicrosSince(t1);
+    return out;
+  }
+};
+
+// ---- options, names ----------------------------------------------------------------------
+
+FitMethod FitMethodFromName(const std::string& name) {
+  for (FitMethod m : kAllFitMethods) {
+    if (FitMethodName(m) == name) return m;
+  }
+  throw std::invalid_argument("unknown fit method '" + name + "' (allowed: paper, exact, refined, generic)");
+}
+
+std::string FitMethodName(FitMethod method) {
+  switch (method) {
+    case FitMethod::kPaper: return "paper";
+    case FitMethod::kExact: return "exact";
+    case FitMethod::kRefined: return "refined";
+    case FitMethod::kGeneric: return "generic";
+  }
+  return "unknown";
+}
+
+std::string FitStatusName(FitStatus status) {
+  switch (status) {
+    case FitStatus::kOk: return "ok";
+    case FitStatus::kClamped: return "clamped";
+    case FitStatus::kPartial: return "partial";
+    case FitStatus::kFailed: return "failed";
+  }
+  return "unknown";
+}
+
+void FitOptions::Check() const {
+  if (hand_scale.has_value()) {
+    HANDFIT_CHECK(std::isfinite(*hand_scale) && *hand_scale >= 0.5 && *hand_scale <= 2.0,
+                  "hand scale " << *hand_scale << " outside [0.5, 2]");
+  }
+  HANDFIT_CHECK(wrist_grid_steps >= 4 && wrist_grid_steps <= 720,
+                "wrist grid steps " << wrist_grid_steps << " outside [4, 720]");
+  HANDFIT_CHECK(max_solver_iterations >= 1 && max_solver_iterations <= 100000,
+                "max solver iterations " << max_solver_iterations << " outside [1, 100000]");
+}
+
+std::string FitResult::Summary() const {
+  double max_tip = 0.0;
+  for (double d : tip_distance_mm) max_tip = std::max(max_tip, d);
+  std::ostringstream s;
+  s << FitStatusName(status) << " method=" << FitMethodName(method) << " E=" << error_rate
+    << " max_tip_mm=" << max_tip << " iterations=" << iterations << " time_us=" << time.total_us;
+  if (!message.empty()) s << " (" << message << ")";
+  return s.str();
+}
+
+// ---- HandFitter ----------------------------------------------------------------------------
+
+HandFitter::HandFitter(const HandModel& model) : impl_(std::make_unique<Impl>(model)) {}
+HandFitter::~HandFitter() = default;
+HandFitter::HandFitter(HandFitter&&) noexcept = default;
+HandFitter& HandFitter::operator=(HandFitter&&) noexcept = default;
+const HandModel& HandFitter::model() const { return impl_->model; }
+const SolutionFunctions& HandFitter::solution_functions() const { return impl_->functions; }
+
+namespace {
+
+double ErrorRate(const HandModel& model, const HandKinematics& kin, const Measured& m,
+                 std::array<double, kNumFingers>* tip_distance) {
+  double num = 0.0, den = 0.0;
+  for (Finger f : kAllFingers) {
+    const int i = FingerIndex(f);
+    const double d = m.present[kTipMarker(f)] ? (kin.markers[kTipMarker(f)] - m.p[kTipMarker(f)]).norm() : 0.0;
+    if (tip_distance != nullptr) (*tip_distance)[i] = d;
+    if (!m.present[kTipMarker(f)]) continue;
+    num += d;
+    den += model.FingerLengthMm(f);
+  }
+  return den > 0 ? num / den : 0.0;
+}
+
+}  // namespace
+
+std::optional<double> EstimateHandScale(const HandModel& model, const MarkerSet& markers) {
+  const auto& a = markers.position_mm[kWristMarker];
+  const auto& b = markers.position_mm[kPalmMarker];
+  if (!a || !b || !a->allFinite() || !b->allFinite()) return std::nullopt;
+  const double model_ab = (model.PalmMarkerInWrist() - model.WristMarkerInWrist()).norm();
+  const double s = (*b - *a).norm() / model_ab;
+  if (!std::isfinite(s) || s <= 0) return std::nullopt;
+  return std::clamp(s, 0.5, 2.0) * 1.0;
+}
+
+FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) const {
+  options.Check();
+  const Clock::time_point t_start = Clock::now();
+  const Impl& im = *impl_;
+  FitResult result;
+  result.method = options.method;
+  result.hand_scale = im.model.scale().uniform;
+  for (auto& p : result.fitted_markers) p.setZero();
+  for (auto& p : result.keypoints) p.setZero();
+  result.pose = HandPose();
+
+  // Markers: missing or non-finite ones are left out and named.
+  Measured m;
+  std::vector<std::string> missing;
+  for (int i = 0; i < kNumMarkers; ++i) {
+    const auto& p = markers.position_mm[i];
+    m.present[i] = p.has_value() && p->allFinite();
+    if (!m.present[i]) missing.push_back(MarkerNames()[i]);
+  }
+  auto fail = [&](const std::string& why) {
+    result.status = FitStatus::kFailed;
+    result.message = why;
+    result.time.total_us = MicrosSince(t_start);
+    return result;
+  };
+  for (int req : {kWristMarker, kPalmMarker, kMiddleTip}) {
+    if (!m.present[req]) {
+      return fail("marker '" + MarkerNames()[req] +
+                  "' is missing or not finite: the wrist fit needs the wrist, palm and middle markers (the middle "
+                  "fingertip alone fixes the roll about the wrist-palm axis)");
+    }
+  }
+  // Hand scale: the model scaled by s is the model fitted to markers / s (angles unchanged).
+  double s = 1.0;
+  if (options.auto_hand_scale) {
+    const std::optional<double> est = EstimateHandScale(im.model, markers);
+    s = est.value_or(1.0);
+  } else if (options.hand_scale.has_value()) {
+    s = *options.hand_scale / im.model.scale().uniform;
+  }
+  const double effective = im.model.scale().uniform * s;
+  if (!(effective >= 0.5 && effective <= 2.0)) {
+    return fail(StrCat("hand scale ", effective, " outside [0.5, 2]"));
+  }
+  result.hand_scale = effective;
+  for (int i = 0; i < kNumMarkers; ++i) m.p[i] = m.present[i] ? Eigen::Vector3d(*markers.position_mm[i] / s) : Eigen::Vector3d::Zero();
+
+  const double ab = (m.p[kPalmMarker] - m.p[kWristMarker]).norm();
+  const double model_ab = (im.palm_marker - im.wrist_marker).norm();
+  if (!(ab > 0.1 * model_ab)) {
+    return fail(StrCat("wrist and palm markers are ", ab * s, " mm apart (the model has ", model_ab * s,
+                       " mm): coincident markers, cannot orient the wrist"));
+  }
+  {
+    const Eigen::Vector3d u = (m.p[kPalmMarker] - m.p[kWristMarker]) / ab;
+    const Eigen::Vector3d d = m.p[kMiddleTip] - m.p[kWristMarker];
+    const double off_axis = (d - d.dot(u) * u).norm();
+    if (!(off_axis > 1.0)) {
+      return fail(StrCat("middle fingertip is ", off_axis * s,
+                         " mm from the wrist-palm line: collinear markers, the wrist roll is undefined"));
+    }
+  }
+
+  StepLog log;
+  ReducedPose pose;
+  std::array<bool, kNumFingers> clamped{};
+  const bool paper = options.method == FitMethod::kPaper;
+  if (options.method == FitMethod::kGeneric) {
+    const Clock::time_point t0 = Clock::now();
+    ReducedPose start = im.neutral;
+    SetWrist(Eigen::Matrix3d::Identity(), im.WristTranslation(m, Eigen::Matrix3d::Identity()), &start);
+    log.Add("start", start);
+    const LeastSquaresFit ls = CeresLeastSquares(im.model, m.p, m.present, start, options.max_solver_iterations);
+    pose = ls.pose;
+    result.iterations = ls.iterations;
+    result.converged = ls.converged;
+    log.Add("solve", pose);
+    result.time.refine_us = MicrosSince(t0);
+  } else {
+    const Clock::time_point t0 = Clock::now();
+    std::vector<Eigen::Matrix3d> wrists;
+    if (paper) {
+      wrists.push_back(im.PaperWrist(m, options.wrist_grid_steps, im.initial, &log));
+    } else {
+      wrists = im.ExactWrist(m);
+    }
+    result.time.wrist_us = MicrosSince(t0);
+    // Exact: up to two wrist candidates; keep the one whose fingers reach their tips best.
+    LimbFit best;
+    best.tip_residual_mm = std::numeric_limits<double>::infinity();
+    for (const Eigen::Matrix3d& r : wrists) {
+      LimbFit lf = im.FitLimbs(m, r, im.WristTranslation(m, r), im.initial, !paper, &result.time.fingers_us,
+                               &result.time.thumb_us);
+      if (lf.tip_residual_mm < best.tip_residual_mm) best = std::move(lf);
+    }
+    if (!paper) {
+      ReducedPose wrist_only = im.initial;
+      SetWrist(wrists.empty() ? Eigen::Matrix3d::Identity() : RotationFromEulerXyz({best.pose[kRWristRx], best.pose[kRWristRy], best.pose[kRWristRz]}),
+               Eigen::Vector3d(best.pose[kRWristTx], best.pose[kRWristTy], best.pose[kRWristTz]), &wrist_only);
+      log.Add("wrist", wrist_only);
+    }
+    log.Append(best.log);
+    pose = best.pose;
+    clamped = best.clamped;
+    result.iterations = 1;
+    if (options.method == FitMethod::kRefined) {
+      const Clock::time_point t1 = Clock::now();
+      const LeastSquaresFit ls = RefineLeastSquares(im.model, m.p, m.present, pose, options.max_solver_iterations);
+      pose = ls.pose;
+      result.iterations = ls.iterations;
+      result.converged = ls.converged;
+      log.Add("refine", pose);
+      result.time.refine_us = MicrosSince(t1);
+      clamped = {};
+    }
+  }
+
+  // Outputs, back in the input frame (x s).
+  const HandPose full = ToFull(im.model, pose);
+  const HandKinematics kin = ForwardKinematics(im.model, full);
+  result.error_rate = ErrorRate(im.model, kin, m, &result.tip_distance_mm);
+  if (options.record_error_steps) {
+    for (size_t k = 0; k < log.poses.size(); ++k) {
+      result.error_rate_per_step.push_back(
+          ErrorRate(im.model, ForwardKinematics(im.model, ToFull(im.model, log.poses[k])), m, nullptr));
+    }
+    result.step_names = log.names;
+  }
+  if (options.method == FitMethod::kRefined || options.method == FitMethod::kGeneric) {
+    // Clamped: a finger that misses its tip by > 1 mm with a parameter at a joint limit.
+    for (Finger f : kAllFingers) {
+      const FingerParams fp = ParamsOf(f);
+      if (result.tip_distance_mm[FingerIndex(f)] <= 1.0) continue;
+      for (int idx : {fp.abd, fp.flex, fp.pip}) {
+        if (idx >= 0 && (pose[idx] <= im.limits[idx].lower + 1e-9 || pose[idx] >= im.limits[idx].upper - 1e-9)) {
+          clamped[FingerIndex(f)] = true;
+        }
+      }
+    }
+  }
+  result.pose = full;
+  result.pose[kWristTx] *= s;
+  result.pose[kWristTy] *= s;
+  result.pose[kWristTz] *= s;
+  for (int i = 0; i < kNumMarkers; ++i) result.fitted_markers[i] = kin.markers[i] * s;
+  for (int k = 0; k < kNumKeypoints; ++k) result.keypoints[k] = kin.keypoints[k] * s;
+  for (double& d : result.tip_distance_mm) d *= s;
+
+  std::vector<std::string> clamped_names;
+  for (Finger f : kAllFingers) {
+    if (clamped[FingerIndex(f)]) clamped_names.push_back(FingerName(f));
+  }
+  std::ostringstream msg;
+  result.status = FitStatus::kOk;
+  if (!missing.empty()) {
+    result.status = FitStatus::kPartial;
+    msg << "fitted without marker(s)";
+    for (const std::string& n : missing) msg << " " << n;
+    msg << " (those fingers keep the initial pose)";
+  }
+  if (!clamped_names.empty()) {
+    if (result.status == FitStatus::kOk) result.status = FitStatus::kClamped;
+    if (!missing.empty()) msg << "; ";
+    msg << "tip outside the reachable region, clamped:";
+    for (const std::string& n : clamped_names) msg << " " << n;
+  }
+  if ((options.method == FitMethod::kRefined || options.method == FitMethod::kGeneric) && !result.converged) {
+    if (msg.tellp() > 0) msg << "; ";
+    msg << "solver stopped at the iteration limit";
+  }
+  if (!result.pose.AllFinite()) return fail("internal error: non-finite pose");
+  result.message = msg.str();
+  result.time.total_us = MicrosSince(t_start);
+  return result;
+}
+
+}  // namespace handfit

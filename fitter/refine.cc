@@ -1,0 +1,237 @@
+#include "fitter/refine.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <ceres/ceres.h>
+
+#include "hand/kinematics.h"
+
+namespace handfit {
+namespace {
+
+using Vec20 = Eigen::Matrix<double, kNumReduced, 1>;
+using Vec21 = Eigen::Matrix<double, kNumResiduals, 1>;
+using Mat20 = Eigen::Matrix<double, kNumReduced, kNumReduced>;
+
+// Column of d(point)/d(angle) for a revolute joint: axis x (point - pivot).
+inline Eigen::Vector3d RevoluteColumn(const Eigen::Isometry3d& joint_frame, const Eigen::Vector3d& point) {
+  return joint_frame.linear().col(2).cross(point - joint_frame.translation());
+}
+
+void Residuals(const std::array<Eigen::Vector3d, kNumMarkers>& sites,
+               const std::array<Eigen::Vector3d, kNumMarkers>& measured, const std::array<bool, kNumMarkers>& present,
+               Vec21* r) {
+  for (int i = 0; i < kNumMarkers; ++i) {
+    r->segment<3>(3 * i) = present[i] ? Eigen::Vector3d(sites[i] - measured[i]) : Eigen::Vector3d::Zero();
+  }
+}
+
+void ZeroMissingRows(const std::array<bool, kNumMarkers>& present, MarkerJacobianMatrix* j) {
+  for (int i = 0; i < kNumMarkers; ++i) {
+    if (!present[i]) j->middleRows<3>(3 * i).setZero();
+  }
+}
+
+}  // namespace
+
+void MarkerSitesAndJacobian(const HandModel& model, const ReducedPose& reduced, RotationParam rotation,
+                            std::array<Eigen::Vector3d, kNumMarkers>* sites, MarkerJacobianMatrix* jacobian) {
+  const HandPose pose = ToFull(model, reduced);
+  const HandKinematics kin = ForwardKinematics(model, pose);
+  *sites = kin.markers;
+  if (jacobian == nullptr) return;
+  MarkerJacobianMatrix& j = *jacobian;
+  j.setZero();
+  const Eigen::Matrix3d r = kin.WorldFromWrist().linear();
+  const Eigen::Vector3d t = kin.WorldFromWrist().translation();
+  std::array<Eigen::Vector3d, 3> axes;
+  if (rotation == RotationParam::kLocal) {
+    axes = {r.col(0), r.col(1), r.col(2)};
+  } else {
+    const Eigen::Matrix3d rx(Eigen::AngleAxisd(reduced[kRWristRx], Eigen::Vector3d::UnitX()));
+    const Eigen::Matrix3d rxy = rx * Eigen::AngleAxisd(reduced[kRWristRy], Eigen::Vector3d::UnitY()).toRotationMatrix();
+    axes = {Eigen::Vector3d::UnitX(), rx.col(1), rxy.col(2)};
+  }
+  for (int m = 0; m < kNumMarkers; ++m) {
+    const Eigen::Vector3d& p = kin.markers[m];
+    j.block<3, 3>(3 * m, kRWristTx).setIdentity();
+    for (int k = 0; k < 3; ++k) j.block<3, 1>(3 * m, kRWristRx + k) = axes[k].cross(p - t);
+  }
+  const HandConstraints& c = model.constraints();
+  // Thumb: theta0 drives rows 0 (x1), 1 (x m) and 2 (x 1/7.5).
+  {
+    const Finger f = Finger::kThumb;
+    const int row = 3 * kThumbTip;
+    const Eigen::Vector3d& p = kin.markers[kThumbTip];
+    j.block<3, 1>(row, kRThumbCmcRot) = RevoluteColumn(kin.WorldFromFrame(f, 0), p) +
+                                        c.thumb_cmc_slope * RevoluteColumn(kin.WorldFromFrame(f, 1), p) +
+                                        c.thumb_mcp_abd_from_cmc_rot * RevoluteColumn(kin.WorldFromFrame(f, 2), p);
+    j.block<3, 1>(row, kRThumbMcpFlex) = RevoluteColumn(kin.WorldFromFrame(f, 3), p);
+    j.block<3, 1>(row, kRThumbIp) = RevoluteColumn(kin.WorldFromFrame(f, 4), p);
+  }
+  struct FingerColumns {
+    Finger f;
+    int abd, flex, pip;  // reduced indices (abd -1: none)
+  };
+  constexpr std::array<FingerColumns, 4> kFingers = {{{Finger::kIndex, kRIndexMcpAbd, kRIndexMcpFlex, kRIndexPip},
+                                                      {Finger::kMiddle, -1, kRMiddleMcpFlex, kRMiddlePip},
+                                                      {Finger::kRing, kRRingMcpAbd, kRRingMcpFlex, kRRingPip},
+                                                      {Finger::kLittle, kRLittleMcpAbd, kRLittleMcpFlex, kRLittlePip}}};
+  for (const FingerColumns& fc : kFingers) {
+    const int m = kThumbTip + FingerIndex(fc.f);
+    const Eigen::Vector3d& p = kin.markers[m];
+    if (fc.abd >= 0) j.block<3, 1>(3 * m, fc.abd) = RevoluteColumn(kin.WorldFromFrame(fc.f, 1), p);
+    j.block<3, 1>(3 * m, fc.flex) = RevoluteColumn(kin.WorldFromFrame(fc.f, 2), p);
+    j.block<3, 1>(3 * m, fc.pip) = RevoluteColumn(kin.WorldFromFrame(fc.f, 3), p) +
+                                   c.dip_from_pip * RevoluteColumn(kin.WorldFromFrame(fc.f, 4), p);
+  }
+}
+
+LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
+                                   const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
+                                   int max_iterations) {
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+  LeastSquaresFit out;
+  out.pose = start;
+  std::array<Eigen::Vector3d, kNumMarkers> sites;
+  MarkerJacobianMatrix jac;
+  Vec21 res;
+  MarkerSitesAndJacobian(model, out.pose, RotationParam::kLocal, &sites, &jac);
+  ZeroMissingRows(present, &jac);
+  Residuals(sites, measured, present, &res);
+  double cost = 0.5 * res.squaredNorm();
+  double lambda = 1e-4;
+  Eigen::Matrix3d rot = RotationFromEulerXyz({out.pose[kRWristRx], out.pose[kRWristRy], out.pose[kRWristRz]});
+  bool need_jacobian = false;
+  for (int it = 0; it < max_iterations; ++it) {
+    if (need_jacobian) {
+      MarkerSitesAndJacobian(model, out.pose, RotationParam::kLocal, &sites, &jac);
+      ZeroMissingRows(present, &jac);
+      need_jacobian = false;
+    }
+    out.iterations = it + 1;
+    const Mat20 h = jac.transpose() * jac;
+    const Vec20 g = jac.transpose() * res;
+    if (g.lpNorm<Eigen::Infinity>() < 1e-9) {
+      out.converged = true;
+      break;
+    }
+    Mat20 damped = h;
+    damped.diagonal() += lambda * (h.diagonal() + Vec20::Constant(1e-6));
+    const Vec20 delta = -damped.ldlt().solve(g);
+    // Candidate: translation and fingers additive (projected on the limits), rotation on SO(3).
+    ReducedPose cand = out.pose;
+    for (int i = kRWristTx; i <= kRWristTz; ++i) cand[i] += delta[i];
+    const Eigen::Vector3d drot = delta.segment<3>(kRWristRx);
+    Eigen::Matrix3d cand_rot = rot;
+    if (drot.norm() > 0) cand_rot = rot * Eigen::AngleAxisd(drot.norm(), drot.normalized()).toRotationMatrix();
+    const Eigen::Vector3d phi = EulerXyzFromRotation(cand_rot);
+    cand[kRWristRx] = phi.x();
+    cand[kRWristRy] = phi.y();
+    cand[kRWristRz] = phi.z();
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+      cand[i] = std::clamp(cand[i] + delta[i], limits[i].lower, limits[i].upper);
+    }
+    std::array<Eigen::Vector3d, kNumMarkers> cand_sites;
+    MarkerSitesAndJacobian(model, cand, RotationParam::kLocal, &cand_sites, nullptr);
+    Vec21 cand_res;
+    Residuals(cand_sites, measured, present, &cand_res);
+    const double cand_cost = 0.5 * cand_res.squaredNorm();
+    if (cand_cost < cost) {
+      const double decrease = cost - cand_cost;
+      out.pose = cand;
+      rot = cand_rot;
+      res = cand_res;
+      cost = cand_cost;
+      need_jacobian = true;
+      lambda = std::max(lambda * 0.2, 1e-10);
+      if (decrease < 1e-12 * (1.0 + cost) || delta.lpNorm<Eigen::Infinity>() < 1e-10) {
+        out.converged = true;
+        break;
+      }
+    } else {
+      lambda *= 10.0;
+      if (lambda > 1e10) {
+        out.converged = true;  // no descent direction left: a (constrained) minimum
+        break;
+      }
+    }
+  }
+  out.final_cost = cost;
+  return out;
+}
+
+namespace {
+
+class MarkerCost final : public ceres::SizedCostFunction<kNumResiduals, kNumReduced> {
+ public:
+  MarkerCost(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
+             const std::array<bool, kNumMarkers>& present)
+      : model_(model), measured_(measured), present_(present) {}
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    ReducedPose pose;
+    for (int i = 0; i < kNumReduced; ++i) pose[i] = parameters[0][i];
+    std::array<Eigen::Vector3d, kNumMarkers> sites;
+    MarkerJacobianMatrix jac;
+    const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
+    MarkerSitesAndJacobian(model_, pose, RotationParam::kEuler, &sites, want_jacobian ? &jac : nullptr);
+    Vec21 res;
+    Residuals(sites, measured_, present_, &res);
+    Eigen::Map<Vec21> residual_map(residuals);
+    residual_map = res;
+    if (want_jacobian) {
+      ZeroMissingRows(present_, &jac);
+      Eigen::Map<Eigen::Matrix<double, kNumResiduals, kNumReduced, Eigen::RowMajor>> jacobian_map(jacobians[0]);
+      jacobian_map = jac;
+    }
+    return true;
+  }
+
+ private:
+  const HandModel& model_;
+  const std::array<Eigen::Vector3d, kNumMarkers>& measured_;
+  const std::array<bool, kNumMarkers>& present_;
+};
+
+}  // namespace
+
+LeastSquaresFit CeresLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
+                                  const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
+                                  int max_iterations) {
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+  std::array<double, kNumReduced> x = start.p;
+  ceres::Problem::Options problem_options;
+  problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  problem.AddResidualBlock(new MarkerCost(model, measured, present), nullptr, x.data());
+  for (int i = kRWristRx; i < kNumReduced; ++i) {
+    x[i] = std::clamp(x[i], limits[i].lower, limits[i].upper);
+    problem.SetParameterLowerBound(x.data(), i, limits[i].lower);
+    problem.SetParameterUpperBound(x.data(), i, limits[i].upper);
+  }
+  ceres::Solver::Options options;
+  options.minimizer_type = ceres::TRUST_REGION;
+  options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = max_iterations;
+  options.num_threads = 1;
+  options.logging_type = ceres::SILENT;
+  options.minimizer_progress_to_stdout = false;
+  options.function_tolerance = 1e-12;
+  options.gradient_tolerance = 1e-12;
+  options.parameter_tolerance = 1e-12;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  LeastSquaresFit out;
+  for (int i = 0; i < kNumReduced; ++i) out.pose[i] = x[i];
+  out.iterations = static_cast<int>(summary.iterations.size());
+  out.converged = summary.termination_type == ceres::CONVERGENCE;
+  out.final_cost = summary.final_cost;
+  return out;
+}
+
+}  // namespace handfit

@@ -1,0 +1,51 @@
+#pragma once
+// Nonlinear least squares on the seven marker residuals over the 20 reduced parameters
+// (hand/hand_pose.h ReducedPose): the `refined` method (our Levenberg-Marquardt with the
+// analytic Jacobian, box constraints by projection, wrist rotation updated on the manifold)
+// and the `generic` baseline (Ceres LM over the same 20 parameters, Euler angles, bounds).
+// Residual i (3 rows) = model marker site i - measured marker i, world frame, mm; missing
+// markers contribute zero rows.
+
+#include <array>
+
+#include <Eigen/Core>
+
+#include "hand/hand_model.h"
+#include "hand/hand_pose.h"
+#include "core/palette.h"
+
+namespace handfit {
+
+inline constexpr int kNumResiduals = 3 * kNumMarkers;
+using MarkerJacobianMatrix = Eigen::Matrix<double, kNumResiduals, kNumReduced>;
+
+// How the three wrist rotation columns are defined:
+//   kEuler: d/d(phi_x, phi_y, phi_z) of R = Rx Ry Rz (the ReducedPose parameters themselves);
+//   kLocal: d/d(delta) of R * exp([delta]x) at delta = 0 (body-frame increments; no gimbal lock).
+enum class RotationParam { kEuler, kLocal };
+
+// Marker sites (world, mm) of the constrained pose `reduced` and d(sites)/d(reduced), with
+// the constraints (DIP = 2/3 PIP, thumb couplings) folded into the columns. Analytic.
+void MarkerSitesAndJacobian(const HandModel& model, const ReducedPose& reduced, RotationParam rotation,
+                            std::array<Eigen::Vector3d, kNumMarkers>* sites, MarkerJacobianMatrix* jacobian);
+
+struct LeastSquaresFit {
+  ReducedPose pose;
+  int iterations = 0;
+  bool converged = false;
+  double final_cost = 0.0;  // 0.5 * sum of squared residuals, mm^2
+};
+
+// Our LM from `start`: R <- R exp(delta) for the wrist, box constraints ReducedLimits(model)
+// by projection. `present[i]` says whether marker i is used.
+LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
+                                   const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
+                                   int max_iterations);
+
+// Ceres Levenberg-Marquardt (DENSE_QR, one thread) over the 20 reduced parameters with the
+// joint limits as bounds, from `start`.
+LeastSquaresFit CeresLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
+                                  const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
+                                  int max_iterations);
+
+}  // namespace handfit

@@ -1,0 +1,1 @@
+handfit_add_test(NAME fitter/fitter_test SRCS fitter_test.cc LIBS handfit::fitter)

@@ -1,0 +1,93 @@
+#include "fitter/fitter.h"
+
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "hand/pose_io.h"
+#include "tests/fitter/fit_test_util.h"
+
+namespace handfit {
+namespace {
+
+using testing::MarkersOf;
+using testing::MaxFingerAngleErrorRad;
+using testing::RandomPose;
+using testing::WristRotationErrorRad;
+
+constexpr double kAngleTolRad = DegToRad(0.1);
+constexpr double kTranslationTolMm = 0.1;
+constexpr double kErrorRateTol = 1e-4;
+constexpr int kNumRandomPoses = 1000;
+
+const HandFitter& DefaultFitter() {
+  static const HandFitter* fitter = new HandFitter(HandModel());
+  return *fitter;
+}
+
+void ExpectRecovers(FitMethod method, const HandPose& truth, const std::string& label) {
+  const HandModel& model = DefaultFitter().model();
+  FitOptions options;
+  options.method = method;
+  const FitResult r = DefaultFitter().Fit(MarkersOf(model, truth), options);
+  ASSERT_TRUE(r.status == FitStatus::kOk || r.status == FitStatus::kClamped) << label << ": " << r.Summary();
+  EXPECT_LT(r.error_rate, kErrorRateTol) << label << ": " << r.Summary();
+  EXPECT_LT(WristRotationErrorRad(r.pose, truth), kAngleTolRad) << label;
+  EXPECT_LT((r.pose.WorldFromWrist().translation() - truth.WorldFromWrist().translation()).norm(), kTranslationTolMm)
+      << label;
+  for (int dof = kThumbCmcRot; dof < kNumDofs; ++dof) {
+    ASSERT_NEAR(r.pose[dof], truth[dof], kAngleTolRad) << label << " " << DofNames()[dof] << " " << r.Summary();
+  }
+}
+
+TEST(HandFitter, ExactRecoversRandomPoses) {
+  const HandModel& model = DefaultFitter().model();
+  for (int i = 0; i < kNumRandomPoses; ++i) {
+    Rng rng = RngForItem(101, static_cast<uint64_t>(i));
+    ExpectRecovers(FitMethod::kExact, RandomPose(model, rng), "pose " + std::to_string(i));
+    if (HasFatalFailure()) return;
+  }
+}
+
+TEST(HandFitter, RefinedRecoversRandomPoses) {
+  const HandModel& model = DefaultFitter().model();
+  for (int i = 0; i < kNumRandomPoses; ++i) {
+    Rng rng = RngForItem(101, static_cast<uint64_t>(i));
+    ExpectRecovers(FitMethod::kRefined, RandomPose(model, rng), "pose " + std::to_string(i));
+    if (HasFatalFailure()) return;
+  }
+}
+
+TEST(HandFitter, ExactAndRefinedRecoverEveryGesture) {
+  const HandModel& model = DefaultFitter().model();
+  Rng rng(7);
+  for (const std::string& name : GestureNames()) {
+    HandPose pose = LoadGesture(model, name);
+    pose.SetWorldFromWrist(testing::RandomWorldFromWrist(rng));
+    ExpectRecovers(FitMethod::kExact, pose, name);
+    ExpectRecovers(FitMethod::kRefined, pose, name);
+  }
+}
+
+TEST(HandFitter, PaperAccuracyOnNoiseFreePoses) {
+  const HandModel& model = DefaultFitter().model();
+  FitOptions options;
+  options.method = FitMethod::kPaper;
+  double sum_wrist = 0, max_wrist = 0, sum_finger = 0, sum_e = 0;
+  constexpr int kN = 300;
+  for (int i = 0; i < kN; ++i) {
+    Rng rng = RngForItem(101, static_cast<uint64_t>(i));
+    const HandPose truth = RandomPose(model, rng);
+    const FitResult r = DefaultFitter().Fit(MarkersOf(model, truth), options);
+    const double w = RadToDeg(WristRotationErrorRad(r.pose, truth));
+    sum_wrist += w;
+    max_wrist = std::max(max_wrist, w);
+    sum_finger += RadToDeg(MaxFingerAngleErrorRad(r.pose, truth));
+    sum_e += r.error_rate;
+  }
+  std::printf("paper, noise-free: mean wrist error %.3f deg (max %.3f), mean max-finger error %.3f deg, mean E %.5f\n",
+              sum_wrist / kN, max_wrist, sum_finger / kN, sum_e / kN);
+}
+
+}  // namespace
+}  // namespace handfit
