@@ -211,7 +211,15 @@ struct HandFitter::Impl {
     return best;
   }
 
-  // Paper: coarse grid over (phi_x, phi_y), fine adjustment, phi_z; fine + phi_z once more.
+  // U at (phi_x, phi_y) with phi_z from the palm coplanarity (Fig. 6) solved for that pair.
+  double AlignmentAt(const Measured& m, Eigen::Vector3d* phi) const {
+    phi->z() = SolvePhiZ(m, *phi);
+    return AlignmentU(m, RotationFromEulerXyz(*phi));
+  }
+
+  // Paper §3.2.1: coarse grid over (phi_x, phi_y) minimising U (Eq. 13), then the fine
+  // adjustment in small steps. phi_z (Fig. 6) is solved in closed form for every candidate
+  // (phi_x, phi_y), so U is always evaluated with the palm in place (docs/fitter.md).
   Eigen::Matrix3d PaperWrist(const Measured& m, int grid_steps, const ReducedPose& fingers, StepLog* log) const {
     const int nx = grid_steps, ny = grid_steps / 2 + 1;
     double best_u = std::numeric_limits<double>::infinity();
@@ -219,11 +227,11 @@ struct HandFitter::Impl {
     for (int ix = 0; ix < nx; ++ix) {
       const double px = -kPi + 2 * kPi * ix / nx;
       for (int iy = 0; iy < ny; ++iy) {
-        const double py = -kPi / 2 + kPi * iy / (ny - 1);
-        const double u = AlignmentU(m, RotationFromEulerXyz({px, py, 0.0}));
+        Eigen::Vector3d cand(px, -kPi / 2 + kPi * iy / (ny - 1), 0.0);
+        const double u = AlignmentAt(m, &cand);
         if (u < best_u) {
           best_u = u;
-          phi = {px, py, 0.0};
+          phi = cand;
         }
       }
     }
@@ -233,32 +241,30 @@ struct HandFitter::Impl {
       if (log != nullptr) log->Add(name, snapshot);
     };
     record("wrist_coarse");
+    // Fine adjustment: rotate by small deviations (pattern search with halving steps) while U
+    // decreases, down to 0.02 deg.
     const double grid_step = 2 * kPi / nx;
-    for (int round = 0; round < 2; ++round) {
-      // Fine adjustment: pattern search on U in (phi_x, phi_y) with halving steps.
-      double u = AlignmentU(m, RotationFromEulerXyz(phi));
-      for (double step = 0.5 * grid_step; step > DegToRad(0.01); step *= 0.5) {
-        bool improved = true;
-        for (int pass = 0; pass < 8 && improved; ++pass) {
-          improved = false;
-          for (int axis = 0; axis < 2; ++axis) {
-            for (double sign : {1.0, -1.0}) {
-              Eigen::Vector3d cand = phi;
-              cand[axis] += sign * step;
-              const double cu = AlignmentU(m, RotationFromEulerXyz(cand));
-              if (cu < u) {
-                u = cu;
-                phi = cand;
-                improved = true;
-              }
+    double u = best_u;
+    for (double step = 0.5 * grid_step; step > DegToRad(0.02); step *= 0.5) {
+      bool improved = true;
+      for (int pass = 0; pass < 4 && improved; ++pass) {
+        improved = false;
+        for (int axis = 0; axis < 2; ++axis) {
+          for (double sign : {1.0, -1.0}) {
+            Eigen::Vector3d cand = phi;
+            cand[axis] += sign * step;
+            const double cu = AlignmentAt(m, &cand);
+            if (cu < u) {
+              u = cu;
+              phi = cand;
+              improved = true;
+              break;
             }
           }
         }
       }
-      record(round == 0 ? "wrist_fine" : "wrist_fine_2");
-      phi.z() = SolvePhiZ(m, phi);
-      record(round == 0 ? "wrist_phi_z" : "wrist_phi_z_2");
     }
+    record("wrist_fine_phi_z");
     return RotationFromEulerXyz(phi);
   }
 

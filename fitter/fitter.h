@@ -47,7 +47,7 @@ struct FitOptions {
   // Estimate a uniform scale from the markers (docs/fitter.md, "Hand size"), then fit with it.
   bool auto_hand_scale = false;
   // Wrist coarse grid (§3.2.1): number of samples per axis over phi_x, phi_y in [-pi, pi).
-  int wrist_grid_steps = 24;
+  int wrist_grid_steps = 12;
   // refined / generic: maximum solver iterations.
   int max_solver_iterations = 100;
   // Record E(j) (Eq. 20) after every adjustment step (costs one FK per step).

@@ -160,6 +160,15 @@ SolutionFunctions SolutionFunctions::Fit(const HandModel& model, double grid_ste
     }
     sf.eta_lower = LeastSquares<3>(lo_design, lo_target);
     sf.eta_upper = LeastSquares<3>(hi_design, hi_target);
+    // Shift both bounds outwards until every grid sample lies inside: the region contains all
+    // reachable targets, so only truly unreachable ones are clamped.
+    double lo_shift = 0.0, hi_shift = 0.0;
+    for (const Sample& s : samples) {
+      lo_shift = std::max(lo_shift, Poly2(sf.eta_lower, s.r_mm) - s.eta_deg);
+      hi_shift = std::max(hi_shift, s.eta_deg - Poly2(sf.eta_upper, s.r_mm));
+    }
+    sf.eta_lower[0] -= lo_shift;
+    sf.eta_upper[0] += hi_shift;
     sf.theta2_max_deg = RadToDeg(Theta2Limit(model, f).upper);
     sf.theta3_max_deg = RadToDeg(Theta3Limit(model, f).upper);
   }
@@ -170,24 +179,14 @@ SolutionFunctions SolutionFunctions::Fit(const HandModel& model, double grid_ste
 PlanarIkResult SolutionFunctions::Solve(Finger f, double r_mm, double eta_deg, double scale) const {
   const FingerSolutionFunction& sf = finger(f);
   PlanarIkResult result;
-  double r = r_mm / scale;
-  if (!(r >= sf.r_min_mm)) {
-    result.clamped = true;
-    r = sf.r_min_mm;
-  } else if (r > sf.r_max_mm) {
-    result.clamped = true;
-    r = sf.r_max_mm;
-  }
+  constexpr double kTolMm = 1e-6, kTolDeg = 1e-6;
+  const double r_in = r_mm / scale;
+  const double r = std::clamp(std::isfinite(r_in) ? r_in : sf.r_max_mm, sf.r_min_mm, sf.r_max_mm);
+  if (!(std::abs(r - r_in) <= kTolMm)) result.clamped = true;
   double lower = Poly2(sf.eta_lower, r), upper = Poly2(sf.eta_upper, r);
   if (lower > upper) lower = upper = 0.5 * (lower + upper);
-  double eta = eta_deg;
-  if (!(eta >= lower)) {
-    result.clamped = true;
-    eta = lower;
-  } else if (eta > upper) {
-    result.clamped = true;
-    eta = upper;
-  }
+  const double eta = std::clamp(std::isfinite(eta_deg) ? eta_deg : lower, lower, upper);
+  if (!(std::abs(eta - eta_deg) <= kTolDeg)) result.clamped = true;
   const auto& [qa, qb, qc] = sf.r_quadratic;
   const double t3 = std::clamp(SolveQuadraticInRange(qa, qb, qc - r, 0.0, sf.theta3_max_deg), 0.0, sf.theta3_max_deg);
   const auto& [a, b, c, d, e, ff] = sf.eta_coeffs;

@@ -91,3 +91,25 @@ TEST(HandFitter, PaperAccuracyOnNoiseFreePoses) {
 
 }  // namespace
 }  // namespace handfit
+
+namespace handfit {
+namespace {
+
+TEST(HandFitter, PaperOnGestures) {
+  const HandModel& model = DefaultFitter().model();
+  FitOptions options;
+  options.method = FitMethod::kPaper;
+  Rng rng(7);
+  for (const std::string& name : GestureNames()) {
+    HandPose pose = LoadGesture(model, name);
+    pose.SetWorldFromWrist(testing::RandomWorldFromWrist(rng));
+    const FitResult r = DefaultFitter().Fit(MarkersOf(model, pose), options);
+    std::printf("paper %-10s wrist %.3f deg  fingers max %.3f deg  E %.5f  %s\n", name.c_str(),
+                RadToDeg(WristRotationErrorRad(r.pose, pose)), RadToDeg(MaxFingerAngleErrorRad(r.pose, pose)),
+                r.error_rate, r.Summary().c_str());
+    for (size_t k = 0; k < r.error_rate_per_step.size(); ++k) std::printf("   %s %.4f\n", r.step_names[k].c_str(), r.error_rate_per_step[k]);
+  }
+}
+
+}  // namespace
+}  // namespace handfit
