@@ -1,0 +1,14 @@
+# Synthetic datasets: config, sampling, rendering through the OSMesa renderer, sample files,
+# manifest/COCO annotations, shards and verify. OpenCV (PNG codecs) and OpenSSL (SHA-256) stay
+# PRIVATE.
+find_package(OpenSSL REQUIRED)
+handfit_add_library(NAME handfit_dataset
+  SRCS dataset_config.cc scene_sampler.cc sample_renderer.cc sample_io.cc dataset_index.cc generator.cc verify.cc
+       sha256.cc
+  PUBLIC handfit::renderer handfit::vision handfit::hand Threads::Threads
+  PRIVATE ${OpenCV_LIBS} OpenSSL::Crypto)
+target_include_directories(handfit_dataset SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+# The scene layer (rig geometry, ground truth) may land after this file.
+if(TARGET handfit_scenes)
+  target_link_libraries(handfit_dataset PUBLIC handfit::scenes)
+endif()

@@ -1,0 +1,225 @@
+#include "dataset/generator.h"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <filesystem>
+#include <iomanip>
+#include <mutex>
+#include <ostream>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include "core/check.h"
+#include "dataset/sample_io.h"
+#include "dataset/sample_renderer.h"
+#include "dataset/scene_sampler.h"
+
+namespace handfit::dataset {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
+
+std::string FormatDuration(double s) {
+  if (!std::isfinite(s) || s < 0) return "--:--";
+  const auto total = static_cast<long long>(std::lround(s));
+  std::ostringstream out;
+  if (total >= 3600) out << total / 3600 << ":";
+  out << std::setw(2) << std::setfill('0') << (total / 60) % 60 << ":" << std::setw(2) << total % 60;
+  return out.str();
+}
+
+class Progress {
+ public:
+  Progress(std::ostream& out, uint64_t total, uint64_t already, bool tty, double interval_s)
+      : out_(out), total_(total), already_(already), tty_(tty), interval_s_(interval_s), start_(Clock::now()), last_(start_) {}
+
+  void Update(uint64_t done_now, bool final) {
+    const double elapsed = Seconds(start_);
+    if (!final && Seconds(last_) < (tty_ ? 0.2 : interval_s_)) return;
+    last_ = Clock::now();
+    const uint64_t done = already_ + done_now;
+    const double rate = elapsed > 0 ? done_now / elapsed : 0.0;
+    const double eta = rate > 0 ? (total_ - done) / rate : NAN;
+    const double fraction = total_ > 0 ? static_cast<double>(done) / total_ : 1.0;
+    std::ostringstream line;
+    line << std::fixed << std::setprecision(1);
+    if (tty_) {
+      constexpr int kWidth = 30;
+      const int filled = static_cast<int>(fraction * kWidth);
+      line << "\r[" << std::string(filled, '#') << std::string(kWidth - filled, '.') << "] " << done << "/" << total_ << " "
+           << std::setw(5) << 100 * fraction << "%  " << rate << " samples/s  ETA " << FormatDuration(eta) << "   ";
+      if (final) line << "\n";
+    } else {
+      line << "progress: " << done << "/" << total_ << " samples (" << 100 * fraction << "%), " << rate
+           << " samples/s, elapsed " << FormatDuration(elapsed) << ", ETA " << FormatDuration(final ? 0.0 : eta) << "\n";
+    }
+    out_ << line.str() << std::flush;
+  }
+
+ private:
+  std::ostream& out_;
+  uint64_t total_, already_;
+  bool tty_;
+  double interval_s_;
+  Clock::time_point start_, last_;
+};
+
+Json RunStateJson(const DatasetHeader& header, const ShardSpec& shard) {
+  return {{"config_hash", header.config_hash},
+          {"seed", header.seed},
+          {"count", header.count},
+          {"version", header.version},
+          {"shard", {shard.index, shard.count}}};
+}
+
+}  // namespace
+
+void GenerateOptions::Check() const {
+  HANDFIT_CHECK(!out_dir.empty(), "dataset: --out is required");
+  HANDFIT_CHECK(count >= 1, "dataset: --count must be at least 1, got " << count);
+  HANDFIT_CHECK(jobs >= 1 && jobs <= 256, "dataset: --jobs must be in 1..256, got " << jobs);
+  if (shard) HANDFIT_CHECK(shard->count <= count, "dataset: --shard " << shard->index << "/" << shard->count << " has more shards than samples (" << count << ")");
+}
+
+GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptions& options, std::ostream& log) {
+  options.Check();
+  const auto wall_start = Clock::now();
+  const ShardSpec shard = options.shard.value_or(ShardSpec{});
+  const auto [first, end] = ShardRange(options.count, shard);
+  const DatasetHeader header = MakeHeader(config, options.count, options.version);
+  const fs::path root(options.out_dir);
+  fs::create_directories(root / "samples");
+
+  // What this run produces; --resume checks that it is the same dataset.
+  const fs::path state_file = root / (".run-" + (options.shard ? ShardName(shard) : std::string("all")) + ".json");
+  const Json state = RunStateJson(header, shard);
+  std::vector<uint64_t> todo;
+  uint64_t skipped = 0;
+  for (uint64_t i = first; i < end; ++i) {
+    if (fs::is_directory(root / SampleRelDir(i, options.count))) {
+      ++skipped;
+    } else {
+      todo.push_back(i);
+    }
+  }
+  if (options.resume) {
+    if (fs::exists(state_file)) {
+      const Json previous = ReadJsonFile(state_file.string());
+      HANDFIT_CHECK(previous == state, "dataset --resume: '" << options.out_dir << "' holds a different run ("
+                                                            << previous.dump() << "), this one is " << state.dump());
+    } else {
+      HANDFIT_CHECK(skipped == 0, "dataset --resume: '" << options.out_dir << "' has samples but no run record "
+                                                        << state_file.filename().string());
+    }
+  } else {
+    HANDFIT_CHECK(skipped == 0 && !fs::exists(state_file),
+                  "dataset: '" << options.out_dir << "' already holds samples of this range (" << skipped
+                               << "); pass --resume to continue, or choose an empty folder");
+  }
+  WriteJsonFile(state_file.string(), state);
+  // Leftovers of killed runs for this range (other shards' in-flight samples are left alone).
+  if (fs::is_directory(root / ".tmp")) {
+    for (const auto& e : fs::directory_iterator(root / ".tmp")) {
+      const std::string name = e.path().filename().string();
+      try {
+        const uint64_t index = std::stoull(name.substr(0, name.find('.')));
+        if (index >= first && index < end) fs::remove_all(e.path());
+      } catch (const std::exception&) {
+      }
+    }
+  }
+  if (skipped > 0) log << "resuming: " << skipped << " of " << end - first << " samples already complete\n";
+
+  const GestureLibrary gestures = LoadGestureLibrary(config.pose);
+  const std::vector<std::string> images = config.background.image_weight > 0
+                                              ? ListBackgroundImages(config.background.image_dir_resolved)
+                                              : std::vector<std::string>{};
+  const int jobs = static_cast<int>(std::min<uint64_t>(options.jobs, std::max<size_t>(todo.size(), 1)));
+
+  std::atomic<size_t> next{0};
+  std::atomic<uint64_t> done{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+  std::mutex mutex;
+  PhaseTiming timing;
+  std::string gl_info;
+  auto worker = [&]() {
+    try {
+      SampleRenderer renderer(config, images);
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (gl_info.empty()) gl_info = renderer.GlInfo();
+      }
+      PhaseTiming local;
+      while (!failed) {
+        const size_t k = next++;
+        if (k >= todo.size()) break;
+        const uint64_t index = todo[k];
+        auto t0 = Clock::now();
+        const SampledScene scene = SampleScene(config, gestures, images.size(), index);
+        local.sampling_s += Seconds(t0);
+        const RenderedSample rendered = renderer.Render(scene);
+        local.mesh_s += renderer.last_timing().mesh_s;
+        local.render_s += renderer.last_timing().render_s;
+        t0 = Clock::now();
+        EncodeTiming enc;
+        const std::vector<EncodedFile> files = EncodeSample(scene, rendered, config.output, options.count, &enc);
+        local.encode_s += Seconds(t0);
+        t0 = Clock::now();
+        double hash_s = 0.0;
+        WriteSample(options.out_dir, index, options.count, scene.calibration, files, &hash_s);
+        local.write_s += Seconds(t0) - hash_s;
+        local.encode_s += hash_s;
+        ++done;
+      }
+      std::lock_guard<std::mutex> lock(mutex);
+      timing.sampling_s += local.sampling_s;
+      timing.mesh_s += local.mesh_s;
+      timing.render_s += local.render_s;
+      timing.encode_s += local.encode_s;
+      timing.write_s += local.write_s;
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (!error) error = std::current_exception();
+      failed = true;
+    }
+  };
+  Progress progress(log, end - first, skipped, options.progress_tty, options.progress_interval_s);
+  std::vector<std::thread> threads;
+  if (!todo.empty())
+    for (int j = 0; j < jobs; ++j) threads.emplace_back(worker);
+  while (!todo.empty() && done < todo.size() && !failed) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    progress.Update(done, false);
+  }
+  for (std::thread& t : threads) t.join();
+  if (error) std::rethrow_exception(error);
+  progress.Update(done, true);
+
+  const auto t0 = Clock::now();
+  std::vector<SampleRecord> records;
+  records.reserve(end - first);
+  for (uint64_t i = first; i < end; ++i) records.push_back(ReadSampleRecord(options.out_dir, i, options.count));
+  if (options.shard) {
+    WriteShardIndex(options.out_dir, header, shard, records);
+  } else {
+    WriteDatasetIndex(options.out_dir, header, records);
+  }
+  timing.index_s = Seconds(t0);
+  std::error_code ec;
+  fs::remove(root / ".tmp", ec);  // only when empty
+  timing.wall_s = Seconds(wall_start);
+  GenerateSummary summary;
+  summary.generated = done;
+  summary.skipped = skipped;
+  summary.timing = timing;
+  summary.gl_info = gl_info;
+  return summary;
+}
+
+}  // namespace handfit::dataset

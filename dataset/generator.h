@@ -1,0 +1,50 @@
+#pragma once
+// Generating a dataset (or one shard of it) with J worker threads, each with its own OSMesa
+// context (SampleRenderer). Samples are independent and written atomically, so a run killed at
+// any moment leaves only complete samples, and --resume skips them.
+
+#include <cstdint>
+#include <iosfwd>
+#include <optional>
+#include <string>
+
+#include "dataset/dataset_config.h"
+#include "dataset/dataset_index.h"
+
+namespace handfit::dataset {
+
+struct GenerateOptions {
+  std::string out_dir;
+  uint64_t count = 0;
+  std::optional<ShardSpec> shard;  // none: the whole dataset, with manifest and annotations
+  int jobs = 1;
+  bool resume = false;
+  std::string version = "unknown";
+  // Progress: a bar with rate and ETA when `progress_tty`, else a plain line every
+  // `progress_interval_s`.
+  bool progress_tty = false;
+  double progress_interval_s = 5.0;
+  void Check() const;  // throws std::invalid_argument naming the option
+};
+
+// Summed over workers, seconds; wall_s is the elapsed time of the whole run.
+struct PhaseTiming {
+  double sampling_s = 0.0;
+  double mesh_s = 0.0;
+  double render_s = 0.0;
+  double encode_s = 0.0;  // PNG encoding + truth.json + SHA-256
+  double write_s = 0.0;   // files, calib.yml, rename
+  double index_s = 0.0;   // manifest / shard index (main thread)
+  double wall_s = 0.0;
+};
+
+struct GenerateSummary {
+  uint64_t generated = 0;
+  uint64_t skipped = 0;  // complete before a --resume
+  PhaseTiming timing;
+  std::string gl_info;
+};
+
+GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptions& options, std::ostream& log);
+
+}  // namespace handfit::dataset

@@ -1,0 +1,314 @@
+#include "dataset/sample_renderer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "core/check.h"
+#include "core/palette.h"
+#include "core/rng.h"
+#include "hand/kinematics.h"
+
+namespace handfit::dataset {
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+uint64_t Hash3(uint64_t seed, int64_t x, int64_t y) {
+  uint64_t h = seed ^ (static_cast<uint64_t>(x) * 0x9e3779b97f4a7c15ull) ^ (static_cast<uint64_t>(y) * 0xc2b2ae3d27d4eb4full);
+  h ^= h >> 33;
+  h *= 0xff51afd7ed558ccdull;
+  h ^= h >> 33;
+  h *= 0xc4ceb9fe1a85ec53ull;
+  h ^= h >> 33;
+  return h;
+}
+
+// Value noise in [0, 1): bilinear interpolation (smoothstep weights) of hashed lattice values.
+double ValueNoise(uint64_t seed, double x, double y) {
+  const double fx = std::floor(x), fy = std::floor(y);
+  const auto ix = static_cast<int64_t>(fx), iy = static_cast<int64_t>(fy);
+  double tx = x - fx, ty = y - fy;
+  tx = tx * tx * (3 - 2 * tx);
+  ty = ty * ty * (3 - 2 * ty);
+  auto v = [&](int64_t a, int64_t b) { return static_cast<double>(Hash3(seed, a, b) >> 11) * 0x1.0p-53; };
+  const double top = v(ix, iy) + tx * (v(ix + 1, iy) - v(ix, iy));
+  const double bottom = v(ix, iy + 1) + tx * (v(ix + 1, iy + 1) - v(ix, iy + 1));
+  return top + ty * (bottom - top);
+}
+
+uint8_t Lerp8(uint8_t a, uint8_t b, double t) { return static_cast<uint8_t>(std::lround(a + t * (b - a))); }
+
+// The scale factor of the geometry attached to kinematic frame `frame`: palm frames (the
+// wrist, each finger's base and frames up to its MP frame) scale with the uniform factor, the
+// phalanx frames beyond the MP frame with uniform * finger[f] (as HandModel scales them).
+double FrameScale(const HandScale& scale, int frame) {
+  if (frame == 0) return scale.uniform;
+  const int f = (frame - 1) / kFramesPerFinger;
+  const int k = (frame - 1) % kFramesPerFinger;
+  return k > MpFrame(static_cast<Finger>(f)) ? scale.uniform * scale.finger[f] : scale.uniform;
+}
+
+std::array<double, 4096> MakeNormalQuantiles() {
+  std::array<double, 4096> table{};
+  for (int i = 0; i < 4096; ++i) {
+    const double p = (i + 0.5) / 4096.0;
+    // Bisection on the normal CDF, 0.5 erfc(-x / sqrt(2)).
+    double lo = -6, hi = 6;
+    for (int it = 0; it < 80; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+    }
+    table[i] = 0.5 * (lo + hi);
+  }
+  return table;
+}
+
+}  // namespace
+
+std::vector<std::string> ListBackgroundImages(const std::string& dir) {
+  std::vector<std::string> files;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (!entry.is_regular_file()) continue;
+    std::string ext = entry.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if (ext == ".png" || ext == ".jpg" || ext == ".jpeg") files.push_back(entry.path().string());
+  }
+  std::sort(files.begin(), files.end());
+  HANDFIT_CHECK(!files.empty(), "background.image_dir: no .png/.jpg images in '" << dir << "'");
+  return files;
+}
+
+ImageRgb8 MakeBackgroundImage(const BackgroundSpec& spec, int width, int height, const ImageRgb8* source) {
+  ImageRgb8 image(width, height);
+  switch (spec.kind) {
+    case BackgroundSpec::Kind::kSolid:
+      for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x) std::copy(spec.color_a.begin(), spec.color_a.end(), image.Pixel(x, y));
+      break;
+    case BackgroundSpec::Kind::kGradient:
+      for (int y = 0; y < height; ++y) {
+        const double t = height > 1 ? static_cast<double>(y) / (height - 1) : 0.0;
+        const uint8_t row[3] = {Lerp8(spec.color_a[0], spec.color_b[0], t), Lerp8(spec.color_a[1], spec.color_b[1], t),
+                                Lerp8(spec.color_a[2], spec.color_b[2], t)};
+        for (int x = 0; x < width; ++x) std::copy(row, row + 3, image.Pixel(x, y));
+      }
+      break;
+    case BackgroundSpec::Kind::kNoise: {
+      // Three octaves of value noise, feature size noise_scale_px, normalised to [0, 1].
+      const double inv = 1.0 / spec.noise_scale_px;
+      for (int y = 0; y < height; ++y) {
+        for (int x = 0; x < width; ++x) {
+          double n = 0, amp = 1, freq = inv, norm = 0;
+          for (int o = 0; o < 3; ++o) {
+            n += amp * ValueNoise(spec.noise_seed + o, x * freq, y * freq);
+            norm += amp;
+            amp *= 0.5;
+            freq *= 2;
+          }
+          const double t = n / norm;
+          uint8_t* p = image.Pixel(x, y);
+          for (int c = 0; c < 3; ++c) p[c] = Lerp8(spec.color_a[c], spec.color_b[c], t);
+        }
+      }
+      break;
+    }
+    case BackgroundSpec::Kind::kImage: {
+      HANDFIT_CHECK(source != nullptr && !source->Empty(), "image background without a source image");
+      // The largest crop with the view's aspect ratio, times crop_fraction, placed by crop_x/y;
+      // resampled bilinearly to width x height.
+      const double aspect = static_cast<double>(width) / height;
+      double cw = source->width, ch = source->width / aspect;
+      if (ch > source->height) {
+        ch = source->height;
+        cw = ch * aspect;
+      }
+      cw *= spec.crop_fraction;
+      ch *= spec.crop_fraction;
+      const double x0 = spec.crop_x * (source->width - cw), y0 = spec.crop_y * (source->height - ch);
+      for (int y = 0; y < height; ++y) {
+        const double sy = std::clamp(y0 + (y + 0.5) * ch / height - 0.5, 0.0, source->height - 1.0);
+        const int y1 = static_cast<int>(sy), y2 = std::min(y1 + 1, source->height - 1);
+        const double ty = sy - y1;
+        for (int x = 0; x < width; ++x) {
+          const double sx = std::clamp(x0 + (x + 0.5) * cw / width - 0.5, 0.0, source->width - 1.0);
+          const int x1 = static_cast<int>(sx), x2 = std::min(x1 + 1, source->width - 1);
+          const double tx = sx - x1;
+          uint8_t* p = image.Pixel(x, y);
+          for (int c = 0; c < 3; ++c) {
+            const double top = source->Pixel(x1, y1)[c] + tx * (source->Pixel(x2, y1)[c] - source->Pixel(x1, y1)[c]);
+            const double bot = source->Pixel(x1, y2)[c] + tx * (source->Pixel(x2, y2)[c] - source->Pixel(x1, y2)[c]);
+            p[c] = static_cast<uint8_t>(std::clamp(std::lround(top + ty * (bot - top)), 0L, 255L));
+          }
+        }
+      }
+      break;
+    }
+  }
+  return image;
+}
+
+void AddImageNoise(double sigma, uint64_t seed, ImageRgb8* image) {
+  if (sigma <= 0) return;
+  static const std::array<double, 4096> kQuantiles = MakeNormalQuantiles();
+  std::array<int, 4096> offsets{};
+  for (int i = 0; i < 4096; ++i) offsets[i] = static_cast<int>(std::lround(sigma * kQuantiles[i]));
+  Rng rng(seed);
+  uint64_t bits = 0;
+  int left = 0;
+  for (uint8_t& v : image->data) {
+    if (left == 0) {
+      bits = rng();
+      left = 5;  // five 12-bit slices per 64-bit draw
+    }
+    const int noisy = v + offsets[bits & 4095];
+    bits >>= 12;
+    --left;
+    v = static_cast<uint8_t>(std::clamp(noisy, 0, 255));
+  }
+}
+
+SampleRenderer::SampleRenderer(const DatasetConfig& config, std::vector<std::string> background_images)
+    : config_(config),
+      background_images_(std::move(background_images)),
+      mesh_model_(BuildHandMesh(HandModel(), DefaultPalette())) {
+  RendererOptions options;
+  options.msaa_samples = config.render.msaa_samples;
+  renderer_ = std::make_unique<Renderer>(options);
+}
+
+SampleRenderer::~SampleRenderer() = default;
+
+const ImageRgb8& SampleRenderer::BackgroundImage(size_t index) {
+  HANDFIT_CHECK(index < background_images_.size(), "background image index " << index << " out of range");
+  auto it = background_cache_.find(index);
+  if (it == background_cache_.end()) {
+    if (background_cache_.size() > 64) background_cache_.clear();  // bound the memory
+    it = background_cache_.emplace(index, LoadBackgroundImage(background_images_[index])).first;
+  }
+  return it->second;
+}
+
+Mesh SampleRenderer::BuildSampleMesh(const SampledScene& scene) const {
+  const HandModel model(scene.scale);
+  const HandKinematics kin = ForwardKinematics(model, scene.pose);
+  Mesh mesh = PoseHandMesh(mesh_model_, kin);
+  const size_t num_skin = mesh_model_.NumSkinVertices();
+  const size_t sphere_size = mesh_model_.unit_sphere_positions.size();
+  // Skin: linear-blend skinning of the default-size rest surface, each bone's local geometry
+  // scaled by its factor, driven by the scaled model's frames.
+  std::array<Eigen::Isometry3d, kNumFrames> world_from_rest_scaled;
+  for (int b = 0; b < kNumFrames; ++b) {
+    Eigen::Isometry3d scaling = Eigen::Isometry3d::Identity();
+    scaling.linear() *= FrameScale(scene.scale, b);
+    world_from_rest_scaled[b] = kin.world_from_frame[b] * scaling * mesh_model_.frame_from_rest[b];
+  }
+  for (size_t v = 0; v < num_skin; ++v) {
+    const Eigen::Vector3d rest = mesh_model_.rest_positions[v].cast<double>();
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    for (int i = 0; i < kMaxInfluences; ++i) {
+      const float w = mesh_model_.bone_weights[v][i];
+      if (w != 0.0f) p += static_cast<double>(w) * (world_from_rest_scaled[mesh_model_.bone_frames[v][i]] * rest);
+    }
+    mesh.positions[v] = p.cast<float>();
+    mesh.colors[v] = scene.skin_srgb;
+  }
+  // Marker spheres: the sampled radius about each marker site.
+  const double radius_ratio = scene.marker_radius_mm / mesh_model_.marker_radius_mm;
+  for (int m = 0; m < kNumMarkers; ++m) {
+    const Eigen::Vector3f center = kin.markers[m].cast<float>();
+    for (size_t k = 0; k < sphere_size; ++k) {
+      Eigen::Vector3f& p = mesh.positions[num_skin + m * sphere_size + k];
+      p = center + static_cast<float>(radius_ratio) * (p - center);
+    }
+  }
+  // Removed markers: drop their triangles (their vertices stay, unreferenced).
+  bool any_removed = false;
+  for (bool r : scene.marker_removed) any_removed = any_removed || r;
+  if (any_removed) {
+    std::vector<Eigen::Vector3i> kept;
+    kept.reserve(mesh.triangles.size());
+    for (const Eigen::Vector3i& t : mesh.triangles) {
+      const uint8_t label = mesh.labels[t[0]];
+      const bool removed = label >= kLabelFirstMarker && scene.marker_removed[label - kLabelFirstMarker];
+      if (!removed) kept.push_back(t);
+    }
+    mesh.triangles.swap(kept);
+  }
+  // Occluders: grey spheres labelled background.
+  for (const Occluder& o : scene.occluders) {
+    const int base = static_cast<int>(mesh.positions.size());
+    for (const Eigen::Vector3f& u : mesh_model_.unit_sphere_positions) {
+      mesh.positions.push_back(o.center_in_world.cast<float>() + static_cast<float>(o.radius_mm) * u);
+      mesh.normals.push_back(u.normalized());
+      mesh.colors.push_back({o.grey, o.grey, o.grey});
+      mesh.labels.push_back(kLabelBackground);
+    }
+    for (const Eigen::Vector3i& t : mesh_model_.unit_sphere_triangles) mesh.triangles.push_back(t.array() + base);
+  }
+  ComputeVertexNormals(&mesh);
+  return mesh;
+}
+
+RenderedSample SampleRenderer::Render(const SampledScene& scene) {
+  auto t0 = std::chrono::steady_clock::now();
+  const Mesh mesh = BuildSampleMesh(scene);
+  timing_.mesh_s = Seconds(t0);
+  t0 = std::chrono::steady_clock::now();
+
+  const CameraIntrinsics& cam1 = scene.calibration.camera1;
+  const CameraIntrinsics& cam2 = scene.calibration.camera2;
+  Background background;
+  background.kind = Background::Kind::kImage;
+  const ImageRgb8* source =
+      scene.background.kind == BackgroundSpec::Kind::kImage ? &BackgroundImage(scene.background.image_index) : nullptr;
+  background.image = MakeBackgroundImage(scene.background, cam1.width_px, cam1.height_px, source);
+
+  RenderedSample out;
+  out.left = renderer_->Render(mesh, cam1, scene.cam1_from_world, scene.lighting, background);
+  out.right = renderer_->Render(mesh, cam2, scene.cam2_from_world, scene.lighting, background);
+  AddImageNoise(scene.image_noise_sigma, scene.image_noise_seed, &out.left.rgb);
+  AddImageNoise(scene.image_noise_sigma, scene.image_noise_seed ^ 0x5bd1e995ull, &out.right.rgb);
+
+  const HandModel model(scene.scale);
+  const HandKinematics kin = ForwardKinematics(model, scene.pose);
+  SceneTruth& truth = out.truth;
+  truth.pose = scene.pose;
+  truth.hand_scale = scene.scale.uniform;
+  truth.marker_radius_mm = scene.marker_radius_mm;
+  truth.cam1_from_world = scene.cam1_from_world;
+  truth.markers_in_world = kin.markers;
+  truth.keypoints_in_world = kin.keypoints;
+  for (int m = 0; m < kNumMarkers; ++m) truth.markers_in_cam1[m] = scene.cam1_from_world * kin.markers[m];
+  for (int k = 0; k < kNumKeypoints; ++k) truth.keypoints_in_cam1[k] = scene.cam1_from_world * kin.keypoints[k];
+  truth.left = ComputeViewTruth(cam1, scene.cam1_from_world, kin.markers, kin.keypoints, scene.marker_radius_mm, out.left);
+  truth.right = ComputeViewTruth(cam2, scene.cam2_from_world, kin.markers, kin.keypoints, scene.marker_radius_mm, out.right);
+
+  const double tolerance_mm = kKeypointDepthToleranceMm * scene.scale.uniform;
+  for (int view = 0; view < 2; ++view) {
+    const RenderedView& rv = view == 0 ? out.left : out.right;
+    const ViewTruth& vt = view == 0 ? truth.left : truth.right;
+    const Eigen::Isometry3d& cam_from_world = view == 0 ? scene.cam1_from_world : scene.cam2_from_world;
+    for (int k = 0; k < kNumKeypoints; ++k) {
+      bool visible = false;
+      if (vt.keypoint_in_image[k]) {
+        const int u = static_cast<int>(std::lround(vt.keypoint_px[k].x()));
+        const int v = static_cast<int>(std::lround(vt.keypoint_px[k].y()));
+        if (u >= 0 && v >= 0 && u < rv.mask.width && v < rv.mask.height) {
+          const uint8_t label = *rv.mask.Pixel(u, v);
+          const float depth = *rv.depth_mm.Pixel(u, v);
+          const double z = (cam_from_world * kin.keypoints[k]).z();
+          visible = label != kLabelBackground && depth > 0 && z - depth <= tolerance_mm;
+        }
+      }
+      out.keypoint_visible[view][k] = visible;
+    }
+  }
+  timing_.render_s = Seconds(t0);
+  return out;
+}
+
+}  // namespace handfit::dataset
