@@ -279,6 +279,7 @@ struct Renderer::Impl {
 
   explicit Impl(int msaa_samples);
   ~Impl();
+  void SetSamples(int msaa_samples);
   void Resize(int width, int height);
   void Upload(const Mesh& mesh);
   void DrawBackground(const Background& background, int offset_x, int offset_y, int width, int height);
@@ -335,15 +336,9 @@ Renderer::Impl::Impl(int msaa_samples) : samples(msaa_samples > 1 ? msaa_samples
   glGenRenderbuffers(1, &rb_color);
   glGenRenderbuffers(1, &rb_z);
   glGenRenderbuffers(1, &rb_depth);
-  if (samples > 0) {
-    GLint max_samples = 0;
-    glGetIntegerv(GL_MAX_SAMPLES, &max_samples);
-    HANDFIT_CHECK(samples <= max_samples,
-                  "renderer: msaa_samples " << samples << " above this GL's maximum " << max_samples);
-    glGenFramebuffers(1, &fbo_ms);
-    glGenRenderbuffers(1, &rb_color_ms);
-    glGenRenderbuffers(1, &rb_depth_ms);
-  }
+  const int requested = samples;
+  samples = 0;
+  SetSamples(requested);
   // Fixed state. Front faces: the mesh is CCW from outside; with image row v drawn at GL row v
   // the screen is mirrored vertically, so front faces are CW in window coordinates.
   glFrontFace(GL_CW);
@@ -377,6 +372,25 @@ Renderer::Impl::~Impl() {
     glDeleteRenderbuffers(1, &rb_color_ms);
     glDeleteRenderbuffers(1, &rb_depth_ms);
   }
+}
+
+void Renderer::Impl::SetSamples(int msaa_samples) {
+  const int wanted = msaa_samples > 1 ? msaa_samples : 0;
+  if (wanted == samples) return;
+  if (wanted > 0) {
+    GLint max_samples = 0;
+    glGetIntegerv(GL_MAX_SAMPLES, &max_samples);
+    HANDFIT_CHECK(wanted <= max_samples,
+                  "renderer: msaa_samples " << wanted << " above this GL's maximum " << max_samples);
+    if (fbo_ms == 0) {
+      glGenFramebuffers(1, &fbo_ms);
+      glGenRenderbuffers(1, &rb_color_ms);
+      glGenRenderbuffers(1, &rb_depth_ms);
+    }
+  }
+  samples = wanted;
+  fbo_width = 0;  // reallocate on the next frame
+  fbo_height = 0;
 }
 
 void Renderer::Impl::Resize(int width, int height) {
@@ -505,6 +519,15 @@ Renderer::Renderer(const RendererOptions& options) : options_(options) {
 }
 
 Renderer::~Renderer() = default;
+
+void Renderer::SetMsaaSamples(int samples) {
+  RendererOptions changed = options_;
+  changed.msaa_samples = samples;
+  changed.Check();
+  impl_->context.MakeCurrent();
+  impl_->SetSamples(samples);
+  options_ = changed;
+}
 
 std::string Renderer::GlInfo() const {
   impl_->context.MakeCurrent();

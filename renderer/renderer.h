@@ -127,6 +127,10 @@ class Renderer {
                       const Background& background,
                       const RenderOutputs& outputs = RenderOutputs());
 
+  // Changes the RGB multisampling (0 or 1: off); the buffers are reallocated on the next Render.
+  // Throws std::invalid_argument above the GL's maximum.
+  void SetMsaaSamples(int samples);
+
   const RenderTiming& last_timing() const { return timing_; }
   const RendererOptions& options() const { return options_; }
   // "OpenGL 4.5 (Core Profile) Mesa 22.3.6, llvmpipe (LLVM 15.0.6, 256 bits)".

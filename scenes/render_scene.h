@@ -73,6 +73,7 @@ struct PosedScene {
 };
 PosedScene PoseScene(const SceneSpec& spec);
 
+// The renderers' multisampling is set to the scene's (Renderer::SetMsaaSamples).
 // Renders both views with one renderer (sequentially).
 StereoScene RenderStereoScene(Renderer& renderer, const SceneSpec& spec);
 // Renders the two views in two threads, one renderer each (they must be distinct objects).
