@@ -53,6 +53,41 @@ void SetWrist(const Eigen::Matrix3d& world_from_wrist_rot, const Eigen::Vector3d
   (*pose)[kRWristRz] = phi.z();
 }
 
+// R = Rx(phi_x) Ry(phi_y) Rz(phi_z) (Eq. 11) from the cosines and sines, written out: the
+// wrist search evaluates it often.
+Eigen::Matrix3d EulerMatrixCs(double cx, double sx, double cy, double sy, double cz, double sz) {
+  Eigen::Matrix3d r;
+  r << cy * cz, -cy * sz, sy,                                  //
+      sx * sy * cz + cx * sz, -sx * sy * sz + cx * cz, -sx * cy,  //
+      -cx * sy * cz + sx * sz, cx * sy * sz + sx * cz, cx * cy;
+  return r;
+}
+
+Eigen::Matrix3d EulerMatrix(const Eigen::Vector3d& phi) {
+  return EulerMatrixCs(std::cos(phi.x()), std::sin(phi.x()), std::cos(phi.y()), std::sin(phi.y()), std::cos(phi.z()),
+                       std::sin(phi.z()));
+}
+
+// Solutions (cos x, sin x) of A cos(x) + B sin(x) = C, without trigonometric calls; for
+// |C| > hypot(A, B), the single x nearest to a solution.
+int SolveCosSinPairs(double a, double b, double c, std::array<Eigen::Vector2d, 2>* out) {
+  const double rho = std::hypot(a, b);
+  if (rho < 1e-300) {
+    (*out)[0] = {1.0, 0.0};
+    return 1;
+  }
+  const double cb = a / rho, sb = b / rho, ratio = c / rho;
+  if (ratio >= 1.0 || ratio <= -1.0) {
+    const double sign = ratio >= 1.0 ? 1.0 : -1.0;
+    (*out)[0] = {sign * cb, sign * sb};
+    return 1;
+  }
+  const double sd = std::sqrt(1.0 - ratio * ratio);
+  (*out)[0] = {cb * ratio - sb * sd, sb * ratio + cb * sd};
+  (*out)[1] = {cb * ratio + sb * sd, sb * ratio - cb * sd};
+  return 2;
+}
+
 // Rotation about a unit axis.
 Eigen::Matrix3d AxisRotation(const Eigen::Vector3d& axis, double angle) {
   return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
@@ -187,34 +222,41 @@ struct HandFitter::Impl {
   }
 
   // Fig. 6 adapted to surface markers: phi_z such that the triple product of (model index
-  // tip, model little tip, measured b), all from the model wrist, equals the model's own.
-  double SolvePhiZ(const Measured& m, const Eigen::Vector3d& phi) const {
-    const Eigen::Matrix3d rxy = RotationFromEulerXyz({phi.x(), phi.y(), 0.0});
+  // tip, model little tip, measured b), all from the model wrist, equals the model's own (zero
+  // in the paper's hand, whose marker b lies in the palm plane). Closed form: A cos + B sin = C;
+  // of its two roots, the one that puts the model's b direction nearest to the measured one.
+  // Returns R = Rx Ry Rz(phi_z) for rxy = Rx Ry, and (cos, sin) of phi_z.
+  Eigen::Matrix3d SolvePhiZ(const Measured& m, const Eigen::Matrix3d& rxy, Eigen::Vector2d* cs_z) const {
     const Eigen::Vector3d w = rxy.transpose() * (m.p[kPalmMarker] - m.p[kWristMarker]);
     const Eigen::Vector3d n = index_tip0.cross(little_tip0);
     // Rz(-z) w = (c wx + s wy, -s wx + c wy, wz): n . (Rz(-z) w + a_W) = n . b_W.
     const double a = n.x() * w.x() + n.y() * w.y();
     const double b = n.x() * w.y() - n.y() * w.x();
     const double c = n.dot(palm_marker - wrist_marker) - n.z() * w.z();
-    int count = 0;
-    const std::array<double, 2> roots = SolveCosSin(a, b, c, &count);
-    // Pick the root that puts the model's b direction nearest to the measured one.
+    std::array<Eigen::Vector2d, 2> roots;
+    const int count = SolveCosSinPairs(a, b, c, &roots);
     const Eigen::Vector3d target = palm_marker - wrist_marker;
-    double best = roots[0], best_dot = -1e300;
+    double best_dot = -1e300;
     for (int k = 0; k < count; ++k) {
-      const Eigen::Vector3d rw = Eigen::AngleAxisd(-roots[k], Eigen::Vector3d::UnitZ()) * w;
-      if (rw.dot(target) > best_dot) {
-        best_dot = rw.dot(target);
-        best = roots[k];
+      const double cr = roots[k].x(), sn = roots[k].y();
+      const double dot = (cr * w.x() + sn * w.y()) * target.x() + (-sn * w.x() + cr * w.y()) * target.y() + w.z() * target.z();
+      if (dot > best_dot) {
+        best_dot = dot;
+        *cs_z = roots[k];
       }
     }
-    return best;
+    Eigen::Matrix3d rz;
+    rz << cs_z->x(), -cs_z->y(), 0, cs_z->y(), cs_z->x(), 0, 0, 0, 1;
+    return rxy * rz;
   }
 
-  // U at (phi_x, phi_y) with phi_z from the palm coplanarity (Fig. 6) solved for that pair.
+  // U at (phi_x, phi_y) with phi_z from the palm coplanarity (Fig. 6) solved for that pair;
+  // sets phi->z().
   double AlignmentAt(const Measured& m, Eigen::Vector3d* phi) const {
-    phi->z() = SolvePhiZ(m, *phi);
-    return AlignmentU(m, RotationFromEulerXyz(*phi));
+    Eigen::Vector2d cs;
+    const Eigen::Matrix3d r = SolvePhiZ(m, EulerMatrix({phi->x(), phi->y(), 0.0}), &cs);
+    phi->z() = std::atan2(cs.y(), cs.x());
+    return AlignmentU(m, r);
   }
 
   // Paper §3.2.1: coarse grid over (phi_x, phi_y) minimising U (Eq. 13), then the fine
@@ -224,30 +266,37 @@ struct HandFitter::Impl {
     const int nx = grid_steps, ny = grid_steps / 2 + 1;
     double best_u = std::numeric_limits<double>::infinity();
     Eigen::Vector3d phi(0, 0, 0);
+    int best_ix = 0, best_iy = 0;
     for (int ix = 0; ix < nx; ++ix) {
       const double px = -kPi + 2 * kPi * ix / nx;
+      const double cx = std::cos(px), sx = std::sin(px);
       for (int iy = 0; iy < ny; ++iy) {
-        Eigen::Vector3d cand(px, -kPi / 2 + kPi * iy / (ny - 1), 0.0);
-        const double u = AlignmentAt(m, &cand);
+        const double py = -kPi / 2 + kPi * iy / (ny - 1);
+        Eigen::Vector2d cs;
+        const Eigen::Matrix3d r = SolvePhiZ(m, EulerMatrixCs(cx, sx, std::cos(py), std::sin(py), 1.0, 0.0), &cs);
+        const double u = AlignmentU(m, r);
         if (u < best_u) {
           best_u = u;
-          phi = cand;
+          best_ix = ix;
+          best_iy = iy;
         }
       }
     }
+    phi = {-kPi + 2 * kPi * best_ix / nx, -kPi / 2 + kPi * best_iy / (ny - 1), 0.0};
+    best_u = AlignmentAt(m, &phi);
     ReducedPose snapshot = fingers;
     auto record = [&](const char* name) {
-      SetWrist(RotationFromEulerXyz(phi), WristTranslation(m, RotationFromEulerXyz(phi)), &snapshot);
+      SetWrist(EulerMatrix(phi), WristTranslation(m, EulerMatrix(phi)), &snapshot);
       if (log != nullptr) log->Add(name, snapshot);
     };
     record("wrist_coarse");
     // Fine adjustment: rotate by small deviations (pattern search with halving steps) while U
-    // decreases, down to 0.02 deg.
+    // decreases, down to 0.1 deg.
     const double grid_step = 2 * kPi / nx;
     double u = best_u;
-    for (double step = 0.5 * grid_step; step > DegToRad(0.02); step *= 0.5) {
+    for (double step = 0.5 * grid_step; step > DegToRad(0.1); step *= 0.5) {
       bool improved = true;
-      for (int pass = 0; pass < 4 && improved; ++pass) {
+      for (int pass = 0; pass < 3 && improved; ++pass) {
         improved = false;
         for (int axis = 0; axis < 2; ++axis) {
           for (double sign : {1.0, -1.0}) {
@@ -265,7 +314,7 @@ struct HandFitter::Impl {
       }
     }
     record("wrist_fine_phi_z");
-    return RotationFromEulerXyz(phi);
+    return EulerMatrix(phi);
   }
 
   Eigen::Vector3d WristTranslation(const Measured& m, const Eigen::Matrix3d& r) const {
@@ -296,7 +345,7 @@ struct HandFitter::Impl {
 
   // Fits finger f (II-V) to the measured tip `tip_w` (in W). Returns the residual, mm.
   double FitFinger(Finger f, const Eigen::Vector3d& tip_w, bool exact_ik, ReducedPose* pose, bool* clamped,
-                   bool abduction_only) const {
+                   bool abduction_only, ReducedPose* before_adjust = nullptr) const {
     const FingerParams fp = ParamsOf(f);
     const int i = FingerIndex(f);
     const Eigen::Vector3d p1 = wrist_from_frame1[i].inverse() * tip_w;
@@ -317,19 +366,23 @@ struct HandFitter::Impl {
     const Eigen::Isometry3d wrist_from_mp =
         wrist_from_frame1[i] * DhTransform(model.Rows(f)[1], model.Rows(f)[1].theta_offset_rad + abd);
     const Eigen::Vector3d p_mp = wrist_from_mp.inverse() * tip_w;
-    return SolvePlanar(f, p_mp, exact_ik, fp, pose, clamped);
+    return SolvePlanar(f, p_mp, exact_ik, fp, pose, clamped, before_adjust);
   }
 
   // (r, eta) -> (theta2, theta3) by the exact solver, or by the regression with the paper's
   // forward-kinematics fine adjustment. Returns the 3-D residual to `p_mp`, mm.
   double SolvePlanar(Finger f, const Eigen::Vector3d& p_mp, bool exact_ik, const FingerParams& fp, ReducedPose* pose,
-                     bool* clamped) const {
+                     bool* clamped, ReducedPose* before_adjust = nullptr) const {
     PlanarIkResult ik;
     if (exact_ik) {
       ik = ExactPlanarIk(model, f, p_mp.x(), p_mp.y());
     } else {
       const REta re = REtaFromTip(p_mp.x(), p_mp.y());
       ik = functions.Solve(f, re.r_mm, re.eta_deg, model.scale().uniform / functions.fitted_scale());
+      if (before_adjust != nullptr) {
+        (*before_adjust)[fp.flex] = ik.theta2_rad;
+        (*before_adjust)[fp.pip] = ik.theta3_rad;
+      }
       FineAdjust(f, p_mp, fp, &ik);
     }
     if (ik.clamped) *clamped = true;
@@ -343,35 +396,32 @@ struct HandFitter::Impl {
     return {t2, t3, f == Finger::kThumb ? 0.0 : model.constraints().dip_from_pip * t3};
   }
 
-  // §3.2.2.4 (2): forward kinematics relocates the finger by small joint steps (1, 0.5, 0.25,
-  // 0.125 deg) while the tip distance decreases.
+  // §3.2.2.4 (2): forward kinematics relocates the finger so that its tip comes as close as
+  // possible to the measured one: three Gauss-Newton steps on the planar chain (analytic 2x2
+  // Jacobian), within the joint ranges.
   void FineAdjust(Finger f, const Eigen::Vector3d& p_mp, const FingerParams& fp, PlanarIkResult* ik) const {
     const JointLimit& l2 = limits[fp.flex];
     const JointLimit& l3 = limits[fp.pip];
-    auto dist2 = [&](double t2, double t3) {
-      return (TipInMpFrame(model, f, Flex(f, t2, t3)) - p_mp).head<2>().squaredNorm();
-    };
-    double best = dist2(ik->theta2_rad, ik->theta3_rad);
-    for (double step = DegToRad(1.0); step > DegToRad(0.1); step *= 0.5) {
-      bool improved = true;
-      for (int pass = 0; pass < 6 && improved; ++pass) {
-        improved = false;
-        for (int axis = 0; axis < 2; ++axis) {
-          for (double sign : {1.0, -1.0}) {
-            double t2 = ik->theta2_rad, t3 = ik->theta3_rad;
-            (axis == 0 ? t2 : t3) += sign * step;
-            t2 = std::clamp(t2, l2.lower, l2.upper);
-            t3 = std::clamp(t3, l3.lower, l3.upper);
-            const double d = dist2(t2, t3);
-            if (d < best) {
-              best = d;
-              ik->theta2_rad = t2;
-              ik->theta3_rad = t3;
-              improved = true;
-            }
-          }
-        }
-      }
+    const std::array<double, 3> len = model.PhalanxLengthsMm(f);
+    const double kappa = f == Finger::kThumb ? 1.0 : 1.0 + model.constraints().dip_from_pip;
+    for (int it = 0; it < 3; ++it) {
+      const double t2 = ik->theta2_rad, t3 = ik->theta3_rad;
+      const double p1 = t2, p2 = t2 + t3, p3 = t2 + kappa * t3;
+      const Eigen::Vector2d e1(std::cos(p1), std::sin(p1)), e2(std::cos(p2), std::sin(p2)), e3(std::cos(p3), std::sin(p3));
+      const Eigen::Vector2d tip = len[0] * e1 + len[1] * e2 + len[2] * e3;
+      Eigen::Matrix2d j;
+      j.col(0) = Eigen::Vector2d(-tip.y(), tip.x());
+      j.col(1) = len[1] * Eigen::Vector2d(-e2.y(), e2.x()) + kappa * len[2] * Eigen::Vector2d(-e3.y(), e3.x());
+      const Eigen::Vector2d err = tip - p_mp.head<2>();
+      Eigen::Matrix2d h = j.transpose() * j;
+      h.diagonal() += Eigen::Vector2d::Constant(1e-9 * (1.0 + h.trace()));
+      const Eigen::Vector2d delta = -h.ldlt().solve(j.transpose() * err);
+      const double n2 = std::clamp(t2 + delta.x(), l2.lower, l2.upper);
+      const double n3 = std::clamp(t3 + delta.y(), l3.lower, l3.upper);
+      const Eigen::Vector3d moved = TipInMpFrame(model, f, Flex(f, n2, n3));
+      if ((moved.head<2>() - p_mp.head<2>()).squaredNorm() >= err.squaredNorm()) break;  // keep the closer pose
+      ik->theta2_rad = n2;
+      ik->theta3_rad = n3;
     }
   }
 
@@ -395,7 +445,7 @@ struct HandFitter::Impl {
   // (Eq. 18, constraint 5), theta2/theta3 by the thumb's solution functions or exactly.
   double FitThumb(const Eigen::Vector3d& tip_w, bool exact_ik, ReducedPose* pose, bool* clamped, StepLog* log) const {
     const JointLimit& lim = limits[kRThumbCmcRot];
-    constexpr int kScan = 12;
+    constexpr int kScan = 8;
     std::array<double, kScan + 1> xs{}, gs{};
     for (int k = 0; k <= kScan; ++k) {
       xs[k] = lim.lower + (lim.upper - lim.lower) * k / kScan;
@@ -476,43 +526,48 @@ struct HandFitter::Impl {
       if (best_clamped) *clamped = true;
     } else {
       *pose = cmc_only;
+      ReducedPose regression = cmc_only;
       const Eigen::Vector3d p_mp = ThumbMpFrame(cmc_only[kRThumbCmcRot]).inverse() * tip_w;
-      best_res = SolvePlanar(Finger::kThumb, p_mp, false, fp, pose, clamped);
+      best_res = SolvePlanar(Finger::kThumb, p_mp, false, fp, pose, clamped, &regression);
+      if (log != nullptr) log->Add("thumb_ik", regression);
     }
-    if (log != nullptr) log->Add("thumb_ik", *pose);
+    if (log != nullptr) log->Add(exact_ik ? "thumb_ik" : "thumb_fk_adjust", *pose);
     return best_res;
   }
 
-  // Fingers II-V then the thumb, for a fixed wrist.
-  LimbFit FitLimbs(const Measured& m, const Eigen::Matrix3d& r, const Eigen::Vector3d& t, const ReducedPose& start,
-                   bool exact_ik, double* fingers_us, double* thumb_us) const {
-    const Clock::time_point t0 = Clock::now();
+  // Fingers II-V for a fixed wrist (abduction, then IK).
+  LimbFit FitFingers(const Measured& m, const Eigen::Matrix3d& r, const Eigen::Vector3d& t, const ReducedPose& start,
+                     bool exact_ik) const {
     LimbFit out;
     out.pose = start;
     SetWrist(r, t, &out.pose);
     std::array<Eigen::Vector3d, kNumFingers> tip_w;
-    for (Finger f : kAllFingers) tip_w[FingerIndex(f)] = r.transpose() * (m.p[kTipMarker(f)] - t);
+    for (Finger f : kFingersIIToV) tip_w[FingerIndex(f)] = r.transpose() * (m.p[kTipMarker(f)] - t);
     for (Finger f : kFingersIIToV) {
       if (m.present[kTipMarker(f)]) {
         FitFinger(f, tip_w[FingerIndex(f)], exact_ik, &out.pose, &out.clamped[FingerIndex(f)], true);
       }
     }
     out.log.Add("mp_abduction", out.pose);
+    ReducedPose regression = out.pose;
     for (Finger f : kFingersIIToV) {
       if (m.present[kTipMarker(f)]) {
-        out.tip_residual_mm +=
-            FitFinger(f, tip_w[FingerIndex(f)], exact_ik, &out.pose, &out.clamped[FingerIndex(f)], false);
+        out.tip_residual_mm += FitFinger(f, tip_w[FingerIndex(f)], exact_ik, &out.pose, &out.clamped[FingerIndex(f)],
+                                         false, &regression);
       }
     }
-    out.log.Add(exact_ik ? "finger_ik" : "finger_ik_fk_adjust", out.pose);
-    const Clock::time_point t1 = Clock::now();
-    *fingers_us += std::chrono::duration<double, std::micro>(t1 - t0).count();
-    if (m.present[kThumbTip]) {
-      out.tip_residual_mm +=
-          FitThumb(tip_w[FingerIndex(Finger::kThumb)], exact_ik, &out.pose, &out.clamped[0], &out.log);
-    }
-    *thumb_us += MicrosSince(t1);
+    if (!exact_ik) out.log.Add("finger_ik", regression);
+    out.log.Add(exact_ik ? "finger_ik" : "finger_fk_adjust", out.pose);
     return out;
+  }
+
+  void FitThumbPhase(const Measured& m, bool exact_ik, LimbFit* limbs) const {
+    if (!m.present[kThumbTip]) return;
+    const Eigen::Matrix3d r = RotationFromEulerXyz(
+        {limbs->pose[kRWristRx], limbs->pose[kRWristRy], limbs->pose[kRWristRz]});
+    const Eigen::Vector3d t(limbs->pose[kRWristTx], limbs->pose[kRWristTy], limbs->pose[kRWristTz]);
+    const Eigen::Vector3d tip_w = r.transpose() * (m.p[kThumbTip] - t);
+    limbs->tip_residual_mm += FitThumb(tip_w, exact_ik, &limbs->pose, &limbs->clamped[0], &limbs->log);
   }
 };
 
@@ -690,18 +745,26 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
       wrists = im.ExactWrist(m);
     }
     result.time.wrist_us = MicrosSince(t0);
-    // Exact: up to two wrist candidates; keep the one whose fingers reach their tips best.
-    LimbFit best;
-    best.tip_residual_mm = std::numeric_limits<double>::infinity();
-    for (const Eigen::Matrix3d& r : wrists) {
-      LimbFit lf = im.FitLimbs(m, r, im.WristTranslation(m, r), im.initial, !paper, &result.time.fingers_us,
-                               &result.time.thumb_us);
-      if (lf.tip_residual_mm < best.tip_residual_mm) best = std::move(lf);
+    // Exact: up to two wrist candidates; keep the one whose fingers II-V reach their tips best
+    // (the thumb decides only when the fingers cannot).
+    const Clock::time_point t1 = Clock::now();
+    std::vector<LimbFit> fits;
+    for (const Eigen::Matrix3d& r : wrists) fits.push_back(im.FitFingers(m, r, im.WristTranslation(m, r), im.initial, !paper));
+    result.time.fingers_us = MicrosSince(t1);
+    const Clock::time_point t2 = Clock::now();
+    if (fits.size() == 2 && std::abs(fits[0].tip_residual_mm - fits[1].tip_residual_mm) < 1.0) {
+      for (LimbFit& lf : fits) im.FitThumbPhase(m, !paper, &lf);
+    } else {
+      if (fits.size() == 2 && fits[1].tip_residual_mm < fits[0].tip_residual_mm) std::swap(fits[0], fits[1]);
+      fits.resize(1);
+      im.FitThumbPhase(m, !paper, &fits[0]);
     }
+    result.time.thumb_us = MicrosSince(t2);
+    LimbFit best = std::move(fits[0]);
+    if (fits.size() == 2 && fits[1].tip_residual_mm < best.tip_residual_mm) best = std::move(fits[1]);
     if (!paper) {
       ReducedPose wrist_only = im.initial;
-      SetWrist(wrists.empty() ? Eigen::Matrix3d::Identity() : RotationFromEulerXyz({best.pose[kRWristRx], best.pose[kRWristRy], best.pose[kRWristRz]}),
-               Eigen::Vector3d(best.pose[kRWristTx], best.pose[kRWristTy], best.pose[kRWristTz]), &wrist_only);
+      for (int i = 0; i < 6; ++i) wrist_only[i] = best.pose[i];
       log.Add("wrist", wrist_only);
     }
     log.Append(best.log);
@@ -709,13 +772,13 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
     clamped = best.clamped;
     result.iterations = 1;
     if (options.method == FitMethod::kRefined) {
-      const Clock::time_point t1 = Clock::now();
+      const Clock::time_point t3 = Clock::now();
       const LeastSquaresFit ls = RefineLeastSquares(im.model, m.p, m.present, pose, options.max_solver_iterations);
       pose = ls.pose;
       result.iterations = ls.iterations;
       result.converged = ls.converged;
       log.Add("refine", pose);
-      result.time.refine_us = MicrosSince(t1);
+      result.time.refine_us = MicrosSince(t3);
       clamped = {};
     }
   }

@@ -114,13 +114,26 @@ LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eige
     }
     out.iterations = it + 1;
     const Mat20 h = jac.transpose() * jac;
-    const Vec20 g = jac.transpose() * res;
+    Vec20 g = jac.transpose() * res;
+    // Active set: a parameter at a bound whose descent direction points outwards stays fixed.
+    std::array<bool, kNumReduced> active{};
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+      active[i] = (out.pose[i] <= limits[i].lower + 1e-12 && g[i] > 0) ||
+                  (out.pose[i] >= limits[i].upper - 1e-12 && g[i] < 0);
+      if (active[i]) g[i] = 0.0;
+    }
     if (g.lpNorm<Eigen::Infinity>() < 1e-9) {
       out.converged = true;
       break;
     }
     Mat20 damped = h;
     damped.diagonal() += lambda * (h.diagonal() + Vec20::Constant(1e-6));
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+      if (!active[i]) continue;
+      damped.row(i).setZero();
+      damped.col(i).setZero();
+      damped(i, i) = 1.0;
+    }
     const Vec20 delta = -damped.ldlt().solve(g);
     // Candidate: translation and fingers additive (projected on the limits), rotation on SO(3).
     ReducedPose cand = out.pose;
@@ -148,7 +161,7 @@ LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eige
       cost = cand_cost;
       need_jacobian = true;
       lambda = std::max(lambda * 0.2, 1e-10);
-      if (decrease < 1e-12 * (1.0 + cost) || delta.lpNorm<Eigen::Infinity>() < 1e-10) {
+      if (decrease < 1e-10 * (1.0 + cost) || delta.lpNorm<Eigen::Infinity>() < 1e-10) {
         out.converged = true;
         break;
       }

@@ -221,19 +221,28 @@ PlanarIkResult ExactPlanarIk(const HandModel& model, Finger f, double x_mm, doub
     const double cos_t3 = (target2 - len[0] * len[0] - len[1] * len[1]) / (2 * len[0] * len[1]);
     t3 = std::clamp(std::acos(std::clamp(cos_t3, -1.0, 1.0)), l3.lower, l3.upper);
   } else {
-    // Safeguarded Newton on r^2(t3) - target^2, decreasing in t3 on the range.
+    // Safeguarded Newton on r^2(t3) - target^2, decreasing in t3 on the range. Start from the
+    // two-link estimate that lumps the middle and distal phalanges together.
     double lo = l3.lower, hi = l3.upper;
-    t3 = 0.5 * (lo + hi);
-    for (int it = 0; it < 100; ++it) {
+    const double l2sum = len[1] + len[2];
+    const double cos_guess = (target2 - len[0] * len[0] - l2sum * l2sum) / (2 * len[0] * l2sum);
+    t3 = std::clamp(std::acos(std::clamp(cos_guess, -1.0, 1.0)) / (0.5 * (1 + kappa)), lo, hi);
+    for (int it = 0; it < 60; ++it) {
       double r2, dr2;
       RSquared(len, kappa, t3, &r2, &dr2);
       const double g = r2 - target2;
       if (g > 0) lo = t3; else hi = t3;
       double next = dr2 != 0 ? t3 - g / dr2 : 0.5 * (lo + hi);
-      if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+      if (!(next >= lo && next <= hi)) next = 0.5 * (lo + hi);
       const double step = std::abs(next - t3);
       t3 = next;
-      if (step < 1e-15 || hi - lo < 1e-15) break;
+      if (step <= 1e-15 * (1.0 + t3) || hi - lo <= 1e-15) break;
+      if (step < 1e-9) {
+        // Quadratic convergence: one more Newton step reaches machine precision.
+        RSquared(len, kappa, t3, &r2, &dr2);
+        if (dr2 != 0) t3 = std::clamp(t3 - (r2 - target2) / dr2, l3.lower, l3.upper);
+        break;
+      }
     }
   }
   const Eigen::Vector3d tip0 = TipInMpFrame(model, f, FlexAngles(model, f, 0.0, t3));

@@ -1,0 +1,1 @@
+handfit_add_bench(NAME fitter_bench SRCS fitter_bench.cc LIBS handfit::fitter)

@@ -1,0 +1,147 @@
+// µs per fit for each method on the same seeded marker sets, with accuracy beside speed and
+// the speed ratio to `generic` (measured in the same run).
+//   build-x/bin/fitter_bench [--benchmark_filter=...]
+// Marker sets: 256 random valid poses (SampleFingerPose + a uniformly random wrist rotation
+// and translation), seed 2024, either noise-free or with uniform +-5 mm noise per axis
+// (the paper's stereo error, §3.3).
+
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <benchmark/benchmark.h>
+
+#include "core/rng.h"
+#include "core/units.h"
+#include "fitter/fitter.h"
+#include "hand/kinematics.h"
+
+namespace handfit {
+namespace {
+
+constexpr int kNumSets = 256;
+constexpr uint64_t kSeed = 2024;
+
+struct Dataset {
+  std::vector<HandPose> truth;
+  std::vector<MarkerSet> markers;
+};
+
+const HandFitter& Fitter() {
+  static const HandFitter* fitter = new HandFitter(HandModel());
+  return *fitter;
+}
+
+const Dataset& Sets(double noise_mm) {
+  static std::map<double, Dataset> cache;
+  auto it = cache.find(noise_mm);
+  if (it != cache.end()) return it->second;
+  Dataset d;
+  const HandModel& model = Fitter().model();
+  for (int i = 0; i < kNumSets; ++i) {
+    Rng rng = RngForItem(kSeed, static_cast<uint64_t>(i));
+    HandPose pose = SampleFingerPose(model, rng);
+    Eigen::Quaterniond q(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng), StandardNormal(rng));
+    Eigen::Isometry3d x = Eigen::Isometry3d::Identity();
+    x.linear() = q.normalized().toRotationMatrix();
+    x.translation() = Eigen::Vector3d(UniformReal(rng, -300, 300), UniformReal(rng, -300, 300), UniformReal(rng, 300, 900));
+    pose.SetWorldFromWrist(x);
+    const HandKinematics kin = ForwardKinematics(model, pose);
+    MarkerSet m;
+    for (int k = 0; k < kNumMarkers; ++k) {
+      Eigen::Vector3d p = kin.markers[k];
+      for (int c = 0; c < 3; ++c) p[c] += noise_mm > 0 ? UniformReal(rng, -noise_mm, noise_mm) : 0.0;
+      m.position_mm[k] = p;
+    }
+    d.truth.push_back(pose);
+    d.markers.push_back(m);
+  }
+  return cache.emplace(noise_mm, std::move(d)).first->second;
+}
+
+FitOptions Options(FitMethod method) {
+  FitOptions o;
+  o.method = method;
+  return o;
+}
+
+double MicrosPerFit(FitMethod method, double noise_mm) {
+  const Dataset& d = Sets(noise_mm);
+  const FitOptions options = Options(method);
+  const auto start = std::chrono::steady_clock::now();
+  for (const MarkerSet& m : d.markers) benchmark::DoNotOptimize(Fitter().Fit(m, options));
+  return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() / kNumSets;
+}
+
+double GenericMicros(double noise_mm) {
+  static std::map<double, double> cache;
+  auto it = cache.find(noise_mm);
+  if (it == cache.end()) it = cache.emplace(noise_mm, MicrosPerFit(FitMethod::kGeneric, noise_mm)).first;
+  return it->second;
+}
+
+void BM_Fit(benchmark::State& state, FitMethod method, double noise_mm) {
+  const Dataset& d = Sets(noise_mm);
+  const FitOptions options = Options(method);
+  // Accuracy over all sets (outside the timed loop).
+  double wrist_sum = 0, wrist_max = 0, finger_sum = 0, finger_max = 0, e_sum = 0;
+  int failures = 0, not_converged = 0;
+  for (int i = 0; i < kNumSets; ++i) {
+    const FitResult r = Fitter().Fit(d.markers[static_cast<size_t>(i)], options);
+    const HandPose& t = d.truth[static_cast<size_t>(i)];
+    const double w = RadToDeg(Eigen::AngleAxisd(r.pose.WorldFromWrist().linear().transpose() * t.WorldFromWrist().linear()).angle());
+    double f = 0;
+    for (int dof = kThumbCmcRot; dof < kNumDofs; ++dof) f = std::max(f, std::abs(RadToDeg(r.pose[dof] - t[dof])));
+    wrist_sum += w;
+    wrist_max = std::max(wrist_max, w);
+    finger_sum += f;
+    finger_max = std::max(finger_max, f);
+    e_sum += r.error_rate;
+    if (r.status == FitStatus::kFailed) ++failures;
+    // Non-convergence: the solver gave up, or it settled in a wrong minimum (E > 0.01 where
+    // noise-free markers allow E = 0).
+    if (!r.converged || (noise_mm == 0.0 && r.error_rate > 0.01)) ++not_converged;
+  }
+  size_t i = 0;
+  const auto start = std::chrono::steady_clock::now();
+  int64_t fits = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(Fitter().Fit(d.markers[i], options));
+    i = (i + 1) % d.markers.size();
+    ++fits;
+  }
+  const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() /
+                    static_cast<double>(fits);
+  state.counters["us_per_fit"] = us;
+  state.counters["x_vs_generic"] = GenericMicros(noise_mm) / us;
+  state.counters["wrist_err_mean_deg"] = wrist_sum / kNumSets;
+  state.counters["wrist_err_max_deg"] = wrist_max;
+  state.counters["finger_err_mean_deg"] = finger_sum / kNumSets;  // per fit: the worst of 21 finger DOF
+  state.counters["finger_err_max_deg"] = finger_max;
+  state.counters["E_mean"] = e_sum / kNumSets;
+  state.counters["not_converged_pct"] = 100.0 * not_converged / kNumSets;
+  state.counters["failed_pct"] = 100.0 * failures / kNumSets;
+}
+
+void RegisterAll() {
+  for (double noise : {0.0, 5.0}) {
+    for (FitMethod m : kAllFitMethods) {
+      const std::string name = "Fit/" + FitMethodName(m) + (noise == 0.0 ? "/noise_free" : "/noise_5mm");
+      benchmark::RegisterBenchmark(name.c_str(), BM_Fit, m, noise)->Unit(benchmark::kMicrosecond);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace handfit
+
+int main(int argc, char** argv) {
+  handfit::RegisterAll();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
