@@ -43,6 +43,7 @@ std::shared_ptr<const HandMeshModel> CachedHandMesh(const HandModel& model, doub
   }
   HandMeshOptions options;
   options.marker_radius_mm = marker_radius_mm;
+  options.marker_subdivisions = 3;
   auto mesh = std::make_shared<const HandMeshModel>(BuildHandMesh(model, DefaultPalette(), options));
   std::lock_guard<std::mutex> lock(mutex);
   if (cache.size() >= 8) cache.erase(cache.begin());
