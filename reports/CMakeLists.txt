@@ -2,8 +2,32 @@
 # The infrastructure (statistics, gnuplot, HTML, targets, gesture recognition) needs only the hand
 # model; the experiments need the fitter, and the end-to-end parts need renderer + vision + scenes.
 # Parts whose upstream stage is not built are left out, and the report says so on its page.
-set(HANDFIT_REPORTS_SRCS stats.cc gnuplot.cc html_writer.cc machine_info.cc targets.cc gesture_classifier.cc)
-set(HANDFIT_REPORTS_LIBS handfit::hand)
-set(HANDFIT_REPORTS_DEFS HANDFIT_REPORTS_VERSION="${HANDFIT_GIT_DESCRIBE}")
-handfit_add_library(NAME handfit_reports SRCS ${HANDFIT_REPORTS_SRCS} PUBLIC ${HANDFIT_REPORTS_LIBS})
-target_compile_definitions(handfit_reports PRIVATE ${HANDFIT_REPORTS_DEFS})
+set(srcs stats.cc gnuplot.cc html_writer.cc machine_info.cc targets.cc gesture_classifier.cc experiment.cc report.cc)
+set(public_libs handfit::hand)
+set(private_libs)
+set(defs HANDFIT_REPORTS_VERSION="${HANDFIT_GIT_DESCRIBE}")
+if(TARGET handfit_fitter)
+  list(APPEND srcs exp_model.cc exp_noise.cc exp_fitting.cc)
+  list(APPEND public_libs handfit::fitter)
+  list(APPEND defs HANDFIT_REPORTS_HAVE_FITTER)
+  if(TARGET handfit_renderer AND TARGET handfit_vision AND TARGET handfit_scenes
+     AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/exp_e2e.cc)
+    list(APPEND srcs stereo_pipeline.cc skeleton_overlay.cc exp_e2e.cc)
+    list(APPEND public_libs handfit::renderer handfit::vision handfit::scenes)
+    list(APPEND private_libs ${OpenCV_LIBS} Threads::Threads)
+    list(APPEND defs HANDFIT_REPORTS_HAVE_E2E)
+  endif()
+endif()
+handfit_add_library(NAME handfit_reports SRCS ${srcs} PUBLIC ${public_libs} PRIVATE ${private_libs})
+target_compile_definitions(handfit_reports PRIVATE ${defs})
+# Tests and benchmarks need to know which parts were compiled in.
+set(HANDFIT_REPORTS_HAVE_E2E_TARGETS OFF PARENT_SCOPE)
+if(TARGET handfit_fitter AND TARGET handfit_renderer AND TARGET handfit_vision AND TARGET handfit_scenes
+   AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/exp_e2e.cc)
+  set(HANDFIT_REPORTS_HAVE_E2E_TARGETS ON PARENT_SCOPE)
+endif()
+# GCC 12 reports a false -Wrestrict on `"literal" + std::string` at -O2/-O3 (GCC bug 105329);
+# the experiments build many metric keys that way.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(handfit_reports PRIVATE -Wno-restrict)
+endif()

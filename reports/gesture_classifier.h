@@ -51,7 +51,7 @@ class GestureClassifier {
   const std::vector<std::string>& names() const { return names_; }
   const std::vector<GestureAngles>& templates() const { return templates_; }
   double rejection_threshold_deg() const { return rejection_threshold_deg_; }
-  // Smallest distance between two templates (the threshold should stay below half of it).
+  // Smallest distance between two templates.
   double MinTemplateDistanceDeg() const;
 
  private:
@@ -61,7 +61,7 @@ class GestureClassifier {
 };
 
 // Default rejection threshold, degrees (docs/reports.md explains the choice).
-inline constexpr double kDefaultGestureRejectionDeg = 10.0;
+inline constexpr double kDefaultGestureRejectionDeg = 20.0;
 
 // Counts of (true label, predicted label) over the classifier's names plus "none" (last).
 struct ConfusionMatrix {

@@ -77,3 +77,69 @@ Json TargetsToJson(const std::vector<Target>& targets) {
 }
 
 }  // namespace handfit
+
+namespace handfit {
+namespace {
+
+std::optional<double> Lookup(const Json& metrics, const std::string& pointer) {
+  const Json::json_pointer p(pointer);
+  if (!metrics.contains(p)) return std::nullopt;
+  const Json& v = metrics.at(p);
+  if (!v.is_number()) return std::nullopt;
+  return v.get<double>();
+}
+
+Target Make(const Json& metrics, const std::string& id, const std::string& description, const std::string& unit,
+            TargetKind kind, double target, double tolerance, const std::string& pointer, const std::string& paper,
+            const std::string& missing_note) {
+  Target t{id, description, unit, kind, target, tolerance, Lookup(metrics, pointer), paper, ""};
+  if (!t.measured) t.note = missing_note;
+  t.id = id;
+  return t;
+}
+
+}  // namespace
+
+std::vector<Target> CollectTargets(const Json& m) {
+  const std::string no_fitter = "the experiment did not run (see its section)";
+  const std::string no_e2e = "the end-to-end sections did not run (see their sections)";
+  std::vector<Target> t;
+  t.push_back(Make(m, "ik_paper_mean_deg", "paper-method closed-form IK, mean |error| over the §4.2 grid (Eq. 19)", "deg",
+                   TargetKind::kNear, 1.5, 0.5, "/fig13/all/paper_mean_deg", "about 1.5 deg (§4.2)", no_fitter));
+  t.push_back(Make(m, "ik_paper_max_deg", "paper-method closed-form IK, max |error| over the §4.2 grid", "deg",
+                   TargetKind::kNear, 3.0, 1.0, "/fig13/all/paper_max_deg", "about 3 deg (§4.2)", no_fitter));
+  for (const char* method : {"exact", "refined"}) {
+    const std::string mm = method;
+    t.push_back(Make(m, "e2e_noise_free_E_" + mm, "noise-free, end to end through rendering, " + mm + ": E (Eq. 20), mean",
+                     "", TargetKind::kAtMost, 0.002, 0, "/e2e_accuracy/noise_free/" + mm + "/E/mean",
+                     "0.013 (Fig. 15, real images)", no_e2e));
+    t.push_back(Make(m, "e2e_noise_free_joint_" + mm,
+                     "noise-free, end to end through rendering, " + mm + ": mean finger joint error", "deg",
+                     TargetKind::kAtMost, 0.5, 0, "/e2e_accuracy/noise_free/" + mm + "/finger_mean_deg/mean", "-",
+                     no_e2e));
+  }
+  t.push_back(Make(m, "noise_trials_7_5", "trials at 7.5 mm marker noise (per method)", "", TargetKind::kAtLeast, 1000, 0,
+                   "/noise/trials", "not stated", no_fitter));
+  for (const char* method : {"paper", "exact", "refined", "generic"}) {
+    const std::string mm = method;
+    t.push_back(Make(m, "noise_7_5_wrist_max_" + mm, "7.5 mm marker noise, " + mm + ": max wrist angle error", "deg",
+                     TargetKind::kAtMost, 12.0, 0, "/noise/" + mm + "/L7.5mm/wrist_max_deg/max", "about 12 deg (phi_x)",
+                     no_fitter));
+    t.push_back(Make(m, "noise_7_5_little_max_" + mm, "7.5 mm marker noise, " + mm + ": max little-finger joint error",
+                     "deg", TargetKind::kAtMost, 18.0, 0, "/noise/" + mm + "/L7.5mm/little_max_deg/max", "about 18 deg",
+                     no_fitter));
+  }
+  t.push_back(Make(m, "gestures_noise_free_markers", "gesture recognition, noise-free markers (refined)", "%",
+                   TargetKind::kAtLeast, 100.0, 0, "/gestures/refined/L0.0mm/accuracy_percent", "not measured",
+                   no_fitter));
+  t.push_back(Make(m, "gestures_5mm_markers", "gesture recognition, 5 mm marker noise (refined)", "%",
+                   TargetKind::kAtLeast, 99.0, 0, "/gestures/refined/L5.0mm/accuracy_percent", "not measured",
+                   no_fitter));
+  t.push_back(Make(m, "gestures_noise_free_e2e", "gesture recognition, end to end through rendering (refined)", "%",
+                   TargetKind::kAtLeast, 100.0, 0, "/e2e_gestures/refined/accuracy_percent", "not measured", no_e2e));
+  t.push_back(Make(m, "e2e_frames_per_s", "whole stereo frames per second, 640x480 (2 render workers)", "frames/s",
+                   TargetKind::kAtLeast, 60.0, 0, "/e2e_speed/two_workers/frames_per_s", "-", no_e2e));
+  return t;
+}
+
+}  // namespace handfit

@@ -37,4 +37,8 @@ std::string TargetHowFar(const Target& target);
 HtmlTable TargetsTable(const std::vector<Target>& targets);
 Json TargetsToJson(const std::vector<Target>& targets);
 
+// The targets read from the report's metrics (metrics.json "sections"): measured is
+// nullopt, with a note, where a section did not run. docs/reports.md lists the keys.
+std::vector<Target> CollectTargets(const Json& section_metrics);
+
 }  // namespace handfit

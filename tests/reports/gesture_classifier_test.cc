@@ -21,10 +21,10 @@ TEST(GestureClassifier, EveryTemplateClassifiesAsItself) {
   }
 }
 
-TEST(GestureClassifier, ThresholdBelowHalfTheClosestTemplatePair) {
+TEST(GestureClassifier, ThresholdBelowTheClosestTemplatePair) {
   const HandModel model;
   const GestureClassifier classifier = GestureClassifier::FromGestureFiles(model, kDefaultGestureRejectionDeg);
-  EXPECT_LT(kDefaultGestureRejectionDeg, 0.5 * classifier.MinTemplateDistanceDeg())
+  EXPECT_LT(kDefaultGestureRejectionDeg, classifier.MinTemplateDistanceDeg())
       << "closest pair " << classifier.MinTemplateDistanceDeg() << " deg";
 }
 

@@ -1,0 +1,67 @@
+// handfit report: run every experiment of the paper reproduction and write the HTML report.
+
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "apps/commands.h"
+#include "reports/report.h"
+
+namespace handfit::cli {
+namespace {
+
+struct ReportArgs {
+  std::string out = "report";
+  bool quick = false;
+  uint64_t seed = 1;
+  int noise_trials = 0;
+  int sweep_trials = 0;
+  int e2e_frames = 0;
+};
+
+}  // namespace
+
+void RegisterReportCommand(CLI::App& app) {
+  auto args = std::make_shared<ReportArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "report", "Run the paper's experiments (Figs. 3, 9-15, timing, gesture recognition, end to end) and write "
+                "DIR/index.html, DIR/metrics.json and the gnuplot PNG figures");
+  cmd->add_option("--out", args->out, "output folder")->capture_default_str();
+  cmd->add_flag("--quick", args->quick, "fewer trials, same code (CI)");
+  cmd->add_option("--seed", args->seed, "seed of every random draw")->capture_default_str();
+  cmd->add_option("--noise-trials", args->noise_trials,
+                  "trials per noise level of Figs. 10-11 (default: 1000, quick 100)");
+  cmd->add_option("--sweep-trials", args->sweep_trials, "trials per level of the 0-10 mm sweep (default: 200, quick 30)");
+  cmd->add_option("--e2e-frames", args->e2e_frames, "rendered frames of the end-to-end accuracy run (default: 120, quick 12)");
+  cmd->callback([args] {
+    ReportOptions options;
+    options.out_dir = args->out;
+    options.quick = args->quick;
+    options.seed = args->seed;
+    options.noise_trials = args->noise_trials;
+    options.sweep_trials = args->sweep_trials;
+    options.e2e_frames = args->e2e_frames;
+    options.command = "handfit report --out " + args->out + (args->quick ? " --quick" : "") + " --seed " +
+                      std::to_string(args->seed);
+    const ReportSummary summary = RunReport(options);
+    int met = 0, missed = 0, unmeasured = 0;
+    for (const Target& t : summary.targets) {
+      const std::optional<bool> ok = TargetMet(t);
+      if (!ok) ++unmeasured;
+      else if (*ok) ++met;
+      else ++missed;
+    }
+    std::cout << "wrote " << summary.index_html << " (" << summary.sections << " sections, "
+              << summary.unavailable_sections << " unavailable) and " << summary.metrics_json << " in "
+              << static_cast<int>(summary.run_time_s) << " s; targets: " << met << " met, " << missed << " missed, "
+              << unmeasured << " not measured\n";
+    if (!summary.failed_sections.empty()) {
+      std::string list;
+      for (const std::string& f : summary.failed_sections) list += "\n  " + f;
+      throw std::runtime_error("report: " + std::to_string(summary.failed_sections.size()) +
+                               " experiment(s) failed (the page shows which):" + list);
+    }
+  });
+}
+
+}  // namespace handfit::cli

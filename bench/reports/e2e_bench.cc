@@ -1,0 +1,69 @@
+// Whole stereo frames per second, end to end: pose the mesh, render both views (640x480, the
+// default scene), detect the markers, triangulate, fit (refined). 1 vs 2 render workers (one
+// OSMesa context each). Counters: frames/s and the mean time of each stage (ms).
+// Target (issue 6): >= 60 stereo frames/s on the 2-core reference machine.
+
+#include <benchmark/benchmark.h>
+
+#include "core/units.h"
+#include "reports/experiment.h"
+#include "reports/stereo_pipeline.h"
+
+namespace handfit {
+namespace {
+
+void BM_StereoFrame(benchmark::State& state) {
+  const int workers = static_cast<int>(state.range(0));
+  const int msaa = static_cast<int>(state.range(1));
+  if (!OsMesaAvailable()) {
+    state.SkipWithError("OSMesa not available");
+    return;
+  }
+  const HandModel model;
+  const HandFitter fitter(model);
+  PipelineOptions po;
+  po.render_workers = workers;
+  StereoPipeline pipeline(po);
+  FitOptions fit;
+  fit.method = FitMethod::kRefined;
+  fit.record_error_steps = false;
+  // A fixed, seeded set of poses cycled through.
+  std::vector<SceneSpec> scenes;
+  for (int i = 0; i < 32; ++i) {
+    Rng rng = RngForItem(7, i);
+    SceneSpec spec = MakeScene(SampleTestPose(model, rng, DegToRad(15)), i);
+    spec.msaa_samples = msaa;
+    scenes.push_back(spec);
+  }
+  for (int i = 0; i < 3; ++i) pipeline.Run(scenes[i], fitter, fit);  // warm-up
+  StageTimes sum;
+  int frames = 0, complete = 0;
+  for (auto _ : state) {
+    const StereoFrame f = pipeline.Run(scenes[frames % scenes.size()], fitter, fit);
+    benchmark::DoNotOptimize(f.fit.error_rate);
+    sum.pose_s += f.times.pose_s;
+    sum.render_s += f.times.render_s;
+    sum.detect_s += f.times.detect_s;
+    sum.triangulate_s += f.times.triangulate_s;
+    sum.fit_s += f.times.fit_s;
+    sum.total_s += f.times.total_s;
+    complete += f.markers.markers_in_cam1.Complete() ? 1 : 0;
+    ++frames;
+  }
+  const double n = std::max(frames, 1);
+  state.counters["frames_per_s"] = benchmark::Counter(frames, benchmark::Counter::kIsRate);
+  state.counters["pose_ms"] = 1e3 * sum.pose_s / n;
+  state.counters["render_ms"] = 1e3 * sum.render_s / n;
+  state.counters["detect_ms"] = 1e3 * sum.detect_s / n;
+  state.counters["triangulate_ms"] = 1e3 * sum.triangulate_s / n;
+  state.counters["fit_ms"] = 1e3 * sum.fit_s / n;
+  state.counters["complete_frac"] = complete / n;
+}
+// Arguments: render workers, MSAA samples (the default scene uses 4).
+BENCHMARK(BM_StereoFrame)->ArgNames({"workers", "msaa"})->Args({1, 4})->Args({2, 4})->Args({1, 0})->Args({2, 0})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+
+}  // namespace
+}  // namespace handfit
+
+BENCHMARK_MAIN();

@@ -1,0 +1,126 @@
+#include "reports/experiment.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+
+#include "core/check.h"
+#include "core/units.h"
+
+namespace handfit {
+
+void ReportOptions::Check() const {
+  HANDFIT_CHECK(!out_dir.empty(), "report: --out must name a folder");
+  HANDFIT_CHECK(noise_trials >= 0 && noise_trials <= 1000000, "report: noise trials " << noise_trials << " outside [0, 1e6]");
+  HANDFIT_CHECK(sweep_trials >= 0 && sweep_trials <= 1000000, "report: sweep trials " << sweep_trials << " outside [0, 1e6]");
+  HANDFIT_CHECK(e2e_frames >= 0 && e2e_frames <= 100000, "report: e2e frames " << e2e_frames << " outside [0, 1e5]");
+}
+
+ProgressLog::ProgressLog() : start_(std::chrono::steady_clock::now()) {}
+
+double ProgressLog::ElapsedS() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+}
+
+void ProgressLog::Line(const std::string& text) const {
+  char stamp[32];
+  std::snprintf(stamp, sizeof(stamp), "[report %7.1f s] ", ElapsedS());
+  std::cerr << stamp << text << std::endl;
+}
+
+HandPose SampleTestPose(const HandModel& model, Rng& rng, double max_wrist_rotation_rad) {
+  HandPose pose = SampleFingerPose(model, rng);
+  for (int dof : {kWristRx, kWristRy, kWristRz}) {
+    pose[dof] = UniformReal(rng, -max_wrist_rotation_rad, max_wrist_rotation_rad);
+  }
+  return pose;
+}
+
+MarkerSet MarkersOf(const HandModel& model, const HandPose& pose) {
+  const HandKinematics kin = ForwardKinematics(model, pose);
+  MarkerSet markers;
+  for (int i = 0; i < kNumMarkers; ++i) markers.position_mm[i] = kin.markers[i];
+  return markers;
+}
+
+MarkerSet PerturbMarkers(const MarkerSet& markers, double level_mm, NoiseDistribution distribution, Rng& rng) {
+  HANDFIT_CHECK(std::isfinite(level_mm) && level_mm >= 0, "marker noise level " << level_mm << " mm must be >= 0");
+  MarkerSet out = markers;
+  for (auto& p : out.position_mm) {
+    if (!p) continue;
+    for (int axis = 0; axis < 3; ++axis) {
+      const double n = distribution == NoiseDistribution::kUniformCube ? UniformReal(rng, -level_mm, level_mm)
+                                                                       : level_mm * StandardNormal(rng);
+      (*p)[axis] += n;
+    }
+  }
+  return out;
+}
+
+double WrapAngle(double rad) {
+  double a = std::remainder(rad, 2 * kPi);
+  if (a <= -kPi) a += 2 * kPi;
+  return a;
+}
+
+double PoseErrors::WristMaxDeg() const { return std::max({wrist_deg[0], wrist_deg[1], wrist_deg[2]}); }
+double PoseErrors::LittleMaxDeg() const {
+  return std::max({little_deg[0], little_deg[1], little_deg[2], little_deg[3]});
+}
+
+PoseErrors ComparePoses(const HandPose& truth, const HandPose& fit, const Eigen::Isometry3d& fit_world_from_truth_world) {
+  PoseErrors e;
+  const Eigen::Matrix3d r_truth = fit_world_from_truth_world.linear() * truth.WorldFromWrist().linear();
+  const Eigen::Matrix3d r_fit = fit.WorldFromWrist().linear();
+  const Eigen::Vector3d phi_truth = EulerXyzFromRotation(r_truth);
+  const Eigen::Vector3d phi_fit = EulerXyzFromRotation(r_fit);
+  for (int i = 0; i < 3; ++i) {
+    e.wrist_signed_deg[i] = RadToDeg(WrapAngle(phi_fit[i] - phi_truth[i]));
+    e.wrist_deg[i] = std::abs(e.wrist_signed_deg[i]);
+  }
+  const Eigen::AngleAxisd relative(r_truth.transpose() * r_fit);
+  e.wrist_geodesic_deg = RadToDeg(std::abs(relative.angle()));
+  for (int i = 0; i < 4; ++i) {
+    const int dof = kLittleMcpAbd + i;
+    e.little_signed_deg[i] = RadToDeg(WrapAngle(fit[dof] - truth[dof]));
+    e.little_deg[i] = std::abs(e.little_signed_deg[i]);
+  }
+  double sum = 0.0;
+  for (int dof = kThumbCmcRot; dof < kNumDofs; ++dof) {
+    const double d = RadToDeg(std::abs(WrapAngle(fit[dof] - truth[dof])));
+    sum += d;
+    e.finger_max_deg = std::max(e.finger_max_deg, d);
+  }
+  e.finger_mean_deg = sum / (kNumDofs - kThumbCmcRot);
+  return e;
+}
+
+HandPose JitterPose(const HandModel& model, const HandPose& base, double jitter_rad, double max_wrist_rotation_rad,
+                    Rng& rng) {
+  ReducedPose reduced = ToReduced(model, base, 1e-6);
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+    reduced[i] = std::clamp(reduced[i] + UniformReal(rng, -jitter_rad, jitter_rad), limits[i].lower, limits[i].upper);
+  }
+  for (int i : {kRWristRx, kRWristRy, kRWristRz}) {
+    reduced[i] = UniformReal(rng, -max_wrist_rotation_rad, max_wrist_rotation_rad);
+  }
+  return ToFull(model, reduced);
+}
+
+std::string LevelKey(double level_mm) {
+  // Appended piecewise: GCC 12 warns (-Wrestrict, a false positive) on "L" + std::string.
+  std::string key = "L";
+  key.append(FormatNumber(level_mm, 1));
+  key.append("mm");
+  return key;
+}
+
+std::string Record(Json& metrics, const std::string& key, double value, int digits) {
+  HANDFIT_CHECK(!key.empty() && key[0] == '/', "metrics key '" << key << "' must be a JSON pointer");
+  metrics[Json::json_pointer(key)] = std::isfinite(value) ? Json(value) : Json(nullptr);
+  return FormatNumber(value, digits);
+}
+
+}  // namespace handfit

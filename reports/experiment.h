@@ -1,0 +1,110 @@
+#pragma once
+// What every experiment of the report shares: the options of the run, the output folder, the
+// progress log, seeded sampling of test poses and marker noise, and angle errors.
+//
+// Each experiment is a function `ReportSection RunX(const ExperimentContext&)` that writes its
+// data files and PNGs into the report folder and returns its section of index.html, with
+// every number of its tables also in ReportSection::metrics (written to metrics.json).
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/marker_set.h"
+#include "core/rng.h"
+#include "hand/hand_model.h"
+#include "hand/hand_pose.h"
+#include "hand/kinematics.h"
+#include "reports/html_writer.h"
+
+namespace handfit {
+
+struct ReportOptions {
+  std::filesystem::path out_dir = "report";
+  bool quick = false;  // fewer trials, same code (CI)
+  uint64_t seed = 1;
+  // Noise-protocol trials per noise level of Figs. 10-11 (the headline levels 2.5, 5, 7.5 mm)
+  // and per level of the 0-10 mm sweep; 0 = the mode's default (full 1000 / 200, quick 100 / 30).
+  int noise_trials = 0;
+  int sweep_trials = 0;
+  // End-to-end rendered frames for the accuracy / attribution experiment (full 120, quick 12).
+  int e2e_frames = 0;
+  std::string command;  // the command line, for the page
+  void Check() const;   // throws std::invalid_argument naming the value
+  int NoiseTrials() const { return noise_trials > 0 ? noise_trials : (quick ? 100 : 1000); }
+  int SweepTrials() const { return sweep_trials > 0 ? sweep_trials : (quick ? 30 : 200); }
+  int E2eFrames() const { return e2e_frames > 0 ? e2e_frames : (quick ? 12 : 120); }
+};
+
+// Progress lines on stderr: "[report   12.3 s] fig13: ...".
+class ProgressLog {
+ public:
+  ProgressLog();
+  void Line(const std::string& text) const;
+  double ElapsedS() const;
+
+ private:
+  std::chrono::steady_clock::time_point start_;
+};
+
+struct ExperimentContext {
+  const HandModel& model;
+  ReportOptions options;
+  const ProgressLog& log;
+  std::filesystem::path Dir() const { return options.out_dir; }
+  // DIR/data/NAME
+  std::filesystem::path DataPath(const std::string& name) const { return options.out_dir / "data" / name; }
+};
+
+// A test pose of the noise protocol: every finger parameter uniform within the model's limits
+// (SampleFingerPose) and the wrist rotated by phi_x, phi_y, phi_z each uniform in
+// [-max_wrist_rotation, +max_wrist_rotation], at the origin. Seeded.
+HandPose SampleTestPose(const HandModel& model, Rng& rng, double max_wrist_rotation_rad);
+
+// The seven marker sites of `pose` (hand/kinematics.h MarkerSites).
+MarkerSet MarkersOf(const HandModel& model, const HandPose& pose);
+
+enum class NoiseDistribution { kUniformCube, kGaussian };
+// Adds independent noise to x, y and z of every present marker: uniform in [-level, +level]
+// (the paper's "within the ranges", §3.3) or Gaussian with sigma = level.
+MarkerSet PerturbMarkers(const MarkerSet& markers, double level_mm, NoiseDistribution distribution, Rng& rng);
+
+// Wraps an angle difference into (-pi, pi].
+double WrapAngle(double rad);
+
+// Absolute errors of a fit, degrees: wrist (phi_x, phi_y, phi_z) as Euler differences and the
+// geodesic angle of R_truth^T R_fit; little finger (mcp_abd, mcp_flex, pip, dip); all 21 finger
+// angles (mean and max).
+struct PoseErrors {
+  std::array<double, 3> wrist_deg{};
+  std::array<double, 3> wrist_signed_deg{};  // fit - truth, wrapped
+  double wrist_geodesic_deg = 0.0;
+  std::array<double, 4> little_deg{};
+  std::array<double, 4> little_signed_deg{};
+  double finger_mean_deg = 0.0;
+  double finger_max_deg = 0.0;
+  double WristMaxDeg() const;
+  double LittleMaxDeg() const;
+};
+// `truth` and `fit` must be in the same world frame. For frames that differ by a rigid
+// transform, pass `fit_world_from_truth_world` (fit frame from truth frame).
+PoseErrors ComparePoses(const HandPose& truth, const HandPose& fit,
+                        const Eigen::Isometry3d& fit_world_from_truth_world = Eigen::Isometry3d::Identity());
+
+// A constrained pose near `base`: each of the 14 independent finger angles moved by a uniform
+// offset in [-jitter, +jitter] and clamped to the limits; the wrist rotated by phi_x, phi_y,
+// phi_z each uniform in [-max_wrist_rotation, +max_wrist_rotation]. Seeded.
+HandPose JitterPose(const HandModel& model, const HandPose& base, double jitter_rad, double max_wrist_rotation_rad,
+                    Rng& rng);
+
+// Short noise-level key for metrics.json ("L7.5mm"; a bare number would become an array index).
+std::string LevelKey(double level_mm);
+
+// A number formatted for a table and recorded in `metrics` at the JSON pointer `key`
+// ("/noise/exact/7.5/wrist_max_deg"): the table and metrics.json cannot disagree.
+std::string Record(Json& metrics, const std::string& key, double value, int digits);
+
+}  // namespace handfit

@@ -1,0 +1,33 @@
+#pragma once
+// The report's experiments (docs/reports.md lists what each one reproduces and how).
+
+#include "fitter/fitter.h"
+#include "reports/experiment.h"
+#include "reports/gesture_classifier.h"
+#include "reports/targets.h"
+
+namespace handfit {
+
+// Fig. 3 (solution functions against their samples), Fig. 12 (reachable (r, eta) region and its
+// polynomial bounds), Fig. 13 (closed-form IK error per finger over the §4.2 grid, Eq. 19,
+// regression against exact). Model-only: no markers are involved.
+ReportSection RunSolutionFunctionFigures(const ExperimentContext& ctx, const HandFitter& fitter);
+ReportSection RunReachableRegionFigure(const ExperimentContext& ctx, const HandFitter& fitter);
+ReportSection RunIkAccuracyFigure(const ExperimentContext& ctx, const HandFitter& fitter);
+
+// Figs. 9-11: wrist angle and little-finger joint errors under marker noise (uniform per axis,
+// 2.5 / 5 / 7.5 mm, plus a 0-10 mm sweep), every method, on markers (the paper's protocol).
+ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitter& fitter);
+
+// Fig. 15: E(j) per adjustment step for every gesture (markers), every phase-based method.
+ReportSection RunErrorRateFigure(const ExperimentContext& ctx, const HandFitter& fitter);
+
+// Timing per phase and in total per method (markers), beside the paper's 12 s and Lee & Kunii's 45 min.
+ReportSection RunTimingTable(const ExperimentContext& ctx, const HandFitter& fitter);
+
+// Gesture recognition on markers: each gesture with jittered angles and random wrist rotation,
+// plus random "none" poses, fitted and classified; a confusion matrix per noise level and method.
+ReportSection RunGestureRecognition(const ExperimentContext& ctx, const HandFitter& fitter,
+                                    const GestureClassifier& classifier);
+
+}  // namespace handfit

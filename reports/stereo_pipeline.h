@@ -1,0 +1,86 @@
+#pragma once
+// One whole stereo frame, end to end: pose the mesh, render both views, detect the markers in
+// each, pair and triangulate them, fit. With two render workers the right view is rendered and
+// detected on a persistent worker thread (its own OSMesa context) while the calling thread does
+// the left view; triangulation and fitting follow on the calling thread.
+//
+// Used by the end-to-end sections of the report and by bench/reports/e2e_bench.cc.
+
+#include <condition_variable>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include "fitter/fitter.h"
+#include "renderer/renderer.h"
+#include "scenes/render_scene.h"
+#include "scenes/scene.h"
+#include "vision/marker_detection.h"
+#include "vision/stereo_markers.h"
+
+namespace handfit {
+
+// Wall time of each stage of one frame, seconds. With two workers render_s and detect_s are the
+// wall times of the two parallel per-view phases (max over the views).
+struct StageTimes {
+  double pose_s = 0.0;         // forward kinematics + mesh skinning
+  double render_s = 0.0;       // both views
+  double detect_s = 0.0;       // both views
+  double triangulate_s = 0.0;  // pairing + triangulation
+  double fit_s = 0.0;
+  double total_s = 0.0;
+};
+
+struct StereoFrame {
+  StereoCalibration calibration;
+  Eigen::Isometry3d cam1_from_world = Eigen::Isometry3d::Identity();
+  PosedScene posed;         // mesh and true marker/keypoint positions, world frame
+  RenderedView left, right;
+  StereoMarkers markers;    // detections, diagnostics, markers in camera 1
+  FitResult fit;            // in camera 1
+  StageTimes times;
+};
+
+struct PipelineOptions {
+  int render_workers = 2;  // 1: both views on the calling thread; 2: one worker for the right view
+  RenderOutputs outputs = {true, false, false};  // detection needs RGB only
+  StereoMatchOptions match;
+  void Check() const;  // throws std::invalid_argument
+};
+
+class StereoPipeline {
+ public:
+  // Creates the renderer(s) (one OSMesa context per worker) and the detector for the default
+  // palette. Throws std::runtime_error when OSMesa is unavailable.
+  explicit StereoPipeline(const PipelineOptions& options = PipelineOptions());
+  ~StereoPipeline();
+  StereoPipeline(const StereoPipeline&) = delete;
+  StereoPipeline& operator=(const StereoPipeline&) = delete;
+
+  // Runs one frame of `spec` (image noise of the spec is not applied here; see RenderStereoScene).
+  StereoFrame Run(const SceneSpec& spec, const HandFitter& fitter, const FitOptions& fit_options);
+
+  const MarkerDetector& detector() const { return detector_; }
+
+ private:
+  void WorkerLoop();
+
+  PipelineOptions options_;
+  MarkerDetector detector_;
+  std::unique_ptr<Renderer> left_renderer_;
+  std::unique_ptr<Renderer> right_renderer_;  // null with one worker
+  // Persistent worker: one job at a time.
+  std::thread worker_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::function<void()> job_;
+  bool job_done_ = true;
+  bool stop_ = false;
+};
+
+// The fit's 21 keypoints projected into the left image (camera 1), pixels; nullopt behind the camera.
+std::array<std::optional<Eigen::Vector2d>, kNumKeypoints> ProjectKeypointsLeft(const StereoCalibration& calibration,
+                                                                              const FitResult& fit);
+
+}  // namespace handfit

@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Proposes tests/reports/report_thresholds.json from a quick report's metrics.json.
+
+    build/bin/handfit report --out /tmp/q --quick --seed 1
+    tests/reports/make_thresholds.py /tmp/q/metrics.json > tests/reports/report_thresholds.json
+
+Margin (docs/reports.md): errors max = measured * 1.10 + 0.05 (the metric's unit); accuracies
+min = measured - 2 percentage points. Only run this to set the bounds deliberately (a new metric, or
+an improvement to lock in); never to make a failing test pass.
+"""
+import json
+import sys
+
+METHODS = ["paper", "exact", "refined", "generic"]
+
+
+def pointers():
+    out = []  # (pointer, kind, e2e)
+    for k in ["paper_mean_deg", "paper_max_deg", "exact_max_deg"]:
+        out.append(("/sections/fig13/all/" + k, "max", False))
+    for m in METHODS:
+        for level in ["L2.5mm", "L5.0mm", "L7.5mm"]:
+            for q in ["wrist_max_deg", "little_max_deg"]:
+                for stat in (["median", "p95", "max"] if level == "L7.5mm" else ["p95"]):
+                    out.append((f"/sections/noise/{m}/{level}/{q}/{stat}", "max", False))
+        out.append((f"/sections/fig15/{m}/L0.0mm/final_E_summary/max", "max", False))
+        for level in ["L0.0mm", "L5.0mm"]:
+            out.append((f"/sections/gestures/{m}/{level}/accuracy_percent", "min", False))
+        out.append((f"/sections/e2e_accuracy/noise_free/{m}/E/mean", "max", True))
+        out.append((f"/sections/e2e_accuracy/noise_free/{m}/finger_mean_deg/mean", "max", True))
+        out.append((f"/sections/e2e_gestures/{m}/accuracy_percent", "min", True))
+    for cond in ["noise_free", "image_noise_5"]:
+        out.append((f"/sections/e2e_accuracy/{cond}/detection_px/mean", "max", True))
+        out.append((f"/sections/e2e_accuracy/{cond}/triangulation_mm/mean", "max", True))
+    return out
+
+
+def get(metrics, pointer):
+    node = metrics
+    for token in pointer.strip("/").split("/"):
+        node = node[token]
+    return node
+
+
+def main():
+    metrics = json.load(open(sys.argv[1]))
+    assert metrics["quick"] and metrics["seed"] == 1, "thresholds are for the quick run with seed 1"
+    rows = []
+    for pointer, kind, e2e in pointers():
+        try:
+            value = get(metrics, pointer)
+        except KeyError:
+            print(f"skipping {pointer}: not in metrics", file=sys.stderr)
+            continue
+        row = {"pointer": pointer, "measured": value}
+        if kind == "max":
+            row["max"] = round(value * 1.10 + 0.05, 6)
+        else:
+            row["min"] = round(min(100.0, value - 2.0), 6)
+        if e2e:
+            row["e2e"] = True
+        rows.append(row)
+    out = {
+        "format": "handfit.report_thresholds/1",
+        "version": 1,
+        "seed": 1,
+        "mode": "quick",
+        "set_from": metrics["version"],
+        "margin": "errors: max = measured * 1.10 + 0.05 (metric's unit); accuracies: min = measured - 2 points",
+        "thresholds": rows,
+    }
+    json.dump(out, sys.stdout, indent=2)
+    print()
+
+
+if __name__ == "__main__":
+    main()

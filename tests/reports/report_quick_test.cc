@@ -1,0 +1,182 @@
+// The quick report, run once for the whole suite: its headline numbers against the versioned
+// thresholds (tests/reports/report_thresholds.json), its page in headless Chromium (every image
+// must load), and its structure (every section, every target, metrics behind the tables).
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "core/json_io.h"
+#include "reports/report.h"
+
+#ifndef HANDFIT_THRESHOLDS_FILE
+#error "HANDFIT_THRESHOLDS_FILE must name tests/reports/report_thresholds.json"
+#endif
+
+namespace handfit {
+namespace {
+
+std::filesystem::path ReportDir() {
+  return std::filesystem::temp_directory_path() / "handfit_tests" / "report_quick";
+}
+
+// Runs the quick report once per process (the tests below share it).
+const ReportSummary& QuickReport() {
+  static const ReportSummary summary = [] {
+    std::filesystem::remove_all(ReportDir());
+    ReportOptions options;
+    options.out_dir = ReportDir();
+    options.quick = true;
+    options.seed = 1;
+    options.command = "report_quick_test";
+    return RunReport(options);
+  }();
+  return summary;
+}
+
+std::string ReadText(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// gtest_discover_tests runs every TEST in its own process, so the quick report (the expensive
+// part) is run by one TEST that makes all the checks below.
+void CheckNoExperimentFails() {
+  const ReportSummary& s = QuickReport();
+  for (const std::string& f : s.failed_sections) ADD_FAILURE() << "failed section: " << f;
+  EXPECT_TRUE(std::filesystem::exists(s.index_html));
+  EXPECT_TRUE(std::filesystem::exists(s.metrics_json));
+}
+
+void CheckHeadlineNumbersWithinVersionedThresholds() {
+  const ReportSummary& s = QuickReport();
+  if (!ReportHasFitter()) {
+    std::cout << "fitter not built: no experiments to compare with the thresholds\n";
+    return;
+  }
+  const Json metrics = ReadJsonFile(s.metrics_json);
+  const Json thresholds = ReadJsonFile(HANDFIT_THRESHOLDS_FILE);
+  ASSERT_EQ(thresholds.at("format"), "handfit.report_thresholds/1");
+  ASSERT_EQ(thresholds.at("seed"), 1) << "thresholds were measured with --seed 1";
+  int checked = 0;
+  for (const Json& t : thresholds.at("thresholds")) {
+    const std::string pointer = t.at("pointer");
+    const bool needs_e2e = t.value("e2e", false);
+    if (needs_e2e && !ReportHasEndToEnd()) continue;
+    const Json::json_pointer p(pointer);
+    ASSERT_TRUE(metrics.contains(p)) << "metrics.json has no " << pointer;
+    ASSERT_TRUE(metrics.at(p).is_number()) << pointer << " is not a number: " << metrics.at(p);
+    const double value = metrics.at(p).get<double>();
+    if (t.contains("max")) {
+      EXPECT_LE(value, t.at("max").get<double>()) << pointer << " got worse (measured when set: " << t.at("measured")
+                                                   << ")";
+    }
+    if (t.contains("min")) {
+      EXPECT_GE(value, t.at("min").get<double>()) << pointer << " got worse (measured when set: " << t.at("measured")
+                                                   << ")";
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 10);
+}
+
+void CheckEveryTargetAndSectionPresent() {
+  const ReportSummary& s = QuickReport();
+  const Json metrics = ReadJsonFile(s.metrics_json);
+  EXPECT_EQ(metrics.at("format"), "handfit.report_metrics/1");
+  EXPECT_GE(metrics.at("targets").size(), 10u);
+  const std::string html = ReadText(s.index_html);
+  for (const char* id : {"targets", "fig3", "fig12", "fig13", "noise", "fig15", "timing", "gestures"}) {
+    if (!ReportHasFitter() && std::string(id) != "targets") continue;
+    EXPECT_NE(html.find(std::string("<section id=\"") + id + "\">"), std::string::npos) << id;
+  }
+  for (const char* id : {"fig14", "e2e_accuracy", "e2e_gestures", "e2e_speed"}) {
+    if (!ReportHasEndToEnd()) continue;
+    EXPECT_NE(html.find(std::string("<section id=\"") + id + "\">"), std::string::npos) << id;
+  }
+}
+
+// Runs `command`, returns its stdout and exit code.
+int RunCapture(const std::string& command, std::string& output) {
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return -1;
+  char buffer[4096];
+  size_t n;
+  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) output.append(buffer, n);
+  const int status = pclose(pipe);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+int Attribute(const std::string& dom, const std::string& name) {
+  const std::regex re("id=\"image-check\"[^>]*" + name + "=\"([0-9]+)\"");
+  std::smatch m;
+  if (!std::regex_search(dom, m, re)) return -1;
+  return std::stoi(m[1]);
+}
+
+void CheckEveryImageLoadsInHeadlessChromium() {
+  const ReportSummary& s = QuickReport();
+  if (std::system("command -v chromium > /dev/null 2>&1") != 0) {
+    std::cout << "SKIPPED the browser check: chromium not installed (apt-get install chromium)\n";
+    return;
+  }
+  const std::filesystem::path profile = ReportDir().parent_path() / "chromium_profile";
+  std::filesystem::remove_all(profile);
+  std::filesystem::create_directories(profile);
+  const std::string command = "timeout 120 chromium --headless --no-sandbox --disable-gpu --disable-quic "
+                              "--no-first-run --disable-background-networking --disable-component-update "
+                              "--disable-sync --user-data-dir=" + profile.string() +
+                              " --dump-dom 'file://" + std::filesystem::absolute(s.index_html).string() +
+                              "' 2>/dev/null";
+  std::string dom;
+  const int code = RunCapture(command, dom);
+  ASSERT_EQ(code, 0) << "chromium exited with " << code;
+  const std::string html = ReadText(s.index_html);
+  int images = 0;
+  for (size_t pos = html.find("<img "); pos != std::string::npos; pos = html.find("<img ", pos + 1)) ++images;
+  const int total = Attribute(dom, "data-total");
+  const int loaded = Attribute(dom, "data-loaded");
+  const int failed = Attribute(dom, "data-failed");
+  ASSERT_GE(total, 0) << "the page's load script did not run; dumped DOM starts: " << dom.substr(0, 400);
+  EXPECT_EQ(total, images);
+  EXPECT_EQ(loaded, images);
+  EXPECT_EQ(failed, 0);
+  if (ReportHasFitter()) EXPECT_GT(images, 10);
+  // Name the failed images, if any.
+  const std::regex bad("<img src=\"([^\"]+)\"[^>]*data-load=\"failed\"");
+  for (std::sregex_iterator it(dom.begin(), dom.end(), bad), end; it != end; ++it) ADD_FAILURE() << "not loaded: " << (*it)[1];
+  std::filesystem::remove_all(profile);
+}
+
+TEST(QuickReport, MeetsThresholdsAndEveryImageLoadsInChromium) {
+  {
+    SCOPED_TRACE("no experiment fails");
+    CheckNoExperimentFails();
+  }
+  {
+    SCOPED_TRACE("headline numbers within tests/reports/report_thresholds.json");
+    CheckHeadlineNumbersWithinVersionedThresholds();
+  }
+  {
+    SCOPED_TRACE("every section and target present");
+    CheckEveryTargetAndSectionPresent();
+  }
+  {
+    SCOPED_TRACE("headless Chromium: every image loads");
+    CheckEveryImageLoadsInHeadlessChromium();
+  }
+}
+
+}  // namespace
+}  // namespace handfit
