@@ -23,7 +23,7 @@ test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_FLAGS)
 
 report: build
-	$(BUILD)/bin/handfit pose --gesture fist --markers-out $(REPORT_DIR)/fist_markers.json
+	$(BUILD)/bin/handfit report --out $(REPORT_DIR)
 
 clean:
 	rm -rf $(BUILD)

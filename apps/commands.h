@@ -7,5 +7,6 @@
 namespace handfit::cli {
 
 void RegisterPoseCommand(CLI::App& app);
+void RegisterReportCommand(CLI::App& app);
 
 }  // namespace handfit::cli
