@@ -81,7 +81,7 @@ uniform float u_ambient;
 uniform vec2 u_skin_specular;    // strength, shininess
 uniform vec2 u_marker_specular;
 layout(location = 0) out vec4 o_color_label;
-layout(location = 1) out float o_depth;
+layout(location = 1) out vec4 o_depth_bits;  // the float's 32 bits in an RGBA8 attachment
 void main() {
   vec3 n = normalize(v_normal);
   vec3 v = normalize(u_cam_center - v_position);
@@ -97,7 +97,8 @@ void main() {
     c += u_light_rgb[i] * (albedo * nl + spec.x * s);
   }
   o_color_label = vec4(pow(clamp(c, 0.0, 1.0), vec3(1.0 / 2.2)), v_label);
-  o_depth = v_z_cam;
+  uint b = floatBitsToUint(v_z_cam);
+  o_depth_bits = vec4(uvec4(b, b >> 8u, b >> 16u, b >> 24u) & uvec4(255u)) / 255.0;
 }
 )";
 
@@ -117,7 +118,7 @@ uniform ivec2 u_offset;        // output pixel (0, 0) sits at this render pixel
 uniform ivec2 u_size;          // output size
 uniform sampler2D u_image;
 layout(location = 0) out vec4 o_color_label;
-layout(location = 1) out float o_depth;
+layout(location = 1) out vec4 o_depth_bits;
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy) - u_offset;   // GL row = image row (see renderer.h)
   if (u_mode == 0) {
@@ -127,7 +128,7 @@ void main() {
     ivec2 q = clamp(p, ivec2(0), u_size - 1);
     o_color_label = vec4(texelFetch(u_image, q, 0).rgb, 0.0);
   }
-  o_depth = 0.0;
+  o_depth_bits = vec4(0.0);
 }
 )";
 
@@ -255,7 +256,7 @@ struct Renderer::Impl {
   size_t ibo_capacity_bytes = 0;
   std::vector<Eigen::Vector3i> uploaded_triangles;
   std::vector<GpuVertex> staging_vertices;
-  // Single-sample framebuffer: colour+label (RGBA8), camera z (R32F), depth.
+  // Single-sample framebuffer: colour+label (RGBA8), camera z (float bits in RGBA8), depth.
   GLuint fbo = 0;
   GLuint rb_color = 0;
   GLuint rb_z = 0;
@@ -402,7 +403,9 @@ void Renderer::Impl::Resize(int width, int height) {
   glBindRenderbuffer(GL_RENDERBUFFER, rb_color);
   glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
   glBindRenderbuffer(GL_RENDERBUFFER, rb_z);
-  glRenderbufferStorage(GL_RENDERBUFFER, GL_R32F, width, height);
+  // Camera z as the bit pattern of a float in RGBA8: Mesa reads RGBA8 back with a plain copy,
+  // while a GL_R32F read-back takes a slow per-pixel conversion path (7 ms at 640x480).
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
   glBindRenderbuffer(GL_RENDERBUFFER, rb_depth);
   glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, width, height);
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
@@ -666,7 +669,9 @@ RenderedView Renderer::Render(const Mesh& mesh,
   if (outputs.depth) {
     view.depth_mm = ImageDepth32f(rw, rh);
     glReadBuffer(GL_COLOR_ATTACHMENT1);
-    glReadPixels(0, 0, rw, rh, GL_RED, GL_FLOAT, view.depth_mm.data.data());
+    static_assert(sizeof(float) == 4);
+    // Little-endian: byte k of the RGBA8 pixel is byte k of the float (R = lowest byte).
+    glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, view.depth_mm.data.data());
   }
   gl::CheckGlError("read-back");
   const Clock::time_point t3 = Clock::now();
