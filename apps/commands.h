@@ -8,5 +8,6 @@ namespace handfit::cli {
 
 void RegisterPoseCommand(CLI::App& app);
 void RegisterReportCommand(CLI::App& app);
+void RegisterRenderCommand(CLI::App& app);
 
 }  // namespace handfit::cli

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string(HANDFIT_VERSION));
   handfit::cli::RegisterPoseCommand(app);
   handfit::cli::RegisterReportCommand(app);
+  handfit::cli::RegisterRenderCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
