@@ -113,3 +113,118 @@ TEST(HandFitter, PaperOnGestures) {
 
 }  // namespace
 }  // namespace handfit
+
+namespace handfit {
+namespace {
+
+MarkerSet VictoryMarkers(double scale = 1.0) {
+  HandScale hs;
+  hs.uniform = scale;
+  const HandModel model(hs);
+  Rng rng(21);
+  HandPose pose = LoadGesture(model, "victory");
+  pose.SetWorldFromWrist(testing::RandomWorldFromWrist(rng));
+  return MarkersOf(model, pose);
+}
+
+TEST(HandFitter, MissingTipFitsTheRestAndSaysSo) {
+  MarkerSet m = VictoryMarkers();
+  m.position_mm[kRingTip].reset();
+  for (FitMethod method : kAllFitMethods) {
+    FitOptions o;
+    o.method = method;
+    const FitResult r = DefaultFitter().Fit(m, o);
+    EXPECT_EQ(r.status, FitStatus::kPartial) << r.Summary();
+    EXPECT_NE(r.message.find("ring"), std::string::npos) << r.message;
+    EXPECT_TRUE(r.pose.AllFinite());
+    if (method == FitMethod::kExact || method == FitMethod::kRefined) {
+      EXPECT_LT(r.error_rate, kErrorRateTol);
+    }
+  }
+}
+
+TEST(HandFitter, NonFiniteMarkerIsTreatedAsMissing) {
+  MarkerSet m = VictoryMarkers();
+  m.position_mm[kThumbTip] = Eigen::Vector3d(std::nan(""), 0, 0);
+  const FitResult r = DefaultFitter().Fit(m, FitOptions());
+  EXPECT_EQ(r.status, FitStatus::kPartial);
+  EXPECT_NE(r.message.find("thumb"), std::string::npos);
+  EXPECT_TRUE(r.pose.AllFinite());
+}
+
+TEST(HandFitter, RefusesWithoutWristPalmOrMiddle) {
+  for (int id : {kWristMarker, kPalmMarker, kMiddleTip}) {
+    MarkerSet m = VictoryMarkers();
+    m.position_mm[id].reset();
+    const FitResult r = DefaultFitter().Fit(m, FitOptions());
+    EXPECT_EQ(r.status, FitStatus::kFailed);
+    EXPECT_NE(r.message.find(MarkerNames()[id]), std::string::npos) << r.message;
+    EXPECT_TRUE(r.pose.AllFinite());
+    const Json j = FitResultToJson(r);
+    EXPECT_EQ(j.dump().find("NaN"), std::string::npos);
+  }
+}
+
+TEST(HandFitter, DegenerateMarkersFail) {
+  MarkerSet m = VictoryMarkers();
+  m.position_mm[kPalmMarker] = m.position_mm[kWristMarker];
+  EXPECT_EQ(DefaultFitter().Fit(m, FitOptions()).status, FitStatus::kFailed);
+  MarkerSet c = VictoryMarkers();
+  const Eigen::Vector3d a = *c.position_mm[kWristMarker], b = *c.position_mm[kPalmMarker];
+  c.position_mm[kMiddleTip] = a + 3.0 * (b - a);  // on the wrist-palm line
+  const FitResult r = DefaultFitter().Fit(c, FitOptions());
+  EXPECT_EQ(r.status, FitStatus::kFailed);
+  EXPECT_NE(r.message.find("collinear"), std::string::npos) << r.message;
+}
+
+TEST(HandFitter, UnreachableTipsAreClampedNeverNaN) {
+  MarkerSet m = VictoryMarkers();
+  *m.position_mm[kIndexTip] += Eigen::Vector3d(400, -300, 250);
+  for (FitMethod method : kAllFitMethods) {
+    FitOptions o;
+    o.method = method;
+    const FitResult r = DefaultFitter().Fit(m, o);
+    EXPECT_EQ(r.status, FitStatus::kClamped) << FitMethodName(method) << " " << r.Summary();
+    EXPECT_TRUE(r.pose.AllFinite());
+    EXPECT_TRUE(IsWithinLimits(DefaultFitter().model(), r.pose, 1e-6)) << FitMethodName(method);
+  }
+}
+
+TEST(HandFitter, HandScaleExplicitAndAuto) {
+  const MarkerSet m = VictoryMarkers(1.15);
+  FitOptions o;
+  o.hand_scale = 1.15;
+  FitResult r = DefaultFitter().Fit(m, o);
+  EXPECT_LT(r.error_rate, kErrorRateTol) << r.Summary();
+  EXPECT_DOUBLE_EQ(r.hand_scale, 1.15);
+  o.hand_scale.reset();
+  o.auto_hand_scale = true;
+  r = DefaultFitter().Fit(m, o);
+  EXPECT_NEAR(r.hand_scale, 1.15, 1e-9);
+  EXPECT_LT(r.error_rate, kErrorRateTol) << r.Summary();
+  FitOptions bad;
+  bad.hand_scale = 3.0;
+  EXPECT_THROW(DefaultFitter().Fit(m, bad), std::invalid_argument);
+  bad.hand_scale = std::nan("");
+  EXPECT_THROW(DefaultFitter().Fit(m, bad), std::invalid_argument);
+}
+
+TEST(HandFitter, ErrorRateIsRecordedPerStepAndReachesZero) {
+  const FitResult r = DefaultFitter().Fit(VictoryMarkers(), FitOptions());
+  ASSERT_EQ(r.error_rate_per_step.size(), r.step_names.size());
+  ASSERT_GE(r.error_rate_per_step.size(), 4u);
+  EXPECT_EQ(r.step_names.front(), "wrist");
+  EXPECT_LT(r.error_rate_per_step.back(), kErrorRateTol);
+  EXPECT_GT(r.error_rate_per_step.front(), r.error_rate_per_step.back());
+  const Json j = FitResultToJson(r);
+  EXPECT_EQ(j["angles_deg"].size(), 24u);
+  EXPECT_EQ(j["status"], "ok");
+}
+
+TEST(FitMethod, Names) {
+  for (FitMethod m : kAllFitMethods) EXPECT_EQ(FitMethodFromName(FitMethodName(m)), m);
+  EXPECT_THROW(FitMethodFromName("magic"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace handfit
