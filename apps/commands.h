@@ -7,6 +7,7 @@
 namespace handfit::cli {
 
 void RegisterPoseCommand(CLI::App& app);
+void RegisterFitCommand(CLI::App& app);
 void RegisterReportCommand(CLI::App& app);
 void RegisterRenderCommand(CLI::App& app);
 

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string(HANDFIT_VERSION));
   handfit::cli::RegisterPoseCommand(app);
+  handfit::cli::RegisterFitCommand(app);
   handfit::cli::RegisterReportCommand(app);
   handfit::cli::RegisterRenderCommand(app);
   try {

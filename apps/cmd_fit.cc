@@ -1,0 +1,155 @@
+// handfit fit: fit the hand model to measured markers (one JSON object, or JSON Lines batch).
+// handfit solution-functions: regenerate the solution-function coefficients (assets/).
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include "apps/commands.h"
+#include "core/check.h"
+#include "core/json_io.h"
+#include "core/marker_set.h"
+#include "fitter/fitter.h"
+#include "fitter/solution_functions.h"
+#include "hand/hand_model.h"
+
+namespace handfit::cli {
+namespace {
+
+struct FitArgs {
+  std::string markers_file;
+  std::string method = "exact";
+  std::string hand_scale;  // "" (model as is), a number, or "auto"
+  std::string out_file;
+  bool batch = false;
+};
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+FitOptions OptionsFromArgs(const FitArgs& args) {
+  FitOptions options;
+  options.method = FitMethodFromName(args.method);
+  if (args.hand_scale == "auto") {
+    options.auto_hand_scale = true;
+  } else if (!args.hand_scale.empty()) {
+    size_t used = 0;
+    double s = 0.0;
+    try {
+      s = std::stod(args.hand_scale, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    HANDFIT_CHECK(used == args.hand_scale.size() && std::isfinite(s),
+                  "fit: --hand-scale '" << args.hand_scale << "' is neither a number nor 'auto'");
+    options.hand_scale = s;
+  }
+  options.Check();
+  return options;
+}
+
+void RunFit(const FitArgs& args) {
+  const FitOptions options = OptionsFromArgs(args);
+  HANDFIT_CHECK(!args.out_file.empty(), "fit: give --out FILE");
+  const HandFitter fitter{HandModel()};
+  const bool batch = args.batch || EndsWith(args.markers_file, ".jsonl") || EndsWith(args.markers_file, ".ndjson");
+  if (!batch) {
+    const Json json = ReadJsonFile(args.markers_file);
+    const MarkerSet markers = MarkerSetFromJson(json, args.markers_file);
+    const FitResult result = fitter.Fit(markers, options);
+    WriteJsonFile(args.out_file, FitResultToJson(result));
+    std::cout << result.Summary() << "\nwrote " << args.out_file << "\n";
+    HANDFIT_CHECK(result.status != FitStatus::kFailed, "fit failed: " << result.message);
+    return;
+  }
+  std::ifstream in(args.markers_file);
+  HANDFIT_CHECK(in.good(), "fit: cannot read '" << args.markers_file << "'");
+  std::ostringstream out;
+  std::string line;
+  long line_no = 0, fitted = 0, errors = 0;
+  std::array<long, 4> by_status{};
+  const auto start = std::chrono::steady_clock::now();
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // blank lines are skipped
+    Json record;
+    try {
+      const std::string context = args.markers_file + " line " + std::to_string(line_no);
+      Json json;
+      try {
+        json = Json::parse(line);
+      } catch (const Json::parse_error& e) {
+        throw std::invalid_argument(context + ": malformed JSON (" + e.what() + ")");
+      }
+      const FitResult result = fitter.Fit(MarkerSetFromJson(json, context), options);
+      record = FitResultToJson(result);
+      ++by_status[static_cast<int>(result.status)];
+      ++fitted;
+    } catch (const std::exception& e) {
+      record = {{"status", "error"}, {"message", e.what()}};
+      ++errors;
+    }
+    record["line"] = line_no;
+    out << record.dump() << "\n";
+  }
+  WriteTextFile(args.out_file, out.str());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::cout << "fitted " << fitted << " marker sets (ok " << by_status[0] << ", clamped " << by_status[1]
+            << ", partial " << by_status[2] << ", failed " << by_status[3] << "), " << errors
+            << " bad lines, in " << seconds << " s\nwrote " << args.out_file << "\n";
+}
+
+struct SolutionFunctionArgs {
+  std::string out_file;
+  double hand_scale = 1.0;
+  double grid_step_deg = 1.0;
+};
+
+void RunSolutionFunctions(const SolutionFunctionArgs& args) {
+  HANDFIT_CHECK(!args.out_file.empty(), "solution-functions: give --out FILE");
+  HandScale scale;
+  scale.uniform = args.hand_scale;
+  const HandModel model(scale);
+  const SolutionFunctions functions = SolutionFunctions::Fit(model, args.grid_step_deg);
+  const RegressionAccuracy acc = EvaluateRegressionIk(model, functions, args.grid_step_deg);
+  Json json = functions.ToJson();
+  json["regression_ik_accuracy_deg"] = {{"mean_abs_error", acc.mean_abs_error_deg},
+                                        {"max_abs_error", acc.max_abs_error_deg}};
+  WriteJsonFile(args.out_file, json);
+  std::cout << "regression IK over the grid: mean abs error " << acc.mean_abs_error_deg << " deg, max "
+            << acc.max_abs_error_deg << " deg\nwrote " << args.out_file << "\n";
+}
+
+}  // namespace
+
+void RegisterFitCommand(CLI::App& app) {
+  auto args = std::make_shared<FitArgs>();
+  CLI::App* cmd = app.add_subcommand("fit", "Fit the 27-DOF hand model to seven measured 3-D markers");
+  cmd->add_option("--markers", args->markers_file,
+                  "marker file: one {\"units\":\"mm\",\"markers\":{...}} object, or JSON Lines (.jsonl/.ndjson or "
+                  "--batch) with one object per line")
+      ->required();
+  cmd->add_option("--method", args->method, "paper | exact | refined | generic")->capture_default_str();
+  cmd->add_option("--hand-scale", args->hand_scale, "uniform hand scale S in [0.5, 2], or 'auto' (from the markers)");
+  cmd->add_option("--out", args->out_file, "output JSON (single) or JSON Lines (batch, one result per input line)")
+      ->required();
+  cmd->add_flag("--batch", args->batch, "read --markers as JSON Lines whatever its extension");
+  cmd->callback([args] { RunFit(*args); });
+
+  auto sargs = std::make_shared<SolutionFunctionArgs>();
+  CLI::App* scmd = app.add_subcommand(
+      "solution-functions", "Fit the solution functions Eq. (7)-(10) and the reachable region; write them as JSON");
+  scmd->add_option("--out", sargs->out_file, "output JSON (the shipped copy is assets/solution_functions.json)")
+      ->required();
+  scmd->add_option("--hand-scale", sargs->hand_scale, "uniform hand scale")->capture_default_str();
+  scmd->add_option("--grid-step-deg", sargs->grid_step_deg, "grid spacing over the Sec. 4.2 ranges")
+      ->capture_default_str();
+  scmd->callback([sargs] { RunSolutionFunctions(*sargs); });
+}
+
+}  // namespace handfit::cli
