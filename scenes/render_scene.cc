@@ -17,12 +17,19 @@
 #include "hand/hand_mesh.h"
 #include "hand/kinematics.h"
 #include "hand/pose_io.h"
+#include "hand/webxr_hand.h"
 #include "vision/calibration_io.h"
 
 namespace handfit {
 namespace {
 
 namespace fs = std::filesystem;
+
+// Icosphere level of the marker spheres (1280 triangles each). Level 2 (320) leaves silhouette
+// facets 0.07 px inside a 6 px sphere image, which pushes the worst mask-centroid error over
+// 50 seeded scenes from 0.24 to 0.25 px; level 3 keeps the tessellation well below the pixel
+// quantisation.
+constexpr int kMarkerSubdivisions = 3;
 
 // Building the procedural surface (surface nets + skinning weights) costs far more than posing
 // it; scenes with the same hand size and marker radius share one build. The cache is keyed by
@@ -43,7 +50,7 @@ std::shared_ptr<const HandMeshModel> CachedHandMesh(const HandModel& model, doub
   }
   HandMeshOptions options;
   options.marker_radius_mm = marker_radius_mm;
-  options.marker_subdivisions = 3;
+  options.marker_subdivisions = kMarkerSubdivisions;
   auto mesh = std::make_shared<const HandMeshModel>(BuildHandMesh(model, DefaultPalette(), options));
   std::lock_guard<std::mutex> lock(mutex);
   if (cache.size() >= 8) cache.erase(cache.begin());
@@ -57,6 +64,22 @@ void AddNoise(ImageRgb8& image, double sigma, Rng& rng) {
     const double v = c + sigma * StandardNormal(rng);
     c = static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L));
   }
+}
+
+// The WebXR asset, loaded once per process (a pure memo like CachedHandMesh).
+std::shared_ptr<const WebXrHand> CachedWebXrHand() {
+  static std::mutex mutex;
+  static std::shared_ptr<const WebXrHand> hand;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (hand) return hand;
+  const std::string path = DefaultWebXrHandPath();
+  if (!fs::exists(path)) {
+    throw std::runtime_error("mesh 'webxr-right': asset " + path +
+                             " is missing; fetch it with assets/fetch-webxr-hand.sh (npm pack "
+                             "@webxr-input-profiles/assets@1.0.20), or use mesh 'procedural'");
+  }
+  hand = std::make_shared<const WebXrHand>(LoadWebXrHand(path));
+  return hand;
 }
 
 Json Vec2Json(const Eigen::Vector2d& v) { return Json::array({v.x(), v.y()}); }
@@ -109,9 +132,10 @@ PosedScene PoseScene(const SceneSpec& spec) {
     const std::shared_ptr<const HandMeshModel> mesh_model = CachedHandMesh(model, spec.hand_scale, spec.marker_radius_mm);
     PoseHandMesh(*mesh_model, kin, &out.mesh);
   } else {
-    throw std::runtime_error("scene '" + spec.name +
-                             "': mesh 'webxr-right' is not available in this build (the WebXR hand loader has not "
-                             "landed; use mesh 'procedural')");
+    HandMeshOptions options;
+    options.marker_radius_mm = spec.marker_radius_mm;
+    options.marker_subdivisions = kMarkerSubdivisions;
+    out.mesh = PoseWebXrHand(*CachedWebXrHand(), model, kin, DefaultPalette(), options);
   }
   return out;
 }

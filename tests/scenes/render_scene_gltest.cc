@@ -15,6 +15,7 @@
 #include "core/rng.h"
 #include "core/units.h"
 #include "hand/hand_pose.h"
+#include "hand/webxr_hand.h"
 #include "renderer/renderer.h"
 #include "scenes/render_scene.h"
 #include "scenes/scene.h"
@@ -355,6 +356,31 @@ TEST_F(SceneGl, OutputsReadBack) {
   // The resolved scene reads back to the same render.
   const SceneSpec again = LoadSceneFile((dir / "scene.json").string());
   EXPECT_EQ(RenderStereoScene(renderer, again).left.rgb.data, scene.left.rgb.data);
+}
+
+TEST_F(SceneGl, WebXrMeshRendersWithOurMarkers) {
+  if (!std::filesystem::exists(DefaultWebXrHandPath())) {
+    GTEST_SKIP() << "WebXR hand asset " << DefaultWebXrHandPath() << " absent (run assets/fetch-webxr-hand.sh)";
+  }
+  SceneSpec spec = DefaultScene();
+  spec.mesh = MeshKind::kWebXrRight;
+  Renderer renderer;
+  const StereoScene scene = RenderStereoScene(renderer, spec);
+  int hand_pixels = 0;
+  for (uint8_t label : scene.left.mask.data) hand_pixels += label == kLabelHand ? 1 : 0;
+  EXPECT_GT(hand_pixels, 5000);
+  // Our seven spheres are part of the mesh and in view (markers-only render) ...
+  const auto alone = MarkerCentroids(renderer.Render(MarkersOnly(scene.mesh), scene.calibration.camera1,
+                                                     scene.truth.cam1_from_world, spec.lighting, spec.background).mask);
+  for (int m = 0; m < kNumMarkers; ++m) EXPECT_GT(alone[m].count, 40) << "marker " << m;
+  // ... but how many the asset's surface leaves visible depends on the asset's shape (its
+  // fingertip and palm surfaces lie outside our marker sites): reported, not asserted.
+  int visible = 0;
+  for (int m = 0; m < kNumMarkers; ++m) visible += scene.truth.left.marker_visible[m] ? 1 : 0;
+  std::cout << "webxr-right default scene: " << visible << "/7 markers visible in the left view\n";
+  const std::filesystem::path dir = testing::CreateTestDir();
+  WriteSceneOutputs(dir.string(), scene);
+  EXPECT_TRUE(std::filesystem::exists(dir / "left.png"));
 }
 
 TEST_F(SceneGl, CliRendersSceneAndExtraView) {
