@@ -1,3 +1,4 @@
 handfit_add_library(NAME handfit_hand
-  SRCS joints.cc hand_model.cc hand_pose.cc kinematics.cc pose_io.cc hand_mesh.cc
-  PUBLIC handfit::core)
+  SRCS joints.cc hand_model.cc hand_pose.cc kinematics.cc pose_io.cc hand_mesh.cc mesh_io.cc webxr_hand.cc
+  PUBLIC handfit::core
+  PRIVATE assimp::assimp)

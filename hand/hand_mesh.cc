@@ -458,8 +458,10 @@ void ComputeSkinWeights(const HandField& field, double band_mm, HandMeshModel* o
   }
 }
 
+}  // namespace
+
 // Unit icosphere: an icosahedron subdivided `levels` times, vertices projected to the sphere.
-void BuildUnitSphere(int levels, std::vector<Eigen::Vector3f>* positions, std::vector<Eigen::Vector3i>* triangles) {
+void BuildUnitIcosphere(int levels, std::vector<Eigen::Vector3f>* positions, std::vector<Eigen::Vector3i>* triangles) {
   const float t = (1.0f + std::sqrt(5.0f)) / 2.0f;
   std::vector<Eigen::Vector3f> p = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
                                     {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
@@ -492,8 +494,6 @@ void BuildUnitSphere(int levels, std::vector<Eigen::Vector3f>* positions, std::v
   *triangles = std::move(f);
 }
 
-}  // namespace
-
 HandMeshModel BuildHandMesh(const HandModel& model, const Palette& palette, const HandMeshOptions& options) {
   options.Check();
   const HandKinematics mesh_kin = ForwardKinematics(model, MeshPose());
@@ -519,7 +519,7 @@ HandMeshModel BuildHandMesh(const HandModel& model, const Palette& palette, cons
   out.triangles = std::move(net.triangles);
   ComputeSkinWeights(field, options.skin_band_mm * model.scale().uniform, &out);
   for (int i = 0; i < kNumFrames; ++i) out.frame_from_rest[i] = mesh_kin.world_from_frame[i].inverse();
-  BuildUnitSphere(options.marker_subdivisions, &out.unit_sphere_positions, &out.unit_sphere_triangles);
+  BuildUnitIcosphere(options.marker_subdivisions, &out.unit_sphere_positions, &out.unit_sphere_triangles);
   out.marker_radius_mm = options.marker_radius_mm;
   out.skin_srgb = options.skin_srgb;
   for (int m = 0; m < kNumMarkers; ++m) out.marker_srgb[m] = palette[m].srgb;

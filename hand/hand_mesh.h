@@ -88,6 +88,10 @@ Mesh PoseHandMesh(const HandMeshModel& mesh_model, const HandKinematics& kinemat
 // Same, reusing `out`'s buffers (no allocation after the first call with the same model).
 void PoseHandMesh(const HandMeshModel& mesh_model, const HandKinematics& kinematics, Mesh* out);
 
+// Unit icosphere (radius 1, centred at the origin): an icosahedron subdivided `levels` times,
+// triangles CCW from outside. 20 * 4^levels triangles.
+void BuildUnitIcosphere(int levels, std::vector<Eigen::Vector3f>* positions, std::vector<Eigen::Vector3i>* triangles);
+
 // Recomputes unit per-vertex normals as the normalised sum of area-weighted face normals.
 void ComputeVertexNormals(Mesh* mesh);
 

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Fetches the WebXR generic hand meshes (MIT licence, github.com/immersive-web/webxr-input-profiles)
+# from the npm package @webxr-input-profiles/assets@1.0.20 with `npm pack`, into
+# assets/external/webxr-generic-hand/{left,right}.glb. Never committed (assets/external/ is
+# git-ignored). Idempotent: does nothing when both files are present.
+set -euo pipefail
+
+readonly PACKAGE="@webxr-input-profiles/assets@1.0.20"
+readonly TARBALL="webxr-input-profiles-assets-1.0.20.tgz"
+readonly SHA1="54b31d7b58f36216e3f246a139def54e7dd572a3"  # npm view ... dist.shasum
+readonly HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+readonly EXTERNAL="${HERE}/external"
+readonly DEST="${EXTERNAL}/webxr-generic-hand"
+
+if [[ -f "${DEST}/left.glb" && -f "${DEST}/right.glb" ]]; then
+  echo "fetch-webxr-hand: ${DEST}/{left,right}.glb already present"
+  exit 0
+fi
+command -v npm >/dev/null || { echo "fetch-webxr-hand: npm not found (apt-get install npm)" >&2; exit 1; }
+
+mkdir -p "${EXTERNAL}"
+if [[ ! -f "${EXTERNAL}/${TARBALL}" ]]; then
+  (cd "${EXTERNAL}" && npm pack --silent "${PACKAGE}" >/dev/null)
+fi
+actual="$(sha1sum "${EXTERNAL}/${TARBALL}" | cut -d' ' -f1)"
+if [[ "${actual}" != "${SHA1}" ]]; then
+  echo "fetch-webxr-hand: ${TARBALL} sha1 ${actual}, expected ${SHA1}" >&2
+  rm -f "${EXTERNAL}/${TARBALL}"
+  exit 1
+fi
+
+tmp="$(mktemp -d)"
+trap 'rm -rf "${tmp}"' EXIT
+tar -xzf "${EXTERNAL}/${TARBALL}" -C "${tmp}" \
+  package/dist/profiles/generic-hand/left.glb package/dist/profiles/generic-hand/right.glb \
+  package/LICENSE.md 2>/dev/null ||
+  tar -xzf "${EXTERNAL}/${TARBALL}" -C "${tmp}" \
+    package/dist/profiles/generic-hand/left.glb package/dist/profiles/generic-hand/right.glb
+mkdir -p "${DEST}"
+cp "${tmp}/package/dist/profiles/generic-hand/left.glb" "${tmp}/package/dist/profiles/generic-hand/right.glb" "${DEST}/"
+[[ -f "${tmp}/package/LICENSE.md" ]] && cp "${tmp}/package/LICENSE.md" "${DEST}/"
+echo "fetch-webxr-hand: wrote ${DEST}/{left,right}.glb"
