@@ -101,6 +101,7 @@ struct RenderTiming {
   double upload_s = 0.0;
   double draw_s = 0.0;      // draw calls + glFinish
   double readback_s = 0.0;  // glReadPixels + splitting RGBA into RGB and label
+  double distort_s = 0.0;   // always 0: lens distortion is applied per vertex, inside draw_s
 };
 
 // True when an OSMesa context can be created here (tests use it to GTEST_SKIP).
