@@ -1,11 +1,12 @@
 // µs per fit for each method on the same seeded marker sets, with accuracy beside speed and
 // the speed ratio to `generic` (measured in the same run).
-//   build-x/bin/fitter_bench [--benchmark_filter=...]
+//   build-x/bin/fitter_bench [--benchmark_filter=...]   (read the CPU column / cpu_us_per_fit)
 // Marker sets: 256 random valid poses (SampleFingerPose + a uniformly random wrist rotation
 // and translation), seed 2024, either noise-free or with uniform +-5 mm noise per axis
 // (the paper's stereo error, §3.3).
 
-#include <chrono>
+#include <time.h>
+
 #include <cmath>
 #include <map>
 #include <vector>
@@ -20,6 +21,13 @@
 
 namespace handfit {
 namespace {
+
+// Thread CPU time, µs: the machine may be shared, and the targets are per core.
+double CpuMicros() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e6 * static_cast<double>(ts.tv_sec) + 1e-3 * static_cast<double>(ts.tv_nsec);
+}
 
 constexpr int kNumSets = 256;
 constexpr uint64_t kSeed = 2024;
@@ -70,9 +78,9 @@ FitOptions Options(FitMethod method) {
 double MicrosPerFit(FitMethod method, double noise_mm) {
   const Dataset& d = Sets(noise_mm);
   const FitOptions options = Options(method);
-  const auto start = std::chrono::steady_clock::now();
+  const double start = CpuMicros();
   for (const MarkerSet& m : d.markers) benchmark::DoNotOptimize(Fitter().Fit(m, options));
-  return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() / kNumSets;
+  return (CpuMicros() - start) / kNumSets;
 }
 
 double GenericMicros(double noise_mm) {
@@ -105,16 +113,15 @@ void BM_Fit(benchmark::State& state, FitMethod method, double noise_mm) {
     if (!r.converged || (noise_mm == 0.0 && r.error_rate > 0.01)) ++not_converged;
   }
   size_t i = 0;
-  const auto start = std::chrono::steady_clock::now();
+  const double start = CpuMicros();
   int64_t fits = 0;
   for (auto _ : state) {
     benchmark::DoNotOptimize(Fitter().Fit(d.markers[i], options));
     i = (i + 1) % d.markers.size();
     ++fits;
   }
-  const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() /
-                    static_cast<double>(fits);
-  state.counters["us_per_fit"] = us;
+  const double us = (CpuMicros() - start) / static_cast<double>(fits);
+  state.counters["cpu_us_per_fit"] = us;
   state.counters["x_vs_generic"] = GenericMicros(noise_mm) / us;
   state.counters["wrist_err_mean_deg"] = wrist_sum / kNumSets;
   state.counters["wrist_err_max_deg"] = wrist_max;
