@@ -171,6 +171,20 @@ WebXrHand LoadWebXrHand(const std::string& path) {
     if (face.mNumIndices != 3) continue;
     hand.triangles.emplace_back(face.mIndices[0], face.mIndices[1], face.mIndices[2]);
   }
+  // Fingertip surface ends: the farthest skin point along each distal bone beyond its tip joint,
+  // among the vertices the distal and tip joints dominate.
+  for (Finger f : kAllFingers) {
+    const int distal = f == Finger::kThumb ? 3 : 5 * FingerIndex(f) + 3;
+    const Eigen::Vector3d tip = hand.mesh_from_joint[distal + 1].translation();
+    const Eigen::Vector3d dir = (tip - hand.mesh_from_joint[distal].translation()).normalized();
+    double extent_mm = 0.0;
+    for (size_t v = 0; v < nv; ++v) {
+      const int dominant = hand.joints[v][0];
+      if (dominant != distal && dominant != distal + 1) continue;
+      extent_mm = std::max(extent_mm, (hand.bind_positions[v].cast<double>() - tip).dot(dir));
+    }
+    hand.fingertip_in_mesh[FingerIndex(f)] = tip + extent_mm * dir;
+  }
   BuildUnitIcosphere(HandMeshOptions().marker_subdivisions, &hand.unit_sphere_positions, &hand.unit_sphere_triangles);
   return hand;
 }
@@ -187,7 +201,10 @@ std::array<Eigen::Affine3d, kNumWebXrJoints> WebXrSkinningMatrices(const WebXrHa
     const JointDrive& d = drives[j];
     if (d.same_as >= 0) continue;  // filled below; same_as always refers to a lower index
     const Eigen::Vector3d p = bind_origin(j);
-    const Eigen::Vector3d p_child = bind_origin(d.webxr_child);
+    // Distal bones (their child is a tip joint) aim at the fingertip surface end.
+    const bool distal = d.webxr_child % 5 == 4;
+    const Eigen::Vector3d p_child =
+        distal ? hand.fingertip_in_mesh[d.webxr_child / 5] : Eigen::Vector3d(bind_origin(d.webxr_child));
     const Eigen::Matrix3d their = BoneFrame(p, p_child, hand.mesh_from_joint[j].linear().col(1));
     const Eigen::Vector3d q = d.our_origin_keypoint >= 0 ? kin.keypoints[d.our_origin_keypoint]
                                                          : Eigen::Vector3d(world_from_mesh[0] * p);

@@ -9,9 +9,11 @@
 // bind frame onto a target frame built from our kinematics — origin at our corresponding joint,
 // -Z aimed at our next joint, +Y towards the dorsal side of our corresponding frame — with the
 // bone stretched along its axis so that the child joint lands on our child keypoint (across
-// the bone the rig is scaled by the ratio of hand sizes). Vertices are linear-blend skinned with
+// the bone the rig is scaled by the ratio of hand sizes). Distal bones aim the end of the
+// asset's fingertip surface (not its tip joint, which is inside the finger) at our tip. Vertices are linear-blend skinned with
 // the asset's own weights; normals are recomputed. Our seven marker spheres are added at our
-// marker sites (they are not guaranteed to touch this surface: its palm is thinner than ours).
+// marker sites (tips c-g sit on its fingertips; a and b are not guaranteed to touch this surface: its
+// palm is thinner than ours).
 //
 // assimp is used only inside webxr_hand.cc (besides mesh_io.cc).
 
@@ -44,6 +46,10 @@ class WebXrHand {
   std::vector<std::array<float, 4>> weights;    // per vertex: weights, sum 1
   // Bind-pose joint frames in mesh space (mm): mesh_from_joint.
   std::array<Eigen::Isometry3d, kNumWebXrJoints> mesh_from_joint;
+  // Per finger (thumb..little): the end of the fingertip surface along the distal bone, mesh
+  // space, mm (the asset's tip joint lies inside the fingertip; our tip keypoint is on the
+  // surface, so the distal bone is aimed at this point instead).
+  std::array<Eigen::Vector3d, kNumFingers> fingertip_in_mesh;
   std::vector<Eigen::Vector3f> unit_sphere_positions;  // marker sphere template
   std::vector<Eigen::Vector3i> unit_sphere_triangles;
 };

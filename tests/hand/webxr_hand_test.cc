@@ -18,6 +18,7 @@ constexpr double kJointTolMm = 1e-6;    // driven joints land on our keypoints
 constexpr double kSiteTolMm = 0.5;      // marker sphere centres
 constexpr double kUnitNormalTol = 1e-4;
 constexpr double kBoxSlackMm = 10.0;    // keypoints vs the WebXR skin's bounding box
+constexpr double kTipVertexTolMm = 3.0; // tip marker site to the nearest WebXR skin vertex
 
 #define SKIP_WITHOUT_ASSET()                                                                             \
   if (!std::filesystem::exists(DefaultWebXrHandPath())) {                                               \
@@ -68,7 +69,10 @@ TEST(WebXrSkinningMatrices, JointsFollowOurKeypoints) {
   for (int i = 0; i < 10; ++i) {
     const HandKinematics kin = ForwardKinematics(model, RandomPose(model, rng));
     const auto skin = WebXrSkinningMatrices(Hand(), model, kin);
-    const auto bind = [](int j) { return Hand().mesh_from_joint[j].translation(); };
+    // Bind-pose point of joint j; for the tip joints, the fingertip surface end the distal bone aims at.
+    const auto bind = [](int j) -> Eigen::Vector3d {
+      return j % 5 == 4 ? Hand().fingertip_in_mesh[j / 5] : Eigen::Vector3d(Hand().mesh_from_joint[j].translation());
+    };
     // WebXR joint -> our keypoint, for every joint that has one.
     const std::vector<std::pair<int, int>> pairs = {
         {0, 0},   {1, 1},   {2, 2},   {3, 3},   {4, 4},   {6, 5},   {7, 6},   {8, 7},   {9, 8},   {11, 9},  {12, 10},
@@ -119,6 +123,14 @@ TEST(PoseWebXrHand, PosedMeshIsValid) {
     for (int m = 0; m < kNumMarkers; ++m) {
       ASSERT_GT(count[m], 0);
       EXPECT_LE((sum[m] / count[m] - kin.markers[m]).norm(), kSiteTolMm);
+    }
+    // Tip markers sit on the fingertip surface (nearest skin vertex; the asset is coarse).
+    for (int m = kThumbTip; m <= kLittleTip; ++m) {
+      double nearest_mm = 1e30;
+      for (size_t v = 0; v < mesh.NumVertices(); ++v) {
+        if (mesh.labels[v] == kLabelHand) nearest_mm = std::min(nearest_mm, (mesh.positions[v].cast<double>() - kin.markers[m]).norm());
+      }
+      EXPECT_LE(nearest_mm, kTipVertexTolMm) << "marker " << m;
     }
     for (int k = 0; k < kNumKeypoints; ++k) {
       EXPECT_TRUE((kin.keypoints[k].array() >= lo.array() - kBoxSlackMm).all() &&
