@@ -1,5 +1,5 @@
 handfit_add_library(NAME handfit_vision
-  SRCS calibration_io.cc
+  SRCS calibration_io.cc marker_detection.cc triangulation.cc stereo_markers.cc image_io.cc
   PUBLIC handfit::core
   PRIVATE ${OpenCV_LIBS})
 target_include_directories(handfit_vision SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

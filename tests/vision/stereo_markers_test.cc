@@ -1,0 +1,159 @@
+#include "vision/stereo_markers.h"
+
+#include <cmath>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/rng.h"
+#include "tests/matchers.h"
+#include "tests/vision/synthetic_stereo.h"
+
+namespace handfit {
+namespace {
+
+using testing::AddGaussianNoise;
+using testing::DrawDisc;
+using testing::RandomMarkers;
+using testing::RenderSyntheticStereo;
+using testing::SyntheticMarker;
+
+StereoCalibration MakeStereoRig(bool distortion) {
+  StereoCalibration calib;
+  calib.R = Eigen::AngleAxisd(-0.08, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  calib.T = Eigen::Vector3d(-120, 0.5, 2);
+  if (distortion) {
+    calib.camera1.distortion = {-0.12, 0.03, 0.0005, -0.0004, 0.0};
+    calib.camera2.distortion = {-0.10, 0.02, -0.0003, 0.0005, 0.0};
+  }
+  return calib;
+}
+
+struct Errors {
+  double sum_sq = 0;
+  double max = 0;
+  int n = 0;
+  void Add(double e) {
+    sum_sq += e * e;
+    max = std::max(max, e);
+    ++n;
+  }
+  double Rms() const { return n ? std::sqrt(sum_sq / n) : 0.0; }
+};
+
+Errors RunTrials(bool distortion, double noise_sigma, bool spurious, uint64_t seed, int trials) {
+  const StereoCalibration calib = MakeStereoRig(distortion);
+  const MarkerDetector detector(DefaultPalette());
+  Rng rng(seed);
+  Errors errors;
+  for (int trial = 0; trial < trials; ++trial) {
+    const auto markers = RandomMarkers(rng, calib, DefaultPalette());
+    auto pair = RenderSyntheticStereo(calib, markers);
+    if (spurious) {
+      // One blob of every marker colour per view, at random places away from the markers.
+      for (ImageRgb8* image : {&pair.left, &pair.right}) {
+        const auto& truth = image == &pair.left ? pair.left_truth_px : pair.right_truth_px;
+        for (int m = 0; m < kNumMarkers; ++m) {
+          for (int attempt = 0; attempt < 100; ++attempt) {
+            const Eigen::Vector2d c(UniformReal(rng, 20, image->width - 20), UniformReal(rng, 20, image->height - 20));
+            bool clear = true;
+            for (const auto& t : truth) clear = clear && (t - c).norm() > 30;
+            if (!clear) continue;
+            DrawDisc(*image, c, UniformReal(rng, 3, 12), DefaultPalette()[m].srgb);
+            break;
+          }
+        }
+      }
+    }
+    if (noise_sigma > 0) {
+      AddGaussianNoise(pair.left, noise_sigma, rng);
+      AddGaussianNoise(pair.right, noise_sigma, rng);
+    }
+    const StereoMarkers result = DetectStereoMarkers(pair.left, pair.right, calib, detector);
+    for (int m = 0; m < kNumMarkers; ++m) {
+      EXPECT_EQ(result.diagnostics[m].status, MarkerStatus::kOk)
+          << "trial " << trial << " " << result.diagnostics[m].message;
+      if (!result.markers_in_cam1.position_mm[m]) continue;
+      errors.Add((*result.markers_in_cam1.position_mm[m] - markers[m].centre_in_cam1).norm());
+    }
+  }
+  return errors;
+}
+
+TEST(DetectStereoMarkers, SyntheticPairsWithinHalfAMillimetre) {
+  const Errors e = RunTrials(false, 0.0, false, 21, 12);
+  RecordProperty("rms_mm", std::to_string(e.Rms()));
+  std::printf("pinhole: rms %.3f mm, max %.3f mm over %d markers\n", e.Rms(), e.max, e.n);
+  EXPECT_LE(e.Rms(), 0.5);
+  EXPECT_LE(e.max, 2.0);
+}
+
+TEST(DetectStereoMarkers, LensDistortion) {
+  const Errors e = RunTrials(true, 0.0, false, 22, 12);
+  std::printf("distorted: rms %.3f mm, max %.3f mm over %d markers\n", e.Rms(), e.max, e.n);
+  EXPECT_LE(e.Rms(), 0.5);
+  EXPECT_LE(e.max, 2.0);
+}
+
+TEST(DetectStereoMarkers, PixelNoise) {
+  const Errors e = RunTrials(false, 5.0, false, 23, 12);
+  std::printf("noise 5/255: rms %.3f mm, max %.3f mm over %d markers\n", e.Rms(), e.max, e.n);
+  EXPECT_LE(e.Rms(), 1.0);
+}
+
+TEST(DetectStereoMarkers, SpuriousBlobsDoNotChangeTheResult) {
+  const Errors clean = RunTrials(false, 0.0, false, 24, 12);
+  const Errors spurious = RunTrials(false, 0.0, true, 24, 12);
+  std::printf("spurious: rms %.3f mm (clean %.3f), max %.3f mm\n", spurious.Rms(), clean.Rms(), spurious.max);
+  EXPECT_LE(spurious.max, 2.0);
+}
+
+TEST(DetectStereoMarkers, MissingInOneViewIsReportedMissing) {
+  const StereoCalibration calib = MakeStereoRig(false);
+  Rng rng(31);
+  auto markers = RandomMarkers(rng, calib, DefaultPalette());
+  auto pair = RenderSyntheticStereo(calib, markers);
+  auto hidden = markers;
+  hidden[kThumbTip].present = false;
+  pair.right = RenderSyntheticStereo(calib, hidden).right;
+  const StereoMarkers result = DetectStereoMarkers(pair.left, pair.right, calib, MarkerDetector(DefaultPalette()));
+  EXPECT_EQ(result.diagnostics[kThumbTip].status, MarkerStatus::kMissingRight);
+  EXPECT_FALSE(result.markers_in_cam1.position_mm[kThumbTip].has_value());
+  EXPECT_EQ(result.markers_in_cam1.NumPresent(), kNumMarkers - 1);
+  const Json json = StereoMarkersToJson(result);
+  EXPECT_TRUE(json["markers"]["thumb"].is_null());
+  EXPECT_EQ(json["diagnostics"]["thumb"]["status"], "missing_right");
+  EXPECT_EQ(json["diagnostics"]["index"]["status"], "ok");
+  // The JSON is the fitter's input format.
+  const MarkerSet back = MarkerSetFromJson(json, "test");
+  EXPECT_EQ(back.NumPresent(), kNumMarkers - 1);
+}
+
+TEST(MatchAndTriangulate, EpipolarInconsistentPairIsRejected) {
+  const StereoCalibration calib = MakeStereoRig(false);
+  ViewDetections left, right;
+  BlobCandidate a, b;
+  a.centroid_px = {300, 200};
+  a.radius_px = 8;
+  a.confidence = 1;
+  b = a;
+  b.centroid_px = {200, 260};  // 60 rows off the epipolar line
+  left.markers[kIndexTip].candidates = {a};
+  right.markers[kIndexTip].candidates = {b};
+  const StereoMarkers result = MatchAndTriangulate(left, right, calib);
+  EXPECT_EQ(result.diagnostics[kIndexTip].status, MarkerStatus::kInconsistent);
+  EXPECT_FALSE(result.markers_in_cam1.position_mm[kIndexTip].has_value());
+  ASSERT_FALSE(result.diagnostics[kIndexTip].rejected.empty());
+  EXPECT_THAT(result.diagnostics[kIndexTip].rejected.front(), ::testing::HasSubstr("epipolar"));
+  EXPECT_EQ(result.diagnostics[kWristMarker].status, MarkerStatus::kMissingBoth);
+}
+
+TEST(DetectStereoMarkers, RejectsSizeMismatch) {
+  const StereoCalibration calib = MakeStereoRig(false);
+  const MarkerDetector detector(DefaultPalette());
+  EXPECT_THROW(DetectStereoMarkers(ImageRgb8(640, 480), ImageRgb8(320, 240), calib, detector), std::invalid_argument);
+  EXPECT_THROW(DetectStereoMarkers(ImageRgb8(320, 240), ImageRgb8(320, 240), calib, detector), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace handfit

@@ -1,0 +1,202 @@
+#include "vision/stereo_markers.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/check.h"
+#include "vision/calibration_io.h"
+
+namespace handfit {
+namespace {
+
+constexpr size_t kMaxRejectedMessages = 16;
+
+void AddRejected(MarkerDiagnostics& d, std::string message) {
+  if (d.rejected.size() < kMaxRejectedMessages) d.rejected.push_back(std::move(message));
+}
+
+std::string Px(const Eigen::Vector2d& p) { return StrCat("(", std::round(p.x() * 10) / 10, ", ", std::round(p.y() * 10) / 10, ")"); }
+
+Json Vector2ToJson(const Eigen::Vector2d& v) { return Json::array({v.x(), v.y()}); }
+
+}  // namespace
+
+void StereoMatchOptions::Check() const {
+  HANDFIT_CHECK(max_epipolar_distance_px > 0, "stereo: max_epipolar_distance_px must be > 0, got "
+                                                  << max_epipolar_distance_px);
+  HANDFIT_CHECK(max_reprojection_error_px > 0, "stereo: max_reprojection_error_px must be > 0, got "
+                                                   << max_reprojection_error_px);
+  HANDFIT_CHECK(max_log_radius_ratio > 0, "stereo: max_log_radius_ratio must be > 0, got " << max_log_radius_ratio);
+  HANDFIT_CHECK(marker_radius_mm >= 0 && std::isfinite(marker_radius_mm),
+                "stereo: marker_radius_mm must be >= 0 (0 disables the size check), got " << marker_radius_mm);
+  HANDFIT_CHECK(max_log_size_error > 0, "stereo: max_log_size_error must be > 0, got " << max_log_size_error);
+  HANDFIT_CHECK(min_depth_mm >= 0 && max_depth_mm > min_depth_mm,
+                "stereo: need 0 <= min_depth_mm < max_depth_mm, got " << min_depth_mm << ", " << max_depth_mm);
+  triangulation.Check();
+}
+
+std::string MarkerStatusName(MarkerStatus status) {
+  switch (status) {
+    case MarkerStatus::kOk: return "ok";
+    case MarkerStatus::kMissingLeft: return "missing_left";
+    case MarkerStatus::kMissingRight: return "missing_right";
+    case MarkerStatus::kMissingBoth: return "missing_both";
+    case MarkerStatus::kInconsistent: return "inconsistent";
+  }
+  return "unknown";
+}
+
+StereoMarkers MatchAndTriangulate(const ViewDetections& left,
+                                  const ViewDetections& right,
+                                  const StereoCalibration& calibration,
+                                  const StereoMatchOptions& options) {
+  options.Check();
+  StereoMarkers out;
+  out.left = left;
+  out.right = right;
+  const std::vector<CalibratedView> views = StereoViews(calibration);
+  const Eigen::Isometry3d cam2_from_cam1 = calibration.Cam2FromCam1();
+  const auto& names = MarkerNames();
+  for (int m = 0; m < kNumMarkers; ++m) {
+    MarkerDiagnostics& d = out.diagnostics[m];
+    const auto& lc = left.markers[m].candidates;
+    const auto& rc = right.markers[m].candidates;
+    d.left_candidates = static_cast<int>(lc.size());
+    d.right_candidates = static_cast<int>(rc.size());
+    for (const auto& r : left.markers[m].rejected) AddRejected(d, StrCat("left blob at ", Px(r.blob.centroid_px), ": ", r.reason));
+    for (const auto& r : right.markers[m].rejected) AddRejected(d, StrCat("right blob at ", Px(r.blob.centroid_px), ": ", r.reason));
+    if (lc.empty() || rc.empty()) {
+      d.status = lc.empty() && rc.empty() ? MarkerStatus::kMissingBoth
+                 : lc.empty()             ? MarkerStatus::kMissingLeft
+                                          : MarkerStatus::kMissingRight;
+      d.message = StrCat(names[m], ": no candidate blob in the ",
+                         lc.empty() && rc.empty() ? "left and right views" : lc.empty() ? "left view" : "right view");
+      continue;
+    }
+    double best_score = INFINITY;
+    for (size_t i = 0; i < lc.size(); ++i) {
+      for (size_t j = 0; j < rc.size(); ++j) {
+        ++d.pairs_tested;
+        const BlobCandidate& a = lc[i];
+        const BlobCandidate& b = rc[j];
+        const std::string pair = StrCat("pair left ", Px(a.centroid_px), " / right ", Px(b.centroid_px), ": ");
+        const double epi = EpipolarDistancePx(calibration, a.centroid_px, b.centroid_px);
+        if (!(epi <= options.max_epipolar_distance_px)) {
+          AddRejected(d, StrCat(pair, "epipolar distance ", epi, " px > ", options.max_epipolar_distance_px, " px"));
+          continue;
+        }
+        const auto point = TriangulatePoint(views, {a.centroid_px, b.centroid_px}, options.triangulation);
+        if (!point) {
+          AddRejected(d, StrCat(pair, "no triangulation (parallel rays or behind a camera)"));
+          continue;
+        }
+        const double z1 = point->p_in_ref.z();
+        const double z2 = (cam2_from_cam1 * point->p_in_ref).z();
+        if (!(z1 >= options.min_depth_mm && z1 <= options.max_depth_mm)) {
+          AddRejected(d, StrCat(pair, "depth ", z1, " mm outside [", options.min_depth_mm, ", ", options.max_depth_mm,
+                                "] mm"));
+          continue;
+        }
+        if (!(point->max_reprojection_error_px <= options.max_reprojection_error_px)) {
+          AddRejected(d, StrCat(pair, "reprojection error ", point->max_reprojection_error_px, " px > ",
+                                options.max_reprojection_error_px, " px"));
+          continue;
+        }
+        // Radii agree after the perspective scale f / z of each camera.
+        const double f1 = 0.5 * (calibration.camera1.fx_px + calibration.camera1.fy_px);
+        const double f2 = 0.5 * (calibration.camera2.fx_px + calibration.camera2.fy_px);
+        const double log_ratio = std::log(a.radius_px / b.radius_px) - std::log((f1 / z1) / (f2 / z2));
+        if (!(std::fabs(log_ratio) <= options.max_log_radius_ratio)) {
+          AddRejected(d, StrCat(pair, "blob radii ", a.radius_px, " / ", b.radius_px, " px disagree (|log ratio| ",
+                                std::fabs(log_ratio), " > ", options.max_log_radius_ratio, ")"));
+          continue;
+        }
+        double size_error = 0.0;
+        if (options.marker_radius_mm > 0) {
+          const double expected1 = f1 * options.marker_radius_mm / z1;
+          const double expected2 = f2 * options.marker_radius_mm / z2;
+          size_error = 0.5 * (std::log(a.radius_px / expected1) + std::log(b.radius_px / expected2));
+          if (!(std::fabs(size_error) <= options.max_log_size_error)) {
+            AddRejected(d, StrCat(pair, "blob radius ", a.radius_px, " px does not fit a ", options.marker_radius_mm,
+                                  " mm marker at ", z1, " mm (expected ", expected1, " px)"));
+            continue;
+          }
+        }
+        const double confidence = a.confidence * b.confidence;
+        const double score = epi * epi + point->max_reprojection_error_px * point->max_reprojection_error_px +
+                             4.0 * log_ratio * log_ratio + size_error * size_error -
+                             0.5 * std::log(std::max(confidence, 1e-6));
+        if (score < best_score) {
+          if (std::isfinite(best_score)) AddRejected(d, StrCat("pair with score ", best_score, " replaced by a better one"));
+          best_score = score;
+          d.status = MarkerStatus::kOk;
+          d.left_px = a.centroid_px;
+          d.right_px = b.centroid_px;
+          d.epipolar_distance_px = epi;
+          d.reprojection_error_px = point->max_reprojection_error_px;
+          d.depth_mm = z1;
+          d.confidence = confidence;
+          d.left_radius_px = a.radius_px;
+          d.right_radius_px = b.radius_px;
+          d.left_area_px = a.area_px;
+          d.right_area_px = b.area_px;
+          out.markers_in_cam1.position_mm[m] = point->p_in_ref;
+        } else {
+          AddRejected(d, StrCat(pair, "consistent but scored worse (", score, " vs ", best_score, ")"));
+        }
+      }
+    }
+    if (d.status == MarkerStatus::kOk) {
+      d.message = StrCat(names[m], ": ok");
+    } else {
+      d.status = MarkerStatus::kInconsistent;
+      d.message = StrCat(names[m], ": ", d.pairs_tested,
+                         " left/right candidate pairs tested, none consistent (see rejected)");
+    }
+  }
+  return out;
+}
+
+StereoMarkers DetectStereoMarkers(const ImageRgb8& left,
+                                  const ImageRgb8& right,
+                                  const StereoCalibration& calibration,
+                                  const MarkerDetector& detector,
+                                  const StereoMatchOptions& options) {
+  calibration.Check();
+  CheckImageSizesMatch(calibration, {left.width, left.height}, {right.width, right.height});
+  return MatchAndTriangulate(detector.Detect(left), detector.Detect(right), calibration, options);
+}
+
+Json StereoMarkersToJson(const StereoMarkers& result) {
+  Json json = MarkerSetToJson(result.markers_in_cam1);
+  json["frame"] = "camera1";
+  Json diagnostics = Json::object();
+  const auto& names = MarkerNames();
+  for (int m = 0; m < kNumMarkers; ++m) {
+    const MarkerDiagnostics& d = result.diagnostics[m];
+    Json j;
+    j["status"] = MarkerStatusName(d.status);
+    j["message"] = d.message;
+    j["left_px"] = d.left_px ? Vector2ToJson(*d.left_px) : Json(nullptr);
+    j["right_px"] = d.right_px ? Vector2ToJson(*d.right_px) : Json(nullptr);
+    if (d.status == MarkerStatus::kOk) {
+      j["epipolar_distance_px"] = d.epipolar_distance_px;
+      j["reprojection_error_px"] = d.reprojection_error_px;
+      j["depth_mm"] = d.depth_mm;
+      j["confidence"] = d.confidence;
+      j["left_radius_px"] = d.left_radius_px;
+      j["right_radius_px"] = d.right_radius_px;
+      j["left_area_px"] = d.left_area_px;
+      j["right_area_px"] = d.right_area_px;
+    }
+    j["left_candidates"] = d.left_candidates;
+    j["right_candidates"] = d.right_candidates;
+    j["pairs_tested"] = d.pairs_tested;
+    j["rejected"] = d.rejected;
+    diagnostics[names[m]] = j;
+  }
+  json["diagnostics"] = diagnostics;
+  return json;
+}
+
+}  // namespace handfit
