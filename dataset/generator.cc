@@ -166,6 +166,8 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
         const RenderedSample rendered = renderer.Render(scene);
         local.mesh_s += renderer.last_timing().mesh_s;
         local.render_s += renderer.last_timing().render_s;
+        local.background_s += renderer.last_timing().background_s;
+        local.gl_s += renderer.last_timing().gl_s;
         t0 = Clock::now();
         EncodeTiming enc;
         const std::vector<EncodedFile> files = EncodeSample(scene, rendered, config.output, options.count, &enc);
@@ -181,6 +183,8 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
       timing.sampling_s += local.sampling_s;
       timing.mesh_s += local.mesh_s;
       timing.render_s += local.render_s;
+      timing.background_s += local.background_s;
+      timing.gl_s += local.gl_s;
       timing.encode_s += local.encode_s;
       timing.write_s += local.write_s;
     } catch (...) {

@@ -31,7 +31,9 @@ struct GenerateOptions {
 struct PhaseTiming {
   double sampling_s = 0.0;
   double mesh_s = 0.0;
-  double render_s = 0.0;
+  double render_s = 0.0;      // all rendering, of which:
+  double background_s = 0.0;  //   background synthesis
+  double gl_s = 0.0;          //   OSMesa upload + draw + read-back
   double encode_s = 0.0;  // PNG encoding + truth.json + SHA-256
   double write_s = 0.0;   // files, calib.yml, rename
   double index_s = 0.0;   // manifest / shard index (main thread)

@@ -261,15 +261,35 @@ RenderedSample SampleRenderer::Render(const SampledScene& scene) {
 
   const CameraIntrinsics& cam1 = scene.calibration.camera1;
   const CameraIntrinsics& cam2 = scene.calibration.camera2;
+  // Solid and gradient backgrounds are drawn by the renderer itself; noise and photos are
+  // synthesised here and passed as an image.
   Background background;
-  background.kind = Background::Kind::kImage;
-  const ImageRgb8* source =
-      scene.background.kind == BackgroundSpec::Kind::kImage ? &BackgroundImage(scene.background.image_index) : nullptr;
-  background.image = MakeBackgroundImage(scene.background, cam1.width_px, cam1.height_px, source);
+  const BackgroundSpec& bs = scene.background;
+  if (bs.kind == BackgroundSpec::Kind::kSolid || bs.kind == BackgroundSpec::Kind::kGradient) {
+    background.kind = bs.kind == BackgroundSpec::Kind::kSolid ? Background::Kind::kSolid : Background::Kind::kGradient;
+    background.color_top = bs.color_a;
+    background.color_bottom = bs.kind == BackgroundSpec::Kind::kSolid ? bs.color_a : bs.color_b;
+  } else {
+    background.kind = Background::Kind::kImage;
+    const ImageRgb8* source = bs.kind == BackgroundSpec::Kind::kImage ? &BackgroundImage(bs.image_index) : nullptr;
+    background.image = MakeBackgroundImage(bs, cam1.width_px, cam1.height_px, source);
+  }
+  timing_.background_s = Seconds(t0);
 
   RenderedSample out;
+  timing_.gl_s = 0.0;
+  auto add_timing = [&] {
+    const RenderTiming& rt = renderer_->last_timing();
+    timing_.gl_s += rt.upload_s + rt.draw_s + rt.readback_s;
+  };
   out.left = renderer_->Render(mesh, cam1, scene.cam1_from_world, scene.lighting, background);
+  add_timing();
   out.right = renderer_->Render(mesh, cam2, scene.cam2_from_world, scene.lighting, background);
+  add_timing();
+  // The renderer recognises an already uploaded background image by its buffer address: keep
+  // this sample's image alive until the next one is allocated, so that a new image can never
+  // reuse the address of the last uploaded one (which would render a stale background).
+  previous_background_ = std::move(background);
   AddImageNoise(scene.image_noise_sigma, scene.image_noise_seed, &out.left.rgb);
   AddImageNoise(scene.image_noise_sigma, scene.image_noise_seed ^ 0x5bd1e995ull, &out.right.rgb);
 

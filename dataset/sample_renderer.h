@@ -46,7 +46,9 @@ void AddImageNoise(double sigma, uint64_t seed, ImageRgb8* image);
 
 struct SampleRenderTiming {
   double mesh_s = 0.0;    // posing + skin/marker/occluder edits
-  double render_s = 0.0;  // both views, background, noise, truth
+  double render_s = 0.0;  // both views, background, noise, truth (all of the below)
+  double background_s = 0.0;  // background image synthesis
+  double gl_s = 0.0;          // Renderer::Render upload + draw + read-back, both views
 };
 
 class SampleRenderer {
@@ -71,6 +73,7 @@ class SampleRenderer {
   std::map<size_t, ImageRgb8> background_cache_;
   HandMeshModel mesh_model_;
   std::unique_ptr<Renderer> renderer_;
+  Background previous_background_;  // see Render()
   SampleRenderTiming timing_;
 };
 

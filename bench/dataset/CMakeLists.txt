@@ -1,0 +1,1 @@
+handfit_add_bench(NAME dataset_bench SRCS dataset_bench.cc LIBS handfit::dataset)
