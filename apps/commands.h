@@ -10,5 +10,6 @@ void RegisterPoseCommand(CLI::App& app);
 void RegisterFitCommand(CLI::App& app);
 void RegisterReportCommand(CLI::App& app);
 void RegisterRenderCommand(CLI::App& app);
+void RegisterDatasetCommand(CLI::App& app);
 
 }  // namespace handfit::cli

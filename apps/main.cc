@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   handfit::cli::RegisterFitCommand(app);
   handfit::cli::RegisterReportCommand(app);
   handfit::cli::RegisterRenderCommand(app);
+  handfit::cli::RegisterDatasetCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
