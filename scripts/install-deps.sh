@@ -15,6 +15,7 @@ PACKAGES=(
   libbenchmark-dev
   nlohmann-json3-dev     # JSON files (poses, markers, results, metrics)
   libcli11-dev           # command-line parsing
+  libssl-dev             # SHA-256 of dataset files (OpenSSL EVP)
   libceres-dev           # nonlinear least squares (refined, generic fitters)
   gnuplot-nox            # report figures (pngcairo terminal)
   chromium               # headless check of the HTML report
