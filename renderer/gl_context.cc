@@ -87,6 +87,11 @@ void OsMesaContext::MakeCurrent() {
   }
 }
 
+std::mutex& GlMutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+
 void CheckGlError(const char* where) {
   GLenum first = glGetError();
   if (first == GL_NO_ERROR) return;

@@ -6,6 +6,7 @@
 #include <GL/glext.h>
 #include <GL/osmesa.h>
 
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,9 @@ class OsMesaContext {
   std::vector<unsigned char> buffer_;  // 4x4 RGBA default framebuffer
   bool core_profile_ = false;
 };
+
+// The one process-wide lock around GL work (OSMesa is not safe with concurrent contexts here).
+std::mutex& GlMutex();
 
 // Throws std::runtime_error "GL error 0x502 (GL_INVALID_OPERATION) after <where>" when glGetError
 // reports anything; drains the error queue.

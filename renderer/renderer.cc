@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <mutex>
 #include <stdexcept>
 
 #include <opencv2/core.hpp>
@@ -235,6 +236,7 @@ std::optional<Eigen::Vector2d> SphereImageCentroidPx(const CameraIntrinsics& cam
 bool OsMesaAvailable() {
   static const bool available = [] {
     try {
+      std::lock_guard<std::mutex> lock(gl::GlMutex());
       gl::OsMesaContext context;
       return true;
     } catch (const std::exception&) {
@@ -518,21 +520,27 @@ void Renderer::Impl::DrawMesh(const Mesh& mesh) {
 
 Renderer::Renderer(const RendererOptions& options) : options_(options) {
   options_.Check();
+  std::lock_guard<std::mutex> lock(gl::GlMutex());
   impl_ = std::make_unique<Impl>(options_.msaa_samples);
 }
 
-Renderer::~Renderer() = default;
+Renderer::~Renderer() {
+  std::lock_guard<std::mutex> lock(gl::GlMutex());
+  impl_.reset();
+}
 
 void Renderer::SetMsaaSamples(int samples) {
   RendererOptions changed = options_;
   changed.msaa_samples = samples;
   changed.Check();
+  std::lock_guard<std::mutex> lock(gl::GlMutex());
   impl_->context.MakeCurrent();
   impl_->SetSamples(samples);
   options_ = changed;
 }
 
 std::string Renderer::GlInfo() const {
+  std::lock_guard<std::mutex> lock(gl::GlMutex());
   impl_->context.MakeCurrent();
   const auto str = [](GLenum name) {
     const GLubyte* s = glGetString(name);
@@ -555,6 +563,10 @@ RenderedView Renderer::Render(const Mesh& mesh,
   HANDFIT_CHECK(cam_from_world.matrix().allFinite(), "renderer: cam_from_world is not finite");
   timing_ = RenderTiming{};
   Impl& im = *impl_;
+  // Mesa's OSMesa crashed intermittently (about 1 run in 5) with two contexts drawing in two
+  // threads at once, so GL work is serialised across renderers; llvmpipe still rasterises each
+  // draw on all cores (LP_NUM_THREADS), and the CPU work around it runs in parallel.
+  std::unique_lock<std::mutex> gl_lock(gl::GlMutex());
   im.context.MakeCurrent();
 
   const int rw = camera.width_px;
@@ -652,6 +664,17 @@ RenderedView Renderer::Render(const Mesh& mesh,
     im.readback.resize(npix * 4);
     glReadBuffer(GL_COLOR_ATTACHMENT0);
     glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, im.readback.data());
+  }
+  if (outputs.depth) {
+    view.depth_mm = ImageDepth32f(rw, rh);
+    glReadBuffer(GL_COLOR_ATTACHMENT1);
+    static_assert(sizeof(float) == 4);
+    // Little-endian: byte k of the RGBA8 pixel is byte k of the float (R = lowest byte).
+    glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, view.depth_mm.data.data());
+  }
+  gl::CheckGlError("read-back");
+  gl_lock.unlock();
+  if (outputs.rgb || outputs.mask) {
     if (outputs.rgb) view.rgb = ImageRgb8(rw, rh);
     if (outputs.mask) view.mask = ImageGray8(rw, rh);
     const uint8_t* src = im.readback.data();
@@ -666,14 +689,6 @@ RenderedView Renderer::Render(const Mesh& mesh,
       if (mask != nullptr) mask[i] = src[4 * i + 3];
     }
   }
-  if (outputs.depth) {
-    view.depth_mm = ImageDepth32f(rw, rh);
-    glReadBuffer(GL_COLOR_ATTACHMENT1);
-    static_assert(sizeof(float) == 4);
-    // Little-endian: byte k of the RGBA8 pixel is byte k of the float (R = lowest byte).
-    glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, view.depth_mm.data.data());
-  }
-  gl::CheckGlError("read-back");
   const Clock::time_point t3 = Clock::now();
 
   timing_.upload_s = Seconds(t0, t1);
