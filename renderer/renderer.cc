@@ -271,8 +271,9 @@ struct Renderer::Impl {
   int fbo_height = 0;
   int samples = 0;
   GLuint background_texture = 0;
-  const uint8_t* background_uploaded = nullptr;  // identity of the uploaded image
-  size_t background_uploaded_size = 0;
+  std::vector<uint8_t> background_uploaded_pixels;  // copy of the uploaded image
+  int background_uploaded_width = 0;
+  int background_uploaded_height = 0;
   std::vector<uint8_t> readback;
 
   GLint u_cam_from_world = -1, u_clip_from_cam = -1, u_distort = -1, u_k = -1, u_size = -1, u_dist = -1,
@@ -487,13 +488,16 @@ void Renderer::Impl::DrawBackground(const Background& background, int offset_x, 
     HANDFIT_CHECK(!background.image.Empty(), "renderer: image background without an image");
     glActiveTexture(GL_TEXTURE0);
     glBindTexture(GL_TEXTURE_2D, background_texture);
-    if (background_uploaded != background.image.data.data() ||
-        background_uploaded_size != background.image.data.size()) {
+    // Re-upload when the image differs from the uploaded one (compared by content: an address
+    // can be reused by a different image).
+    if (background_uploaded_width != background.image.width || background_uploaded_height != background.image.height ||
+        background_uploaded_pixels != background.image.data) {
       // Texture row r = image row r (top first), matching GL row = image row.
       glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, background.image.width, background.image.height, 0, GL_RGB,
                    GL_UNSIGNED_BYTE, background.image.data.data());
-      background_uploaded = background.image.data.data();
-      background_uploaded_size = background.image.data.size();
+      background_uploaded_pixels = background.image.data;
+      background_uploaded_width = background.image.width;
+      background_uploaded_height = background.image.height;
     }
     glUniform1i(u_bg_image, 0);
     // Nearest resize to the output: the shader clamps; sample by scaling in the shader would be

@@ -267,3 +267,25 @@ TEST_F(RendererGl, BadMeshThrowsNamingTheIndex) {
 
 }  // namespace
 }  // namespace handfit
+
+namespace handfit {
+namespace {
+
+TEST_F(RendererGl, ImageBackgroundFollowsContentNotAddress) {
+  Renderer renderer;
+  const CameraIntrinsics camera = MakeCamera();
+  Background bg;
+  bg.kind = Background::Kind::kImage;
+  bg.image = ImageRgb8(camera.width_px, camera.height_px, 10);
+  const RenderedView a = renderer.Render(Mesh(), camera, Eigen::Isometry3d::Identity(), Lighting(), bg);
+  EXPECT_EQ(a.rgb.Pixel(7, 9)[0], 10);
+  // Same buffer, new content: must not show the stale texture.
+  std::fill(bg.image.data.begin(), bg.image.data.end(), uint8_t{200});
+  bg.image.Pixel(3, 4)[1] = 17;
+  const RenderedView b = renderer.Render(Mesh(), camera, Eigen::Isometry3d::Identity(), Lighting(), bg);
+  EXPECT_EQ(b.rgb.Pixel(7, 9)[0], 200);
+  EXPECT_EQ(b.rgb.Pixel(3, 4)[1], 17);  // image row 4 is output row 4 (no flip)
+}
+
+}  // namespace
+}  // namespace handfit
