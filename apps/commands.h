@@ -11,5 +11,6 @@ void RegisterFitCommand(CLI::App& app);
 void RegisterReportCommand(CLI::App& app);
 void RegisterRenderCommand(CLI::App& app);
 void RegisterDatasetCommand(CLI::App& app);
+void RegisterDetectCommands(CLI::App& app);  // detect, track
 
 }  // namespace handfit::cli

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   handfit::cli::RegisterReportCommand(app);
   handfit::cli::RegisterRenderCommand(app);
   handfit::cli::RegisterDatasetCommand(app);
+  handfit::cli::RegisterDetectCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -7,3 +7,7 @@ handfit_add_test(NAME vision/calibration_io_test SRCS calibration_io_test.cc LIB
 handfit_add_test(NAME vision/triangulation_test SRCS triangulation_test.cc LIBS handfit::vision)
 handfit_add_test(NAME vision/marker_detection_test SRCS marker_detection_test.cc LIBS handfit_vision_synthetic)
 handfit_add_test(NAME vision/stereo_markers_test SRCS stereo_markers_test.cc LIBS handfit_vision_synthetic)
+if(HANDFIT_GL_TESTS AND TARGET handfit_scenes)
+  handfit_add_test(NAME vision/stereo_markers_gltest SRCS stereo_markers_gltest.cc
+    LIBS handfit_vision_synthetic handfit::scenes)
+endif()

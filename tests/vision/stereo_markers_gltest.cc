@@ -1,0 +1,178 @@
+// Detection and triangulation on rendered stereo pairs (OSMesa): 50 seeded poses and
+// viewpoints of the procedural hand seen by the default rig, scored against the renderer's
+// ground truth. Skipped without OSMesa.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/rng.h"
+#include "core/units.h"
+#include "hand/hand_pose.h"
+#include "renderer/renderer.h"
+#include "scenes/render_scene.h"
+#include "scenes/scene.h"
+#include "tests/vision/synthetic_stereo.h"
+#include "vision/stereo_markers.h"
+
+namespace handfit {
+namespace {
+
+// Issue targets (3-D marker error against ground truth, camera-1 frame).
+constexpr double kRmsTolMm = 0.5;
+constexpr double kMaxTolMm = 2.0;
+constexpr double kNoisyRmsTolMm = 1.0;  // with Gaussian pixel noise sigma = 5/255
+constexpr int kNumScenes = 50;
+
+class StereoMarkersGl : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    unsetenv("DISPLAY");
+    if (!OsMesaAvailable()) GTEST_SKIP() << "OSMesa context creation failed: GL tests skipped";
+  }
+};
+
+// A seeded random pose (fingers within limits, wrist turned by up to +-20 deg) seen by the
+// given rig from a random viewpoint around the palm.
+SceneSpec RandomScene(uint64_t seed, const std::string& rig) {
+  Rng rng = RngForItem(seed, 0);
+  const HandModel model;
+  HandPose pose = SampleFingerPose(model, rng);
+  pose[kWristRx] = DegToRad(UniformReal(rng, -20, 20));
+  pose[kWristRy] = DegToRad(UniformReal(rng, -20, 20));
+  pose[kWristRz] = DegToRad(UniformReal(rng, -20, 20));
+  SceneSpec spec = MakeScene(pose, seed);
+  spec.rig = LoadRig(rig);
+  spec.rig.placement.azimuth_rad = DegToRad(UniformReal(rng, -35, 35));
+  spec.rig.placement.elevation_rad = DegToRad(UniformReal(rng, -25, 25));
+  spec.rig.placement.distance_mm = UniformReal(rng, 420, 600);
+  return spec;
+}
+
+struct Score {
+  double sum_sq_mm = 0;
+  double max_mm = 0;
+  int measured = 0;       // visible in both views and measured
+  int visible_missed = 0; // visible in both views (centre unhidden) but reported missing
+  int hidden = 0;         // no marker pixel in at least one view
+  int hidden_reported = 0;  // ... and reported (must stay 0)
+  std::vector<std::array<std::optional<Eigen::Vector3d>, kNumMarkers>> results;
+  double Rms() const { return measured ? std::sqrt(sum_sq_mm / measured) : 0.0; }
+};
+
+// Detects and triangulates every scene; `modify` may alter the images first.
+template <typename Modify>
+Score RunScenes(Renderer& renderer, const std::string& rig, double noise_sigma, Modify modify) {
+  const MarkerDetector detector(DefaultPalette());
+  Score score;
+  for (int i = 0; i < kNumScenes; ++i) {
+    SceneSpec spec = RandomScene(5000 + i, rig);
+    spec.image_noise_sigma = noise_sigma;
+    StereoScene scene = RenderStereoScene(renderer, spec);
+    modify(scene, i);
+    const StereoMarkers result = DetectStereoMarkers(scene.left.rgb, scene.right.rgb, scene.calibration, detector);
+    score.results.push_back(result.markers_in_cam1.position_mm);
+    for (int m = 0; m < kNumMarkers; ++m) {
+      const bool visible = scene.truth.left.marker_visible[m] && scene.truth.right.marker_visible[m];
+      const bool hidden = scene.truth.left.marker_pixel_count[m] == 0 || scene.truth.right.marker_pixel_count[m] == 0;
+      const auto& p = result.markers_in_cam1.position_mm[m];
+      if (hidden) {
+        ++score.hidden;
+        if (p) {
+          ++score.hidden_reported;
+          ADD_FAILURE() << "seed " << spec.seed << " marker " << m << " is hidden in a view but was reported";
+        }
+      }
+      if (!visible) continue;
+      if (!p) {
+        ++score.visible_missed;
+        std::printf("seed %llu marker %d visible (%d / %d px) but missing: %s\n",
+                    static_cast<unsigned long long>(spec.seed), m, scene.truth.left.marker_pixel_count[m],
+                    scene.truth.right.marker_pixel_count[m], result.diagnostics[m].message.c_str());
+        continue;
+      }
+      const double e = (*p - scene.truth.markers_in_cam1[m]).norm();
+      if (e > kMaxTolMm) {
+        std::printf("seed %llu marker %d error %.2f mm (px %d / %d, epi %.2f)\n", static_cast<unsigned long long>(spec.seed),
+                    m, e, scene.truth.left.marker_pixel_count[m], scene.truth.right.marker_pixel_count[m],
+                    result.diagnostics[m].epipolar_distance_px);
+      }
+      score.sum_sq_mm += e * e;
+      score.max_mm = std::max(score.max_mm, e);
+      ++score.measured;
+    }
+  }
+  std::printf("%s, noise %.1f: %d measured, rms %.3f mm, max %.3f mm, %d visible but missed, %d hidden (%d reported)\n",
+              rig.c_str(), noise_sigma, score.measured, score.Rms(), score.max_mm, score.visible_missed, score.hidden,
+              score.hidden_reported);
+  return score;
+}
+
+Score RunScenes(Renderer& renderer, const std::string& rig, double noise_sigma) {
+  return RunScenes(renderer, rig, noise_sigma, [](StereoScene&, int) {});
+}
+
+TEST_F(StereoMarkersGl, DefaultRigWithinHalfAMillimetre) {
+  Renderer renderer;
+  const Score s = RunScenes(renderer, "default", 0.0);
+  EXPECT_GT(s.measured, kNumScenes * 4);  // most markers are visible in both views
+  EXPECT_LE(s.Rms(), kRmsTolMm);
+  EXPECT_LE(s.max_mm, kMaxTolMm);
+  EXPECT_EQ(s.hidden_reported, 0);
+}
+
+TEST_F(StereoMarkersGl, DistortedRigKeepsTheBounds) {
+  Renderer renderer;
+  const Score s = RunScenes(renderer, "distorted", 0.0);
+  EXPECT_GT(s.measured, kNumScenes * 4);
+  EXPECT_LE(s.Rms(), kRmsTolMm);
+  EXPECT_LE(s.max_mm, kMaxTolMm);
+}
+
+TEST_F(StereoMarkersGl, PixelNoise) {
+  Renderer renderer;
+  const Score s = RunScenes(renderer, "default", 5.0);  // sigma = 5/255
+  EXPECT_GT(s.measured, kNumScenes * 4);
+  EXPECT_LE(s.Rms(), kNoisyRmsTolMm);
+}
+
+TEST_F(StereoMarkersGl, SpuriousBlobPerColourDoesNotChangeTheResult) {
+  Renderer renderer;
+  const Score clean = RunScenes(renderer, "default", 0.0);
+  // One disc of every marker colour in each view, at a random place away from the true
+  // markers, with a random marker-like radius.
+  const Score spurious = RunScenes(renderer, "default", 0.0, [](StereoScene& scene, int i) {
+    Rng rng = RngForItem(77, i);
+    for (bool left : {true, false}) {
+      ImageRgb8& image = left ? scene.left.rgb : scene.right.rgb;
+      const ViewTruth& truth = left ? scene.truth.left : scene.truth.right;
+      for (int m = 0; m < kNumMarkers; ++m) {
+        for (int attempt = 0; attempt < 200; ++attempt) {
+          const Eigen::Vector2d c(UniformReal(rng, 15, image.width - 15), UniformReal(rng, 15, image.height - 15));
+          bool clear = true;
+          for (const Eigen::Vector2d& t : truth.marker_px) clear = clear && (t - c).norm() > 30;
+          if (!clear) continue;
+          testing::DrawDisc(image, c, UniformReal(rng, 4, 9), DefaultPalette()[m].srgb);
+          break;
+        }
+      }
+    }
+  });
+  int changed = 0;
+  for (size_t s = 0; s < clean.results.size(); ++s) {
+    for (int m = 0; m < kNumMarkers; ++m) {
+      const auto& a = clean.results[s][m];
+      const auto& b = spurious.results[s][m];
+      if (a.has_value() != b.has_value() || (a && (*a - *b).norm() > 1e-9)) {
+        ++changed;
+        ADD_FAILURE() << "scene " << s << " marker " << m << " changed by the spurious blobs";
+      }
+    }
+  }
+  EXPECT_EQ(changed, 0);
+}
+
+}  // namespace
+}  // namespace handfit
