@@ -13,6 +13,7 @@
 #include "hand/kinematics.h"
 #include "hand/mesh_io.h"
 #include "hand/pose_io.h"
+#include "hand/webxr_hand.h"
 
 namespace handfit::cli {
 namespace {
@@ -22,6 +23,7 @@ struct PoseArgs {
   std::string angles_file;
   std::string markers_out;
   std::string mesh_out;
+  std::string mesh_name = "procedural";
   double marker_radius_mm = HandMeshOptions().marker_radius_mm;
   double hand_scale = 1.0;
 };
@@ -33,13 +35,17 @@ void RunPose(const PoseArgs& args) {
   HandMeshOptions mesh_options;
   mesh_options.marker_radius_mm = args.marker_radius_mm;
   mesh_options.Check();
+  HANDFIT_CHECK(args.mesh_name == "procedural" || args.mesh_name == "webxr-right",
+                "pose: unknown --mesh '" << args.mesh_name << "' (procedural, webxr-right)");
   HandScale scale;
   scale.uniform = args.hand_scale;
   const HandModel model(scale);
   const HandPose pose = args.gesture.empty() ? LoadPoseFile(model, args.angles_file) : LoadGesture(model, args.gesture);
   const HandKinematics kin = ForwardKinematics(model, pose);
   if (!args.mesh_out.empty()) {
-    const Mesh mesh = PoseHandMesh(BuildHandMesh(model, DefaultPalette(), mesh_options), kin);
+    const Mesh mesh = args.mesh_name == "webxr-right"
+                          ? PoseWebXrHand(LoadWebXrHand(DefaultWebXrHandPath()), model, kin, DefaultPalette(), mesh_options)
+                          : PoseHandMesh(BuildHandMesh(model, DefaultPalette(), mesh_options), kin);
     ExportMesh(mesh, args.mesh_out);
     std::cout << "wrote " << args.mesh_out << " (" << mesh.NumVertices() << " vertices, " << mesh.NumTriangles()
               << " triangles)\n";
@@ -68,6 +74,9 @@ void RegisterPoseCommand(CLI::App& app) {
                   "write the seven marker positions and the 21 keypoints (mm, wrist frame = world) as JSON");
   cmd->add_option("--out", args->mesh_out,
                   "export the posed procedural mesh with the marker spheres (.glb glTF 2.0 in metres, or .obj in mm)");
+  cmd->add_option("--mesh", args->mesh_name,
+                  "surface for --out: procedural, or webxr-right (the WebXR generic hand, assets/fetch-webxr-hand.sh)")
+      ->capture_default_str();
   cmd->add_option("--marker-radius", args->marker_radius_mm, "marker sphere radius in the exported mesh, mm")
       ->capture_default_str();
   cmd->add_option("--hand-scale", args->hand_scale, "uniform hand scale")->capture_default_str();

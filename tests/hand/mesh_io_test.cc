@@ -15,6 +15,7 @@
 
 #include "hand/hand_mesh.h"
 #include "hand/pose_io.h"
+#include "hand/webxr_hand.h"
 #include "tests/test_util.h"
 
 namespace handfit {
@@ -199,6 +200,18 @@ TEST(PoseCli, ObjAndMarkerRadius) {
   }
 }
 
+TEST(PoseCli, ExportsTheWebXrHand) {
+  if (!std::filesystem::exists(DefaultWebXrHandPath())) {
+    GTEST_SKIP() << "WebXR hand not found at " << DefaultWebXrHandPath() << " (run assets/fetch-webxr-hand.sh)";
+  }
+  const auto dir = testing::CreateTestDir();
+  const std::string path = (dir / "ok.glb").string();
+  const testing::CliResult result = testing::RunCli("pose --gesture ok --mesh webxr-right --out " + path);
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+  const Mesh back = ImportMesh(path);
+  EXPECT_EQ(back.NumVertices(), 1360u + kNumMarkers * 162u);
+}
+
 TEST(PoseCli, BadOutputsGiveNonZeroExit) {
   const auto dir = testing::CreateTestDir();
   testing::CliResult result = testing::RunCli("pose --gesture fist --out " + (dir / "x.ply").string());
@@ -207,6 +220,9 @@ TEST(PoseCli, BadOutputsGiveNonZeroExit) {
   result = testing::RunCli("pose --gesture fist --out /nonexistent_dir_handfit/x.glb");
   EXPECT_NE(result.exit_code, 0);
   EXPECT_THAT(result.output, ::testing::HasSubstr("/nonexistent_dir_handfit/x.glb"));
+  result = testing::RunCli("pose --gesture fist --mesh teapot --out " + (dir / "x.glb").string());
+  EXPECT_NE(result.exit_code, 0);
+  EXPECT_THAT(result.output, ::testing::HasSubstr("teapot"));
   result = testing::RunCli("pose --gesture fist --marker-radius -1 --out " + (dir / "x.glb").string());
   EXPECT_NE(result.exit_code, 0);
   EXPECT_THAT(result.output, ::testing::HasSubstr("marker radius"));
