@@ -59,6 +59,9 @@ void PrintTiming(const dataset::GenerateSummary& s, int jobs) {
   line("  backgr.", t.background_s);
   line("  gl", t.gl_s);
   line("encoding", t.encode_s);
+  line("  png", t.png_s);
+  line("  json", t.json_s);
+  line("  sha256", t.hash_s);
   line("writing", t.write_s);
   std::cout << "  index      " << std::setw(9) << t.index_s << " s (manifest/annotations, once)\n";
   if (!s.gl_info.empty()) std::cout << "  renderer: " << s.gl_info << "\n";

@@ -177,6 +177,9 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
         WriteSample(options.out_dir, index, options.count, scene.calibration, files, &hash_s);
         local.write_s += Seconds(t0) - hash_s;
         local.encode_s += hash_s;
+        local.png_s += enc.png_s;
+        local.json_s += enc.json_s;
+        local.hash_s += hash_s;
         ++done;
       }
       std::lock_guard<std::mutex> lock(mutex);
@@ -186,6 +189,9 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
       timing.background_s += local.background_s;
       timing.gl_s += local.gl_s;
       timing.encode_s += local.encode_s;
+      timing.png_s += local.png_s;
+      timing.json_s += local.json_s;
+      timing.hash_s += local.hash_s;
       timing.write_s += local.write_s;
     } catch (...) {
       std::lock_guard<std::mutex> lock(mutex);

@@ -57,6 +57,7 @@ void BM_GenerateDataset(benchmark::State& state) {
   state.counters["gl_ms"] = 1e3 * t.gl_s / n;
   state.counters["background_ms"] = 1e3 * t.background_s / n;
   state.counters["encode_ms"] = 1e3 * t.encode_s / n;
+  state.counters["png_ms"] = 1e3 * t.png_s / n;
   state.counters["write_ms"] = 1e3 * t.write_s / n;
   state.counters["index_ms"] = 1e3 * t.index_s;
 }
