@@ -67,12 +67,15 @@ class DatasetCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     if (!OsMesaAvailable()) return;
-    reference_ = new fs::path(fs::temp_directory_path() / "handfit_tests" / "dataset_reference");
+    // Per process: ctest runs each test in its own process, possibly in parallel.
+    reference_ = new fs::path(fs::temp_directory_path() / "handfit_tests" /
+                              ("dataset_reference_" + std::to_string(::getpid())));
     fs::remove_all(*reference_);
     const auto r = RunCli(GenerateArgs(*reference_, "--jobs 2"));
     ASSERT_EQ(r.exit_code, 0) << r.output;
   }
   static void TearDownTestSuite() {
+    if (reference_ != nullptr) fs::remove_all(*reference_);
     delete reference_;
     reference_ = nullptr;
   }
