@@ -20,10 +20,11 @@ struct Rendered {
   StereoMarkers markers;
 };
 
-// Renders with both renderers (two threads), then detects and triangulates.
-Rendered RenderAndMeasure(Renderer& left, Renderer& right, const MarkerDetector& detector, const SceneSpec& spec) {
+// Renders both views (one renderer: accuracy, not speed, matters here), then detects and
+// triangulates.
+Rendered RenderAndMeasure(Renderer& renderer, const MarkerDetector& detector, const SceneSpec& spec) {
   Rendered r;
-  r.scene = RenderStereoScene(left, right, spec);
+  r.scene = RenderStereoScene(renderer, spec);
   r.markers = DetectStereoMarkers(r.scene.left.rgb, r.scene.right.rgb, r.scene.calibration, detector);
   return r;
 }
@@ -58,7 +59,7 @@ std::string RecordSummary(Json& metrics, const std::string& key, const std::vect
 }
 
 ReportSection RunFig14(const ExperimentContext& ctx, const HandFitter& fitter, const GestureClassifier& classifier,
-                       Renderer& left, Renderer& right, const MarkerDetector& detector) {
+                       Renderer& renderer, const MarkerDetector& detector) {
   ReportSection s;
   s.id = "fig14";
   s.title = "Fig. 14 - the nine gestures rendered, fitted, skeleton over the left image (end to end)";
@@ -72,7 +73,7 @@ ReportSection RunFig14(const ExperimentContext& ctx, const HandFitter& fitter, c
   std::filesystem::create_directories(ctx.Dir() / "fig14");
   for (size_t g = 0; g < gestures.size(); ++g) {
     SceneSpec spec = MakeScene(PresentedGesture(ctx.model, gestures[g]), ctx.options.seed + g);
-    const Rendered r = RenderAndMeasure(left, right, detector, spec);
+    const Rendered r = RenderAndMeasure(renderer, detector, spec);
     std::vector<std::string> row = {gestures[g], std::to_string(r.markers.markers_in_cam1.NumPresent()) + " / 7"};
     FitResult shown;
     for (FitMethod m : kAllFitMethods) {
@@ -134,7 +135,7 @@ ReportSection RunFig14(const ExperimentContext& ctx, const HandFitter& fitter, c
   return s;
 }
 
-ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter, Renderer& left, Renderer& right,
+ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter, Renderer& renderer,
                           const MarkerDetector& detector) {
   ReportSection s;
   s.id = "e2e_accuracy";
@@ -165,7 +166,7 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
       Rng rng = RngForItem(ctx.options.seed ^ 0xe2e, static_cast<uint64_t>(i));
       SceneSpec spec = MakeScene(SampleTestPose(ctx.model, rng, DegToRad(15)), ctx.options.seed + i);
       spec.image_noise_sigma = c.image_noise;
-      const Rendered r = RenderAndMeasure(left, right, detector, spec);
+      const Rendered r = RenderAndMeasure(renderer, detector, spec);
       const SceneTruth& truth = r.scene.truth;
       for (int m = 0; m < kNumMarkers; ++m) {
         const MarkerDiagnostics& d = r.markers.diagnostics[m];
@@ -233,7 +234,7 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
 }
 
 ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fitter, const GestureClassifier& classifier,
-                             Renderer& left, Renderer& right, const MarkerDetector& detector) {
+                             Renderer& renderer, const MarkerDetector& detector) {
   ReportSection s;
   s.id = "e2e_gestures";
   s.title = "End to end - gesture recognition on rendered images";
@@ -245,7 +246,7 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
     for (int i = 0; i < per_gesture; ++i) {
       Rng rng = RngForItem(ctx.options.seed ^ 0x9e57, g * 1000 + i);
       const HandPose truth = JitterPose(ctx.model, base, DegToRad(5), DegToRad(15), rng);
-      const Rendered r = RenderAndMeasure(left, right, detector, MakeScene(truth, ctx.options.seed + 31 * g + i));
+      const Rendered r = RenderAndMeasure(renderer, detector, MakeScene(truth, ctx.options.seed + 31 * g + i));
       for (size_t mi = 0; mi < kAllFitMethods.size(); ++mi) {
         FitOptions o;
         o.method = kAllFitMethods[mi];
@@ -337,7 +338,7 @@ std::vector<ReportSection> RunEndToEndSections(const ExperimentContext& ctx, con
     }
     return out;
   }
-  Renderer left, right;
+  Renderer renderer;
   const MarkerDetector detector(DefaultPalette());
   const auto guarded = [&](const std::string& id, const std::string& title, const std::function<ReportSection()>& f) {
     ctx.log.Line(id + ": start");
@@ -350,10 +351,10 @@ std::vector<ReportSection> RunEndToEndSections(const ExperimentContext& ctx, con
       out.push_back(Failed(id, title, std::string("the experiment failed: ") + e.what()));
     }
   };
-  guarded("fig14", "Fig. 14 (end to end)", [&] { return RunFig14(ctx, fitter, classifier, left, right, detector); });
-  guarded("e2e_accuracy", "End to end - accuracy", [&] { return RunAccuracy(ctx, fitter, left, right, detector); });
+  guarded("fig14", "Fig. 14 (end to end)", [&] { return RunFig14(ctx, fitter, classifier, renderer, detector); });
+  guarded("e2e_accuracy", "End to end - accuracy", [&] { return RunAccuracy(ctx, fitter, renderer, detector); });
   guarded("e2e_gestures", "End to end - gesture recognition",
-          [&] { return RunE2eGestures(ctx, fitter, classifier, left, right, detector); });
+          [&] { return RunE2eGestures(ctx, fitter, classifier, renderer, detector); });
   guarded("e2e_speed", "End to end - frames per second", [&] { return RunSpeed(ctx, fitter); });
   return out;
 }

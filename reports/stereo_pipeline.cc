@@ -26,8 +26,30 @@ StereoPipeline::StereoPipeline(const PipelineOptions& options)
     : options_(options), detector_((options.Check(), DefaultPalette())) {
   left_renderer_ = std::make_unique<Renderer>();
   if (options_.render_workers == 2) {
-    right_renderer_ = std::make_unique<Renderer>();
-    worker_ = std::thread([this] { WorkerLoop(); });
+    // The worker creates its own renderer, so that its OSMesa context is only ever current on
+    // that thread (a context made current on two threads at once crashes Mesa).
+    std::exception_ptr error;
+    bool ready = false;
+    worker_ = std::thread([this, &error, &ready] {
+      try {
+        right_renderer_ = std::make_unique<Renderer>();
+      } catch (...) {
+        error = std::current_exception();
+      }
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        ready = true;
+      }
+      cv_.notify_all();
+      if (!error) WorkerLoop();
+    });
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [&ready] { return ready; });
+    if (error) {
+      lock.unlock();
+      worker_.join();
+      std::rethrow_exception(error);
+    }
   }
 }
 
@@ -42,11 +64,37 @@ StereoPipeline::~StereoPipeline() {
   }
 }
 
+void StereoPipeline::RunOnWorker(const std::function<void()>& job) {
+  if (!worker_.joinable()) {
+    job();
+    return;
+  }
+  std::exception_ptr error;
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    job_ = [&] {
+      try {
+        job();
+      } catch (...) {
+        error = std::current_exception();
+      }
+    };
+    job_done_ = false;
+  }
+  cv_.notify_all();
+  std::unique_lock<std::mutex> lock(mutex_);
+  cv_.wait(lock, [this] { return job_done_; });
+  if (error) std::rethrow_exception(error);
+}
+
 void StereoPipeline::WorkerLoop() {
   std::unique_lock<std::mutex> lock(mutex_);
   while (true) {
     cv_.wait(lock, [this] { return stop_ || !job_done_; });
-    if (stop_) return;
+    if (stop_) {
+      right_renderer_.reset();  // its context was created on this thread
+      return;
+    }
     std::function<void()> job = std::move(job_);
     lock.unlock();
     job();  // never throws: the job captures its own exception
@@ -81,7 +129,7 @@ StereoFrame StereoPipeline::Run(const SceneSpec& spec, const HandFitter& fitter,
   };
   std::exception_ptr right_error;
   if (right_renderer_) {
-    std::unique_lock<std::mutex> lock(mutex_);
+    std::lock_guard<std::mutex> lock(mutex_);
     job_ = [&] {
       try {
         right_view();
@@ -90,8 +138,8 @@ StereoFrame StereoPipeline::Run(const SceneSpec& spec, const HandFitter& fitter,
       }
     };
     job_done_ = false;
-    cv_.notify_all();
   }
+  if (right_renderer_) cv_.notify_all();
   const Clock::time_point a = Clock::now();
   left_renderer_->SetMsaaSamples(spec.msaa_samples);
   frame.left = left_renderer_->Render(frame.posed.mesh, cam1, frame.cam1_from_world, spec.lighting, spec.background,

@@ -62,6 +62,13 @@ class StereoPipeline {
   StereoFrame Run(const SceneSpec& spec, const HandFitter& fitter, const FitOptions& fit_options);
 
   const MarkerDetector& detector() const { return detector_; }
+  // Runs `job` on the worker thread (with two workers; on the calling thread otherwise) and
+  // waits for it; rethrows what it throws. For rendering with the right renderer elsewhere.
+  void RunOnWorker(const std::function<void()>& job);
+  // The renderer of the calling thread (left) and of the worker (right; use only inside
+  // RunOnWorker). With one worker both are the same.
+  Renderer& left_renderer() { return *left_renderer_; }
+  Renderer& right_renderer() { return right_renderer_ ? *right_renderer_ : *left_renderer_; }
 
  private:
   void WorkerLoop();

@@ -152,7 +152,9 @@ void CheckEveryImageLoadsInHeadlessChromium() {
   EXPECT_EQ(total, images);
   EXPECT_EQ(loaded, images);
   EXPECT_EQ(failed, 0);
-  if (ReportHasFitter()) EXPECT_GT(images, 10);
+  if (ReportHasFitter()) {
+    EXPECT_GT(images, 10);
+  }
   // Name the failed images, if any.
   const std::regex bad("<img src=\"([^\"]+)\"[^>]*data-load=\"failed\"");
   for (std::sregex_iterator it(dom.begin(), dom.end(), bad), end; it != end; ++it) ADD_FAILURE() << "not loaded: " << (*it)[1];
