@@ -3,4 +3,4 @@
 handfit_add_library(NAME handfit_renderer
   SRCS gl_context.cc renderer.cc
   PUBLIC handfit::hand
-  PRIVATE PkgConfig::OSMESA ${OpenCV_LIBS})
+  PRIVATE PkgConfig::OSMESA glm::glm ${OpenCV_LIBS})

@@ -7,12 +7,30 @@
 #include <mutex>
 #include <stdexcept>
 
+#include <glm/gtc/type_ptr.hpp>
+#include <glm/mat4x4.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>  // cvtColor
 
 #include "core/check.h"
 #include "renderer/gl_context.h"
+
+namespace handfit {
+namespace {
+
+// The one Eigen -> GLM conversion: GL-side matrices are glm::mat4 (column-major, float), the
+// rest of the project computes in double with Eigen.
+glm::mat4 ToGlm(const Eigen::Matrix4d& m) {
+  glm::mat4 out(1.0f);
+  for (int col = 0; col < 4; ++col) {
+    for (int row = 0; row < 4; ++row) out[col][row] = static_cast<float>(m(row, col));
+  }
+  return out;
+}
+
+}  // namespace
+}  // namespace handfit
 
 namespace handfit {
 namespace {
@@ -583,12 +601,12 @@ RenderedView Renderer::Render(const Mesh& mesh,
   im.Upload(mesh);
 
   // Uniforms.
-  const Eigen::Matrix4f clip_from_cam = GlProjectionFromK(camera, options_.near_mm, options_.far_mm).cast<float>();
-  const Eigen::Matrix4f cam_from_world_f = cam_from_world.matrix().cast<float>();
+  const glm::mat4 clip_from_cam = ToGlm(GlProjectionFromK(camera, options_.near_mm, options_.far_mm));
+  const glm::mat4 cam_from_world_gl = ToGlm(cam_from_world.matrix());
   const Eigen::Vector3f cam_center = (cam_from_world.inverse().translation()).cast<float>();
   glUseProgram(im.mesh_program);
-  glUniformMatrix4fv(im.u_cam_from_world, 1, GL_FALSE, cam_from_world_f.data());  // Eigen: column-major
-  glUniformMatrix4fv(im.u_clip_from_cam, 1, GL_FALSE, clip_from_cam.data());
+  glUniformMatrix4fv(im.u_cam_from_world, 1, GL_FALSE, glm::value_ptr(cam_from_world_gl));
+  glUniformMatrix4fv(im.u_clip_from_cam, 1, GL_FALSE, glm::value_ptr(clip_from_cam));
   glUniform1i(im.u_distort, camera.HasDistortion() ? 1 : 0);
   glUniform4f(im.u_k, static_cast<float>(camera.fx_px), static_cast<float>(camera.fy_px),
               static_cast<float>(camera.cx_px), static_cast<float>(camera.cy_px));
