@@ -82,6 +82,11 @@ class DatasetCli : public ::testing::Test {
   void SetUp() override {
     if (!OsMesaAvailable()) GTEST_SKIP() << "no OSMesa context available";
     ASSERT_NE(reference_, nullptr);
+    if (!fs::exists(*reference_ / "manifest.json")) {  // the suite set-up failed: retry, with its output
+      fs::remove_all(*reference_);
+      const auto r = RunCli(GenerateArgs(*reference_, "--jobs 2"));
+      ASSERT_EQ(r.exit_code, 0) << r.output;
+    }
     ASSERT_TRUE(fs::exists(*reference_ / "manifest.json"));
   }
   // A fresh copy of the reference dataset to damage.
