@@ -31,17 +31,21 @@ StereoPipeline::StereoPipeline(const PipelineOptions& options)
     std::exception_ptr error;
     bool ready = false;
     worker_ = std::thread([this, &error, &ready] {
+      std::exception_ptr local;
       try {
         right_renderer_ = std::make_unique<Renderer>();
       } catch (...) {
-        error = std::current_exception();
+        local = std::current_exception();
       }
       {
+        // `error` and `ready` live in the constructor's frame: touch them only under the lock,
+        // before the constructor can return.
         std::lock_guard<std::mutex> lock(mutex_);
+        error = local;
         ready = true;
+        cv_.notify_all();
       }
-      cv_.notify_all();
-      if (!error) WorkerLoop();
+      if (!local) WorkerLoop();
     });
     std::unique_lock<std::mutex> lock(mutex_);
     cv_.wait(lock, [&ready] { return ready; });
