@@ -150,6 +150,7 @@ std::vector<Eigen::Vector2d> OutlinePoints(const std::vector<Span>& spans, int w
 struct Circle {
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();
   double radius = 0;
+  std::vector<Eigen::Vector2d> inliers;
 };
 
 std::optional<Circle> CircleThrough(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
@@ -158,7 +159,7 @@ std::optional<Circle> CircleThrough(const Eigen::Vector2d& a, const Eigen::Vecto
   if (std::fabs(d) < 1e-9) return std::nullopt;
   const double ab2 = ab.squaredNorm(), ac2 = ac.squaredNorm();
   const Eigen::Vector2d offset((ac.y() * ab2 - ab.y() * ac2) / d, (ab.x() * ac2 - ac.x() * ab2) / d);
-  return Circle{a + offset, offset.norm()};
+  return Circle{a + offset, offset.norm(), {}};
 }
 
 // Least-squares geometric circle fit (Gauss-Newton) on the given points, from `start`.
@@ -234,6 +235,7 @@ std::optional<Circle> FitOutlineCircle(std::vector<Eigen::Vector2d> points, cons
     }
     if (inliers.size() < 8) return std::nullopt;
     circle = RefineCircle(inliers, circle);
+    circle.inliers = std::move(inliers);
   }
   if (!circle.centre.allFinite() || !(circle.radius > 0)) return std::nullopt;
   return circle;
@@ -407,6 +409,7 @@ BlobCandidate MakeCandidate(const ImageRgb8& image, const std::vector<Span>& spa
       blob.centroid_px = circle->centre;
       blob.radius_px = circle->radius;
       blob.circle_fit = true;
+      blob.outline_px = circle->inliers;
     }
   }
   const double size_term = 1.0 - std::exp(-blob.area_px / 40.0);
@@ -452,6 +455,33 @@ void FinishDetections(std::array<std::vector<BlobCandidate>, kNumMarkers>& accep
 }
 
 }  // namespace
+
+Eigen::Vector2d FitCircleCentreWithRadius(const std::vector<Eigen::Vector2d>& outline_px,
+                                          const Eigen::Vector2d& centre_px, double radius_px) {
+  Eigen::Vector2d c = centre_px;
+  for (int iter = 0; iter < 15; ++iter) {
+    Eigen::Matrix2d jtj = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d jtr = Eigen::Vector2d::Zero();
+    int used = 0;
+    for (const Eigen::Vector2d& p : outline_px) {
+      const Eigen::Vector2d d = p - c;
+      const double dist = d.norm();
+      if (dist < 1e-9) continue;
+      const double r = dist - radius_px;
+      if (iter >= 3 && std::fabs(r) > 1.0) continue;
+      const Eigen::Vector2d j = -d / dist;
+      jtj += j * j.transpose();
+      jtr += j * r;
+      ++used;
+    }
+    if (used < 3) break;
+    const Eigen::Vector2d step = jtj.ldlt().solve(-jtr);
+    if (!step.allFinite()) break;
+    c += step;
+    if (step.norm() < 1e-6) break;
+  }
+  return c.allFinite() ? c : centre_px;
+}
 
 void DetectionOptions::Check() const {
   HANDFIT_CHECK(hue_tolerance_deg > 0 && hue_tolerance_deg <= 60,

@@ -56,7 +56,15 @@ struct BlobCandidate {
   bool circle_fit = false;      // centre from the outline circle fit (partially hidden)
   double confidence = 0.0;      // 0..1, from shape and size
   Eigen::Vector4i bbox_px = Eigen::Vector4i::Zero();  // x, y, width, height
+  // With circle_fit: the outline points (px) on the fitted circle, i.e. the visible part of the
+  // sphere's silhouette; the stereo step refits the centre with the radius its depth predicts.
+  std::vector<Eigen::Vector2d> outline_px;
 };
+
+// Refits a circle of known radius to outline points (robust: points farther than 1 px from
+// the circle are dropped after the first round), starting from `centre_px`.
+Eigen::Vector2d FitCircleCentreWithRadius(const std::vector<Eigen::Vector2d>& outline_px,
+                                          const Eigen::Vector2d& centre_px, double radius_px);
 
 struct RejectedBlob {
   BlobCandidate blob;

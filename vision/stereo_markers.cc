@@ -19,6 +19,15 @@ std::string Px(const Eigen::Vector2d& p) { return StrCat("(", std::round(p.x() *
 
 Json Vector2ToJson(const Eigen::Vector2d& v) { return Json::array({v.x(), v.y()}); }
 
+struct PairChoice {
+  double score = 0;
+  Eigen::Vector2d left_px = Eigen::Vector2d::Zero(), right_px = Eigen::Vector2d::Zero();
+  double epipolar_distance_px = 0, reprojection_error_px = 0, depth_mm = 0, confidence = 0;
+  double left_radius_px = 0, right_radius_px = 0;
+  int left_area_px = 0, right_area_px = 0;
+  Eigen::Vector3d p_in_cam1 = Eigen::Vector3d::Zero();
+};
+
 }  // namespace
 
 void StereoMatchOptions::Check() const {
@@ -32,6 +41,7 @@ void StereoMatchOptions::Check() const {
   HANDFIT_CHECK(max_log_size_error > 0, "stereo: max_log_size_error must be > 0, got " << max_log_size_error);
   HANDFIT_CHECK(min_depth_mm >= 0 && max_depth_mm > min_depth_mm,
                 "stereo: need 0 <= min_depth_mm < max_depth_mm, got " << min_depth_mm << ", " << max_depth_mm);
+  HANDFIT_CHECK(max_hand_extent_mm >= 0, "stereo: max_hand_extent_mm must be >= 0, got " << max_hand_extent_mm);
   triangulation.Check();
 }
 
@@ -57,6 +67,7 @@ StereoMarkers MatchAndTriangulate(const ViewDetections& left,
   const std::vector<CalibratedView> views = StereoViews(calibration);
   const Eigen::Isometry3d cam2_from_cam1 = calibration.Cam2FromCam1();
   const auto& names = MarkerNames();
+  std::array<std::vector<PairChoice>, kNumMarkers> choices;
   for (int m = 0; m < kNumMarkers; ++m) {
     MarkerDiagnostics& d = out.diagnostics[m];
     const auto& lc = left.markers[m].candidates;
@@ -73,23 +84,45 @@ StereoMarkers MatchAndTriangulate(const ViewDetections& left,
                          lc.empty() && rc.empty() ? "left and right views" : lc.empty() ? "left view" : "right view");
       continue;
     }
-    double best_score = INFINITY;
     for (size_t i = 0; i < lc.size(); ++i) {
       for (size_t j = 0; j < rc.size(); ++j) {
         ++d.pairs_tested;
         const BlobCandidate& a = lc[i];
         const BlobCandidate& b = rc[j];
         const std::string pair = StrCat("pair left ", Px(a.centroid_px), " / right ", Px(b.centroid_px), ": ");
-        const double epi = EpipolarDistancePx(calibration, a.centroid_px, b.centroid_px);
-        if (!(epi <= options.max_epipolar_distance_px)) {
-          AddRejected(d, StrCat(pair, "epipolar distance ", epi, " px > ", options.max_epipolar_distance_px, " px"));
+        const double epi0 = EpipolarDistancePx(calibration, a.centroid_px, b.centroid_px);
+        if (!(epi0 <= options.max_epipolar_distance_px)) {
+          AddRejected(d, StrCat(pair, "epipolar distance ", epi0, " px > ", options.max_epipolar_distance_px, " px"));
           continue;
         }
-        const auto point = TriangulatePoint(views, {a.centroid_px, b.centroid_px}, options.triangulation);
+        auto point = TriangulatePoint(views, {a.centroid_px, b.centroid_px}, options.triangulation);
         if (!point) {
           AddRejected(d, StrCat(pair, "no triangulation (parallel rays or behind a camera)"));
           continue;
         }
+        // Partly hidden sphere: refit its centre with the image radius the triangulated depth
+        // predicts for a marker of known size, then triangulate again (twice).
+        Eigen::Vector2d a_px = a.centroid_px, b_px = b.centroid_px;
+        if (options.marker_radius_mm > 0 && (a.circle_fit || b.circle_fit)) {
+          for (int round = 0; round < 2 && point; ++round) {
+            const auto predicted_radius_px = [&](const CameraIntrinsics& cam, const Eigen::Vector3d& p_in_cam) {
+              const double dist = p_in_cam.norm();
+              const double f = 0.5 * (cam.fx_px + cam.fy_px);
+              return f * options.marker_radius_mm / std::sqrt(std::max(dist * dist - std::pow(options.marker_radius_mm, 2), 1e-9));
+            };
+            if (a.circle_fit) {
+              a_px = FitCircleCentreWithRadius(a.outline_px, a_px, predicted_radius_px(calibration.camera1, point->p_in_ref));
+            }
+            if (b.circle_fit) {
+              b_px = FitCircleCentreWithRadius(b.outline_px, b_px,
+                                               predicted_radius_px(calibration.camera2, cam2_from_cam1 * point->p_in_ref));
+            }
+            auto refined = TriangulatePoint(views, {a_px, b_px}, options.triangulation);
+            if (!refined) break;
+            point = refined;
+          }
+        }
+        const double epi = EpipolarDistancePx(calibration, a_px, b_px);
         const double z1 = point->p_in_ref.z();
         const double z2 = (cam2_from_cam1 * point->p_in_ref).z();
         if (!(z1 >= options.min_depth_mm && z1 <= options.max_depth_mm)) {
@@ -126,26 +159,25 @@ StereoMarkers MatchAndTriangulate(const ViewDetections& left,
         const double score = epi * epi + point->max_reprojection_error_px * point->max_reprojection_error_px +
                              4.0 * log_ratio * log_ratio + size_error * size_error -
                              0.5 * std::log(std::max(confidence, 1e-6));
-        if (score < best_score) {
-          if (std::isfinite(best_score)) AddRejected(d, StrCat("pair with score ", best_score, " replaced by a better one"));
-          best_score = score;
-          d.status = MarkerStatus::kOk;
-          d.left_px = a.centroid_px;
-          d.right_px = b.centroid_px;
-          d.epipolar_distance_px = epi;
-          d.reprojection_error_px = point->max_reprojection_error_px;
-          d.depth_mm = z1;
-          d.confidence = confidence;
-          d.left_radius_px = a.radius_px;
-          d.right_radius_px = b.radius_px;
-          d.left_area_px = a.area_px;
-          d.right_area_px = b.area_px;
-          out.markers_in_cam1.position_mm[m] = point->p_in_ref;
-        } else {
-          AddRejected(d, StrCat(pair, "consistent but scored worse (", score, " vs ", best_score, ")"));
-        }
+        PairChoice choice;
+        choice.score = score;
+        choice.left_px = a_px;
+        choice.right_px = b_px;
+        choice.epipolar_distance_px = epi;
+        choice.reprojection_error_px = point->max_reprojection_error_px;
+        choice.depth_mm = z1;
+        choice.confidence = confidence;
+        choice.left_radius_px = a.radius_px;
+        choice.right_radius_px = b.radius_px;
+        choice.left_area_px = a.area_px;
+        choice.right_area_px = b.area_px;
+        choice.p_in_cam1 = point->p_in_ref;
+        choices[m].push_back(choice);
       }
     }
+    std::stable_sort(choices[m].begin(), choices[m].end(),
+                     [](const PairChoice& x, const PairChoice& y) { return x.score < y.score; });
+    if (!choices[m].empty()) d.status = MarkerStatus::kOk;
     if (d.status == MarkerStatus::kOk) {
       d.message = StrCat(names[m], ": ok");
     } else {
@@ -153,6 +185,54 @@ StereoMarkers MatchAndTriangulate(const ViewDetections& left,
       d.message = StrCat(names[m], ": ", d.pairs_tested,
                          " left/right candidate pairs tested, none consistent (see rejected)");
     }
+  }
+  // One hand: every marker lies within max_hand_extent_mm of the median of the best picks. A
+  // spurious blob that happens to be epipolar-consistent with a true one triangulates far from
+  // the hand; the next consistent pair is taken instead, or the marker is reported inconsistent.
+  std::vector<double> xs, ys, zs;
+  for (int m = 0; m < kNumMarkers; ++m) {
+    if (choices[m].empty()) continue;
+    xs.push_back(choices[m].front().p_in_cam1.x());
+    ys.push_back(choices[m].front().p_in_cam1.y());
+    zs.push_back(choices[m].front().p_in_cam1.z());
+  }
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const bool use_extent = options.max_hand_extent_mm > 0 && xs.size() >= 3;
+  const Eigen::Vector3d centre = use_extent ? Eigen::Vector3d(median(xs), median(ys), median(zs)) : Eigen::Vector3d::Zero();
+  for (int m = 0; m < kNumMarkers; ++m) {
+    MarkerDiagnostics& d = out.diagnostics[m];
+    if (choices[m].empty()) continue;
+    const PairChoice* pick = nullptr;
+    for (const PairChoice& c : choices[m]) {
+      const double dist = (c.p_in_cam1 - centre).norm();
+      if (!use_extent || dist <= options.max_hand_extent_mm) {
+        pick = &c;
+        break;
+      }
+      AddRejected(d, StrCat("pair left ", Px(c.left_px), " / right ", Px(c.right_px), ": ", dist,
+                            " mm from the other markers' median (> ", options.max_hand_extent_mm, " mm)"));
+    }
+    if (pick == nullptr) {
+      d.status = MarkerStatus::kInconsistent;
+      d.message = StrCat(names[m], ": every consistent pair lies farther than ", options.max_hand_extent_mm,
+                         " mm from the other markers");
+      continue;
+    }
+    d.left_px = pick->left_px;
+    d.right_px = pick->right_px;
+    d.epipolar_distance_px = pick->epipolar_distance_px;
+    d.reprojection_error_px = pick->reprojection_error_px;
+    d.depth_mm = pick->depth_mm;
+    d.confidence = pick->confidence;
+    d.left_radius_px = pick->left_radius_px;
+    d.right_radius_px = pick->right_radius_px;
+    d.left_area_px = pick->left_area_px;
+    d.right_area_px = pick->right_area_px;
+    out.markers_in_cam1.position_mm[m] = pick->p_in_cam1;
+    if (choices[m].size() > 1) AddRejected(d, StrCat(choices[m].size() - 1, " other consistent pair(s) scored worse"));
   }
   return out;
 }

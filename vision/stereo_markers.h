@@ -38,6 +38,10 @@ struct StereoMatchOptions {
   // Triangulated points must lie between these depths in camera 1, mm.
   double min_depth_mm = 10.0;
   double max_depth_mm = 1e5;
+  // All seven markers belong to one hand: a marker farther than this from the median of the
+  // measured markers takes its next consistent pair, or is reported inconsistent (0 disables;
+  // needs at least 3 measured markers).
+  double max_hand_extent_mm = 250.0;
   TriangulationOptions triangulation;
   void Check() const;  // throws std::invalid_argument
 };

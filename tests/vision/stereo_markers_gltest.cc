@@ -8,6 +8,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "core/check.h"
 #include "core/rng.h"
 #include "core/units.h"
 #include "hand/hand_pose.h"
@@ -95,9 +96,15 @@ Score RunScenes(Renderer& renderer, const std::string& rig, double noise_sigma, 
       }
       const double e = (*p - scene.truth.markers_in_cam1[m]).norm();
       if (e > kMaxTolMm) {
-        std::printf("seed %llu marker %d error %.2f mm (px %d / %d, epi %.2f)\n", static_cast<unsigned long long>(spec.seed),
-                    m, e, scene.truth.left.marker_pixel_count[m], scene.truth.right.marker_pixel_count[m],
-                    result.diagnostics[m].epipolar_distance_px);
+        const MarkerDiagnostics& d = result.diagnostics[m];
+        std::printf("seed %llu marker %d error %.2f mm (px %d / %d, epi %.2f, 2-D error %.2f / %.2f px, r %.1f / %.1f)\n",
+                    static_cast<unsigned long long>(spec.seed), m, e, scene.truth.left.marker_pixel_count[m],
+                    scene.truth.right.marker_pixel_count[m], d.epipolar_distance_px,
+                    (*d.left_px - scene.truth.left.marker_px[m]).norm(),
+                    (*d.right_px - scene.truth.right.marker_px[m]).norm(), d.left_radius_px, d.right_radius_px);
+        if (const char* dump = std::getenv("HANDFIT_VISION_DUMP")) {
+          WriteSceneOutputs(StrCat(dump, "/", spec.seed), scene);
+        }
       }
       score.sum_sq_mm += e * e;
       score.max_mm = std::max(score.max_mm, e);

@@ -69,7 +69,9 @@ Errors RunTrials(bool distortion, double noise_sigma, bool spurious, uint64_t se
       AddGaussianNoise(pair.left, noise_sigma, rng);
       AddGaussianNoise(pair.right, noise_sigma, rng);
     }
-    const StereoMarkers result = DetectStereoMarkers(pair.left, pair.right, calib, detector);
+    StereoMatchOptions options;
+    options.max_hand_extent_mm = 0;  // the synthetic markers are scattered, not on one hand
+    const StereoMarkers result = DetectStereoMarkers(pair.left, pair.right, calib, detector, options);
     for (int m = 0; m < kNumMarkers; ++m) {
       EXPECT_EQ(result.diagnostics[m].status, MarkerStatus::kOk)
           << "trial " << trial << " " << result.diagnostics[m].message;
