@@ -11,3 +11,4 @@ if(HANDFIT_GL_TESTS AND TARGET handfit_scenes)
   handfit_add_test(NAME vision/stereo_markers_gltest SRCS stereo_markers_gltest.cc
     LIBS handfit_vision_synthetic handfit::scenes)
 endif()
+handfit_add_test(NAME vision/cmd_detect_test SRCS cmd_detect_test.cc LIBS handfit_vision_synthetic)
