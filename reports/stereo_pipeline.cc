@@ -25,36 +25,7 @@ void PipelineOptions::Check() const {
 StereoPipeline::StereoPipeline(const PipelineOptions& options)
     : options_(options), detector_((options.Check(), DefaultPalette())) {
   left_renderer_ = std::make_unique<Renderer>();
-  if (options_.render_workers == 2) {
-    // The worker creates its own renderer, so that its OSMesa context is only ever current on
-    // that thread (a context made current on two threads at once crashes Mesa).
-    std::exception_ptr error;
-    bool ready = false;
-    worker_ = std::thread([this, &error, &ready] {
-      std::exception_ptr local;
-      try {
-        right_renderer_ = std::make_unique<Renderer>();
-      } catch (...) {
-        local = std::current_exception();
-      }
-      {
-        // `error` and `ready` live in the constructor's frame: touch them only under the lock,
-        // before the constructor can return.
-        std::lock_guard<std::mutex> lock(mutex_);
-        error = local;
-        ready = true;
-        cv_.notify_all();
-      }
-      if (!local) WorkerLoop();
-    });
-    std::unique_lock<std::mutex> lock(mutex_);
-    cv_.wait(lock, [&ready] { return ready; });
-    if (error) {
-      lock.unlock();
-      worker_.join();
-      std::rethrow_exception(error);
-    }
-  }
+  if (options_.render_workers == 2) right_renderer_ = std::make_unique<Renderer>();
 }
 
 StereoPipeline::~StereoPipeline() {
@@ -132,18 +103,18 @@ StereoFrame StereoPipeline::Run(const SceneSpec& spec, const HandFitter& fitter,
     detect_right_s = Seconds(b, Clock::now());
   };
   std::exception_ptr right_error;
+  // One thread per frame for the right view: simple and robust (a persistent worker lost its
+  // thread in a long run); a thread start costs tens of microseconds.
+  std::thread right_thread;
   if (right_renderer_) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    job_ = [&] {
+    right_thread = std::thread([&] {
       try {
         right_view();
       } catch (...) {
         right_error = std::current_exception();
       }
-    };
-    job_done_ = false;
+    });
   }
-  if (right_renderer_) cv_.notify_all();
   const Clock::time_point a = Clock::now();
   left_renderer_->SetMsaaSamples(spec.msaa_samples);
   frame.left = left_renderer_->Render(frame.posed.mesh, cam1, frame.cam1_from_world, spec.lighting, spec.background,
@@ -152,8 +123,7 @@ StereoFrame StereoPipeline::Run(const SceneSpec& spec, const HandFitter& fitter,
   left_det = detector_.Detect(frame.left.rgb);
   const Clock::time_point c = Clock::now();
   if (right_renderer_) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    cv_.wait(lock, [this] { return job_done_; });
+    right_thread.join();
     if (right_error) std::rethrow_exception(right_error);
     frame.times.render_s = std::max(Seconds(a, b), render_right_s);
     frame.times.detect_s = std::max(Seconds(b, c), detect_right_s);
