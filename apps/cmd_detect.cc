@@ -7,6 +7,7 @@
 #include <string>
 
 #include "apps/commands.h"
+#include "apps/fit_options_cli.h"
 #include "core/check.h"
 #include "core/json_io.h"
 #include "core/palette.h"
@@ -83,23 +84,7 @@ void RunDetect(const DetectArgs& args) {
 }
 
 void RunTrack(const DetectArgs& args) {
-  FitOptions options;
-  options.method = FitMethodFromName(args.method);
-  if (args.hand_scale == "auto") {
-    options.auto_hand_scale = true;
-  } else if (!args.hand_scale.empty()) {
-    size_t used = 0;
-    double s = 0.0;
-    try {
-      s = std::stod(args.hand_scale, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    HANDFIT_CHECK(used == args.hand_scale.size() && std::isfinite(s),
-                  "track: --hand-scale '" << args.hand_scale << "' is neither a number nor 'auto'");
-    options.hand_scale = s;
-  }
-  options.Check();
+  const FitOptions options = FitOptionsFromCli("track", args.method, args.hand_scale);
   const StereoMarkers markers = Measure(args);
   PrintSummary(markers);
   const HandFitter fitter{HandModel()};

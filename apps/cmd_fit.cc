@@ -10,6 +10,7 @@
 #include <string>
 
 #include "apps/commands.h"
+#include "apps/fit_options_cli.h"
 #include "core/check.h"
 #include "core/json_io.h"
 #include "core/marker_set.h"
@@ -32,29 +33,8 @@ bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-FitOptions OptionsFromArgs(const FitArgs& args) {
-  FitOptions options;
-  options.method = FitMethodFromName(args.method);
-  if (args.hand_scale == "auto") {
-    options.auto_hand_scale = true;
-  } else if (!args.hand_scale.empty()) {
-    size_t used = 0;
-    double s = 0.0;
-    try {
-      s = std::stod(args.hand_scale, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    HANDFIT_CHECK(used == args.hand_scale.size() && std::isfinite(s),
-                  "fit: --hand-scale '" << args.hand_scale << "' is neither a number nor 'auto'");
-    options.hand_scale = s;
-  }
-  options.Check();
-  return options;
-}
-
 void RunFit(const FitArgs& args) {
-  const FitOptions options = OptionsFromArgs(args);
+  const FitOptions options = FitOptionsFromCli("fit", args.method, args.hand_scale);
   HANDFIT_CHECK(!args.out_file.empty(), "fit: give --out FILE");
   const HandFitter fitter{HandModel()};
   const bool batch = args.batch || EndsWith(args.markers_file, ".jsonl") || EndsWith(args.markers_file, ".ndjson");
