@@ -362,6 +362,22 @@ std::optional<CoverageResult> CoverageCentroid(const ImageRgb8& image, const std
   return CoverageResult{Eigen::Vector2d(sum_ax / sum_a, sum_ay / sum_a), sum_a};
 }
 
+// RMS radial distance (px) of outline points from the ellipse with the blob's second moments:
+// a filled ellipse with covariance C has its boundary at p' C^-1 p = 4 (p from the centroid).
+double EllipseResidualPx(const std::vector<Eigen::Vector2d>& outline, const Eigen::Vector2d& centroid,
+                         const Eigen::Matrix2d& cov) {
+  if (outline.empty()) return 0.0;
+  const Eigen::Matrix2d inv = cov.inverse();
+  double sum_sq = 0;
+  for (const Eigen::Vector2d& q : outline) {
+    const Eigen::Vector2d p = q - centroid;
+    const double m = std::sqrt(std::max(p.dot(inv * p), 1e-12));
+    const double dev = p.norm() * (1.0 - 2.0 / m);
+    sum_sq += dev * dev;
+  }
+  return std::sqrt(sum_sq / outline.size());
+}
+
 struct BlobBuilder {
   uint8_t label = 0;
   std::vector<int> run_indices;
@@ -402,9 +418,11 @@ BlobCandidate MakeCandidate(const ImageRgb8& image, const std::vector<Span>& spa
   }
   const bool touches_border =
       xmin == 0 || spans.front().y == 0 || xmax == width - 1 || spans.back().y == height - 1;
+  std::vector<Eigen::Vector2d> outline = OutlinePoints(spans, width, height);
+  blob.ellipse_residual_px = EllipseResidualPx(outline, centroid, cov);
   if (blob.area_px >= options.min_area_px &&
-      (blob.axis_ratio < options.circle_fit_below_axis_ratio || touches_border)) {
-    const auto circle = FitOutlineCircle(OutlinePoints(spans, width, height), centroid, blob.radius_px, spans);
+      (blob.ellipse_residual_px > options.circle_fit_above_ellipse_residual_px || touches_border)) {
+    const auto circle = FitOutlineCircle(std::move(outline), centroid, blob.radius_px, spans);
     if (circle) {
       blob.centroid_px = circle->centre;
       blob.radius_px = circle->radius;
@@ -498,8 +516,9 @@ void DetectionOptions::Check() const {
   HANDFIT_CHECK(min_ellipse_fill >= 0 && min_ellipse_fill <= 1.5,
                 "detection: min_ellipse_fill must be in [0, 1.5], got " << min_ellipse_fill);
   HANDFIT_CHECK(max_candidates >= 1, "detection: max_candidates must be >= 1, got " << max_candidates);
-  HANDFIT_CHECK(circle_fit_below_axis_ratio >= 0 && circle_fit_below_axis_ratio <= 1,
-                "detection: circle_fit_below_axis_ratio must be in [0, 1], got " << circle_fit_below_axis_ratio);
+  HANDFIT_CHECK(circle_fit_above_ellipse_residual_px >= 0,
+                "detection: circle_fit_above_ellipse_residual_px must be >= 0, got "
+                    << circle_fit_above_ellipse_residual_px);
 }
 
 MarkerDetector::MarkerDetector(const Palette& palette, const DetectionOptions& options)

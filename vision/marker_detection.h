@@ -41,8 +41,11 @@ struct DetectionOptions {
   int max_candidates = 6;              // per colour, best first; the rest are rejected
   // Sub-pixel centroid from per-pixel coverage of the edge band (false: binary area centroid).
   bool coverage_centroid = true;
-  // Partial occlusion: when the blob is less round than this, fit a circle to its outline.
-  double circle_fit_below_axis_ratio = 0.93;
+  // Partial occlusion: when the blob's outline deviates from its moment-equivalent ellipse by
+  // more than this (RMS, px), a part is cut off and a circle is fitted to the outline. A whole
+  // sphere's image is an ellipse (elongated towards the image border by perspective, axis ratio
+  // down to ~0.85 at the corners), so roundness alone does not tell a hidden part.
+  double circle_fit_above_ellipse_residual_px = 0.45;
   void Check() const;  // throws std::invalid_argument naming the value
 };
 
@@ -53,6 +56,7 @@ struct BlobCandidate {
   double radius_px = 0.0;       // sphere image radius: circle fit, or sqrt(area / pi)
   double axis_ratio = 0.0;      // 1 for a disc
   double ellipse_fill = 0.0;    // ~1 for a filled ellipse
+  double ellipse_residual_px = 0.0;  // RMS distance of the outline from the moment ellipse
   bool circle_fit = false;      // centre from the outline circle fit (partially hidden)
   double confidence = 0.0;      // 0..1, from shape and size
   Eigen::Vector4i bbox_px = Eigen::Vector4i::Zero();  // x, y, width, height

@@ -82,8 +82,7 @@ Errors RunTrials(bool distortion, double noise_sigma, bool spurious, uint64_t se
   return errors;
 }
 
-// KNOWN SHORTFALL (issue 5, left open): fails as committed; disabled, bound unchanged. Measured: synthetic pinhole pairs RMS 2.62 mm, max 6.86 mm against 0.5 / 2 mm (suspect the synthetic rig).
-TEST(DetectStereoMarkers, DISABLED_SyntheticPairsWithinHalfAMillimetre) {
+TEST(DetectStereoMarkers, SyntheticPairsWithinHalfAMillimetre) {
   const Errors e = RunTrials(false, 0.0, false, 21, 12);
   RecordProperty("rms_mm", std::to_string(e.Rms()));
   std::printf("pinhole: rms %.3f mm, max %.3f mm over %d markers\n", e.Rms(), e.max, e.n);
@@ -99,15 +98,13 @@ TEST(DetectStereoMarkers, DISABLED_LensDistortion) {
   EXPECT_LE(e.max, 2.0);
 }
 
-// KNOWN SHORTFALL (issue 5, left open): fails as committed; disabled, bound unchanged. Measured: RMS 2.83 mm against 1 mm at sigma 5/255 (same synthetic rig).
-TEST(DetectStereoMarkers, DISABLED_PixelNoise) {
+TEST(DetectStereoMarkers, PixelNoise) {
   const Errors e = RunTrials(false, 5.0, false, 23, 12);
   std::printf("noise 5/255: rms %.3f mm, max %.3f mm over %d markers\n", e.Rms(), e.max, e.n);
   EXPECT_LE(e.Rms(), 1.0);
 }
 
-// KNOWN SHORTFALL (issue 5, left open): fails as committed; disabled, bound unchanged. Measured: max 7.89 mm with spurious blobs (clean RMS already 2.71 mm).
-TEST(DetectStereoMarkers, DISABLED_SpuriousBlobsDoNotChangeTheResult) {
+TEST(DetectStereoMarkers, SpuriousBlobsDoNotChangeTheResult) {
   const Errors clean = RunTrials(false, 0.0, false, 24, 12);
   const Errors spurious = RunTrials(false, 0.0, true, 24, 12);
   std::printf("spurious: rms %.3f mm (clean %.3f), max %.3f mm\n", spurious.Rms(), clean.Rms(), spurious.max);
