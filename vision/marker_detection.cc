@@ -312,7 +312,7 @@ std::optional<CoverageResult> CoverageCentroid(const ImageRgb8& image, const std
       double a = 0;
       if (c == 0) {
         a = 1;
-      } else if (c == 1 || c == 2) {
+      } else if (c == 1) {
         // Local marker colour M from interior marker pixels 2-3 px inwards, and the local
         // surround B from pixels 3-4 px outwards, along the ray from the blob centre: the
         // surround differs around the blob (skin on one side, background on the other).
@@ -330,12 +330,23 @@ std::optional<CoverageResult> CoverageCentroid(const ImageRgb8& image, const std
           m_sum += Eigen::Vector3d(p[0], p[1], p[2]);
           ++m_n;
         }
-        for (double step : {3.0, 4.0}) {
+        // Surround: the first two pure-outside pixels (class >= 2) along the ray; when they
+        // differ (the surround changes right there, e.g. the skin/background edge) only the
+        // nearer one.
+        Eigen::Vector3d b_first = Eigen::Vector3d::Zero();
+        for (double step : {1.0, 2.0, 3.0, 4.0}) {
+          if (b_n == 2) break;
           const int xx = static_cast<int>(std::lround(x + step * dir.x()));
           const int yy = static_cast<int>(std::lround(y + step * dir.y()));
           if (xx < 0 || yy < 0 || xx >= bw || yy >= bh || cls[yy * bw + xx] < 2) continue;
           const uint8_t* p = image.Pixel(bx + xx, by + yy);
-          b_sum += Eigen::Vector3d(p[0], p[1], p[2]);
+          const Eigen::Vector3d col(p[0], p[1], p[2]);
+          if (b_n == 0) {
+            b_first = col;
+          } else if ((col - b_first).squaredNorm() > 25.0 * 25.0) {
+            break;
+          }
+          b_sum += col;
           ++b_n;
         }
         const bool in = at(x, y);
@@ -343,12 +354,31 @@ std::optional<CoverageResult> CoverageCentroid(const ImageRgb8& image, const std
           a = in ? 1 : 0;
         } else {
           const Eigen::Vector3d m_col = m_sum / m_n, b_col = b_sum / b_n;
-          const Eigen::Vector3d d = m_col - b_col;
           const uint8_t* p = image.Pixel(bx + x, by + y);
-          if (d.squaredNorm() < 30.0 * 30.0) {
+          const Eigen::Vector3d col(p[0], p[1], p[2]);
+          if ((m_col - b_col).squaredNorm() < 30.0 * 30.0) {
             a = in ? 1 : 0;
           } else {
-            a = std::clamp((Eigen::Vector3d(p[0], p[1], p[2]) - b_col).dot(d) / d.squaredNorm(), 0.0, 1.0);
+            // c = u M + (1 - a) B with the marker's shading u / a free: the limb of a lit
+            // sphere is darker than the interior sample M, which a fixed M would read as
+            // partial coverage. Least squares on the three channels (2x2 normal equations).
+            const double mm = m_col.squaredNorm(), bb = b_col.squaredNorm(), mb = m_col.dot(b_col);
+            const double det = mm * bb - mb * mb;
+            if (det > 0.05 * mm * bb) {
+              const double u = (bb * col.dot(m_col) - mb * col.dot(b_col)) / det;
+              const double v = (mm * col.dot(b_col) - mb * col.dot(m_col)) / det;
+              // A colour the mixture does not explain (another surface right at the edge,
+              // e.g. the skin/background boundary) keeps its binary label.
+              const double residual = (col - u * m_col - v * b_col).norm();
+              if (u < -0.05 || residual > std::max(10.0, 0.08 * (m_col - b_col).norm())) {
+                a = in ? 1 : 0;
+              } else {
+                a = std::clamp(1.0 - v, 0.0, 1.0);
+              }
+            } else {
+              const Eigen::Vector3d d = m_col - b_col;
+              a = std::clamp((col - b_col).dot(d) / d.squaredNorm(), 0.0, 1.0);
+            }
           }
         }
       }

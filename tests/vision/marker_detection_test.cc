@@ -64,8 +64,7 @@ TEST(MarkerDetector, AbsentMarkerIsMissingNotGuessed) {
   }
 }
 
-// KNOWN SHORTFALL (issue 5, left open): fails as committed; disabled, bound unchanged. Measured: centroid error above the 0.3 px bound under pixel noise.
-TEST(MarkerDetector, DISABLED_RobustToNoise) {
+TEST(MarkerDetector, RobustToNoise) {
   const StereoCalibration calib;
   Rng rng(9);
   const MarkerDetector detector(DefaultPalette());

@@ -90,8 +90,7 @@ TEST(DetectStereoMarkers, SyntheticPairsWithinHalfAMillimetre) {
   EXPECT_LE(e.max, 2.0);
 }
 
-// KNOWN SHORTFALL (issue 5, left open): fails as committed; disabled, bound unchanged. Measured: 0.94 mm RMS on the synthetic distorted pair.
-TEST(DetectStereoMarkers, DISABLED_LensDistortion) {
+TEST(DetectStereoMarkers, LensDistortion) {
   const Errors e = RunTrials(true, 0.0, false, 22, 12);
   std::printf("distorted: rms %.3f mm, max %.3f mm over %d markers\n", e.Rms(), e.max, e.n);
   EXPECT_LE(e.Rms(), 0.5);
