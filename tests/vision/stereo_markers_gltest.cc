@@ -147,8 +147,7 @@ TEST_F(StereoMarkersGl, PixelNoise) {
   EXPECT_LE(s.Rms(), kNoisyRmsTolMm);
 }
 
-// KNOWN SHORTFALL (issue 5, left open): fails as committed; disabled, bound unchanged. Measured: 1 marker in 350 changes (a disc on the epipolar line beats a half-hidden true blob).
-TEST_F(StereoMarkersGl, DISABLED_SpuriousBlobPerColourDoesNotChangeTheResult) {
+TEST_F(StereoMarkersGl, SpuriousBlobPerColourDoesNotChangeTheResult) {
   Renderer renderer;
   const Score clean = RunScenes(renderer, "default", 0.0);
   // One disc of every marker colour in each view, at a random place away from the true
