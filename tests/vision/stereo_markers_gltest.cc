@@ -60,8 +60,22 @@ struct Score {
   int hidden = 0;         // no marker pixel in at least one view
   int hidden_reported = 0;  // ... and reported (must stay 0)
   std::vector<std::array<std::optional<Eigen::Vector3d>, kNumMarkers>> results;
+  // Diagnostics by visibility class: the visible fraction of the marker's disc in the view
+  // where less of it shows (mask pixels / pi r^2 with r = f R / distance): >= 0.9 whole,
+  // 0.5-0.9 partly hidden, < 0.5 mostly hidden.
+  std::array<double, 3> class_sum_sq_mm{};
+  std::array<double, 3> class_max_mm{};
+  std::array<int, 3> class_count{};
   double Rms() const { return measured ? std::sqrt(sum_sq_mm / measured) : 0.0; }
 };
+
+double VisibleFraction(const StereoScene& scene, int m, bool left) {
+  const CameraIntrinsics& cam = left ? scene.calibration.camera1 : scene.calibration.camera2;
+  const Eigen::Vector3d p = left ? scene.truth.markers_in_cam1[m] : scene.calibration.Cam2FromCam1() * scene.truth.markers_in_cam1[m];
+  const double r_px = 0.5 * (cam.fx_px + cam.fy_px) * scene.truth.marker_radius_mm / p.norm();
+  const int count = left ? scene.truth.left.marker_pixel_count[m] : scene.truth.right.marker_pixel_count[m];
+  return count / (3.14159265358979 * r_px * r_px);
+}
 
 // Detects and triangulates every scene; `modify` may alter the images first.
 template <typename Modify>
@@ -108,12 +122,23 @@ Score RunScenes(Renderer& renderer, const std::string& rig, double noise_sigma, 
       }
       score.sum_sq_mm += e * e;
       score.max_mm = std::max(score.max_mm, e);
+      const double fraction = std::min(VisibleFraction(scene, m, true), VisibleFraction(scene, m, false));
+      const int cls = fraction >= 0.9 ? 0 : fraction >= 0.5 ? 1 : 2;
+      score.class_sum_sq_mm[cls] += e * e;
+      score.class_max_mm[cls] = std::max(score.class_max_mm[cls], e);
+      ++score.class_count[cls];
       ++score.measured;
     }
   }
   std::printf("%s, noise %.1f: %d measured, rms %.3f mm, max %.3f mm, %d visible but missed, %d hidden (%d reported)\n",
               rig.c_str(), noise_sigma, score.measured, score.Rms(), score.max_mm, score.visible_missed, score.hidden,
               score.hidden_reported);
+  const char* class_names[3] = {"whole (>= 0.9 visible)", "partly hidden (0.5-0.9)", "mostly hidden (< 0.5)"};
+  for (int c = 0; c < 3; ++c) {
+    std::printf("  %s: %d markers, rms %.3f mm, max %.3f mm\n", class_names[c], score.class_count[c],
+                score.class_count[c] ? std::sqrt(score.class_sum_sq_mm[c] / score.class_count[c]) : 0.0,
+                score.class_max_mm[c]);
+  }
   return score;
 }
 
