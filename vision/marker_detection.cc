@@ -226,10 +226,13 @@ std::optional<Circle> FitOutlineCircle(std::vector<Eigen::Vector2d> points, cons
   }
   if (!best) return std::nullopt;
   Circle circle = *best;
-  for (int round = 0; round < 2; ++round) {
+  // Refinement with a shrinking inlier band: the sub-pixel outline is accurate to a few
+  // hundredths of a pixel, and occlusion-edge points near the circle (where the occluder's
+  // edge meets it) would otherwise pull it inwards.
+  for (const double band_px : {1.5 * kInlierPx, 0.6, 0.4}) {
     std::vector<Eigen::Vector2d> inliers;
     for (const Eigen::Vector2d& p : points) {
-      if (std::fabs((p - circle.centre).norm() - circle.radius) < kInlierPx * (round == 0 ? 1.5 : 1.0)) {
+      if (std::fabs((p - circle.centre).norm() - circle.radius) < band_px) {
         inliers.push_back(p);
       }
     }
@@ -253,6 +256,13 @@ std::optional<Circle> FitOutlineCircle(std::vector<Eigen::Vector2d> points, cons
 struct CoverageResult {
   Eigen::Vector2d centroid_px = Eigen::Vector2d::Zero();
   double coverage_area_px = 0;
+  // The coverage of every pixel of the padded bounding box (x0, y0, width, height), row-major.
+  int x0 = 0, y0 = 0, width = 0, height = 0;
+  std::vector<float> coverage;
+  float At(int x, int y) const {  // image coordinates; 0 outside the box
+    if (x < x0 || y < y0 || x >= x0 + width || y >= y0 + height) return 0.0f;
+    return coverage[static_cast<size_t>(y - y0) * width + (x - x0)];
+  }
 };
 
 std::optional<CoverageResult> CoverageCentroid(const ImageRgb8& image, const std::vector<Span>& spans,
@@ -306,6 +316,7 @@ std::optional<CoverageResult> CoverageCentroid(const ImageRgb8& image, const std
   for (const Span& s : spans) m.AddSpan(s);
   const Eigen::Vector2d centre_local(m.sx / m.n - bx, m.sy / m.n - by);
   double sum_a = 0, sum_ax = 0, sum_ay = 0;
+  std::vector<float> coverage(inside.size(), 0.0f);
   for (int y = 0; y < bh; ++y) {
     for (int x = 0; x < bw; ++x) {
       const uint8_t c = cls[y * bw + x];
@@ -319,8 +330,8 @@ std::optional<CoverageResult> CoverageCentroid(const ImageRgb8& image, const std
         const Eigen::Vector2d offset = Eigen::Vector2d(x, y) - centre_local;
         const double len = offset.norm();
         const Eigen::Vector2d dir = len > 1e-6 ? Eigen::Vector2d(offset / len) : Eigen::Vector2d(1, 0);
-        Eigen::Vector3d m_sum = Eigen::Vector3d::Zero(), b_sum = Eigen::Vector3d::Zero();
-        int m_n = 0, b_n = 0;
+        Eigen::Vector3d m_sum = Eigen::Vector3d::Zero();
+        int m_n = 0;
         for (double step : {2.0, 3.0}) {
           const int xx = static_cast<int>(std::lround(x - step * dir.x()));
           const int yy = static_cast<int>(std::lround(y - step * dir.y()));
@@ -330,58 +341,59 @@ std::optional<CoverageResult> CoverageCentroid(const ImageRgb8& image, const std
           m_sum += Eigen::Vector3d(p[0], p[1], p[2]);
           ++m_n;
         }
-        // Surround: the first two pure-outside pixels (class >= 2) along the ray; when they
-        // differ (the surround changes right there, e.g. the skin/background edge) only the
-        // nearer one.
-        Eigen::Vector3d b_first = Eigen::Vector3d::Zero();
-        for (double step : {1.0, 2.0, 3.0, 4.0}) {
-          if (b_n == 2) break;
-          const int xx = static_cast<int>(std::lround(x + step * dir.x()));
-          const int yy = static_cast<int>(std::lround(y + step * dir.y()));
-          if (xx < 0 || yy < 0 || xx >= bw || yy >= bh || cls[yy * bw + xx] < 2) continue;
-          const uint8_t* p = image.Pixel(bx + xx, by + yy);
-          const Eigen::Vector3d col(p[0], p[1], p[2]);
-          if (b_n == 0) {
-            b_first = col;
-          } else if ((col - b_first).squaredNorm() > 25.0 * 25.0) {
-            break;
-          }
-          b_sum += col;
-          ++b_n;
-        }
+        // Surround B: candidates are the nearest pure-outside pixel (class >= 2) along the ray
+        // and along each of the 8 pixel directions; the one whose mixture with M explains the
+        // pixel best is taken. Near a change of surround (the skin/background edge, an
+        // occluder beside the marker) a single sample direction picks the wrong one.
         const bool in = at(x, y);
-        if (m_n == 0 || b_n == 0) {
-          a = in ? 1 : 0;
-        } else {
-          const Eigen::Vector3d m_col = m_sum / m_n, b_col = b_sum / b_n;
-          const uint8_t* p = image.Pixel(bx + x, by + y);
-          const Eigen::Vector3d col(p[0], p[1], p[2]);
-          if ((m_col - b_col).squaredNorm() < 30.0 * 30.0) {
-            a = in ? 1 : 0;
-          } else {
+        const uint8_t* pc = image.Pixel(bx + x, by + y);
+        const Eigen::Vector3d col(pc[0], pc[1], pc[2]);
+        a = in ? 1 : 0;
+        if (m_n > 0) {
+          const Eigen::Vector3d m_col = m_sum / m_n;
+          const double mm = m_col.squaredNorm();
+          double best_residual = 1e300;
+          auto try_surround = [&](int xx, int yy) {
+            const uint8_t* p = image.Pixel(bx + xx, by + yy);
+            const Eigen::Vector3d b_col(p[0], p[1], p[2]);
+            if ((m_col - b_col).squaredNorm() < 30.0 * 30.0) return;
             // c = u M + (1 - a) B with the marker's shading u / a free: the limb of a lit
             // sphere is darker than the interior sample M, which a fixed M would read as
             // partial coverage. Least squares on the three channels (2x2 normal equations).
-            const double mm = m_col.squaredNorm(), bb = b_col.squaredNorm(), mb = m_col.dot(b_col);
+            const double bb = b_col.squaredNorm(), mb = m_col.dot(b_col);
             const double det = mm * bb - mb * mb;
-            if (det > 0.05 * mm * bb) {
-              const double u = (bb * col.dot(m_col) - mb * col.dot(b_col)) / det;
-              const double v = (mm * col.dot(b_col) - mb * col.dot(m_col)) / det;
-              // A colour the mixture does not explain (another surface right at the edge,
-              // e.g. the skin/background boundary) keeps its binary label.
-              const double residual = (col - u * m_col - v * b_col).norm();
-              if (u < -0.05 || residual > std::max(10.0, 0.08 * (m_col - b_col).norm())) {
-                a = in ? 1 : 0;
-              } else {
-                a = std::clamp(1.0 - v, 0.0, 1.0);
+            if (!(det > 0.05 * mm * bb)) return;
+            const double u = (bb * col.dot(m_col) - mb * col.dot(b_col)) / det;
+            const double v = (mm * col.dot(b_col) - mb * col.dot(m_col)) / det;
+            const double residual = (col - u * m_col - v * b_col).norm();
+            // A colour the mixture does not explain (another surface right at the edge) keeps
+            // its binary label.
+            if (u < -0.05 || residual > std::max(10.0, 0.08 * (m_col - b_col).norm())) return;
+            if (residual < best_residual) {
+              best_residual = residual;
+              a = std::clamp(1.0 - v, 0.0, 1.0);
+            }
+          };
+          auto first_pure = [&](double dx, double dy) {
+            for (double step : {1.0, 2.0, 3.0}) {
+              const int xx = static_cast<int>(std::lround(x + step * dx));
+              const int yy = static_cast<int>(std::lround(y + step * dy));
+              if (xx < 0 || yy < 0 || xx >= bw || yy >= bh) return;
+              if (cls[yy * bw + xx] >= 2) {
+                try_surround(xx, yy);
+                return;
               }
-            } else {
-              const Eigen::Vector3d d = m_col - b_col;
-              a = std::clamp((col - b_col).dot(d) / d.squaredNorm(), 0.0, 1.0);
+            }
+          };
+          first_pure(dir.x(), dir.y());
+          for (int dy = -1; dy <= 1; ++dy) {
+            for (int dx = -1; dx <= 1; ++dx) {
+              if (dx != 0 || dy != 0) first_pure(dx, dy);
             }
           }
         }
       }
+      coverage[y * bw + x] = static_cast<float>(a);
       if (a <= 0) continue;
       sum_a += a;
       sum_ax += a * (bx + x);
@@ -389,7 +401,73 @@ std::optional<CoverageResult> CoverageCentroid(const ImageRgb8& image, const std
     }
   }
   if (!(sum_a > 0)) return std::nullopt;
-  return CoverageResult{Eigen::Vector2d(sum_ax / sum_a, sum_ay / sum_a), sum_a};
+  return CoverageResult{Eigen::Vector2d(sum_ax / sum_a, sum_ay / sum_a), sum_a, bx, by, bw, bh, std::move(coverage)};
+}
+
+// Sub-pixel outline from the coverage: for a straight edge crossing a one-pixel row, the
+// summed coverage of the row's pixels up to the span's middle equals the length of the row
+// segment inside the marker, so the edge lies at (span middle + 1/2) - sum, exactly for a
+// straight edge and to second order for a curved one. Used where the edge is steep for the row
+// (the span ends of the neighbouring rows within one pixel), and the same on columns for the
+// flat parts, so every part of the outline is measured across it. Image-border ends are left
+// out (cut by the frame, not round).
+std::vector<Eigen::Vector2d> SubPixelOutline(const CoverageResult& cov, const std::vector<Span>& spans, int width,
+                                             int height) {
+  std::vector<Eigen::Vector2d> points;
+  const int n = static_cast<int>(spans.size());
+  points.reserve(4 * n);
+  auto steep = [&](int i, bool left) {
+    if (i == 0 || i == n - 1) return false;
+    if (spans[i - 1].y != spans[i].y - 1 || spans[i + 1].y != spans[i].y + 1) return false;
+    const int a = left ? spans[i - 1].x0 : spans[i - 1].x1;
+    const int b = left ? spans[i + 1].x0 : spans[i + 1].x1;
+    return std::abs(a - b) <= 2;
+  };
+  for (int i = 0; i < n; ++i) {
+    const Span& s = spans[i];
+    const int mid = (s.x0 + s.x1) / 2;
+    if (s.x0 > 0 && steep(i, true)) {
+      double sum = 0;
+      for (int x = cov.x0; x <= mid; ++x) sum += cov.At(x, s.y);
+      points.emplace_back(mid + 0.5 - sum, s.y);
+    }
+    if (s.x1 < width - 1 && steep(i, false)) {
+      double sum = 0;
+      for (int x = mid + 1; x < cov.x0 + cov.width; ++x) sum += cov.At(x, s.y);
+      points.emplace_back(mid + 0.5 + sum, s.y);
+    }
+  }
+  // Columns: top and bottom of the blob in each column (the blob is filled per row, so a
+  // column's pixels need not be contiguous; its extreme rows are used).
+  int xmin = INT32_MAX, xmax = INT32_MIN;
+  for (const Span& s : spans) {
+    xmin = std::min(xmin, s.x0);
+    xmax = std::max(xmax, s.x1);
+  }
+  const int ncols = xmax - xmin + 1;
+  std::vector<int> top(ncols, INT32_MAX), bottom(ncols, INT32_MIN);
+  for (const Span& s : spans) {
+    for (int x = s.x0; x <= s.x1; ++x) {
+      top[x - xmin] = std::min(top[x - xmin], s.y);
+      bottom[x - xmin] = std::max(bottom[x - xmin], s.y);
+    }
+  }
+  for (int i = 1; i + 1 < ncols; ++i) {
+    if (top[i] == INT32_MAX || top[i - 1] == INT32_MAX || top[i + 1] == INT32_MAX) continue;
+    const int x = xmin + i;
+    const int mid = (top[i] + bottom[i]) / 2;
+    if (top[i] > 0 && std::abs(top[i - 1] - top[i + 1]) <= 2) {
+      double sum = 0;
+      for (int y = cov.y0; y <= mid; ++y) sum += cov.At(x, y);
+      points.emplace_back(x, mid + 0.5 - sum);
+    }
+    if (bottom[i] < height - 1 && std::abs(bottom[i - 1] - bottom[i + 1]) <= 2) {
+      double sum = 0;
+      for (int y = mid + 1; y < cov.y0 + cov.height; ++y) sum += cov.At(x, y);
+      points.emplace_back(x, mid + 0.5 + sum);
+    }
+  }
+  return points;
 }
 
 // RMS radial distance (px) of outline points from the ellipse with the blob's second moments:
@@ -439,8 +517,9 @@ BlobCandidate MakeCandidate(const ImageRgb8& image, const std::vector<Span>& spa
   blob.axis_ratio = std::sqrt(l_min / l_max);
   blob.ellipse_fill = m.n / (4.0 * kPi * std::sqrt(l_min * l_max));
   blob.radius_px = std::sqrt(m.n / kPi);
+  std::optional<CoverageResult> coverage;
   if (options.coverage_centroid) {
-    const auto coverage = CoverageCentroid(image, spans, label, lut);
+    coverage = CoverageCentroid(image, spans, label, lut);
     if (coverage) {
       blob.centroid_px = coverage->centroid_px;
       blob.radius_px = std::sqrt(coverage->coverage_area_px / kPi);
@@ -452,6 +531,10 @@ BlobCandidate MakeCandidate(const ImageRgb8& image, const std::vector<Span>& spa
   blob.ellipse_residual_px = EllipseResidualPx(outline, centroid, cov);
   if (blob.area_px >= options.min_area_px &&
       (blob.ellipse_residual_px > options.circle_fit_above_ellipse_residual_px || touches_border)) {
+    if (coverage) {
+      std::vector<Eigen::Vector2d> fine = SubPixelOutline(*coverage, spans, width, height);
+      if (fine.size() >= 12) outline = std::move(fine);
+    }
     const auto circle = FitOutlineCircle(std::move(outline), centroid, blob.radius_px, spans);
     if (circle) {
       blob.centroid_px = circle->centre;

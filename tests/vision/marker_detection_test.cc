@@ -81,8 +81,7 @@ TEST(MarkerDetector, RobustToNoise) {
   }
 }
 
-// KNOWN SHORTFALL (issue 5, left open): fails as committed; disabled, bound unchanged. Measured: fitted radius 10.31 px against 10 +- 0.3 px.
-TEST(MarkerDetector, DISABLED_PartiallyHiddenDiscUsesCircleFit) {
+TEST(MarkerDetector, PartiallyHiddenDiscUsesCircleFit) {
   // A disc of radius 10 px with its right third hidden by a skin-coloured bar.
   ImageRgb8 image(200, 200, 40);
   const Eigen::Vector2d centre(100.3, 90.7);
