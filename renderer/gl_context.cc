@@ -70,14 +70,18 @@ OsMesaContext::OsMesaContext() : buffer_(kBufferSize * kBufferSize * 4, 0) {
   glGetIntegerv(GL_MAJOR_VERSION, &major);
   glGetIntegerv(GL_MINOR_VERSION, &minor);
   if (major * 10 + minor < 33) {
+    ReleaseCurrent();
     OSMesaDestroyContext(context_);
     throw std::runtime_error("renderer: OpenGL 3.3 needed, the OSMesa context offers " + std::to_string(major) +
                              "." + std::to_string(minor));
   }
+  ReleaseCurrent();
 }
 
 OsMesaContext::~OsMesaContext() {
-  if (context_ != nullptr) OSMesaDestroyContext(context_);
+  if (context_ == nullptr) return;
+  if (OSMesaGetCurrentContext() == context_) ReleaseCurrent();
+  OSMesaDestroyContext(context_);
 }
 
 void OsMesaContext::MakeCurrent() {
@@ -86,6 +90,8 @@ void OsMesaContext::MakeCurrent() {
     throw std::runtime_error("renderer: OSMesaMakeCurrent failed");
   }
 }
+
+void OsMesaContext::ReleaseCurrent() { OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0); }
 
 std::mutex& GlMutex() {
   static std::mutex mutex;

@@ -23,6 +23,8 @@ class OsMesaContext {
 
   // Binds the context to the calling thread (cheap when it already is).
   void MakeCurrent();
+  // Unbinds whatever context is current on the calling thread (OSMesaMakeCurrent(NULL, ...)).
+  static void ReleaseCurrent();
   bool core_profile() const { return core_profile_; }
 
  private:
@@ -31,7 +33,21 @@ class OsMesaContext {
   bool core_profile_ = false;
 };
 
-// The one process-wide lock around GL work (OSMesa is not safe with concurrent contexts here).
+// Binds a context for one scope and unbinds it at the end, so that a Renderer's context is never
+// left current on a thread between calls. Mesa does not track contexts across threads: when a
+// thread that still has context A current later binds context B (or exits and its slot is
+// reused), Mesa flushes and unreferences A from that thread, racing with another thread now
+// drawing with A, or touching A after it was destroyed elsewhere.
+class CurrentScope {
+ public:
+  explicit CurrentScope(OsMesaContext& context) { context.MakeCurrent(); }
+  ~CurrentScope() { OsMesaContext::ReleaseCurrent(); }
+  CurrentScope(const CurrentScope&) = delete;
+  CurrentScope& operator=(const CurrentScope&) = delete;
+};
+
+// The process-wide lock around context creation, shader compilation and destruction (once per
+// Renderer; rendering itself runs unlocked in several threads).
 std::mutex& GlMutex();
 
 // Throws std::runtime_error "GL error 0x502 (GL_INVALID_OPERATION) after <where>" when glGetError

@@ -309,7 +309,7 @@ struct Renderer::Impl {
 };
 
 Renderer::Impl::Impl(int msaa_samples) : samples(msaa_samples > 1 ? msaa_samples : 0) {
-  context.MakeCurrent();
+  const gl::CurrentScope current(context);
   mesh_program = gl::BuildProgram(kMeshVertexShader, kMeshFragmentShader, "mesh");
   background_program = gl::BuildProgram(kBackgroundVertexShader, kBackgroundFragmentShader, "background");
   u_cam_from_world = glGetUniformLocation(mesh_program, "u_cam_from_world");
@@ -373,8 +373,9 @@ Renderer::Impl::Impl(int msaa_samples) : samples(msaa_samples > 1 ? msaa_samples
 }
 
 Renderer::Impl::~Impl() {
+  std::optional<gl::CurrentScope> current;
   try {
-    context.MakeCurrent();
+    current.emplace(context);
   } catch (...) {
     return;  // the context goes with the OsMesaContext destructor anyway
   }
@@ -542,6 +543,8 @@ void Renderer::Impl::DrawMesh(const Mesh& mesh) {
 
 Renderer::Renderer(const RendererOptions& options) : options_(options) {
   options_.Check();
+  // Context creation, shader compilation and destruction stay serialised (once per Renderer;
+  // they touch Mesa's screen-wide state), rendering does not.
   std::lock_guard<std::mutex> lock(gl::GlMutex());
   impl_ = std::make_unique<Impl>(options_.msaa_samples);
 }
@@ -555,15 +558,13 @@ void Renderer::SetMsaaSamples(int samples) {
   RendererOptions changed = options_;
   changed.msaa_samples = samples;
   changed.Check();
-  std::lock_guard<std::mutex> lock(gl::GlMutex());
-  impl_->context.MakeCurrent();
+  const gl::CurrentScope current(impl_->context);
   impl_->SetSamples(samples);
   options_ = changed;
 }
 
 std::string Renderer::GlInfo() const {
-  std::lock_guard<std::mutex> lock(gl::GlMutex());
-  impl_->context.MakeCurrent();
+  const gl::CurrentScope current(impl_->context);
   const auto str = [](GLenum name) {
     const GLubyte* s = glGetString(name);
     return s == nullptr ? std::string("?") : std::string(reinterpret_cast<const char*>(s));
@@ -578,6 +579,34 @@ RenderedView Renderer::Render(const Mesh& mesh,
                               const Lighting& lighting,
                               const Background& background,
                               const RenderOutputs& outputs) {
+  RenderedView view;
+  RenderInto(mesh, camera, cam_from_world, lighting, background, view, outputs);
+  return view;
+}
+
+namespace {
+
+// Reuses the image's storage when the size matches (no allocation, no zero fill, no fresh
+// pages: at 1280x960 those cost more than the read-back itself); empties it when not wanted.
+template <typename ImageT>
+void ShapeImage(ImageT& image, bool wanted, int width, int height) {
+  if (!wanted) {
+    image = ImageT();
+  } else if (image.width != width || image.height != height ||
+             image.data.size() != static_cast<size_t>(width) * height * ImageT::channels) {
+    image = ImageT(width, height);
+  }
+}
+
+}  // namespace
+
+void Renderer::RenderInto(const Mesh& mesh,
+                          const CameraIntrinsics& camera,
+                          const Eigen::Isometry3d& cam_from_world,
+                          const Lighting& lighting,
+                          const Background& background,
+                          RenderedView& view,
+                          const RenderOutputs& outputs) {
   using Clock = std::chrono::steady_clock;
   camera.Check();
   lighting.Check();
@@ -585,11 +614,10 @@ RenderedView Renderer::Render(const Mesh& mesh,
   HANDFIT_CHECK(cam_from_world.matrix().allFinite(), "renderer: cam_from_world is not finite");
   timing_ = RenderTiming{};
   Impl& im = *impl_;
-  // Mesa's OSMesa crashed intermittently (about 1 run in 5) with two contexts drawing in two
-  // threads at once, so GL work is serialised across renderers; llvmpipe still rasterises each
-  // draw on all cores (LP_NUM_THREADS), and the CPU work around it runs in parallel.
-  std::unique_lock<std::mutex> gl_lock(gl::GlMutex());
-  im.context.MakeCurrent();
+  // No process-wide lock: the context is bound for this call only (gl::CurrentScope), so two
+  // Renderers draw concurrently from two threads safely (docs/renderer.md, "Threads").
+  std::optional<gl::CurrentScope> current;
+  current.emplace(im.context);
 
   const int rw = camera.width_px;
   const int rh = camera.height_px;
@@ -679,7 +707,9 @@ RenderedView Renderer::Render(const Mesh& mesh,
   const Clock::time_point t2 = Clock::now();
 
   // Read-back: GL row v is image row v, so the buffers come out top row first.
-  RenderedView view;
+  ShapeImage(view.rgb, outputs.rgb, rw, rh);
+  ShapeImage(view.mask, outputs.mask, rw, rh);
+  ShapeImage(view.depth_mm, outputs.depth, rw, rh);
   glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo);
   const size_t npix = static_cast<size_t>(rw) * rh;
   if (outputs.rgb || outputs.mask) {
@@ -688,17 +718,14 @@ RenderedView Renderer::Render(const Mesh& mesh,
     glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, im.readback.data());
   }
   if (outputs.depth) {
-    view.depth_mm = ImageDepth32f(rw, rh);
     glReadBuffer(GL_COLOR_ATTACHMENT1);
     static_assert(sizeof(float) == 4);
     // Little-endian: byte k of the RGBA8 pixel is byte k of the float (R = lowest byte).
     glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, view.depth_mm.data.data());
   }
   gl::CheckGlError("read-back");
-  gl_lock.unlock();
+  current.reset();
   if (outputs.rgb || outputs.mask) {
-    if (outputs.rgb) view.rgb = ImageRgb8(rw, rh);
-    if (outputs.mask) view.mask = ImageGray8(rw, rh);
     const uint8_t* src = im.readback.data();
     uint8_t* rgb = outputs.rgb ? view.rgb.data.data() : nullptr;
     uint8_t* mask = outputs.mask ? view.mask.data.data() : nullptr;
@@ -716,7 +743,6 @@ RenderedView Renderer::Render(const Mesh& mesh,
   timing_.upload_s = Seconds(t0, t1);
   timing_.draw_s = Seconds(t1, t2);
   timing_.readback_s = Seconds(t2, t3);
-  return view;
 }
 
 }  // namespace handfit

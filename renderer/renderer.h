@@ -128,6 +128,17 @@ class Renderer {
                       const Background& background,
                       const RenderOutputs& outputs = RenderOutputs());
 
+  // As Render, into `view`: its images' storage is reused when their size matches (a render
+  // loop that keeps its RenderedView allocates nothing per frame); outputs not requested are
+  // left empty.
+  void RenderInto(const Mesh& mesh,
+                  const CameraIntrinsics& camera,
+                  const Eigen::Isometry3d& cam_from_world,
+                  const Lighting& lighting,
+                  const Background& background,
+                  RenderedView& view,
+                  const RenderOutputs& outputs = RenderOutputs());
+
   // Changes the RGB multisampling (0 or 1: off); the buffers are reallocated on the next Render.
   // Throws std::invalid_argument above the GL's maximum.
   void SetMsaaSamples(int samples);

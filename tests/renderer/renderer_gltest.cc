@@ -178,6 +178,31 @@ TEST_F(RendererGl, SameInputSameBytes) {
   EXPECT_EQ(a.rgb.data, c.rgb.data);
 }
 
+TEST_F(RendererGl, RenderIntoReusesTheViewAndMatchesRender) {
+  Renderer renderer;
+  const CameraIntrinsics camera = MakeCamera();
+  const Mesh mesh = SpheresAndBox();
+  Eigen::Isometry3d moved = Eigen::Isometry3d::Identity();
+  moved.translation() = Eigen::Vector3d(-15, 4, 0);
+  const RenderedView expected = renderer.Render(mesh, camera, moved, Lighting(), Background());
+  RenderedView view = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  const uint8_t* rgb_storage = view.rgb.data.data();
+  renderer.RenderInto(mesh, camera, moved, Lighting(), Background(), view);
+  EXPECT_EQ(view.rgb.data.data(), rgb_storage);  // same size: storage reused
+  EXPECT_EQ(view.rgb.data, expected.rgb.data);
+  EXPECT_EQ(view.mask.data, expected.mask.data);
+  EXPECT_EQ(view.depth_mm.data, expected.depth_mm.data);
+  // A smaller camera reshapes the images; outputs not asked for come back empty.
+  CameraIntrinsics small = camera;
+  small.width_px = 160;
+  small.height_px = 120;
+  renderer.RenderInto(mesh, small, moved, Lighting(), Background(), view, RenderOutputs{true, false, false});
+  EXPECT_EQ(view.rgb.width, 160);
+  EXPECT_EQ(view.rgb.data.size(), 160u * 120u * 3u);
+  EXPECT_TRUE(view.mask.data.empty());
+  EXPECT_TRUE(view.depth_mm.data.empty());
+}
+
 TEST_F(RendererGl, MultisamplingSmoothsRgbButKeepsMaskAndDepth) {
   RendererOptions msaa;
   msaa.msaa_samples = 4;
