@@ -108,17 +108,27 @@ std::string ShardName(const ShardSpec& shard) {
   return "shard-" + pad(shard.index) + "-of-" + pad(shard.count);
 }
 
-SampleRecord ReadSampleRecord(const std::string& dataset_dir, uint64_t index, uint64_t count) {
-  const fs::path dir = fs::path(dataset_dir) / SampleRelDir(index, count);
+SampleRecord MakeSampleRecord(uint64_t index, std::vector<FileEntry> files, const std::string& truth_json, uint64_t count) {
   SampleRecord r;
   r.index = index;
-  r.files = ReadSampleChecksums(dir.string());
-  const std::string checksums = ReadFileBytes((dir / "checksums.sha256").string());
-  r.files.push_back({"checksums.sha256", Sha256Hex(checksums), checksums.size()});
+  r.files = std::move(files);
   std::sort(r.files.begin(), r.files.end(), [](const FileEntry& a, const FileEntry& b) { return a.name < b.name; });
-  const Json truth = ReadJsonFile((dir / "truth.json").string());
+  const Json truth = Json::parse(truth_json);
   for (int view = 0; view < 2; ++view) r.coco[view] = CocoEntriesFromTruth(truth, view, count);
   return r;
+}
+
+SampleRecord ReadSampleRecord(const std::string& dataset_dir, uint64_t index, uint64_t count) {
+  const fs::path dir = fs::path(dataset_dir) / SampleRelDir(index, count);
+  std::vector<FileEntry> files = ReadSampleChecksums(dir.string());
+  const std::string checksums = ReadFileBytes((dir / "checksums.sha256").string());
+  files.push_back({"checksums.sha256", Sha256Hex(checksums), checksums.size()});
+  const std::string truth_path = (dir / "truth.json").string();
+  try {
+    return MakeSampleRecord(index, std::move(files), ReadFileBytes(truth_path), count);
+  } catch (const Json::parse_error& e) {
+    throw std::runtime_error("malformed JSON in '" + truth_path + "': " + e.what());
+  }
 }
 
 Json ManifestFileJson(const std::string& path, const FileEntry& entry) {

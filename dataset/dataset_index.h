@@ -51,6 +51,11 @@ struct SampleRecord {
   std::array<Json, 2> coco;      // CocoEntriesFromTruth per view
 };
 
+// The record of a sample from its file entries (sorted, checksums.sha256 included, as
+// WriteSample returns them) and the bytes of its truth.json: what ReadSampleRecord reads back
+// from the folder, without reading it.
+SampleRecord MakeSampleRecord(uint64_t index, std::vector<FileEntry> files, const std::string& truth_json, uint64_t count);
+
 // Reads a complete sample folder's record (checksums.sha256 + truth.json). Throws
 // std::runtime_error naming the file when something is missing or unreadable.
 SampleRecord ReadSampleRecord(const std::string& dataset_dir, uint64_t index, uint64_t count);

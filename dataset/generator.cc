@@ -1,5 +1,6 @@
 #include "dataset/generator.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -7,6 +8,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <mutex>
+#include <optional>
 #include <ostream>
 #include <sstream>
 #include <thread>
@@ -141,6 +143,7 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
                                               : std::vector<std::string>{};
   const int jobs = static_cast<int>(std::min<uint64_t>(options.jobs, std::max<size_t>(todo.size(), 1)));
 
+  std::vector<std::optional<SampleRecord>> records(todo.size());  // [position in todo]
   std::atomic<size_t> next{0};
   std::atomic<uint64_t> done{0};
   std::atomic<bool> failed{false};
@@ -174,11 +177,19 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
         local.encode_s += Seconds(t0);
         t0 = Clock::now();
         double hash_s = 0.0;
-        WriteSample(options.out_dir, index, options.count, scene.calibration, files, &hash_s);
+        std::vector<FileEntry> entries =
+            WriteSample(options.out_dir, index, options.count, scene.calibration, files, &hash_s);
         local.write_s += Seconds(t0) - hash_s;
-        local.encode_s += hash_s;
+        // The sample's manifest/COCO record, from the bytes just written (the same function
+        // ReadSampleRecord uses), so that the serial tail does not re-read every sample.
+        t0 = Clock::now();
+        const auto truth = std::find_if(files.begin(), files.end(), [](const EncodedFile& f) { return f.name == "truth.json"; });
+        HANDFIT_CHECK(truth != files.end(), "dataset: sample " << index << " has no truth.json");
+        records[k] = MakeSampleRecord(index, std::move(entries), truth->bytes, options.count);
+        const double record_s = Seconds(t0);
+        local.encode_s += hash_s + record_s;
         local.png_s += enc.png_s;
-        local.json_s += enc.json_s;
+        local.json_s += enc.json_s + record_s;
         local.hash_s += hash_s;
         ++done;
       }
@@ -212,13 +223,24 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
   progress.Update(done, true);
 
   const auto t0 = Clock::now();
-  std::vector<SampleRecord> records;
-  records.reserve(end - first);
-  for (uint64_t i = first; i < end; ++i) records.push_back(ReadSampleRecord(options.out_dir, i, options.count));
+  // Samples rendered by this run have their record in memory; those of an earlier run
+  // (--resume) are read back from their folders.
+  std::vector<SampleRecord> all_records;
+  all_records.reserve(end - first);
+  size_t k = 0;
+  for (uint64_t i = first; i < end; ++i) {
+    if (k < todo.size() && todo[k] == i) {
+      HANDFIT_CHECK(records[k].has_value(), "dataset: sample " << i << " was not written");
+      all_records.push_back(std::move(*records[k]));
+      ++k;
+    } else {
+      all_records.push_back(ReadSampleRecord(options.out_dir, i, options.count));
+    }
+  }
   if (options.shard) {
-    WriteShardIndex(options.out_dir, header, shard, records);
+    WriteShardIndex(options.out_dir, header, shard, all_records);
   } else {
-    WriteDatasetIndex(options.out_dir, header, records);
+    WriteDatasetIndex(options.out_dir, header, all_records);
   }
   timing.index_s = Seconds(t0);
   std::error_code ec;

@@ -36,10 +36,10 @@ struct PhaseTiming {
   double gl_s = 0.0;          //   OSMesa upload + draw + read-back
   double encode_s = 0.0;  // PNG encoding + truth.json + SHA-256, of which:
   double png_s = 0.0;     //   PNG (six images: colour conversion, filtering, zlib)
-  double json_s = 0.0;    //   truth.json (visibility, bounding boxes, serialisation)
+  double json_s = 0.0;    //   truth.json (bounding boxes, serialisation) and the sample's COCO record
   double hash_s = 0.0;    //   SHA-256 of every file
   double write_s = 0.0;   // files, calib.yml, rename
-  double index_s = 0.0;   // manifest / shard index (main thread)
+  double index_s = 0.0;   // manifest / shard index (main thread, once per run, after the workers)
   double wall_s = 0.0;
 };
 

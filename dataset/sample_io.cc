@@ -11,6 +11,9 @@
 #include <sstream>
 #include <thread>
 
+#include <png.h>
+#include <zlib.h>
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -72,37 +75,83 @@ std::string ReadFileBytes(const std::string& path) {
   return buffer.str();
 }
 
+// PNG encoding through libpng with a fixed row filter and zlib's Z_RLE strategy per image
+// kind instead of OpenCV's imencode, whose libpng default tries all five filters on every row
+// (that adaptive choice cost ~3x the deflate itself here: docs/datasets.md, Speed). The output
+// is a standard lossless PNG, and the same pixels give the same bytes for a given libpng/zlib.
+namespace {
+
+void AppendToString(png_structp png, png_bytep data, png_size_t size) {
+  static_cast<std::string*>(png_get_io_ptr(png))->append(reinterpret_cast<const char*>(data), size);
+}
+void NoFlush(png_structp) {}
+[[noreturn]] void PngError(png_structp png, png_const_charp message) {
+  *static_cast<std::string*>(png_get_error_ptr(png)) = message;
+  png_longjmp(png, 1);
+}
+void PngWarning(png_structp, png_const_charp) {}
+
+// `rows` point at `height` rows of `bit_depth`-bit samples, `channels` per pixel (1 or 3);
+// 16-bit samples in host (little-endian) order. `filter` is a PNG_FILTER_* mask.
+std::string EncodePng(const std::vector<const uint8_t*>& rows, int width, int bit_depth, int channels, int filter,
+                      int compression, size_t size_hint) {
+  HANDFIT_CHECK(compression >= 0 && compression <= 9, "PNG compression level " << compression << " outside [0, 9]");
+  std::string out;
+  out.reserve(size_hint);
+  std::string error;
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &error, PngError, PngWarning);
+  if (png == nullptr) throw std::runtime_error("PNG encoding: png_create_write_struct failed");
+  png_infop info = png_create_info_struct(png);
+  if (info == nullptr || setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    throw std::runtime_error("PNG encoding failed: " + error);
+  }
+  png_set_write_fn(png, &out, AppendToString, NoFlush);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(rows.size()), bit_depth,
+               channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, filter);
+  png_set_compression_level(png, compression);
+  png_set_compression_strategy(png, Z_RLE);
+  png_write_info(png, info);
+  if (bit_depth == 16) png_set_swap(png);  // PNG stores 16-bit samples big-endian
+  png_write_image(png, const_cast<png_bytepp>(reinterpret_cast<const png_byte* const*>(rows.data())));
+  png_write_end(png, info);
+  png_destroy_write_struct(&png, &info);
+  return out;
+}
+
+template <typename T>
+std::vector<const uint8_t*> RowPointers(const T* data, int width, int height, int channels) {
+  std::vector<const uint8_t*> rows(static_cast<size_t>(height));
+  for (int y = 0; y < height; ++y)
+    rows[y] = reinterpret_cast<const uint8_t*>(data + static_cast<size_t>(y) * width * channels);
+  return rows;
+}
+
+}  // namespace
+
+// Filters: "up" for RGB and depth (smooth vertically; within 10 % of the adaptive choice's
+// size at a third of its time), none for the label masks (long runs of one value, which RLE
+// codes best unfiltered).
 std::string EncodePngRgb(const ImageRgb8& image, int compression) {
-  cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.data.data()));
-  cv::Mat bgr;
-  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-  std::vector<uchar> buffer;
-  if (!cv::imencode(".png", bgr, buffer, {cv::IMWRITE_PNG_COMPRESSION, compression}))
-    throw std::runtime_error("PNG encoding failed");
-  return std::string(buffer.begin(), buffer.end());
+  return EncodePng(RowPointers(image.data.data(), image.width, image.height, 3), image.width, 8, 3, PNG_FILTER_UP,
+                   compression, image.data.size() / 2);
 }
 
 std::string EncodePngGray8(const ImageGray8& image, int compression) {
-  cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
-  std::vector<uchar> buffer;
-  if (!cv::imencode(".png", gray, buffer, {cv::IMWRITE_PNG_COMPRESSION, compression}))
-    throw std::runtime_error("PNG encoding failed");
-  return std::string(buffer.begin(), buffer.end());
+  return EncodePng(RowPointers(image.data.data(), image.width, image.height, 1), image.width, 8, 1, PNG_FILTER_NONE,
+                   compression, 1 << 14);
 }
 
 std::string EncodePngDepth16(const ImageDepth32f& depth_mm, double units_per_mm, int compression) {
-  cv::Mat depth(depth_mm.height, depth_mm.width, CV_16UC1);
-  for (int y = 0; y < depth_mm.height; ++y) {
-    auto* row = depth.ptr<uint16_t>(y);
-    for (int x = 0; x < depth_mm.width; ++x) {
-      const double v = std::round(static_cast<double>(*depth_mm.Pixel(x, y)) * units_per_mm);
-      row[x] = static_cast<uint16_t>(std::clamp(v, 0.0, 65535.0));
-    }
+  std::vector<uint16_t> depth(static_cast<size_t>(depth_mm.width) * depth_mm.height);
+  for (size_t i = 0; i < depth.size(); ++i) {
+    const double v = std::round(static_cast<double>(depth_mm.data[i]) * units_per_mm);
+    depth[i] = static_cast<uint16_t>(std::clamp(v, 0.0, 65535.0));
   }
-  std::vector<uchar> buffer;
-  if (!cv::imencode(".png", depth, buffer, {cv::IMWRITE_PNG_COMPRESSION, compression}))
-    throw std::runtime_error("PNG encoding failed");
-  return std::string(buffer.begin(), buffer.end());
+  return EncodePng(RowPointers(depth.data(), depth_mm.width, depth_mm.height, 1), depth_mm.width, 16, 1, PNG_FILTER_UP,
+                   compression, 1 << 16);
 }
 
 bool DecodePngRgb(const std::string& bytes, ImageRgb8* image) {
@@ -289,6 +338,12 @@ std::vector<FileEntry> WriteSample(const std::string& dataset_dir,
   std::string checksums;
   for (const FileEntry& e : entries) checksums += e.sha256 + "  " + e.name + "\n";
   WriteBytes(tmp / "checksums.sha256", checksums);
+  {
+    const auto t0 = std::chrono::steady_clock::now();
+    entries.push_back({"checksums.sha256", Sha256Hex(checksums), checksums.size()});
+    std::sort(entries.begin(), entries.end(), [](const FileEntry& a, const FileEntry& b) { return a.name < b.name; });
+    hashing += Seconds(t0);
+  }
   const fs::path final_dir = root / SampleRelDir(index, count);
   fs::create_directories(final_dir.parent_path());
   if (fs::exists(final_dir)) fs::remove_all(final_dir);

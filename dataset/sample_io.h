@@ -63,8 +63,8 @@ std::vector<EncodedFile> EncodeSample(const SampledScene& scene,
                                       EncodeTiming* timing);
 
 // Writes the sample folder atomically (temporary folder + rename) under `dataset_dir` and
-// returns the file entries (calib.yml included, checksums.sha256 excluded). An existing final
-// folder is replaced. Throws std::runtime_error when a file cannot be written.
+// returns the file entries sorted by name, calib.yml and checksums.sha256 included (what
+// ReadSampleRecord reads back). An existing final folder is replaced. Throws std::runtime_error when a file cannot be written.
 std::vector<FileEntry> WriteSample(const std::string& dataset_dir,
                                    uint64_t index,
                                    uint64_t count,

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 
 #include "core/check.h"
 #include "core/palette.h"
@@ -25,19 +26,6 @@ uint64_t Hash3(uint64_t seed, int64_t x, int64_t y) {
   h *= 0xc4ceb9fe1a85ec53ull;
   h ^= h >> 33;
   return h;
-}
-
-// Value noise in [0, 1): bilinear interpolation (smoothstep weights) of hashed lattice values.
-double ValueNoise(uint64_t seed, double x, double y) {
-  const double fx = std::floor(x), fy = std::floor(y);
-  const auto ix = static_cast<int64_t>(fx), iy = static_cast<int64_t>(fy);
-  double tx = x - fx, ty = y - fy;
-  tx = tx * tx * (3 - 2 * tx);
-  ty = ty * ty * (3 - 2 * ty);
-  auto v = [&](int64_t a, int64_t b) { return static_cast<double>(Hash3(seed, a, b) >> 11) * 0x1.0p-53; };
-  const double top = v(ix, iy) + tx * (v(ix + 1, iy) - v(ix, iy));
-  const double bottom = v(ix, iy + 1) + tx * (v(ix + 1, iy + 1) - v(ix, iy + 1));
-  return top + ty * (bottom - top);
 }
 
 uint8_t Lerp8(uint8_t a, uint8_t b, double t) { return static_cast<uint8_t>(std::lround(a + t * (b - a))); }
@@ -98,16 +86,49 @@ ImageRgb8 MakeBackgroundImage(const BackgroundSpec& spec, int width, int height,
       }
       break;
     case BackgroundSpec::Kind::kNoise: {
-      // Three octaves of value noise, feature size noise_scale_px, normalised to [0, 1].
+      // Three octaves of value noise, feature size noise_scale_px, normalised to [0, 1]: per
+      // octave, hashed lattice values in [0, 1) interpolated bilinearly with smoothstep weights.
+      // Each row hashes the four corners of a lattice cell once per cell, not per pixel.
+      constexpr int kOctaves = 3;
       const double inv = 1.0 / spec.noise_scale_px;
+      std::vector<double> octave_row(static_cast<size_t>(kOctaves) * width);
       for (int y = 0; y < height; ++y) {
+        double freq = inv;
+        for (int o = 0; o < kOctaves; ++o, freq *= 2) {
+          const uint64_t seed = spec.noise_seed + o;
+          const double py = y * freq;
+          const double fy = std::floor(py);
+          const auto iy = static_cast<int64_t>(fy);
+          double ty = py - fy;
+          ty = ty * ty * (3 - 2 * ty);
+          auto v = [&](int64_t a, int64_t b) { return static_cast<double>(Hash3(seed, a, b) >> 11) * 0x1.0p-53; };
+          int64_t cell = std::numeric_limits<int64_t>::min();
+          double v00 = 0, v10 = 0, v01 = 0, v11 = 0;
+          double* out = octave_row.data() + static_cast<size_t>(o) * width;
+          for (int x = 0; x < width; ++x) {
+            const double px = x * freq;
+            const double fx = std::floor(px);
+            const auto ix = static_cast<int64_t>(fx);
+            if (ix != cell) {
+              cell = ix;
+              v00 = v(ix, iy);
+              v10 = v(ix + 1, iy);
+              v01 = v(ix, iy + 1);
+              v11 = v(ix + 1, iy + 1);
+            }
+            double tx = px - fx;
+            tx = tx * tx * (3 - 2 * tx);
+            const double top = v00 + tx * (v10 - v00);
+            const double bottom = v01 + tx * (v11 - v01);
+            out[x] = top + ty * (bottom - top);
+          }
+        }
         for (int x = 0; x < width; ++x) {
-          double n = 0, amp = 1, freq = inv, norm = 0;
-          for (int o = 0; o < 3; ++o) {
-            n += amp * ValueNoise(spec.noise_seed + o, x * freq, y * freq);
+          double n = 0, amp = 1, norm = 0;
+          for (int o = 0; o < kOctaves; ++o) {
+            n += amp * octave_row[static_cast<size_t>(o) * width + x];
             norm += amp;
             amp *= 0.5;
-            freq *= 2;
           }
           const double t = n / norm;
           uint8_t* p = image.Pixel(x, y);

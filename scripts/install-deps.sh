@@ -16,6 +16,7 @@ PACKAGES=(
   nlohmann-json3-dev     # JSON files (poses, markers, results, metrics)
   libcli11-dev           # command-line parsing
   libssl-dev             # SHA-256 of dataset files (OpenSSL EVP)
+  libpng-dev zlib1g-dev  # dataset PNG encoding (fixed row filter, Z_RLE)
   libceres-dev           # nonlinear least squares (refined, generic fitters)
   gnuplot-nox            # report figures (pngcairo terminal)
   chromium               # headless check of the HTML report
