@@ -3,6 +3,7 @@
 #include <iostream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "apps/commands.h"
 #include "reports/report.h"
@@ -17,6 +18,7 @@ struct ReportArgs {
   int noise_trials = 0;
   int sweep_trials = 0;
   int e2e_frames = 0;
+  std::vector<std::string> only;
 };
 
 }  // namespace
@@ -33,6 +35,10 @@ void RegisterReportCommand(CLI::App& app) {
                   "trials per noise level of Figs. 10-11 (default: 1000, quick 100)");
   cmd->add_option("--sweep-trials", args->sweep_trials, "trials per level of the 0-10 mm sweep (default: 200, quick 30)");
   cmd->add_option("--e2e-frames", args->e2e_frames, "rendered frames of the end-to-end accuracy run (default: 120, quick 12)");
+  cmd->add_option("--only", args->only,
+                  "run only these sections (comma-separated ids: fig3 fig12 fig13 noise fig15 timing gestures fig14 "
+                  "e2e_accuracy e2e_gestures e2e_speed); the others are shown as not selected")
+      ->delimiter(',');
   cmd->callback([args] {
     ReportOptions options;
     options.out_dir = args->out;
@@ -41,8 +47,16 @@ void RegisterReportCommand(CLI::App& app) {
     options.noise_trials = args->noise_trials;
     options.sweep_trials = args->sweep_trials;
     options.e2e_frames = args->e2e_frames;
+    options.only = args->only;
     options.command = "handfit report --out " + args->out + (args->quick ? " --quick" : "") + " --seed " +
                       std::to_string(args->seed);
+    if (!args->only.empty()) {
+      options.command += " --only ";
+      for (size_t i = 0; i < args->only.size(); ++i) {
+        if (i > 0) options.command += ',';
+        options.command += args->only[i];
+      }
+    }
     const ReportSummary summary = RunReport(options);
     int met = 0, missed = 0, unmeasured = 0;
     for (const Target& t : summary.targets) {

@@ -2,8 +2,10 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <sstream>
 
+#include "core/palette.h"
 #include "core/units.h"
 #include "hand/pose_io.h"
 #include "reports/e2e_experiments.h"
@@ -27,6 +29,28 @@ Rendered RenderAndMeasure(Renderer& renderer, const MarkerDetector& detector, co
   r.scene = RenderStereoScene(renderer, spec);
   r.markers = DetectStereoMarkers(r.scene.left.rgb, r.scene.right.rgb, r.scene.calibration, detector);
   return r;
+}
+
+// The report's rig: the default rig (scenes/rigs/default.json: 640x480, 120 mm baseline, 500 mm,
+// facing the palm) tilted by kReportRigElevationDeg about the hand's radial axis, i.e. the camera
+// sits on the palm side and a little towards the wrist, looking at the palm. From straight in
+// front of the palm (elevation 0) a thumb or fingers folded over the palm hide the palm marker
+// in a third of the thumbs_up / point / y instances, and the fit needs it; docs/reports.md has
+// the viewpoint measurements. Sections that use it say so; e2e_gestures and e2e_accuracy also
+// run the default rig for comparison.
+constexpr double kReportRigElevationDeg = -20.0;
+
+SceneSpec MakeReportScene(const HandPose& pose, uint64_t seed, bool default_rig = false) {
+  SceneSpec spec = MakeScene(pose, seed);
+  if (!default_rig) spec.rig.placement.elevation_rad = DegToRad(kReportRigElevationDeg);
+  return spec;
+}
+
+// The gesture of a fit of `measured`: a failed fit (no pose) is "none"; otherwise the classifier
+// on the fingers whose tip marker was found.
+GestureMatch ClassifyFit(const GestureClassifier& classifier, const FitResult& fit, const MarkerSet& measured) {
+  if (fit.status == FitStatus::kFailed) return GestureMatch{};
+  return classifier.Classify(fit.pose, MeasuredFingers(measured));
 }
 
 HandPose PresentedGesture(const HandModel& model, const std::string& name) {
@@ -72,7 +96,7 @@ ReportSection RunFig14(const ExperimentContext& ctx, const HandFitter& fitter, c
   std::vector<DataBlock> steps;
   std::filesystem::create_directories(ctx.Dir() / "fig14");
   for (size_t g = 0; g < gestures.size(); ++g) {
-    SceneSpec spec = MakeScene(PresentedGesture(ctx.model, gestures[g]), ctx.options.seed + g);
+    SceneSpec spec = MakeReportScene(PresentedGesture(ctx.model, gestures[g]), ctx.options.seed + g);
     const Rendered r = RenderAndMeasure(renderer, detector, spec);
     std::vector<std::string> row = {gestures[g], std::to_string(r.markers.markers_in_cam1.NumPresent()) + " / 7"};
     FitResult shown;
@@ -81,7 +105,7 @@ ReportSection RunFig14(const ExperimentContext& ctx, const HandFitter& fitter, c
       o.method = m;
       const FitResult fit = fitter.Fit(r.markers.markers_in_cam1, o);
       const FrameErrors e = Score(r.scene.truth, fit, r.markers.markers_in_cam1);
-      const GestureMatch match = classifier.Classify(fit.pose);
+      const GestureMatch match = ClassifyFit(classifier, fit, r.markers.markers_in_cam1);
       const std::string key = "/" + gestures[g] + "/" + FitMethodName(m);
       row.push_back(Record(s.metrics, key + "/E", e.E, 4) + " / " +
                     Record(s.metrics, key + "/finger_mean_deg", e.pose.finger_mean_deg, 2) + " / " + match.name);
@@ -130,9 +154,23 @@ ReportSection RunFig14(const ExperimentContext& ctx, const HandFitter& fitter, c
   s.tables.push_back(t);
   s.paragraphs.push_back(
       "Each gesture is posed with the wrist at phi = (10, -15, 20) deg, rendered by the default stereo rig "
-      "(scenes/rigs/default.json, 640x480), its markers detected and triangulated (camera-1 frame), and fitted by "
+      "(scenes/rigs/default.json, 640x480) tilted by " + FormatNumber(kReportRigElevationDeg, 0) +
+      " deg towards the wrist, its markers detected and triangulated (camera-1 frame), and fitted by "
       "every method. The overlay projects the fitted 21 keypoints with the calibration of camera 1.");
   return s;
+}
+
+// Mean absolute angle error of each finger's DOFs (thumb 5, others 4), degrees.
+std::array<double, kNumFingers> PerFingerErrorDeg(const HandPose& truth, const HandPose& fit) {
+  std::array<double, kNumFingers> out{};
+  for (Finger f : kAllFingers) {
+    const int first = FirstDof(f);
+    const int count = f == Finger::kThumb ? 5 : 4;
+    double sum = 0.0;
+    for (int d = first; d < first + count; ++d) sum += RadToDeg(std::abs(WrapAngle(fit[d] - truth[d])));
+    out[FingerIndex(f)] = sum / count;
+  }
+  return out;
 }
 
 ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter, Renderer& renderer,
@@ -144,59 +182,97 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
   struct Condition {
     std::string key, label;
     double image_noise;
+    bool default_rig;
   };
-  const std::vector<Condition> conditions = {{"noise_free", "noise-free rendering", 0.0},
-                                             {"image_noise_5", "Gaussian image noise sigma = 5 (8-bit)", 5.0}};
+  // "noise_free" and "image_noise_5" keep the default rig (the regression thresholds were set on
+  // it); the report's rig is the third condition, which the targets read.
+  const std::vector<Condition> conditions = {
+      {"noise_free", "noise-free rendering, default rig", 0.0, true},
+      {"image_noise_5", "Gaussian image noise sigma = 5 (8-bit), default rig", 5.0, true},
+      {"report_rig_noise_free",
+       "noise-free rendering, report's rig (" + FormatNumber(kReportRigElevationDeg, 0) + " deg elevation)", 0.0,
+       false}};
   HtmlTable stage;
-  stage.caption = "Error per stage, mean / p95 / max over " + std::to_string(frames) + " random poses per condition";
-  stage.header = {"condition", "frames with 7/7 markers", "detection error (px, vs projected sphere centre)",
-                  "triangulation error (mm)"};
+  stage.caption = "Error per stage, mean / p95 / max over " + std::to_string(frames) +
+                  " random poses per condition (4x MSAA)";
+  stage.header = {"condition", "frames with 7/7 markers", "markers not found (of 7 x frames)",
+                  "detection error (px, vs projected sphere centre)", "triangulation error (mm)"};
   HtmlTable fit_table;
   fit_table.caption = "Fit error end to end vs on the true markers (the fitter's own share), mean / p95 / max";
   fit_table.header = {"condition", "method", "E (Eq. 20)", "finger joints, mean (deg)", "wrist geodesic (deg)",
                       "on true markers: finger joints, mean (deg)", "vision's share of the finger error (deg, mean)"};
+  HtmlTable attribution;
+  attribution.caption =
+      "Where the mean finger joint error comes from (deg, mean over frames and all 21 finger angles): the fit of "
+      "the true markers (the fitter's own error); the true markers with the markers vision did not find removed "
+      "(+ occlusion: those fingers keep the initial pose); the measured markers (+ detection and triangulation "
+      "error). Then the measured fit split by finger: fingers whose tip was found vs not found";
+  attribution.header = {"condition", "method", "fitter (true markers)", "+ missing markers (true positions)",
+                        "+ position error = end to end", "share: fitter", "share: missing markers",
+                        "share: detection + triangulation", "end to end, frames with 7/7 markers",
+                        "end to end, fingers with tip found", "end to end, fingers with tip missing"};
   DataBlock tri_block{"triangulation error per marker, noise-free", {"marker", "error_mm"}, {}};
   for (const Condition& c : conditions) {
     ctx.log.Line("e2e accuracy: " + c.label + ", " + std::to_string(frames) + " frames");
     std::vector<double> det_px, tri_mm;
-    int complete = 0;
+    int complete = 0, not_found = 0;
     std::vector<std::vector<FrameErrors>> per_method(kAllFitMethods.size());
     std::vector<std::vector<FrameErrors>> on_truth(kAllFitMethods.size());
+    std::vector<std::vector<double>> masked_fm(kAllFitMethods.size()), complete_fm(kAllFitMethods.size()),
+        found_finger(kAllFitMethods.size()), missing_finger(kAllFitMethods.size());
     for (int i = 0; i < frames; ++i) {
       Rng rng = RngForItem(ctx.options.seed ^ 0xe2e, static_cast<uint64_t>(i));
-      SceneSpec spec = MakeScene(SampleTestPose(ctx.model, rng, DegToRad(15)), ctx.options.seed + i);
+      SceneSpec spec =
+          MakeReportScene(SampleTestPose(ctx.model, rng, DegToRad(15)), ctx.options.seed + i, c.default_rig);
       spec.image_noise_sigma = c.image_noise;
       const Rendered r = RenderAndMeasure(renderer, detector, spec);
       const SceneTruth& truth = r.scene.truth;
+      const MarkerSet& measured = r.markers.markers_in_cam1;
       for (int m = 0; m < kNumMarkers; ++m) {
         const MarkerDiagnostics& d = r.markers.diagnostics[m];
         if (d.left_px && truth.left.marker_visible[m]) det_px.push_back((*d.left_px - truth.left.marker_px[m]).norm());
         if (d.right_px && truth.right.marker_visible[m]) {
           det_px.push_back((*d.right_px - truth.right.marker_px[m]).norm());
         }
-        if (r.markers.markers_in_cam1.position_mm[m]) {
-          const double e = (*r.markers.markers_in_cam1.position_mm[m] - truth.markers_in_cam1[m]).norm();
+        if (measured.position_mm[m]) {
+          const double e = (*measured.position_mm[m] - truth.markers_in_cam1[m]).norm();
           tri_mm.push_back(e);
-          if (c.image_noise == 0) tri_block.rows.push_back({static_cast<double>(m), e});
+          if (c.key == "noise_free") tri_block.rows.push_back({static_cast<double>(m), e});
+        } else {
+          ++not_found;
         }
       }
-      if (r.markers.markers_in_cam1.Complete()) ++complete;
-      MarkerSet true_markers;
-      for (int m = 0; m < kNumMarkers; ++m) true_markers.position_mm[m] = truth.markers_in_cam1[m];
+      if (measured.Complete()) ++complete;
+      MarkerSet true_markers, true_masked;
+      for (int m = 0; m < kNumMarkers; ++m) {
+        true_markers.position_mm[m] = truth.markers_in_cam1[m];
+        if (measured.position_mm[m]) true_masked.position_mm[m] = truth.markers_in_cam1[m];
+      }
+      const FingerMask found = MeasuredFingers(measured);
       for (size_t mi = 0; mi < kAllFitMethods.size(); ++mi) {
         FitOptions o;
         o.method = kAllFitMethods[mi];
         o.record_error_steps = false;
-        per_method[mi].push_back(Score(truth, fitter.Fit(r.markers.markers_in_cam1, o), r.markers.markers_in_cam1));
+        const FitResult fit = fitter.Fit(measured, o);
+        per_method[mi].push_back(Score(truth, fit, measured));
         on_truth[mi].push_back(Score(truth, fitter.Fit(true_markers, o), true_markers));
+        masked_fm[mi].push_back(Score(truth, fitter.Fit(true_masked, o), true_masked).pose.finger_mean_deg);
+        if (measured.Complete()) complete_fm[mi].push_back(per_method[mi].back().pose.finger_mean_deg);
+        const std::array<double, kNumFingers> pf = PerFingerErrorDeg(truth.pose, fit.pose);
+        for (int f = 0; f < kNumFingers; ++f) (found[f] ? found_finger : missing_finger)[mi].push_back(pf[f]);
       }
     }
     const std::string base = "/" + c.key;
     s.metrics[Json::json_pointer(base + "/frames")] = frames;
     stage.rows.push_back({c.label, Record(s.metrics, base + "/complete_frames", complete, 0) + " / " +
                                        std::to_string(frames),
+                          Record(s.metrics, base + "/markers_not_found", not_found, 0) + " / " +
+                              std::to_string(kNumMarkers * frames),
                           RecordSummary(s.metrics, base + "/detection_px", det_px, 3),
                           RecordSummary(s.metrics, base + "/triangulation_mm", tri_mm, 3)});
+    const auto mean_or_nan = [](const std::vector<double>& v) {
+      return v.empty() ? std::numeric_limits<double>::quiet_NaN() : Summarize(v).mean;
+    };
     for (size_t mi = 0; mi < kAllFitMethods.size(); ++mi) {
       const std::string mk = base + "/" + FitMethodName(kAllFitMethods[mi]);
       std::vector<double> E, fm, wg, tfm;
@@ -206,12 +282,24 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
         wg.push_back(e.pose.wrist_geodesic_deg);
       }
       for (const FrameErrors& e : on_truth[mi]) tfm.push_back(e.pose.finger_mean_deg);
-      const double share = Summarize(fm).mean - Summarize(tfm).mean;
+      const double end_to_end = Summarize(fm).mean, fitter_only = Summarize(tfm).mean;
+      const double masked = Summarize(masked_fm[mi]).mean;
+      const double share = end_to_end - fitter_only;
       fit_table.rows.push_back({c.label, FitMethodName(kAllFitMethods[mi]), RecordSummary(s.metrics, mk + "/E", E, 5),
                                 RecordSummary(s.metrics, mk + "/finger_mean_deg", fm, 3),
                                 RecordSummary(s.metrics, mk + "/wrist_geodesic_deg", wg, 3),
                                 RecordSummary(s.metrics, mk + "/truth_markers_finger_mean_deg", tfm, 3),
                                 Record(s.metrics, mk + "/vision_share_finger_mean_deg", share, 3)});
+      const std::string ak = mk + "/attribution";
+      attribution.rows.push_back(
+          {c.label, FitMethodName(kAllFitMethods[mi]), FormatNumber(fitter_only, 3),
+           Record(s.metrics, ak + "/true_markers_missing_removed_deg", masked, 3), FormatNumber(end_to_end, 3),
+           Record(s.metrics, ak + "/fitter_deg", fitter_only, 3),
+           Record(s.metrics, ak + "/missing_markers_deg", masked - fitter_only, 3),
+           Record(s.metrics, ak + "/position_error_deg", end_to_end - masked, 3),
+           Record(s.metrics, ak + "/complete_frames_finger_mean_deg", mean_or_nan(complete_fm[mi]), 3),
+           Record(s.metrics, ak + "/tip_found_finger_mean_deg", mean_or_nan(found_finger[mi]), 3),
+           Record(s.metrics, ak + "/tip_missing_finger_mean_deg", mean_or_nan(missing_finger[mi]), 3)});
     }
   }
   WriteDataFile(ctx.DataPath("e2e_triangulation.dat"), {tri_block});
@@ -224,12 +312,17 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
                        "Triangulation error of each marker (camera-1 frame) against the true sphere centre"});
   s.tables.push_back(stage);
   s.tables.push_back(fit_table);
+  s.tables.push_back(attribution);
   s.paragraphs.push_back(
       "Random poses (finger parameters uniform within limits, wrist rotated up to +-15 deg per axis) rendered by the "
-      "default rig. Detection error: the detected centroid against the projection of the true sphere centre, for "
-      "markers visible in that view. Triangulation error: the 3-D marker against the true centre. Fit error: the "
-      "fitted pose against the true pose; the same pose fitted on the true markers isolates the fitter's share, the "
-      "difference is attributed to rendering + detection + triangulation.");
+      "default rig (the first two conditions) and by the report's rig (the default rig tilted " +
+      FormatNumber(kReportRigElevationDeg, 0) + " deg towards the wrist, which the targets use) with 4x MSAA. "
+      "Detection error: the detected centroid against the projection of the true sphere "
+      "centre, for markers visible in that view. Triangulation error: the 3-D marker against the true centre. Fit "
+      "error: the fitted pose against the true pose. Three fits of every frame split the finger error: on the true "
+      "markers (the fitter's own error), on the true markers without the ones vision did not find (what occlusion "
+      "costs: a finger without its tip keeps the fitter's initial pose), and on the measured markers (adds the "
+      "detection + triangulation error of the markers that were found).");
   return s;
 }
 
@@ -240,33 +333,149 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
   s.title = "End to end - gesture recognition on rendered images";
   const int per_gesture = ctx.options.quick ? 2 : 10;
   const std::vector<std::string>& names = classifier.names();
-  std::vector<ConfusionMatrix> cms(kAllFitMethods.size(), ConfusionMatrix(names));
+  const size_t num_methods = kAllFitMethods.size();
+  // Per method: the classifier on the measured fingers (the headline), on all 14 angles
+  // whatever was measured, and on the fit of the true markers (no vision: the fitter's and the
+  // classifier's share); and the true pose itself (the classifier's share alone).
+  std::vector<ConfusionMatrix> cms(num_methods, ConfusionMatrix(names));
+  std::vector<ConfusionMatrix> cms_all(num_methods, ConfusionMatrix(names));
+  std::vector<ConfusionMatrix> cms_true_markers(num_methods, ConfusionMatrix(names));
+  ConfusionMatrix cm_truth(names);
+  std::vector<ConfusionMatrix> cms_default_rig(num_methods, ConfusionMatrix(names));
+  int default_rig_complete = 0;
+  struct PerGesture {
+    int frames = 0, complete = 0;
+    std::array<int, kNumMarkers> missing{};
+    std::vector<int> correct;  // per method
+  };
+  std::vector<PerGesture> per(names.size());
+  HtmlTable wrong;
+  wrong.caption = "Every misrecognised rendered instance, refined method";
+  wrong.header = {"truth", "instance", "markers missing", "fit status", "recognised as", "distance (deg)",
+                  "on true markers"};
+  const size_t refined = 2;
   for (size_t g = 0; g < names.size(); ++g) {
     const HandPose base = LoadGesture(ctx.model, names[g]);
+    per[g].correct.assign(num_methods, 0);
     for (int i = 0; i < per_gesture; ++i) {
       Rng rng = RngForItem(ctx.options.seed ^ 0x9e57, g * 1000 + i);
       const HandPose truth = JitterPose(ctx.model, base, DegToRad(5), DegToRad(15), rng);
-      const Rendered r = RenderAndMeasure(renderer, detector, MakeScene(truth, ctx.options.seed + 31 * g + i));
-      for (size_t mi = 0; mi < kAllFitMethods.size(); ++mi) {
+      // The same instance from the default rig, for comparison (headline: the report's rig).
+      {
+        const Rendered d = RenderAndMeasure(
+            renderer, detector, MakeReportScene(truth, ctx.options.seed + 31 * g + i, /*default_rig=*/true));
+        if (d.markers.markers_in_cam1.Complete()) ++default_rig_complete;
+        for (size_t mi = 0; mi < num_methods; ++mi) {
+          FitOptions o;
+          o.method = kAllFitMethods[mi];
+          o.record_error_steps = false;
+          const FitResult fit = fitter.Fit(d.markers.markers_in_cam1, o);
+          cms_default_rig[mi].Add(static_cast<int>(g), ClassifyFit(classifier, fit, d.markers.markers_in_cam1).index);
+        }
+      }
+      const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(truth, ctx.options.seed + 31 * g + i));
+      const MarkerSet& measured = r.markers.markers_in_cam1;
+      MarkerSet true_markers;
+      for (int m = 0; m < kNumMarkers; ++m) true_markers.position_mm[m] = r.scene.truth.markers_in_cam1[m];
+      ++per[g].frames;
+      if (measured.Complete()) ++per[g].complete;
+      std::string missing;
+      for (int m = 0; m < kNumMarkers; ++m) {
+        if (!measured.position_mm[m]) {
+          ++per[g].missing[m];
+          missing += (missing.empty() ? "" : " ") + MarkerNames()[m];
+        }
+      }
+      cm_truth.Add(static_cast<int>(g), classifier.Classify(truth).index);
+      for (size_t mi = 0; mi < num_methods; ++mi) {
         FitOptions o;
         o.method = kAllFitMethods[mi];
         o.record_error_steps = false;
-        cms[mi].Add(static_cast<int>(g), classifier.Classify(fitter.Fit(r.markers.markers_in_cam1, o).pose).index);
+        const FitResult fit = fitter.Fit(measured, o);
+        const GestureMatch match = ClassifyFit(classifier, fit, measured);
+        const GestureMatch on_truth = classifier.Classify(fitter.Fit(true_markers, o).pose);
+        cms[mi].Add(static_cast<int>(g), match.index);
+        cms_all[mi].Add(static_cast<int>(g),
+                        fit.status == FitStatus::kFailed ? -1 : classifier.Classify(fit.pose).index);
+        cms_true_markers[mi].Add(static_cast<int>(g), on_truth.index);
+        if (match.index == static_cast<int>(g)) ++per[g].correct[mi];
+        if (mi == refined && match.index != static_cast<int>(g)) {
+          wrong.rows.push_back({names[g], std::to_string(i), missing.empty() ? "-" : missing,
+                                FitStatusName(fit.status), match.name, FormatNumber(match.distance_deg, 1),
+                                on_truth.name});
+        }
       }
     }
   }
   HtmlTable acc;
   acc.caption = "Accuracy per method, " + std::to_string(per_gesture) + " rendered instances per gesture (angles "
-                "jittered +-5 deg, wrist +-15 deg), noise-free rendering";
-  acc.header = {"method", "accuracy"};
-  for (size_t mi = 0; mi < kAllFitMethods.size(); ++mi) {
+                "jittered +-5 deg, wrist +-15 deg), noise-free rendering. Headline: the classifier on the fingers "
+                "whose tip marker was found; beside it the same fits classified on all 14 angles, and the fit of the "
+                "true markers (no rendering or detection)";
+  acc.header = {"method", "accuracy (measured fingers)", "accuracy (all angles)", "accuracy on true markers",
+                "default rig (elevation 0), measured fingers"};
+  for (size_t mi = 0; mi < num_methods; ++mi) {
     const std::string k = "/" + FitMethodName(kAllFitMethods[mi]);
     s.metrics[Json::json_pointer(k + "/confusion")] = cms[mi].ToJson();
+    s.metrics[Json::json_pointer(k + "/all_angles_confusion")] = cms_all[mi].ToJson();
+    s.metrics[Json::json_pointer(k + "/true_markers_confusion")] = cms_true_markers[mi].ToJson();
     acc.rows.push_back({FitMethodName(kAllFitMethods[mi]),
-                        Record(s.metrics, k + "/accuracy_percent", 100.0 * cms[mi].Accuracy(), 2) + " %"});
+                        Record(s.metrics, k + "/accuracy_percent", 100.0 * cms[mi].Accuracy(), 2) + " %",
+                        Record(s.metrics, k + "/all_angles_accuracy_percent", 100.0 * cms_all[mi].Accuracy(), 2) +
+                            " %",
+                        Record(s.metrics, k + "/true_markers_accuracy_percent",
+                               100.0 * cms_true_markers[mi].Accuracy(), 2) +
+                            " %",
+                        Record(s.metrics, "/default_rig" + k + "/accuracy_percent",
+                               100.0 * cms_default_rig[mi].Accuracy(), 2) +
+                            " %"});
+    s.metrics[Json::json_pointer("/default_rig" + k + "/confusion")] = cms_default_rig[mi].ToJson();
+  }
+  int complete = 0;
+  for (const PerGesture& p : per) complete += p.complete;
+  const int total = static_cast<int>(names.size()) * per_gesture;
+  acc.rows.push_back({"(the true pose itself)", "", "",
+                      Record(s.metrics, "/true_pose_accuracy_percent", 100.0 * cm_truth.Accuracy(), 2) + " %", ""});
+  acc.rows.push_back({"(frames with 7/7 markers)", Record(s.metrics, "/complete_frames", complete, 0) + " / " +
+                      std::to_string(total), "", "",
+                      Record(s.metrics, "/default_rig/complete_frames", default_rig_complete, 0) + " / " +
+                          std::to_string(total)});
+  HtmlTable pg;
+  pg.caption = "Per gesture: frames with all 7 markers, how often each marker was not found, and correct "
+               "recognitions per method (measured fingers)";
+  pg.header = {"gesture", "frames", "7/7 markers"};
+  for (int m = 0; m < kNumMarkers; ++m) pg.header.push_back(MarkerNames()[m] + " missing");
+  for (FitMethod m : kAllFitMethods) pg.header.push_back(FitMethodName(m) + " correct");
+  for (size_t g = 0; g < names.size(); ++g) {
+    const std::string k = "/per_gesture/" + names[g];
+    std::vector<std::string> row = {names[g], std::to_string(per[g].frames),
+                                    Record(s.metrics, k + "/complete_frames", per[g].complete, 0)};
+    for (int m = 0; m < kNumMarkers; ++m) {
+      row.push_back(Record(s.metrics, k + "/missing/" + MarkerNames()[m], per[g].missing[m], 0));
+    }
+    for (size_t mi = 0; mi < num_methods; ++mi) {
+      row.push_back(Record(s.metrics, k + "/correct/" + FitMethodName(kAllFitMethods[mi]), per[g].correct[mi], 0) +
+                    " / " + std::to_string(per[g].frames));
+    }
+    pg.rows.push_back(row);
   }
   s.tables.push_back(acc);
-  s.tables.push_back(cms[2].ToTable("Confusion matrix, refined method, end to end (rows: truth)"));
+  s.tables.push_back(pg);
+  s.tables.push_back(
+      cms[refined].ToTable("Confusion matrix, refined method, end to end, measured fingers (rows: truth)"));
+  s.tables.push_back(
+      cms_true_markers[refined].ToTable("Confusion matrix, refined method, fitted on the true markers (rows: truth)"));
+  if (wrong.rows.empty()) wrong.rows.push_back({"(none)", "", "", "", "", "", ""});
+  s.tables.push_back(wrong);
+  s.paragraphs.push_back(
+      "Each instance is a gesture template with every finger angle jittered by up to +-5 deg and the wrist by up "
+      "to +-15 deg, rendered by the report's rig (the default rig, which faces the palm, tilted " +
+      FormatNumber(kReportRigElevationDeg, 0) + " deg towards the wrist) and detected, triangulated and fitted; the "
+      "same instance is also rendered by the default rig itself (last column). A failed fit (the wrist, palm or "
+      "middle marker not found) counts as 'none'. A finger whose tip marker was not found keeps the fitter's "
+      "initial pose, so the classifier compares only the fingers whose tip was measured (at least " +
+      std::to_string(kMinGestureFingers) +
+      "; otherwise 'none'). Nothing is relabelled or dropped: every rendered instance is counted.");
   return s;
 }
 
@@ -275,46 +484,64 @@ ReportSection RunSpeed(const ExperimentContext& ctx, const HandFitter& fitter) {
   s.id = "e2e_speed";
   s.title = "End to end - whole stereo frames per second (render both views, detect, triangulate, fit)";
   const int frames = ctx.options.quick ? 20 : 100;
+  constexpr double kTargetFps = 60.0;
   HtmlTable t;
-  t.caption = "Mean wall time per stage (ms) and frames per second, 640x480, default scene (4x MSAA), refined fit, " +
-              std::to_string(frames) + " frames; target >= 60 frames/s";
-  t.header = {"render workers", "pose mesh", "render (both views)", "detect (both views)", "triangulate", "fit",
-              "total", "frames/s"};
-  for (int workers : {1, 2}) {
-    PipelineOptions po;
-    po.render_workers = workers;
-    StereoPipeline pipeline(po);
-    FitOptions o;
-    o.method = FitMethod::kRefined;
-    o.record_error_steps = false;
-    StageTimes sum;
-    const auto run_frame = [&](int i, bool record) {
-      Rng rng = RngForItem(ctx.options.seed ^ 0x5eed, static_cast<uint64_t>(i));
-      const StereoFrame f = pipeline.Run(MakeScene(SampleTestPose(ctx.model, rng, DegToRad(15)), i), fitter, o);
-      if (!record) return;
-      sum.pose_s += f.times.pose_s;
-      sum.render_s += f.times.render_s;
-      sum.detect_s += f.times.detect_s;
-      sum.triangulate_s += f.times.triangulate_s;
-      sum.fit_s += f.times.fit_s;
-      sum.total_s += f.times.total_s;
-    };
-    for (int i = 0; i < 3; ++i) run_frame(i, false);  // warm-up (mesh cache, GL buffers)
-    for (int i = 0; i < frames; ++i) run_frame(i, true);
-    const std::string k = workers == 1 ? "/one_worker" : "/two_workers";
-    const double n = frames;
-    t.rows.push_back({std::to_string(workers), Record(s.metrics, k + "/pose_ms", 1e3 * sum.pose_s / n, 2),
-                      Record(s.metrics, k + "/render_ms", 1e3 * sum.render_s / n, 2),
-                      Record(s.metrics, k + "/detect_ms", 1e3 * sum.detect_s / n, 2),
-                      Record(s.metrics, k + "/triangulate_ms", 1e3 * sum.triangulate_s / n, 3),
-                      Record(s.metrics, k + "/fit_ms", 1e3 * sum.fit_s / n, 3),
-                      Record(s.metrics, k + "/total_ms", 1e3 * sum.total_s / n, 2),
-                      Record(s.metrics, k + "/frames_per_s", n / sum.total_s, 1)});
+  t.caption = "Mean wall time per stage (ms) and frames per second, 640x480, default scene, refined fit, " +
+              std::to_string(frames) + " frames per row; target >= 60 frames/s. The accuracy and recognition "
+              "sections render with 4x MSAA (the default scene)";
+  t.header = {"MSAA samples", "render workers", "pose mesh", "render (both views)", "detect (both views)",
+              "triangulate", "fit", "total", "frames/s", "frames with 7/7 markers", "target 60 frames/s"};
+  for (int msaa : {0, 4}) {
+    for (int workers : {1, 2}) {
+      ctx.log.Line("e2e speed: msaa " + std::to_string(msaa) + ", " + std::to_string(workers) + " render worker(s)");
+      PipelineOptions po;
+      po.render_workers = workers;
+      StereoPipeline pipeline(po);
+      FitOptions o;
+      o.method = FitMethod::kRefined;
+      o.record_error_steps = false;
+      StageTimes sum;
+      int complete = 0;
+      const auto run_frame = [&](int i, bool record) {
+        Rng rng = RngForItem(ctx.options.seed ^ 0x5eed, static_cast<uint64_t>(i));
+        SceneSpec spec = MakeReportScene(SampleTestPose(ctx.model, rng, DegToRad(15)), i);
+        spec.msaa_samples = msaa;
+        const StereoFrame f = pipeline.Run(spec, fitter, o);
+        if (!record) return;
+        if (f.markers.markers_in_cam1.Complete()) ++complete;
+        sum.pose_s += f.times.pose_s;
+        sum.render_s += f.times.render_s;
+        sum.detect_s += f.times.detect_s;
+        sum.triangulate_s += f.times.triangulate_s;
+        sum.fit_s += f.times.fit_s;
+        sum.total_s += f.times.total_s;
+      };
+      for (int i = 0; i < 3; ++i) run_frame(i, false);  // warm-up (mesh cache, GL buffers)
+      for (int i = 0; i < frames; ++i) run_frame(i, true);
+      const std::string k = "/msaa" + std::to_string(msaa) + (workers == 1 ? "/one_worker" : "/two_workers");
+      const double n = frames;
+      const double fps = n / sum.total_s;
+      s.metrics[Json::json_pointer(k + "/target_met")] = fps >= kTargetFps;
+      t.rows.push_back({std::to_string(msaa), std::to_string(workers),
+                        Record(s.metrics, k + "/pose_ms", 1e3 * sum.pose_s / n, 2),
+                        Record(s.metrics, k + "/render_ms", 1e3 * sum.render_s / n, 2),
+                        Record(s.metrics, k + "/detect_ms", 1e3 * sum.detect_s / n, 2),
+                        Record(s.metrics, k + "/triangulate_ms", 1e3 * sum.triangulate_s / n, 3),
+                        Record(s.metrics, k + "/fit_ms", 1e3 * sum.fit_s / n, 3),
+                        Record(s.metrics, k + "/total_ms", 1e3 * sum.total_s / n, 2),
+                        Record(s.metrics, k + "/frames_per_s", fps, 1),
+                        Record(s.metrics, k + "/complete_fraction", complete / n, 2),
+                        fps >= kTargetFps ? "met" : "missed"});
+      t.row_classes.push_back(fps >= kTargetFps ? "met" : "missed");
+    }
   }
   s.tables.push_back(t);
   s.paragraphs.push_back(
-      "Sequential frames on this machine (see the header), measured while nothing else of the report runs. With two "
-      "workers the right view is rendered and detected on a second thread with its own OSMesa context. "
+      "Sequential frames on this machine (see the header; the machine is shared, so these are measured under "
+      "whatever load it had), measured while nothing else of the report runs. With two workers the right view is "
+      "rendered and detected on a second thread with its own OSMesa context; the renderer serialises GL work "
+      "across contexts, so the two renders overlap only partly. MSAA 0 renders without multisampling (what a "
+      "real-time user would pick); MSAA 4 is the default scene that the accuracy sections use. "
       "bench/reports/e2e_bench.cc measures the same pipeline with Google Benchmark.");
   return s;
 }
@@ -341,6 +568,10 @@ std::vector<ReportSection> RunEndToEndSections(const ExperimentContext& ctx, con
   Renderer renderer;
   const MarkerDetector detector(DefaultPalette());
   const auto guarded = [&](const std::string& id, const std::string& title, const std::function<ReportSection()>& f) {
+    if (!ctx.options.Selected(id)) {
+      out.push_back(Failed(id, title, "not selected (--only)"));
+      return;
+    }
     ctx.log.Line(id + ": start");
     try {
       out.push_back(f());

@@ -15,6 +15,16 @@ void ReportOptions::Check() const {
   HANDFIT_CHECK(noise_trials >= 0 && noise_trials <= 1000000, "report: noise trials " << noise_trials << " outside [0, 1e6]");
   HANDFIT_CHECK(sweep_trials >= 0 && sweep_trials <= 1000000, "report: sweep trials " << sweep_trials << " outside [0, 1e6]");
   HANDFIT_CHECK(e2e_frames >= 0 && e2e_frames <= 100000, "report: e2e frames " << e2e_frames << " outside [0, 1e5]");
+  for (const std::string& id : only) {
+    std::string known;
+    for (const std::string& k : kReportSectionIds) known += " " + k;
+    HANDFIT_CHECK(std::find(kReportSectionIds.begin(), kReportSectionIds.end(), id) != kReportSectionIds.end(),
+                  "report: unknown section '" << id << "' (known:" << known << ")");
+  }
+}
+
+bool ReportOptions::Selected(const std::string& section_id) const {
+  return only.empty() || std::find(only.begin(), only.end(), section_id) != only.end();
 }
 
 ProgressLog::ProgressLog() : start_(std::chrono::steady_clock::now()) {}

@@ -33,11 +33,20 @@ struct ReportOptions {
   // End-to-end rendered frames for the accuracy / attribution experiment (full 120, quick 12).
   int e2e_frames = 0;
   std::string command;  // the command line, for the page
+  // Non-empty: run only these sections (ids of kReportSectionIds); the others are shown as
+  // "not selected". For iterating on one experiment; a full report leaves it empty.
+  std::vector<std::string> only;
   void Check() const;   // throws std::invalid_argument naming the value
+  bool Selected(const std::string& section_id) const;
   int NoiseTrials() const { return noise_trials > 0 ? noise_trials : (quick ? 100 : 1000); }
   int SweepTrials() const { return sweep_trials > 0 ? sweep_trials : (quick ? 30 : 200); }
   int E2eFrames() const { return e2e_frames > 0 ? e2e_frames : (quick ? 12 : 120); }
 };
+
+// Every experiment section id, in page order (the "targets" section is always written).
+inline const std::vector<std::string> kReportSectionIds = {"fig3",   "fig12",  "fig13",        "noise",
+                                                           "fig15",  "timing", "gestures",     "fig14",
+                                                           "e2e_accuracy", "e2e_gestures", "e2e_speed"};
 
 // Progress lines on stderr: "[report   12.3 s] fig13: ...".
 class ProgressLog {

@@ -5,6 +5,7 @@
 #include <set>
 
 #include "core/check.h"
+#include "core/palette.h"
 #include "core/units.h"
 #include "hand/pose_io.h"
 
@@ -14,7 +15,9 @@ namespace {
 constexpr int kFirstFingerReduced = kRThumbCmcRot;  // 6
 // Flexion chains (mcp_flex, pip) in GestureAngles indices: thumb (1, 2), index (4, 5), middle
 // (6, 7), ring (9, 10), little (12, 13).
-constexpr std::array<std::array<int, 2>, 5> kFlexionPairs = {{{1, 2}, {4, 5}, {6, 7}, {9, 10}, {12, 13}}};
+constexpr std::array<std::array<int, 2>, kNumFingers> kFlexionPairs = {{{1, 2}, {4, 5}, {6, 7}, {9, 10}, {12, 13}}};
+// The finger (thumb 0 ... little 4) of each GestureAngles index.
+constexpr std::array<int, kNumGestureAngles> kAngleFinger = {0, 0, 0, 1, 1, 1, 2, 2, 3, 3, 3, 4, 4, 4};
 
 }  // namespace
 
@@ -25,14 +28,30 @@ GestureAngles GestureAnglesOf(const HandPose& pose) {
   return a;
 }
 
-double GestureDistanceDeg(const GestureAngles& a, const GestureAngles& b) {
+double GestureDistanceDeg(const GestureAngles& a, const GestureAngles& b, const FingerMask& fingers) {
   double sum_sq = 0.0;
-  for (int i = 0; i < kNumGestureAngles; ++i) sum_sq += std::pow(a[i] - b[i], 2);
-  for (const auto& pair : kFlexionPairs) {
-    sum_sq += std::pow((a[pair[0]] + a[pair[1]]) - (b[pair[0]] + b[pair[1]]), 2);
+  int terms = 0;
+  for (int i = 0; i < kNumGestureAngles; ++i) {
+    if (!fingers[kAngleFinger[i]]) continue;
+    sum_sq += std::pow(a[i] - b[i], 2);
+    ++terms;
   }
-  const int terms = kNumGestureAngles + static_cast<int>(kFlexionPairs.size());
-  return RadToDeg(std::sqrt(sum_sq / terms));
+  for (size_t f = 0; f < kFlexionPairs.size(); ++f) {
+    if (!fingers[f]) continue;
+    const auto& pair = kFlexionPairs[f];
+    sum_sq += std::pow((a[pair[0]] + a[pair[1]]) - (b[pair[0]] + b[pair[1]]), 2);
+    ++terms;
+  }
+  return terms == 0 ? 0.0 : RadToDeg(std::sqrt(sum_sq / terms));
+}
+
+FingerMask MeasuredFingers(const MarkerSet& markers) {
+  FingerMask mask{};
+  for (int f = 0; f < kNumFingers; ++f) {
+    const auto& p = markers.position_mm[kThumbTip + f];
+    mask[f] = p.has_value() && p->allFinite();
+  }
+  return mask;
 }
 
 GestureClassifier::GestureClassifier(std::vector<std::string> names, const std::vector<HandPose>& poses,
@@ -61,9 +80,13 @@ GestureClassifier GestureClassifier::FromGestureFiles(const HandModel& model, do
   return GestureClassifier(std::move(names), poses, rejection_threshold_deg);
 }
 
-GestureMatch GestureClassifier::Classify(const HandPose& pose) const {
+GestureMatch GestureClassifier::Classify(const HandPose& pose) const { return Classify(pose, kAllFingersMask); }
+
+GestureMatch GestureClassifier::Classify(const HandPose& pose, const FingerMask& measured) const {
   GestureMatch match;
-  if (!pose.AllFinite()) {
+  match.fingers_used = 0;
+  for (bool b : measured) match.fingers_used += b ? 1 : 0;
+  if (!pose.AllFinite() || match.fingers_used < kMinGestureFingers) {
     match.distance_deg = match.second_distance_deg = std::numeric_limits<double>::max();
     return match;
   }
@@ -71,7 +94,7 @@ GestureMatch GestureClassifier::Classify(const HandPose& pose) const {
   double best = std::numeric_limits<double>::max(), second = best;
   int best_index = -1;
   for (size_t i = 0; i < templates_.size(); ++i) {
-    const double d = GestureDistanceDeg(a, templates_[i]);
+    const double d = GestureDistanceDeg(a, templates_[i], measured);
     if (d < best) {
       second = best;
       best = d;

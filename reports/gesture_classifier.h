@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/json_io.h"
+#include "core/marker_set.h"
 #include "hand/hand_model.h"
 #include "hand/hand_pose.h"
 #include "reports/html_writer.h"
@@ -27,14 +28,22 @@ using GestureAngles = std::array<double, kNumGestureAngles>;  // rad, reduced or
 
 // The 14 finger angles of `pose` (no constraint check: the dependent angles are not read).
 GestureAngles GestureAnglesOf(const HandPose& pose);
-// The distance defined above, degrees.
-double GestureDistanceDeg(const GestureAngles& a, const GestureAngles& b);
+// Which fingers (thumb, index, middle, ring, little) take part in the distance.
+using FingerMask = std::array<bool, kNumFingers>;
+inline constexpr FingerMask kAllFingersMask = {true, true, true, true, true};
+// The distance defined above, degrees, over the angles (and summed flexions) of the fingers in
+// `fingers` only; 0 when the mask is empty.
+double GestureDistanceDeg(const GestureAngles& a, const GestureAngles& b, const FingerMask& fingers = kAllFingersMask);
+// The fingers whose fingertip marker is present in `markers`: the fitter leaves a finger
+// without its tip at the initial pose, so its angles say nothing about the gesture.
+FingerMask MeasuredFingers(const MarkerSet& markers);
 
 struct GestureMatch {
   int index = -1;            // template index, -1 for "none"
   std::string name = "none";
   double distance_deg = 0.0;         // to the nearest template
   double second_distance_deg = 0.0;  // to the second nearest (margin of the decision)
+  int fingers_used = kNumFingers;    // fingers the distance was computed over
 };
 
 class GestureClassifier {
@@ -47,6 +56,9 @@ class GestureClassifier {
   static GestureClassifier FromGestureFiles(const HandModel& model, double rejection_threshold_deg);
 
   GestureMatch Classify(const HandPose& pose) const;
+  // On the measured fingers only (a fitted pose with a missing fingertip marker). With fewer
+  // than `kMinGestureFingers` measured fingers the pose is "none": too little is known.
+  GestureMatch Classify(const HandPose& pose, const FingerMask& measured) const;
 
   const std::vector<std::string>& names() const { return names_; }
   const std::vector<GestureAngles>& templates() const { return templates_; }
@@ -59,6 +71,9 @@ class GestureClassifier {
   std::vector<GestureAngles> templates_;
   double rejection_threshold_deg_;
 };
+
+// Fewest measured fingers a gesture is decided on.
+inline constexpr int kMinGestureFingers = 3;
 
 // Default rejection threshold, degrees (docs/reports.md explains the choice).
 inline constexpr double kDefaultGestureRejectionDeg = 20.0;

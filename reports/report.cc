@@ -78,6 +78,10 @@ ReportSummary RunReport(const ReportOptions& options) {
   const HandFitter fitter(model);
   const GestureClassifier classifier = GestureClassifier::FromGestureFiles(model, kDefaultGestureRejectionDeg);
   auto run = [&](const std::string& id, const std::string& title, const std::function<ReportSection()>& f) {
+    if (!options.Selected(id)) {
+      sections.push_back(Unavailable(id, title, "not selected (--only)"));
+      return;
+    }
     sections.push_back(Guarded(log, id, title, f, summary.failed_sections));
   };
   run("fig3", "Fig. 3", [&] { return RunSolutionFunctionFigures(ctx, fitter); });

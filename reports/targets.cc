@@ -110,13 +110,15 @@ std::vector<Target> CollectTargets(const Json& m) {
                    TargetKind::kNear, 3.0, 1.0, "/fig13/all/paper_max_deg", "about 3 deg (§4.2)", no_fitter));
   for (const char* method : {"exact", "refined"}) {
     const std::string mm = method;
-    t.push_back(Make(m, "e2e_noise_free_E_" + mm, "noise-free, end to end through rendering, " + mm + ": E (Eq. 20), mean",
-                     "", TargetKind::kAtMost, 0.002, 0, "/e2e_accuracy/noise_free/" + mm + "/E/mean",
+    // The report's rig (reports/exp_e2e.cc); the default rig's numbers are in the e2e_accuracy section.
+    t.push_back(Make(m, "e2e_noise_free_E_" + mm,
+                     "noise-free, end to end through rendering (report's rig), " + mm + ": E (Eq. 20), mean", "",
+                     TargetKind::kAtMost, 0.002, 0, "/e2e_accuracy/report_rig_noise_free/" + mm + "/E/mean",
                      "0.013 (Fig. 15, real images)", no_e2e));
     t.push_back(Make(m, "e2e_noise_free_joint_" + mm,
-                     "noise-free, end to end through rendering, " + mm + ": mean finger joint error", "deg",
-                     TargetKind::kAtMost, 0.5, 0, "/e2e_accuracy/noise_free/" + mm + "/finger_mean_deg/mean", "-",
-                     no_e2e));
+                     "noise-free, end to end through rendering (report's rig), " + mm + ": mean finger joint error",
+                     "deg", TargetKind::kAtMost, 0.5, 0,
+                     "/e2e_accuracy/report_rig_noise_free/" + mm + "/finger_mean_deg/mean", "-", no_e2e));
   }
   t.push_back(Make(m, "noise_trials_7_5", "trials at 7.5 mm marker noise (per method)", "", TargetKind::kAtLeast, 1000, 0,
                    "/noise/trials", "not stated", no_fitter));
@@ -135,10 +137,13 @@ std::vector<Target> CollectTargets(const Json& m) {
   t.push_back(Make(m, "gestures_5mm_markers", "gesture recognition, 5 mm marker noise (refined)", "%",
                    TargetKind::kAtLeast, 99.0, 0, "/gestures/refined/L5.0mm/accuracy_percent", "not measured",
                    no_fitter));
-  t.push_back(Make(m, "gestures_noise_free_e2e", "gesture recognition, end to end through rendering (refined)", "%",
+  t.push_back(Make(m, "gestures_noise_free_e2e", "gesture recognition, end to end through rendering (refined, report's rig)", "%",
                    TargetKind::kAtLeast, 100.0, 0, "/e2e_gestures/refined/accuracy_percent", "not measured", no_e2e));
-  t.push_back(Make(m, "e2e_frames_per_s", "whole stereo frames per second, 640x480 (2 render workers)", "frames/s",
-                   TargetKind::kAtLeast, 60.0, 0, "/e2e_speed/two_workers/frames_per_s", "-", no_e2e));
+  t.push_back(Make(m, "e2e_frames_per_s",
+                   "whole stereo frames per second, 640x480, 2 render workers, 4x MSAA (as the accuracy runs render)",
+                   "frames/s", TargetKind::kAtLeast, 60.0, 0, "/e2e_speed/msaa4/two_workers/frames_per_s", "-", no_e2e));
+  t.push_back(Make(m, "e2e_frames_per_s_msaa0", "whole stereo frames per second, 640x480, 2 render workers, no MSAA",
+                   "frames/s", TargetKind::kAtLeast, 60.0, 0, "/e2e_speed/msaa0/two_workers/frames_per_s", "-", no_e2e));
   return t;
 }
 

@@ -1,5 +1,7 @@
 #include "reports/gesture_classifier.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "core/units.h"
@@ -38,6 +40,44 @@ TEST(GestureClassifier, FarPoseIsNone) {
   const GestureMatch m = classifier.Classify(pose);
   EXPECT_EQ(m.name, "none") << "nearest at " << m.distance_deg << " deg";
   EXPECT_EQ(m.index, -1);
+}
+
+TEST(GestureClassifier, MissingFingertipIsIgnored) {
+  const HandModel model;
+  const GestureClassifier classifier = GestureClassifier::FromGestureFiles(model, kDefaultGestureRejectionDeg);
+  // A fist whose little finger the fitter left extended (its tip marker was not found).
+  HandPose pose = LoadGesture(model, "fist");
+  const HandPose open = LoadGesture(model, "open");
+  for (int dof = kLittleMcpAbd; dof <= kLittleDip; ++dof) pose[dof] = open[dof];
+  FingerMask measured = kAllFingersMask;
+  measured[FingerIndex(Finger::kLittle)] = false;
+  const GestureMatch m = classifier.Classify(pose, measured);
+  EXPECT_EQ(m.name, "fist") << "nearest at " << m.distance_deg << " deg";
+  EXPECT_NEAR(m.distance_deg, 0.0, 1e-9);
+  EXPECT_EQ(m.fingers_used, 4);
+}
+
+TEST(GestureClassifier, TooFewMeasuredFingersIsNone) {
+  const HandModel model;
+  const GestureClassifier classifier = GestureClassifier::FromGestureFiles(model, kDefaultGestureRejectionDeg);
+  FingerMask measured{};
+  for (int f = 0; f < kMinGestureFingers - 1; ++f) measured[f] = true;
+  const GestureMatch m = classifier.Classify(LoadGesture(model, "fist"), measured);
+  EXPECT_EQ(m.name, "none");
+  EXPECT_EQ(m.index, -1);
+}
+
+TEST(MeasuredFingers, FollowsTheTipMarkers) {
+  MarkerSet markers;
+  for (int m = 0; m < kNumMarkers; ++m) markers.position_mm[m] = Eigen::Vector3d(m, 0, 0);
+  markers.position_mm[kRingTip].reset();
+  markers.position_mm[kThumbTip] = Eigen::Vector3d(std::nan(""), 0, 0);
+  const FingerMask mask = MeasuredFingers(markers);
+  EXPECT_FALSE(mask[FingerIndex(Finger::kThumb)]);
+  EXPECT_TRUE(mask[FingerIndex(Finger::kIndex)]);
+  EXPECT_TRUE(mask[FingerIndex(Finger::kMiddle)]);
+  EXPECT_FALSE(mask[FingerIndex(Finger::kRing)]);
+  EXPECT_TRUE(mask[FingerIndex(Finger::kLittle)]);
 }
 
 TEST(GestureClassifier, BadArgumentsThrow) {
