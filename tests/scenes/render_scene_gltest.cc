@@ -5,6 +5,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <ostream>
+#include <string>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -79,6 +82,11 @@ constexpr double kCentroidTolPx = 0.25;
 constexpr double kDepthTolMm = 0.5;
 constexpr double kTriangulationTolMm = 0.5;
 constexpr int kNumPropertyScenes = 50;
+constexpr int kNumTriangulationScenes = 8;  // per rig
+// 4x-supersampled silhouette centroid vs the model's projection: quantisation ~0.01 px, the
+// icosphere's tessellation < 0.01 px, straight edges between distorted vertices (3 px apart) and
+// the distorted silhouette's centroid vs the distorted ellipse centre (second order): < 0.01 px.
+constexpr double kPerVertexDistortionTolPx = 0.05;
 
 // A seeded random pose (fingers within limits, wrist turned by up to +-20 deg) seen by the
 // default rig from a random viewpoint around the palm.
@@ -257,63 +265,245 @@ std::array<Centroid, kNumMarkers> SupersampledCentroids(Renderer& renderer, cons
   return c;
 }
 
-TEST_F(SceneGl, TriangulatedMaskCentroidsMatchTrueMarkers) {
+// Only the triangles of one label (one marker's sphere).
+Mesh LabelOnly(const Mesh& mesh, uint8_t label) {
+  Mesh out;
+  std::vector<int> remap(mesh.NumVertices(), -1);
+  for (size_t i = 0; i < mesh.NumVertices(); ++i) {
+    if (mesh.labels[i] != label) continue;
+    remap[i] = static_cast<int>(out.positions.size());
+    out.positions.push_back(mesh.positions[i]);
+    out.normals.push_back(mesh.normals[i]);
+    out.colors.push_back(mesh.colors[i]);
+    out.labels.push_back(mesh.labels[i]);
+  }
+  for (const Eigen::Vector3i& t : mesh.triangles) {
+    if (remap[t[0]] >= 0 && remap[t[1]] >= 0 && remap[t[2]] >= 0) out.triangles.emplace_back(remap[t[0]], remap[t[1]], remap[t[2]]);
+  }
+  return out;
+}
+
+// How much of a marker's sphere image a rendered view shows, decided from the label buffers:
+// the sphere rendered alone gives its whole silhouette; the marker is kWhole when every pixel of
+// that silhouette carries the marker's label in the scene's mask (nothing in front of any part
+// of it: no hand, no other marker) and the silhouette stays off the image border (not clipped).
+enum class Coverage { kWhole, kPartial, kHidden };
+
+Coverage MarkerCoverage(const ImageGray8& scene_mask, const ImageGray8& alone_mask, uint8_t label) {
+  int silhouette = 0;
+  int shown = 0;
+  bool on_border = false;
+  for (int y = 0; y < alone_mask.height; ++y) {
+    for (int x = 0; x < alone_mask.width; ++x) {
+      if (*alone_mask.Pixel(x, y) != label) continue;
+      ++silhouette;
+      shown += *scene_mask.Pixel(x, y) == label ? 1 : 0;
+      on_border = on_border || x == 0 || y == 0 || x == alone_mask.width - 1 || y == alone_mask.height - 1;
+    }
+  }
+  if (shown == 0) return Coverage::kHidden;
+  return shown == silhouette && !on_border ? Coverage::kWhole : Coverage::kPartial;
+}
+
+struct ErrorStats {
+  int n = 0;
+  double sum_sq = 0.0;
+  double max = 0.0;
+  void Add(double e) {
+    ++n;
+    sum_sq += e * e;
+    max = std::max(max, e);
+  }
+  double Rms() const { return n > 0 ? std::sqrt(sum_sq / n) : 0.0; }
+};
+
+std::ostream& operator<<(std::ostream& os, const ErrorStats& s) {
+  return os << s.n << " markers, rms " << s.Rms() << " mm, max " << s.max << " mm";
+}
+
+Eigen::Vector3d ToEigen(const cv::Point3d& p) { return Eigen::Vector3d(p.x, p.y, p.z); }
+
+// One marker of one triangulation scene: how much of its sphere image each view shows, and the
+// triangulation error (mm, calib.yml + plain OpenCV) from four kinds of image points.
+struct TriangulatedMarker {
+  std::string where;
+  Coverage left = Coverage::kHidden;
+  Coverage right = Coverage::kHidden;
+  double native_mm = 0.0;          // the scene's own native-resolution mask centroids
+  double exact_ellipse_mm = 0.0;   // the exact sphere-image centres (SphereImageCentroidPx)
+  double centre_projection_mm = 0.0;  // the projections of the sphere centres
+  double supersampled_mm = 0.0;    // mask centroids of a 4x-resolution markers-only render
+  bool Whole() const { return left == Coverage::kWhole && right == Coverage::kWhole; }
+  bool Hidden() const { return left == Coverage::kHidden || right == Coverage::kHidden; }
+};
+
+// Seeded poses seen by the default and the distorted rig at their 500 mm working distance.
+std::vector<TriangulatedMarker> TriangulateTestMarkers() {
   Renderer renderer;
   const std::filesystem::path dir = testing::CreateTestDir();
-  int checked = 0;
-  int checked_full = 0;
-  double native_max_mm = 0.0;
-  double native_sum_sq = 0.0;
-  int native_n = 0;
+  std::vector<TriangulatedMarker> out;
   for (const std::string& rig : {std::string("default"), std::string("distorted")}) {
-    for (int i = 0; i < 5; ++i) {
+    for (int i = 0; i < kNumTriangulationScenes; ++i) {
       SceneSpec spec = RandomScene(2000 + i);
       const CameraPlacement placement = spec.rig.placement;
       spec.rig = LoadRig(rig);
       spec.rig.placement = placement;
-      spec.rig.placement.distance_mm = 500.0;  // the rig's working distance
+      spec.rig.placement.distance_mm = 500.0;
       const StereoScene scene = RenderStereoScene(renderer, spec);
-      const std::string out = (dir / (rig + std::to_string(i))).string();
-      WriteSceneOutputs(out, scene);
+      const std::string folder = (dir / (rig + std::to_string(i))).string();
+      WriteSceneOutputs(folder, scene);
+      const std::string calib = folder + "/calib.yml";
+      const CameraIntrinsics& cam1 = scene.calibration.camera1;
+      const CameraIntrinsics& cam2 = scene.calibration.camera2;
       const Eigen::Isometry3d cam2_from_world = scene.calibration.Cam2FromCam1() * scene.truth.cam1_from_world;
-      const Mesh markers = MarkersOnly(scene.mesh);
-      const auto only_l = MarkerCentroids(renderer.Render(markers, scene.calibration.camera1, scene.truth.cam1_from_world,
-                                                          spec.lighting, spec.background).mask);
-      const auto only_r = MarkerCentroids(
-          renderer.Render(markers, scene.calibration.camera2, cam2_from_world, spec.lighting, spec.background).mask);
-      std::array<Eigen::Vector3d, kNumMarkers> in_cam2;
-      for (int m = 0; m < kNumMarkers; ++m) in_cam2[m] = cam2_from_world * scene.truth.markers_in_world[m];
       const auto full_l = MarkerCentroids(scene.left.mask);
       const auto full_r = MarkerCentroids(scene.right.mask);
-      // Native-resolution centroids of a binary mask are quantised (mean 0.075 px, max ~0.25 px
-      // for a 5 mm sphere at 500 mm); at 500 mm a disparity error of 0.1 px is 0.35 mm of depth.
-      // The geometric chain (renderer K, calib.yml, OpenCV) is therefore checked on 4x
-      // supersampled marker masks, where the quantisation is four times smaller, and the native
-      // numbers are reported.
-      const auto fine_l = SupersampledCentroids(renderer, markers, scene.calibration.camera1, scene.truth.cam1_from_world, 4);
-      const auto fine_r = SupersampledCentroids(renderer, markers, scene.calibration.camera2, cam2_from_world, 4);
+      const auto fine_l = SupersampledCentroids(renderer, MarkersOnly(scene.mesh), cam1, scene.truth.cam1_from_world, 4);
+      const auto fine_r = SupersampledCentroids(renderer, MarkersOnly(scene.mesh), cam2, cam2_from_world, 4);
+      const RenderOutputs mask_only{false, false, true};
       for (int m = 0; m < kNumMarkers; ++m) {
-        if (!SphereImageIsolated(scene.calibration.camera1, scene.truth.markers_in_cam1, spec.marker_radius_mm, m) ||
-            !SphereImageIsolated(scene.calibration.camera2, in_cam2, spec.marker_radius_mm, m)) {
+        const uint8_t label = static_cast<uint8_t>(kLabelFirstMarker + m);
+        const Mesh sphere = LabelOnly(scene.mesh, label);
+        TriangulatedMarker t;
+        t.where = rig + " scene " + std::to_string(i) + " marker " + std::to_string(m);
+        t.left = MarkerCoverage(
+            scene.left.mask,
+            renderer.Render(sphere, cam1, scene.truth.cam1_from_world, spec.lighting, spec.background, mask_only).mask, label);
+        t.right = MarkerCoverage(
+            scene.right.mask, renderer.Render(sphere, cam2, cam2_from_world, spec.lighting, spec.background, mask_only).mask,
+            label);
+        if (t.Hidden()) {
+          out.push_back(t);
           continue;
         }
-        const cv::Point3d x = TriangulateWithCalibFile(out + "/calib.yml", fine_l[m].px, fine_r[m].px);
-        EXPECT_THAT(Eigen::Vector3d(x.x, x.y, x.z), EigenNear(scene.truth.markers_in_cam1[m], kTriangulationTolMm))
-            << rig << " scene " << i << " marker " << m << " (4x supersampled markers)";
-        ++checked;
-        const cv::Point3d native = TriangulateWithCalibFile(out + "/calib.yml", only_l[m].px, only_r[m].px);
-        const double err = (Eigen::Vector3d(native.x, native.y, native.z) - scene.truth.markers_in_cam1[m]).norm();
-        native_max_mm = std::max(native_max_mm, err);
-        native_sum_sq += err * err;
-        ++native_n;
-        if (full_l[m].count == only_l[m].count && full_r[m].count == only_r[m].count) ++checked_full;
+        const Eigen::Vector3d& truth = scene.truth.markers_in_cam1[m];
+        const Eigen::Vector3d in_cam2 = cam2_from_world * scene.truth.markers_in_world[m];
+        const double r = spec.marker_radius_mm;
+        const auto error = [&](const Eigen::Vector2d& l, const Eigen::Vector2d& rr) {
+          return (ToEigen(TriangulateWithCalibFile(calib, l, rr)) - truth).norm();
+        };
+        t.native_mm = error(full_l[m].px, full_r[m].px);
+        t.exact_ellipse_mm = error(*SphereImageCentroidPx(cam1, truth, r), *SphereImageCentroidPx(cam2, in_cam2, r));
+        t.centre_projection_mm = error(*ProjectToPixel(cam1, truth), *ProjectToPixel(cam2, in_cam2));
+        t.supersampled_mm = error(fine_l[m].px, fine_r[m].px);
+        out.push_back(t);
       }
     }
   }
-  std::cout << "triangulated " << checked << " markers (" << checked_full
-            << " of them uncovered by the hand in both views); native-resolution mask centroids: rms "
-            << std::sqrt(native_sum_sq / std::max(1, native_n)) << " mm, max " << native_max_mm << " mm\n";
-  EXPECT_GT(checked, 40);
+  return out;
+}
+
+// Issue 5.4 for markers whose whole sphere image is unoccluded in both views (MarkerCoverage,
+// decided from the rendered label buffers; partly hidden markers are reported apart: their mask
+// centroid is not the centre's image). What is asserted per marker: the geometric chain
+// (renderer K and distortion <-> calib.yml <-> OpenCV) from the exact sphere-image centres, and
+// the mask centroids of a 4x-resolution render. The scene's native-resolution mask centroids are
+// measured and printed; per marker they do NOT all meet 0.5 mm (see the disabled test below).
+TEST_F(SceneGl, TriangulatedMaskCentroidsMatchTrueMarkers) {
+  const std::vector<TriangulatedMarker> markers = TriangulateTestMarkers();
+  ErrorStats whole, partial, exact_ellipse, centre_projection, supersampled;
+  int hidden = 0;
+  int native_over = 0;
+  std::string worst;
+  for (const TriangulatedMarker& t : markers) {
+    if (t.Hidden()) {
+      ++hidden;
+      continue;
+    }
+    if (!t.Whole()) {
+      partial.Add(t.native_mm);
+      continue;
+    }
+    EXPECT_LE(t.exact_ellipse_mm, kTriangulationTolMm) << t.where << " (exact sphere-image centres)";
+    EXPECT_LE(t.supersampled_mm, kTriangulationTolMm) << t.where << " (4x-resolution mask centroids)";
+    if (t.native_mm > whole.max) worst = t.where;
+    native_over += t.native_mm > kTriangulationTolMm ? 1 : 0;
+    whole.Add(t.native_mm);
+    exact_ellipse.Add(t.exact_ellipse_mm);
+    centre_projection.Add(t.centre_projection_mm);
+    supersampled.Add(t.supersampled_mm);
+  }
+  std::cout << "native mask centroids, whole in both views: " << whole << " (worst: " << worst << "); "
+            << native_over << " above " << kTriangulationTolMm << " mm\n"
+            << "native mask centroids, partly hidden in a view (not asserted): " << partial << "\n"
+            << "hidden in a view: " << hidden << " markers\n"
+            << "same whole markers from the exact sphere-image centres: " << exact_ellipse << "\n"
+            << "same whole markers from the projected sphere centres: " << centre_projection << "\n"
+            << "same whole markers from 4x-resolution mask centroids: " << supersampled << "\n";
+  // Exercised broadly: 68 of 112 markers are whole in both views with the fingertip markers 5 mm
+  // beyond the tip; without that offset mostly the wrist and palm markers are.
+  EXPECT_GT(whole.n, 20);
+  // Float rendering and the ellipse-centre vs centre-projection offset only: far below the bound.
+  EXPECT_LT(exact_ellipse.max, 0.05);
+}
+
+// The issue's wording taken literally: every wholly visible marker triangulated from the
+// scene's native-resolution mask centroids within 0.5 mm. NOT MET as committed: 68 whole
+// markers, rms 0.27 mm, max 0.74 mm, 7 above 0.5 mm (seeds 2000-2007, both rigs). The cause is
+// the binary mask's pixel quantisation of a ~110-pixel disc (centroid error up to ~0.24 px per
+// view; one pixel of disparity is 3.5 mm of depth at 500 mm): the same markers give max 0.015 mm
+// from the exact sphere-image centres and 0.075 mm from 4x-resolution masks. Run with
+// --gtest_also_run_disabled_tests.
+TEST_F(SceneGl, DISABLED_NativeMaskCentroidsOfWholeMarkersTriangulateWithinHalfMm) {
+  for (const TriangulatedMarker& t : TriangulateTestMarkers()) {
+    if (t.Whole()) {
+      EXPECT_LE(t.native_mm, kTriangulationTolMm) << t.where;
+    }
+  }
+}
+
+// Issue 1 / open point (d): lens distortion is applied per vertex (renderer.h); its result must
+// match the file's model. Marker spheres of the distorted rig rendered alone at 4x resolution:
+// their silhouette centroid vs cv::projectPoints (calib.yml's cameraMatrix1 and distCoeffs1) of
+// the sphere-image centre, at positions across the whole image (the distortion grows to ~30 px
+// at the corners).
+TEST_F(SceneGl, PerVertexDistortionMatchesOpenCvProjectPoints) {
+  Renderer renderer;
+  SceneSpec spec = DefaultScene();
+  spec.rig = LoadRig("distorted");
+  const StereoScene scene = RenderStereoScene(renderer, spec);
+  const std::filesystem::path dir = testing::CreateTestDir();
+  WriteSceneOutputs(dir.string(), scene);
+  cv::FileStorage fs((dir / "calib.yml").string(), cv::FileStorage::READ);
+  cv::Mat k1, d1;
+  fs["cameraMatrix1"] >> k1;
+  fs["distCoeffs1"] >> d1;
+  ASSERT_FALSE(k1.empty() || d1.empty());
+  ASSERT_GT(cv::norm(d1), 0.01) << "the distorted rig must have distortion";
+  const CameraIntrinsics& cam = scene.calibration.camera1;
+  const Mesh sphere = LabelOnly(scene.mesh, static_cast<uint8_t>(kLabelFirstMarker));  // marker a's sphere
+  const Eigen::Vector3d centre_world = scene.truth.markers_in_world[0];
+  const double r = spec.marker_radius_mm;
+  const double z = 500.0;
+  double max_dev = 0.0;
+  double max_shift = 0.0;
+  int checked = 0;
+  for (double fu : {0.06, 0.3, 0.5, 0.7, 0.94}) {
+    for (double fv : {0.07, 0.5, 0.93}) {
+      // Put the sphere where its (undistorted) ray through (fu W, fv H) meets z = 500 mm.
+      const Eigen::Vector2d xy = UndistortNormalized(
+          cam, Eigen::Vector2d((fu * cam.width_px - cam.cx_px) / cam.fx_px, (fv * cam.height_px - cam.cy_px) / cam.fy_px));
+      const Eigen::Vector3d c_cam(xy.x() * z, xy.y() * z, z);
+      Eigen::Isometry3d cam_from_world = scene.truth.cam1_from_world;
+      cam_from_world.translation() += c_cam - cam_from_world * centre_world;  // moves the sphere to c_cam
+      const Centroid fine = SupersampledCentroids(renderer, sphere, cam, cam_from_world, 4)[0];
+      ASSERT_GT(fine.count, 100) << fu << ", " << fv;
+      const double s = z / (z * z - r * r);  // sphere-image centre, normalised (renderer.h)
+      std::vector<cv::Point3d> object{{c_cam.x() * s, c_cam.y() * s, 1.0}};
+      std::vector<cv::Point2d> image;
+      cv::projectPoints(object, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k1, d1, image);
+      const double dev = (fine.px - Eigen::Vector2d(image[0].x, image[0].y)).norm();
+      EXPECT_LT(dev, kPerVertexDistortionTolPx) << "sphere at " << fu << " W, " << fv << " H";
+      max_dev = std::max(max_dev, dev);
+      CameraIntrinsics pinhole = cam;
+      pinhole.distortion = {0, 0, 0, 0, 0};
+      max_shift = std::max(max_shift, (*ProjectToPixel(pinhole, c_cam) - *ProjectToPixel(cam, c_cam)).norm());
+      ++checked;
+    }
+  }
+  std::cout << "per-vertex distortion vs cv::projectPoints: " << checked << " sphere positions, max deviation " << max_dev
+            << " px (distortion displaces them by up to " << max_shift << " px)\n";
+  EXPECT_GT(max_shift, 5.0);
 }
 
 TEST_F(SceneGl, SameSceneTwiceGivesIdenticalFiles) {
