@@ -29,7 +29,10 @@ def pointers():
         out.append((f"/sections/e2e_accuracy/noise_free/{m}/E/mean", "max", True))
         out.append((f"/sections/e2e_accuracy/noise_free/{m}/finger_mean_deg/mean", "max", True))
         out.append((f"/sections/e2e_gestures/{m}/accuracy_percent", "min", True))
-    for cond in ["noise_free", "image_noise_5"]:
+        out.append((f"/sections/e2e_gestures/default_rig/{m}/accuracy_percent", "min", True))
+        out.append((f"/sections/e2e_accuracy/report_rig_noise_free/{m}/E/mean", "max", True))
+        out.append((f"/sections/e2e_accuracy/report_rig_noise_free/{m}/finger_mean_deg/mean", "max", True))
+    for cond in ["noise_free", "image_noise_5", "report_rig_noise_free"]:
         out.append((f"/sections/e2e_accuracy/{cond}/detection_px/mean", "max", True))
         out.append((f"/sections/e2e_accuracy/{cond}/triangulation_mm/mean", "max", True))
     return out
