@@ -4,6 +4,13 @@
 //
 //   build-*/bin/renderer_bench --benchmark_counters_tabular=true
 //
+// Every benchmark first renders each view kWarmUpPairs times outside the timed loop: llvmpipe
+// compiles (JITs) shader and state variants on the first draws, and Google Benchmark re-runs
+// the set-up for each of its trial runs, so without a warm-up that one-off cost lands in the
+// per-iteration time of short runs (the floor at 640x480 read 25 ms/pair, at 1280x960 13 ms).
+// BM_VsFloor interleaves one floor pair and one pair of ours per iteration (the same load for
+// both) and reports ours / floor as `ratio` (issue target: <= 1.5).
+//
 // Counters: pairs/s (stereo pairs per second), and per pair: draw_ms (draw calls + glFinish),
 // readback_ms (glReadPixels + RGBA split), upload_ms.
 
@@ -12,6 +19,7 @@
 #include <GL/glext.h>
 #include <GL/osmesa.h>
 
+#include <algorithm>
 #include <chrono>
 #include <stdexcept>
 #include <thread>
@@ -27,6 +35,8 @@
 
 namespace handfit {
 namespace {
+
+constexpr int kWarmUpPairs = 3;
 
 SceneSpec BenchScene(int scale, int msaa) {
   SceneSpec spec = DefaultScene();
@@ -68,11 +78,16 @@ void BM_StereoRender(benchmark::State& state) {
   options.msaa_samples = msaa;
   Renderer renderer(options);
   const RenderOutputs outputs{true, mask_depth, mask_depth};
+  for (int i = 0; i < kWarmUpPairs; ++i) {
+    renderer.Render(v.mesh, v.calib.camera1, v.cam1_from_world, spec.lighting, spec.background, outputs);
+    renderer.Render(v.mesh, v.calib.camera2, v.cam2_from_world, spec.lighting, spec.background, outputs);
+  }
   double draw = 0, readback = 0, upload = 0;
+  RenderedView l, r;  // kept across frames, as a render loop does (Renderer::RenderInto)
   for (auto _ : state) {
-    RenderedView l = renderer.Render(v.mesh, v.calib.camera1, v.cam1_from_world, spec.lighting, spec.background, outputs);
+    renderer.RenderInto(v.mesh, v.calib.camera1, v.cam1_from_world, spec.lighting, spec.background, l, outputs);
     const RenderTiming t1 = renderer.last_timing();
-    RenderedView r = renderer.Render(v.mesh, v.calib.camera2, v.cam2_from_world, spec.lighting, spec.background, outputs);
+    renderer.RenderInto(v.mesh, v.calib.camera2, v.cam2_from_world, spec.lighting, spec.background, r, outputs);
     const RenderTiming t2 = renderer.last_timing();
     benchmark::DoNotOptimize(l.rgb.data.data());
     benchmark::DoNotOptimize(r.rgb.data.data());
@@ -99,10 +114,14 @@ void BM_StereoRenderTwoThreads(benchmark::State& state) {
   options.msaa_samples = msaa;
   Renderer left(options);
   Renderer right(options);
+  for (int i = 0; i < kWarmUpPairs; ++i) {
+    left.Render(v.mesh, v.calib.camera1, v.cam1_from_world, spec.lighting, spec.background);
+    right.Render(v.mesh, v.calib.camera2, v.cam2_from_world, spec.lighting, spec.background);
+  }
+  RenderedView l, r;
   for (auto _ : state) {
-    RenderedView r;
-    std::thread t([&] { r = right.Render(v.mesh, v.calib.camera2, v.cam2_from_world, spec.lighting, spec.background); });
-    RenderedView l = left.Render(v.mesh, v.calib.camera1, v.cam1_from_world, spec.lighting, spec.background);
+    std::thread t([&] { right.RenderInto(v.mesh, v.calib.camera2, v.cam2_from_world, spec.lighting, spec.background, r); });
+    left.RenderInto(v.mesh, v.calib.camera1, v.cam1_from_world, spec.lighting, spec.background, l);
     t.join();
     benchmark::DoNotOptimize(l.rgb.data.data());
     benchmark::DoNotOptimize(r.rgb.data.data());
@@ -154,63 +173,142 @@ GLuint Compile(GLenum type, const char* src) {
   return s;
 }
 
+// The floor program: its own OSMesa context (core profile, rendering into the OSMesa buffer),
+// the mesh's positions streamed per view as ours are, one glReadPixels per view.
+class FloorProgram {
+ public:
+  explicit FloorProgram(const Views& v) : v_(v) {
+    w_ = v.calib.camera1.width_px;
+    h_ = v.calib.camera1.height_px;
+    const int attribs[] = {OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 24, OSMESA_PROFILE, OSMESA_CORE_PROFILE,
+                           OSMESA_CONTEXT_MAJOR_VERSION, 3, OSMESA_CONTEXT_MINOR_VERSION, 3, 0};
+    ctx_ = OSMesaCreateContextAttribs(attribs, nullptr);
+    if (ctx_ == nullptr) throw std::runtime_error("no OSMesa context for the floor program");
+    framebuffer_.resize(static_cast<size_t>(w_) * h_ * 4);
+    readback_.resize(framebuffer_.size());
+    MakeCurrent();
+    prog_ = glCreateProgram();
+    glAttachShader(prog_, Compile(GL_VERTEX_SHADER, kFloorVs));
+    glAttachShader(prog_, Compile(GL_FRAGMENT_SHADER, kFloorFs));
+    glLinkProgram(prog_);
+    glUseProgram(prog_);
+    glGenVertexArrays(1, &vao_);
+    glBindVertexArray(vao_);
+    glGenBuffers(1, &vbo_);
+    glGenBuffers(1, &ibo_);
+    glBindBuffer(GL_ARRAY_BUFFER, vbo_);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(v.mesh.positions.size() * 12), v.mesh.positions.data(),
+                 GL_STREAM_DRAW);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(v.mesh.triangles.size() * 12), v.mesh.triangles.data(),
+                 GL_STATIC_DRAW);
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 12, nullptr);
+    glEnable(GL_DEPTH_TEST);
+    glViewport(0, 0, w_, h_);
+    loc_ = glGetUniformLocation(prog_, "m");
+    m1_ = (GlProjectionFromK(v.calib.camera1, 10, 5000) * v.cam1_from_world.matrix()).cast<float>();
+    m2_ = (GlProjectionFromK(v.calib.camera2, 10, 5000) * v.cam2_from_world.matrix()).cast<float>();
+    OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
+  }
+  ~FloorProgram() { OSMesaDestroyContext(ctx_); }
+  FloorProgram(const FloorProgram&) = delete;
+  FloorProgram& operator=(const FloorProgram&) = delete;
+
+  // One stereo pair; false on a GL error.
+  bool DrawPair() {
+    MakeCurrent();
+    for (const Eigen::Matrix4f* m : {&m1_, &m2_}) {
+      glBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(v_.mesh.positions.size() * 12), v_.mesh.positions.data());
+      glUniformMatrix4fv(loc_, 1, GL_FALSE, m->data());
+      glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(v_.mesh.triangles.size() * 3), GL_UNSIGNED_INT, nullptr);
+      glReadPixels(0, 0, w_, h_, GL_RGBA, GL_UNSIGNED_BYTE, readback_.data());
+      benchmark::DoNotOptimize(readback_.data());
+    }
+    const bool ok = glGetError() == GL_NO_ERROR;
+    OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
+    return ok;
+  }
+  int width() const { return w_; }
+  int height() const { return h_; }
+
+ private:
+  void MakeCurrent() {
+    if (!OSMesaMakeCurrent(ctx_, framebuffer_.data(), GL_UNSIGNED_BYTE, w_, h_)) {
+      throw std::runtime_error("floor: OSMesaMakeCurrent failed");
+    }
+  }
+  const Views& v_;
+  int w_ = 0, h_ = 0;
+  OSMesaContext ctx_ = nullptr;
+  std::vector<uint8_t> framebuffer_, readback_;
+  GLuint prog_ = 0, vao_ = 0, vbo_ = 0, ibo_ = 0;
+  GLint loc_ = -1;
+  Eigen::Matrix4f m1_, m2_;
+};
+
 void BM_FloorStereo(benchmark::State& state) {
   const int scale = static_cast<int>(state.range(0));
   const SceneSpec spec = BenchScene(scale, 0);
   const Views v = MakeViews(spec);
-  const int w = spec.rig.camera1.width_px;
-  const int h = spec.rig.camera1.height_px;
-  const int attribs[] = {OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 24, OSMESA_PROFILE, OSMESA_CORE_PROFILE,
-                         OSMESA_CONTEXT_MAJOR_VERSION, 3, OSMESA_CONTEXT_MINOR_VERSION, 3, 0};
-  OSMesaContext ctx = OSMesaCreateContextAttribs(attribs, nullptr);
-  if (ctx == nullptr) {
-    state.SkipWithError("no OSMesa context");
-    return;
-  }
-  std::vector<uint8_t> framebuffer(static_cast<size_t>(w) * h * 4);
-  std::vector<uint8_t> readback(framebuffer.size());
-  OSMesaMakeCurrent(ctx, framebuffer.data(), GL_UNSIGNED_BYTE, w, h);
-  const GLuint prog = glCreateProgram();
-  glAttachShader(prog, Compile(GL_VERTEX_SHADER, kFloorVs));
-  glAttachShader(prog, Compile(GL_FRAGMENT_SHADER, kFloorFs));
-  glLinkProgram(prog);
-  glUseProgram(prog);
-  GLuint vao = 0, vbo = 0, ibo = 0;
-  glGenVertexArrays(1, &vao);
-  glBindVertexArray(vao);
-  glGenBuffers(1, &vbo);
-  glGenBuffers(1, &ibo);
-  glBindBuffer(GL_ARRAY_BUFFER, vbo);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(v.mesh.positions.size() * 12), v.mesh.positions.data(), GL_STREAM_DRAW);
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(v.mesh.triangles.size() * 12), v.mesh.triangles.data(),
-               GL_STATIC_DRAW);
-  glEnableVertexAttribArray(0);
-  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 12, nullptr);
-  glEnable(GL_DEPTH_TEST);
-  glViewport(0, 0, w, h);
-  const GLint loc = glGetUniformLocation(prog, "m");
-  const Eigen::Matrix4f m1 = (GlProjectionFromK(v.calib.camera1, 10, 5000) * v.cam1_from_world.matrix()).cast<float>();
-  const Eigen::Matrix4f m2 = (GlProjectionFromK(v.calib.camera2, 10, 5000) * v.cam2_from_world.matrix()).cast<float>();
-  for (auto _ : state) {
-    for (const Eigen::Matrix4f* m : {&m1, &m2}) {
-      glBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(v.mesh.positions.size() * 12), v.mesh.positions.data());
-      glUniformMatrix4fv(loc, 1, GL_FALSE, m->data());
-      glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(v.mesh.triangles.size() * 3), GL_UNSIGNED_INT, nullptr);
-      glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, readback.data());
-      benchmark::DoNotOptimize(readback.data());
-    }
-  }
-  if (glGetError() != GL_NO_ERROR) state.SkipWithError("GL error in the floor program");
-  OSMesaDestroyContext(ctx);
+  FloorProgram floor(v);
+  for (int i = 0; i < kWarmUpPairs; ++i) floor.DrawPair();
+  bool ok = true;
+  for (auto _ : state) ok = floor.DrawPair() && ok;
+  if (!ok) state.SkipWithError("GL error in the floor program");
   state.counters["pairs/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["triangles"] = static_cast<double>(v.mesh.NumTriangles());
-  state.SetLabel(std::to_string(w) + "x" + std::to_string(h) + " floor (minimal shader, one RGBA read-back)");
+  state.SetLabel(std::to_string(floor.width()) + "x" + std::to_string(floor.height()) +
+                 " floor (minimal shader, one RGBA read-back)");
+}
+
+// Ours (RGB + depth + mask, no MSAA: what a dataset sample needs) and the floor, alternating
+// within each iteration so that both see the same machine load; `ratio` = ours / floor.
+void BM_VsFloor(benchmark::State& state) {
+  using Clock = std::chrono::steady_clock;
+  const int scale = static_cast<int>(state.range(0));
+  const bool mask_depth = state.range(1) != 0;
+  const SceneSpec spec = BenchScene(scale, 0);
+  const Views v = MakeViews(spec);
+  FloorProgram floor(v);
+  Renderer renderer;
+  const RenderOutputs outputs{true, mask_depth, mask_depth};
+  RenderedView l, r;
+  const auto ours_pair = [&] {
+    renderer.RenderInto(v.mesh, v.calib.camera1, v.cam1_from_world, spec.lighting, spec.background, l, outputs);
+    renderer.RenderInto(v.mesh, v.calib.camera2, v.cam2_from_world, spec.lighting, spec.background, r, outputs);
+    benchmark::DoNotOptimize(l.rgb.data.data());
+    benchmark::DoNotOptimize(r.rgb.data.data());
+  };
+  for (int i = 0; i < kWarmUpPairs; ++i) {
+    floor.DrawPair();
+    ours_pair();
+  }
+  double floor_s = 0, ours_s = 0;
+  bool ok = true;
+  for (auto _ : state) {
+    const Clock::time_point t0 = Clock::now();
+    ok = floor.DrawPair() && ok;
+    const Clock::time_point t1 = Clock::now();
+    ours_pair();
+    const Clock::time_point t2 = Clock::now();
+    floor_s += std::chrono::duration<double>(t1 - t0).count();
+    ours_s += std::chrono::duration<double>(t2 - t1).count();
+  }
+  if (!ok) state.SkipWithError("GL error in the floor program");
+  const double n = static_cast<double>(state.iterations());
+  state.counters["floor_ms"] = 1e3 * floor_s / n;
+  state.counters["ours_ms"] = 1e3 * ours_s / n;
+  state.counters["ratio"] = ours_s / std::max(floor_s, 1e-12);
+  state.SetLabel(std::to_string(floor.width()) + "x" + std::to_string(floor.height()) +
+                 (mask_depth ? " rgb+depth+mask" : " rgb") + " vs floor, per pair");
 }
 
 // Args: {scale, msaa, depth+mask}
 BENCHMARK(BM_FloorStereo)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+// Args: {scale, depth+mask}
+BENCHMARK(BM_VsFloor)->Args({1, 1})->Args({2, 1})->Args({1, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_StereoRender)
     ->Args({1, 0, 0})
     ->Args({1, 0, 1})
