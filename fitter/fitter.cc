@@ -193,12 +193,12 @@ struct HandFitter::Impl {
     for (Finger f : kFingersIIToV) {
       const int i = FingerIndex(f);
       joint1[i] = kin.WorldFromFrame(f, 0).translation();
-      const Eigen::Vector3d u1 = (kin.keypoints[TipKeypoint(f)] - joint1[i]).normalized();
+      const Eigen::Vector3d u1 = (kin.markers[kTipMarker(f)] - joint1[i]).normalized();
       const Eigen::Vector3d u2 = (kin.WorldFromFrame(f, 1).translation() - joint1[i]).normalized();
       cross12[i] = u1.cross(u2);  // the little finger is straight: ~0, so it drops out as in the paper
     }
-    index_tip0 = kin.keypoints[TipKeypoint(Finger::kIndex)];
-    little_tip0 = kin.keypoints[TipKeypoint(Finger::kLittle)];
+    index_tip0 = kin.markers[kTipMarker(Finger::kIndex)];
+    little_tip0 = kin.markers[kTipMarker(Finger::kLittle)];
     const Eigen::Isometry3d mp = wrist_from_frame1[FingerIndex(Finger::kMiddle)] *
                                  DhTransform(model.Rows(Finger::kMiddle)[1], model.Rows(Finger::kMiddle)[1].theta_offset_rad);
     middle_normal = mp.linear().col(2);
@@ -388,7 +388,7 @@ struct HandFitter::Impl {
     if (ik.clamped) *clamped = true;
     (*pose)[fp.flex] = ik.theta2_rad;
     (*pose)[fp.pip] = ik.theta3_rad;
-    const Eigen::Vector3d tip = TipInMpFrame(model, f, Flex(f, ik.theta2_rad, ik.theta3_rad));
+    const Eigen::Vector3d tip = TipMarkerInMpFrame(model, f, Flex(f, ik.theta2_rad, ik.theta3_rad));
     return (tip - p_mp).norm();
   }
 
@@ -402,7 +402,7 @@ struct HandFitter::Impl {
   void FineAdjust(Finger f, const Eigen::Vector3d& p_mp, const FingerParams& fp, PlanarIkResult* ik) const {
     const JointLimit& l2 = limits[fp.flex];
     const JointLimit& l3 = limits[fp.pip];
-    const std::array<double, 3> len = model.PhalanxLengthsMm(f);
+    const std::array<double, 3> len = model.MarkerChainLengthsMm(f);
     const double kappa = f == Finger::kThumb ? 1.0 : 1.0 + model.constraints().dip_from_pip;
     for (int it = 0; it < 3; ++it) {
       const double t2 = ik->theta2_rad, t3 = ik->theta3_rad;
@@ -418,7 +418,7 @@ struct HandFitter::Impl {
       const Eigen::Vector2d delta = -h.ldlt().solve(j.transpose() * err);
       const double n2 = std::clamp(t2 + delta.x(), l2.lower, l2.upper);
       const double n3 = std::clamp(t3 + delta.y(), l3.lower, l3.upper);
-      const Eigen::Vector3d moved = TipInMpFrame(model, f, Flex(f, n2, n3));
+      const Eigen::Vector3d moved = TipMarkerInMpFrame(model, f, Flex(f, n2, n3));
       if ((moved.head<2>() - p_mp.head<2>()).squaredNorm() >= err.squaredNorm()) break;  // keep the closer pose
       ik->theta2_rad = n2;
       ik->theta3_rad = n3;

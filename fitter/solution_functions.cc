@@ -42,7 +42,7 @@ std::vector<Sample> GridSamples(const HandModel& model, Finger f, double step_de
     for (int j = 0; j <= n3; ++j) {
       const double t2 = l2.lower + (l2.upper - l2.lower) * i / n2;
       const double t3 = l3.lower + (l3.upper - l3.lower) * j / n3;
-      const Eigen::Vector3d tip = TipInMpFrame(model, f, FlexAngles(model, f, t2, t3));
+      const Eigen::Vector3d tip = TipMarkerInMpFrame(model, f, FlexAngles(model, f, t2, t3));
       const REta re = REtaFromTip(tip.x(), tip.y());
       samples.push_back({RadToDeg(t2), RadToDeg(t3), re.r_mm, re.eta_deg});
     }
@@ -77,7 +77,7 @@ double SolveQuadraticInRange(double a, double b, double c, double lo, double hi)
   return distance(x1) <= distance(x2) ? x1 : x2;
 }
 
-std::array<double, 3> Lengths(const HandModel& model, Finger f) { return model.PhalanxLengthsMm(f); }
+std::array<double, 3> Lengths(const HandModel& model, Finger f) { return model.MarkerChainLengthsMm(f); }
 
 // Planar tip for flexions (t2 = 0, t3) and d(r^2)/dt3.
 void RSquared(const std::array<double, 3>& len, double kappa, double t3, double* r2, double* dr2) {
@@ -245,7 +245,7 @@ PlanarIkResult ExactPlanarIk(const HandModel& model, Finger f, double x_mm, doub
       }
     }
   }
-  const Eigen::Vector3d tip0 = TipInMpFrame(model, f, FlexAngles(model, f, 0.0, t3));
+  const Eigen::Vector3d tip0 = TipMarkerInMpFrame(model, f, FlexAngles(model, f, 0.0, t3));
   const double beta = std::atan2(tip0.y(), tip0.x());
   double t2 = std::remainder(std::atan2(y_mm, x_mm) - beta, 2 * kPi);
   // Out of range: the nearer end on the circle.

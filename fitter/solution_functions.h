@@ -3,7 +3,8 @@
 // planar solver that replaces it in the `exact` method.
 //
 // Every finger flexes in the x-y plane of its MP frame (hand/joints.h MpFrame). A fingertip
-// target there is described by
+// marker target (site c-g, which sits HandModel::TipMarkerOffsetMm() beyond the tip keypoint:
+// the chain of hand/kinematics.h TipMarkerInMpFrame) there is described by
 //   r   = |tip| (mm), the MP-to-tip distance, which depends on theta3 (PIP / thumb IP) only,
 //   eta = atan2(tip_y, tip_x) (deg), the slant angle from the MP frame's x axis towards the
 //         palm side of the finger (y), which is theta2 (MP flexion) plus a function of r.

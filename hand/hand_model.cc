@@ -110,12 +110,22 @@ HandModel::HandModel(const HandScale& scale, const HandDimensions& dims)
   }
   wrist_marker_in_wrist_ = s * dims.wrist_marker_in_wrist;
   palm_marker_in_wrist_ = s * dims.palm_marker_in_wrist;
+  HANDFIT_CHECK(std::isfinite(dims.tip_marker_offset_mm) && dims.tip_marker_offset_mm >= 0.0 &&
+                    dims.tip_marker_offset_mm <= 50.0,
+                "tip marker offset " << dims.tip_marker_offset_mm << " mm outside [0, 50]");
+  tip_marker_offset_mm_ = s * dims.tip_marker_offset_mm;
 }
 
 std::array<double, 3> HandModel::PhalanxLengthsMm(Finger f) const {
   const auto& rows = Rows(f);
   if (f == Finger::kThumb) return {rows[3].a_mm, rows[4].a_mm, 0.0};
   return {rows[2].a_mm, rows[3].a_mm, rows[4].a_mm};
+}
+
+std::array<double, 3> HandModel::MarkerChainLengthsMm(Finger f) const {
+  std::array<double, 3> p = PhalanxLengthsMm(f);
+  p[f == Finger::kThumb ? 1 : 2] += tip_marker_offset_mm_;
+  return p;
 }
 
 double HandModel::FingerLengthMm(Finger f) const {

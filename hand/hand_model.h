@@ -54,6 +54,12 @@ struct HandDimensions {
   // Surface marker sites in W: a on the volar wrist surface, b on the volar palm surface.
   Eigen::Vector3d wrist_marker_in_wrist = Eigen::Vector3d(0, 14, 0);
   Eigen::Vector3d palm_marker_in_wrist = Eigen::Vector3d(50, 14, -2);
+  // Fingertip marker sites c-g: the centre of a marker ball sitting on the end of the
+  // fingertip, `tip_marker_offset_mm` beyond the tip keypoint along the distal phalanx (the
+  // default is the default marker radius, 5 mm, so the 5 mm ball touches the fingertip).
+  // Scaled by HandScale::uniform like every other site (not by the per-finger factors);
+  // docs/conventions.md explains why.
+  double tip_marker_offset_mm = 5.0;
 };
 
 struct DhRow {
@@ -106,6 +112,12 @@ class HandModel {
   double FingerLengthMm(Finger f) const;
   // Phalanx lengths from the MP joint outwards (fingers: 3, thumb: 2 then 0), mm.
   std::array<double, 3> PhalanxLengthsMm(Finger f) const;
+  // The same chain ending at the tip marker site: the distal link (fingers: [2], thumb: [1])
+  // lengthened by TipMarkerOffsetMm(), mm. The planar chain of a tip marker.
+  std::array<double, 3> MarkerChainLengthsMm(Finger f) const;
+  // Distance of the tip marker site c-g beyond the tip keypoint along the distal phalanx, mm
+  // (HandDimensions::tip_marker_offset_mm x scale().uniform).
+  double TipMarkerOffsetMm() const { return tip_marker_offset_mm_; }
   double MetacarpalLengthMm(Finger f) const;
 
   const Eigen::Vector3d& WristMarkerInWrist() const { return wrist_marker_in_wrist_; }
@@ -120,6 +132,7 @@ class HandModel {
   std::array<int, kNumFrames> parent_{};
   Eigen::Vector3d wrist_marker_in_wrist_;
   Eigen::Vector3d palm_marker_in_wrist_;
+  double tip_marker_offset_mm_ = 0.0;
 };
 
 }  // namespace handfit

@@ -42,12 +42,16 @@ std::array<Eigen::Vector3d, kNumMarkers> MarkerSites(const HandKinematics& kin, 
   std::array<Eigen::Vector3d, kNumMarkers> markers;
   markers[kWristMarker] = kin.WorldFromWrist() * model.WristMarkerInWrist();
   markers[kPalmMarker] = kin.WorldFromWrist() * model.PalmMarkerInWrist();
-  for (Finger f : kAllFingers) markers[kThumbTip + FingerIndex(f)] = kin.keypoints[TipKeypoint(f)];
+  const Eigen::Vector3d offset(model.TipMarkerOffsetMm(), 0.0, 0.0);
+  for (Finger f : kAllFingers) {
+    markers[kThumbTip + FingerIndex(f)] = kin.WorldFromFrame(f, kFramesPerFinger - 1) * offset;
+  }
   return markers;
 }
 
-Eigen::Vector3d TipInMpFrame(const HandModel& model, Finger f, const std::array<double, 3>& flex_rad) {
-  const std::array<double, 3> len = model.PhalanxLengthsMm(f);
+namespace {
+
+Eigen::Vector3d PlanarChainTip(const std::array<double, 3>& len, const std::array<double, 3>& flex_rad) {
   double angle = 0.0;
   Eigen::Vector3d tip = Eigen::Vector3d::Zero();
   for (int j = 0; j < 3; ++j) {
@@ -55,6 +59,16 @@ Eigen::Vector3d TipInMpFrame(const HandModel& model, Finger f, const std::array<
     tip += len[j] * Eigen::Vector3d(std::cos(angle), std::sin(angle), 0.0);
   }
   return tip;
+}
+
+}  // namespace
+
+Eigen::Vector3d TipInMpFrame(const HandModel& model, Finger f, const std::array<double, 3>& flex_rad) {
+  return PlanarChainTip(model.PhalanxLengthsMm(f), flex_rad);
+}
+
+Eigen::Vector3d TipMarkerInMpFrame(const HandModel& model, Finger f, const std::array<double, 3>& flex_rad) {
+  return PlanarChainTip(model.MarkerChainLengthsMm(f), flex_rad);
 }
 
 }  // namespace handfit

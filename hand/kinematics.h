@@ -29,12 +29,18 @@ Eigen::Isometry3d ParentFromFrame(const HandModel& model, const HandPose& pose, 
 HandKinematics ForwardKinematics(const HandModel& model, const HandPose& pose);
 
 // Marker sites only: a (wrist surface), b (palm surface), c-g (fingertips), world frame, mm.
-// Marker sites c-g coincide with the tip keypoints.
+// Marker site c-g of finger f is the tip keypoint moved HandModel::TipMarkerOffsetMm() further
+// along the distal phalanx (the x axis of the finger's tip frame): the centre of a marker ball
+// sitting on the end of the fingertip.
 std::array<Eigen::Vector3d, kNumMarkers> MarkerSites(const HandKinematics& kinematics, const HandModel& model);
 
 // Fingertip of finger f in its MP frame (MpFrame(f)) as a function of the flexion angles only:
 // the planar chain of Eq. (17). For fingers II-V `flex` = (mcp_flex, pip, dip); for the thumb
 // (mcp_flex, ip, unused). The result lies in the MP frame's x-y plane.
 Eigen::Vector3d TipInMpFrame(const HandModel& model, Finger f, const std::array<double, 3>& flex_rad);
+
+// The tip marker site (c-g) of finger f in its MP frame: the same planar chain with the distal
+// link lengthened by the marker offset (HandModel::MarkerChainLengthsMm). The fitter's chain.
+Eigen::Vector3d TipMarkerInMpFrame(const HandModel& model, Finger f, const std::array<double, 3>& flex_rad);
 
 }  // namespace handfit

@@ -13,7 +13,8 @@ namespace {
 
 constexpr double kExactTolRad = 1e-9;
 // Paper §4.2: mean absolute error about 1.5 deg, max about 3 deg. Our model's grid gives
-// mean 1.07 deg and max 6.1 deg (printed); the bounds catch a regression of the fit.
+// mean 1.13 deg and max 6.76 deg for the tip marker chain (printed); the bounds catch a
+// regression of the fit.
 constexpr double kRegressionMeanBoundDeg = 2.0;
 constexpr double kRegressionMaxBoundDeg = 8.0;
 
@@ -42,7 +43,7 @@ TEST(ExactPlanarIk, RecoversEveryGridAngleToMachinePrecision) {
     const double t2_max = f == Finger::kThumb ? 45.0 : 90.0;
     for (double t2 = 0; t2 <= t2_max; t2 += 2.5) {
       for (double t3 = 0; t3 <= 90.0; t3 += 2.5) {
-        const Eigen::Vector3d tip = TipInMpFrame(model, f, Flex(model, f, DegToRad(t2), DegToRad(t3)));
+        const Eigen::Vector3d tip = TipMarkerInMpFrame(model, f, Flex(model, f, DegToRad(t2), DegToRad(t3)));
         const PlanarIkResult ik = ExactPlanarIk(model, f, tip.x(), tip.y());
         EXPECT_FALSE(ik.clamped) << FingerName(f) << " " << t2 << " " << t3;
         // Near a straight finger (t3 -> 0) r(t3) is flat: |d theta3| ~ sqrt(eps).
@@ -57,9 +58,9 @@ TEST(ExactPlanarIk, RecoversEveryGridAngleToMachinePrecision) {
 TEST(ExactPlanarIk, TinyAndLimitAngles) {
   const HandModel model;
   for (double t3 : {1e-8, 1e-4, DegToRad(90) - 1e-9}) {
-    const Eigen::Vector3d tip = TipInMpFrame(model, Finger::kIndex, Flex(model, Finger::kIndex, 0.3, t3));
+    const Eigen::Vector3d tip = TipMarkerInMpFrame(model, Finger::kIndex, Flex(model, Finger::kIndex, 0.3, t3));
     const PlanarIkResult ik = ExactPlanarIk(model, Finger::kIndex, tip.x(), tip.y());
-    const Eigen::Vector3d back = TipInMpFrame(model, Finger::kIndex, Flex(model, Finger::kIndex, ik.theta2_rad, ik.theta3_rad));
+    const Eigen::Vector3d back = TipMarkerInMpFrame(model, Finger::kIndex, Flex(model, Finger::kIndex, ik.theta2_rad, ik.theta3_rad));
     EXPECT_LT((back - tip).norm(), 1e-9) << t3;
   }
 }
@@ -85,7 +86,7 @@ TEST(SolutionFunctions, SolveClampsOutsideTheReachableRegion) {
   const PlanarIkResult nan = sf.Solve(Finger::kRing, std::nan(""), std::nan(""));
   EXPECT_TRUE(nan.clamped);
   EXPECT_TRUE(std::isfinite(nan.theta2_rad) && std::isfinite(nan.theta3_rad));
-  const Eigen::Vector3d tip = TipInMpFrame(model, Finger::kRing, Flex(model, Finger::kRing, DegToRad(40), DegToRad(40)));
+  const Eigen::Vector3d tip = TipMarkerInMpFrame(model, Finger::kRing, Flex(model, Finger::kRing, DegToRad(40), DegToRad(40)));
   const REta re = REtaFromTip(tip.x(), tip.y());
   EXPECT_FALSE(sf.Solve(Finger::kRing, re.r_mm, re.eta_deg).clamped);
 }

@@ -101,6 +101,15 @@ double DistanceToSkin(const Mesh& mesh, const Eigen::Vector3d& p) {
   return best;
 }
 
+// The point of marker m's site that lies on the skin: the surface sites a, b themselves; for a
+// tip marker c-g (whose ball centre sits HandModel::TipMarkerOffsetMm() beyond the fingertip,
+// docs/conventions.md) the tip keypoint, where the procedural fingertip surface ends.
+Eigen::Vector3d SkinAnchor(const HandKinematics& kin, int m) {
+  if (m < kThumbTip) return kin.markers[m];
+  return kin.keypoints[TipKeypoint(static_cast<Finger>(m - kThumbTip))];
+}
+
+
 HandPose RandomPose(const HandModel& model, Rng& rng) {
   HandPose pose = SampleFingerPose(model, rng);
   const Eigen::Vector3d axis = Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng)).normalized();
@@ -226,7 +235,7 @@ TEST_F(HandMeshTest, RandomPosesAreValidAndMarkersSitOnTheSkin) {
     PoseHandMesh(*mesh_model_, kin, &mesh);  // buffers reused across poses
     ExpectValidPosedMesh(mesh, model, kin, HandMeshOptions().marker_radius_mm, "random pose " + std::to_string(i));
     for (int m = 0; m < kNumMarkers; ++m) {
-      EXPECT_LE(DistanceToSkin(mesh, kin.markers[m]), kSurfaceTolMm) << "pose " << i << " marker " << m;
+      EXPECT_LE(DistanceToSkin(mesh, SkinAnchor(kin, m)), kSurfaceTolMm) << "pose " << i << " marker " << m;
     }
   }
 }
@@ -319,7 +328,7 @@ TEST_P(BuildHandMeshScale, ClosedAndMarkersOnSkin) {
   const Mesh mesh = PoseHandMesh(mesh_model, kin);
   ExpectValidPosedMesh(mesh, model, kin, HandMeshOptions().marker_radius_mm, GetParam().name);
   for (int m = 0; m < kNumMarkers; ++m) {
-    EXPECT_LE(DistanceToSkin(mesh, kin.markers[m]), kSurfaceTolMm * GetParam().scale.uniform) << "marker " << m;
+    EXPECT_LE(DistanceToSkin(mesh, SkinAnchor(kin, m)), kSurfaceTolMm * GetParam().scale.uniform) << "marker " << m;
   }
 }
 

@@ -1,5 +1,7 @@
 #include "hand/kinematics.h"
 
+#include <cmath>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -134,16 +136,73 @@ TEST(TipInMpFrame, AgreesWithFullKinematics) {
   }
 }
 
-TEST(MarkerSites, TipsAreTipKeypointsAndSurfaceMarkersFollowTheWrist) {
+TEST(MarkerSites, TipMarkersSitOnTheFingertipAndSurfaceMarkersFollowTheWrist) {
   const HandModel model;
+  ASSERT_NEAR(model.TipMarkerOffsetMm(), 5.0, 0.0);  // the default marker radius
   Rng rng(3);
-  const HandPose pose = RandomFullPose(model, rng);
-  const HandKinematics kin = ForwardKinematics(model, pose);
-  for (Finger f : kAllFingers) {
-    EXPECT_THAT(kin.markers[kThumbTip + FingerIndex(f)], EigenNear(kin.keypoints[TipKeypoint(f)], 0.0));
+  for (int trial = 0; trial < 20; ++trial) {
+    const HandPose pose = RandomFullPose(model, rng);
+    const HandKinematics kin = ForwardKinematics(model, pose);
+    for (Finger f : kAllFingers) {
+      // Tip keypoint + offset along the distal phalanx (from the last joint keypoint to the tip).
+      const Eigen::Vector3d tip = kin.keypoints[TipKeypoint(f)];
+      const Eigen::Vector3d distal = (tip - kin.keypoints[TipKeypoint(f) - 1]).normalized();
+      EXPECT_THAT(kin.markers[kThumbTip + FingerIndex(f)], EigenNear(tip + 5.0 * distal, kTolMm)) << FingerName(f);
+    }
+    EXPECT_THAT(kin.markers[kWristMarker], EigenNear(pose.WorldFromWrist() * model.WristMarkerInWrist(), kTolMm));
+    EXPECT_THAT(kin.markers[kPalmMarker], EigenNear(pose.WorldFromWrist() * model.PalmMarkerInWrist(), kTolMm));
   }
-  EXPECT_THAT(kin.markers[kWristMarker], EigenNear(pose.WorldFromWrist() * model.WristMarkerInWrist(), kTolMm));
-  EXPECT_THAT(kin.markers[kPalmMarker], EigenNear(pose.WorldFromWrist() * model.PalmMarkerInWrist(), kTolMm));
+}
+
+TEST(MarkerSites, ZeroOffsetPutsTheTipMarkersOnTheTipKeypoints) {
+  HandDimensions dims;
+  dims.tip_marker_offset_mm = 0.0;
+  const HandModel model(HandScale(), dims);
+  Rng rng(4);
+  const HandKinematics kin = ForwardKinematics(model, RandomFullPose(model, rng));
+  for (Finger f : kAllFingers) {
+    EXPECT_THAT(kin.markers[kThumbTip + FingerIndex(f)], EigenNear(kin.keypoints[TipKeypoint(f)], kTolMm));
+  }
+  dims.tip_marker_offset_mm = -1.0;
+  EXPECT_THROW(HandModel(HandScale(), dims), std::invalid_argument);
+  dims.tip_marker_offset_mm = std::nan("");
+  EXPECT_THROW(HandModel(HandScale(), dims), std::invalid_argument);
+}
+
+// The offset scales with HandScale::uniform (so a uniformly scaled hand is exactly the unit
+// hand times s, which the fitter's hand-scale trick relies on) but not with a finger factor.
+TEST(MarkerSites, OffsetScalesWithTheUniformHandScaleOnly) {
+  HandScale scale;
+  scale.uniform = 1.2;
+  const HandModel big(scale);
+  const HandModel base;
+  EXPECT_NEAR(big.TipMarkerOffsetMm(), 6.0, kTolMm);
+  Rng rng(5);
+  HandPose pose = RandomFullPose(base, rng);
+  const HandKinematics a = ForwardKinematics(base, pose);
+  for (int d = kWristTx; d <= kWristTz; ++d) pose[d] *= 1.2;
+  const HandKinematics b = ForwardKinematics(big, pose);
+  for (int m = 0; m < kNumMarkers; ++m) EXPECT_THAT(b.markers[m], EigenNear(1.2 * a.markers[m], 1e-9)) << m;
+  scale.uniform = 1.0;
+  scale.finger[FingerIndex(Finger::kRing)] = 0.8;
+  EXPECT_NEAR(HandModel(scale).TipMarkerOffsetMm(), 5.0, kTolMm);
+}
+
+TEST(TipMarkerInMpFrame, AgreesWithFullKinematicsMarkers) {
+  const HandModel model;
+  Rng rng(12);
+  for (int trial = 0; trial < 100; ++trial) {
+    const HandPose pose = RandomFullPose(model, rng);
+    const HandKinematics kin = ForwardKinematics(model, pose);
+    for (Finger f : kAllFingers) {
+      const int d = FirstDof(f);
+      const std::array<double, 3> flex = f == Finger::kThumb ? std::array<double, 3>{pose[d + 3], pose[d + 4], 0.0}
+                                                             : std::array<double, 3>{pose[d + 1], pose[d + 2], pose[d + 3]};
+      const Eigen::Vector3d marker_in_mp =
+          kin.WorldFromFrame(f, MpFrame(f)).inverse() * kin.markers[kThumbTip + FingerIndex(f)];
+      ASSERT_THAT(marker_in_mp, EigenNear(TipMarkerInMpFrame(model, f, flex), 1e-9)) << FingerName(f);
+    }
+  }
 }
 
 }  // namespace

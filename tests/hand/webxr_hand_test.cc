@@ -124,11 +124,14 @@ TEST(PoseWebXrHand, PosedMeshIsValid) {
       ASSERT_GT(count[m], 0);
       EXPECT_LE((sum[m] / count[m] - kin.markers[m]).norm(), kSiteTolMm);
     }
-    // Tip markers sit on the fingertip surface (nearest skin vertex; the asset is coarse).
+    // Tip marker balls sit on the fingertips: the tip keypoint (the ball's contact point; its
+    // centre is HandModel::TipMarkerOffsetMm() further out) is on the fingertip surface
+    // (nearest skin vertex; the asset is coarse).
     for (int m = kThumbTip; m <= kLittleTip; ++m) {
+      const Eigen::Vector3d contact = kin.keypoints[TipKeypoint(static_cast<Finger>(m - kThumbTip))];
       double nearest_mm = 1e30;
       for (size_t v = 0; v < mesh.NumVertices(); ++v) {
-        if (mesh.labels[v] == kLabelHand) nearest_mm = std::min(nearest_mm, (mesh.positions[v].cast<double>() - kin.markers[m]).norm());
+        if (mesh.labels[v] == kLabelHand) nearest_mm = std::min(nearest_mm, (mesh.positions[v].cast<double>() - contact).norm());
       }
       EXPECT_LE(nearest_mm, kTipVertexTolMm) << "marker " << m;
     }
