@@ -221,6 +221,7 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
     std::vector<std::vector<double>> masked_fm(kAllFitMethods.size()), complete_fm(kAllFitMethods.size()),
         found_finger(kAllFitMethods.size()), missing_finger(kAllFitMethods.size());
     for (int i = 0; i < frames; ++i) {
+      if (i > 0 && i % 30 == 0) ctx.log.Line("e2e accuracy: " + std::to_string(i) + " / " + std::to_string(frames));
       Rng rng = RngForItem(ctx.options.seed ^ 0xe2e, static_cast<uint64_t>(i));
       SceneSpec spec =
           MakeReportScene(SampleTestPose(ctx.model, rng, DegToRad(15)), ctx.options.seed + i, c.default_rig);
@@ -355,6 +356,8 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
                   "on true markers"};
   const size_t refined = 2;
   for (size_t g = 0; g < names.size(); ++g) {
+    ctx.log.Line("e2e gestures: " + names[g] + " (" + std::to_string(g + 1) + " / " + std::to_string(names.size()) +
+                 "), " + std::to_string(per_gesture) + " instances, report's and default rig");
     const HandPose base = LoadGesture(ctx.model, names[g]);
     per[g].correct.assign(num_methods, 0);
     for (int i = 0; i < per_gesture; ++i) {
