@@ -29,7 +29,8 @@ GridSample SampleAt(const HandModel& model, Finger f, double t2_rad, double t3_r
   const std::array<double, 3> flex = f == Finger::kThumb
                                          ? std::array<double, 3>{t2_rad, t3_rad, 0.0}
                                          : std::array<double, 3>{t2_rad, t3_rad, model.constraints().dip_from_pip * t3_rad};
-  const Eigen::Vector3d tip = TipInMpFrame(model, f, flex);
+  // The tip marker site (c-g), which the solution functions and the IK model (hand/kinematics.h).
+  const Eigen::Vector3d tip = TipMarkerInMpFrame(model, f, flex);
   const REta re = REtaFromTip(tip.x(), tip.y());
   return {RadToDeg(t2_rad), RadToDeg(t3_rad), re.r_mm, re.eta_deg, tip.x(), tip.y()};
 }
