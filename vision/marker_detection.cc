@@ -529,18 +529,23 @@ BlobCandidate MakeCandidate(const ImageRgb8& image, const std::vector<Span>& spa
       xmin == 0 || spans.front().y == 0 || xmax == width - 1 || spans.back().y == height - 1;
   std::vector<Eigen::Vector2d> outline = OutlinePoints(spans, width, height);
   blob.ellipse_residual_px = EllipseResidualPx(outline, centroid, cov);
-  if (blob.area_px >= options.min_area_px &&
-      (blob.ellipse_residual_px > options.circle_fit_above_ellipse_residual_px || touches_border)) {
+  // Outline circle fit for every blob: its inlier points (the visible silhouette) go to the
+  // stereo step, which refits the sphere centre on the rays. The circle replaces the area
+  // centroid only when a part of the disc is cut off.
+  const bool cut = blob.ellipse_residual_px > options.circle_fit_above_ellipse_residual_px || touches_border;
+  if (blob.area_px >= options.min_area_px) {
     if (coverage) {
       std::vector<Eigen::Vector2d> fine = SubPixelOutline(*coverage, spans, width, height);
       if (fine.size() >= 12) outline = std::move(fine);
     }
     const auto circle = FitOutlineCircle(std::move(outline), centroid, blob.radius_px, spans);
     if (circle) {
-      blob.centroid_px = circle->centre;
-      blob.radius_px = circle->radius;
-      blob.circle_fit = true;
       blob.outline_px = circle->inliers;
+      if (cut) {
+        blob.centroid_px = circle->centre;
+        blob.radius_px = circle->radius;
+        blob.circle_fit = true;
+      }
     }
   }
   const double size_term = 1.0 - std::exp(-blob.area_px / 40.0);

@@ -60,8 +60,9 @@ struct BlobCandidate {
   bool circle_fit = false;      // centre from the outline circle fit (partially hidden)
   double confidence = 0.0;      // 0..1, from shape and size
   Eigen::Vector4i bbox_px = Eigen::Vector4i::Zero();  // x, y, width, height
-  // With circle_fit: the outline points (px) on the fitted circle, i.e. the visible part of the
-  // sphere's silhouette; the stereo step refits the centre with the radius its depth predicts.
+  // The outline points (sub-pixel, px) on the fitted circle, i.e. the visible part of the
+  // sphere's silhouette (every blob whose circle fit succeeded, cut or not); the stereo step
+  // refits the sphere centre on them with the angular radius its depth predicts.
   std::vector<Eigen::Vector2d> outline_px;
 };
 

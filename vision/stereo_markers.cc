@@ -28,6 +28,46 @@ struct PairChoice {
   Eigen::Vector3d p_in_cam1 = Eigen::Vector3d::Zero();
 };
 
+// Centre of a partly hidden sphere of known angular radius from points of its visible
+// silhouette, exact under perspective and lens distortion: the silhouette rays make the angle
+// alpha = asin(R / distance) with the ray to the centre, so this is a circle fit on the sphere
+// of ray directions (Gauss-Newton on the tangent plane; points more than ~1 px off dropped
+// after the first rounds). A circle fit in pixels is biased wherever perspective makes the
+// sphere's image an ellipse (towards the image border). Returns the pixel of the centre ray.
+Eigen::Vector2d FitSphereCentrePx(const CameraIntrinsics& camera, const std::vector<Eigen::Vector2d>& outline_px,
+                                  const Eigen::Vector2d& start_px, double alpha_rad) {
+  std::vector<Eigen::Vector3d> rays;
+  rays.reserve(outline_px.size());
+  for (const Eigen::Vector2d& p : outline_px) rays.push_back(PixelToNormalized(camera, p).homogeneous().normalized());
+  Eigen::Vector3d d = PixelToNormalized(camera, start_px).homogeneous().normalized();
+  const double outlier_rad = 1.0 / (0.5 * (camera.fx_px + camera.fy_px));
+  for (int iter = 0; iter < 15; ++iter) {
+    const Eigen::Vector3d e1 = d.unitOrthogonal();
+    const Eigen::Vector3d e2 = d.cross(e1);
+    Eigen::Matrix2d jtj = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d jtr = Eigen::Vector2d::Zero();
+    int used = 0;
+    for (const Eigen::Vector3d& r : rays) {
+      const double angle = std::acos(std::clamp(r.dot(d), -1.0, 1.0));
+      const double sin_angle = std::sin(angle);
+      if (sin_angle < 1e-9) continue;
+      const double residual = angle - alpha_rad;
+      if (iter >= 3 && std::fabs(residual) > outlier_rad) continue;
+      const Eigen::Vector2d j(-r.dot(e1) / sin_angle, -r.dot(e2) / sin_angle);
+      jtj += j * j.transpose();
+      jtr += j * residual;
+      ++used;
+    }
+    if (used < 3) break;
+    const Eigen::Vector2d step = jtj.ldlt().solve(-jtr);
+    if (!step.allFinite()) break;
+    d = (d + step.x() * e1 + step.y() * e2).normalized();
+    if (step.norm() < 1e-9) break;
+  }
+  const auto px = ProjectToPixel(camera, d);
+  return px && px->allFinite() ? *px : start_px;
+}
+
 }  // namespace
 
 void StereoMatchOptions::Check() const {
@@ -100,22 +140,21 @@ StereoMarkers MatchAndTriangulate(const ViewDetections& left,
           AddRejected(d, StrCat(pair, "no triangulation (parallel rays or behind a camera)"));
           continue;
         }
-        // Partly hidden sphere: refit its centre with the image radius the triangulated depth
-        // predicts for a marker of known size, then triangulate again (twice).
+        // Refit each sphere centre on its silhouette rays with the angular radius the
+        // triangulated distance predicts for a marker of known size (exact under perspective,
+        // where the area centroid of the sphere's elliptical image is not the centre's
+        // projection, and for partly hidden spheres), then triangulate again (twice).
         Eigen::Vector2d a_px = a.centroid_px, b_px = b.centroid_px;
-        if (options.marker_radius_mm > 0 && (a.circle_fit || b.circle_fit)) {
+        if (options.marker_radius_mm > 0 && (!a.outline_px.empty() || !b.outline_px.empty())) {
           for (int round = 0; round < 2 && point; ++round) {
-            const auto predicted_radius_px = [&](const CameraIntrinsics& cam, const Eigen::Vector3d& p_in_cam) {
-              const double dist = p_in_cam.norm();
-              const double f = 0.5 * (cam.fx_px + cam.fy_px);
-              return f * options.marker_radius_mm / std::sqrt(std::max(dist * dist - std::pow(options.marker_radius_mm, 2), 1e-9));
+            const auto alpha_rad = [&](const Eigen::Vector3d& p_in_cam) {
+              return std::asin(std::min(1.0, options.marker_radius_mm / std::max(p_in_cam.norm(), 1e-9)));
             };
-            if (a.circle_fit) {
-              a_px = FitCircleCentreWithRadius(a.outline_px, a_px, predicted_radius_px(calibration.camera1, point->p_in_ref));
+            if (!a.outline_px.empty()) {
+              a_px = FitSphereCentrePx(calibration.camera1, a.outline_px, a_px, alpha_rad(point->p_in_ref));
             }
-            if (b.circle_fit) {
-              b_px = FitCircleCentreWithRadius(b.outline_px, b_px,
-                                               predicted_radius_px(calibration.camera2, cam2_from_cam1 * point->p_in_ref));
+            if (!b.outline_px.empty()) {
+              b_px = FitSphereCentrePx(calibration.camera2, b.outline_px, b_px, alpha_rad(cam2_from_cam1 * point->p_in_ref));
             }
             auto refined = TriangulatePoint(views, {a_px, b_px}, options.triangulation);
             if (!refined) break;

@@ -146,8 +146,7 @@ Score RunScenes(Renderer& renderer, const std::string& rig, double noise_sigma) 
   return RunScenes(renderer, rig, noise_sigma, [](StereoScene&, int) {});
 }
 
-// KNOWN SHORTFALL (issue 5, left open): fails as committed; disabled, bound unchanged. Measured on rendered pairs: RMS 0.81 mm, max 5.8 mm against 0.5 / 2 mm; half-hidden fingertip spheres.
-TEST_F(StereoMarkersGl, DISABLED_DefaultRigWithinHalfAMillimetre) {
+TEST_F(StereoMarkersGl, DefaultRigWithinHalfAMillimetre) {
   Renderer renderer;
   const Score s = RunScenes(renderer, "default", 0.0);
   EXPECT_GT(s.measured, kNumScenes * 4);  // most markers are visible in both views
@@ -156,8 +155,7 @@ TEST_F(StereoMarkersGl, DISABLED_DefaultRigWithinHalfAMillimetre) {
   EXPECT_EQ(s.hidden_reported, 0);
 }
 
-// KNOWN SHORTFALL (issue 5, left open): fails as committed; disabled, bound unchanged. Measured on rendered pairs: RMS 0.75 mm, max 2.24 mm against 0.5 / 2 mm.
-TEST_F(StereoMarkersGl, DISABLED_DistortedRigKeepsTheBounds) {
+TEST_F(StereoMarkersGl, DistortedRigKeepsTheBounds) {
   Renderer renderer;
   const Score s = RunScenes(renderer, "distorted", 0.0);
   EXPECT_GT(s.measured, kNumScenes * 4);
