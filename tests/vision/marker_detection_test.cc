@@ -30,7 +30,7 @@ TEST(MarkerDetector, ClassifiesPaletteColoursAndRejectsSkinAndBackground) {
   EXPECT_EQ(detector.ClassifyPixel(0, 0, 0), 0);
 }
 
-// KNOWN SHORTFALL (issue 5, left open): fails as committed; disabled, bound unchanged. Measured: the yellow wrist disc is off by up to 0.54 px against the 0.1 px bound.
+// KNOWN SHORTFALL (issue 5, left open): fails as committed; disabled, bound unchanged. Measured: max 0.128 px (was 0.54 px; RMS 0.049 px) against 0.1 px: a residual upward bias of 0.06-0.13 px on some shaded spheres near the top of the image.
 TEST(MarkerDetector, DISABLED_FindsEveryMarkerWithinATenthOfAPixel) {
   const StereoCalibration calib;
   Rng rng(3);
