@@ -71,7 +71,7 @@ Eigen::Matrix3d EulerMatrix(const Eigen::Vector3d& phi) {
 // Solutions (cos x, sin x) of A cos(x) + B sin(x) = C, without trigonometric calls; for
 // |C| > hypot(A, B), the single x nearest to a solution.
 int SolveCosSinPairs(double a, double b, double c, std::array<Eigen::Vector2d, 2>* out) {
-  const double rho = std::hypot(a, b);
+  const double rho = std::sqrt(a * a + b * b);  // hot in the paper wrist search; a, b are O(1e4)
   if (rho < 1e-300) {
     (*out)[0] = {1.0, 0.0};
     return 1;
@@ -87,6 +87,26 @@ int SolveCosSinPairs(double a, double b, double c, std::array<Eigen::Vector2d, 2
   (*out)[1] = {cb * ratio + sb * sd, sb * ratio - cb * sd};
   return 2;
 }
+
+// A D-H row with cos/sin of its constant alpha precomputed (DhTransform recomputes them): the
+// same matrix as DhTransform(row, theta), bit for bit.
+struct FastDhRow {
+  double a_mm = 0, d_mm = 0, theta_offset_rad = 0, ca = 1, sa = 0;
+  FastDhRow() = default;
+  explicit FastDhRow(const DhRow& row)
+      : a_mm(row.a_mm), d_mm(row.d_mm), theta_offset_rad(row.theta_offset_rad), ca(std::cos(row.alpha_rad)),
+        sa(std::sin(row.alpha_rad)) {}
+  Eigen::Isometry3d operator()(double q) const {
+    const double theta = theta_offset_rad + q;
+    const double ct = std::cos(theta), st = std::sin(theta);
+    Eigen::Isometry3d m = Eigen::Isometry3d::Identity();
+    m.matrix() << ct, -st * ca, st * sa, a_mm * ct,  //
+        st, ct * ca, -ct * sa, a_mm * st,            //
+        0, sa, ca, d_mm,                             //
+        0, 0, 0, 1;
+    return m;
+  }
+};
 
 // Rotation about a unit axis.
 Eigen::Matrix3d AxisRotation(const Eigen::Vector3d& axis, double angle) {
@@ -120,10 +140,10 @@ std::array<double, 2> SolveCosSin(double a, double b, double c, int* count) {
 
 // One recorded adjustment step: its name and the pose after it (E computed at the end).
 struct StepLog {
-  std::vector<std::string> names;
+  std::vector<const char*> names;  // string literals
   std::vector<ReducedPose> poses;
   void Add(const char* name, const ReducedPose& pose) {
-    names.emplace_back(name);
+    names.push_back(name);
     poses.push_back(pose);
   }
   void Append(const StepLog& other) {
@@ -162,6 +182,12 @@ struct HandFitter::Impl {
   Eigen::Vector3d index_tip0, little_tip0;
   // Middle finger flexion plane in W (abduction 0): normal and a point on it.
   Eigen::Vector3d middle_normal, middle_point;
+  // Rows evaluated per fit: fingers' MP abduction rows, the thumb's first three rows.
+  std::array<FastDhRow, kNumFingers> abd_row;
+  std::array<FastDhRow, 3> thumb_rows;
+  // phi_z condition constants: n = index tip x little tip (W), n . (b_W - a_W), b_W - a_W.
+  Eigen::Vector3d phi_z_normal, palm_from_wrist_marker;
+  double phi_z_rhs = 0.0;
 
   explicit Impl(const HandModel& m) : model(m), functions(SolutionFunctions::Fit(m)), limits(ReducedLimits(m)) {
     for (Finger f : kFingersIIToV) {
@@ -203,6 +229,11 @@ struct HandFitter::Impl {
                                  DhTransform(model.Rows(Finger::kMiddle)[1], model.Rows(Finger::kMiddle)[1].theta_offset_rad);
     middle_normal = mp.linear().col(2);
     middle_point = mp.translation();
+    for (Finger f : kFingersIIToV) abd_row[FingerIndex(f)] = FastDhRow(model.Rows(f)[1]);
+    for (int k = 0; k < 3; ++k) thumb_rows[k] = FastDhRow(model.Rows(Finger::kThumb)[k]);
+    phi_z_normal = index_tip0.cross(little_tip0);
+    palm_from_wrist_marker = palm_marker - wrist_marker;
+    phi_z_rhs = phi_z_normal.dot(palm_from_wrist_marker);
   }
 
   // ---- wrist phase -------------------------------------------------------------------------
@@ -250,6 +281,58 @@ struct HandFitter::Impl {
     return rxy * rz;
   }
 
+  // The wrist search's per-fit constants: SolvePhiZ + AlignmentU for R = Rx Ry Rz(phi_z)
+  // without forming R (the search evaluates U ~180 times per fit).
+  struct WristSearch {
+    Eigen::Vector3d ba;  // measured b - a
+    int count = 0;
+    std::array<Eigen::Vector3d, 4> d, offset, cross;  // measured tip - a; a_W - joint 1; u1 x u2
+    std::array<double, 4> weight{};
+  };
+  WristSearch PrepareWristSearch(const Measured& m) const {
+    WristSearch ws;
+    ws.ba = m.p[kPalmMarker] - m.p[kWristMarker];
+    for (Finger f : kFingersIIToV) {
+      const int i = FingerIndex(f);
+      if (!m.present[kTipMarker(f)] || weight[i] == 0.0) continue;
+      ws.d[ws.count] = m.p[kTipMarker(f)] - m.p[kWristMarker];
+      ws.offset[ws.count] = wrist_marker - joint1[i];
+      ws.cross[ws.count] = cross12[i];
+      ws.weight[ws.count] = weight[i];
+      ++ws.count;
+    }
+    return ws;
+  }
+  // U (Eq. 13) at Rx Ry given by cos/sin, phi_z solved as in SolvePhiZ; (cos, sin) of phi_z out.
+  double SearchU(const WristSearch& ws, double cx, double sx, double cy, double sy, Eigen::Vector2d* cs_z) const {
+    const Eigen::Matrix3d rxy = EulerMatrixCs(cx, sx, cy, sy, 1.0, 0.0);
+    const Eigen::Vector3d w = rxy.transpose() * ws.ba;
+    const double a = phi_z_normal.x() * w.x() + phi_z_normal.y() * w.y();
+    const double b = phi_z_normal.x() * w.y() - phi_z_normal.y() * w.x();
+    const double c = phi_z_rhs - phi_z_normal.z() * w.z();
+    std::array<Eigen::Vector2d, 2> roots;
+    const int count = SolveCosSinPairs(a, b, c, &roots);
+    const Eigen::Vector3d& target = palm_from_wrist_marker;
+    double best_dot = -1e300;
+    for (int k = 0; k < count; ++k) {
+      const double cr = roots[k].x(), sn = roots[k].y();
+      const double dot = (cr * w.x() + sn * w.y()) * target.x() + (-sn * w.x() + cr * w.y()) * target.y() + w.z() * target.z();
+      if (dot > best_dot) {
+        best_dot = dot;
+        *cs_z = roots[k];
+      }
+    }
+    const double cz = cs_z->x(), sz = cs_z->y();
+    double u = 0.0;
+    for (int k = 0; k < ws.count; ++k) {
+      const Eigen::Vector3d q = rxy.transpose() * ws.d[k];
+      const Eigen::Vector3d v = Eigen::Vector3d(cz * q.x() + sz * q.y(), -sz * q.x() + cz * q.y(), q.z()) + ws.offset[k];
+      const double n2 = v.squaredNorm();
+      if (n2 > 1e-18) u += ws.weight[k] * std::abs(ws.cross[k].dot(v)) / std::sqrt(n2);
+    }
+    return u;
+  }
+
   // U at (phi_x, phi_y) with phi_z from the palm coplanarity (Fig. 6) solved for that pair;
   // sets phi->z().
   double AlignmentAt(const Measured& m, Eigen::Vector3d* phi) const {
@@ -267,14 +350,20 @@ struct HandFitter::Impl {
     double best_u = std::numeric_limits<double>::infinity();
     Eigen::Vector3d phi(0, 0, 0);
     int best_ix = 0, best_iy = 0;
+    const WristSearch ws = PrepareWristSearch(m);
+    // cos/sin of the phi_y samples once per fit (the grid evaluates them nx times).
+    std::vector<Eigen::Vector2d> cs_y(static_cast<size_t>(ny));
+    for (int iy = 0; iy < ny; ++iy) {
+      const double py = -kPi / 2 + kPi * iy / (ny - 1);
+      cs_y[static_cast<size_t>(iy)] = {std::cos(py), std::sin(py)};
+    }
     for (int ix = 0; ix < nx; ++ix) {
       const double px = -kPi + 2 * kPi * ix / nx;
       const double cx = std::cos(px), sx = std::sin(px);
       for (int iy = 0; iy < ny; ++iy) {
-        const double py = -kPi / 2 + kPi * iy / (ny - 1);
+        const Eigen::Vector2d& cy = cs_y[static_cast<size_t>(iy)];
         Eigen::Vector2d cs;
-        const Eigen::Matrix3d r = SolvePhiZ(m, EulerMatrixCs(cx, sx, std::cos(py), std::sin(py), 1.0, 0.0), &cs);
-        const double u = AlignmentU(m, r);
+        const double u = SearchU(ws, cx, sx, cy.x(), cy.y(), &cs);
         if (u < best_u) {
           best_u = u;
           best_ix = ix;
@@ -291,21 +380,31 @@ struct HandFitter::Impl {
     };
     record("wrist_coarse");
     // Fine adjustment: rotate by small deviations (pattern search with halving steps) while U
-    // decreases, down to 0.1 deg.
+    // decreases, down to 0.1 deg. Each candidate changes one angle: one sincos per candidate
+    // (the cos/sin of the current angles are kept), phi_z's angle only for the accepted one.
     const double grid_step = 2 * kPi / nx;
     double u = best_u;
+    std::array<Eigen::Vector2d, 2> cs_phi = {Eigen::Vector2d(std::cos(phi.x()), std::sin(phi.x())),
+                                             Eigen::Vector2d(std::cos(phi.y()), std::sin(phi.y()))};
+    Eigen::Vector2d cs_z_best(std::cos(phi.z()), std::sin(phi.z()));
+    bool moved = false;
     for (double step = 0.5 * grid_step; step > DegToRad(0.1); step *= 0.5) {
       bool improved = true;
       for (int pass = 0; pass < 3 && improved; ++pass) {
         improved = false;
         for (int axis = 0; axis < 2; ++axis) {
           for (double sign : {1.0, -1.0}) {
-            Eigen::Vector3d cand = phi;
-            cand[axis] += sign * step;
-            const double cu = AlignmentAt(m, &cand);
+            const double angle = phi[axis] + sign * step;
+            std::array<Eigen::Vector2d, 2> cs = cs_phi;
+            cs[axis] = {std::cos(angle), std::sin(angle)};
+            Eigen::Vector2d cs_z;
+            const double cu = SearchU(ws, cs[0].x(), cs[0].y(), cs[1].x(), cs[1].y(), &cs_z);
             if (cu < u) {
               u = cu;
-              phi = cand;
+              phi[axis] = angle;
+              cs_phi = cs;
+              cs_z_best = cs_z;
+              moved = true;
               improved = true;
               break;
             }
@@ -313,6 +412,7 @@ struct HandFitter::Impl {
         }
       }
     }
+    if (moved) phi.z() = std::atan2(cs_z_best.y(), cs_z_best.x());
     record("wrist_fine_phi_z");
     return EulerMatrix(phi);
   }
@@ -364,7 +464,7 @@ struct HandFitter::Impl {
     if (abduction_only) return 0.0;
     // Eq. (16)-(17): the tip in the MP frame.
     const Eigen::Isometry3d wrist_from_mp =
-        wrist_from_frame1[i] * DhTransform(model.Rows(f)[1], model.Rows(f)[1].theta_offset_rad + abd);
+        wrist_from_frame1[i] * abd_row[i](abd);
     const Eigen::Vector3d p_mp = wrist_from_mp.inverse() * tip_w;
     return SolvePlanar(f, p_mp, exact_ik, fp, pose, clamped, before_adjust);
   }
@@ -430,15 +530,15 @@ struct HandFitter::Impl {
   // W from the thumb's MP frame (frame 3) as a function of theta0 alone (Eq. 18 couplings).
   Eigen::Isometry3d ThumbMpFrame(double theta0) const {
     const HandConstraints& c = model.constraints();
-    const auto& rows = model.Rows(Finger::kThumb);
-    return model.WristFromBase(Finger::kThumb) * DhTransform(rows[0], rows[0].theta_offset_rad + theta0) *
-           DhTransform(rows[1], rows[1].theta_offset_rad + c.thumb_cmc_slope * theta0 + c.thumb_cmc_intercept_rad) *
-           DhTransform(rows[2], rows[2].theta_offset_rad + c.thumb_mcp_abd_from_cmc_rot * theta0);
+    return model.WristFromBase(Finger::kThumb) * thumb_rows[0](theta0) *
+           thumb_rows[1](c.thumb_cmc_slope * theta0 + c.thumb_cmc_intercept_rad) *
+           thumb_rows[2](c.thumb_mcp_abd_from_cmc_rot * theta0);
   }
 
   // Coplanarity of the thumb tip with the thumb's flexion plane: signed distance, mm.
   double ThumbPlaneDistance(double theta0, const Eigen::Vector3d& tip_w) const {
-    return (ThumbMpFrame(theta0).inverse() * tip_w).z();
+    const Eigen::Isometry3d mp = ThumbMpFrame(theta0);
+    return mp.linear().col(2).dot(tip_w - mp.translation());  // z of the tip in the MP frame
   }
 
   // theta0 by the coplanar constraint (§3.2.2.5 step 1), theta1 and MP abduction from it
@@ -533,6 +633,42 @@ struct HandFitter::Impl {
     }
     if (log != nullptr) log->Add(exact_ik ? "thumb_ik" : "thumb_fk_adjust", *pose);
     return best_res;
+  }
+
+  // Tip marker sites c-g of `pose` (working frame) through the fitter's own chains: W from the
+  // MP frame times the planar tip-marker chain. Agrees with ForwardKinematics' markers to
+  // rounding (tests/fitter/fitter_test.cc) at a fraction of its cost; used for E(j).
+  // `previous` (optional): the pose of the previous call and its tips in W; fingers (and the
+  // wrist rotation) whose parameters did not change are reused. Successive E(j) steps change
+  // one phase's parameters at a time.
+  struct TipCache {
+    bool valid = false;
+    ReducedPose pose;
+    Eigen::Matrix3d r;
+    std::array<Eigen::Vector3d, kNumFingers> in_w;
+  };
+  std::array<Eigen::Vector3d, kNumFingers> TipMarkers(const ReducedPose& pose, TipCache* cache = nullptr) const {
+    TipCache local;
+    TipCache& c = cache != nullptr ? *cache : local;
+    auto same = [&c, &pose](int idx) { return idx < 0 || c.pose[idx] == pose[idx]; };
+    if (!(c.valid && same(kRWristRx) && same(kRWristRy) && same(kRWristRz))) {
+      c.r = RotationFromEulerXyz({pose[kRWristRx], pose[kRWristRy], pose[kRWristRz]});
+    }
+    const Eigen::Vector3d t(pose[kRWristTx], pose[kRWristTy], pose[kRWristTz]);
+    std::array<Eigen::Vector3d, kNumFingers> out;
+    for (Finger f : kAllFingers) {
+      const FingerParams fp = ParamsOf(f);
+      const int i = FingerIndex(f);
+      if (!(c.valid && same(fp.abd) && same(fp.flex) && same(fp.pip))) {
+        const Eigen::Vector3d planar = TipMarkerInMpFrame(model, f, Flex(f, pose[fp.flex], pose[fp.pip]));
+        c.in_w[i] = f == Finger::kThumb ? ThumbMpFrame(pose[kRThumbCmcRot]) * planar
+                                        : wrist_from_frame1[i] * (abd_row[i](fp.abd >= 0 ? pose[fp.abd] : 0.0) * planar);
+      }
+      out[i] = c.r * c.in_w[i] + t;
+    }
+    c.pose = pose;
+    c.valid = true;
+    return out;
   }
 
   // Fingers II-V for a fixed wrist (abduction, then IK).
@@ -632,12 +768,13 @@ const SolutionFunctions& HandFitter::solution_functions() const { return impl_->
 
 namespace {
 
-double ErrorRate(const HandModel& model, const HandKinematics& kin, const Measured& m,
+// E of Eq. (20) from the fitted tip marker sites (thumb..little).
+double ErrorRate(const HandModel& model, const std::array<Eigen::Vector3d, kNumFingers>& tips, const Measured& m,
                  std::array<double, kNumFingers>* tip_distance) {
   double num = 0.0, den = 0.0;
   for (Finger f : kAllFingers) {
     const int i = FingerIndex(f);
-    const double d = m.present[kTipMarker(f)] ? (kin.markers[kTipMarker(f)] - m.p[kTipMarker(f)]).norm() : 0.0;
+    const double d = m.present[kTipMarker(f)] ? (tips[i] - m.p[kTipMarker(f)]).norm() : 0.0;
     if (tip_distance != nullptr) (*tip_distance)[i] = d;
     if (!m.present[kTipMarker(f)]) continue;
     num += d;
@@ -786,13 +923,16 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
   // Outputs, back in the input frame (x s).
   const HandPose full = ToFull(im.model, pose);
   const HandKinematics kin = ForwardKinematics(im.model, full);
-  result.error_rate = ErrorRate(im.model, kin, m, &result.tip_distance_mm);
+  std::array<Eigen::Vector3d, kNumFingers> fitted_tips;
+  for (Finger f : kAllFingers) fitted_tips[FingerIndex(f)] = kin.markers[kTipMarker(f)];
+  result.error_rate = ErrorRate(im.model, fitted_tips, m, &result.tip_distance_mm);
   if (options.record_error_steps) {
+    Impl::TipCache cache;
+    result.error_rate_per_step.reserve(log.poses.size());
     for (size_t k = 0; k < log.poses.size(); ++k) {
-      result.error_rate_per_step.push_back(
-          ErrorRate(im.model, ForwardKinematics(im.model, ToFull(im.model, log.poses[k])), m, nullptr));
+      result.error_rate_per_step.push_back(ErrorRate(im.model, im.TipMarkers(log.poses[k], &cache), m, nullptr));
     }
-    result.step_names = log.names;
+    result.step_names.assign(log.names.begin(), log.names.end());
   }
   if (options.method == FitMethod::kRefined || options.method == FitMethod::kGeneric) {
     // Clamped: a finger that misses its tip by > 1 mm with a parameter at a joint limit.

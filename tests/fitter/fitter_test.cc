@@ -221,6 +221,26 @@ TEST(HandFitter, ErrorRateIsRecordedPerStepAndReachesZero) {
   EXPECT_EQ(j["status"], "ok");
 }
 
+// E(j) is computed through the fitter's own tip-marker chains (not a full forward kinematics
+// per step): the last step's pose is the result, so its E must equal the result's E, which
+// comes from ForwardKinematics' marker sites.
+TEST(HandFitter, StepErrorRatesAgreeWithForwardKinematics) {
+  constexpr double kAgreementTol = 1e-12;
+  const HandFitter& fitter = DefaultFitter();
+  Rng rng(77);
+  for (int trial = 0; trial < 50; ++trial) {
+    const HandPose truth = testing::RandomPose(fitter.model(), rng);
+    const MarkerSet noisy = testing::AddUniformNoise(testing::MarkersOf(fitter.model(), truth), 5.0, rng);
+    for (FitMethod method : {FitMethod::kPaper, FitMethod::kExact, FitMethod::kRefined}) {
+      FitOptions options;
+      options.method = method;
+      const FitResult r = fitter.Fit(noisy, options);
+      ASSERT_FALSE(r.error_rate_per_step.empty());
+      EXPECT_NEAR(r.error_rate_per_step.back(), r.error_rate, kAgreementTol) << FitMethodName(method) << " " << trial;
+    }
+  }
+}
+
 TEST(FitMethod, Names) {
   for (FitMethod m : kAllFitMethods) EXPECT_EQ(FitMethodFromName(FitMethodName(m)), m);
   EXPECT_THROW(FitMethodFromName("magic"), std::invalid_argument);
