@@ -185,6 +185,8 @@ Circle RefineCircle(const std::vector<Eigen::Vector2d>& points, Circle circle) {
   return circle;
 }
 
+std::optional<Circle> RefineOutlineCircle(const std::vector<Eigen::Vector2d>& points, Circle circle);
+
 // Robust circle fit to the visible part of a partially hidden disc: deterministic sampling of
 // point triples spread along the outline, scored by inliers minus blob pixels left outside the
 // circle, then a least-squares refinement on the inliers.
@@ -225,7 +227,11 @@ std::optional<Circle> FitOutlineCircle(std::vector<Eigen::Vector2d> points, cons
     }
   }
   if (!best) return std::nullopt;
-  Circle circle = *best;
+  return RefineOutlineCircle(points, *best);
+}
+
+std::optional<Circle> RefineOutlineCircle(const std::vector<Eigen::Vector2d>& points, Circle circle) {
+  constexpr double kInlierPx = 0.8;
   // Refinement with a shrinking inlier band: the sub-pixel outline is accurate to a few
   // hundredths of a pixel, and occlusion-edge points near the circle (where the occluder's
   // edge meets it) would otherwise pull it inwards.
@@ -386,9 +392,11 @@ std::optional<CoverageResult> CoverageCentroid(const ImageRgb8& image, const std
             }
           };
           first_pure(dir.x(), dir.y());
-          for (int dy = -1; dy <= 1; ++dy) {
-            for (int dx = -1; dx <= 1; ++dx) {
-              if (dx != 0 || dy != 0) first_pure(dx, dy);
+          if (!(best_residual < 4.0)) {  // the ray's surround does not explain the pixel
+            for (int dy = -1; dy <= 1; ++dy) {
+              for (int dx = -1; dx <= 1; ++dx) {
+                if (dx != 0 || dy != 0) first_pure(dx, dy);
+              }
             }
           }
         }
