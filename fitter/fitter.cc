@@ -375,7 +375,8 @@ struct HandFitter::Impl {
     best_u = AlignmentAt(m, &phi);
     ReducedPose snapshot = fingers;
     auto record = [&](const char* name) {
-      SetWrist(EulerMatrix(phi), WristTranslation(m, EulerMatrix(phi)), &snapshot);
+      const Eigen::Matrix3d r_phi = EulerMatrix(phi);
+      SetWrist(r_phi, WristTranslation(m, r_phi), &snapshot);
       if (log != nullptr) log->Add(name, snapshot);
     };
     record("wrist_coarse");
@@ -504,10 +505,20 @@ struct HandFitter::Impl {
     const JointLimit& l3 = limits[fp.pip];
     const std::array<double, 3> len = model.MarkerChainLengthsMm(f);
     const double kappa = f == Finger::kThumb ? 1.0 : 1.0 + model.constraints().dip_from_pip;
+    // Link directions at (t2, t3); the accepted step's directions are reused by the next step.
+    std::array<Eigen::Vector2d, 3> e;
+    auto directions = [kappa](double t2, double t3, std::array<Eigen::Vector2d, 3>* out) {
+      const double p1 = t2, p2 = t2 + t3, p3 = t2 + kappa * t3;
+      (*out)[0] = {std::cos(p1), std::sin(p1)};
+      (*out)[1] = {std::cos(p2), std::sin(p2)};
+      (*out)[2] = {std::cos(p3), std::sin(p3)};
+    };
+    directions(ik->theta2_rad, ik->theta3_rad, &e);
     for (int it = 0; it < 3; ++it) {
       const double t2 = ik->theta2_rad, t3 = ik->theta3_rad;
-      const double p1 = t2, p2 = t2 + t3, p3 = t2 + kappa * t3;
-      const Eigen::Vector2d e1(std::cos(p1), std::sin(p1)), e2(std::cos(p2), std::sin(p2)), e3(std::cos(p3), std::sin(p3));
+      const Eigen::Vector2d& e1 = e[0];
+      const Eigen::Vector2d& e2 = e[1];
+      const Eigen::Vector2d& e3 = e[2];
       const Eigen::Vector2d tip = len[0] * e1 + len[1] * e2 + len[2] * e3;
       Eigen::Matrix2d j;
       j.col(0) = Eigen::Vector2d(-tip.y(), tip.x());
@@ -518,10 +529,13 @@ struct HandFitter::Impl {
       const Eigen::Vector2d delta = -h.ldlt().solve(j.transpose() * err);
       const double n2 = std::clamp(t2 + delta.x(), l2.lower, l2.upper);
       const double n3 = std::clamp(t3 + delta.y(), l3.lower, l3.upper);
-      const Eigen::Vector3d moved = TipMarkerInMpFrame(model, f, Flex(f, n2, n3));
-      if ((moved.head<2>() - p_mp.head<2>()).squaredNorm() >= err.squaredNorm()) break;  // keep the closer pose
+      std::array<Eigen::Vector2d, 3> e_new;
+      directions(n2, n3, &e_new);
+      const Eigen::Vector2d moved = len[0] * e_new[0] + len[1] * e_new[1] + len[2] * e_new[2];
+      if ((moved - p_mp.head<2>()).squaredNorm() >= err.squaredNorm()) break;  // keep the closer pose
       ik->theta2_rad = n2;
       ik->theta3_rad = n3;
+      e = e_new;
     }
   }
 
