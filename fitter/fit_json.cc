@@ -46,7 +46,10 @@ Json FitResultToJson(const FitResult& result) {
     for (int k = 0; k < kNumKeypoints; ++k) keypoints[KeypointNames()[k]] = Vec(result.keypoints[k]);
     out["keypoints_mm"] = keypoints;
     Json tips = Json::object();
-    for (Finger f : kAllFingers) tips[FingerName(f)] = Number(result.tip_distance_mm[FingerIndex(f)]);
+    for (Finger f : kAllFingers) {
+      const int i = FingerIndex(f);
+      tips[FingerName(f)] = result.tip_measured[i] ? Number(result.tip_distance_mm[i]) : Json(nullptr);  // missing: null
+    }
     out["tip_distance_mm"] = tips;
     out["error_rate"] = Number(result.error_rate);
     Json steps = Json::array();

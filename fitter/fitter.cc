@@ -940,6 +940,7 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
   std::array<Eigen::Vector3d, kNumFingers> fitted_tips;
   for (Finger f : kAllFingers) fitted_tips[FingerIndex(f)] = kin.markers[kTipMarker(f)];
   result.error_rate = ErrorRate(im.model, fitted_tips, m, &result.tip_distance_mm);
+  for (Finger f : kAllFingers) result.tip_measured[FingerIndex(f)] = m.present[kTipMarker(f)];
   if (options.record_error_steps) {
     Impl::TipCache cache;
     result.error_rate_per_step.reserve(log.poses.size());

@@ -1,6 +1,9 @@
 // `handfit fit` and `handfit solution-functions` end to end (runs the CLI).
 
+#include <algorithm>
+#include <cstdio>
 #include <fstream>
+#include <vector>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -82,6 +85,83 @@ TEST(CmdFit, BatchWithOneBadLineFitsTheOthers) {
   }
   EXPECT_EQ(n, 50);
   EXPECT_NE(ReadText(dir / "out.jsonl").find("furlong"), std::string::npos);
+}
+
+// The "checked by": thousands of marker sets from hands whose proportions differ from the
+// model (uniform 0.8-1.25, each finger 0.85-1.15 on top), with +-3 mm noise and every 40th set missing
+// its ring tip, fitted in one batch: every line a pose, no NaN, no null angle, and the fitted markers
+// still near the measured ones (the model is the wrong hand, so not exact).
+TEST(CmdFit, BatchOfThousandsOfHumanProportionedHandsNeverCrashesOrNaNs) {
+  constexpr int kLines = 3000;
+  constexpr double kNoiseMm = 3.0;
+  // The model cannot match a +-15 %-per-finger hand exactly; refined's least squares keeps the
+  // per-set marker residual at the noise level's order (measured: median 1.22 mm, p95 4.38 mm;
+  // exact, which reaches every tip and lets a and b absorb the misfit: 3.39 / 12.9 mm).
+  constexpr double kRefinedMedianResidualBoundMm = 2.0;
+  constexpr double kRefinedP95ResidualBoundMm = 6.0;
+  double exact_median = 0.0;
+  const auto dir = CreateTestDir();
+  std::ofstream in(dir / "humans.jsonl");
+  std::vector<MarkerSet> measured;
+  for (int i = 0; i < kLines; ++i) {
+    Rng rng = RngForItem(11, static_cast<uint64_t>(i));
+    HandScale scale;
+    scale.uniform = UniformReal(rng, 0.8, 1.25);
+    for (double& f : scale.finger) f = UniformReal(rng, 0.85, 1.15);
+    const HandModel human(scale);
+    MarkerSet m = testing::AddUniformNoise(testing::MarkersOf(human, testing::RandomPose(human, rng)), kNoiseMm, rng);
+    if (i % 40 == 0) m.position_mm[kThumbTip + FingerIndex(Finger::kRing)].reset();
+    in << MarkerSetToJson(m).dump() << "\n";
+    measured.push_back(m);
+  }
+  in.close();
+  for (const std::string method : {"exact", "refined"}) {
+    const auto out = dir / ("out_" + method + ".jsonl");
+    const auto r = RunCli("fit --markers " + (dir / "humans.jsonl").string() + " --method " + method +
+                          " --hand-scale auto --out " + out.string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    std::istringstream lines(ReadText(out));
+    std::string line;
+    int n = 0;
+    std::vector<double> residuals;  // per line: RMS fitted-to-measured marker distance, mm
+    while (std::getline(lines, line)) {
+      ++n;
+      ASSERT_LE(n, kLines) << method << ": more result lines than input lines";
+      EXPECT_EQ(line.find("NaN"), std::string::npos) << method << " line " << n;
+      const Json j = Json::parse(line);
+      const std::string status = j["status"];
+      ASSERT_TRUE(status == "ok" || status == "clamped" || status == "partial") << method << " line " << n << ": " << line.substr(0, 300);
+      for (const auto& [name, value] : j["angles_deg"].items()) {
+        ASSERT_TRUE(value.is_number()) << method << " " << name;
+      }
+      if (status == "partial") {
+        EXPECT_TRUE(j["tip_distance_mm"]["ring"].is_null()) << "missing tip, line " << n;
+      }
+      // Residual of every measured marker (the tips alone are reached exactly by the finger IK).
+      double sum_sq = 0.0;
+      int present = 0;
+      for (int k = 0; k < kNumMarkers; ++k) {
+        const auto& p = measured[static_cast<size_t>(n - 1)].position_mm[k];
+        if (!p) continue;
+        const Json& f = j["fitted_markers_mm"][MarkerNames()[k]];
+        sum_sq += (Eigen::Vector3d(f[0].get<double>(), f[1].get<double>(), f[2].get<double>()) - *p).squaredNorm();
+        ++present;
+      }
+      residuals.push_back(std::sqrt(sum_sq / present));
+    }
+    EXPECT_EQ(n, kLines) << method;
+    ASSERT_EQ(residuals.size(), static_cast<size_t>(kLines));
+    std::sort(residuals.begin(), residuals.end());
+    const double median = residuals[residuals.size() / 2];
+    std::printf("%s: RMS marker residual per set: median %.2f mm, p95 %.2f mm, max %.2f mm\n", method.c_str(), median,
+                residuals[residuals.size() * 95 / 100], residuals.back());
+    if (method == "exact") exact_median = median;
+    if (method == "refined") {
+      EXPECT_LT(median, kRefinedMedianResidualBoundMm);
+      EXPECT_LT(residuals[residuals.size() * 95 / 100], kRefinedP95ResidualBoundMm);
+      EXPECT_LT(median, exact_median);  // refining the exact fit must not make it worse
+    }
+  }
 }
 
 TEST(CmdFit, BadInputsFailClearly) {
