@@ -431,8 +431,8 @@ TEST_F(SceneGl, TriangulatedMaskCentroidsMatchTrueMarkers) {
             << "same whole markers from the projected sphere centres: " << centre_projection << "\n"
             << "same whole markers from 4x-resolution mask centroids: " << supersampled << "\n";
   // Exercised broadly: 68 of 112 markers are whole in both views with the fingertip markers 5 mm
-  // beyond the tip; without that offset mostly the wrist and palm markers are.
-  EXPECT_GT(whole.n, 20);
+  // beyond the tip (2643c06); fewer than 50 would mean the tips are buried again.
+  EXPECT_GT(whole.n, 50);
   // Float rendering and the ellipse-centre vs centre-projection offset only: far below the bound.
   EXPECT_LT(exact_ellipse.max, 0.05);
 }
