@@ -178,14 +178,13 @@ struct HandFitter::Impl {
   // Wrist coarse grid (Eq. 12-13), in W for the initial model.
   std::array<Eigen::Vector3d, kNumFingers> joint1, cross12;
   std::array<double, kNumFingers> weight{};
-  // phi_z (Fig. 6): model index and little tips of the initial model, in W.
-  Eigen::Vector3d index_tip0, little_tip0;
   // Middle finger flexion plane in W (abduction 0): normal and a point on it.
   Eigen::Vector3d middle_normal, middle_point;
   // Rows evaluated per fit: fingers' MP abduction rows, the thumb's first three rows.
   std::array<FastDhRow, kNumFingers> abd_row;
   std::array<FastDhRow, 3> thumb_rows;
-  // phi_z condition constants: n = index tip x little tip (W), n . (b_W - a_W), b_W - a_W.
+  // phi_z (Fig. 6) condition constants: n = index tip x little tip of the initial model (W),
+  // n . (b_W - a_W), b_W - a_W.
   Eigen::Vector3d phi_z_normal, palm_from_wrist_marker;
   double phi_z_rhs = 0.0;
 
@@ -223,15 +222,13 @@ struct HandFitter::Impl {
       const Eigen::Vector3d u2 = (kin.WorldFromFrame(f, 1).translation() - joint1[i]).normalized();
       cross12[i] = u1.cross(u2);  // the little finger is straight: ~0, so it drops out as in the paper
     }
-    index_tip0 = kin.markers[kTipMarker(Finger::kIndex)];
-    little_tip0 = kin.markers[kTipMarker(Finger::kLittle)];
     const Eigen::Isometry3d mp = wrist_from_frame1[FingerIndex(Finger::kMiddle)] *
                                  DhTransform(model.Rows(Finger::kMiddle)[1], model.Rows(Finger::kMiddle)[1].theta_offset_rad);
     middle_normal = mp.linear().col(2);
     middle_point = mp.translation();
     for (Finger f : kFingersIIToV) abd_row[FingerIndex(f)] = FastDhRow(model.Rows(f)[1]);
     for (int k = 0; k < 3; ++k) thumb_rows[k] = FastDhRow(model.Rows(Finger::kThumb)[k]);
-    phi_z_normal = index_tip0.cross(little_tip0);
+    phi_z_normal = kin.markers[kTipMarker(Finger::kIndex)].cross(kin.markers[kTipMarker(Finger::kLittle)]);
     palm_from_wrist_marker = palm_marker - wrist_marker;
     phi_z_rhs = phi_z_normal.dot(palm_from_wrist_marker);
   }
@@ -252,21 +249,17 @@ struct HandFitter::Impl {
     return u;
   }
 
-  // Fig. 6 adapted to surface markers: phi_z such that the triple product of (model index
-  // tip, model little tip, measured b), all from the model wrist, equals the model's own (zero
-  // in the paper's hand, whose marker b lies in the palm plane). Closed form: A cos + B sin = C;
-  // of its two roots, the one that puts the model's b direction nearest to the measured one.
-  // Returns R = Rx Ry Rz(phi_z) for rxy = Rx Ry, and (cos, sin) of phi_z.
-  Eigen::Matrix3d SolvePhiZ(const Measured& m, const Eigen::Matrix3d& rxy, Eigen::Vector2d* cs_z) const {
-    const Eigen::Vector3d w = rxy.transpose() * (m.p[kPalmMarker] - m.p[kWristMarker]);
-    const Eigen::Vector3d n = index_tip0.cross(little_tip0);
-    // Rz(-z) w = (c wx + s wy, -s wx + c wy, wz): n . (Rz(-z) w + a_W) = n . b_W.
+  // (cos, sin) of phi_z for w = (Rx Ry)^T (b - a): Rz(-z) w = (c wx + s wy, -s wx + c wy, wz), and
+  // n . (Rz(-z) w + a_W) = n . b_W; of the two roots, the one pointing Rz(-z) w nearest to b_W - a_W.
+  // Leaves *cs_z unchanged when there is no root.
+  void PhiZFromRotatedBa(const Eigen::Vector3d& w, Eigen::Vector2d* cs_z) const {
+    const Eigen::Vector3d& n = phi_z_normal;
     const double a = n.x() * w.x() + n.y() * w.y();
     const double b = n.x() * w.y() - n.y() * w.x();
-    const double c = n.dot(palm_marker - wrist_marker) - n.z() * w.z();
+    const double c = phi_z_rhs - n.z() * w.z();
     std::array<Eigen::Vector2d, 2> roots;
     const int count = SolveCosSinPairs(a, b, c, &roots);
-    const Eigen::Vector3d target = palm_marker - wrist_marker;
+    const Eigen::Vector3d& target = palm_from_wrist_marker;
     double best_dot = -1e300;
     for (int k = 0; k < count; ++k) {
       const double cr = roots[k].x(), sn = roots[k].y();
@@ -276,6 +269,15 @@ struct HandFitter::Impl {
         *cs_z = roots[k];
       }
     }
+  }
+
+  // Fig. 6 adapted to surface markers: phi_z such that the triple product of (model index
+  // tip, model little tip, measured b), all from the model wrist, equals the model's own (zero
+  // in the paper's hand, whose marker b lies in the palm plane). Closed form: A cos + B sin = C;
+  // of its two roots, the one that puts the model's b direction nearest to the measured one.
+  // Returns R = Rx Ry Rz(phi_z) for rxy = Rx Ry, and (cos, sin) of phi_z.
+  Eigen::Matrix3d SolvePhiZ(const Measured& m, const Eigen::Matrix3d& rxy, Eigen::Vector2d* cs_z) const {
+    PhiZFromRotatedBa(rxy.transpose() * (m.p[kPalmMarker] - m.p[kWristMarker]), cs_z);
     Eigen::Matrix3d rz;
     rz << cs_z->x(), -cs_z->y(), 0, cs_z->y(), cs_z->x(), 0, 0, 0, 1;
     return rxy * rz;
@@ -306,22 +308,7 @@ struct HandFitter::Impl {
   // U (Eq. 13) at Rx Ry given by cos/sin, phi_z solved as in SolvePhiZ; (cos, sin) of phi_z out.
   double SearchU(const WristSearch& ws, double cx, double sx, double cy, double sy, Eigen::Vector2d* cs_z) const {
     const Eigen::Matrix3d rxy = EulerMatrixCs(cx, sx, cy, sy, 1.0, 0.0);
-    const Eigen::Vector3d w = rxy.transpose() * ws.ba;
-    const double a = phi_z_normal.x() * w.x() + phi_z_normal.y() * w.y();
-    const double b = phi_z_normal.x() * w.y() - phi_z_normal.y() * w.x();
-    const double c = phi_z_rhs - phi_z_normal.z() * w.z();
-    std::array<Eigen::Vector2d, 2> roots;
-    const int count = SolveCosSinPairs(a, b, c, &roots);
-    const Eigen::Vector3d& target = palm_from_wrist_marker;
-    double best_dot = -1e300;
-    for (int k = 0; k < count; ++k) {
-      const double cr = roots[k].x(), sn = roots[k].y();
-      const double dot = (cr * w.x() + sn * w.y()) * target.x() + (-sn * w.x() + cr * w.y()) * target.y() + w.z() * target.z();
-      if (dot > best_dot) {
-        best_dot = dot;
-        *cs_z = roots[k];
-      }
-    }
+    PhiZFromRotatedBa(rxy.transpose() * ws.ba, cs_z);
     const double cz = cs_z->x(), sz = cs_z->y();
     double u = 0.0;
     for (int k = 0; k < ws.count; ++k) {
