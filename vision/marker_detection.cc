@@ -115,6 +115,35 @@ struct Moments {
   }
 };
 
+// Topmost and bottommost row of a blob's pixels in each column xmin + i (INT32_MAX / INT32_MIN
+// where the column is empty); no columns for no spans.
+struct ColumnExtents {
+  int xmin = 0;
+  std::vector<int> top, bottom;
+  int Count() const { return static_cast<int>(top.size()); }
+};
+
+ColumnExtents ColumnExtentsOf(const std::vector<Span>& spans) {
+  ColumnExtents out;
+  if (spans.empty()) return out;
+  int xmax = spans.front().x1;
+  out.xmin = spans.front().x0;
+  for (const Span& s : spans) {
+    out.xmin = std::min(out.xmin, s.x0);
+    xmax = std::max(xmax, s.x1);
+  }
+  out.top.assign(static_cast<size_t>(xmax - out.xmin + 1), INT32_MAX);
+  out.bottom.assign(out.top.size(), INT32_MIN);
+  for (const Span& s : spans) {
+    for (int x = s.x0; x <= s.x1; ++x) {
+      const size_t i = static_cast<size_t>(x - out.xmin);
+      out.top[i] = std::min(out.top[i], s.y);
+      out.bottom[i] = std::max(out.bottom[i], s.y);
+    }
+  }
+  return out;
+}
+
 // Outline points (pixel-edge midpoints) of a filled blob given as sorted row spans.
 std::vector<Eigen::Vector2d> OutlinePoints(const std::vector<Span>& spans, int width, int height) {
   std::vector<Eigen::Vector2d> points;
@@ -125,24 +154,11 @@ std::vector<Eigen::Vector2d> OutlinePoints(const std::vector<Span>& spans, int w
     if (s.x1 < width - 1) points.emplace_back(s.x1 + 0.5, s.y);
   }
   // Top/bottom ends of each column.
-  if (spans.empty()) return points;
-  int xmin = spans.front().x0, xmax = spans.front().x1;
-  for (const Span& s : spans) {
-    xmin = std::min(xmin, s.x0);
-    xmax = std::max(xmax, s.x1);
-  }
-  const int ncols = xmax - xmin + 1;
-  std::vector<int> top(ncols, INT32_MAX), bottom(ncols, INT32_MIN);
-  for (const Span& s : spans) {
-    for (int x = s.x0; x <= s.x1; ++x) {
-      top[x - xmin] = std::min(top[x - xmin], s.y);
-      bottom[x - xmin] = std::max(bottom[x - xmin], s.y);
-    }
-  }
-  for (int i = 0; i < ncols; ++i) {
-    if (top[i] == INT32_MAX) continue;
-    if (top[i] > 0) points.emplace_back(xmin + i, top[i] - 0.5);
-    if (bottom[i] < height - 1) points.emplace_back(xmin + i, bottom[i] + 0.5);
+  const ColumnExtents cols = ColumnExtentsOf(spans);
+  for (int i = 0; i < cols.Count(); ++i) {
+    if (cols.top[i] == INT32_MAX) continue;
+    if (cols.top[i] > 0) points.emplace_back(cols.xmin + i, cols.top[i] - 0.5);
+    if (cols.bottom[i] < height - 1) points.emplace_back(cols.xmin + i, cols.bottom[i] + 0.5);
   }
   return points;
 }
@@ -447,19 +463,10 @@ std::vector<Eigen::Vector2d> SubPixelOutline(const CoverageResult& cov, const st
   }
   // Columns: top and bottom of the blob in each column (the blob is filled per row, so a
   // column's pixels need not be contiguous; its extreme rows are used).
-  int xmin = INT32_MAX, xmax = INT32_MIN;
-  for (const Span& s : spans) {
-    xmin = std::min(xmin, s.x0);
-    xmax = std::max(xmax, s.x1);
-  }
-  const int ncols = xmax - xmin + 1;
-  std::vector<int> top(ncols, INT32_MAX), bottom(ncols, INT32_MIN);
-  for (const Span& s : spans) {
-    for (int x = s.x0; x <= s.x1; ++x) {
-      top[x - xmin] = std::min(top[x - xmin], s.y);
-      bottom[x - xmin] = std::max(bottom[x - xmin], s.y);
-    }
-  }
+  const ColumnExtents cols = ColumnExtentsOf(spans);
+  const int xmin = cols.xmin, ncols = cols.Count();
+  const std::vector<int>& top = cols.top;
+  const std::vector<int>& bottom = cols.bottom;
   for (int i = 1; i + 1 < ncols; ++i) {
     if (top[i] == INT32_MAX || top[i - 1] == INT32_MAX || top[i + 1] == INT32_MAX) continue;
     const int x = xmin + i;
