@@ -119,6 +119,14 @@ TEST(ForwardKinematics, FlexionBendsTowardsThePalmAndAbductionTowardsTheThumb) {
   EXPECT_GT(abducted.keypoints[TipKeypoint(Finger::kIndex)].z(), straight.keypoints[TipKeypoint(Finger::kIndex)].z() + 10);
 }
 
+// The flexion angles of f's planar chain after its MP frame, as TipInMpFrame takes them: the
+// thumb's MCP and IP flexions (no third joint), or a finger's MP, PIP and DIP flexions.
+std::array<double, 3> PlanarFlexAngles(const HandPose& pose, Finger f) {
+  const int d = FirstDof(f);
+  return f == Finger::kThumb ? std::array<double, 3>{pose[d + 3], pose[d + 4], 0.0}
+                             : std::array<double, 3>{pose[d + 1], pose[d + 2], pose[d + 3]};
+}
+
 TEST(TipInMpFrame, AgreesWithFullKinematics) {
   const HandModel model;
   Rng rng(11);
@@ -126,9 +134,7 @@ TEST(TipInMpFrame, AgreesWithFullKinematics) {
     const HandPose pose = RandomFullPose(model, rng);
     const HandKinematics kin = ForwardKinematics(model, pose);
     for (Finger f : kAllFingers) {
-      const int d = FirstDof(f);
-      const std::array<double, 3> flex = f == Finger::kThumb ? std::array<double, 3>{pose[d + 3], pose[d + 4], 0.0}
-                                                             : std::array<double, 3>{pose[d + 1], pose[d + 2], pose[d + 3]};
+      const std::array<double, 3> flex = PlanarFlexAngles(pose, f);
       const Eigen::Vector3d tip_in_mp =
           kin.WorldFromFrame(f, MpFrame(f)).inverse() * kin.keypoints[TipKeypoint(f)];
       ASSERT_THAT(tip_in_mp, EigenNear(TipInMpFrame(model, f, flex), 1e-9)) << FingerName(f);
@@ -195,9 +201,7 @@ TEST(TipMarkerInMpFrame, AgreesWithFullKinematicsMarkers) {
     const HandPose pose = RandomFullPose(model, rng);
     const HandKinematics kin = ForwardKinematics(model, pose);
     for (Finger f : kAllFingers) {
-      const int d = FirstDof(f);
-      const std::array<double, 3> flex = f == Finger::kThumb ? std::array<double, 3>{pose[d + 3], pose[d + 4], 0.0}
-                                                             : std::array<double, 3>{pose[d + 1], pose[d + 2], pose[d + 3]};
+      const std::array<double, 3> flex = PlanarFlexAngles(pose, f);
       const Eigen::Vector3d marker_in_mp =
           kin.WorldFromFrame(f, MpFrame(f)).inverse() * kin.markers[kThumbTip + FingerIndex(f)];
       ASSERT_THAT(marker_in_mp, EigenNear(TipMarkerInMpFrame(model, f, flex), 1e-9)) << FingerName(f);
