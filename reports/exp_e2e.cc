@@ -512,12 +512,7 @@ ReportSection RunSpeed(const ExperimentContext& ctx, const HandFitter& fitter) {
         const StereoFrame f = pipeline.Run(spec, fitter, o);
         if (!record) return;
         if (f.markers.markers_in_cam1.Complete()) ++complete;
-        sum.pose_s += f.times.pose_s;
-        sum.render_s += f.times.render_s;
-        sum.detect_s += f.times.detect_s;
-        sum.triangulate_s += f.times.triangulate_s;
-        sum.fit_s += f.times.fit_s;
-        sum.total_s += f.times.total_s;
+        sum += f.times;
       };
       for (int i = 0; i < 3; ++i) run_frame(i, false);  // warm-up (mesh cache, GL buffers)
       for (int i = 0; i < frames; ++i) run_frame(i, true);
@@ -542,8 +537,8 @@ ReportSection RunSpeed(const ExperimentContext& ctx, const HandFitter& fitter) {
   s.paragraphs.push_back(
       "Sequential frames on this machine (see the header; the machine is shared, so these are measured under "
       "whatever load it had), measured while nothing else of the report runs. With two workers the right view is "
-      "rendered and detected on a second thread with its own OSMesa context; the renderer serialises GL work "
-      "across contexts, so the two renders overlap only partly. MSAA 0 renders without multisampling (what a "
+      "rendered and detected on a second thread with its own OSMesa context; both contexts share llvmpipe's "
+      "rasteriser threads, which already use both cores, so the two renders overlap only partly. MSAA 0 renders without multisampling (what a "
       "real-time user would pick); MSAA 4 is the default scene that the accuracy sections use. "
       "bench/reports/e2e_bench.cc measures the same pipeline with Google Benchmark.");
   return s;

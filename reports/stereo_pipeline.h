@@ -30,6 +30,16 @@ struct StageTimes {
   double triangulate_s = 0.0;  // pairing + triangulation
   double fit_s = 0.0;
   double total_s = 0.0;
+
+  StageTimes& operator+=(const StageTimes& o) {
+    pose_s += o.pose_s;
+    render_s += o.render_s;
+    detect_s += o.detect_s;
+    triangulate_s += o.triangulate_s;
+    fit_s += o.fit_s;
+    total_s += o.total_s;
+    return *this;
+  }
 };
 
 struct StereoFrame {

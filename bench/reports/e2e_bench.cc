@@ -41,12 +41,7 @@ void BM_StereoFrame(benchmark::State& state) {
   for (auto _ : state) {
     const StereoFrame f = pipeline.Run(scenes[frames % scenes.size()], fitter, fit);
     benchmark::DoNotOptimize(f.fit.error_rate);
-    sum.pose_s += f.times.pose_s;
-    sum.render_s += f.times.render_s;
-    sum.detect_s += f.times.detect_s;
-    sum.triangulate_s += f.times.triangulate_s;
-    sum.fit_s += f.times.fit_s;
-    sum.total_s += f.times.total_s;
+    sum += f.times;
     complete += f.markers.markers_in_cam1.Complete() ? 1 : 0;
     ++frames;
   }
