@@ -9,6 +9,6 @@ handfit_add_test(NAME vision/marker_detection_test SRCS marker_detection_test.cc
 handfit_add_test(NAME vision/stereo_markers_test SRCS stereo_markers_test.cc LIBS handfit_vision_synthetic)
 if(HANDFIT_GL_TESTS AND TARGET handfit_scenes)
   handfit_add_test(NAME vision/stereo_markers_gltest SRCS stereo_markers_gltest.cc
-    LIBS handfit_vision_synthetic handfit::scenes)
+    LIBS handfit_vision_synthetic handfit::scenes ${OpenCV_LIBS})
 endif()
 handfit_add_test(NAME vision/cmd_detect_test SRCS cmd_detect_test.cc LIBS handfit_vision_synthetic)

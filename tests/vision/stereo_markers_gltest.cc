@@ -7,6 +7,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "core/check.h"
 #include "core/rng.h"
@@ -77,14 +78,16 @@ double VisibleFraction(const StereoScene& scene, int m, bool left) {
   return count / (3.14159265358979 * r_px * r_px);
 }
 
-// Detects and triangulates every scene; `modify` may alter the images first.
-template <typename Modify>
-Score RunScenes(Renderer& renderer, const std::string& rig, double noise_sigma, Modify modify) {
+// Detects and triangulates every scene; `tweak` may alter the scene before rendering, `modify`
+// the images after.
+template <typename Modify, typename Tweak>
+Score RunScenes(Renderer& renderer, const std::string& rig, double noise_sigma, Modify modify, Tweak tweak) {
   const MarkerDetector detector(DefaultPalette());
   Score score;
   for (int i = 0; i < kNumScenes; ++i) {
     SceneSpec spec = RandomScene(5000 + i, rig);
     spec.image_noise_sigma = noise_sigma;
+    tweak(spec);
     StereoScene scene = RenderStereoScene(renderer, spec);
     modify(scene, i);
     const StereoMarkers result = DetectStereoMarkers(scene.left.rgb, scene.right.rgb, scene.calibration, detector);
@@ -142,6 +145,11 @@ Score RunScenes(Renderer& renderer, const std::string& rig, double noise_sigma, 
   return score;
 }
 
+template <typename Modify>
+Score RunScenes(Renderer& renderer, const std::string& rig, double noise_sigma, Modify modify) {
+  return RunScenes(renderer, rig, noise_sigma, modify, [](SceneSpec&) {});
+}
+
 Score RunScenes(Renderer& renderer, const std::string& rig, double noise_sigma) {
   return RunScenes(renderer, rig, noise_sigma, [](StereoScene&, int) {});
 }
@@ -168,6 +176,46 @@ TEST_F(StereoMarkersGl, PixelNoise) {
   const Score s = RunScenes(renderer, "default", 5.0);  // sigma = 5/255
   EXPECT_GT(s.measured, kNumScenes * 4);
   EXPECT_LE(s.Rms(), kNoisyRmsTolMm);
+}
+
+// Defocus: both views blurred with a Gaussian of sigma 1 px (OpenCV), as a slightly soft lens.
+// Measured: RMS 0.61 mm, max 2.2 mm (the blur widens partly hidden discs' occlusion edges).
+TEST_F(StereoMarkersGl, BlurKeepsTheNoisyBound) {
+  constexpr double kBlurSigmaPx = 1.0;
+  Renderer renderer;
+  const Score s = RunScenes(renderer, "default", 0.0, [&](StereoScene& scene, int) {
+    for (ImageRgb8* image : {&scene.left.rgb, &scene.right.rgb}) {
+      cv::Mat view(image->height, image->width, CV_8UC3, image->data.data());
+      cv::GaussianBlur(view.clone(), view, cv::Size(0, 0), kBlurSigmaPx);
+    }
+  });
+  EXPECT_GT(s.measured, kNumScenes * 4);
+  EXPECT_LE(s.Rms(), kNoisyRmsTolMm);
+  EXPECT_EQ(s.hidden_reported, 0);
+}
+
+// Lighting: the scene's lights at half intensity with less ambient light (a dimmer room), and
+// separately one strong light from the side (harder shading across each marker): the clean
+// bounds hold (measured: RMS 0.39 / 0.36 mm, max 1.64 / 1.59 mm).
+TEST_F(StereoMarkersGl, LightingChangesKeepTheCleanBounds) {
+  Renderer renderer;
+  const auto none = [](StereoScene&, int) {};
+  const Score dim = RunScenes(renderer, "default", 0.0, none, [](SceneSpec& spec) {
+    for (DirectionalLight& l : spec.lighting.lights) l.intensity *= 0.5;
+    spec.lighting.ambient *= 0.5;
+  });
+  const Score side = RunScenes(renderer, "default", 0.0, none, [](SceneSpec& spec) {
+    DirectionalLight light;
+    light.direction_to_light_in_world = Eigen::Vector3d(1, 0.3, 0);
+    light.intensity = 1.3;
+    spec.lighting.lights = {light};
+  });
+  for (const Score* s : {&dim, &side}) {
+    EXPECT_GT(s->measured, kNumScenes * 4);
+    EXPECT_LE(s->Rms(), kRmsTolMm);
+    EXPECT_LE(s->max_mm, kMaxTolMm);
+    EXPECT_EQ(s->hidden_reported, 0);
+  }
 }
 
 TEST_F(StereoMarkersGl, SpuriousBlobPerColourDoesNotChangeTheResult) {
