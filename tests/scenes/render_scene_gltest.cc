@@ -398,7 +398,7 @@ std::vector<TriangulatedMarker> TriangulateTestMarkers() {
 // centroid is not the centre's image). What is asserted per marker: the geometric chain
 // (renderer K and distortion <-> calib.yml <-> OpenCV) from the exact sphere-image centres, and
 // the mask centroids of a 4x-resolution render. The scene's native-resolution mask centroids are
-// measured and printed; per marker they do NOT all meet 0.5 mm (see the disabled test below).
+// measured and printed here and asserted in the next test.
 TEST_F(SceneGl, TriangulatedMaskCentroidsMatchTrueMarkers) {
   const std::vector<TriangulatedMarker> markers = TriangulateTestMarkers();
   ErrorStats whole, partial, exact_ellipse, centre_projection, supersampled;
@@ -438,13 +438,11 @@ TEST_F(SceneGl, TriangulatedMaskCentroidsMatchTrueMarkers) {
 }
 
 // The wording taken literally: every wholly visible marker triangulated from the
-// scene's native-resolution mask centroids within 0.5 mm. NOT MET as committed: 68 whole
-// markers, rms 0.27 mm, max 0.74 mm, 7 above 0.5 mm (seeds 2000-2007, both rigs). The cause is
-// the binary mask's pixel quantisation of a ~110-pixel disc (centroid error up to ~0.24 px per
-// view; one pixel of disparity is 3.5 mm of depth at 500 mm): the same markers give max 0.015 mm
-// from the exact sphere-image centres and 0.075 mm from 4x-resolution masks. Run with
-// --gtest_also_run_disabled_tests.
-TEST_F(SceneGl, DISABLED_NativeMaskCentroidsOfWholeMarkersTriangulateWithinHalfMm) {
+// scene's native-resolution mask centroids within 0.5 mm. Measured at f = 800 px: 68 whole markers,
+// rms 0.155 mm, max 0.376 mm (seeds 2000-2007, both rigs). At f = 600 px it missed (max 0.74 mm):
+// the binary mask's pixel quantisation of a ~110-pixel disc, one pixel of disparity being 3.5 mm of
+// depth at 500 mm.
+TEST_F(SceneGl, NativeMaskCentroidsOfWholeMarkersTriangulateWithinHalfMm) {
   for (const TriangulatedMarker& t : TriangulateTestMarkers()) {
     if (t.Whole()) {
       EXPECT_LE(t.native_mm, kTriangulationTolMm) << t.where;
