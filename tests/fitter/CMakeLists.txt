@@ -3,3 +3,4 @@ handfit_add_test(NAME fitter/solution_functions_test SRCS solution_functions_tes
 handfit_add_test(NAME fitter/refine_test SRCS refine_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/noise_test SRCS noise_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/cmd_fit_test SRCS cmd_fit_test.cc LIBS handfit::fitter)
+handfit_add_test(NAME fitter/ray_refine_test SRCS ray_refine_test.cc LIBS handfit::fitter)

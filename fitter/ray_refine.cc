@@ -1,0 +1,399 @@
+#include "fitter/ray_refine.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+
+#include "core/check.h"
+#include "core/units.h"
+#include "hand/kinematics.h"
+
+namespace handfit {
+namespace {
+
+using Vec20 = Eigen::Matrix<double, kNumReduced, 1>;
+using Vec21 = Eigen::Matrix<double, kNumResiduals, 1>;
+using Mat20 = Eigen::Matrix<double, kNumReduced, kNumReduced>;
+using Clock = std::chrono::steady_clock;
+
+constexpr int TipOf(Finger f) { return kThumbTip + FingerIndex(f); }
+
+bool HasPoint(const MarkerSet& m, int i) { return m.position_mm[i].has_value() && m.position_mm[i]->allFinite(); }
+
+bool HasRay(const MarkerObservations& o, int i) {
+  return !HasPoint(o.points, i) && o.rays[i].has_value() && o.rays[i]->origin_mm.allFinite() &&
+         o.rays[i]->direction.allFinite() && o.rays[i]->direction.norm() > 1e-12;
+}
+
+double Cost(const HandModel& model, const ReducedPose& pose, const MarkerTargets& t) {
+  Vec21 r;
+  RayResidualsAndJacobian(model, pose, t, &r, nullptr);
+  return 0.5 * r.squaredNorm();
+}
+
+// Points on the ray at distance `radius` from `centre` (0, 1 or 2 of them, t > 0).
+std::vector<Eigen::Vector3d> RaySphere(const MarkerRay& ray, const Eigen::Vector3d& centre, double radius) {
+  const Eigen::Vector3d d = ray.direction.normalized();
+  const Eigen::Vector3d oc = ray.origin_mm - centre;
+  const double b = oc.dot(d), c = oc.squaredNorm() - radius * radius;
+  const double disc = b * b - c;
+  std::vector<Eigen::Vector3d> out;
+  if (disc < 0) return out;
+  for (double t : {-b - std::sqrt(disc), -b + std::sqrt(disc)}) {
+    if (t > 0) out.push_back(ray.origin_mm + t * d);
+  }
+  return out;
+}
+
+// n directions spread evenly on the unit sphere (Fibonacci lattice; deterministic).
+std::vector<Eigen::Vector3d> SphereDirections(int n) {
+  std::vector<Eigen::Vector3d> out;
+  const double golden = M_PI * (3.0 - std::sqrt(5.0));
+  for (int k = 0; k < n; ++k) {
+    const double z = 1.0 - 2.0 * (k + 0.5) / n;
+    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+    out.emplace_back(r * std::cos(golden * k), r * std::sin(golden * k), z);
+  }
+  return out;
+}
+
+struct FingerParams {
+  int abd, flex, pip;
+};
+constexpr std::array<FingerParams, 4> kFingerParams = {{{kRIndexMcpAbd, kRIndexMcpFlex, kRIndexPip},
+                                                        {-1, kRMiddleMcpFlex, kRMiddlePip},
+                                                        {kRRingMcpAbd, kRRingMcpFlex, kRRingPip},
+                                                        {kRLittleMcpAbd, kRLittleMcpFlex, kRLittlePip}}};
+
+// Sets fingers II-V with no information (no point, no ray for the tip) to the default.
+void ApplyHiddenDefault(const HandModel& model, HiddenFingerDefault mode, const std::array<bool, kNumFingers>& informed,
+                        ReducedPose* pose) {
+  if (mode == HiddenFingerDefault::kInitialPose) return;
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+  double flex = 0, pip = 0;
+  int n = 0;
+  for (int k = 0; k < 4; ++k) {
+    if (!informed[k + 1]) continue;
+    flex += (*pose)[kFingerParams[k].flex];
+    pip += (*pose)[kFingerParams[k].pip];
+    ++n;
+  }
+  for (int k = 0; k < 4; ++k) {
+    if (informed[k + 1]) continue;
+    const FingerParams& fp = kFingerParams[k];
+    if (mode == HiddenFingerDefault::kMidRange) {
+      for (int idx : {fp.abd, fp.flex, fp.pip}) {
+        if (idx >= 0) (*pose)[idx] = 0.5 * (limits[idx].lower + limits[idx].upper);
+      }
+    } else if (n > 0) {
+      if (fp.abd >= 0) (*pose)[fp.abd] = std::clamp(0.0, limits[fp.abd].lower, limits[fp.abd].upper);
+      (*pose)[fp.flex] = std::clamp(flex / n, limits[fp.flex].lower, limits[fp.flex].upper);
+      (*pose)[fp.pip] = std::clamp(pip / n, limits[fp.pip].lower, limits[fp.pip].upper);
+    }
+  }
+}
+
+double MicrosSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+}
+
+}  // namespace
+
+int MarkerObservations::NumRays() const {
+  int n = 0;
+  for (int i = 0; i < kNumMarkers; ++i) n += HasRay(*this, i) ? 1 : 0;
+  return n;
+}
+
+void RayFitOptions::Check() const {
+  fit.Check();
+  HANDFIT_CHECK(std::isfinite(max_ray_distance_mm) && max_ray_distance_mm > 0,
+                "ray fit: max_ray_distance_mm " << max_ray_distance_mm << " must be positive");
+}
+
+MarkerTargets TargetsOf(const MarkerObservations& o) {
+  MarkerTargets t;
+  for (int i = 0; i < kNumMarkers; ++i) {
+    t.weight[i].setZero();
+    t.target[i].setZero();
+    if (HasPoint(o.points, i)) {
+      t.weight[i].setIdentity();
+      t.target[i] = *o.points.position_mm[i];
+    } else if (HasRay(o, i)) {
+      const Eigen::Vector3d d = o.rays[i]->direction.normalized();
+      t.weight[i] = Eigen::Matrix3d::Identity() - d * d.transpose();
+      t.target[i] = o.rays[i]->origin_mm;
+    }
+  }
+  return t;
+}
+
+void RayResidualsAndJacobian(const HandModel& model, const ReducedPose& pose, const MarkerTargets& targets,
+                             Vec21* residuals, MarkerJacobianMatrix* jacobian) {
+  std::array<Eigen::Vector3d, kNumMarkers> sites;
+  MarkerSitesAndJacobian(model, pose, RotationParam::kLocal, &sites, jacobian);
+  for (int i = 0; i < kNumMarkers; ++i) {
+    residuals->segment<3>(3 * i) = targets.weight[i] * (sites[i] - targets.target[i]);
+    if (jacobian != nullptr) jacobian->middleRows<3>(3 * i) = targets.weight[i] * jacobian->middleRows<3>(3 * i);
+  }
+}
+
+LeastSquaresFit RefineWithRays(const HandModel& model, const MarkerTargets& targets, const ReducedPose& start,
+                               int max_iterations) {
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+  LeastSquaresFit out;
+  out.pose = start;
+  MarkerJacobianMatrix jac;
+  Vec21 res;
+  RayResidualsAndJacobian(model, out.pose, targets, &res, &jac);
+  double cost = 0.5 * res.squaredNorm();
+  double lambda = 1e-4;
+  Eigen::Matrix3d rot = RotationFromEulerXyz({out.pose[kRWristRx], out.pose[kRWristRy], out.pose[kRWristRz]});
+  bool need_jacobian = false;
+  for (int it = 0; it < max_iterations; ++it) {
+    if (need_jacobian) {
+      RayResidualsAndJacobian(model, out.pose, targets, &res, &jac);
+      need_jacobian = false;
+    }
+    out.iterations = it + 1;
+    const Mat20 h = jac.transpose() * jac;
+    Vec20 g = jac.transpose() * res;
+    std::array<bool, kNumReduced> active{};
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+      active[i] = (out.pose[i] <= limits[i].lower + 1e-12 && g[i] > 0) ||
+                  (out.pose[i] >= limits[i].upper - 1e-12 && g[i] < 0);
+      if (active[i]) g[i] = 0.0;
+    }
+    if (g.lpNorm<Eigen::Infinity>() < 1e-9) {
+      out.converged = true;
+      break;
+    }
+    Mat20 damped = h;
+    damped.diagonal() += lambda * (h.diagonal() + Vec20::Constant(1e-6));
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+      if (!active[i]) continue;
+      damped.row(i).setZero();
+      damped.col(i).setZero();
+      damped(i, i) = 1.0;
+    }
+    const Vec20 delta = -damped.ldlt().solve(g);
+    ReducedPose cand = out.pose;
+    for (int i = kRWristTx; i <= kRWristTz; ++i) cand[i] += delta[i];
+    const Eigen::Vector3d drot = delta.segment<3>(kRWristRx);
+    Eigen::Matrix3d cand_rot = rot;
+    if (drot.norm() > 0) cand_rot = rot * Eigen::AngleAxisd(drot.norm(), drot.normalized()).toRotationMatrix();
+    const Eigen::Vector3d phi = EulerXyzFromRotation(cand_rot);
+    cand[kRWristRx] = phi.x();
+    cand[kRWristRy] = phi.y();
+    cand[kRWristRz] = phi.z();
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+      cand[i] = std::clamp(cand[i] + delta[i], limits[i].lower, limits[i].upper);
+    }
+    const double cand_cost = Cost(model, cand, targets);
+    if (cand_cost < cost) {
+      const double decrease = cost - cand_cost;
+      out.pose = cand;
+      rot = cand_rot;
+      cost = cand_cost;
+      need_jacobian = true;
+      lambda = std::max(lambda * 0.2, 1e-10);
+      if (decrease < 1e-10 * (1.0 + cost) || delta.lpNorm<Eigen::Infinity>() < 1e-10) {
+        out.converged = true;
+        break;
+      }
+    } else {
+      lambda *= 10.0;
+      if (lambda > 1e10) {
+        out.converged = true;
+        break;
+      }
+    }
+  }
+  out.final_cost = cost;
+  return out;
+}
+
+FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observations, const RayFitOptions& options) {
+  options.Check();
+  const Clock::time_point t_start = Clock::now();
+  const FitOptions& fo = options.fit;
+  if (fo.method != FitMethod::kRefined) return fitter.Fit(observations.points, fo);
+  const HandModel& model = fitter.model();
+  const MarkerSet& pts = observations.points;
+  const bool critical_missing =
+      !HasPoint(pts, kWristMarker) || !HasPoint(pts, kPalmMarker) || !HasPoint(pts, kMiddleTip);
+  const int num_rays = observations.NumRays();
+  if (!critical_missing && num_rays == 0 && options.hidden_finger == HiddenFingerDefault::kInitialPose) {
+    return fitter.Fit(pts, fo);
+  }
+  FitOptions exact = fo;
+  exact.method = FitMethod::kExact;
+
+  // Starts, in the fitter's (unscaled) frame: markers / s.
+  std::vector<ReducedPose> starts;
+  FitResult base;
+  double s = 1.0;
+  int tried = 0;
+  const auto to_reduced = [&](const FitResult& r) {
+    HandPose p = r.pose;
+    for (int i : {kWristTx, kWristTy, kWristTz}) p[i] /= s;
+    return ToReduced(model, p, 1e-6);
+  };
+  if (!critical_missing) {
+    base = fitter.Fit(pts, exact);
+    if (base.status == FitStatus::kFailed) return fitter.Fit(pts, fo);
+    s = base.hand_scale / model.scale().uniform;
+    starts.push_back(to_reduced(base));
+  } else {
+    if (!options.multi_start_wrist || !HasPoint(pts, kWristMarker)) return fitter.Fit(pts, fo);
+    if (fo.hand_scale.has_value() && !fo.auto_hand_scale) s = *fo.hand_scale / model.scale().uniform;
+    const Eigen::Vector3d a = *pts.position_mm[kWristMarker];
+    const HandKinematics rest = ForwardKinematics(model, HandPose());
+    const double ab_mm = s * (rest.markers[kPalmMarker] - rest.markers[kWristMarker]).norm();
+    const double reach_mm = s * (rest.markers[kMiddleTip] - rest.markers[kWristMarker]).norm();
+    std::vector<Eigen::Vector3d> palms, middles;
+    if (HasPoint(pts, kPalmMarker)) {
+      palms.push_back(*pts.position_mm[kPalmMarker]);
+    } else if (HasRay(observations, kPalmMarker)) {
+      palms = RaySphere(*observations.rays[kPalmMarker], a, ab_mm);
+    } else {
+      for (const Eigen::Vector3d& d : SphereDirections(HasPoint(pts, kMiddleTip) ? 64 : 24)) palms.push_back(a + ab_mm * d);
+    }
+    if (HasPoint(pts, kMiddleTip)) {
+      middles.push_back(*pts.position_mm[kMiddleTip]);
+    } else if (HasRay(observations, kMiddleTip)) {
+      for (double f : {0.5, 0.6, 0.7, 0.8, 0.9, 1.0}) {
+        for (const Eigen::Vector3d& p : RaySphere(*observations.rays[kMiddleTip], a, f * reach_mm)) middles.push_back(p);
+      }
+    }
+    FitOptions start_options = exact;
+    start_options.record_error_steps = false;
+    start_options.auto_hand_scale = false;
+    start_options.hand_scale = model.scale().uniform * s;
+    for (const Eigen::Vector3d& b : palms) {
+      for (const Eigen::Vector3d& c : middles) {
+        MarkerSet filled = pts;
+        filled.position_mm[kPalmMarker] = b;
+        filled.position_mm[kMiddleTip] = c;
+        const FitResult r = fitter.Fit(filled, start_options);
+        ++tried;
+        if (r.status != FitStatus::kFailed) starts.push_back(to_reduced(r));
+      }
+    }
+    if (starts.empty()) {
+      FitResult fail = fitter.Fit(pts, fo);
+      fail.message += "; no usable wrist start from the rays / palm sphere (" + std::to_string(tried) + " tried)";
+      return fail;
+    }
+    base.status = FitStatus::kPartial;
+  }
+
+  MarkerObservations scaled = observations;
+  for (auto& p : scaled.points.position_mm) {
+    if (p) *p /= s;
+  }
+  for (auto& r : scaled.rays) {
+    if (r) r->origin_mm /= s;
+  }
+  MarkerTargets targets = TargetsOf(scaled);
+  LeastSquaresFit best;
+  best.final_cost = std::numeric_limits<double>::infinity();
+  int total_iterations = 0;
+  for (const ReducedPose& start : starts) {
+    const LeastSquaresFit ls = RefineWithRays(model, targets, start, fo.max_solver_iterations);
+    total_iterations += ls.iterations;
+    if (ls.final_cost < best.final_cost) best = ls;
+  }
+  // A ray far from its fitted site: a wrong blob in that view. Drop it and solve again.
+  std::vector<std::string> dropped;
+  for (int round = 0; round < 2; ++round) {
+    std::array<Eigen::Vector3d, kNumMarkers> sites;
+    MarkerSitesAndJacobian(model, best.pose, RotationParam::kLocal, &sites, nullptr);
+    bool any = false;
+    for (int i = 0; i < kNumMarkers; ++i) {
+      if (!HasRay(scaled, i) || targets.weight[i].isZero()) continue;
+      if ((targets.weight[i] * (sites[i] - targets.target[i])).norm() * s > options.max_ray_distance_mm) {
+        targets.weight[i].setZero();
+        dropped.push_back(MarkerNames()[i]);
+        any = true;
+      }
+    }
+    if (!any) break;
+    const LeastSquaresFit ls = RefineWithRays(model, targets, best.pose, fo.max_solver_iterations);
+    total_iterations += ls.iterations;
+    best = ls;
+  }
+  std::array<bool, kNumFingers> informed{};
+  for (Finger f : kAllFingers) informed[FingerIndex(f)] = !targets.weight[TipOf(f)].isZero();
+  ApplyHiddenDefault(model, options.hidden_finger, informed, &best.pose);
+
+  // The result, in the input frame (x s).
+  FitResult result;
+  result.method = FitMethod::kRefined;
+  result.hand_scale = model.scale().uniform * s;
+  const HandPose full = ToFull(model, best.pose);
+  const HandKinematics kin = ForwardKinematics(model, full);
+  result.pose = full;
+  for (int i : {kWristTx, kWristTy, kWristTz}) result.pose[i] *= s;
+  for (int i = 0; i < kNumMarkers; ++i) result.fitted_markers[i] = kin.markers[i] * s;
+  for (int k = 0; k < kNumKeypoints; ++k) result.keypoints[k] = kin.keypoints[k] * s;
+  double num = 0, den = 0;
+  for (Finger f : kAllFingers) {
+    const int i = FingerIndex(f);
+    result.tip_measured[i] = HasPoint(pts, TipOf(f));
+    result.tip_distance_mm[i] = result.tip_measured[i] ? (result.fitted_markers[TipOf(f)] - *pts.position_mm[TipOf(f)]).norm() : 0.0;
+    if (!result.tip_measured[i]) continue;
+    num += result.tip_distance_mm[i];
+    den += s * model.FingerLengthMm(f);
+  }
+  result.error_rate = den > 0 ? num / den : 0.0;
+  if (fo.record_error_steps) {
+    result.error_rate_per_step = base.error_rate_per_step;
+    result.step_names = base.step_names;
+    result.error_rate_per_step.push_back(result.error_rate);
+    result.step_names.push_back("refine_rays");
+  }
+  result.iterations = total_iterations;
+  result.converged = best.converged;
+  std::ostringstream msg;
+  std::vector<std::string> no_point, on_ray;
+  for (int i = 0; i < kNumMarkers; ++i) {
+    if (HasPoint(pts, i)) continue;
+    no_point.push_back(MarkerNames()[i]);
+    if (!targets.weight[i].isZero()) on_ray.push_back(MarkerNames()[i]);
+  }
+  result.status = no_point.empty() ? FitStatus::kOk : FitStatus::kPartial;
+  if (!no_point.empty()) {
+    msg << "no 3-D point for marker(s)";
+    for (const std::string& n : no_point) msg << " " << n;
+    if (!on_ray.empty()) {
+      msg << "; fitted to the camera ray of";
+      for (const std::string& n : on_ray) msg << " " << n;
+    }
+  }
+  if (!dropped.empty()) {
+    msg << "; ray(s) dropped, farther than " << options.max_ray_distance_mm << " mm from the fit:";
+    for (const std::string& n : dropped) msg << " " << n;
+  }
+  if (critical_missing) msg << "; wrist from the best of " << starts.size() << " starts (" << tried << " tried)";
+  if (!best.converged) msg << "; solver stopped at the iteration limit";
+  if (!result.pose.AllFinite()) {
+    FitResult fail;
+    fail.status = FitStatus::kFailed;
+    fail.method = FitMethod::kRefined;
+    fail.message = "internal error: non-finite pose in the ray fit";
+    return fail;
+  }
+  result.message = msg.str();
+  result.time.refine_us = MicrosSince(t_start);
+  result.time.total_us = result.time.refine_us;
+  return result;
+}
+
+}  // namespace handfit

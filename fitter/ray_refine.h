@@ -1,0 +1,85 @@
+#pragma once
+// Markers seen in one view only (docs/fitter.md, "Markers seen in one view"; docs/reports.md).
+//
+// A stereo rig triangulates a marker only when both cameras see it. A marker detected in one
+// image still gives a camera ray: the marker centre lies on it. The functions here fit the hand
+// to the triangulated markers plus such rays: the residual of a ray marker is the distance of
+// the model's marker site to the ray (3 rows: the site minus its projection on the ray, mm),
+// so a ray weighs like a 3-D marker in the two directions across it and not at all along it.
+//
+// Beyond the paper: the paper's fitter needs all seven 3-D markers.
+
+#include <array>
+#include <optional>
+
+#include <Eigen/Core>
+
+#include "core/marker_set.h"
+#include "fitter/fitter.h"
+#include "fitter/refine.h"
+
+namespace handfit {
+
+// A camera ray in the markers' frame: the marker centre is origin_mm + t * direction, t > 0.
+struct MarkerRay {
+  Eigen::Vector3d origin_mm = Eigen::Vector3d::Zero();  // camera centre
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();  // unit length
+};
+
+// What a stereo frame measured: the triangulated markers and, for markers without a 3-D point,
+// the ray of their one detection (nullopt: not seen in either view, or not given). A ray of a
+// marker that also has a point is ignored.
+struct MarkerObservations {
+  MarkerSet points;
+  std::array<std::optional<MarkerRay>, kNumMarkers> rays;
+  int NumRays() const;  // rays of markers without a point
+};
+
+// Where a finger with neither a point nor a ray for its tip is left.
+enum class HiddenFingerDefault {
+  kInitialPose,      // the fitter's initial pose (fingers II-V flexed 30/45 deg), as HandFitter::Fit
+  kNeighbourMean,    // fingers II-V: flexion and PIP of the measured neighbours (hand synergy), abd 0
+  kMidRange,         // the middle of each parameter's range (the median of a uniform prior)
+};
+
+struct RayFitOptions {
+  // method kRefined: exact fit on the points, then least squares on points + rays (below).
+  // kExact / kPaper / kGeneric: HandFitter::Fit on the points only (rays unused).
+  FitOptions fit;
+  // After the solve, a ray farther than this from its fitted site (a wrong blob picked in that
+  // view) is dropped and the solve repeated, mm.
+  double max_ray_distance_mm = 12.0;
+  // Wrist, palm or middle marker without a point (the fitter cannot orient the wrist): try
+  // wrist starts built from the wrist marker, the palm's ray (or, hidden in both views, a
+  // sphere of palm positions around the wrist marker) and the middle tip's ray, fit each with
+  // the exact phases and the least squares, keep the lowest cost. false: fail as Fit does.
+  bool multi_start_wrist = true;
+  HiddenFingerDefault hidden_finger = HiddenFingerDefault::kInitialPose;
+  void Check() const;  // throws std::invalid_argument
+};
+
+// Per-marker residual weights: point (identity), ray (projector across the ray) or unused (0).
+// Target: the point, or the ray origin.
+struct MarkerTargets {
+  std::array<Eigen::Matrix3d, kNumMarkers> weight;
+  std::array<Eigen::Vector3d, kNumMarkers> target;
+};
+MarkerTargets TargetsOf(const MarkerObservations& observations);
+
+// The residual rows of the targets (mm) and, if `jacobian` is not null, their Jacobian
+// (MarkerSitesAndJacobian columns, RotationParam::kLocal, times the weights).
+void RayResidualsAndJacobian(const HandModel& model, const ReducedPose& pose, const MarkerTargets& targets,
+                             Eigen::Matrix<double, kNumResiduals, 1>* residuals, MarkerJacobianMatrix* jacobian);
+
+// Levenberg-Marquardt as RefineLeastSquares (same damping, bounds and SO(3) update) on the
+// weighted residuals. With only points and unused markers it is RefineLeastSquares.
+LeastSquaresFit RefineWithRays(const HandModel& model, const MarkerTargets& targets, const ReducedPose& start,
+                               int max_iterations);
+
+// Fits the observations (input frame = the frame of the points and rays, mm). Throws only for
+// invalid options. See RayFitOptions for what it does; without rays, with all of wrist, palm
+// and middle present and kInitialPose, it returns exactly fitter.Fit(points, options.fit).
+// The message names the markers fitted to rays and the starts tried.
+FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observations, const RayFitOptions& options);
+
+}  // namespace handfit
