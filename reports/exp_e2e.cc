@@ -53,6 +53,56 @@ GestureMatch ClassifyFit(const GestureClassifier& classifier, const FitResult& f
   return classifier.Classify(fit.pose, MeasuredFingers(measured));
 }
 
+// Fingers whose tip was triangulated or seen in one view (fitted to its ray).
+FingerMask InformedFingers(const MarkerObservations& o) {
+  FingerMask mask = MeasuredFingers(o.points);
+  for (Finger f : kAllFingers) mask[FingerIndex(f)] = mask[FingerIndex(f)] || o.rays[kThumbTip + FingerIndex(f)].has_value();
+  return mask;
+}
+
+// How one method is run on a frame. The refined method end to end uses the one-view rays
+// (FitWithRays, fitter/ray_refine.h); "refined_points_only" is the refined fit of the
+// triangulated markers alone (HandFitter::Fit, before the rays), kept for comparison. A finger
+// whose tip was seen in neither view takes its measured neighbours' mean flexion
+// (kNeighbourMean: lower error than the initial pose on every e2e_accuracy condition, full run);
+// the hidden-finger variants show the alternatives.
+struct Variant {
+  std::string name;
+  FitMethod method = FitMethod::kRefined;
+  bool rays = false;
+  HiddenFingerDefault hidden = HiddenFingerDefault::kInitialPose;
+};
+
+std::vector<Variant> MethodVariants(bool with_diagnostics) {
+  std::vector<Variant> v;
+  for (FitMethod m : kAllFitMethods) {
+    const bool refined = m == FitMethod::kRefined;
+    v.push_back({FitMethodName(m), m, refined,
+                 refined ? HiddenFingerDefault::kNeighbourMean : HiddenFingerDefault::kInitialPose});
+  }
+  if (with_diagnostics) {
+    v.push_back({"refined_points_only", FitMethod::kRefined, false});
+    v.push_back({"refined_hidden_initial_pose", FitMethod::kRefined, true, HiddenFingerDefault::kInitialPose});
+    v.push_back({"refined_hidden_mid_range", FitMethod::kRefined, true, HiddenFingerDefault::kMidRange});
+  }
+  return v;
+}
+
+FitResult FitVariant(const HandFitter& fitter, const Variant& v, const MarkerObservations& o, FitOptions options) {
+  options.method = v.method;
+  if (!v.rays) return fitter.Fit(o.points, options);
+  RayFitOptions ro;
+  ro.fit = options;
+  ro.hidden_finger = v.hidden;
+  return FitWithRays(fitter, o, ro);
+}
+
+GestureMatch ClassifyVariant(const GestureClassifier& classifier, const Variant& v, const FitResult& fit,
+                             const MarkerObservations& o) {
+  if (fit.status == FitStatus::kFailed) return GestureMatch{};
+  return classifier.Classify(fit.pose, v.rays ? InformedFingers(o) : MeasuredFingers(o.points));
+}
+
 HandPose PresentedGesture(const HandModel& model, const std::string& name) {
   HandPose pose = LoadGesture(model, name);
   pose[kWristRx] = DegToRad(10);
@@ -100,12 +150,12 @@ ReportSection RunFig14(const ExperimentContext& ctx, const HandFitter& fitter, c
     const Rendered r = RenderAndMeasure(renderer, detector, spec);
     std::vector<std::string> row = {gestures[g], std::to_string(r.markers.markers_in_cam1.NumPresent()) + " / 7"};
     FitResult shown;
-    for (FitMethod m : kAllFitMethods) {
-      FitOptions o;
-      o.method = m;
-      const FitResult fit = fitter.Fit(r.markers.markers_in_cam1, o);
+    const MarkerObservations obs = ObservationsFromStereo(r.markers, r.scene.calibration);
+    for (const Variant& v : MethodVariants(false)) {
+      const FitMethod m = v.method;
+      const FitResult fit = FitVariant(fitter, v, obs, FitOptions());
       const FrameErrors e = Score(r.scene.truth, fit, r.markers.markers_in_cam1);
-      const GestureMatch match = ClassifyFit(classifier, fit, r.markers.markers_in_cam1);
+      const GestureMatch match = ClassifyVariant(classifier, v, fit, obs);
       const std::string key = "/" + gestures[g] + "/" + FitMethodName(m);
       row.push_back(Record(s.metrics, key + "/E", e.E, 4) + " / " +
                     Record(s.metrics, key + "/finger_mean_deg", e.pose.finger_mean_deg, 2) + " / " + match.name);
@@ -183,6 +233,7 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
     std::string key, label;
     double image_noise;
     bool default_rig;
+    int msaa_samples = 4;
   };
   // "noise_free" and "image_noise_5" keep the default rig (the regression thresholds were set on
   // it); the report's rig is the third condition, which the targets read.
@@ -191,11 +242,17 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
       {"image_noise_5", "Gaussian image noise sigma = 5 (8-bit), default rig", 5.0, true},
       {"report_rig_noise_free",
        "noise-free rendering, report's rig (" + FormatNumber(kReportRigElevationDeg, 0) + " deg elevation)", 0.0,
-       false}};
+       false},
+      {"report_rig_noise_free_msaa0",
+       "noise-free rendering, report's rig, MSAA 0 (no multisampling: the real-time setting)", 0.0, false, 0}};
+  const std::vector<Variant> variants = MethodVariants(true);
   HtmlTable stage;
   stage.caption = "Error per stage, mean / p95 / max over " + std::to_string(frames) +
-                  " random poses per condition (4x MSAA)";
+                  " random poses per condition (4x MSAA unless the condition says MSAA 0); markers not "
+                  "triangulated by cause: detected in one image only (the refined fit uses its camera ray), "
+                  "detected in neither, detected in both but not paired";
   stage.header = {"condition", "frames with 7/7 markers", "markers not found (of 7 x frames)",
+                  "not found: seen in one view", "not found: hidden in both views", "not found: seen in both, not paired",
                   "detection error (px, vs projected sphere centre)", "triangulation error (mm)"};
   HtmlTable fit_table;
   fit_table.caption = "Fit error end to end vs on the true markers (the fitter's own share), mean / p95 / max";
@@ -216,17 +273,20 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
     ctx.log.Line("e2e accuracy: " + c.label + ", " + std::to_string(frames) + " frames");
     std::vector<double> det_px, tri_mm;
     int complete = 0, not_found = 0;
-    std::vector<std::vector<FrameErrors>> per_method(kAllFitMethods.size());
-    std::vector<std::vector<FrameErrors>> on_truth(kAllFitMethods.size());
-    std::vector<std::vector<double>> masked_fm(kAllFitMethods.size()), complete_fm(kAllFitMethods.size()),
-        found_finger(kAllFitMethods.size()), missing_finger(kAllFitMethods.size());
+    MissingByCause causes;
+    const size_t nv = variants.size();
+    std::vector<std::vector<FrameErrors>> per_method(nv);
+    std::vector<std::vector<FrameErrors>> on_truth(nv);
+    std::vector<std::vector<double>> masked_fm(nv), complete_fm(nv), found_finger(nv), missing_finger(nv);
     for (int i = 0; i < frames; ++i) {
       if (i > 0 && i % 30 == 0) ctx.log.Line("e2e accuracy: " + std::to_string(i) + " / " + std::to_string(frames));
       Rng rng = RngForItem(ctx.options.seed ^ 0xe2e, static_cast<uint64_t>(i));
       SceneSpec spec =
           MakeReportScene(SampleTestPose(ctx.model, rng, DegToRad(15)), ctx.options.seed + i, c.default_rig);
       spec.image_noise_sigma = c.image_noise;
+      spec.msaa_samples = c.msaa_samples;
       const Rendered r = RenderAndMeasure(renderer, detector, spec);
+      causes.Add(r.markers);
       const SceneTruth& truth = r.scene.truth;
       const MarkerSet& measured = r.markers.markers_in_cam1;
       for (int m = 0; m < kNumMarkers; ++m) {
@@ -244,20 +304,22 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
         }
       }
       if (measured.Complete()) ++complete;
-      MarkerSet true_markers, true_masked;
-      for (int m = 0; m < kNumMarkers; ++m) {
-        true_markers.position_mm[m] = truth.markers_in_cam1[m];
-        if (measured.position_mm[m]) true_masked.position_mm[m] = truth.markers_in_cam1[m];
-      }
-      const FingerMask found = MeasuredFingers(measured);
-      for (size_t mi = 0; mi < kAllFitMethods.size(); ++mi) {
+      MarkerObservations true_markers;
+      for (int m = 0; m < kNumMarkers; ++m) true_markers.points.position_mm[m] = truth.markers_in_cam1[m];
+      const MarkerObservations obs = ObservationsFromStereo(r.markers, r.scene.calibration);
+      const MarkerObservations true_masked = TrueObservations(obs, truth.markers_in_cam1);
+      const MarkerObservations true_masked_points{true_masked.points, {}};
+      for (size_t mi = 0; mi < nv; ++mi) {
+        const Variant& v = variants[mi];
+        const FingerMask found = v.rays ? InformedFingers(obs) : MeasuredFingers(measured);
         FitOptions o;
-        o.method = kAllFitMethods[mi];
         o.record_error_steps = false;
-        const FitResult fit = fitter.Fit(measured, o);
+        const FitResult fit = FitVariant(fitter, v, obs, o);
         per_method[mi].push_back(Score(truth, fit, measured));
-        on_truth[mi].push_back(Score(truth, fitter.Fit(true_markers, o), true_markers));
-        masked_fm[mi].push_back(Score(truth, fitter.Fit(true_masked, o), true_masked).pose.finger_mean_deg);
+        on_truth[mi].push_back(Score(truth, FitVariant(fitter, v, true_markers, o), true_markers.points));
+        masked_fm[mi].push_back(
+            Score(truth, FitVariant(fitter, v, v.rays ? true_masked : true_masked_points, o), true_masked.points)
+                .pose.finger_mean_deg);
         if (measured.Complete()) complete_fm[mi].push_back(per_method[mi].back().pose.finger_mean_deg);
         const std::array<double, kNumFingers> pf = PerFingerErrorDeg(truth.pose, fit.pose);
         for (int f = 0; f < kNumFingers; ++f) (found[f] ? found_finger : missing_finger)[mi].push_back(pf[f]);
@@ -269,13 +331,17 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
                                        std::to_string(frames),
                           Record(s.metrics, base + "/markers_not_found", not_found, 0) + " / " +
                               std::to_string(kNumMarkers * frames),
+                          Record(s.metrics, base + "/not_found_by_cause/one_view", causes.one_view, 0),
+                          Record(s.metrics, base + "/not_found_by_cause/both_views", causes.both_views, 0),
+                          Record(s.metrics, base + "/not_found_by_cause/not_paired", causes.not_paired, 0),
                           RecordSummary(s.metrics, base + "/detection_px", det_px, 3),
                           RecordSummary(s.metrics, base + "/triangulation_mm", tri_mm, 3)});
     const auto mean_or_nan = [](const std::vector<double>& v) {
       return v.empty() ? std::numeric_limits<double>::quiet_NaN() : Summarize(v).mean;
     };
-    for (size_t mi = 0; mi < kAllFitMethods.size(); ++mi) {
-      const std::string mk = base + "/" + FitMethodName(kAllFitMethods[mi]);
+    for (size_t mi = 0; mi < nv; ++mi) {
+      const std::string& vname = variants[mi].name;
+      const std::string mk = base + "/" + vname;
       std::vector<double> E, fm, wg, tfm;
       for (const FrameErrors& e : per_method[mi]) {
         E.push_back(e.E);
@@ -286,14 +352,14 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
       const double end_to_end = Summarize(fm).mean, fitter_only = Summarize(tfm).mean;
       const double masked = Summarize(masked_fm[mi]).mean;
       const double share = end_to_end - fitter_only;
-      fit_table.rows.push_back({c.label, FitMethodName(kAllFitMethods[mi]), RecordSummary(s.metrics, mk + "/E", E, 5),
+      fit_table.rows.push_back({c.label, vname, RecordSummary(s.metrics, mk + "/E", E, 5),
                                 RecordSummary(s.metrics, mk + "/finger_mean_deg", fm, 3),
                                 RecordSummary(s.metrics, mk + "/wrist_geodesic_deg", wg, 3),
                                 RecordSummary(s.metrics, mk + "/truth_markers_finger_mean_deg", tfm, 3),
                                 Record(s.metrics, mk + "/vision_share_finger_mean_deg", share, 3)});
       const std::string ak = mk + "/attribution";
       attribution.rows.push_back(
-          {c.label, FitMethodName(kAllFitMethods[mi]), FormatNumber(fitter_only, 3),
+          {c.label, vname, FormatNumber(fitter_only, 3),
            Record(s.metrics, ak + "/true_markers_missing_removed_deg", masked, 3), FormatNumber(end_to_end, 3),
            Record(s.metrics, ak + "/fitter_deg", fitter_only, 3),
            Record(s.metrics, ak + "/missing_markers_deg", masked - fitter_only, 3),
@@ -323,7 +389,14 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
       "error: the fitted pose against the true pose. Three fits of every frame split the finger error: on the true "
       "markers (the fitter's own error), on the true markers without the ones vision did not find (what occlusion "
       "costs: a finger without its tip keeps the fitter's initial pose), and on the measured markers (adds the "
-      "detection + triangulation error of the markers that were found).");
+      "detection + triangulation error of the markers that were found). The refined method end to end also fits "
+      "every marker detected in one image only to its camera ray (fitter/ray_refine.h, FitWithRays: the residual is "
+      "the marker site's distance to the ray; without the palm or middle marker the wrist is fitted from several "
+      "starts); its 'true markers minus missing' fit uses the rays through the true centres. refined_points_only "
+      "is the refined fit of the triangulated markers alone (before the rays). A finger whose tip was seen in "
+      "neither view takes the mean flexion and PIP of the measured fingers II-V (abduction 0; hand synergy) in "
+      "refined; refined_hidden_initial_pose leaves it at the fitter's initial pose (30/45 deg) and "
+      "refined_hidden_mid_range at the middle of its ranges (diagnostics).");
   return s;
 }
 
@@ -343,7 +416,10 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
   std::vector<ConfusionMatrix> cms_true_markers(num_methods, ConfusionMatrix(names));
   ConfusionMatrix cm_truth(names);
   std::vector<ConfusionMatrix> cms_default_rig(num_methods, ConfusionMatrix(names));
+  ConfusionMatrix cm_points_only(names);  // refined on the triangulated markers alone (no rays)
+  const std::vector<Variant> variants = MethodVariants(false);
   int default_rig_complete = 0;
+  MissingByCause causes, default_rig_causes;
   struct PerGesture {
     int frames = 0, complete = 0;
     std::array<int, kNumMarkers> missing{};
@@ -368,16 +444,25 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
         const Rendered d = RenderAndMeasure(
             renderer, detector, MakeReportScene(truth, ctx.options.seed + 31 * g + i, /*default_rig=*/true));
         if (d.markers.markers_in_cam1.Complete()) ++default_rig_complete;
+        default_rig_causes.Add(d.markers);
+        const MarkerObservations dobs = ObservationsFromStereo(d.markers, d.scene.calibration);
         for (size_t mi = 0; mi < num_methods; ++mi) {
           FitOptions o;
-          o.method = kAllFitMethods[mi];
           o.record_error_steps = false;
-          const FitResult fit = fitter.Fit(d.markers.markers_in_cam1, o);
-          cms_default_rig[mi].Add(static_cast<int>(g), ClassifyFit(classifier, fit, d.markers.markers_in_cam1).index);
+          const FitResult fit = FitVariant(fitter, variants[mi], dobs, o);
+          cms_default_rig[mi].Add(static_cast<int>(g), ClassifyVariant(classifier, variants[mi], fit, dobs).index);
         }
       }
       const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(truth, ctx.options.seed + 31 * g + i));
       const MarkerSet& measured = r.markers.markers_in_cam1;
+      causes.Add(r.markers);
+      const MarkerObservations obs = ObservationsFromStereo(r.markers, r.scene.calibration);
+      {
+        FitOptions o;
+        o.method = FitMethod::kRefined;
+        o.record_error_steps = false;
+        cm_points_only.Add(static_cast<int>(g), ClassifyFit(classifier, fitter.Fit(measured, o), measured).index);
+      }
       MarkerSet true_markers;
       for (int m = 0; m < kNumMarkers; ++m) true_markers.position_mm[m] = r.scene.truth.markers_in_cam1[m];
       ++per[g].frames;
@@ -394,8 +479,8 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
         FitOptions o;
         o.method = kAllFitMethods[mi];
         o.record_error_steps = false;
-        const FitResult fit = fitter.Fit(measured, o);
-        const GestureMatch match = ClassifyFit(classifier, fit, measured);
+        const FitResult fit = FitVariant(fitter, variants[mi], obs, o);
+        const GestureMatch match = ClassifyVariant(classifier, variants[mi], fit, obs);
         const GestureMatch on_truth = classifier.Classify(fitter.Fit(true_markers, o).pose);
         cms[mi].Add(static_cast<int>(g), match.index);
         cms_all[mi].Add(static_cast<int>(g),
@@ -437,6 +522,23 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
   int complete = 0;
   for (const PerGesture& p : per) complete += p.complete;
   const int total = static_cast<int>(names.size()) * per_gesture;
+  acc.rows.push_back({"refined_points_only (triangulated markers only, no rays)",
+                      Record(s.metrics, "/refined_points_only/accuracy_percent", 100.0 * cm_points_only.Accuracy(), 2) +
+                          " %",
+                      "", "", ""});
+  s.metrics[Json::json_pointer("/refined_points_only/confusion")] = cm_points_only.ToJson();
+  acc.rows.push_back({"(markers not triangulated: seen in one view / hidden in both / seen in both, not paired)",
+                      Record(s.metrics, "/not_found_by_cause/one_view", causes.one_view, 0) + " / " +
+                          Record(s.metrics, "/not_found_by_cause/both_views", causes.both_views, 0) + " / " +
+                          Record(s.metrics, "/not_found_by_cause/not_paired", causes.not_paired, 0),
+                      "", "",
+                      Record(s.metrics, "/default_rig/not_found_by_cause/one_view", default_rig_causes.one_view, 0) +
+                          " / " +
+                          Record(s.metrics, "/default_rig/not_found_by_cause/both_views", default_rig_causes.both_views,
+                                 0) +
+                          " / " +
+                          Record(s.metrics, "/default_rig/not_found_by_cause/not_paired", default_rig_causes.not_paired,
+                                 0)});
   acc.rows.push_back({"(the true pose itself)", "", "",
                       Record(s.metrics, "/true_pose_accuracy_percent", 100.0 * cm_truth.Accuracy(), 2) + " %", ""});
   acc.rows.push_back({"(frames with 7/7 markers)", Record(s.metrics, "/complete_frames", complete, 0) + " / " +
@@ -475,8 +577,11 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
       "to +-15 deg, rendered by the report's rig (the default rig, which faces the palm, tilted " +
       FormatNumber(kReportRigElevationDeg, 0) + " deg towards the wrist) and detected, triangulated and fitted; the "
       "same instance is also rendered by the default rig itself (last column). A failed fit (the wrist, palm or "
-      "middle marker not found) counts as 'none'. A finger whose tip marker was not found keeps the fitter's "
-      "initial pose, so the classifier compares only the fingers whose tip was measured (at least " +
+      "middle marker not found) counts as 'none'. The refined method fits markers seen in one image to their camera "
+      "ray and orients the wrist without the palm marker from several starts (FitWithRays); refined_points_only is "
+      "the refined fit of the triangulated markers alone. A finger whose tip marker was not found (in neither view, "
+      "for refined) keeps the fitter's initial pose, so the classifier compares only the fingers whose tip was "
+      "measured (at least " +
       std::to_string(kMinGestureFingers) +
       "; otherwise 'none'). Nothing is relabelled or dropped: every rendered instance is counted.");
   return s;

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "fitter/fitter.h"
+#include "fitter/ray_refine.h"
 #include "renderer/renderer.h"
 #include "scenes/render_scene.h"
 #include "scenes/scene.h"
@@ -56,6 +57,9 @@ struct PipelineOptions {
   int render_workers = 2;  // 1: both views on the calling thread; 2: one worker for the right view
   RenderOutputs outputs = {true, false, false};  // detection needs RGB only
   StereoMatchOptions match;
+  // The refined method also fits markers detected in one view only, by their camera ray, and
+  // orients the wrist without the palm marker (FitWithRays, fitter/ray_refine.h).
+  bool single_view_rays = true;
   void Check() const;  // throws std::invalid_argument
 };
 
@@ -94,6 +98,23 @@ class StereoPipeline {
   std::function<void()> job_;
   bool job_done_ = true;
   bool stop_ = false;
+};
+
+// The triangulated markers and, for each marker detected in one view only (status missing_left
+// or missing_right), the camera ray through its best candidate, camera-1 frame.
+MarkerObservations ObservationsFromStereo(const StereoMarkers& markers, const StereoCalibration& calibration);
+
+// The same observations made by a perfect detector: true centres for the triangulated markers,
+// rays through the true centres for the one-view markers (the error attribution's "true markers").
+MarkerObservations TrueObservations(const MarkerObservations& measured,
+                                    const std::array<Eigen::Vector3d, kNumMarkers>& true_in_cam1);
+
+// Why markers were not triangulated, counted over frames.
+struct MissingByCause {
+  int one_view = 0;      // detected in one image only (missing_left / missing_right)
+  int both_views = 0;    // detected in neither image
+  int not_paired = 0;    // detected in both, no consistent pair (inconsistent)
+  void Add(const StereoMarkers& markers);
 };
 
 // The fit's 21 keypoints projected into the left image (camera 1), pixels; nullopt behind the camera.
