@@ -58,16 +58,14 @@ uniform float u_dist[5];       // k1, k2, p1, p2, k3
 uniform float u_r2_max;        // radial term clamped beyond this r^2 (where the polynomial folds)
 out vec3 v_position;
 out vec3 v_normal;
-out vec3 v_color;
+out vec3 v_albedo;
 flat out float v_label;
-out float v_z_cam;
 void main() {
   v_position = a_position;
   v_normal = a_normal;
-  v_color = a_color_label.rgb;
+  v_albedo = pow(a_color_label.rgb, vec3(2.2));  // sRGB vertex colour -> linear, per vertex
   v_label = a_color_label.a;
   vec4 cam = u_cam_from_world * vec4(a_position, 1.0);
-  v_z_cam = cam.z;
   vec4 clip = u_clip_from_cam * cam;
   if (u_distort == 1 && cam.z > 0.0) {
     // OpenCV's distortion of the normalised coordinates, then K, then pixel -> NDC exactly as
@@ -86,29 +84,29 @@ void main() {
 }
 )";
 
+// Compiled once per light count (NUM_LIGHTS is #defined after the #version line, see
+// LitFragmentSource): llvmpipe runs a loop over a uniform count with per-iteration mask
+// bookkeeping; a constant count is unrolled (the image is the same, the draw ~20 % faster).
 const char* kMeshFragmentShader = R"(#version 330 core
 in vec3 v_position;
 in vec3 v_normal;
-in vec3 v_color;
+in vec3 v_albedo;
 flat in float v_label;
-in float v_z_cam;
 uniform vec3 u_cam_center;
-uniform int u_num_lights;
 uniform vec3 u_light_dir[4];
 uniform vec3 u_light_rgb[4];
 uniform float u_ambient;
 uniform vec2 u_skin_specular;    // strength, shininess
 uniform vec2 u_marker_specular;
 layout(location = 0) out vec4 o_color_label;
-layout(location = 1) out vec4 o_depth_bits;  // the float's 32 bits in an RGBA8 attachment
 void main() {
   vec3 n = normalize(v_normal);
   vec3 v = normalize(u_cam_center - v_position);
   if (dot(n, v) < 0.0) n = -n;
-  vec3 albedo = pow(v_color, vec3(2.2));
+  vec3 albedo = v_albedo;
   vec2 spec = v_label > 1.5 / 255.0 ? u_marker_specular : u_skin_specular;
   vec3 c = albedo * u_ambient;
-  for (int i = 0; i < u_num_lights; ++i) {
+  for (int i = 0; i < NUM_LIGHTS; ++i) {
     vec3 l = u_light_dir[i];
     float nl = max(dot(n, l), 0.0);
     vec3 r = reflect(-l, n);
@@ -116,10 +114,23 @@ void main() {
     c += u_light_rgb[i] * (albedo * nl + spec.x * s);
   }
   o_color_label = vec4(pow(clamp(c, 0.0, 1.0), vec3(1.0 / 2.2)), v_label);
-  uint b = floatBitsToUint(v_z_cam);
-  o_depth_bits = vec4(uvec4(b, b >> 8u, b >> 16u, b >> 24u) & uvec4(255u)) / 255.0;
 }
 )";
+
+// Label and depth only (RGB not wanted, or the single-sample pass after a multisampled RGB
+// pass): no lighting.
+const char* kLabelFragmentShader = R"(#version 330 core
+flat in float v_label;
+layout(location = 0) out vec4 o_color_label;
+void main() { o_color_label = vec4(0.0, 0.0, 0.0, v_label); }
+)";
+
+std::string LitFragmentSource(int num_lights) {
+  std::string source = kMeshFragmentShader;
+  const size_t line_end = source.find('\n');
+  source.insert(line_end + 1, "#define NUM_LIGHTS " + std::to_string(num_lights) + "\n");
+  return source;
+}
 
 // Full-screen triangle for gradient and image backgrounds (label 0, depth 0).
 const char* kBackgroundVertexShader = R"(#version 330 core
@@ -137,7 +148,6 @@ uniform ivec2 u_offset;        // output pixel (0, 0) sits at this render pixel
 uniform ivec2 u_size;          // output size
 uniform sampler2D u_image;
 layout(location = 0) out vec4 o_color_label;
-layout(location = 1) out vec4 o_depth_bits;
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy) - u_offset;   // GL row = image row (see renderer.h)
   if (u_mode == 0) {
@@ -147,7 +157,6 @@ void main() {
     ivec2 q = clamp(p, ivec2(0), u_size - 1);
     o_color_label = vec4(texelFetch(u_image, q, 0).rgb, 0.0);
   }
-  o_depth_bits = vec4(0.0);
 }
 )";
 
@@ -264,9 +273,66 @@ bool OsMesaAvailable() {
   return available;
 }
 
+// Uniform locations of the vertex stage (camera, projection, distortion), which the lit and the
+// label-only programs share.
+struct CameraUniforms {
+  GLint cam_from_world = -1, clip_from_cam = -1, distort = -1, k = -1, size = -1, dist = -1, r2_max = -1;
+  void Locate(GLuint program) {
+    cam_from_world = glGetUniformLocation(program, "u_cam_from_world");
+    clip_from_cam = glGetUniformLocation(program, "u_clip_from_cam");
+    distort = glGetUniformLocation(program, "u_distort");
+    k = glGetUniformLocation(program, "u_k");
+    size = glGetUniformLocation(program, "u_size");
+    dist = glGetUniformLocation(program, "u_dist");
+    r2_max = glGetUniformLocation(program, "u_r2_max");
+  }
+};
+
+// Depth: the GL depth buffer itself (GL_DEPTH_COMPONENT32F), read back as float and turned into
+// camera z on the CPU, with a reversed mapping for precision. The window depth is
+//   d = a + b / z,   a = -near / (far - near),   b = near far / (far - near),
+// so d = 1 at the near plane, 0 at the far plane (depth test GL_GREATER, cleared to 0), and
+// z = b / (d - a). A float's relative precision is uniform, so d (~0.02 at 500 mm) keeps about
+// 7 significant digits of z; the usual mapping (d = 1 at far) puts z = 500 mm at d ~ 0.98, where
+// a float step is ~1.5e-3 mm. With glClipControl(GL_ZERO_TO_ONE) the clip-space z is d w
+// directly; without it (GL < 4.5 and no ARB_clip_control) z_ndc = 2 d - 1 and the window
+// transform's (z_ndc + 1) / 2 rounds at the precision of 1 (~3e-5 relative), which is still
+// < 0.02 mm at 500 mm.
+struct ReversedDepth {
+  double a = 0, b = 0;
+  ReversedDepth(double near_mm, double far_mm)
+      : a(-near_mm / (far_mm - near_mm)), b(near_mm * far_mm / (far_mm - near_mm)) {}
+  // Row 2 of the clip-from-camera matrix (acting on (x, y, z, 1)).
+  Eigen::Vector4d ClipZRow(bool zero_to_one) const {
+    return zero_to_one ? Eigen::Vector4d(0, 0, a, b) : Eigen::Vector4d(0, 0, 2 * a - 1, 2 * b);
+  }
+};
+
+bool HasClipControl() {
+  GLint major = 0, minor = 0;
+  glGetIntegerv(GL_MAJOR_VERSION, &major);
+  glGetIntegerv(GL_MINOR_VERSION, &minor);
+  if (major > 4 || (major == 4 && minor >= 5)) return true;
+  GLint n = 0;
+  glGetIntegerv(GL_NUM_EXTENSIONS, &n);
+  for (GLint i = 0; i < n; ++i) {
+    const GLubyte* e = glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(i));
+    if (e != nullptr && std::strcmp(reinterpret_cast<const char*>(e), "GL_ARB_clip_control") == 0) return true;
+  }
+  return false;
+}
+
 struct Renderer::Impl {
   gl::OsMesaContext context;
-  GLuint mesh_program = 0;
+  // The lit program for each light count 0..kMaxLights, built on first use (Lit).
+  struct LitProgram {
+    GLuint program = 0;
+    CameraUniforms camera;
+    GLint cam_center = -1, light_dir = -1, light_rgb = -1, ambient = -1, skin_specular = -1, marker_specular = -1;
+  };
+  std::array<LitProgram, kMaxLights + 1> lit{};
+  GLuint label_program = 0;  // same vertex stage, label only (kLabelFragmentShader)
+  bool clip_zero_to_one = false;  // glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE) is set
   GLuint background_program = 0;
   GLuint mesh_vao = 0;
   GLuint empty_vao = 0;
@@ -276,10 +342,9 @@ struct Renderer::Impl {
   size_t ibo_capacity_bytes = 0;
   std::vector<Eigen::Vector3i> uploaded_triangles;
   std::vector<GpuVertex> staging_vertices;
-  // Single-sample framebuffer: colour+label (RGBA8), camera z (float bits in RGBA8), depth.
+  // Single-sample framebuffer: colour+label (RGBA8) and depth (float, read back as camera z).
   GLuint fbo = 0;
   GLuint rb_color = 0;
-  GLuint rb_z = 0;
   GLuint rb_depth = 0;
   // Multisampled framebuffer for the RGB image.
   GLuint fbo_ms = 0;
@@ -293,10 +358,18 @@ struct Renderer::Impl {
   int background_uploaded_width = 0;
   int background_uploaded_height = 0;
   std::vector<uint8_t> readback;
+  // The gradient/image background as GL draws it (RGB, top row first), for the single-sample
+  // path: drawn once by DrawBackground and read back, then composited on the CPU into the
+  // pixels no mesh fragment reached (alpha = label 0), instead of a full-screen pass per frame.
+  std::vector<uint8_t> background_rgb;
+  Background::Kind background_rgb_kind = Background::Kind::kSolid;
+  std::array<uint8_t, 3> background_rgb_top{}, background_rgb_bottom{};
+  std::vector<uint8_t> background_rgb_image;
+  int background_rgb_image_width = 0, background_rgb_image_height = 0;
+  int background_rgb_width = 0, background_rgb_height = 0;
+  bool mesh_has_label_zero = false;  // a mesh fragment with label 0 would look like background
 
-  GLint u_cam_from_world = -1, u_clip_from_cam = -1, u_distort = -1, u_k = -1, u_size = -1, u_dist = -1,
-        u_r2_max = -1, u_cam_center = -1, u_num_lights = -1, u_light_dir = -1,
-        u_light_rgb = -1, u_ambient = -1, u_skin_specular = -1, u_marker_specular = -1;
+  CameraUniforms label_camera;
   GLint u_bg_mode = -1, u_bg_top = -1, u_bg_bottom = -1, u_bg_offset = -1, u_bg_size = -1, u_bg_image = -1;
 
   explicit Impl(int msaa_samples);
@@ -305,27 +378,18 @@ struct Renderer::Impl {
   void Resize(int width, int height);
   void Upload(const Mesh& mesh);
   void DrawBackground(const Background& background, int offset_x, int offset_y, int width, int height);
-  void DrawMesh(const Mesh& mesh);
+  void DrawMesh(const Mesh& mesh, GLuint program);
+  const LitProgram& Lit(int num_lights);
+  // Updates background_rgb for this background and size (a GL pass only when either changed).
+  // Leaves the single-sample framebuffer bound with undefined contents.
+  void CacheBackgroundRgb(const Background& background, int width, int height);
 };
 
 Renderer::Impl::Impl(int msaa_samples) : samples(msaa_samples > 1 ? msaa_samples : 0) {
   const gl::CurrentScope current(context);
-  mesh_program = gl::BuildProgram(kMeshVertexShader, kMeshFragmentShader, "mesh");
+  label_program = gl::BuildProgram(kMeshVertexShader, kLabelFragmentShader, "label");
   background_program = gl::BuildProgram(kBackgroundVertexShader, kBackgroundFragmentShader, "background");
-  u_cam_from_world = glGetUniformLocation(mesh_program, "u_cam_from_world");
-  u_clip_from_cam = glGetUniformLocation(mesh_program, "u_clip_from_cam");
-  u_distort = glGetUniformLocation(mesh_program, "u_distort");
-  u_k = glGetUniformLocation(mesh_program, "u_k");
-  u_size = glGetUniformLocation(mesh_program, "u_size");
-  u_dist = glGetUniformLocation(mesh_program, "u_dist");
-  u_r2_max = glGetUniformLocation(mesh_program, "u_r2_max");
-  u_cam_center = glGetUniformLocation(mesh_program, "u_cam_center");
-  u_num_lights = glGetUniformLocation(mesh_program, "u_num_lights");
-  u_light_dir = glGetUniformLocation(mesh_program, "u_light_dir");
-  u_light_rgb = glGetUniformLocation(mesh_program, "u_light_rgb");
-  u_ambient = glGetUniformLocation(mesh_program, "u_ambient");
-  u_skin_specular = glGetUniformLocation(mesh_program, "u_skin_specular");
-  u_marker_specular = glGetUniformLocation(mesh_program, "u_marker_specular");
+  label_camera.Locate(label_program);
   u_bg_mode = glGetUniformLocation(background_program, "u_mode");
   u_bg_top = glGetUniformLocation(background_program, "u_top");
   u_bg_bottom = glGetUniformLocation(background_program, "u_bottom");
@@ -356,7 +420,6 @@ Renderer::Impl::Impl(int msaa_samples) : samples(msaa_samples > 1 ? msaa_samples
 
   glGenFramebuffers(1, &fbo);
   glGenRenderbuffers(1, &rb_color);
-  glGenRenderbuffers(1, &rb_z);
   glGenRenderbuffers(1, &rb_depth);
   const int requested = samples;
   samples = 0;
@@ -366,7 +429,12 @@ Renderer::Impl::Impl(int msaa_samples) : samples(msaa_samples > 1 ? msaa_samples
   glFrontFace(GL_CW);
   glCullFace(GL_BACK);
   glEnable(GL_CULL_FACE);
-  glDepthFunc(GL_LESS);
+  // Reversed depth (ReversedDepth): nearer is greater.
+  glDepthFunc(GL_GREATER);
+  // libOSMesa does not export the GL 4.5 entry point: look it up.
+  const auto clip_control = reinterpret_cast<PFNGLCLIPCONTROLPROC>(OSMesaGetProcAddress("glClipControl"));
+  clip_zero_to_one = clip_control != nullptr && HasClipControl();
+  if (clip_zero_to_one) clip_control(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   gl::CheckGlError("renderer setup");
@@ -379,7 +447,10 @@ Renderer::Impl::~Impl() {
   } catch (...) {
     return;  // the context goes with the OsMesaContext destructor anyway
   }
-  glDeleteProgram(mesh_program);
+  for (const LitProgram& p : lit) {
+    if (p.program != 0) glDeleteProgram(p.program);
+  }
+  glDeleteProgram(label_program);
   glDeleteProgram(background_program);
   glDeleteVertexArrays(1, &mesh_vao);
   glDeleteVertexArrays(1, &empty_vao);
@@ -388,7 +459,6 @@ Renderer::Impl::~Impl() {
   glDeleteTextures(1, &background_texture);
   glDeleteFramebuffers(1, &fbo);
   glDeleteRenderbuffers(1, &rb_color);
-  glDeleteRenderbuffers(1, &rb_z);
   glDeleteRenderbuffers(1, &rb_depth);
   if (fbo_ms != 0) {
     glDeleteFramebuffers(1, &fbo_ms);
@@ -424,15 +494,10 @@ void Renderer::Impl::Resize(int width, int height) {
                 "renderer: image " << width << "x" << height << " above the GL maximum " << max_size);
   glBindRenderbuffer(GL_RENDERBUFFER, rb_color);
   glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
-  glBindRenderbuffer(GL_RENDERBUFFER, rb_z);
-  // Camera z as the bit pattern of a float in RGBA8: Mesa reads RGBA8 back with a plain copy,
-  // while a GL_R32F read-back takes a slow per-pixel conversion path (7 ms at 640x480).
-  glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
   glBindRenderbuffer(GL_RENDERBUFFER, rb_depth);
   glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, width, height);
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rb_color);
-  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_RENDERBUFFER, rb_z);
   glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rb_depth);
   GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
   if (status != GL_FRAMEBUFFER_COMPLETE) {
@@ -468,6 +533,7 @@ void Renderer::Impl::Upload(const Mesh& mesh) {
     g.color_label[2] = mesh.colors[i][2];
     g.color_label[3] = mesh.labels[i];
   }
+  mesh_has_label_zero = std::find(mesh.labels.begin(), mesh.labels.end(), uint8_t{0}) != mesh.labels.end();
   glBindVertexArray(mesh_vao);
   const size_t vbytes = n * sizeof(GpuVertex);
   glBindBuffer(GL_ARRAY_BUFFER, vbo);
@@ -533,10 +599,62 @@ void Renderer::Impl::DrawBackground(const Background& background, int offset_x, 
   glDepthMask(GL_TRUE);
 }
 
-void Renderer::Impl::DrawMesh(const Mesh& mesh) {
+const Renderer::Impl::LitProgram& Renderer::Impl::Lit(int num_lights) {
+  HANDFIT_CHECK(num_lights >= 0 && num_lights <= kMaxLights, "renderer: " << num_lights << " lights, at most " << kMaxLights);
+  LitProgram& p = lit[static_cast<size_t>(num_lights)];
+  if (p.program != 0) return p;
+  // Compilation stays serialised, as in the constructor (the context is current).
+  std::lock_guard<std::mutex> lock(gl::GlMutex());
+  const std::string fragment = LitFragmentSource(num_lights);
+  p.program = gl::BuildProgram(kMeshVertexShader, fragment.c_str(), "mesh");
+  p.camera.Locate(p.program);
+  p.cam_center = glGetUniformLocation(p.program, "u_cam_center");
+  p.light_dir = glGetUniformLocation(p.program, "u_light_dir");
+  p.light_rgb = glGetUniformLocation(p.program, "u_light_rgb");
+  p.ambient = glGetUniformLocation(p.program, "u_ambient");
+  p.skin_specular = glGetUniformLocation(p.program, "u_skin_specular");
+  p.marker_specular = glGetUniformLocation(p.program, "u_marker_specular");
+  return p;
+}
+
+void Renderer::Impl::CacheBackgroundRgb(const Background& background, int width, int height) {
+  const bool is_image = background.kind == Background::Kind::kImage;
+  if (background_rgb_width == width && background_rgb_height == height && background_rgb_kind == background.kind &&
+      background_rgb_top == background.color_top && background_rgb_bottom == background.color_bottom &&
+      (!is_image || (background_rgb_image_width == background.image.width &&
+                     background_rgb_image_height == background.image.height &&
+                     background_rgb_image == background.image.data))) {
+    return;
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+  glViewport(0, 0, width, height);
+  const GLenum first = GL_COLOR_ATTACHMENT0;
+  glDrawBuffers(1, &first);
+  const float clear_rgba[4] = {background.color_top[0] / 255.0f, background.color_top[1] / 255.0f,
+                               background.color_top[2] / 255.0f, 0.0f};
+  glClearBufferfv(GL_COLOR, 0, clear_rgba);
+  DrawBackground(background, 0, 0, width, height);
+  const size_t npix = static_cast<size_t>(width) * height;
+  readback.resize(npix * 4);
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, readback.data());
+  gl::CheckGlError("background");
+  background_rgb.resize(npix * 3);
+  for (size_t i = 0; i < npix; ++i) std::memcpy(&background_rgb[3 * i], &readback[4 * i], 3);
+  background_rgb_kind = background.kind;
+  background_rgb_top = background.color_top;
+  background_rgb_bottom = background.color_bottom;
+  background_rgb_image = is_image ? background.image.data : std::vector<uint8_t>();
+  background_rgb_image_width = is_image ? background.image.width : 0;
+  background_rgb_image_height = is_image ? background.image.height : 0;
+  background_rgb_width = width;
+  background_rgb_height = height;
+}
+
+void Renderer::Impl::DrawMesh(const Mesh& mesh, GLuint program) {
   glEnable(GL_DEPTH_TEST);
   glEnable(GL_CULL_FACE);
-  glUseProgram(mesh_program);
+  glUseProgram(program);
   glBindVertexArray(mesh_vao);
   glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(mesh.triangles.size() * 3), GL_UNSIGNED_INT, nullptr);
 }
@@ -629,21 +747,30 @@ void Renderer::RenderInto(const Mesh& mesh,
   im.Upload(mesh);
 
   // Uniforms.
-  const glm::mat4 clip_from_cam = ToGlm(GlProjectionFromK(camera, options_.near_mm, options_.far_mm));
+  // x, y and w rows as GlProjectionFromK; the z row maps to the reversed depth (ReversedDepth).
+  const ReversedDepth reversed(options_.near_mm, options_.far_mm);
+  Eigen::Matrix4d clip_from_cam_d = GlProjectionFromK(camera, options_.near_mm, options_.far_mm);
+  clip_from_cam_d.row(2) = reversed.ClipZRow(im.clip_zero_to_one).transpose();
+  const glm::mat4 clip_from_cam = ToGlm(clip_from_cam_d);
   const glm::mat4 cam_from_world_gl = ToGlm(cam_from_world.matrix());
   const Eigen::Vector3f cam_center = (cam_from_world.inverse().translation()).cast<float>();
-  glUseProgram(im.mesh_program);
-  glUniformMatrix4fv(im.u_cam_from_world, 1, GL_FALSE, glm::value_ptr(cam_from_world_gl));
-  glUniformMatrix4fv(im.u_clip_from_cam, 1, GL_FALSE, glm::value_ptr(clip_from_cam));
-  glUniform1i(im.u_distort, camera.HasDistortion() ? 1 : 0);
-  glUniform4f(im.u_k, static_cast<float>(camera.fx_px), static_cast<float>(camera.fy_px),
-              static_cast<float>(camera.cx_px), static_cast<float>(camera.cy_px));
-  glUniform2f(im.u_size, static_cast<float>(rw), static_cast<float>(rh));
   std::array<float, 5> dist{};
   for (int k = 0; k < 5; ++k) dist[k] = static_cast<float>(camera.distortion[k]);
-  glUniform1fv(im.u_dist, 5, dist.data());
-  glUniform1f(im.u_r2_max, camera.HasDistortion() ? static_cast<float>(RadialMonotoneLimitR2(camera)) : 4.0f);
-  glUniform3fv(im.u_cam_center, 1, cam_center.data());
+  const float r2_max = camera.HasDistortion() ? static_cast<float>(RadialMonotoneLimitR2(camera)) : 4.0f;
+  const Impl::LitProgram& lit = im.Lit(static_cast<int>(lighting.lights.size()));
+  for (const auto& [program, u] : {std::pair<GLuint, const CameraUniforms*>{im.label_program, &im.label_camera},
+                                   std::pair<GLuint, const CameraUniforms*>{lit.program, &lit.camera}}) {
+    glUseProgram(program);
+    glUniformMatrix4fv(u->cam_from_world, 1, GL_FALSE, glm::value_ptr(cam_from_world_gl));
+    glUniformMatrix4fv(u->clip_from_cam, 1, GL_FALSE, glm::value_ptr(clip_from_cam));
+    glUniform1i(u->distort, camera.HasDistortion() ? 1 : 0);
+    glUniform4f(u->k, static_cast<float>(camera.fx_px), static_cast<float>(camera.fy_px),
+                static_cast<float>(camera.cx_px), static_cast<float>(camera.cy_px));
+    glUniform2f(u->size, static_cast<float>(rw), static_cast<float>(rh));
+    glUniform1fv(u->dist, 5, dist.data());
+    glUniform1f(u->r2_max, r2_max);
+  }
+  glUniform3fv(lit.cam_center, 1, cam_center.data());
   std::array<float, 3 * kMaxLights> dirs{};
   std::array<float, 3 * kMaxLights> rgbs{};
   for (size_t i = 0; i < lighting.lights.size(); ++i) {
@@ -653,54 +780,56 @@ void Renderer::RenderInto(const Mesh& mesh,
       rgbs[3 * i + k] = static_cast<float>(lighting.lights[i].color[k] * lighting.lights[i].intensity);
     }
   }
-  glUniform1i(im.u_num_lights, static_cast<GLint>(lighting.lights.size()));
-  glUniform3fv(im.u_light_dir, kMaxLights, dirs.data());
-  glUniform3fv(im.u_light_rgb, kMaxLights, rgbs.data());
-  glUniform1f(im.u_ambient, static_cast<float>(lighting.ambient));
-  glUniform2f(im.u_skin_specular, static_cast<float>(lighting.skin_specular), static_cast<float>(lighting.skin_shininess));
-  glUniform2f(im.u_marker_specular, static_cast<float>(lighting.marker_specular),
+  glUniform3fv(lit.light_dir, kMaxLights, dirs.data());
+  glUniform3fv(lit.light_rgb, kMaxLights, rgbs.data());
+  glUniform1f(lit.ambient, static_cast<float>(lighting.ambient));
+  glUniform2f(lit.skin_specular, static_cast<float>(lighting.skin_specular), static_cast<float>(lighting.skin_shininess));
+  glUniform2f(lit.marker_specular, static_cast<float>(lighting.marker_specular),
               static_cast<float>(lighting.marker_shininess));
   gl::CheckGlError("upload");
+  const bool msaa_pass = im.samples > 0 && outputs.rgb;
+  // Single-sample RGB over a gradient or image: the background is composited on the CPU.
+  const bool composite_background = outputs.rgb && !msaa_pass && background.kind != Background::Kind::kSolid &&
+                                     !im.mesh_has_label_zero;
+  if (composite_background) im.CacheBackgroundRgb(background, rw, rh);
   const Clock::time_point t1 = Clock::now();
 
   const float clear_rgba[4] = {background.color_top[0] / 255.0f, background.color_top[1] / 255.0f,
                                background.color_top[2] / 255.0f, 0.0f};
   const float zero[4] = {0, 0, 0, 0};
-  const float depth_one = 1.0f;
-  const GLenum both[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+  const float depth_clear = 0.0f;  // the far plane in the reversed mapping
+  const GLenum first = GL_COLOR_ATTACHMENT0;
   glViewport(0, 0, rw, rh);
-  const bool msaa_pass = im.samples > 0 && outputs.rgb;
   if (msaa_pass) {
     // Pass 1: the RGB image, multisampled, resolved into the colour attachment.
     glBindFramebuffer(GL_FRAMEBUFFER, im.fbo_ms);
-    const GLenum first = GL_COLOR_ATTACHMENT0;
     glDrawBuffers(1, &first);
     glClearBufferfv(GL_COLOR, 0, clear_rgba);
-    glClearBufferfv(GL_DEPTH, 0, &depth_one);
+    glClearBufferfv(GL_DEPTH, 0, &depth_clear);
     im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
-    im.DrawMesh(mesh);
+    im.DrawMesh(mesh, lit.program);
     glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo_ms);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, im.fbo);
     glReadBuffer(GL_COLOR_ATTACHMENT0);
     glDrawBuffers(1, &first);
     glBlitFramebuffer(0, 0, rw, rh, 0, 0, rw, rh, GL_COLOR_BUFFER_BIT, GL_NEAREST);
-    // Pass 2: label (alpha of attachment 0) and camera z, single-sample.
+    // Pass 2: label (alpha of the colour attachment) and depth, single-sample, unlit.
     glBindFramebuffer(GL_FRAMEBUFFER, im.fbo);
-    glDrawBuffers(2, both);
+    glDrawBuffers(1, &first);
     glColorMaski(0, GL_FALSE, GL_FALSE, GL_FALSE, GL_TRUE);
     glClearBufferfv(GL_COLOR, 0, zero);
-    glClearBufferfv(GL_COLOR, 1, zero);
-    glClearBufferfv(GL_DEPTH, 0, &depth_one);
-    im.DrawMesh(mesh);
+    glClearBufferfv(GL_DEPTH, 0, &depth_clear);
+    im.DrawMesh(mesh, im.label_program);
     glColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
   } else {
     glBindFramebuffer(GL_FRAMEBUFFER, im.fbo);
-    glDrawBuffers(2, both);
-    glClearBufferfv(GL_COLOR, 0, clear_rgba);
-    glClearBufferfv(GL_COLOR, 1, zero);
-    glClearBufferfv(GL_DEPTH, 0, &depth_one);
-    if (outputs.rgb) im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
-    im.DrawMesh(mesh);
+    glDrawBuffers(1, &first);
+    glClearBufferfv(GL_COLOR, 0, outputs.rgb ? clear_rgba : zero);
+    glClearBufferfv(GL_DEPTH, 0, &depth_clear);
+    if (outputs.rgb && !composite_background) {
+      im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
+    }
+    im.DrawMesh(mesh, outputs.rgb ? lit.program : im.label_program);
   }
   glFinish();
   gl::CheckGlError("draw");
@@ -713,15 +842,12 @@ void Renderer::RenderInto(const Mesh& mesh,
   glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo);
   const size_t npix = static_cast<size_t>(rw) * rh;
   if (outputs.rgb || outputs.mask) {
-    im.readback.resize(npix * 4);
+    im.readback.resize(npix * 4);  // (CacheBackgroundRgb leaves it this size)
     glReadBuffer(GL_COLOR_ATTACHMENT0);
     glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, im.readback.data());
   }
   if (outputs.depth) {
-    glReadBuffer(GL_COLOR_ATTACHMENT1);
-    static_assert(sizeof(float) == 4);
-    // Little-endian: byte k of the RGBA8 pixel is byte k of the float (R = lowest byte).
-    glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, view.depth_mm.data.data());
+    glReadPixels(0, 0, rw, rh, GL_DEPTH_COMPONENT, GL_FLOAT, view.depth_mm.data.data());
   }
   gl::CheckGlError("read-back");
   current.reset();
@@ -729,13 +855,25 @@ void Renderer::RenderInto(const Mesh& mesh,
     const uint8_t* src = im.readback.data();
     uint8_t* rgb = outputs.rgb ? view.rgb.data.data() : nullptr;
     uint8_t* mask = outputs.mask ? view.mask.data.data() : nullptr;
+    const uint8_t* bg = composite_background ? im.background_rgb.data() : nullptr;
     for (size_t i = 0; i < npix; ++i) {
       if (rgb != nullptr) {
-        rgb[3 * i] = src[4 * i];
-        rgb[3 * i + 1] = src[4 * i + 1];
-        rgb[3 * i + 2] = src[4 * i + 2];
+        const uint8_t* from = bg != nullptr && src[4 * i + 3] == 0 ? bg + 3 * i : src + 4 * i;
+        rgb[3 * i] = from[0];
+        rgb[3 * i + 1] = from[1];
+        rgb[3 * i + 2] = from[2];
       }
       if (mask != nullptr) mask[i] = src[4 * i + 3];
+    }
+  }
+  if (outputs.depth) {
+    // Window depth -> camera z (ReversedDepth); 0 (the cleared far plane) -> 0, background.
+    float* depth = view.depth_mm.data.data();
+    const double a = reversed.a;
+    const double b = reversed.b;
+    for (size_t i = 0; i < npix; ++i) {
+      const double d = depth[i];
+      depth[i] = d > 0.0 ? static_cast<float>(b / (d - a)) : 0.0f;
     }
   }
   const Clock::time_point t3 = Clock::now();

@@ -1,7 +1,10 @@
 // Renderer tests that need an OSMesa context (skipped when none can be created). Scenes are
 // built from analytic test meshes (spheres, boxes) so that centroids and depths are known exactly.
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
+#include <optional>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -310,6 +313,104 @@ TEST_F(RendererGl, ImageBackgroundFollowsContentNotAddress) {
   const RenderedView b = renderer.Render(Mesh(), camera, Eigen::Isometry3d::Identity(), Lighting(), bg);
   EXPECT_EQ(b.rgb.Pixel(7, 9)[0], 200);
   EXPECT_EQ(b.rgb.Pixel(3, 4)[1], 17);  // image row 4 is output row 4 (no flip)
+}
+
+
+// Camera z where the ray through pixel centre (u, v) enters the box (slab method in the box
+// frame); nullopt when it misses. `cam_from_box` places the box (centre at the box origin).
+std::optional<double> RayBoxDepthMm(const CameraIntrinsics& camera, int u, int v, const Eigen::Isometry3d& cam_from_box,
+                                    const Eigen::Vector3d& half_mm) {
+  const Eigen::Vector3d d_cam((u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px, 1.0);
+  const Eigen::Isometry3d box_from_cam = cam_from_box.inverse();
+  const Eigen::Vector3d o = box_from_cam.translation();
+  const Eigen::Vector3d d = box_from_cam.linear() * d_cam;
+  double t_near = -1e300, t_far = 1e300;
+  for (int k = 0; k < 3; ++k) {
+    const double t1 = (-half_mm[k] - o[k]) / d[k];
+    const double t2 = (half_mm[k] - o[k]) / d[k];
+    t_near = std::max(t_near, std::min(t1, t2));
+    t_far = std::min(t_far, std::max(t1, t2));
+  }
+  if (t_near > t_far || t_near <= 0) return std::nullopt;
+  return t_near;  // d_cam.z() = 1: the ray parameter is camera z
+}
+
+// Depth comes from the GL depth buffer (reversed mapping, converted on the CPU): on flat faces
+// it must be the exact plane depth up to float rounding, at near and far distances alike.
+// float32 vertex positions and transforms round at ~1e-4 mm at 1000 mm.
+constexpr double kPlaneDepthTolMm = 0.01;
+
+TEST_F(RendererGl, DepthOfTiltedBoxFacesIsExactAtEveryInteriorPixel) {
+  Renderer renderer;
+  const CameraIntrinsics camera = MakeCamera();
+  const Eigen::Vector3d half(70, 50, 40);
+  Mesh box;
+  testing::AppendBox(box, Eigen::Vector3d::Zero(), half, kLabelHand, {200, 150, 120});
+  for (const double distance_mm : {300.0, 1000.0, 3000.0}) {
+    Eigen::Isometry3d cam_from_box = Eigen::Isometry3d::Identity();
+    cam_from_box.linear() = (Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(-0.4, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+    cam_from_box.translation() = Eigen::Vector3d(5, -3, distance_mm);
+    const RenderedView view = renderer.Render(box, camera, cam_from_box, Lighting(), Background());
+    double max_error = 0;
+    int checked = 0;
+    for (int v = 1; v + 1 < camera.height_px; ++v) {
+      for (int u = 1; u + 1 < camera.width_px; ++u) {
+        // Away from the silhouette, where a pixel centre may fall on either side of an edge.
+        bool interior = true;
+        for (int dv = -1; dv <= 1; ++dv) {
+          for (int du = -1; du <= 1; ++du) interior = interior && *view.mask.Pixel(u + du, v + dv) == kLabelHand;
+        }
+        if (!interior) continue;
+        const std::optional<double> z = RayBoxDepthMm(camera, u, v, cam_from_box, half);
+        ASSERT_TRUE(z.has_value()) << "pixel " << u << "," << v << " is hand but its ray misses the box";
+        max_error = std::max(max_error, std::abs(*view.depth_mm.Pixel(u, v) - *z));
+        ++checked;
+      }
+    }
+    EXPECT_GT(checked, 100) << "at " << distance_mm << " mm";
+    EXPECT_LT(max_error, kPlaneDepthTolMm) << "at " << distance_mm << " mm over " << checked << " pixels";
+    EXPECT_EQ(*view.depth_mm.Pixel(0, 0), 0.0f);  // background
+  }
+}
+
+// Single-sample RGB composites the gradient on the CPU (cached per size); the multisampled path
+// draws it in GL. Both must give the same background bytes, also after a size change.
+TEST_F(RendererGl, CompositedBackgroundMatchesDrawnBackgroundAcrossSizes) {
+  RendererOptions msaa;
+  msaa.msaa_samples = 4;
+  Renderer plain;
+  Renderer drawn(msaa);
+  Background bg;
+  bg.kind = Background::Kind::kGradient;
+  bg.color_top = {10, 200, 30};
+  bg.color_bottom = {250, 5, 120};
+  const Mesh mesh = SpheresAndBox();
+  CameraIntrinsics camera = MakeCamera();
+  for (const int width : {320, 160, 320}) {
+    camera.width_px = width;
+    camera.height_px = width * 3 / 4;
+    const RenderedView a = plain.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), bg);
+    const RenderedView b = drawn.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), bg);
+    ASSERT_EQ(a.mask.data, b.mask.data);
+    int compared = 0;
+    for (int v = 1; v + 1 < camera.height_px; ++v) {
+      for (int u = 1; u + 1 < camera.width_px; ++u) {
+        bool background = true;  // and so are its neighbours (no multisampled edge blend)
+        for (int dv = -1; dv <= 1; ++dv) {
+          for (int du = -1; du <= 1; ++du) background = background && *a.mask.Pixel(u + du, v + dv) == kLabelBackground;
+        }
+        if (!background) continue;
+        for (int k = 0; k < 3; ++k) ASSERT_EQ(a.rgb.Pixel(u, v)[k], b.rgb.Pixel(u, v)[k]) << u << "," << v << " width " << width;
+        ++compared;
+      }
+    }
+    EXPECT_GT(compared, camera.width_px * camera.height_px / 2);
+    // The same renderer, fresh: identical bytes (the cache holds nothing from the other size).
+    Renderer fresh;
+    EXPECT_EQ(fresh.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), bg).rgb.data, a.rgb.data);
+  }
 }
 
 }  // namespace
