@@ -7,3 +7,4 @@ handfit_add_test(NAME reports/gesture_classifier_test SRCS gesture_classifier_te
 handfit_add_test(NAME reports/report_quick_test SRCS report_quick_test.cc LIBS handfit::reports)
 target_compile_definitions(reports_report_quick_test PRIVATE
   HANDFIT_THRESHOLDS_FILE="${CMAKE_CURRENT_SOURCE_DIR}/report_thresholds.json")
+handfit_add_test(NAME reports/stereo_observations_test SRCS stereo_observations_test.cc LIBS handfit::reports)
