@@ -17,6 +17,7 @@ struct ReportArgs {
   uint64_t seed = 1;
   int noise_trials = 0;
   int sweep_trials = 0;
+  int fixed_gesture_trials = 0;
   int e2e_frames = 0;
   std::vector<std::string> only;
 };
@@ -34,6 +35,9 @@ void RegisterReportCommand(CLI::App& app) {
   cmd->add_option("--noise-trials", args->noise_trials,
                   "trials per noise level of Figs. 10-11 (default: 1000, quick 100)");
   cmd->add_option("--sweep-trials", args->sweep_trials, "trials per level of the 0-10 mm sweep (default: 200, quick 30)");
+  cmd->add_option("--fixed-gesture-trials", args->fixed_gesture_trials,
+                  "noise trials per gesture and level with one fixed pose, the paper's literal protocol "
+                  "(default: 1000, quick 20)");
   cmd->add_option("--e2e-frames", args->e2e_frames, "rendered frames of the end-to-end accuracy run (default: 120, quick 12)");
   cmd->add_option("--only", args->only,
                   "run only these sections (comma-separated ids: fig3 fig12 fig13 noise fig15 timing gestures fig14 "
@@ -46,6 +50,7 @@ void RegisterReportCommand(CLI::App& app) {
     options.seed = args->seed;
     options.noise_trials = args->noise_trials;
     options.sweep_trials = args->sweep_trials;
+    options.fixed_gesture_trials = args->fixed_gesture_trials;
     options.e2e_frames = args->e2e_frames;
     options.only = args->only;
     options.command = "handfit report --out " + args->out + (args->quick ? " --quick" : "") + " --seed " +

@@ -1,7 +1,9 @@
 // Figs. 9-11: the paper's marker-noise protocol (§3.3) for every fitting method.
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
+#include <utility>
 #include <sstream>
 
 #include "core/units.h"
@@ -18,36 +20,94 @@ constexpr std::array<double, 3> kPaperLevelsMm = {2.5, 5.0, 7.5};
 constexpr std::array<const char*, 3> kWristNames = {"phi_x", "phi_y", "phi_z"};
 constexpr std::array<const char*, 4> kLittleNames = {"little_mcp_abd", "little_mcp_flex", "little_pip", "little_dip"};
 
+// One trial: the errors of the fit and what conditions the wrist roll (the rotation about the
+// line through the wrist marker a and the palm marker b, which the middle tip alone fixes).
+struct TrialRecord {
+  int gesture = 0;  // index into GestureNames(); -1: a uniformly random pose
+  PoseErrors errors;
+  double roll_deg = 0;         // |wrist rotation error about the true a-b line|
+  double tilt_deg = 0;         // |wrist rotation error about the two axes normal to it|
+  double lever_mm = 0;         // distance of the true middle tip marker from the true a-b line
+  double middle_flex_deg = 0;  // middle mcp_flex + pip + dip of the truth
+  // Smallest height of the true triangle (a, b, middle tip): the plane of the three markers fixes the
+  // roll, and a marker's noise tilts that plane by about noise / (its height over the opposite side).
+  double triangle_height_mm = 0;
+};
+
 struct LevelRun {
   double level_mm = 0;
   std::vector<PoseErrors> errors;
+  std::vector<TrialRecord> trials;
   int failed = 0;  // FitStatus::kFailed
   double mean_total_us = 0;
 };
 
+struct TrialPose {
+  HandPose pose;
+  int gesture = 0;
+};
+// The pose of trial i; may draw from the trial's Rng (before the marker noise is drawn).
+using PoseOfTrial = std::function<TrialPose(int, Rng&)>;
+
+TrialRecord MakeRecord(const MarkerSet& clean, const HandPose& truth, const HandPose& fit, int gesture) {
+  TrialRecord r;
+  r.gesture = gesture;
+  r.errors = ComparePoses(truth, fit);
+  const Eigen::Vector3d a = *clean.position_mm[kWristMarker];
+  const Eigen::Vector3d b = *clean.position_mm[kPalmMarker];
+  const Eigen::Vector3d m = *clean.position_mm[kMiddleTip];
+  const Eigen::Vector3d axis_world = (b - a).normalized();
+  const Eigen::Vector3d am = m - a;
+  r.lever_mm = (am - am.dot(axis_world) * axis_world).norm();
+  const double twice_area = (b - a).cross(am).norm();
+  const double longest = std::max({(b - a).norm(), am.norm(), (m - b).norm()});
+  r.triangle_height_mm = longest > 0 ? twice_area / longest : 0.0;
+  const Eigen::Matrix3d r_truth = truth.WorldFromWrist().linear();
+  const Eigen::AngleAxisd relative(r_truth.transpose() * fit.WorldFromWrist().linear());
+  const Eigen::Vector3d w_world = r_truth * (relative.angle() * relative.axis());  // error rotation vector
+  const double roll = w_world.dot(axis_world);
+  r.roll_deg = RadToDeg(std::abs(roll));
+  r.tilt_deg = RadToDeg((w_world - roll * axis_world).norm());
+  r.middle_flex_deg = RadToDeg(truth[kMiddleMcpFlex] + truth[kMiddlePip] + truth[kMiddleDip]);
+  return r;
+}
+
 // Trial i of level L uses the same pose and noise for every method (paired comparison).
-LevelRun RunLevel(const ExperimentContext& ctx, const HandFitter& fitter, FitMethod method, double level_mm, int trials,
-                  uint64_t stream) {
-  std::vector<HandPose> gestures;
-  for (const std::string& name : GestureNames()) gestures.push_back(LoadGesture(ctx.model, name));
+// Markers not in `noisy` keep their true position (the noise is drawn for all seven, so the noisy ones
+// get the same noise as in a run with every marker noisy).
+using MarkerMask = std::array<bool, kNumMarkers>;
+constexpr MarkerMask kAllMarkersNoisy = {true, true, true, true, true, true, true};
+
+LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options, double level_mm,
+                   int trials, uint64_t stream, const PoseOfTrial& pose_of, const MarkerMask& noisy = kAllMarkersNoisy) {
   LevelRun run;
   run.level_mm = level_mm;
-  FitOptions options;
-  options.method = method;
-  options.record_error_steps = false;
   double total_us = 0;
   for (int i = 0; i < trials; ++i) {
     Rng rng = RngForItem(ctx.options.seed ^ (stream * 0x9E3779B97F4A7C15ull), static_cast<uint64_t>(i));
-    const HandPose& gesture = gestures[static_cast<size_t>(i) % gestures.size()];
-    const HandPose truth = JitterPose(ctx.model, gesture, 0.0, DegToRad(kMaxWristRotationDeg), rng);
-    const MarkerSet markers = PerturbMarkers(MarkersOf(ctx.model, truth), level_mm, NoiseDistribution::kUniformCube, rng);
+    const TrialPose truth = pose_of(i, rng);
+    const MarkerSet clean = MarkersOf(ctx.model, truth.pose);
+    MarkerSet markers = PerturbMarkers(clean, level_mm, NoiseDistribution::kUniformCube, rng);
+    for (int k = 0; k < kNumMarkers; ++k) {
+      if (!noisy[static_cast<size_t>(k)]) markers.position_mm[static_cast<size_t>(k)] = clean.position_mm[static_cast<size_t>(k)];
+    }
     const FitResult fit = fitter.Fit(markers, options);
     if (fit.status == FitStatus::kFailed) ++run.failed;
-    run.errors.push_back(ComparePoses(truth, fit.pose));
+    run.trials.push_back(MakeRecord(clean, truth.pose, fit.pose, truth.gesture));
+    run.errors.push_back(run.trials.back().errors);
     total_us += fit.time.total_us;
   }
   run.mean_total_us = trials > 0 ? total_us / trials : 0;
   return run;
+}
+
+// The mixed protocol: trial i poses gesture i mod 9 with the wrist rotated uniformly within +-30 deg.
+LevelRun RunLevel(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options, double level_mm,
+                  int trials, uint64_t stream, const std::vector<HandPose>& gestures) {
+  return RunTrials(ctx, fitter, options, level_mm, trials, stream, [&](int i, Rng& rng) {
+    const size_t g = static_cast<size_t>(i) % gestures.size();
+    return TrialPose{JitterPose(ctx.model, gestures[g], 0.0, DegToRad(kMaxWristRotationDeg), rng), static_cast<int>(g)};
+  });
 }
 
 std::vector<double> Column(const LevelRun& run, const std::function<double(const PoseErrors&)>& get) {
@@ -62,6 +122,73 @@ std::string RecordStats(Json& metrics, const std::string& key, const std::vector
   const SummaryStats st = Summarize(values);
   metrics[Json::json_pointer(key)] = SummaryToJson(st);
   return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
+}
+
+std::string Msm(const SummaryStats& st) {
+  return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
+}
+
+// A method row of the noise section: its metrics key / label and its fit options.
+struct Variant {
+  std::string name;
+  FitOptions options;
+};
+
+std::vector<Variant> NoiseVariants() {
+  std::vector<Variant> out;
+  for (FitMethod method : kAllFitMethods) {
+    FitOptions options;
+    options.method = method;
+    options.record_error_steps = false;
+    out.push_back({FitMethodName(method), options});
+  }
+  return out;
+}
+
+// The trials of one gesture (g < 0: all) of a run, summarised.
+struct GestureSummary {
+  int trials = 0;
+  std::array<SummaryStats, 3> phi;
+  SummaryStats wrist_max, little_max, roll, tilt;
+  std::array<SummaryStats, 4> little;  // abd, mcp flex, pip, dip
+};
+
+GestureSummary SummarizeTrials(const std::vector<const TrialRecord*>& records) {
+  GestureSummary out;
+  out.trials = static_cast<int>(records.size());
+  auto column = [&](const std::function<double(const TrialRecord&)>& get) {
+    std::vector<double> v;
+    v.reserve(records.size());
+    for (const TrialRecord* r : records) v.push_back(get(*r));
+    return Summarize(v);
+  };
+  for (int a = 0; a < 3; ++a) out.phi[a] = column([a](const TrialRecord& r) { return r.errors.wrist_deg[a]; });
+  out.wrist_max = column([](const TrialRecord& r) { return r.errors.WristMaxDeg(); });
+  out.little_max = column([](const TrialRecord& r) { return r.errors.LittleMaxDeg(); });
+  out.roll = column([](const TrialRecord& r) { return r.roll_deg; });
+  for (int j = 0; j < 4; ++j) out.little[j] = column([j](const TrialRecord& r) { return r.errors.little_deg[j]; });
+  out.tilt = column([](const TrialRecord& r) { return r.tilt_deg; });
+  return out;
+}
+
+GestureSummary SummarizeGesture(const LevelRun& run, int g) {
+  std::vector<const TrialRecord*> records;
+  for (const TrialRecord& r : run.trials) {
+    if (g < 0 || r.gesture == g) records.push_back(&r);
+  }
+  return SummarizeTrials(records);
+}
+
+Json GestureSummaryToJson(const GestureSummary& g) {
+  Json j = Json::object();
+  j["trials"] = g.trials;
+  for (int a = 0; a < 3; ++a) j[std::string(kWristNames[a]) + "_deg"] = SummaryToJson(g.phi[a]);
+  j["wrist_max_deg"] = SummaryToJson(g.wrist_max);
+  j["little_max_deg"] = SummaryToJson(g.little_max);
+  j["roll_about_ab_deg"] = SummaryToJson(g.roll);
+  j["tilt_deg"] = SummaryToJson(g.tilt);
+  for (int k = 0; k < 4; ++k) j[std::string(kLittleNames[k]) + "_deg"] = SummaryToJson(g.little[k]);
+  return j;
 }
 
 }  // namespace
@@ -105,8 +232,28 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
   std::vector<HtmlTable> per_method_tables;
   std::vector<DataBlock> sweep_blocks;
   std::vector<DataBlock> scatter_blocks;  // paper method's signed errors at the three levels
-  for (FitMethod method : kAllFitMethods) {
-    const std::string mname = FitMethodName(method);
+  const std::vector<std::string> gesture_names = GestureNames();
+  std::vector<HandPose> gestures;
+  for (const std::string& name : gesture_names) gestures.push_back(LoadGesture(ctx.model, name));
+  const int num_gestures = static_cast<int>(gestures.size());
+  // The literal protocol's fixed poses: gesture g with one wrist rotation drawn once (uniform within
+  // +-30 deg per axis, as the mixed protocol's), so the pose is not aligned with the camera axes.
+  std::vector<HandPose> fixed_poses;
+  for (int g = 0; g < num_gestures; ++g) {
+    Rng rng = RngForItem(ctx.options.seed ^ 0x5EEDF1C5ull, static_cast<uint64_t>(g));
+    fixed_poses.push_back(JitterPose(ctx.model, gestures[static_cast<size_t>(g)], 0.0, DegToRad(kMaxWristRotationDeg), rng));
+    const HandPose& p = fixed_poses.back();
+    s.metrics["fixed_gesture"]["poses"][gesture_names[static_cast<size_t>(g)]]["wrist_deg"] = {
+        RadToDeg(p[kWristRx]), RadToDeg(p[kWristRy]), RadToDeg(p[kWristRz])};
+  }
+  const int fixed_trials = ctx.options.FixedGestureTrials();
+  const std::vector<Variant> variants = NoiseVariants();
+  // [variant][level]: the mixed protocol's runs; [variant][level][gesture]: the literal protocol's.
+  std::vector<std::array<LevelRun, 3>> mixed_runs(variants.size());
+  std::vector<std::array<std::vector<LevelRun>, 3>> fixed_runs(variants.size());
+  for (size_t vi = 0; vi < variants.size(); ++vi) {
+    const Variant& variant = variants[vi];
+    const std::string mname = variant.name;
     ctx.log.Line("noise: method " + mname + ", " + std::to_string(trials) + " trials at 2.5/5/7.5 mm, " +
                  std::to_string(sweep_trials) + " per sweep level");
     HtmlTable t;
@@ -116,7 +263,7 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
                 "failed", "mean fit time (us)"};
     for (int li = 0; li < 3; ++li) {
       const double level = kPaperLevelsMm[li];
-      const LevelRun run = RunLevel(ctx, fitter, method, level, trials, 100 + li);
+      const LevelRun run = RunLevel(ctx, fitter, variant.options, level, trials, 100 + li, gestures);
       const std::string base = "/" + mname + "/" + LevelKey(level);
       std::vector<std::string> row = {FormatNumber(level, 1)};
       for (int a = 0; a < 3; ++a) {
@@ -136,10 +283,14 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
       row.push_back(Record(s.metrics, base + "/failed", run.failed, 0));
       row.push_back(Record(s.metrics, base + "/mean_fit_time_us", run.mean_total_us, 1));
       t.rows.push_back(row);
+      for (int g = 0; g < num_gestures; ++g) {
+        s.metrics[Json::json_pointer(base + "/per_gesture/" + gesture_names[static_cast<size_t>(g)])] =
+            GestureSummaryToJson(SummarizeGesture(run, g));
+      }
       if (li == 2) {
         headline.rows.push_back({mname, row[1], row[2], row[3], wrist, little, fingers, row[8]});
       }
-      if (method == FitMethod::kPaper) {
+      if (variant.options.method == FitMethod::kPaper) {
         DataBlock b{"paper method, " + FormatNumber(level, 1) + " mm: signed errors per trial",
                     {"trial", "phi_x", "phi_y", "phi_z", "abd", "mcp_flex", "pip", "dip"}, {}};
         for (size_t i = 0; i < run.errors.size() && i < 300; ++i) {
@@ -150,12 +301,35 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         }
         scatter_blocks.push_back(b);
       }
+      mixed_runs[vi][static_cast<size_t>(li)] = run;
     }
     per_method_tables.push_back(t);
+    ctx.log.Line("noise: method " + mname + ", one fixed pose per gesture, " + std::to_string(fixed_trials) +
+                 " trials per gesture at 2.5/5/7.5 mm");
+    for (int li = 0; li < 3; ++li) {
+      const double level = kPaperLevelsMm[li];
+      std::vector<const TrialRecord*> pooled;
+      for (int g = 0; g < num_gestures; ++g) {
+        const HandPose& pose = fixed_poses[static_cast<size_t>(g)];
+        fixed_runs[vi][static_cast<size_t>(li)].push_back(
+            RunTrials(ctx, fitter, variant.options, level, fixed_trials, 300 + 16 * static_cast<uint64_t>(g) + li,
+                      [&pose, g](int, Rng&) { return TrialPose{pose, g}; }));
+      }
+      const std::string base = "/fixed_gesture/" + mname + "/" + LevelKey(level);
+      for (int g = 0; g < num_gestures; ++g) {
+        const LevelRun& run = fixed_runs[vi][static_cast<size_t>(li)][static_cast<size_t>(g)];
+        s.metrics[Json::json_pointer(base + "/" + gesture_names[static_cast<size_t>(g)])] =
+            GestureSummaryToJson(SummarizeGesture(run, -1));
+        s.metrics[Json::json_pointer(base + "/" + gesture_names[static_cast<size_t>(g)] + "/failed")] = run.failed;
+        for (const TrialRecord& r : run.trials) pooled.push_back(&r);
+      }
+      s.metrics[Json::json_pointer(base + "/all")] = GestureSummaryToJson(SummarizeTrials(pooled));
+    }
     DataBlock sweep{mname + " sweep", {"noise_mm", "wrist_median", "wrist_p95", "wrist_max", "little_median",
                                        "little_p95", "little_max"}, {}};
     for (double level : sweep_levels) {
-      const LevelRun run = RunLevel(ctx, fitter, method, level, sweep_trials, 200 + static_cast<uint64_t>(level));
+      const LevelRun run =
+          RunLevel(ctx, fitter, variant.options, level, sweep_trials, 200 + static_cast<uint64_t>(level), gestures);
       const SummaryStats w = Summarize(Column(run, [](const PoseErrors& e) { return e.WristMaxDeg(); }));
       const SummaryStats l = Summarize(Column(run, [](const PoseErrors& e) { return e.LittleMaxDeg(); }));
       const std::string base = "/sweep/" + mname + "/" + LevelKey(level);
@@ -201,15 +375,15 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
      << " trials per level): 95th percentile (solid) and max (dashed)'\n"
      << "set xlabel 'uniform noise half-width per axis (mm)'\nset ylabel 'error (deg)'\nset key top left font ',8'\n"
      << "set title 'wrist (max of phi_x, phi_y, phi_z)'\nplot";
-  for (int m = 0; m < 4; ++m) {
-    const std::string name = FitMethodName(kAllFitMethods[m]);
+  for (int m = 0; m < static_cast<int>(variants.size()); ++m) {
+    const std::string name = variants[static_cast<size_t>(m)].name;
     sw << (m ? "," : "") << " 'data/noise_sweep.dat' index " << m << " using 1:3 with linespoints lc " << m + 1
        << " title " << GnuplotQuote(name + " p95") << ", '' index " << m << " using 1:4 with lines dt 2 lc " << m + 1
        << " title " << GnuplotQuote(name + " max");
   }
   sw << "\nset title 'little finger (max of 4 joints)'\nplot";
-  for (int m = 0; m < 4; ++m) {
-    const std::string name = FitMethodName(kAllFitMethods[m]);
+  for (int m = 0; m < static_cast<int>(variants.size()); ++m) {
+    const std::string name = variants[static_cast<size_t>(m)].name;
     sw << (m ? "," : "") << " 'data/noise_sweep.dat' index " << m << " using 1:6 with linespoints lc " << m + 1
        << " title " << GnuplotQuote(name + " p95") << ", '' index " << m << " using 1:7 with lines dt 2 lc " << m + 1
        << " title " << GnuplotQuote(name + " max");
@@ -218,18 +392,301 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
   s.figures.push_back({RenderGnuplotFigure(ctx.Dir(), {"noise_sweep", sw.str(), 1350, 520}),
                        "Noise sweep from 0 to 10 mm, every method: 95th percentile and maximum of the wrist and "
                        "little-finger errors"});
-  s.tables.push_back(headline);
-  for (const HtmlTable& t : per_method_tables) s.tables.push_back(t);
   s.metrics["trials"] = trials;
   s.metrics["sweep_trials"] = sweep_trials;
+  s.metrics["fixed_gesture"]["trials_per_gesture"] = fixed_trials;
+
+  // Per gesture at 7.5 mm: the mixed protocol's trials of each gesture and the literal protocol's runs.
+  auto gesture_table = [&](const std::string& caption, bool fixed) {
+    HtmlTable t;
+    t.caption = caption;
+    t.header = {"gesture", "method", "trials", "phi_x", "phi_y", "phi_z", "little finger (max of 4)",
+                "wrist max < 12", "little max < 18"};
+    for (int g = 0; g < num_gestures; ++g) {
+      for (size_t vi = 0; vi < variants.size(); ++vi) {
+        const GestureSummary st = fixed ? SummarizeGesture(fixed_runs[vi][2][static_cast<size_t>(g)], -1)
+                                        : SummarizeGesture(mixed_runs[vi][2], g);
+        const bool wrist_ok = st.wrist_max.max < 12.0;
+        const bool little_ok = st.little_max.max < 18.0;
+        t.rows.push_back({gesture_names[static_cast<size_t>(g)], variants[vi].name, std::to_string(st.trials),
+                          Msm(st.phi[0]), Msm(st.phi[1]), Msm(st.phi[2]), Msm(st.little_max),
+                          wrist_ok ? "met" : "MISSED", little_ok ? "met" : "MISSED"});
+        t.row_classes.push_back(wrist_ok && little_ok ? "met" : "missed");
+      }
+    }
+    return t;
+  };
+  HtmlTable fixed_table = gesture_table(
+      "The literal protocol at 7.5 mm: one fixed pose per gesture (wrist angles in metrics.json "
+      "fixed_gesture/poses), " + std::to_string(fixed_trials) + " noise trials each, every gesture its own run: "
+      "median / p95 / max absolute error, deg",
+      true);
+  HtmlTable mixed_gesture_table = gesture_table(
+      "The mixed protocol's 7.5 mm trials split by gesture (about " + std::to_string(trials / num_gestures) +
+          " per gesture, each with its own random wrist): median / p95 / max absolute error, deg",
+      false);
+  HtmlTable low_levels;
+  low_levels.caption = "Per gesture at 2.5 and 5 mm: max wrist error / max little-finger error (deg); literal "
+                       "protocol (" + std::to_string(fixed_trials) + " trials per gesture) and mixed protocol";
+  low_levels.header = {"protocol", "noise (mm)", "gesture"};
+  for (const Variant& v : variants) low_levels.header.push_back(v.name);
+  for (int fixed = 1; fixed >= 0; --fixed) {
+    for (int li = 0; li < 2; ++li) {
+      for (int g = 0; g < num_gestures; ++g) {
+        std::vector<std::string> row = {fixed ? "one fixed pose" : "mixed", FormatNumber(kPaperLevelsMm[li], 1),
+                                        gesture_names[static_cast<size_t>(g)]};
+        for (size_t vi = 0; vi < variants.size(); ++vi) {
+          const GestureSummary st =
+              fixed ? SummarizeGesture(fixed_runs[vi][static_cast<size_t>(li)][static_cast<size_t>(g)], -1)
+                    : SummarizeGesture(mixed_runs[vi][static_cast<size_t>(li)], g);
+          row.push_back(FormatNumber(st.wrist_max.max, 1) + " / " + FormatNumber(st.little_max.max, 1));
+        }
+        low_levels.rows.push_back(row);
+      }
+    }
+  }
+
+  // What limits the maxima: refined at 7.5 mm, the mixed and the literal trials pooled.
+  HtmlTable lever_table, worst_table, attribution_table;
+  std::string maxima_paragraph;
+  for (size_t vi = 0; vi < variants.size(); ++vi) {
+    if (variants[vi].name != "refined") continue;
+    struct Pooled {
+      const TrialRecord* r;
+      bool fixed;
+    };
+    std::vector<Pooled> pooled;
+    for (const TrialRecord& r : mixed_runs[vi][2].trials) pooled.push_back({&r, false});
+    for (const LevelRun& run : fixed_runs[vi][2]) {
+      for (const TrialRecord& r : run.trials) pooled.push_back({&r, true});
+    }
+    // The nine gestures have only two middle fingers (straight, or curled back towards the palm), both with the
+    // tip close to the a-b line; uniformly random poses cover every middle flexion and so every lever arm.
+    const int random_trials = ctx.options.quick ? 300 : 3000;
+    ctx.log.Line("noise: " + variants[vi].name + ", " + std::to_string(random_trials) +
+                 " uniformly random poses at 7.5 mm (what sets the maxima)");
+    const LevelRun random_run = RunTrials(ctx, fitter, variants[vi].options, 7.5, random_trials, 400, [&](int, Rng& rng) {
+      return TrialPose{SampleTestPose(ctx.model, rng, DegToRad(kMaxWristRotationDeg)), -1};
+    });
+    s.metrics[Json::json_pointer("/maxima/refined/L7.5mm/random_poses")] = GestureSummaryToJson(SummarizeGesture(random_run, -1));
+    // Which markers' noise reaches the roll: the same poses and noise with only some markers disturbed.
+    HtmlTable attribution;
+    attribution.caption = "refined at 7.5 mm, the same " + std::to_string(random_trials) +
+                          " random poses and noise draws, with only some markers disturbed (the others exact): "
+                          "median / p95 / max, deg";
+    attribution.header = {"markers disturbed", "roll (about a-b)", "tilt", "wrist max of phi_x, phi_y, phi_z",
+                          "little finger max"};
+    const std::array<std::pair<const char*, MarkerMask>, 4> masks = {
+        std::pair<const char*, MarkerMask>{"all seven", kAllMarkersNoisy},
+        {"a, b and the middle tip only", {true, true, false, false, true, false, false}},
+        {"the middle tip only", {false, false, false, false, true, false, false}},
+        {"the other four tips only (thumb, index, ring, little)", {false, false, true, true, false, true, true}}};
+    const std::array<const char*, 4> mask_keys = {"all", "a_b_middle", "middle", "other_tips"};
+    for (size_t k = 0; k < masks.size(); ++k) {
+      const LevelRun run = k == 0 ? random_run
+                                  : RunTrials(ctx, fitter, variants[vi].options, 7.5, random_trials, 400,
+                                              [&](int, Rng& rng) {
+                                                return TrialPose{
+                                                    SampleTestPose(ctx.model, rng, DegToRad(kMaxWristRotationDeg)), -1};
+                                              },
+                                              masks[k].second);
+      const GestureSummary st = SummarizeGesture(run, -1);
+      s.metrics[Json::json_pointer(std::string("/maxima/refined/L7.5mm/noisy_markers/") + mask_keys[k])] =
+          GestureSummaryToJson(st);
+      attribution.rows.push_back({masks[k].first, Msm(st.roll), Msm(st.tilt), Msm(st.wrist_max), Msm(st.little_max)});
+    }
+    attribution_table = attribution;
+    const std::array<double, 7> edges = {0, 10, 20, 40, 60, 80, 1e9};
+    lever_table.caption = "refined at 7.5 mm, " + std::to_string(random_trials) +
+                          " uniformly random poses (wrist within +-30 deg), by the true middle tip's distance from "
+                          "the a-b line: wrist rotation error about the a-b line (roll) and about the two axes "
+                          "normal to it (tilt), median / p95 / max, deg";
+    lever_table.header = {"middle tip from a-b line (mm)", "trials", "middle flexion (median, deg)", "roll", "tilt",
+                          "wrist max of phi_x, phi_y, phi_z", "little finger max"};
+    const std::vector<std::string> columns = {"lever_mm", "middle_flex_deg", "roll_deg", "tilt_deg",
+                                              "wrist_max_deg", "little_max_deg", "triangle_height_mm"};
+    DataBlock random_block{"refined, 7.5 mm, uniformly random poses: per trial", columns, {}};
+    DataBlock gesture_block{"refined, 7.5 mm, the nine gestures (both protocols): per trial", columns, {}};
+    for (const TrialRecord& r : random_run.trials) {
+      random_block.rows.push_back({r.lever_mm, r.middle_flex_deg, r.roll_deg, r.tilt_deg, r.errors.WristMaxDeg(),
+                                   r.errors.LittleMaxDeg(), r.triangle_height_mm});
+    }
+    for (const Pooled& p : pooled) {
+      gesture_block.rows.push_back({p.r->lever_mm, p.r->middle_flex_deg, p.r->roll_deg, p.r->tilt_deg,
+                                    p.r->errors.WristMaxDeg(), p.r->errors.LittleMaxDeg(), p.r->triangle_height_mm});
+    }
+    for (size_t b = 0; b + 1 < edges.size(); ++b) {
+      std::vector<const TrialRecord*> in;
+      std::vector<double> flex;
+      for (const TrialRecord& r : random_run.trials) {
+        if (r.lever_mm >= edges[b] && r.lever_mm < edges[b + 1]) {
+          in.push_back(&r);
+          flex.push_back(r.middle_flex_deg);
+        }
+      }
+      const std::string label = b + 2 < edges.size() ? FormatNumber(edges[b], 0) + " - " + FormatNumber(edges[b + 1], 0)
+                                                     : ">= " + FormatNumber(edges[b], 0);
+      const GestureSummary st = SummarizeTrials(in);
+      const std::string key = "/maxima/refined/L7.5mm/lever_bins/" + std::to_string(b);
+      s.metrics[Json::json_pointer(key)] = GestureSummaryToJson(st);
+      s.metrics[Json::json_pointer(key + "/lever_mm")] = {edges[b], b + 2 < edges.size() ? edges[b + 1] : -1.0};
+      if (in.empty()) continue;
+      lever_table.rows.push_back({label, std::to_string(st.trials), FormatNumber(Summarize(flex).median, 0),
+                                  Msm(st.roll), Msm(st.tilt), Msm(st.wrist_max), Msm(st.little_max)});
+    }
+    // The gestures' two lever arms, for the same table.
+    for (const bool bent : {false, true}) {
+      std::vector<const TrialRecord*> in;
+      std::vector<double> lever, flex;
+      for (const Pooled& p : pooled) {
+        if ((p.r->middle_flex_deg > 90.0) == bent) {
+          in.push_back(p.r);
+          lever.push_back(p.r->lever_mm);
+          flex.push_back(p.r->middle_flex_deg);
+        }
+      }
+      if (in.empty()) continue;
+      const GestureSummary st = SummarizeTrials(in);
+      const std::string key = std::string("/maxima/refined/L7.5mm/gestures_middle_") + (bent ? "bent" : "straight");
+      s.metrics[Json::json_pointer(key)] = GestureSummaryToJson(st);
+      s.metrics[Json::json_pointer(key + "/lever_mm")] = Summarize(lever).median;
+      lever_table.rows.push_back({"gestures, middle " + std::string(bent ? "curled" : "straight") + ": " +
+                                      FormatNumber(Summarize(lever).median, 1),
+                                  std::to_string(st.trials), FormatNumber(Summarize(flex).median, 0), Msm(st.roll),
+                                  Msm(st.tilt), Msm(st.wrist_max), Msm(st.little_max)});
+    }
+    WriteDataFile(ctx.DataPath("noise_maxima.dat"), {random_block, gesture_block});
+    std::ostringstream mx;
+    mx << "set multiplot layout 1,2 title 'refined, 7.5 mm: wrist roll error (about the a-b line) per trial'\n"
+       << "set ylabel 'roll error (deg)'\nset key top right font ',8'\nset yrange [0:*]\n"
+       << "set title 'against the middle tip marker''s distance from the a-b line'\n"
+       << "set xlabel 'distance of the true middle tip from the a-b line (mm)'\nset xrange [0:*]\n"
+       << "plot 'data/noise_maxima.dat' index 0 using 1:3 with points pt 7 ps 0.3 lc rgb '#1f77b4' title 'random poses', "
+          "'' index 1 using 1:3 with points pt 7 ps 0.5 lc rgb '#ff7f0e' title 'the nine gestures', "
+          "(x > 1 ? atan(7.5/x)*180/pi : 1/0) with lines lw 2 lc rgb '#d62728' title 'atan(7.5 mm / distance)', "
+          "12 with lines dt 2 lc rgb '#555555' title 'paper max 12'\n"
+       << "set title 'against the middle finger''s flexion (mcp + pip + dip)'\n"
+       << "set xlabel 'middle finger flexion (deg)'\n"
+       << "plot 'data/noise_maxima.dat' index 0 using 2:3 with points pt 7 ps 0.3 lc rgb '#1f77b4' title 'random poses', "
+          "'' index 1 using 2:3 with points pt 7 ps 0.5 lc rgb '#ff7f0e' title 'the nine gestures', 12 with lines dt 2 lc rgb '#555555' title 'paper max 12'\nunset multiplot\n";
+    s.figures.push_back({RenderGnuplotFigure(ctx.Dir(), {"noise_maxima", mx.str(), 1350, 500}),
+                         "What sets the maxima: refined at 7.5 mm, wrist roll error about the a-b line against the "
+                         "middle tip's distance from that line (left, with atan(7.5 mm / distance) as a guide) and "
+                         "against the middle finger's flexion (right)"});
+
+    // The worst trials by wrist error and what failed in them.
+    std::vector<Pooled> sorted = pooled;
+    std::sort(sorted.begin(), sorted.end(), [](const Pooled& x, const Pooled& y) {
+      return x.r->errors.WristMaxDeg() > y.r->errors.WristMaxDeg();
+    });
+    worst_table.caption = "refined at 7.5 mm: the 10 trials with the largest wrist error (deg), and what failed";
+    worst_table.header = {"protocol", "gesture", "phi_x", "phi_y", "phi_z", "roll (about a-b)", "tilt",
+                          "middle tip from a-b (mm)", "middle flexion (deg)", "little max"};
+    for (size_t i = 0; i < sorted.size() && i < 10; ++i) {
+      const TrialRecord& r = *sorted[i].r;
+      worst_table.rows.push_back({sorted[i].fixed ? "one fixed pose" : "mixed",
+                                  gesture_names[static_cast<size_t>(r.gesture)], FormatNumber(r.errors.wrist_deg[0], 1),
+                                  FormatNumber(r.errors.wrist_deg[1], 1), FormatNumber(r.errors.wrist_deg[2], 1),
+                                  FormatNumber(r.roll_deg, 1), FormatNumber(r.tilt_deg, 1), FormatNumber(r.lever_mm, 1),
+                                  FormatNumber(r.middle_flex_deg, 0), FormatNumber(r.errors.LittleMaxDeg(), 1)});
+    }
+    // The numbers of the paragraph.
+    int over12 = 0, over12_roll = 0, little_over18 = 0, little_over18_roll = 0;
+    std::vector<double> lever_all;
+    for (const Pooled& p : pooled) {
+      lever_all.push_back(p.r->lever_mm);
+      if (p.r->errors.WristMaxDeg() >= 12.0) {
+        ++over12;
+        if (p.r->roll_deg > p.r->tilt_deg) ++over12_roll;
+      }
+      if (p.r->errors.LittleMaxDeg() >= 18.0) {
+        ++little_over18;
+        if (p.r->roll_deg >= 6.0) ++little_over18_roll;
+      }
+    }
+    std::vector<const TrialRecord*> near, far;
+    for (const TrialRecord& r : random_run.trials) {
+      if (r.lever_mm < 20.0) near.push_back(&r);
+      if (r.lever_mm >= 40.0) far.push_back(&r);
+    }
+    const GestureSummary near_st = SummarizeTrials(near), far_st = SummarizeTrials(far);
+    const std::string key = "/maxima/refined/L7.5mm";
+    s.metrics[Json::json_pointer(key + "/trials")] = static_cast<int>(pooled.size());
+    s.metrics[Json::json_pointer(key + "/wrist_over_12")] = over12;
+    s.metrics[Json::json_pointer(key + "/wrist_over_12_roll_dominant")] = over12_roll;
+    s.metrics[Json::json_pointer(key + "/lever_median_mm")] = Summarize(lever_all).median;
+    s.metrics[Json::json_pointer(key + "/little_over_18")] = little_over18;
+    s.metrics[Json::json_pointer(key + "/little_over_18_roll_over_6")] = little_over18_roll;
+    s.metrics[Json::json_pointer(key + "/random_lever_under_20mm")] = GestureSummaryToJson(near_st);
+    s.metrics[Json::json_pointer(key + "/random_lever_over_40mm")] = GestureSummaryToJson(far_st);
+    const MarkerSet rest_markers = MarkersOf(ctx.model, fixed_poses[0]);
+    const double ab_mm = (*rest_markers.position_mm[kPalmMarker] - *rest_markers.position_mm[kWristMarker]).norm();
+    s.metrics[Json::json_pointer(key + "/a_b_distance_mm")] = ab_mm;
+    const Json& nm = s.metrics.at(Json::json_pointer(key + "/noisy_markers"));
+    auto roll_of = [&nm](const char* k) {
+      return FormatNumber(nm.at(k).at("roll_about_ab_deg").at("p95").get<double>(), 1) + " / " +
+             FormatNumber(nm.at(k).at("roll_about_ab_deg").at("max").get<double>(), 1);
+    };
+    auto little_of = [&nm](const char* k) {
+      return FormatNumber(nm.at(k).at("little_max_deg").at("p95").get<double>(), 1) + " / " +
+             FormatNumber(nm.at(k).at("little_max_deg").at("max").get<double>(), 1);
+    };
+    maxima_paragraph =
+        "What limits the maxima (refined, 7.5 mm). Over the " + std::to_string(pooled.size()) +
+        " gesture trials of both protocols, " + std::to_string(over12) + " have a wrist error of 12 deg or more; in " +
+        std::to_string(over12_roll) +
+        " of them the larger part of the error is the roll about the a-b line (wrist marker a to palm marker b, "
+        "the forearm axis: phi_x), and the worst trials above are all roll. The roll is fixed by the plane of a, b "
+        "and the middle tip: disturbing only those three markers gives a roll error p95 / max of " +
+        roll_of("a_b_middle") + " deg on random poses, the middle tip alone " + roll_of("middle") +
+        ", the other four tips alone " + roll_of("other_tips") + " (they reach the wrist through the joint limits "
+        "in the least-squares fit), all seven " + roll_of("all") + ". a and b are only " + FormatNumber(ab_mm, 0) +
+        " mm apart, so their noise turns the a-b line itself, and the middle tip's noise turns the plane by about "
+        "atan(noise / distance of the tip from the line) (the curve in the figure). On random poses the roll error "
+        "depends only weakly on that distance (" + Msm(near_st.roll) + " deg within 20 mm, " + Msm(far_st.roll) +
+        " deg at 40 mm or more: a's and b's share does not shrink with it). The nine gestures sit at the short end: "
+        "their middle finger is either straight (open, four, three, victory: the tip almost on the extension of the "
+        "a-b line) or curled back towards the palm (fist, ok, point, thumbs_up, y), both within about 20 mm of the "
+        "line (table above). The wrist error carries into the fingers, as the paper says: with only the middle tip "
+        "disturbed (the little tip exact) the little-finger error is still " + little_of("middle") +
+        " deg (p95 / max) on random poses, against " + little_of("all") + " with all seven; " +
+        std::to_string(little_over18_roll) + " of the " + std::to_string(little_over18) +
+        " gesture trials with a little-finger error of 18 deg or more have a roll error of 6 deg or more. Why no "
+        "fit averages it out: after the "
+        "paper's constraints the model has 20 independent parameters (6 wrist, 14 finger angles: the 27 DOF less "
+        "7 constraints - DIP = 2/3 PIP on four fingers, two thumb couplings, no middle abduction) for 21 measured "
+        "coordinates, and the only redundancy is the a-b distance. Each fingertip's 3 coordinates are matched "
+        "exactly by that finger's 3 angles and the middle tip's by the roll and the middle finger's 2 flexions, so "
+        "the noise goes straight into the angles; only the joint limits bound it. What would close it: a prior on "
+        "the pose (a weak prior on the finger angles, stated with the marker noise, so the fit trades a little "
+        "residual for plausibility), more markers (a second palm marker off the a-b line, or a longer a-b "
+        "baseline, fixes the roll independently of the fingers), or temporal tracking (smoothing the wrist over "
+        "the frames of a moving hand).";
+  }
+  s.tables.push_back(headline);
+  for (const HtmlTable& t : per_method_tables) s.tables.push_back(t);
+  s.tables.push_back(fixed_table);
+  s.tables.push_back(mixed_gesture_table);
+  s.tables.push_back(low_levels);
+  if (!lever_table.rows.empty()) s.tables.push_back(lever_table);
+  if (!worst_table.rows.empty()) s.tables.push_back(worst_table);
+  if (!attribution_table.rows.empty()) s.tables.push_back(attribution_table);
   s.paragraphs.push_back(
-      "Protocol (§3.3): trial i poses gesture i mod 9 (scenes/gestures/, the paper's 'arbitrary gesture') with the "
+      "Protocol (§3.3), mixed: trial i poses gesture i mod 9 (scenes/gestures/) with the "
       "wrist rotated by a random angle of up to +-30 deg about each axis, moves its seven markers by independent "
       "uniform noise in [-L, +L] on x, y and z, fits, and compares the wrist angles (phi_x, phi_y, phi_z of Eq. 11) "
       "and the little finger's joint angles with the truth. Trial i uses the same pose and noise for every method. "
-      "Note that in the fist-like gestures the little finger is curled, so its abduction is weakly observable from "
-      "the tip: the worst little-finger errors come from there.");
+      "The headline table and the targets are over all these trials.");
   s.paragraphs.push_back(
+      "The literal protocol: the paper 'simulates an arbitrary gesture' - one pose - and disturbs its markers many "
+      "times. It does not say which gesture, so each of the nine gestures is its own run (" +
+      std::to_string(fixed_trials) + " noise trials per gesture and level), with one wrist rotation drawn once per "
+      "gesture from the seed (uniform within +-30 deg per axis, so the pose is not aligned with the camera axes); "
+      "all nine are reported, none is picked. The per-gesture tables show how much the maxima depend on the pose: "
+      "the maxima differ by gesture, and none of the nine is a well-conditioned pose for the wrist roll (below).");
+  if (!maxima_paragraph.empty()) s.paragraphs.push_back(maxima_paragraph);
+  s.paragraphs.push_back(
+      "In the fist-like gestures the little finger is curled, so its abduction is weakly observable from the tip. "
       "End to end, the measurement noise comes from rendering, detection and triangulation instead; that "
       "attribution is in the end-to-end section.");
   return s;

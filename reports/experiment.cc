@@ -14,6 +14,8 @@ void ReportOptions::Check() const {
   HANDFIT_CHECK(!out_dir.empty(), "report: --out must name a folder");
   HANDFIT_CHECK(noise_trials >= 0 && noise_trials <= 1000000, "report: noise trials " << noise_trials << " outside [0, 1e6]");
   HANDFIT_CHECK(sweep_trials >= 0 && sweep_trials <= 1000000, "report: sweep trials " << sweep_trials << " outside [0, 1e6]");
+  HANDFIT_CHECK(fixed_gesture_trials >= 0 && fixed_gesture_trials <= 1000000,
+                "report: fixed-gesture trials " << fixed_gesture_trials << " outside [0, 1e6]");
   HANDFIT_CHECK(e2e_frames >= 0 && e2e_frames <= 100000, "report: e2e frames " << e2e_frames << " outside [0, 1e5]");
   for (const std::string& id : only) {
     std::string known;

@@ -30,6 +30,9 @@ struct ReportOptions {
   // and per level of the 0-10 mm sweep; 0 = the mode's default (full 1000 / 200, quick 100 / 30).
   int noise_trials = 0;
   int sweep_trials = 0;
+  // The literal protocol of §3.3 ("an arbitrary gesture"): trials per gesture and per noise level
+  // with one fixed pose (each of the nine gestures as its own run); 0 = full 1000, quick 20.
+  int fixed_gesture_trials = 0;
   // End-to-end rendered frames for the accuracy / attribution experiment (full 120, quick 12).
   int e2e_frames = 0;
   std::string command;  // the command line, for the page
@@ -40,6 +43,7 @@ struct ReportOptions {
   bool Selected(const std::string& section_id) const;
   int NoiseTrials() const { return noise_trials > 0 ? noise_trials : (quick ? 100 : 1000); }
   int SweepTrials() const { return sweep_trials > 0 ? sweep_trials : (quick ? 30 : 200); }
+  int FixedGestureTrials() const { return fixed_gesture_trials > 0 ? fixed_gesture_trials : (quick ? 20 : 1000); }
   int E2eFrames() const { return e2e_frames > 0 ? e2e_frames : (quick ? 12 : 120); }
 };
 

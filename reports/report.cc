@@ -115,6 +115,8 @@ ReportSummary RunReport(const ReportOptions& options) {
   targets.id = "targets";
   targets.title = "Where the numbers should land";
   targets.tables.push_back(TargetsTable(summary.targets));
+  const Json noise_per_gesture = NoiseGestureTargets(metrics);
+  if (!noise_per_gesture.empty()) targets.tables.push_back(NoiseGestureTargetsTable(noise_per_gesture));
   targets.paragraphs.push_back(
       "The issue's list of expected results, each with the number measured in this run and how far it is from its "
       "target. Rows marked MISSED are reported as measured, not hidden.");
@@ -141,6 +143,7 @@ ReportSummary RunReport(const ReportOptions& options) {
   out["date_utc"] = meta.date_utc;
   out["run_time_s"] = summary.run_time_s;
   out["targets"] = TargetsToJson(summary.targets);
+  out["targets_per_gesture"] = noise_per_gesture;
   out["failed_sections"] = summary.failed_sections;
   out["sections"] = metrics;
   summary.metrics_json = (options.out_dir / "metrics.json").string();

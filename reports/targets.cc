@@ -1,6 +1,9 @@
 #include "reports/targets.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <utility>
 
 namespace handfit {
 namespace {
@@ -145,6 +148,89 @@ std::vector<Target> CollectTargets(const Json& m) {
   t.push_back(Make(m, "e2e_frames_per_s_msaa0", "whole stereo frames per second, 640x480, 2 render workers, no MSAA",
                    "frames/s", TargetKind::kAtLeast, 60.0, 0, "/e2e_speed/msaa0/two_workers/frames_per_s", "-", no_e2e));
   return t;
+}
+
+}  // namespace handfit
+
+namespace handfit {
+
+Json NoiseGestureTargets(const Json& m) {
+  Json out = Json::object();
+  struct Source {
+    const char* protocol;
+    std::string (*pointer)(const std::string& method);
+  };
+  const std::array<Source, 2> sources = {
+      Source{"fixed_gesture", [](const std::string& method) { return "/noise/fixed_gesture/" + method + "/L7.5mm"; }},
+      Source{"mixed", [](const std::string& method) { return "/noise/" + method + "/L7.5mm/per_gesture"; }}};
+  const Json::json_pointer methods_ptr("/noise/fixed_gesture");
+  if (!m.contains(methods_ptr)) return out;
+  for (const auto& [method, unused] : m.at(methods_ptr).items()) {
+    if (method == "poses" || method == "trials_per_gesture") continue;
+    for (const Source& src : sources) {
+      const Json::json_pointer p(src.pointer(method));
+      if (!m.contains(p) || !m.at(p).is_object()) continue;
+      Json entry = Json::object();
+      for (const auto& [quantity, bound] : {std::pair<std::string, double>{"wrist_max_deg", 12.0},
+                                            std::pair<std::string, double>{"little_max_deg", 18.0}}) {
+        Json met = Json::array();
+        Json missed = Json::object();
+        for (const auto& [gesture, stats] : m.at(p).items()) {
+          if (gesture == "all" || !stats.contains(quantity)) continue;
+          const double max = stats.at(quantity).at("max").get<double>();
+          if (max < bound) {
+            met.push_back(gesture);
+          } else {
+            missed[gesture] = max;
+          }
+        }
+        entry[quantity] = {{"bound", bound}, {"met_for", met}, {"missed_for", missed}};
+      }
+      out[method][src.protocol] = entry;
+    }
+  }
+  return out;
+}
+
+HtmlTable NoiseGestureTargetsTable(const Json& per_gesture) {
+  HtmlTable table;
+  table.caption = "The 7.5 mm noise targets per gesture (max wrist error < 12 deg, max little-finger error < 18 deg): "
+                  "'one fixed pose' = the paper's literal protocol, each gesture its own run; 'mixed' = the "
+                  "headline trials split by gesture. Missed gestures with their max (deg)";
+  table.header = {"method", "protocol", "wrist < 12: met for", "wrist: missed for (max)", "little < 18: met for",
+                  "little: missed for (max)"};
+  auto names = [](const Json& list) {
+    std::string out;
+    for (const Json& n : list) out += (out.empty() ? "" : ", ") + n.get<std::string>();
+    return out.empty() ? std::string("none") : out;
+  };
+  auto missed = [](const Json& obj) {
+    std::string out;
+    for (const auto& [g, v] : obj.items()) out += (out.empty() ? "" : ", ") + g + " (" + FormatNumber(v.get<double>(), 1) + ")";
+    return out.empty() ? std::string("none") : out;
+  };
+  // The noise section's method order first, then any other (e.g. a new variant), alphabetically.
+  std::vector<std::string> order;
+  for (const char* known : {"paper", "exact", "refined", "generic"}) {
+    if (per_gesture.contains(known)) order.push_back(known);
+  }
+  for (const auto& [method, unused] : per_gesture.items()) {
+    if (std::find(order.begin(), order.end(), method) == order.end()) order.push_back(method);
+  }
+  for (const std::string& method : order) {
+    const Json& protocols = per_gesture.at(method);
+    for (const char* protocol : {"fixed_gesture", "mixed"}) {
+      if (!protocols.contains(protocol)) continue;
+      const Json& e = protocols.at(protocol);
+      table.rows.push_back({method, std::string(protocol) == "mixed" ? "mixed" : "one fixed pose",
+                            names(e.at("wrist_max_deg").at("met_for")), missed(e.at("wrist_max_deg").at("missed_for")),
+                            names(e.at("little_max_deg").at("met_for")),
+                            missed(e.at("little_max_deg").at("missed_for"))});
+      const bool all_met = e.at("wrist_max_deg").at("missed_for").empty() && e.at("little_max_deg").at("missed_for").empty();
+      table.row_classes.push_back(all_met ? "met" : "missed");
+    }
+  }
+  return table;
 }
 
 }  // namespace handfit

@@ -41,4 +41,11 @@ Json TargetsToJson(const std::vector<Target>& targets);
 // nullopt, with a note, where a section did not run. docs/reports.md lists the keys.
 std::vector<Target> CollectTargets(const Json& section_metrics);
 
+// The 7.5 mm noise targets (max wrist < 12 deg, max little finger < 18 deg) per gesture, from the
+// noise section's per-gesture metrics: {method: {"fixed_gesture" | "mixed": {"wrist_max_deg" |
+// "little_max_deg": {"bound", "met_for": [gestures], "missed_for": {gesture: max}}}}}. Empty when
+// the noise section did not run.
+Json NoiseGestureTargets(const Json& section_metrics);
+HtmlTable NoiseGestureTargetsTable(const Json& per_gesture);
+
 }  // namespace handfit

@@ -54,5 +54,32 @@ TEST(TargetMet, KindsAndMissing) {
   EXPECT_TRUE(j["c"]["measured"].is_null());
 }
 
+// Per-gesture 7.5 mm targets: a gesture is "met" only when its max is strictly below the bound.
+TEST(NoiseGestureTargets, SplitsGesturesByTheirMaxima) {
+  Json m = Json::object();
+  auto stats = [](double wrist_max, double little_max) {
+    return Json{{"wrist_max_deg", {{"max", wrist_max}}}, {"little_max_deg", {{"max", little_max}}}};
+  };
+  m["noise"]["fixed_gesture"]["trials_per_gesture"] = 30;
+  m["noise"]["fixed_gesture"]["refined"]["L7.5mm"]["ok"] = stats(11.9, 18.0);
+  m["noise"]["fixed_gesture"]["refined"]["L7.5mm"]["open"] = stats(12.0, 17.0);
+  m["noise"]["fixed_gesture"]["refined"]["L7.5mm"]["all"] = stats(12.0, 18.0);
+  m["noise"]["refined"]["L7.5mm"]["per_gesture"]["ok"] = stats(5.0, 5.0);
+  const Json t = NoiseGestureTargets(m);
+  ASSERT_TRUE(t.contains("refined"));
+  const Json& fixed = t["refined"]["fixed_gesture"];
+  EXPECT_EQ(fixed["wrist_max_deg"]["met_for"], Json::array({"ok"}));
+  EXPECT_EQ(fixed["wrist_max_deg"]["missed_for"], Json({{"open", 12.0}}));  // "all" is not a gesture
+  EXPECT_EQ(fixed["little_max_deg"]["met_for"], Json::array({"open"}));
+  EXPECT_EQ(fixed["little_max_deg"]["missed_for"], Json({{"ok", 18.0}}));
+  EXPECT_EQ(t["refined"]["mixed"]["wrist_max_deg"]["met_for"], Json::array({"ok"}));
+  const HtmlTable table = NoiseGestureTargetsTable(t);
+  ASSERT_EQ(table.rows.size(), 2u);
+  EXPECT_EQ(table.rows[0][3], "open (12.0)");
+  EXPECT_EQ(table.row_classes[0], "missed");
+  EXPECT_EQ(table.row_classes[1], "met");
+  EXPECT_TRUE(NoiseGestureTargets(Json::object()).empty());
+}
+
 }  // namespace
 }  // namespace handfit

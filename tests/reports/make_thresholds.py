@@ -23,6 +23,10 @@ def pointers():
             for q in ["wrist_max_deg", "little_max_deg"]:
                 for stat in (["median", "p95", "max"] if level == "L7.5mm" else ["p95"]):
                     out.append((f"/sections/noise/{m}/{level}/{q}/{stat}", "max", False))
+        if m == "refined":  # the literal protocol (one fixed pose per gesture), the nine pooled
+            for q in ["wrist_max_deg", "little_max_deg"]:
+                for stat in ["median", "p95", "max"]:
+                    out.append((f"/sections/noise/fixed_gesture/{m}/L7.5mm/all/{q}/{stat}", "max", False))
         out.append((f"/sections/fig15/{m}/L0.0mm/final_E_summary/max", "max", False))
         for level in ["L0.0mm", "L5.0mm"]:
             out.append((f"/sections/gestures/{m}/{level}/accuracy_percent", "min", False))
