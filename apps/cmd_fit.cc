@@ -98,11 +98,20 @@ void RunSolutionFunctions(const SolutionFunctionArgs& args) {
   const SolutionFunctions functions = SolutionFunctions::Fit(model, args.grid_step_deg);
   const RegressionAccuracy acc = EvaluateRegressionIk(model, functions, args.grid_step_deg);
   Json json = functions.ToJson();
-  json["regression_ik_accuracy_deg"] = {{"mean_abs_error", acc.mean_abs_error_deg},
-                                        {"max_abs_error", acc.max_abs_error_deg}};
-  WriteJsonFile(args.out_file, json);
+  Json per_finger = Json::object();
   std::cout << "regression IK over the grid: mean abs error " << acc.mean_abs_error_deg << " deg, max "
-            << acc.max_abs_error_deg << " deg\nwrote " << args.out_file << "\n";
+            << acc.max_abs_error_deg << " deg\n";
+  for (Finger f : kAllFingers) {
+    const int i = FingerIndex(f);
+    per_finger[FingerName(f)] = {{"mean_abs_error", acc.finger_mean_deg[i]}, {"max_abs_error", acc.finger_max_deg[i]}};
+    std::cout << "  " << FingerName(f) << ": mean " << acc.finger_mean_deg[i] << " deg, max " << acc.finger_max_deg[i]
+              << " deg\n";
+  }
+  json["regression_ik_accuracy_deg"] = {{"mean_abs_error", acc.mean_abs_error_deg},
+                                        {"max_abs_error", acc.max_abs_error_deg},
+                                        {"per_finger", per_finger}};
+  WriteJsonFile(args.out_file, json);
+  std::cout << "wrote " << args.out_file << "\n";
 }
 
 }  // namespace

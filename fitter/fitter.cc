@@ -188,7 +188,7 @@ struct HandFitter::Impl {
   Eigen::Vector3d phi_z_normal, palm_from_wrist_marker;
   double phi_z_rhs = 0.0;
 
-  explicit Impl(const HandModel& m) : model(m), functions(SolutionFunctions::Fit(m)), limits(ReducedLimits(m)) {
+  explicit Impl(const HandModel& m) : model(m), functions(SolutionFunctions::ForModel(m)), limits(ReducedLimits(m)) {
     for (Finger f : kFingersIIToV) {
       const DhRow& meta = model.Rows(f)[0];
       wrist_from_frame1[FingerIndex(f)] = model.WristFromBase(f) * DhTransform(meta, meta.theta_offset_rad);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -14,6 +15,8 @@ namespace handfit {
 namespace {
 
 constexpr int kNumRegionBins = 40;
+// Exponent of the angle-error norm the coefficients are refined for (0: plain least squares).
+constexpr int kAngleLpExponent = 32;
 
 struct Sample {
   double t2_deg, t3_deg, r_mm, eta_deg;
@@ -61,20 +64,119 @@ std::array<double, N> LeastSquares(const Eigen::MatrixXd& design, const Eigen::V
 
 double Poly2(const std::array<double, 3>& c, double r) { return c[0] + c[1] * r + c[2] * r * r; }
 
+// How SolveQuadraticInRange found its answer (for the derivative of the answer).
+enum class RootKind { kRoot, kVertex, kDegenerate };
+
 // Roots of a x^2 + b x + c = 0 (numerically stable); picks the root inside [lo, hi], or the
 // one nearest to it; for no real root, the vertex (closest approach).
-double SolveQuadraticInRange(double a, double b, double c, double lo, double hi) {
+double SolveQuadraticInRange(double a, double b, double c, double lo, double hi, RootKind* kind = nullptr) {
   auto distance = [lo, hi](double x) { return x < lo ? lo - x : (x > hi ? x - hi : 0.0); };
+  RootKind dummy;
+  RootKind& k = kind != nullptr ? *kind : dummy;
+  k = RootKind::kRoot;
   const double scale = std::max({std::abs(a), std::abs(b), 1e-300});
   if (std::abs(a) < 1e-12 * scale || std::abs(a) * (hi - lo) < 1e-12 * std::abs(b)) {
-    return std::abs(b) > 0 ? -c / b : 0.5 * (lo + hi);
+    if (std::abs(b) > 0) return -c / b;
+    k = RootKind::kDegenerate;
+    return 0.5 * (lo + hi);
   }
   const double disc = b * b - 4 * a * c;
-  if (disc < 0) return -b / (2 * a);
+  if (disc < 0) {
+    k = RootKind::kVertex;
+    return -b / (2 * a);
+  }
   const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
   const double x1 = q / a;
   const double x2 = q != 0 ? c / q : x1;
   return distance(x1) <= distance(x2) ? x1 : x2;
+}
+
+// The answer x of SolveQuadraticInRange clamped to [lo, hi], and its derivative with respect
+// to (a, b, c): implicit differentiation of a x^2 + b x + c = 0 at a root, of x = -b / 2a at
+// the vertex; zero where the clamp is active.
+double ClampedRootAndGradient(double a, double b, double c, double lo, double hi, Eigen::Vector3d* grad) {
+  RootKind kind;
+  const double x = SolveQuadraticInRange(a, b, c, lo, hi, &kind);
+  const double xc = std::clamp(x, lo, hi);
+  grad->setZero();
+  if (xc != x) return xc;
+  if (kind == RootKind::kVertex) {
+    *grad << b / (2 * a * a), -1 / (2 * a), 0.0;
+  } else if (kind == RootKind::kRoot) {
+    const double slope = 2 * a * x + b;
+    if (std::abs(slope) > 1e-12) *grad << -x * x / slope, -x / slope, -1 / slope;
+  }
+  return xc;
+}
+
+// Minimax-on-angles refinement of the coefficients (see SolutionFunctions::Fit). Fits
+// `params` (N of them) to minimise sum_i (e_i / s)^p over the samples, where e_i is a
+// recovered angle's error (deg) returned by `error(params, sample, &gradient)`, by
+// Levenberg-Marquardt on the residuals (e_i / s)^(p/2), p raised in steps (continuation) and
+// s = the current max |e_i| at each step. Deterministic: fixed steps and iteration counts,
+// serial sums in sample order.
+constexpr std::array<int, 5> kLpExponents = {4, 8, 16, 32, 64};
+constexpr int kLpIterationsPerExponent = 8;
+
+double IntPow(double x, int n) {
+  double r = 1.0;
+  for (int i = 0; i < n; ++i) r *= x;
+  return r;
+}
+
+template <int N, class ErrorFn>
+Eigen::Matrix<double, N, 1> MinimiseAngleErrorLp(Eigen::Matrix<double, N, 1> params, const std::vector<Sample>& samples,
+                                                 int exponent, const ErrorFn& error) {
+  using Vec = Eigen::Matrix<double, N, 1>;
+  using Mat = Eigen::Matrix<double, N, N>;
+  Vec grad;
+  auto max_error = [&](const Vec& x) {
+    double m = 0.0;
+    for (const Sample& s : samples) m = std::max(m, std::abs(error(x, s, &grad)));
+    return m;
+  };
+  for (int p : kLpExponents) {
+    if (p > exponent) break;
+    const double scale = std::max(max_error(params), 1e-9);
+    const int half = p / 2;
+    auto cost = [&](const Vec& x) {
+      double c = 0.0;
+      for (const Sample& s : samples) c += IntPow(std::abs(error(x, s, &grad)) / scale, p);
+      return c;
+    };
+    double current = cost(params);
+    double lambda = 1e-3;
+    for (int it = 0; it < kLpIterationsPerExponent; ++it) {
+      Mat jtj = Mat::Zero();
+      Vec jtg = Vec::Zero();
+      for (const Sample& s : samples) {
+        const double e = error(params, s, &grad) / scale;
+        const double ae = std::abs(e);
+        const double pw = IntPow(ae, half - 1);  // g = |e|^(p/2), dg/de = (p/2) |e|^(p/2-1) sign(e)
+        const double g = pw * ae;
+        const Vec jg = (half * pw * (e >= 0 ? 1.0 : -1.0) / scale) * grad;
+        jtj.noalias() += jg * jg.transpose();
+        jtg.noalias() += jg * g;
+      }
+      bool accepted = false;
+      for (int attempt = 0; attempt < 12 && !accepted; ++attempt) {
+        Mat damped = jtj;
+        damped.diagonal() += lambda * jtj.diagonal();
+        const Vec step = -damped.ldlt().solve(jtg);
+        const double next = step.allFinite() ? cost(params + step) : current;
+        if (next < current) {
+          params += step;
+          current = next;
+          lambda = std::max(lambda / 3, 1e-9);
+          accepted = true;
+        } else {
+          lambda *= 4;
+        }
+      }
+      if (!accepted) break;
+    }
+  }
+  return params;
 }
 
 std::array<double, 3> Lengths(const HandModel& model, Finger f) { return model.MarkerChainLengthsMm(f); }
@@ -89,6 +191,53 @@ void RSquared(const std::array<double, 3>& len, double kappa, double t3, double*
   *dr2 = -2 * len[0] * len[1] * s3 - 2 * len[0] * len[2] * kappa * sk - 2 * len[1] * len[2] * (kappa - 1) * sd;
 }
 
+// theta3 from Eq. (8) for the r of a sample, as in Solve (with the gradient with respect to
+// A, B, C), and theta2 from Eq. (10) (with the gradient with respect to Eq. (9)'s a..f).
+double Theta3FromR(const Eigen::Vector3d& abc, double r_mm, double theta3_max_deg, Eigen::Vector3d* grad) {
+  return ClampedRootAndGradient(abc[0], abc[1], abc[2] - r_mm, 0.0, theta3_max_deg, grad);
+}
+double Theta2FromREta(const Eigen::Matrix<double, 6, 1>& q, double r_mm, double eta_deg, double theta2_max_deg,
+                      Eigen::Matrix<double, 6, 1>* grad) {
+  Eigen::Vector3d g;
+  const double t2 = ClampedRootAndGradient(q[0], q[1] * r_mm + q[3], q[2] * r_mm * r_mm + q[4] * r_mm + q[5] - eta_deg,
+                                           0.0, theta2_max_deg, &g);
+  *grad << g[0], g[1] * r_mm, g[2] * r_mm * r_mm, g[1], g[2] * r_mm, g[2];
+  return t2;
+}
+
+// Starting from the least-squares coefficients, re-chooses them for what Eq. (19) measures:
+// the errors of the recovered angles over the grid, in the max sense (an L_p norm with p =
+// kAngleLpExponent, approaching the minimax fit). theta3 depends on Eq. (8)'s A, B, C only and
+// theta2 on Eq. (9)'s a..f only, so the two are separate problems (3 and 6 parameters). The
+// line theta2 = m theta3 + k and Eq. (7)'s a, b, d stay the least-squares ones; c, e, f of
+// Eq. (7) absorb the new A, B, C so that Eq. (7) -> (8) still holds exactly.
+// r depends on theta3 only, so the theta3 problem runs on one grid row (theta2 = its first
+// value: the same objective up to a constant factor, and n2 + 1 times cheaper).
+void RefineForAngleErrors(const std::vector<Sample>& samples, FingerSolutionFunction* sf) {
+  const double t3_max = sf->theta3_max_deg, t2_max = sf->theta2_max_deg;
+  std::vector<Sample> row;
+  for (const Sample& s : samples) {
+    if (s.t2_deg == samples.front().t2_deg) row.push_back(s);
+  }
+  const Eigen::Vector3d abc = MinimiseAngleErrorLp<3>(
+      Eigen::Vector3d(sf->r_quadratic[0], sf->r_quadratic[1], sf->r_quadratic[2]), row, kAngleLpExponent,
+      [t3_max](const Eigen::Vector3d& x, const Sample& s, Eigen::Vector3d* grad) {
+        return Theta3FromR(x, s.r_mm, t3_max, grad) - s.t3_deg;
+      });
+  const Eigen::Matrix<double, 6, 1> q = MinimiseAngleErrorLp<6>(
+      Eigen::Map<const Eigen::Matrix<double, 6, 1>>(sf->eta_coeffs.data()), samples, kAngleLpExponent,
+      [t2_max](const Eigen::Matrix<double, 6, 1>& x, const Sample& s, Eigen::Matrix<double, 6, 1>* grad) {
+        return Theta2FromREta(x, s.r_mm, s.eta_deg, t2_max, grad) - s.t2_deg;
+      });
+  for (int i = 0; i < 6; ++i) sf->eta_coeffs[static_cast<size_t>(i)] = q[i];
+  sf->r_quadratic = {abc[0], abc[1], abc[2]};
+  auto& [a, b, c, d, e, f] = sf->r_coeffs;
+  const double m = sf->line_m, k = sf->line_k;
+  c = abc[0] - a * m * m - b * m;
+  e = abc[1] - 2 * a * m * k - b * k - d * m;
+  f = abc[2] - a * k * k - d * k;
+}
+
 }  // namespace
 
 REta REtaFromTip(double x_mm, double y_mm) { return {std::hypot(x_mm, y_mm), RadToDeg(std::atan2(y_mm, x_mm))}; }
@@ -101,6 +250,12 @@ SolutionFunctions SolutionFunctions::Fit(const HandModel& model, double grid_ste
   out.grid_step_deg_ = grid_step_deg;
   for (Finger f : kAllFingers) {
     FingerSolutionFunction& sf = out.fingers_[FingerIndex(f)];
+    sf.theta2_max_deg = RadToDeg(Theta2Limit(model, f).upper);
+    sf.theta3_max_deg = RadToDeg(Theta3Limit(model, f).upper);
+    sf.theta2_min_deg = RadToDeg(Theta2Limit(model, f).lower);
+    sf.theta3_min_deg = RadToDeg(Theta3Limit(model, f).lower);
+    sf.chain_lengths_mm = Lengths(model, f);
+    sf.dip_from_pip = f == Finger::kThumb ? 0.0 : model.constraints().dip_from_pip;
     const std::vector<Sample> samples = GridSamples(model, f, grid_step_deg);
     const auto n = static_cast<Eigen::Index>(samples.size());
     Eigen::MatrixXd design(n, 6), line(n, 2), eta_design(n, 6);
@@ -122,6 +277,7 @@ SolutionFunctions SolutionFunctions::Fit(const HandModel& model, double grid_ste
     const double m = sf.line_m, k = sf.line_k;
     sf.r_quadratic = {a * m * m + b * m + c, 2 * a * m * k + b * k + d * m + e, a * k * k + d * k + ff};
     sf.eta_coeffs = LeastSquares<6>(eta_design, eta);
+    if (kAngleLpExponent > 0) RefineForAngleErrors(samples, &sf);
     sf.fit_rms_r_mm = std::sqrt((design * Eigen::Map<const Eigen::Matrix<double, 6, 1>>(sf.r_coeffs.data()) - r)
                                     .squaredNorm() / static_cast<double>(n));
     sf.fit_rms_eta_deg =
@@ -169,11 +325,48 @@ SolutionFunctions SolutionFunctions::Fit(const HandModel& model, double grid_ste
     }
     sf.eta_lower[0] -= lo_shift;
     sf.eta_upper[0] += hi_shift;
-    sf.theta2_max_deg = RadToDeg(Theta2Limit(model, f).upper);
-    sf.theta3_max_deg = RadToDeg(Theta3Limit(model, f).upper);
   }
   out.fitted_scale_ = model.scale().uniform;
   return out;
+}
+
+bool SolutionFunctions::FitsModel(const HandModel& model, double grid_step_deg) const {
+  constexpr double kRelTol = 1e-12, kTolDeg = 1e-9;
+  if (std::abs(grid_step_deg_ - grid_step_deg) > 1e-12 || !(fitted_scale_ > 0)) return false;
+  const double ratio = model.scale().uniform / fitted_scale_;
+  for (Finger f : kAllFingers) {
+    const FingerSolutionFunction& sf = finger(f);
+    const std::array<double, 3> len = Lengths(model, f);
+    for (size_t i = 0; i < 3; ++i) {
+      if (!(std::abs(len[i] - ratio * sf.chain_lengths_mm[i]) <= kRelTol * len[i])) return false;
+    }
+    const JointLimit l2 = Theta2Limit(model, f), l3 = Theta3Limit(model, f);
+    if (!(std::abs(RadToDeg(l2.lower) - sf.theta2_min_deg) <= kTolDeg &&
+          std::abs(RadToDeg(l2.upper) - sf.theta2_max_deg) <= kTolDeg &&
+          std::abs(RadToDeg(l3.lower) - sf.theta3_min_deg) <= kTolDeg &&
+          std::abs(RadToDeg(l3.upper) - sf.theta3_max_deg) <= kTolDeg)) {
+      return false;
+    }
+    const double dip = f == Finger::kThumb ? 0.0 : model.constraints().dip_from_pip;
+    if (!(std::abs(dip - sf.dip_from_pip) <= 1e-12)) return false;
+  }
+  return true;
+}
+
+std::string DefaultSolutionFunctionsPath() { return std::string(HANDFIT_ASSETS_DIR) + "/solution_functions.json"; }
+
+SolutionFunctions SolutionFunctions::ForModel(const HandModel& model) {
+  const std::string path = DefaultSolutionFunctionsPath();
+  std::ifstream in(path);
+  if (in) {
+    try {
+      SolutionFunctions shipped = FromJson(Json::parse(in), path);
+      if (shipped.FitsModel(model)) return shipped;
+    } catch (const std::exception&) {
+      // A missing, stale or malformed asset: fit instead (same numbers, slower).
+    }
+  }
+  return Fit(model);
 }
 
 PlanarIkResult SolutionFunctions::Solve(Finger f, double r_mm, double eta_deg, double scale) const {
@@ -326,12 +519,20 @@ Json SolutionFunctions::ToJson() const {
         {"theta3_max_deg", sf.theta3_max_deg},
         {"fit_rms_r_mm", sf.fit_rms_r_mm},
         {"fit_rms_eta_deg", sf.fit_rms_eta_deg},
+        {"fitted_for",
+         {{"marker_chain_lengths_mm", ArrayToJson(sf.chain_lengths_mm)},
+          {"theta2_range_deg", {sf.theta2_min_deg, sf.theta2_max_deg}},
+          {"theta3_range_deg", {sf.theta3_min_deg, sf.theta3_max_deg}},
+          {"theta4_per_theta3", sf.dip_from_pip}}},
     };
   }
   return {{"format", "handfit.solution_functions/1"},
           {"description",
-           "Lien & Huang (1998) solution functions Eq. (7)-(10) and reachable region (Fig. 12), least squares on "
-           "a (theta2, theta3) grid over the Sec. 4.2 ranges; generated by `handfit solution-functions`."},
+           "Lien & Huang (1998) solution functions Eq. (7)-(10) and reachable region (Fig. 12) on a (theta2, "
+           "theta3) grid over the Sec. 4.2 ranges: least squares on r and eta, then refined to minimise the L_p "
+           "norm (p = 32, near minimax) of the recovered angles' errors (docs/fitter.md); generated by `handfit "
+           "solution-functions`."},
+          {"coefficient_fit", {{"method", "angle_error_lp"}, {"exponent", kAngleLpExponent}}},
           {"units", {{"r", "mm"}, {"angles", "deg"}}},
           {"grid_step_deg", grid_step_deg_},
           {"hand_scale", fitted_scale_},
@@ -365,6 +566,14 @@ SolutionFunctions SolutionFunctions::FromJson(const Json& json, const std::strin
     sf.theta3_max_deg = RequireNumber(j, "theta3_max_deg", fc);
     sf.fit_rms_r_mm = RequireNumber(j, "fit_rms_r_mm", fc);
     sf.fit_rms_eta_deg = RequireNumber(j, "fit_rms_eta_deg", fc);
+    // Optional (older files lack it): without it FitsModel is false, so ForModel re-fits.
+    if (j.contains("fitted_for")) {
+      const Json& ff = j["fitted_for"];
+      sf.chain_lengths_mm = ArrayFromJson<3>(ff, "marker_chain_lengths_mm", fc + ": fitted_for");
+      sf.theta2_min_deg = ArrayFromJson<2>(ff, "theta2_range_deg", fc + ": fitted_for")[0];
+      sf.theta3_min_deg = ArrayFromJson<2>(ff, "theta3_range_deg", fc + ": fitted_for")[0];
+      sf.dip_from_pip = RequireNumber(ff, "theta4_per_theta3", fc + ": fitted_for");
+    }
   }
   return out;
 }

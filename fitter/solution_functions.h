@@ -8,8 +8,9 @@
 //   r   = |tip| (mm), the MP-to-tip distance, which depends on theta3 (PIP / thumb IP) only,
 //   eta = atan2(tip_y, tip_x) (deg), the slant angle from the MP frame's x axis towards the
 //         palm side of the finger (y), which is theta2 (MP flexion) plus a function of r.
-// Solution functions (fitted by least squares on a grid over the §4.2 ranges; angles in
-// degrees, r in mm, as the paper's Appendix A but mm instead of cm):
+// Solution functions (fitted on a grid over the §4.2 ranges, least squares refined for the
+// recovered angles' max error, see Fit; angles in degrees, r in mm, as the paper's Appendix A
+// but mm instead of cm):
 //   Eq. (7): r = a t2^2 + b t2 t3 + c t3^2 + d t2 + e t3 + f,   t2 = m t3 + k (line fit),
 //   Eq. (8): r = A t3^2 + B t3 + C with A = a m^2 + b m + c, B = 2 a m k + b k + d m + e,
 //            C = a k^2 + d k + f;
@@ -37,6 +38,12 @@ struct FingerSolutionFunction {
   double r_min_mm = 0.0, r_max_mm = 0.0;
   double theta2_max_deg = 90.0, theta3_max_deg = 90.0;  // §4.2 ranges (lower bounds are 0)
   double fit_rms_r_mm = 0.0, fit_rms_eta_deg = 0.0;     // regression residuals on the grid
+  // What the coefficients were fitted for (SolutionFunctions::FitsModel): the tip marker
+  // chain's link lengths (mm, at the fitted scale), the grid's lower bounds (deg) and
+  // theta4 / theta3 (0 for the thumb).
+  std::array<double, 3> chain_lengths_mm{};
+  double theta2_min_deg = 0.0, theta3_min_deg = 0.0;
+  double dip_from_pip = 0.0;
 };
 
 struct PlanarIkResult {
@@ -57,7 +64,17 @@ class SolutionFunctions {
   SolutionFunctions() = default;
   // Fits every finger of `model` on a (theta2, theta3) grid with `grid_step_deg` spacing over
   // the §4.2 ranges. Deterministic. Throws std::invalid_argument for a step outside (0, 10].
+  // The coefficients are chosen for the recovered angles (docs/fitter.md): least squares on
+  // r and eta first, then refined to minimise an L_p norm (p = 32, near minimax) of the
+  // theta2 / theta3 errors of Solve over the grid. Takes a few hundred ms.
   static SolutionFunctions Fit(const HandModel& model, double grid_step_deg = 1.0);
+  // The shipped coefficients (DefaultSolutionFunctionsPath()) when they were fitted for
+  // `model`'s finger chains up to a uniform scale (FitsModel, 1 deg grid), else Fit(model).
+  // What HandFitter uses: a few ms for the default hand instead of a fresh fit.
+  static SolutionFunctions ForModel(const HandModel& model);
+  // True when these functions were fitted on a `grid_step_deg` grid for finger chains equal to
+  // `model`'s up to a uniform scale (lengths, §4.2 ranges, theta4 / theta3).
+  bool FitsModel(const HandModel& model, double grid_step_deg = 1.0) const;
 
   const FingerSolutionFunction& finger(Finger f) const { return fingers_[FingerIndex(f)]; }
   // Uniform scale the functions were fitted for; r is divided by it on lookup, so one fit
@@ -80,6 +97,9 @@ class SolutionFunctions {
   double fitted_scale_ = 1.0;
   double grid_step_deg_ = 1.0;
 };
+
+// assets/solution_functions.json of the source tree (written by `handfit solution-functions`).
+std::string DefaultSolutionFunctionsPath();
 
 // Exact planar IK (beyond the paper): with theta4 = 2/3 theta3 (fingers) or the two-link
 // thumb, r(theta3) is strictly decreasing on [0, 90] deg, so theta3 is found by a safeguarded

@@ -12,11 +12,15 @@ namespace handfit {
 namespace {
 
 constexpr double kExactTolRad = 1e-9;
-// Paper §4.2: mean absolute error about 1.5 deg, max about 3 deg. Our model's grid gives
-// mean 1.13 deg and max 6.76 deg for the tip marker chain (printed); the bounds catch a
-// regression of the fit.
-constexpr double kRegressionMeanBoundDeg = 2.0;
-constexpr double kRegressionMaxBoundDeg = 8.0;
+// Paper §4.2: mean absolute error about 1.5 deg, max about 3 deg. With the coefficients
+// refined for the recovered angles (L_32, near minimax) our grid gives mean 1.43 deg and max
+// 4.07 deg for the tip marker chain (printed; least squares gave 1.13 / 6.76; the paper's
+// polynomial forms cannot reach 3 deg on the closed grid, docs/fitter.md). Bounds = measured
+// x 1.1, rounded up: they catch a regression of the fit.
+constexpr double kRegressionMeanBoundDeg = 1.6;
+constexpr double kRegressionMaxBoundDeg = 4.5;
+// Every finger's max error; the thumb's range is half the others' (measured 3.05 deg).
+constexpr double kRegressionThumbMaxBoundDeg = 3.4;
 
 std::array<double, 3> Flex(const HandModel& model, Finger f, double t2, double t3) {
   return {t2, t3, f == Finger::kThumb ? 0.0 : model.constraints().dip_from_pip * t3};
@@ -34,7 +38,43 @@ TEST(SolutionFunctions, RegressionIkReproducesThePapersOrderOfAccuracy) {
   }
   EXPECT_LT(acc.mean_abs_error_deg, kRegressionMeanBoundDeg);
   EXPECT_LT(acc.max_abs_error_deg, kRegressionMaxBoundDeg);
+  EXPECT_LT(acc.finger_max_deg[FingerIndex(Finger::kThumb)], kRegressionThumbMaxBoundDeg);
   EXPECT_GT(acc.mean_abs_error_deg, 0.0);  // it is a regression, not an exact inverse
+}
+
+// The refinement moves Eq. (8)'s A, B, C; Eq. (7)'s c, e, f follow, so Eq. (7) -> (8) still
+// holds exactly.
+TEST(SolutionFunctions, CoefficientsAreConsistentWithEquationEight) {
+  const SolutionFunctions sf = SolutionFunctions::Fit(HandModel());
+  for (Finger f : kAllFingers) {
+    const FingerSolutionFunction& s = sf.finger(f);
+    const auto& [a, b, c, d, e, ff] = s.r_coeffs;
+    const double m = s.line_m, k = s.line_k;
+    EXPECT_NEAR(s.r_quadratic[0], a * m * m + b * m + c, 1e-9) << FingerName(f);
+    EXPECT_NEAR(s.r_quadratic[1], 2 * a * m * k + b * k + d * m + e, 1e-9) << FingerName(f);
+    EXPECT_NEAR(s.r_quadratic[2], a * k * k + d * k + ff, 1e-9) << FingerName(f);
+  }
+}
+
+// HandFitter's source of coefficients: the shipped asset for the default hand (also uniformly
+// scaled), a fresh fit for a hand whose finger proportions differ.
+TEST(SolutionFunctions, ForModelUsesTheShippedAssetOnlyForMatchingHands) {
+  const HandModel model;
+  const SolutionFunctions fresh = SolutionFunctions::Fit(model);
+  EXPECT_TRUE(fresh.FitsModel(model));
+  EXPECT_EQ(SolutionFunctions::ForModel(model).ToJson().dump(), fresh.ToJson().dump());
+  HandScale uniform;
+  uniform.uniform = 1.2;
+  EXPECT_TRUE(fresh.FitsModel(HandModel(uniform)));
+  HandScale long_index;
+  long_index.finger[FingerIndex(Finger::kIndex)] = 1.1;
+  const HandModel other(long_index);
+  EXPECT_FALSE(fresh.FitsModel(other));
+  const SolutionFunctions for_other = SolutionFunctions::ForModel(other);
+  EXPECT_TRUE(for_other.FitsModel(other));
+  EXPECT_NE(for_other.finger(Finger::kIndex).eta_coeffs, fresh.finger(Finger::kIndex).eta_coeffs);
+  const RegressionAccuracy acc = EvaluateRegressionIk(other, for_other, 1.0);
+  EXPECT_LT(acc.max_abs_error_deg, kRegressionMaxBoundDeg);
 }
 
 TEST(ExactPlanarIk, RecoversEveryGridAngleToMachinePrecision) {
