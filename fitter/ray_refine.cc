@@ -7,7 +7,6 @@
 #include <sstream>
 #include <vector>
 
-#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 
 #include "core/check.h"
@@ -17,9 +16,7 @@
 namespace handfit {
 namespace {
 
-using Vec20 = Eigen::Matrix<double, kNumReduced, 1>;
 using Vec21 = Eigen::Matrix<double, kNumResiduals, 1>;
-using Mat20 = Eigen::Matrix<double, kNumReduced, kNumReduced>;
 using Clock = std::chrono::steady_clock;
 
 constexpr int TipOf(Finger f) { return kThumbTip + FingerIndex(f); }
@@ -29,12 +26,6 @@ bool HasPoint(const MarkerSet& m, int i) { return m.position_mm[i].has_value() &
 bool HasRay(const MarkerObservations& o, int i) {
   return !HasPoint(o.points, i) && o.rays[i].has_value() && o.rays[i]->origin_mm.allFinite() &&
          o.rays[i]->direction.allFinite() && o.rays[i]->direction.norm() > 1e-12;
-}
-
-double Cost(const HandModel& model, const ReducedPose& pose, const MarkerTargets& t) {
-  Vec21 r;
-  RayResidualsAndJacobian(model, pose, t, &r, nullptr);
-  return 0.5 * r.squaredNorm();
 }
 
 // Points on the ray at distance `radius` from `centre` (0, 1 or 2 of them, t > 0).
@@ -146,77 +137,10 @@ void RayResidualsAndJacobian(const HandModel& model, const ReducedPose& pose, co
 
 LeastSquaresFit RefineWithRays(const HandModel& model, const MarkerTargets& targets, const ReducedPose& start,
                                int max_iterations) {
-  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
-  LeastSquaresFit out;
-  out.pose = start;
-  MarkerJacobianMatrix jac;
-  Vec21 res;
-  RayResidualsAndJacobian(model, out.pose, targets, &res, &jac);
-  double cost = 0.5 * res.squaredNorm();
-  double lambda = 1e-4;
-  Eigen::Matrix3d rot = RotationFromEulerXyz({out.pose[kRWristRx], out.pose[kRWristRy], out.pose[kRWristRz]});
-  bool need_jacobian = false;
-  for (int it = 0; it < max_iterations; ++it) {
-    if (need_jacobian) {
-      RayResidualsAndJacobian(model, out.pose, targets, &res, &jac);
-      need_jacobian = false;
-    }
-    out.iterations = it + 1;
-    const Mat20 h = jac.transpose() * jac;
-    Vec20 g = jac.transpose() * res;
-    std::array<bool, kNumReduced> active{};
-    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
-      active[i] = (out.pose[i] <= limits[i].lower + 1e-12 && g[i] > 0) ||
-                  (out.pose[i] >= limits[i].upper - 1e-12 && g[i] < 0);
-      if (active[i]) g[i] = 0.0;
-    }
-    if (g.lpNorm<Eigen::Infinity>() < 1e-9) {
-      out.converged = true;
-      break;
-    }
-    Mat20 damped = h;
-    damped.diagonal() += lambda * (h.diagonal() + Vec20::Constant(1e-6));
-    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
-      if (!active[i]) continue;
-      damped.row(i).setZero();
-      damped.col(i).setZero();
-      damped(i, i) = 1.0;
-    }
-    const Vec20 delta = -damped.ldlt().solve(g);
-    ReducedPose cand = out.pose;
-    for (int i = kRWristTx; i <= kRWristTz; ++i) cand[i] += delta[i];
-    const Eigen::Vector3d drot = delta.segment<3>(kRWristRx);
-    Eigen::Matrix3d cand_rot = rot;
-    if (drot.norm() > 0) cand_rot = rot * Eigen::AngleAxisd(drot.norm(), drot.normalized()).toRotationMatrix();
-    const Eigen::Vector3d phi = EulerXyzFromRotation(cand_rot);
-    cand[kRWristRx] = phi.x();
-    cand[kRWristRy] = phi.y();
-    cand[kRWristRz] = phi.z();
-    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
-      cand[i] = std::clamp(cand[i] + delta[i], limits[i].lower, limits[i].upper);
-    }
-    const double cand_cost = Cost(model, cand, targets);
-    if (cand_cost < cost) {
-      const double decrease = cost - cand_cost;
-      out.pose = cand;
-      rot = cand_rot;
-      cost = cand_cost;
-      need_jacobian = true;
-      lambda = std::max(lambda * 0.2, 1e-10);
-      if (decrease < 1e-10 * (1.0 + cost) || delta.lpNorm<Eigen::Infinity>() < 1e-10) {
-        out.converged = true;
-        break;
-      }
-    } else {
-      lambda *= 10.0;
-      if (lambda > 1e10) {
-        out.converged = true;
-        break;
-      }
-    }
-  }
-  out.final_cost = cost;
-  return out;
+  const auto evaluate = [&](const ReducedPose& pose, Vec21* residuals, MarkerJacobianMatrix* jacobian) {
+    RayResidualsAndJacobian(model, pose, targets, residuals, jacobian);
+  };
+  return BoundedLevenbergMarquardt(model, evaluate, start, max_iterations);
 }
 
 FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observations, const RayFitOptions& options) {

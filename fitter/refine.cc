@@ -90,26 +90,22 @@ void MarkerSitesAndJacobian(const HandModel& model, const ReducedPose& reduced, 
   }
 }
 
-LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
-                                   const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
-                                   int max_iterations) {
+LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerResidualFunction& evaluate,
+                                          const ReducedPose& start, int max_iterations) {
   const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
   LeastSquaresFit out;
   out.pose = start;
-  std::array<Eigen::Vector3d, kNumMarkers> sites;
   MarkerJacobianMatrix jac;
   Vec21 res;
-  MarkerSitesAndJacobian(model, out.pose, RotationParam::kLocal, &sites, &jac);
-  ZeroMissingRows(present, &jac);
-  Residuals(sites, measured, present, &res);
+  evaluate(out.pose, &res, &jac);
   double cost = 0.5 * res.squaredNorm();
   double lambda = 1e-4;
   Eigen::Matrix3d rot = RotationFromEulerXyz({out.pose[kRWristRx], out.pose[kRWristRy], out.pose[kRWristRz]});
   bool need_jacobian = false;
   for (int it = 0; it < max_iterations; ++it) {
-    if (need_jacobian) {
-      MarkerSitesAndJacobian(model, out.pose, RotationParam::kLocal, &sites, &jac);
-      ZeroMissingRows(present, &jac);
+    if (need_jacobian) {  // the residuals are the accepted candidate's
+      Vec21 same_res;
+      evaluate(out.pose, &same_res, &jac);
       need_jacobian = false;
     }
     out.iterations = it + 1;
@@ -148,10 +144,8 @@ LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eige
     for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
       cand[i] = std::clamp(cand[i] + delta[i], limits[i].lower, limits[i].upper);
     }
-    std::array<Eigen::Vector3d, kNumMarkers> cand_sites;
-    MarkerSitesAndJacobian(model, cand, RotationParam::kLocal, &cand_sites, nullptr);
     Vec21 cand_res;
-    Residuals(cand_sites, measured, present, &cand_res);
+    evaluate(cand, &cand_res, nullptr);
     const double cand_cost = 0.5 * cand_res.squaredNorm();
     if (cand_cost < cost) {
       const double decrease = cost - cand_cost;
@@ -175,6 +169,18 @@ LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eige
   }
   out.final_cost = cost;
   return out;
+}
+
+LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
+                                   const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
+                                   int max_iterations) {
+  const auto evaluate = [&](const ReducedPose& pose, Vec21* residuals, MarkerJacobianMatrix* jacobian) {
+    std::array<Eigen::Vector3d, kNumMarkers> sites;
+    MarkerSitesAndJacobian(model, pose, RotationParam::kLocal, &sites, jacobian);
+    if (jacobian != nullptr) ZeroMissingRows(present, jacobian);
+    Residuals(sites, measured, present, residuals);
+  };
+  return BoundedLevenbergMarquardt(model, evaluate, start, max_iterations);
 }
 
 namespace {

@@ -7,6 +7,7 @@
 // markers contribute zero rows.
 
 #include <array>
+#include <functional>
 
 #include <Eigen/Core>
 
@@ -36,8 +37,19 @@ struct LeastSquaresFit {
   double final_cost = 0.0;  // 0.5 * sum of squared residuals, mm^2
 };
 
-// Our LM from `start`: R <- R exp(delta) for the wrist, box constraints ReducedLimits(model)
-// by projection. `present[i]` says whether marker i is used.
+// 21 residuals of a pose (mm) and, when `jacobian` is not null, their derivative with
+// RotationParam::kLocal wrist columns.
+using MarkerResidualVector = Eigen::Matrix<double, kNumResiduals, 1>;
+using MarkerResidualFunction =
+    std::function<void(const ReducedPose& pose, MarkerResidualVector* residuals, MarkerJacobianMatrix* jacobian)>;
+
+// Our LM from `start` on any such residuals: R <- R exp(delta) for the wrist, box constraints
+// ReducedLimits(model) by projection, an active set at the bounds.
+LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerResidualFunction& evaluate,
+                                          const ReducedPose& start, int max_iterations);
+
+// BoundedLevenbergMarquardt on the measured marker positions. `present[i]` says whether marker
+// i is used.
 LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
                                    const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
                                    int max_iterations);
