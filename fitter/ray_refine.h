@@ -71,8 +71,8 @@ MarkerTargets TargetsOf(const MarkerObservations& observations);
 void RayResidualsAndJacobian(const HandModel& model, const ReducedPose& pose, const MarkerTargets& targets,
                              Eigen::Matrix<double, kNumResiduals, 1>* residuals, MarkerJacobianMatrix* jacobian);
 
-// Levenberg-Marquardt as RefineLeastSquares (same damping, bounds and SO(3) update) on the
-// weighted residuals. With only points and unused markers it is RefineLeastSquares.
+// BoundedLevenbergMarquardt (fitter/refine.h, the solver of RefineLeastSquares) on the weighted
+// residuals. With only points and unused markers it is RefineLeastSquares.
 LeastSquaresFit RefineWithRays(const HandModel& model, const MarkerTargets& targets, const ReducedPose& start,
                                int max_iterations);
 
