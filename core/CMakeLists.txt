@@ -1,3 +1,3 @@
 handfit_add_library(NAME handfit_core
-  SRCS camera.cc json_io.cc marker_set.cc palette.cc
+  SRCS camera.cc json_io.cc malloc_tuning.cc marker_set.cc palette.cc
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)

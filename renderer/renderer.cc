@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>  // cvtColor
 
 #include "core/check.h"
+#include "core/malloc_tuning.h"
 #include "renderer/gl_context.h"
 
 namespace handfit {
@@ -661,6 +662,7 @@ void Renderer::Impl::DrawMesh(const Mesh& mesh, GLuint program) {
 
 Renderer::Renderer(const RendererOptions& options) : options_(options) {
   options_.Check();
+  KeepFreedMemoryForReuse();  // a frame loop's buffers stay mapped (core/malloc_tuning.h)
   // Context creation, shader compilation and destruction stay serialised (once per Renderer;
   // they touch Mesa's screen-wide state), rendering does not.
   std::lock_guard<std::mutex> lock(gl::GlMutex());

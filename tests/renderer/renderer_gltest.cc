@@ -7,6 +7,8 @@
 #include <optional>
 #include <thread>
 
+#include <sys/resource.h>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -411,6 +413,44 @@ TEST_F(RendererGl, CompositedBackgroundMatchesDrawnBackgroundAcrossSizes) {
     Renderer fresh;
     EXPECT_EQ(fresh.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), bg).rgb.data, a.rgb.data);
   }
+}
+
+}  // namespace
+}  // namespace handfit
+
+namespace handfit {
+namespace {
+
+long MinorPageFaults() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_minflt;
+}
+
+// A frame loop must reuse its memory: without core/malloc_tuning.h glibc shrinks the heap after
+// a frame and the next one page-faults its buffers back in (~1000 faults per 640x480 frame,
+// which halved the frame rate in one run out of two). Counts, not times: stable under load.
+TEST_F(RendererGl, FrameLoopReusesMemoryInsteadOfFaultingItBackIn) {
+  constexpr int kWarmupFrames = 5;
+  constexpr int kFrames = 40;
+  constexpr double kMaxFaultsPerFrame = 25.0;  // the output images alone are 600 pages
+  Renderer renderer;
+  CameraIntrinsics camera = MakeCamera();
+  camera.width_px = 640;
+  camera.height_px = 480;
+  Mesh mesh = SpheresAndBox();
+  for (int i = 0; i < 8; ++i) {
+    testing::AppendSphere(mesh, Eigen::Vector3d(-30 + 8 * i, 0, 520), 4.0, kLabelHand, {200, 150, 120}, 64, 32);
+  }
+  const auto frame = [&] {
+    const RenderedView view = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+    ASSERT_FALSE(view.rgb.data.empty());
+  };
+  for (int i = 0; i < kWarmupFrames; ++i) frame();
+  const long before = MinorPageFaults();
+  for (int i = 0; i < kFrames; ++i) frame();
+  const double per_frame = static_cast<double>(MinorPageFaults() - before) / kFrames;
+  EXPECT_LT(per_frame, kMaxFaultsPerFrame) << "mesh of " << mesh.triangles.size() << " triangles";
 }
 
 }  // namespace
