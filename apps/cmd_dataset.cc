@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
@@ -53,6 +54,7 @@ void PrintTiming(const dataset::GenerateSummary& s, int jobs) {
     std::cout << "  " << std::left << std::setw(10) << name << std::right << std::setw(9) << 1e3 * v / n
               << " ms/sample (" << std::setw(5) << (busy > 0 ? 100 * v / busy : 0.0) << "% of worker time)\n";
   };
+  std::cout << "  setup     " << std::setw(9) << 1e3 * t.setup_s << " ms (once per worker: OSMesa context, and the hand mesh model on first use; summed)\n";
   line("sampling", t.sampling_s);
   line("mesh", t.mesh_s);
   line("rendering", t.render_s);
@@ -86,7 +88,11 @@ void RunGenerate(const DatasetArgs& args) {
   std::cout << " to " << args.out;
   if (options.shard) std::cout << " as shard " << options.shard->index << "/" << options.shard->count
                                << " (join the shards with `handfit dataset merge`)";
-  std::cout << "\n";
+  // The achieved rate: samples rendered by this run over its whole wall time (worker start-up
+  // and the manifest included).
+  std::cout << " in " << std::fixed << std::setprecision(2) << summary.timing.wall_s << " s: "
+            << summary.generated / std::max(summary.timing.wall_s, 1e-9) << " samples/s with " << args.jobs
+            << (args.jobs == 1 ? " job" : " jobs") << "\n";
   if (args.timing) PrintTiming(summary, args.jobs);
 }
 

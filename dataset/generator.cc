@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cmath>
 #include <exception>
 #include <filesystem>
@@ -149,16 +150,20 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
   std::atomic<bool> failed{false};
   std::exception_ptr error;
   std::mutex mutex;
+  std::condition_variable workers_changed;  // a worker finished (or failed)
+  int workers_running = 0;
   PhaseTiming timing;
   std::string gl_info;
   auto worker = [&]() {
     try {
+      PhaseTiming local;
+      const auto setup_start = Clock::now();
       SampleRenderer renderer(config, images);
+      local.setup_s = Seconds(setup_start);
       {
         std::lock_guard<std::mutex> lock(mutex);
         if (gl_info.empty()) gl_info = renderer.GlInfo();
       }
-      PhaseTiming local;
       while (!failed) {
         const size_t k = next++;
         if (k >= todo.size()) break;
@@ -194,6 +199,7 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
         ++done;
       }
       std::lock_guard<std::mutex> lock(mutex);
+      timing.setup_s += local.setup_s;
       timing.sampling_s += local.sampling_s;
       timing.mesh_s += local.mesh_s;
       timing.render_s += local.render_s;
@@ -209,14 +215,27 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
       if (!error) error = std::current_exception();
       failed = true;
     }
+    std::lock_guard<std::mutex> lock(mutex);
+    --workers_running;
+    workers_changed.notify_all();
   };
   Progress progress(log, end - first, skipped, options.progress_tty, options.progress_interval_s);
   std::vector<std::thread> threads;
-  if (!todo.empty())
+  if (!todo.empty()) {
+    workers_running = jobs;
     for (int j = 0; j < jobs; ++j) threads.emplace_back(worker);
-  while (!todo.empty() && done < todo.size() && !failed) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    progress.Update(done, false);
+  }
+  // Progress every 50 ms; woken at once when the last worker ends, so that the run's wall time
+  // does not include up to one polling interval after the last sample.
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    while (workers_running > 0) {
+      workers_changed.wait_for(lock, std::chrono::milliseconds(50), [&] { return workers_running == 0; });
+      if (workers_running == 0) break;
+      lock.unlock();
+      progress.Update(done, false);
+      lock.lock();
+    }
   }
   for (std::thread& t : threads) t.join();
   if (error) std::rethrow_exception(error);

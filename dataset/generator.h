@@ -29,6 +29,7 @@ struct GenerateOptions {
 
 // Summed over workers, seconds; wall_s is the elapsed time of the whole run.
 struct PhaseTiming {
+  double setup_s = 0.0;  // per worker, once: the hand mesh model and the OSMesa context
   double sampling_s = 0.0;
   double mesh_s = 0.0;
   double render_s = 0.0;      // all rendering, of which:

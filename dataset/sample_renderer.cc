@@ -192,10 +192,13 @@ void AddImageNoise(double sigma, uint64_t seed, ImageRgb8* image) {
   }
 }
 
+const HandMeshModel& DefaultSampleMeshModel() {
+  static const HandMeshModel model = BuildHandMesh(HandModel(), DefaultPalette());
+  return model;
+}
+
 SampleRenderer::SampleRenderer(const DatasetConfig& config, std::vector<std::string> background_images)
-    : config_(config),
-      background_images_(std::move(background_images)),
-      mesh_model_(BuildHandMesh(HandModel(), DefaultPalette())) {
+    : config_(config), background_images_(std::move(background_images)), mesh_model_(DefaultSampleMeshModel()) {
   RendererOptions options;
   options.msaa_samples = config.render.msaa_samples;
   renderer_ = std::make_unique<Renderer>(options);

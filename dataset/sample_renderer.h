@@ -44,6 +44,12 @@ ImageRgb8 MakeBackgroundImage(const BackgroundSpec& spec, int width, int height,
 // quantile table of the standard normal is indexed by 12-bit slices of the generator's output.
 void AddImageNoise(double sigma, uint64_t seed, ImageRgb8* image);
 
+// The default-size hand mesh model every sample is re-skinned from (hand/hand_mesh.h
+// BuildHandMesh of the default HandModel and palette). Built once per process on first use
+// (about 60-130 ms), then shared read-only by every SampleRenderer, so that neither each worker
+// of a run nor each run of a process builds it again. Thread-safe.
+const HandMeshModel& DefaultSampleMeshModel();
+
 struct SampleRenderTiming {
   double mesh_s = 0.0;    // posing + skin/marker/occluder edits
   double render_s = 0.0;  // both views, background, noise, truth (all of the below)
@@ -53,7 +59,7 @@ struct SampleRenderTiming {
 
 class SampleRenderer {
  public:
-  // Builds the hand mesh model once and creates this thread's OSMesa context. Throws
+  // Creates this thread's OSMesa context (and the shared mesh model on first use). Throws
   // std::runtime_error when no OSMesa context can be created.
   SampleRenderer(const DatasetConfig& config, std::vector<std::string> background_images);
   ~SampleRenderer();
@@ -71,7 +77,7 @@ class SampleRenderer {
   DatasetConfig config_;
   std::vector<std::string> background_images_;
   std::map<size_t, ImageRgb8> background_cache_;
-  HandMeshModel mesh_model_;
+  const HandMeshModel& mesh_model_;  // DefaultSampleMeshModel()
   std::unique_ptr<Renderer> renderer_;
   Background previous_background_;  // see Render()
   SampleRenderTiming timing_;
