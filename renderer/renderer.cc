@@ -1,11 +1,19 @@
 #include "renderer/renderer.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstring>
+#include <functional>
 #include <mutex>
 #include <stdexcept>
+#include <thread>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <tmmintrin.h>  // SSSE3 (used behind a run-time CPU check)
+#endif
 
 #include <glm/gtc/type_ptr.hpp>
 #include <glm/mat4x4.hpp>
@@ -323,6 +331,181 @@ bool HasClipControl() {
   return false;
 }
 
+// Runs a row-range function over [0, rows) in chunks shared by the calling thread and one
+// helper thread (owned here, started on construction). Chunks are taken from an atomic counter,
+// so the caller never waits for the helper to wake up: under load the caller simply does more
+// of the chunks itself, and waits only for a chunk the helper is in the middle of. Used for the
+// CPU post-processing after the read-back (RGBA split and depth conversion), which runs while
+// llvmpipe's rasteriser threads are idle; each output byte is computed by exactly the same code
+// as before, so the split changes no output.
+class RowChunks {
+ public:
+  using Fn = std::function<void(int, int)>;  // fn(row_begin, row_end)
+  RowChunks() : thread_([this] { HelperLoop(); }) {}
+  ~RowChunks() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+  RowChunks(const RowChunks&) = delete;
+  RowChunks& operator=(const RowChunks&) = delete;
+
+  // Returns when every chunk is done. fn must not throw.
+  void Run(int rows, int chunks, const Fn& fn) {
+    if (chunks <= 1 || rows < 2) {
+      fn(0, rows);
+      return;
+    }
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      job_ = &fn;
+      rows_ = rows;
+      chunks_ = chunks;
+      next_.store(0, std::memory_order_relaxed);
+      ++generation_;
+    }
+    wake_.notify_one();
+    Drain(fn, rows, chunks);
+    std::unique_lock<std::mutex> lock(mutex_);
+    job_ = nullptr;
+    idle_.wait(lock, [this] { return helpers_busy_ == 0; });
+  }
+
+ private:
+  void Drain(const Fn& fn, int rows, int chunks) {
+    for (int c = next_.fetch_add(1); c < chunks; c = next_.fetch_add(1)) {
+      fn(static_cast<int>(static_cast<int64_t>(rows) * c / chunks),
+         static_cast<int>(static_cast<int64_t>(rows) * (c + 1) / chunks));
+    }
+  }
+  void HelperLoop() {
+    uint64_t seen = 0;
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [&] { return stop_ || (job_ != nullptr && generation_ != seen); });
+      if (stop_) return;
+      seen = generation_;
+      const Fn* fn = job_;
+      const int rows = rows_;
+      const int chunks = chunks_;
+      ++helpers_busy_;
+      lock.unlock();
+      Drain(*fn, rows, chunks);
+      lock.lock();
+      if (--helpers_busy_ == 0) idle_.notify_all();
+    }
+  }
+
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::condition_variable idle_;
+  const Fn* job_ = nullptr;
+  int rows_ = 0;
+  int chunks_ = 0;
+  uint64_t generation_ = 0;
+  int helpers_busy_ = 0;
+  bool stop_ = false;
+  std::atomic<int> next_{0};
+  std::thread thread_;  // last: started after the members it uses
+};
+
+// Splits read-back RGBA pixels [begin, end) into RGB (alpha 0 -> the cached background when
+// `bg` is given) and the label (alpha). One instantiation per output combination, so the inner
+// loop has no per-pixel tests of what is wanted.
+template <bool kRgb, bool kMask, bool kBackground>
+void SplitRgba(const uint8_t* src, uint8_t* rgb, uint8_t* mask, const uint8_t* bg, size_t begin, size_t end) {
+  for (size_t i = begin; i < end; ++i) {
+    const uint8_t* p = src + 4 * i;
+    if constexpr (kRgb) {
+      const uint8_t* from = kBackground && p[3] == 0 ? bg + 3 * i : p;
+      rgb[3 * i] = from[0];
+      rgb[3 * i + 1] = from[1];
+      rgb[3 * i + 2] = from[2];
+    }
+    if constexpr (kMask) mask[i] = p[3];
+  }
+}
+
+#if defined(__x86_64__) || defined(__i386__)
+#define HANDFIT_RENDERER_SSSE3 1
+// SplitRgba<true, true, kBackground> four pixels at a time with SSSE3 byte shuffles (same bytes):
+// 4 RGBA pixels -> 12 RGB bytes and 4 labels; a block whose four labels are all 0 takes its RGB
+// from the background (when given), a mixed block per pixel. The generic loop above moves one byte
+// at a time and cost ~3.3 ms per 1280x960 view, this ~1.2 ms (standalone check, same data).
+__attribute__((target("ssse3"))) void SplitRgbaAndMaskSsse3(const uint8_t* src,
+                                                             uint8_t* rgb,
+                                                             uint8_t* mask,
+                                                             const uint8_t* bg,
+                                                             size_t begin,
+                                                             size_t end) {
+  const __m128i to_rgb = _mm_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
+  const __m128i to_alpha = _mm_setr_epi8(3, 7, 11, 15, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1);
+  const __m128i alpha_bits = _mm_set1_epi32(static_cast<int>(0xff000000u));
+  const size_t end4 = begin + (end - begin) / 4 * 4;
+  alignas(16) uint8_t block[16];
+  for (size_t i = begin; i < end4; i += 4) {
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + 4 * i));
+    const uint32_t labels = static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_shuffle_epi8(v, to_alpha)));
+    std::memcpy(mask + i, &labels, 4);
+    if (bg != nullptr && labels == 0) {
+      std::memcpy(rgb + 3 * i, bg + 3 * i, 12);
+      continue;
+    }
+    _mm_store_si128(reinterpret_cast<__m128i*>(block), _mm_shuffle_epi8(v, to_rgb));
+    if (bg != nullptr) {
+      const int background = _mm_movemask_epi8(_mm_cmpeq_epi32(_mm_and_si128(v, alpha_bits), _mm_setzero_si128()));
+      for (int k = 0; k < 4; ++k) {
+        if (((background >> (4 * k)) & 1) != 0) std::memcpy(block + 3 * k, bg + 3 * (i + static_cast<size_t>(k)), 3);
+      }
+    }
+    std::memcpy(rgb + 3 * i, block, 12);
+  }
+  if (bg != nullptr) {
+    SplitRgba<true, true, true>(src, rgb, mask, bg, end4, end);
+  } else {
+    SplitRgba<true, true, false>(src, rgb, mask, bg, end4, end);
+  }
+}
+#endif
+
+void SplitRgbaRange(const uint8_t* src, uint8_t* rgb, uint8_t* mask, const uint8_t* bg, size_t begin, size_t end) {
+#ifdef HANDFIT_RENDERER_SSSE3
+  static const bool has_ssse3 = __builtin_cpu_supports("ssse3");
+  if (rgb != nullptr && mask != nullptr && has_ssse3) return SplitRgbaAndMaskSsse3(src, rgb, mask, bg, begin, end);
+#endif
+  if (rgb != nullptr && mask != nullptr && bg != nullptr) return SplitRgba<true, true, true>(src, rgb, mask, bg, begin, end);
+  if (rgb != nullptr && mask != nullptr) return SplitRgba<true, true, false>(src, rgb, mask, bg, begin, end);
+  if (rgb != nullptr && bg != nullptr) return SplitRgba<true, false, true>(src, rgb, mask, bg, begin, end);
+  if (rgb != nullptr) return SplitRgba<true, false, false>(src, rgb, mask, bg, begin, end);
+  if (mask != nullptr) return SplitRgba<false, true, false>(src, rgb, mask, bg, begin, end);
+}
+
+// Window depth -> camera z (ReversedDepth) in place; 0 (the cleared far plane) -> 0, background.
+// Blocks of 8 pixels that are all background (bits all 0) are skipped: they already hold 0.0f,
+// and most of a view is background (the double division is the cost, ~1.8 -> ~0.8 ms per
+// 1280x960 view in a standalone check).
+void WindowDepthToCameraZ(float* depth, double a, double b, size_t begin, size_t end) {
+  const auto convert = [&](size_t i) {
+    const double d = depth[i];
+    depth[i] = d > 0.0 ? static_cast<float>(b / (d - a)) : 0.0f;
+  };
+  const size_t end8 = begin + (end - begin) / 8 * 8;
+  for (size_t i = begin; i < end8; i += 8) {
+    uint32_t bits[8];
+    std::memcpy(bits, depth + i, sizeof(bits));
+    if ((bits[0] | bits[1] | bits[2] | bits[3] | bits[4] | bits[5] | bits[6] | bits[7]) == 0) continue;
+    for (size_t j = i; j < i + 8; ++j) convert(j);
+  }
+  for (size_t i = end8; i < end; ++i) convert(i);
+}
+
+// Post-processing chunks for an image of npix pixels: one per ~128k pixels, at most 8 (1 at
+// 320x240 and below: there the hand-off would cost more than it saves).
+int PostChunks(size_t npix) { return static_cast<int>(std::clamp<size_t>(npix / (128 * 1024), 1, 8)); }
+
 struct Renderer::Impl {
   gl::OsMesaContext context;
   // The lit program for each light count 0..kMaxLights, built on first use (Lit).
@@ -359,6 +542,7 @@ struct Renderer::Impl {
   int background_uploaded_width = 0;
   int background_uploaded_height = 0;
   std::vector<uint8_t> readback;
+  RowChunks post;  // the read-back's CPU post-processing, on this thread and one helper
   // The gradient/image background as GL draws it (RGB, top row first), for the single-sample
   // path: drawn once by DrawBackground and read back, then composited on the CPU into the
   // pixels no mesh fragment reached (alpha = label 0), instead of a full-screen pass per frame.
@@ -853,30 +1037,22 @@ void Renderer::RenderInto(const Mesh& mesh,
   }
   gl::CheckGlError("read-back");
   current.reset();
-  if (outputs.rgb || outputs.mask) {
-    const uint8_t* src = im.readback.data();
+  {
+    const uint8_t* src = outputs.rgb || outputs.mask ? im.readback.data() : nullptr;
     uint8_t* rgb = outputs.rgb ? view.rgb.data.data() : nullptr;
     uint8_t* mask = outputs.mask ? view.mask.data.data() : nullptr;
     const uint8_t* bg = composite_background ? im.background_rgb.data() : nullptr;
-    for (size_t i = 0; i < npix; ++i) {
-      if (rgb != nullptr) {
-        const uint8_t* from = bg != nullptr && src[4 * i + 3] == 0 ? bg + 3 * i : src + 4 * i;
-        rgb[3 * i] = from[0];
-        rgb[3 * i + 1] = from[1];
-        rgb[3 * i + 2] = from[2];
-      }
-      if (mask != nullptr) mask[i] = src[4 * i + 3];
-    }
-  }
-  if (outputs.depth) {
-    // Window depth -> camera z (ReversedDepth); 0 (the cleared far plane) -> 0, background.
-    float* depth = view.depth_mm.data.data();
+    float* depth = outputs.depth ? view.depth_mm.data.data() : nullptr;
     const double a = reversed.a;
     const double b = reversed.b;
-    for (size_t i = 0; i < npix; ++i) {
-      const double d = depth[i];
-      depth[i] = d > 0.0 ? static_cast<float>(b / (d - a)) : 0.0f;
-    }
+    const size_t row = static_cast<size_t>(rw);
+    const RowChunks::Fn rows_fn = [&](int row_begin, int row_end) {
+      const size_t begin = row * static_cast<size_t>(row_begin);
+      const size_t end = row * static_cast<size_t>(row_end);
+      if (src != nullptr) SplitRgbaRange(src, rgb, mask, bg, begin, end);
+      if (depth != nullptr) WindowDepthToCameraZ(depth, a, b, begin, end);
+    };
+    im.post.Run(rh, PostChunks(npix), rows_fn);
   }
   const Clock::time_point t3 = Clock::now();
 
