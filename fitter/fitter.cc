@@ -28,6 +28,8 @@ double MicrosSince(Clock::time_point start) {
 
 constexpr std::array<Finger, 4> kFingersIIToV = {Finger::kIndex, Finger::kMiddle, Finger::kRing, Finger::kLittle};
 constexpr int kTipMarker(Finger f) { return kThumbTip + FingerIndex(f); }
+// Below this distance of the middle tip from the a-b line the exact wrist's roll is undefined.
+constexpr double kMinMiddleOffAxisMm = 1.0;
 
 // Reduced indices of each finger's (abduction, MP flexion, PIP/IP) parameters (-1: none).
 struct FingerParams {
@@ -672,6 +674,93 @@ struct HandFitter::Impl {
     return out;
   }
 
+  // The exact wrist when the middle tip is on the a-b line (Fit): the a->b direction as in
+  // ExactWrist, the roll about it that minimises the marker cost with every finger re-solved by
+  // the exact IK: a scan in 10 deg steps, then golden-section search within +-10 deg of the best.
+  Eigen::Matrix3d RollScanWrist(const Measured& m) const {
+    const Eigen::Vector3d u_m = (m.p[kPalmMarker] - m.p[kWristMarker]).normalized();
+    const Eigen::Matrix3d r0 = RotationBetween((palm_marker - wrist_marker).normalized(), u_m);
+    auto cost_at = [&](double psi) {
+      const Eigen::Matrix3d r = AxisRotation(u_m, psi) * r0;
+      LimbFit lf = FitFingers(m, r, WristTranslation(m, r), initial, true);
+      FitThumbPhase(m, true, &lf);
+      return MarkerCost(m, lf.pose);
+    };
+    constexpr int kSteps = 36;
+    double best_psi = 0.0, best_cost = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < kSteps; ++k) {
+      const double psi = 2 * kPi * k / kSteps;
+      const double c = cost_at(psi);
+      if (c < best_cost) {
+        best_cost = c;
+        best_psi = psi;
+      }
+    }
+    double lo = best_psi - 2 * kPi / kSteps, hi = best_psi + 2 * kPi / kSteps;
+    const double gr = 0.5 * (std::sqrt(5.0) - 1);
+    double x1 = hi - gr * (hi - lo), x2 = lo + gr * (hi - lo);
+    double c1 = cost_at(x1), c2 = cost_at(x2);
+    for (int it = 0; it < 24; ++it) {
+      if (c1 < c2) {
+        hi = x2;
+        x2 = x1;
+        c2 = c1;
+        x1 = hi - gr * (hi - lo);
+        c1 = cost_at(x1);
+      } else {
+        lo = x1;
+        x1 = x2;
+        c1 = c2;
+        x2 = lo + gr * (hi - lo);
+        c2 = cost_at(x2);
+      }
+    }
+    const double psi = std::min(c1, c2) < best_cost ? (c1 < c2 ? x1 : x2) : best_psi;
+    return AxisRotation(u_m, psi) * r0;
+  }
+
+  // 0.5 * sum of squared marker residuals of `pose` (the refined cost), mm^2, through the fitter's
+  // own tip chains (TipMarkers) and the two palm sites: the forward kinematics' value to rounding.
+  double MarkerCost(const Measured& m, const ReducedPose& pose) const {
+    const std::array<Eigen::Vector3d, kNumFingers> tips = TipMarkers(pose);
+    const Eigen::Matrix3d r = RotationFromEulerXyz({pose[kRWristRx], pose[kRWristRy], pose[kRWristRz]});
+    const Eigen::Vector3d t(pose[kRWristTx], pose[kRWristTy], pose[kRWristTz]);
+    double cost = 0.0;
+    if (m.present[kWristMarker]) cost += 0.5 * (r * wrist_marker + t - m.p[kWristMarker]).squaredNorm();
+    if (m.present[kPalmMarker]) cost += 0.5 * (r * palm_marker + t - m.p[kPalmMarker]).squaredNorm();
+    for (Finger f : kAllFingers) {
+      if (m.present[kTipMarker(f)]) cost += 0.5 * (tips[FingerIndex(f)] - m.p[kTipMarker(f)]).squaredNorm();
+    }
+    return cost;
+  }
+
+
+  // The alternative starts of the refined least squares (docs/fitter.md, "Multi-start"), the
+  // `count` of lowest marker cost: every exact wrist candidate rolled about the measured a-b line
+  // by k x 30 deg (k = 0..11), fingers II-V and the thumb re-solved by the exact IK for that
+  // wrist; `primary` (the exact fit, already a start) is left out. Deterministic.
+  std::vector<ReducedPose> AlternativeStarts(const Measured& m, const std::vector<Eigen::Matrix3d>& wrists,
+                                             const ReducedPose& primary, int count) const {
+    const Eigen::Matrix3d r_primary =
+        RotationFromEulerXyz({primary[kRWristRx], primary[kRWristRy], primary[kRWristRz]});
+    const Eigen::Vector3d axis = (m.p[kPalmMarker] - m.p[kWristMarker]).normalized();
+    std::vector<std::pair<double, ReducedPose>> candidates;
+    for (size_t w = 0; w < wrists.size(); ++w) {
+      for (int k = 0; k < 12; ++k) {
+        const Eigen::Matrix3d r = AxisRotation(axis, DegToRad(30.0 * k)) * wrists[w];
+        if ((r - r_primary).lpNorm<Eigen::Infinity>() < 1e-9) continue;
+        LimbFit lf = FitFingers(m, r, WristTranslation(m, r), initial, true);
+        FitThumbPhase(m, true, &lf);
+        candidates.emplace_back(MarkerCost(m, lf.pose), lf.pose);
+      }
+    }
+    std::stable_sort(candidates.begin(), candidates.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    std::vector<ReducedPose> out;
+    for (size_t i = 0; i < candidates.size() && static_cast<int>(out.size()) < count; ++i) out.push_back(candidates[i].second);
+    return out;
+  }
+
   // Fingers II-V for a fixed wrist (abduction, then IK).
   LimbFit FitFingers(const Measured& m, const Eigen::Matrix3d& r, const Eigen::Vector3d& t, const ReducedPose& start,
                      bool exact_ik) const {
@@ -746,6 +835,9 @@ void FitOptions::Check() const {
                 "wrist grid steps " << wrist_grid_steps << " outside [4, 720]");
   HANDFIT_CHECK(max_solver_iterations >= 1 && max_solver_iterations <= 100000,
                 "max solver iterations " << max_solver_iterations << " outside [1, 100000]");
+  HANDFIT_CHECK(refine_starts >= 1 && refine_starts <= 64, "refine starts " << refine_starts << " outside [1, 64]");
+  HANDFIT_CHECK(std::isfinite(refine_retry_rms_mm) && refine_retry_rms_mm >= 0,
+                "refine retry rms " << refine_retry_rms_mm << " mm is negative or not finite");
 }
 
 std::string FitResult::Summary() const {
@@ -849,13 +941,30 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
     return fail(StrCat("wrist and palm markers are ", ab * s, " mm apart (the model has ", model_ab * s,
                        " mm): coincident markers, cannot orient the wrist"));
   }
+  // A straight middle finger (gestures three, four, open, victory) puts its tip near the
+  // extension of the a-b line: with noise it can come within a millimetre of it, where the exact
+  // wrist's roll (the middle tip in the middle finger's plane) is undefined. The roll is then
+  // taken from the other fingertips (Impl::RollScanWrist); only when every tip is on the line is
+  // the roll undefined.
+  bool middle_on_axis = false;
   {
     const Eigen::Vector3d u = (m.p[kPalmMarker] - m.p[kWristMarker]) / ab;
-    const Eigen::Vector3d d = m.p[kMiddleTip] - m.p[kWristMarker];
-    const double off_axis = (d - d.dot(u) * u).norm();
-    if (!(off_axis > 1.0)) {
-      return fail(StrCat("middle fingertip is ", off_axis * s,
-                         " mm from the wrist-palm line: collinear markers, the wrist roll is undefined"));
+    auto off_axis_of = [&](int marker) {
+      const Eigen::Vector3d d = m.p[marker] - m.p[kWristMarker];
+      return (d - d.dot(u) * u).norm();
+    };
+    const double off_axis = off_axis_of(kMiddleTip);
+    middle_on_axis = !(off_axis > kMinMiddleOffAxisMm);
+    if (middle_on_axis) {
+      bool other_tip_off_axis = false;
+      for (int tip : {kThumbTip, kIndexTip, kRingTip, kLittleTip}) {
+        if (m.present[tip] && off_axis_of(tip) > kMinMiddleOffAxisMm) other_tip_off_axis = true;
+      }
+      if (!other_tip_off_axis) {
+        return fail(StrCat("middle fingertip is ", off_axis * s,
+                           " mm from the wrist-palm line and no other fingertip is off it: collinear markers, the "
+                           "wrist roll is undefined"));
+      }
     }
   }
 
@@ -880,7 +989,7 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
     if (paper) {
       wrists.push_back(im.PaperWrist(m, options.wrist_grid_steps, im.initial, &log));
     } else {
-      wrists = im.ExactWrist(m);
+      wrists = middle_on_axis ? std::vector<Eigen::Matrix3d>{im.RollScanWrist(m)} : im.ExactWrist(m);
     }
     result.time.wrist_us = MicrosSince(t0);
     // Exact: up to two wrist candidates; keep the one whose fingers II-V reach their tips best
@@ -911,9 +1020,30 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
     result.iterations = 1;
     if (options.method == FitMethod::kRefined) {
       const Clock::time_point t3 = Clock::now();
-      const LeastSquaresFit ls = RefineLeastSquares(im.model, m.p, m.present, pose, options.max_solver_iterations);
+      LeastSquaresFit ls = RefineLeastSquares(im.model, m.p, m.present, pose, options.max_solver_iterations);
+      int iterations = ls.iterations;
+      // Multi-start (docs/fitter.md): only when the fit leaves an rms marker residual above
+      // refine_retry_rms_mm; each alternative gets a short probe and is solved to the end only when
+      // the probe comes within kProbeCostRatio of the best cost so far.
+      int present_markers = 0;
+      for (bool p : m.present) present_markers += p ? 1 : 0;
+      const double retry_cost = 0.5 * present_markers * options.refine_retry_rms_mm * options.refine_retry_rms_mm;
+      if (options.refine_starts > 1 && ls.final_cost > retry_cost) {
+        constexpr int kProbeIterations = 5;
+        constexpr double kProbeCostRatio = 1.5;
+        for (const ReducedPose& start : im.AlternativeStarts(m, wrists, pose, options.refine_starts - 1)) {
+          LeastSquaresFit alt = RefineLeastSquares(im.model, m.p, m.present, start,
+                                                   std::min(kProbeIterations, options.max_solver_iterations));
+          iterations += alt.iterations;
+          if (!alt.converged && alt.final_cost < kProbeCostRatio * ls.final_cost) {
+            alt = RefineLeastSquares(im.model, m.p, m.present, alt.pose, options.max_solver_iterations);
+            iterations += alt.iterations;
+          }
+          if (alt.final_cost < ls.final_cost - 1e-9 * (1.0 + ls.final_cost)) ls = alt;
+        }
+      }
       pose = ls.pose;
-      result.iterations = ls.iterations;
+      result.iterations = iterations;
       result.converged = ls.converged;
       log.Add("refine", pose);
       result.time.refine_us = MicrosSince(t3);
@@ -973,6 +1103,11 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
     if (!missing.empty()) msg << "; ";
     msg << "tip outside the reachable region, clamped:";
     for (const std::string& n : clamped_names) msg << " " << n;
+  }
+  if (middle_on_axis && options.method != FitMethod::kPaper && options.method != FitMethod::kGeneric) {
+    if (msg.tellp() > 0) msg << "; ";
+    msg << "middle fingertip within " << kMinMiddleOffAxisMm * s
+        << " mm of the wrist-palm line: wrist roll from the other fingertips";
   }
   if ((options.method == FitMethod::kRefined || options.method == FitMethod::kGeneric) && !result.converged) {
     if (msg.tellp() > 0) msg << "; ";

@@ -48,8 +48,15 @@ struct FitOptions {
   bool auto_hand_scale = false;
   // Wrist coarse grid (§3.2.1): number of samples per axis over phi_x, phi_y in [-pi, pi).
   int wrist_grid_steps = 12;
-  // refined / generic: maximum solver iterations.
+  // refined / generic: maximum solver iterations (per start).
   int max_solver_iterations = 100;
+  // refined: number of starts of the least squares (docs/fitter.md, "Multi-start"). 1: from the
+  // `exact` fit only; n > 1: when the fit from `exact` leaves an rms marker residual above
+  // refine_retry_rms_mm, also from the n - 1 lowest-cost alternative starts (the exact wrist
+  // rolled about the a-b line in 30 deg steps, every finger re-solved by the exact IK); the fit
+  // of lowest marker residual is kept. Deterministic.
+  int refine_starts = 5;
+  double refine_retry_rms_mm = 4.0;
   // Record E(j) (Eq. 20) after every adjustment step (costs one FK per step).
   bool record_error_steps = true;
   // Throws std::invalid_argument naming the value when an option is out of range.

@@ -171,10 +171,91 @@ TEST(HandFitter, DegenerateMarkersFail) {
   EXPECT_EQ(DefaultFitter().Fit(m, FitOptions()).status, FitStatus::kFailed);
   MarkerSet c = VictoryMarkers();
   const Eigen::Vector3d a = *c.position_mm[kWristMarker], b = *c.position_mm[kPalmMarker];
-  c.position_mm[kMiddleTip] = a + 3.0 * (b - a);  // on the wrist-palm line
+  // Every fingertip on the wrist-palm line: the roll is undefined.
+  for (int tip = kThumbTip; tip <= kLittleTip; ++tip) c.position_mm[tip] = a + (3.0 + 0.1 * tip) * (b - a);
   const FitResult r = DefaultFitter().Fit(c, FitOptions());
   EXPECT_EQ(r.status, FitStatus::kFailed);
   EXPECT_NE(r.message.find("collinear"), std::string::npos) << r.message;
+}
+
+// A straight middle finger whose (noisy) tip lies on the wrist-palm line: the exact wrist's roll is
+// undefined, so it comes from the other tips (RollScanWrist) instead of failing the fit (before:
+// kFailed, a zero pose, 90 deg little-finger errors in the noise report's 'three').
+TEST(HandFitter, MiddleTipOnTheWristPalmLineTakesTheRollFromTheOtherTips) {
+  // The middle tip is moved onto the line (~10 mm): refined spreads that over the wrist (3.2 deg), exact
+  // takes the roll from the other tips (< 3 deg). Before: the fit failed.
+  constexpr double kWristTolDeg = 5.0;
+  const HandModel model;
+  HandPose truth = LoadGesture(model, "three");
+  truth[kWristRx] = DegToRad(20);
+  truth[kWristRy] = DegToRad(-15);
+  truth[kWristRz] = DegToRad(10);
+  const HandKinematics kin = ForwardKinematics(model, truth);
+  MarkerSet m;
+  for (int i = 0; i < kNumMarkers; ++i) m.position_mm[i] = kin.markers[i];
+  const Eigen::Vector3d a = kin.markers[kWristMarker], b = kin.markers[kPalmMarker];
+  const Eigen::Vector3d u = (b - a).normalized();
+  m.position_mm[kMiddleTip] = a + (kin.markers[kMiddleTip] - a).dot(u) * u;  // projected onto the line
+  for (FitMethod method : {FitMethod::kExact, FitMethod::kRefined}) {
+    FitOptions o;
+    o.method = method;
+    const FitResult r = DefaultFitter().Fit(m, o);
+    ASSERT_NE(r.status, FitStatus::kFailed) << FitMethodName(method) << ": " << r.message;
+    EXPECT_NE(r.message.find("wrist roll from the other fingertips"), std::string::npos) << r.message;
+    const Eigen::AngleAxisd err(truth.WorldFromWrist().linear().transpose() * r.pose.WorldFromWrist().linear());
+    EXPECT_LT(RadToDeg(err.angle()), kWristTolDeg) << FitMethodName(method);
+    EXPECT_NEAR(RadToDeg(r.pose[kLittleMcpFlex]), RadToDeg(truth[kLittleMcpFlex]), 10.0) << FitMethodName(method);
+  }
+}
+
+// The noise report's worst refined trial before the multi-start (mixed protocol, seed 1, 7.5 mm, trial
+// 412): 'victory' with the wrist at (-18.0, -16.6, 16.4) deg and these noisy markers. The least squares
+// from the exact fit ends in a basin rolled ~108 deg about the a-b line whose marker cost (~860 mm^2)
+// is higher than the truth's (~190 mm^2): an optimiser failure. The multi-start finds the truth's
+// basin (cost ~27 mm^2, the local minimum reached from the truth itself).
+TEST(HandFitter, RefinedMultiStartLeavesAWrongBasin) {
+  constexpr double kWrongBasinDeg = 60.0;   // single start: the wrist error is about 108 deg
+  constexpr double kRightBasinDeg = 15.0;   // multi-start: about 7 deg (the truth's basin)
+  const HandModel& model = DefaultFitter().model();
+  HandPose truth = LoadGesture(model, "victory");
+  truth[kWristRx] = DegToRad(-17.988217793255703);
+  truth[kWristRy] = DegToRad(-16.609384631243643);
+  truth[kWristRz] = DegToRad(16.377260721803658);
+  const std::array<Eigen::Vector3d, kNumMarkers> noisy = {
+      Eigen::Vector3d(0.54531214709425679, 10.397499542964482, -12.553425235668055),
+      Eigen::Vector3d(42.647757211229724, 28.02987738243198, 3.1808609876500968),
+      Eigen::Vector3d(59.408984836024061, 92.85127341476651, -16.549826679844642),
+      Eigen::Vector3d(147.9346609524097, 92.396149393416962, 74.187147952580887),
+      Eigen::Vector3d(180.569900832428, 82.204610984216799, 34.541126322398796),
+      Eigen::Vector3d(43.900427639847827, 34.13487606720691, -9.2096162351444129),
+      Eigen::Vector3d(49.143672854694998, 31.098004977398801, -22.315570231351657)};
+  MarkerSet markers;
+  const MarkerSet clean = MarkersOf(model, truth);
+  double truth_cost = 0.0;
+  for (int i = 0; i < kNumMarkers; ++i) {
+    markers.position_mm[i] = noisy[i];
+    truth_cost += 0.5 * (*clean.position_mm[i] - noisy[i]).squaredNorm();
+  }
+  auto cost_of = [&](const FitResult& r) {
+    double c = 0.0;
+    for (int i = 0; i < kNumMarkers; ++i) c += 0.5 * (r.fitted_markers[i] - noisy[i]).squaredNorm();
+    return c;
+  };
+  FitOptions single;
+  single.method = FitMethod::kRefined;
+  single.refine_starts = 1;
+  const FitResult one = DefaultFitter().Fit(markers, single);
+  EXPECT_GT(RadToDeg(WristRotationErrorRad(truth, one.pose)), kWrongBasinDeg);
+  EXPECT_GT(cost_of(one), truth_cost);  // a better explanation of the markers existed
+  FitOptions multi = single;
+  multi.refine_starts = FitOptions().refine_starts;
+  const FitResult many = DefaultFitter().Fit(markers, multi);
+  EXPECT_LT(RadToDeg(WristRotationErrorRad(truth, many.pose)), kRightBasinDeg);
+  EXPECT_LT(cost_of(many), truth_cost);
+  EXPECT_LT(cost_of(many), cost_of(one));
+  // Below the retry residual nothing changes: noise-free markers give the single start's fit.
+  const MarkerSet exact_markers = MarkersOf(model, truth);
+  EXPECT_EQ(DefaultFitter().Fit(exact_markers, single).pose.q, DefaultFitter().Fit(exact_markers, multi).pose.q);
 }
 
 TEST(HandFitter, UnreachableTipsAreClampedNeverNaN) {
