@@ -55,6 +55,13 @@ void RegisterReportCommand(CLI::App& app) {
     options.only = args->only;
     options.command = "handfit report --out " + args->out + (args->quick ? " --quick" : "") + " --seed " +
                       std::to_string(args->seed);
+    // Every option given, so the page's command line reproduces the run.
+    if (args->noise_trials > 0) options.command += " --noise-trials " + std::to_string(args->noise_trials);
+    if (args->sweep_trials > 0) options.command += " --sweep-trials " + std::to_string(args->sweep_trials);
+    if (args->fixed_gesture_trials > 0) {
+      options.command += " --fixed-gesture-trials " + std::to_string(args->fixed_gesture_trials);
+    }
+    if (args->e2e_frames > 0) options.command += " --e2e-frames " + std::to_string(args->e2e_frames);
     if (!args->only.empty()) {
       options.command += " --only ";
       for (size_t i = 0; i < args->only.size(); ++i) {

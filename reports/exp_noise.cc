@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/units.h"
+#include "fitter/refine.h"
 #include "hand/pose_io.h"
 #include "reports/experiments.h"
 #include "reports/gnuplot.h"
@@ -32,6 +33,17 @@ struct TrialRecord {
   // Smallest height of the true triangle (a, b, middle tip): the plane of the three markers fixes the
   // roll, and a marker's noise tilts that plane by about noise / (its height over the opposite side).
   double triangle_height_mm = 0;
+  // The fit's costs and the truth's against the same noisy markers: the marker residual of
+  // `refined` / `generic` (0.5 * sum of squared marker distances over the seven markers, mm^2) and
+  // E of Eq. (20) (the tips), the cost of `paper` / `exact`.
+  bool fit_failed = false;  // FitStatus::kFailed: no pose, no costs
+  double fit_residual_mm2 = 0, truth_residual_mm2 = 0;
+  double fit_e = 0, truth_e = 0;
+  // The local minimum of the marker residual reached from the true pose (the refined least
+  // squares started at the truth), when computed: its cost and errors.
+  bool has_truth_basin = false;
+  double truth_basin_residual_mm2 = 0;
+  PoseErrors truth_basin_errors;
 };
 
 struct LevelRun {
@@ -72,14 +84,52 @@ TrialRecord MakeRecord(const MarkerSet& clean, const HandPose& truth, const Hand
   return r;
 }
 
+// The two costs of the fit and of the truth (TrialRecord) against the noisy markers.
+void SetCosts(const HandModel& model, const MarkerSet& clean, const MarkerSet& noisy, const FitResult& fit,
+              TrialRecord* r) {
+  r->fit_failed = fit.status == FitStatus::kFailed;
+  double fit_res = 0, truth_res = 0, truth_num = 0, den = 0;
+  for (int k = 0; k < kNumMarkers; ++k) {
+    const Eigen::Vector3d& measured = *noisy.position_mm[static_cast<size_t>(k)];
+    const Eigen::Vector3d& truth = *clean.position_mm[static_cast<size_t>(k)];
+    fit_res += 0.5 * (fit.fitted_markers[static_cast<size_t>(k)] - measured).squaredNorm();
+    truth_res += 0.5 * (truth - measured).squaredNorm();
+    if (k >= kThumbTip) {
+      truth_num += (truth - measured).norm();
+      den += model.FingerLengthMm(static_cast<Finger>(k - kThumbTip));
+    }
+  }
+  r->fit_residual_mm2 = fit_res;
+  r->truth_residual_mm2 = truth_res;
+  r->fit_e = fit.error_rate;
+  r->truth_e = den > 0 ? truth_num / den : 0.0;
+}
+
+// A trial is an optimiser failure for a cost when the truth explains the noisy markers better than
+// the fit (a lower cost existed and the fitter did not find it); otherwise the error is intrinsic to
+// that cost: a fitter that minimises it cannot do better without a prior. Relative margin 1e-9.
+enum class Cost { kResidual, kE };
+bool OptimiserFailure(const TrialRecord& r, Cost cost) {
+  if (r.fit_failed) return false;  // counted as failed fits
+  const double fit = cost == Cost::kResidual ? r.fit_residual_mm2 : r.fit_e;
+  const double truth = cost == Cost::kResidual ? r.truth_residual_mm2 : r.truth_e;
+  return fit > truth * (1 + 1e-9) + 1e-12;
+}
+// The method's own cost: what its fit minimises.
+Cost OwnCost(FitMethod method) {
+  return method == FitMethod::kRefined || method == FitMethod::kGeneric ? Cost::kResidual : Cost::kE;
+}
+
 // Trial i of level L uses the same pose and noise for every method (paired comparison).
 // Markers not in `noisy` keep their true position (the noise is drawn for all seven, so the noisy ones
 // get the same noise as in a run with every marker noisy).
 using MarkerMask = std::array<bool, kNumMarkers>;
 constexpr MarkerMask kAllMarkersNoisy = {true, true, true, true, true, true, true};
 
+// truth_basin: also solve the marker least squares from the true pose (TrialRecord::truth_basin_*).
 LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options, double level_mm,
-                   int trials, uint64_t stream, const PoseOfTrial& pose_of, const MarkerMask& noisy = kAllMarkersNoisy) {
+                   int trials, uint64_t stream, const PoseOfTrial& pose_of, const MarkerMask& noisy = kAllMarkersNoisy,
+                   bool truth_basin = false) {
   LevelRun run;
   run.level_mm = level_mm;
   double total_us = 0;
@@ -94,6 +144,21 @@ LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const
     const FitResult fit = fitter.Fit(markers, options);
     if (fit.status == FitStatus::kFailed) ++run.failed;
     run.trials.push_back(MakeRecord(clean, truth.pose, fit.pose, truth.gesture));
+    SetCosts(ctx.model, clean, markers, fit, &run.trials.back());
+    if (truth_basin) {
+      std::array<Eigen::Vector3d, kNumMarkers> measured;
+      std::array<bool, kNumMarkers> present{};
+      for (int k = 0; k < kNumMarkers; ++k) {
+        measured[static_cast<size_t>(k)] = *markers.position_mm[static_cast<size_t>(k)];
+        present[static_cast<size_t>(k)] = true;
+      }
+      const LeastSquaresFit ls = RefineLeastSquares(ctx.model, measured, present, ToReduced(ctx.model, truth.pose, 1e-6),
+                                                    options.max_solver_iterations);
+      TrialRecord& r = run.trials.back();
+      r.has_truth_basin = true;
+      r.truth_basin_residual_mm2 = ls.final_cost;
+      r.truth_basin_errors = ComparePoses(truth.pose, ToFull(ctx.model, ls.pose));
+    }
     run.errors.push_back(run.trials.back().errors);
     total_us += fit.time.total_us;
   }
@@ -103,11 +168,14 @@ LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const
 
 // The mixed protocol: trial i poses gesture i mod 9 with the wrist rotated uniformly within +-30 deg.
 LevelRun RunLevel(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options, double level_mm,
-                  int trials, uint64_t stream, const std::vector<HandPose>& gestures) {
-  return RunTrials(ctx, fitter, options, level_mm, trials, stream, [&](int i, Rng& rng) {
-    const size_t g = static_cast<size_t>(i) % gestures.size();
-    return TrialPose{JitterPose(ctx.model, gestures[g], 0.0, DegToRad(kMaxWristRotationDeg), rng), static_cast<int>(g)};
-  });
+                  int trials, uint64_t stream, const std::vector<HandPose>& gestures, bool truth_basin = false) {
+  return RunTrials(
+      ctx, fitter, options, level_mm, trials, stream,
+      [&](int i, Rng& rng) {
+        const size_t g = static_cast<size_t>(i) % gestures.size();
+        return TrialPose{JitterPose(ctx.model, gestures[g], 0.0, DegToRad(kMaxWristRotationDeg), rng), static_cast<int>(g)};
+      },
+      kAllMarkersNoisy, truth_basin);
 }
 
 std::vector<double> Column(const LevelRun& run, const std::function<double(const PoseErrors&)>& get) {
@@ -191,6 +259,94 @@ Json GestureSummaryToJson(const GestureSummary& g) {
   return j;
 }
 
+// The optimiser-failure / intrinsic split of some trials (OptimiserFailure) for the method's own
+// cost, with the errors over all trials, over the intrinsic ones and over the failures.
+struct CostSplit {
+  int trials = 0, failures = 0, residual_failures = 0, e_failures = 0;
+  SummaryStats wrist_all, little_all, wrist_intrinsic, little_intrinsic, wrist_failures, little_failures;
+  // Marker-residual methods: trials whose local minimum reached from the truth costs less than the fit
+  // (a better minimum near the truth was missed), and the errors of the lower-cost of the two.
+  bool has_truth_basin = false;
+  int basin_failures = 0;
+  SummaryStats wrist_lowest, little_lowest;
+};
+
+CostSplit SplitByCost(const std::vector<const TrialRecord*>& records, FitMethod method) {
+  CostSplit out;
+  std::vector<const TrialRecord*> intrinsic, failures;
+  for (const TrialRecord* r : records) {
+    if (r->fit_failed) continue;
+    ++out.trials;
+    out.residual_failures += OptimiserFailure(*r, Cost::kResidual) ? 1 : 0;
+    out.e_failures += OptimiserFailure(*r, Cost::kE) ? 1 : 0;
+    (OptimiserFailure(*r, OwnCost(method)) ? failures : intrinsic).push_back(r);
+  }
+  out.failures = static_cast<int>(failures.size());
+  const GestureSummary all = SummarizeTrials(records), in = SummarizeTrials(intrinsic), fa = SummarizeTrials(failures);
+  out.wrist_all = all.wrist_max;
+  out.little_all = all.little_max;
+  out.wrist_intrinsic = in.wrist_max;
+  out.little_intrinsic = in.little_max;
+  out.wrist_failures = fa.wrist_max;
+  out.little_failures = fa.little_max;
+  std::vector<double> wrist_lowest, little_lowest;
+  for (const TrialRecord* r : records) {
+    if (r->fit_failed || !r->has_truth_basin) continue;
+    out.has_truth_basin = true;
+    const bool basin_lower = r->truth_basin_residual_mm2 < r->fit_residual_mm2 * (1 - 1e-6);
+    out.basin_failures += basin_lower ? 1 : 0;
+    const PoseErrors& e = basin_lower ? r->truth_basin_errors : r->errors;
+    wrist_lowest.push_back(e.WristMaxDeg());
+    little_lowest.push_back(e.LittleMaxDeg());
+  }
+  out.wrist_lowest = Summarize(wrist_lowest);
+  out.little_lowest = Summarize(little_lowest);
+  return out;
+}
+
+Json CostSplitToJson(const CostSplit& c, FitMethod method) {
+  Json j = Json::object();
+  j["own_cost"] = OwnCost(method) == Cost::kResidual ? "marker_residual" : "E";
+  j["trials"] = c.trials;
+  j["optimiser_failures"] = c.failures;
+  j["residual_failures"] = c.residual_failures;
+  j["e_failures"] = c.e_failures;
+  j["intrinsic_trials"] = c.trials - c.failures;
+  j["wrist_max_deg_all"] = SummaryToJson(c.wrist_all);
+  j["little_max_deg_all"] = SummaryToJson(c.little_all);
+  j["wrist_max_deg_intrinsic"] = SummaryToJson(c.wrist_intrinsic);
+  j["little_max_deg_intrinsic"] = SummaryToJson(c.little_intrinsic);
+  j["wrist_max_deg_failures"] = SummaryToJson(c.wrist_failures);
+  j["little_max_deg_failures"] = SummaryToJson(c.little_failures);
+  if (c.has_truth_basin) {
+    j["truth_basin_lower"] = c.basin_failures;
+    j["wrist_max_deg_lowest_cost"] = SummaryToJson(c.wrist_lowest);
+    j["little_max_deg_lowest_cost"] = SummaryToJson(c.little_lowest);
+  }
+  return j;
+}
+
+std::string P95Max(const SummaryStats& st) {
+  return st.count == 0 ? "-" : FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
+}
+
+std::vector<std::string> CostSplitRow(const std::string& protocol, const std::string& method_name, FitMethod method,
+                                      const CostSplit& c) {
+  return {protocol,
+          method_name,
+          OwnCost(method) == Cost::kResidual ? "marker residual" : "E (Eq. 20)",
+          std::to_string(c.trials),
+          std::to_string(c.failures),
+          std::to_string(c.residual_failures) + " / " + std::to_string(c.e_failures),
+          P95Max(c.wrist_all),
+          P95Max(c.wrist_intrinsic),
+          P95Max(c.little_all),
+          P95Max(c.little_intrinsic),
+          P95Max(c.wrist_failures) + "; " + P95Max(c.little_failures),
+          c.has_truth_basin ? std::to_string(c.basin_failures) : "-",
+          c.has_truth_basin ? P95Max(c.wrist_lowest) + "; " + P95Max(c.little_lowest) : "-"};
+}
+
 }  // namespace
 
 ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitter& fitter) {
@@ -230,6 +386,23 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
   headline.header = {"method", "phi_x", "phi_y", "phi_z", "wrist (max of 3)", "little finger (max of 4 joints)",
                      "all finger joints, mean", "failed fits"};
   std::vector<HtmlTable> per_method_tables;
+  HtmlTable cost_split;
+  cost_split.caption =
+      "Optimiser failures and intrinsic error at 7.5 mm. For every trial the method's own cost (refined, generic: "
+      "the marker residual, 0.5 x sum of squared distances over the seven markers; paper, exact: E of Eq. 20 over "
+      "the tips) is evaluated at the fitted pose and at the true pose against the same noisy markers. A fit that "
+      "costs more than the truth is an optimiser failure (a better explanation of the data existed); the others "
+      "are intrinsic: the truth is no better explanation, so no fitter of that cost can do better without a prior. "
+      "For the marker-residual methods the least squares is also started at the true pose: when its local minimum "
+      "costs less than the fit, a better minimum near the truth was missed (a weaker failure: the fit still costs "
+      "less than the truth); the last column keeps, per trial, the lower-cost of the fit and that minimum - what "
+      "an optimiser finding the lower of the two would give. p95 / max, deg";
+  cost_split.header = {"protocol", "method", "own cost", "trials", "optimiser failures (own cost)",
+                       "failures by residual / by E", "wrist, all trials", "wrist, intrinsic only",
+                       "little finger, all trials", "little finger, intrinsic only",
+                       "failures only: wrist; little", "minimum from the truth lower than the fit",
+                       "lower-cost of fit and truth's minimum: wrist; little"};
+  std::vector<std::vector<std::string>> fixed_cost_rows;
   std::vector<DataBlock> sweep_blocks;
   std::vector<DataBlock> scatter_blocks;  // paper method's signed errors at the three levels
   const std::vector<std::string> gesture_names = GestureNames();
@@ -263,7 +436,8 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
                 "failed", "mean fit time (us)"};
     for (int li = 0; li < 3; ++li) {
       const double level = kPaperLevelsMm[li];
-      const LevelRun run = RunLevel(ctx, fitter, variant.options, level, trials, 100 + li, gestures);
+      const bool residual_cost = OwnCost(variant.options.method) == Cost::kResidual;
+      const LevelRun run = RunLevel(ctx, fitter, variant.options, level, trials, 100 + li, gestures, li == 2 && residual_cost);
       const std::string base = "/" + mname + "/" + LevelKey(level);
       std::vector<std::string> row = {FormatNumber(level, 1)};
       for (int a = 0; a < 3; ++a) {
@@ -289,6 +463,11 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
       }
       if (li == 2) {
         headline.rows.push_back({mname, row[1], row[2], row[3], wrist, little, fingers, row[8]});
+        std::vector<const TrialRecord*> records;
+        for (const TrialRecord& r : run.trials) records.push_back(&r);
+        const CostSplit split = SplitByCost(records, variant.options.method);
+        s.metrics[Json::json_pointer(base + "/cost_split")] = CostSplitToJson(split, variant.options.method);
+        cost_split.rows.push_back(CostSplitRow("mixed", mname, variant.options.method, split));
       }
       if (variant.options.method == FitMethod::kPaper) {
         DataBlock b{"paper method, " + FormatNumber(level, 1) + " mm: signed errors per trial",
@@ -313,7 +492,8 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         const HandPose& pose = fixed_poses[static_cast<size_t>(g)];
         fixed_runs[vi][static_cast<size_t>(li)].push_back(
             RunTrials(ctx, fitter, variant.options, level, fixed_trials, 300 + 16 * static_cast<uint64_t>(g) + li,
-                      [&pose, g](int, Rng&) { return TrialPose{pose, g}; }));
+                      [&pose, g](int, Rng&) { return TrialPose{pose, g}; }, kAllMarkersNoisy,
+                      li == 2 && OwnCost(variant.options.method) == Cost::kResidual));
       }
       const std::string base = "/fixed_gesture/" + mname + "/" + LevelKey(level);
       for (int g = 0; g < num_gestures; ++g) {
@@ -324,6 +504,11 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         for (const TrialRecord& r : run.trials) pooled.push_back(&r);
       }
       s.metrics[Json::json_pointer(base + "/all")] = GestureSummaryToJson(SummarizeTrials(pooled));
+      if (li == 2) {
+        const CostSplit split = SplitByCost(pooled, variant.options.method);
+        s.metrics[Json::json_pointer(base + "/all/cost_split")] = CostSplitToJson(split, variant.options.method);
+        fixed_cost_rows.push_back(CostSplitRow("one fixed pose per gesture", mname, variant.options.method, split));
+      }
     }
     DataBlock sweep{mname + " sweep", {"noise_mm", "wrist_median", "wrist_p95", "wrist_max", "little_median",
                                        "little_p95", "little_max"}, {}};
@@ -664,6 +849,8 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         "the frames of a moving hand).";
   }
   s.tables.push_back(headline);
+  for (const auto& row : fixed_cost_rows) cost_split.rows.push_back(row);
+  s.tables.push_back(cost_split);
   for (const HtmlTable& t : per_method_tables) s.tables.push_back(t);
   s.tables.push_back(fixed_table);
   s.tables.push_back(mixed_gesture_table);
