@@ -49,7 +49,7 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(hand)
-foreach(stage fitter renderer vision scenes dataset reports)
+foreach(stage fitter renderer vision scenes silhouette dataset reports)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${stage}/CMakeLists.txt)
     add_subdirectory(${stage})
   endif()

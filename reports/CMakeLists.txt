@@ -10,10 +10,10 @@ if(TARGET handfit_fitter)
   list(APPEND srcs exp_model.cc exp_noise.cc exp_fitting.cc)
   list(APPEND public_libs handfit::fitter)
   list(APPEND defs HANDFIT_REPORTS_HAVE_FITTER)
-  if(TARGET handfit_renderer AND TARGET handfit_vision AND TARGET handfit_scenes
+  if(TARGET handfit_renderer AND TARGET handfit_vision AND TARGET handfit_scenes AND TARGET handfit_silhouette
      AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/exp_e2e.cc)
     list(APPEND srcs stereo_pipeline.cc skeleton_overlay.cc exp_e2e.cc)
-    list(APPEND public_libs handfit::renderer handfit::vision handfit::scenes)
+    list(APPEND public_libs handfit::renderer handfit::vision handfit::scenes handfit::silhouette)
     list(APPEND private_libs ${OpenCV_LIBS} Threads::Threads)
     list(APPEND defs HANDFIT_REPORTS_HAVE_E2E)
   endif()
@@ -23,7 +23,7 @@ target_compile_definitions(handfit_reports PRIVATE ${defs})
 # Tests and benchmarks need to know which parts were compiled in.
 set(HANDFIT_REPORTS_HAVE_E2E_TARGETS OFF PARENT_SCOPE)
 if(TARGET handfit_fitter AND TARGET handfit_renderer AND TARGET handfit_vision AND TARGET handfit_scenes
-   AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/exp_e2e.cc)
+   AND TARGET handfit_silhouette AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/exp_e2e.cc)
   set(HANDFIT_REPORTS_HAVE_E2E_TARGETS ON PARENT_SCOPE)
 endif()
 # GCC 12 reports a false -Wrestrict on `"literal" + std::string` at -O2/-O3 (GCC bug 105329);

@@ -1,5 +1,6 @@
 // End to end through rendering: Fig. 14, accuracy with per-stage attribution, recognition, speed.
 
+#include <chrono>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -13,6 +14,8 @@
 #include "reports/skeleton_overlay.h"
 #include "reports/stats.h"
 #include "reports/stereo_pipeline.h"
+#include "silhouette/hand_segmentation.h"
+#include "silhouette/silhouette_refine.h"
 
 namespace handfit {
 namespace {
@@ -71,6 +74,8 @@ struct Variant {
   FitMethod method = FitMethod::kRefined;
   bool rays = false;
   HiddenFingerDefault hidden = HiddenFingerDefault::kInitialPose;
+  // Then the silhouette refinement (silhouette/silhouette_refine.h) on the segmented images.
+  bool silhouette = false;
 };
 
 std::vector<Variant> MethodVariants(bool with_diagnostics) {
@@ -84,6 +89,7 @@ std::vector<Variant> MethodVariants(bool with_diagnostics) {
     v.push_back({"refined_points_only", FitMethod::kRefined, false});
     v.push_back({"refined_hidden_initial_pose", FitMethod::kRefined, true, HiddenFingerDefault::kInitialPose});
     v.push_back({"refined_hidden_mid_range", FitMethod::kRefined, true, HiddenFingerDefault::kMidRange});
+    v.push_back({"refined_silhouette", FitMethod::kRefined, true, HiddenFingerDefault::kNeighbourMean, true});
   }
   return v;
 }
@@ -234,6 +240,7 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
     double image_noise;
     bool default_rig;
     int msaa_samples = 4;
+    bool silhouette = false;  // also run refined_silhouette (the report's rig only: its time)
   };
   // "noise_free" and "image_noise_5" keep the default rig (the regression thresholds were set on
   // it); the report's rig is the third condition, which the targets read.
@@ -242,9 +249,9 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
       {"image_noise_5", "Gaussian image noise sigma = 5 (8-bit), default rig", 5.0, true},
       {"report_rig_noise_free",
        "noise-free rendering, report's rig (" + FormatNumber(kReportRigElevationDeg, 0) + " deg elevation)", 0.0,
-       false},
+       false, 4, true},
       {"report_rig_noise_free_msaa0",
-       "noise-free rendering, report's rig, MSAA 0 (no multisampling: the real-time setting)", 0.0, false, 0}};
+       "noise-free rendering, report's rig, MSAA 0 (no multisampling: the real-time setting)", 0.0, false, 0, true}};
   const std::vector<Variant> variants = MethodVariants(true);
   HtmlTable stage;
   stage.caption = "Error per stage, mean / p95 / max over " + std::to_string(frames) +
@@ -269,6 +276,10 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
                         "share: detection + triangulation", "end to end, frames with 7/7 markers",
                         "end to end, fingers with tip found", "end to end, fingers with tip missing"};
   DataBlock tri_block{"triangulation error per marker, noise-free", {"marker", "error_mm"}, {}};
+  // The silhouette refinement renders label masks with its own renderer (its crop size differs
+  // from the scenes': one context each keeps both sets of buffers).
+  Renderer silhouette_renderer;
+  const SilhouetteRefiner refiner(fitter.model(), silhouette_renderer);
   for (const Condition& c : conditions) {
     ctx.log.Line("e2e accuracy: " + c.label + ", " + std::to_string(frames) + " frames");
     std::vector<double> det_px, tri_mm;
@@ -278,6 +289,7 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
     std::vector<std::vector<FrameErrors>> per_method(nv);
     std::vector<std::vector<FrameErrors>> on_truth(nv);
     std::vector<std::vector<double>> masked_fm(nv), complete_fm(nv), found_finger(nv), missing_finger(nv);
+    std::vector<double> sil_seconds(nv, 0.0), sil_renders(nv, 0.0);
     for (int i = 0; i < frames; ++i) {
       if (i > 0 && i % 30 == 0) ctx.log.Line("e2e accuracy: " + std::to_string(i) + " / " + std::to_string(frames));
       Rng rng = RngForItem(ctx.options.seed ^ 0xe2e, static_cast<uint64_t>(i));
@@ -309,12 +321,34 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
       const MarkerObservations obs = ObservationsFromStereo(r.markers, r.scene.calibration);
       const MarkerObservations true_masked = TrueObservations(obs, truth.markers_in_cam1);
       const MarkerObservations true_masked_points{true_masked.points, {}};
+      std::vector<SilhouetteView> views;
       for (size_t mi = 0; mi < nv; ++mi) {
         const Variant& v = variants[mi];
+        if (v.silhouette && !c.silhouette) continue;
         const FingerMask found = v.rays ? InformedFingers(obs) : MeasuredFingers(measured);
         FitOptions o;
         o.record_error_steps = false;
-        const FitResult fit = FitVariant(fitter, v, obs, o);
+        FitResult fit = FitVariant(fitter, v, obs, o);
+        if (v.silhouette) {
+          // Segmented from the RGB images (background subtraction), never the renderer's mask.
+          const auto t0 = std::chrono::steady_clock::now();
+          if (views.empty()) {
+            views.push_back({r.scene.calibration.camera1, Eigen::Isometry3d::Identity(), SegmentHand(r.scene.left.rgb)});
+            views.push_back(
+                {r.scene.calibration.camera2, r.scene.calibration.Cam2FromCam1(), SegmentHand(r.scene.right.rgb)});
+          }
+          if (fit.status != FitStatus::kFailed) {
+            const SilhouetteFit sf = refiner.Refine(fit, obs, views);
+            fit = sf.fit;
+            sil_renders[mi] += sf.evaluations;
+          }
+          sil_seconds[mi] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          per_method[mi].push_back(Score(truth, fit, measured));
+          if (measured.Complete()) complete_fm[mi].push_back(per_method[mi].back().pose.finger_mean_deg);
+          const std::array<double, kNumFingers> pf = PerFingerErrorDeg(truth.pose, fit.pose);
+          for (int f = 0; f < kNumFingers; ++f) (found[f] ? found_finger : missing_finger)[mi].push_back(pf[f]);
+          continue;
+        }
         per_method[mi].push_back(Score(truth, fit, measured));
         on_truth[mi].push_back(Score(truth, FitVariant(fitter, v, true_markers, o), true_markers.points));
         masked_fm[mi].push_back(
@@ -342,6 +376,30 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
     for (size_t mi = 0; mi < nv; ++mi) {
       const std::string& vname = variants[mi].name;
       const std::string mk = base + "/" + vname;
+      if (variants[mi].silhouette) {
+        if (!c.silhouette) continue;
+        // End to end only: the attribution's true-marker fits are not refined by the silhouette
+        // (their cost), so the share columns are left empty.
+        std::vector<double> E, fm, wg;
+        for (const FrameErrors& e : per_method[mi]) {
+          E.push_back(e.E);
+          fm.push_back(e.pose.finger_mean_deg);
+          wg.push_back(e.pose.wrist_geodesic_deg);
+        }
+        fit_table.rows.push_back({c.label, vname, RecordSummary(s.metrics, mk + "/E", E, 5),
+                                  RecordSummary(s.metrics, mk + "/finger_mean_deg", fm, 3),
+                                  RecordSummary(s.metrics, mk + "/wrist_geodesic_deg", wg, 3), "-", "-"});
+        const std::string ak = mk + "/attribution";
+        attribution.rows.push_back(
+            {c.label, vname + " (" + Record(s.metrics, mk + "/ms_per_frame", 1e3 * sil_seconds[mi] / frames, 0) +
+                          " ms, " + Record(s.metrics, mk + "/renders_per_frame", sil_renders[mi] / frames, 0) +
+                          " renders of both views per frame)",
+             "-", "-", FormatNumber(Summarize(fm).mean, 3), "-", "-", "-",
+             Record(s.metrics, ak + "/complete_frames_finger_mean_deg", mean_or_nan(complete_fm[mi]), 3),
+             Record(s.metrics, ak + "/tip_found_finger_mean_deg", mean_or_nan(found_finger[mi]), 3),
+             Record(s.metrics, ak + "/tip_missing_finger_mean_deg", mean_or_nan(missing_finger[mi]), 3)});
+        continue;
+      }
       std::vector<double> E, fm, wg, tfm;
       for (const FrameErrors& e : per_method[mi]) {
         E.push_back(e.E);

@@ -111,7 +111,8 @@ std::vector<Target> CollectTargets(const Json& m) {
                    TargetKind::kNear, 1.5, 0.5, "/fig13/all/paper_mean_deg", "about 1.5 deg (§4.2)", no_fitter));
   t.push_back(Make(m, "ik_paper_max_deg", "paper-method closed-form IK, max |error| over the §4.2 grid", "deg",
                    TargetKind::kNear, 3.0, 1.0, "/fig13/all/paper_max_deg", "about 3 deg (§4.2)", no_fitter));
-  for (const char* method : {"exact", "refined"}) {
+  // refined_silhouette: refined + the silhouette refinement (silhouette/, docs/silhouette.md).
+  for (const char* method : {"exact", "refined", "refined_silhouette"}) {
     const std::string mm = method;
     // The report's rig (reports/exp_e2e.cc); the default rig's numbers are in the e2e_accuracy section.
     t.push_back(Make(m, "e2e_noise_free_E_" + mm,

@@ -37,6 +37,9 @@ def pointers():
         # hides the palm marker, which moved by one instance (5.6 points) with unrelated vision edits.
         out.append((f"/sections/e2e_accuracy/report_rig_noise_free/{m}/E/mean", "max", True))
         out.append((f"/sections/e2e_accuracy/report_rig_noise_free/{m}/finger_mean_deg/mean", "max", True))
+    # The silhouette refinement (docs/silhouette.md): run on the report's rig only.
+    for q in ["E/mean", "finger_mean_deg/mean"]:
+        out.append((f"/sections/e2e_accuracy/report_rig_noise_free/refined_silhouette/{q}", "max", True))
     for cond in ["noise_free", "image_noise_5", "report_rig_noise_free"]:
         out.append((f"/sections/e2e_accuracy/{cond}/detection_px/mean", "max", True))
         out.append((f"/sections/e2e_accuracy/{cond}/triangulation_mm/mean", "max", True))

@@ -1,0 +1,344 @@
+#include "silhouette/silhouette_refine.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgproc.hpp>
+
+#include "core/check.h"
+#include "core/palette.h"
+#include "core/units.h"
+#include "hand/hand_mesh.h"
+#include "hand/hand_pose.h"
+#include "hand/kinematics.h"
+
+namespace handfit {
+
+void SilhouetteOptions::Check() const {
+  HANDFIT_CHECK(scale == 1.0 || scale == 0.5 || scale == 0.25, "silhouette: scale " << scale << " is not 1, 0.5 or 0.25");
+  HANDFIT_CHECK(margin_px >= 0 && margin_px <= 200, "silhouette: margin_px " << margin_px << " outside [0, 200]");
+  HANDFIT_CHECK(std::isfinite(marker_sigma_mm) && marker_sigma_mm > 0,
+                "silhouette: marker_sigma_mm " << marker_sigma_mm << " must be > 0");
+  HANDFIT_CHECK(std::isfinite(silhouette_weight) && silhouette_weight >= 0,
+                "silhouette: silhouette_weight " << silhouette_weight << " must be >= 0");
+  HANDFIT_CHECK(!steps_deg.empty(), "silhouette: steps_deg is empty");
+  for (double s : steps_deg) HANDFIT_CHECK(std::isfinite(s) && s > 0 && s <= 45, "silhouette: step " << s << " deg outside (0, 45]");
+  HANDFIT_CHECK(sweeps >= 0 && sweeps <= 10, "silhouette: sweeps " << sweeps << " outside [0, 10]");
+  HANDFIT_CHECK(hidden_sweeps >= 0 && hidden_sweeps <= 10, "silhouette: hidden_sweeps " << hidden_sweeps << " outside [0, 10]");
+  HANDFIT_CHECK(!hidden_steps_deg.empty(), "silhouette: hidden_steps_deg is empty");
+  for (double s : hidden_steps_deg) {
+    HANDFIT_CHECK(std::isfinite(s) && s > 0 && s <= 45, "silhouette: hidden step " << s << " deg outside (0, 45]");
+  }
+  HANDFIT_CHECK(std::isfinite(min_direction_sigma_deg) && min_direction_sigma_deg >= 0,
+                "silhouette: min_direction_sigma_deg " << min_direction_sigma_deg << " must be >= 0");
+}
+
+namespace {
+
+// A view cropped around the segmented hand and reduced by the options' scale.
+struct PreparedView {
+  CameraIntrinsics camera;  // the crop's camera
+  Eigen::Isometry3d cam_from_frame;
+  cv::Mat coverage;  // CV_32F, segmented hand's share of each reduced pixel
+  cv::Mat valid;     // CV_8U, 1 inside the image (crops of a common size may reach past its border)
+  cv::Mat d_seg;     // CV_32F, distance (reduced px) to the nearest pixel with coverage >= 0.5
+};
+
+struct Crop {
+  int u0 = 0, v0 = 0, w = 0, h = 0;  // origin (full-res px) and size (reduced px)
+};
+
+Crop CropOf(const SilhouetteView& view, const SilhouetteOptions& options, size_t index) {
+  view.camera.Check();
+  const ImageGray8& m = view.hand_mask;
+  HANDFIT_CHECK(!m.Empty(), "silhouette: view " << index << " has an empty hand mask");
+  HANDFIT_CHECK(m.width == view.camera.width_px && m.height == view.camera.height_px,
+                "silhouette: view " << index << " mask is " << m.width << "x" << m.height << " but the camera is "
+                                    << view.camera.width_px << "x" << view.camera.height_px);
+  int u0 = m.width, v0 = m.height, u1 = -1, v1 = -1;
+  for (int v = 0; v < m.height; ++v) {
+    for (int u = 0; u < m.width; ++u) {
+      if (!m.Pixel(u, v)[0]) continue;
+      u0 = std::min(u0, u);
+      v0 = std::min(v0, v);
+      u1 = std::max(u1, u);
+      v1 = std::max(v1, v);
+    }
+  }
+  HANDFIT_CHECK(u1 >= 0, "silhouette: view " << index << " mask has no hand pixel");
+  const int f = static_cast<int>(std::lround(1.0 / options.scale));  // reduction factor 1, 2, 4
+  // Crop origin on a multiple of f, size a multiple of f, inside the image.
+  u0 = std::max(0, u0 - options.margin_px) / f * f;
+  v0 = std::max(0, v0 - options.margin_px) / f * f;
+  u1 = std::min(m.width - 1, u1 + options.margin_px);
+  v1 = std::min(m.height - 1, v1 + options.margin_px);
+  const int w = (u1 - u0 + 1) / f, h = (v1 - v0 + 1) / f;
+  HANDFIT_CHECK(w >= 2 && h >= 2, "silhouette: view " << index << " crop too small");
+  return Crop{u0, v0, w, h};
+}
+
+// The view cropped at `crop` (size common to all views, so that the renderer keeps its buffers).
+PreparedView Prepare(const SilhouetteView& view, const SilhouetteOptions& options, const Crop& crop) {
+  const ImageGray8& m = view.hand_mask;
+  const int f = static_cast<int>(std::lround(1.0 / options.scale));
+  const int u0 = crop.u0, v0 = crop.v0, w = crop.w, h = crop.h;
+  PreparedView p;
+  p.cam_from_frame = view.cam_from_frame;
+  p.camera = view.camera;
+  p.camera.width_px = w;
+  p.camera.height_px = h;
+  p.camera.fx_px = view.camera.fx_px / f;
+  p.camera.fy_px = view.camera.fy_px / f;
+  // Full-res pixel u maps to reduced u' = (u - u0 + 0.5) / f - 0.5 (pixel centres at integers).
+  p.camera.cx_px = (view.camera.cx_px - u0 + 0.5) / f - 0.5;
+  p.camera.cy_px = (view.camera.cy_px - v0 + 0.5) / f - 0.5;
+  p.coverage = cv::Mat(h, w, CV_32F, cv::Scalar(0));
+  p.valid = cv::Mat(h, w, CV_8U, cv::Scalar(0));
+  cv::Mat seg(h, w, CV_8U, cv::Scalar(255));  // 0 where the hand is (distanceTransform's zeros)
+  const float inv = 1.0f / static_cast<float>(f * f);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (u0 + f * x + f > m.width || v0 + f * y + f > m.height) continue;
+      p.valid.at<uint8_t>(y, x) = 1;
+      int count = 0;
+      for (int dy = 0; dy < f; ++dy) {
+        for (int dx = 0; dx < f; ++dx) count += m.Pixel(u0 + f * x + dx, v0 + f * y + dy)[0] ? 1 : 0;
+      }
+      const float c = count * inv;
+      p.coverage.at<float>(y, x) = c;
+      if (c >= 0.5f) seg.at<uint8_t>(y, x) = 0;
+    }
+  }
+  cv::distanceTransform(seg, p.d_seg, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  return p;
+}
+
+std::vector<PreparedView> PrepareViews(const std::vector<SilhouetteView>& views, const SilhouetteOptions& options) {
+  HANDFIT_CHECK(!views.empty(), "silhouette: no views");
+  std::vector<Crop> crops;
+  int w = 0, h = 0;
+  for (size_t i = 0; i < views.size(); ++i) {
+    crops.push_back(CropOf(views[i], options, i));
+    w = std::max(w, crops.back().w);
+    h = std::max(h, crops.back().h);
+  }
+  std::vector<PreparedView> out;
+  for (size_t i = 0; i < views.size(); ++i) {
+    crops[i].w = w;
+    crops[i].h = h;
+    out.push_back(Prepare(views[i], options, crops[i]));
+  }
+  return out;
+}
+
+constexpr std::array<std::array<int, 3>, kNumFingers> kFingerParams = {{
+    {kRThumbCmcRot, kRThumbMcpFlex, kRThumbIp},
+    {kRIndexMcpAbd, kRIndexMcpFlex, kRIndexPip},
+    {kRMiddleMcpFlex, kRMiddlePip, -1},
+    {kRRingMcpAbd, kRRingMcpFlex, kRRingPip},
+    {kRLittleMcpAbd, kRLittleMcpFlex, kRLittlePip},
+}};
+
+}  // namespace
+
+struct SilhouetteRefiner::Impl {
+  HandModel model;
+  Renderer* renderer;
+  HandMeshModel mesh_model;
+  std::array<JointLimit, kNumReduced> limits;
+  // Scratch (Refine is const but reuses buffers; one caller thread, as the renderer).
+  mutable Mesh mesh;
+  mutable RenderedView rendered;
+  Lighting lighting;
+  Background background;
+
+  double ViewCost(const PreparedView& v) const {
+    const cv::Mat& cov = v.coverage;
+    cv::Mat model_zero(cov.rows, cov.cols, CV_8U);  // 0 where the model is
+    const ImageGray8& mask = rendered.mask;
+    for (int y = 0; y < cov.rows; ++y) {
+      uint8_t* out = model_zero.ptr<uint8_t>(y);
+      const uint8_t* in = mask.Pixel(0, y);
+      for (int x = 0; x < cov.cols; ++x) out[x] = in[x] ? 0 : 255;
+    }
+    cv::Mat d_model;
+    cv::distanceTransform(model_zero, d_model, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    double c = 0;
+    for (int y = 0; y < cov.rows; ++y) {
+      const uint8_t* mz = model_zero.ptr<uint8_t>(y);
+      const float* cv_ = cov.ptr<float>(y);
+      const float* ds = v.d_seg.ptr<float>(y);
+      const float* dm = d_model.ptr<float>(y);
+      const uint8_t* ok = v.valid.ptr<uint8_t>(y);
+      for (int x = 0; x < cov.cols; ++x) {
+        if (!ok[x]) continue;
+        if (!mz[x]) {
+          c += (1.0 - cv_[x]) * std::max(1.0f, ds[x]);
+        } else {
+          c += cv_[x] * std::max(1.0f, dm[x]);
+        }
+      }
+    }
+    return c;
+  }
+
+  double Silhouette(const HandPose& pose, const std::vector<PreparedView>& views) const {
+    const HandKinematics kin = ForwardKinematics(model, pose);
+    PoseHandMesh(mesh_model, kin, &mesh);
+    double c = 0;
+    for (const PreparedView& v : views) {
+      renderer->RenderInto(mesh, v.camera, v.cam_from_frame, lighting, background, rendered, RenderOutputs{false, false, true});
+      c += ViewCost(v);
+    }
+    return c;
+  }
+};
+
+SilhouetteRefiner::SilhouetteRefiner(const HandModel& model, Renderer& renderer, double marker_radius_mm)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->model = model;
+  impl_->renderer = &renderer;
+  HandMeshOptions mo;
+  mo.marker_radius_mm = marker_radius_mm;
+  impl_->mesh_model = BuildHandMesh(model, DefaultPalette(), mo);
+  impl_->limits = ReducedLimits(model);
+}
+
+SilhouetteRefiner::~SilhouetteRefiner() = default;
+
+const HandModel& SilhouetteRefiner::model() const { return impl_->model; }
+
+double SilhouetteRefiner::SilhouetteCost(const HandPose& pose, const std::vector<SilhouetteView>& views,
+                                         const SilhouetteOptions& options) const {
+  options.Check();
+  HANDFIT_CHECK(!views.empty(), "silhouette: no views");
+  const std::vector<PreparedView> prepared = PrepareViews(views, options);
+  return impl_->Silhouette(pose, prepared);
+}
+
+SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObservations& observations,
+                                        const std::vector<SilhouetteView>& views,
+                                        const SilhouetteOptions& options) const {
+  const auto t0 = std::chrono::steady_clock::now();
+  options.Check();
+  HANDFIT_CHECK(start.status != FitStatus::kFailed, "silhouette: the start fit failed (" << start.message << ")");
+  HANDFIT_CHECK(std::abs(start.hand_scale - impl_->model.scale().uniform) < 1e-9,
+                "silhouette: start hand scale " << start.hand_scale << " differs from the model's "
+                                                << impl_->model.scale().uniform);
+  HANDFIT_CHECK(!views.empty(), "silhouette: no views");
+  HANDFIT_CHECK(start.pose.AllFinite(), "silhouette: the start pose is not finite");
+  const std::vector<PreparedView> prepared = PrepareViews(views, options);
+
+  const HandModel& model = impl_->model;
+  const MarkerTargets targets = TargetsOf(observations);
+  const double inv_var = 1.0 / (options.marker_sigma_mm * options.marker_sigma_mm);
+  SilhouetteFit out;
+  const auto marker_cost = [&](const ReducedPose& r) {
+    Eigen::Matrix<double, kNumResiduals, 1> res;
+    RayResidualsAndJacobian(model, r, targets, &res, nullptr);
+    return res.squaredNorm() * inv_var;
+  };
+  double last_sil = 0;
+  const auto cost = [&](const ReducedPose& r) {
+    ++out.evaluations;
+    last_sil = impl_->Silhouette(ToFull(model, r), prepared);
+    return marker_cost(r) + options.silhouette_weight * last_sil;
+  };
+  const auto clamp = [&](ReducedPose r) {
+    for (int i = 0; i < kNumReduced; ++i) r[i] = std::clamp(r[i], impl_->limits[i].lower, impl_->limits[i].upper);
+    return r;
+  };
+
+  ReducedPose pose = clamp(ToReduced(model, start.pose, 1e-6));
+  double best = cost(pose);
+  out.cost_start = best;
+  out.silhouette_start = last_sil;
+  double best_sil = last_sil;
+  std::array<bool, kNumFingers> hidden{};
+  for (Finger f : kAllFingers) hidden[FingerIndex(f)] = targets.weight[kThumbTip + FingerIndex(f)].isZero();
+  const int max_sweeps = std::max(options.sweeps, options.hidden_sweeps);
+  for (int sweep = 0; sweep < max_sweeps; ++sweep) {
+    for (Finger f : kAllFingers) {
+      if (f == Finger::kThumb && !options.refine_thumb) continue;
+      const bool is_hidden = hidden[FingerIndex(f)];
+      if (sweep >= (is_hidden ? options.hidden_sweeps : options.sweeps)) continue;
+      const std::vector<double>& steps = is_hidden ? options.hidden_steps_deg : options.steps_deg;
+      const std::array<int, 3>& params = kFingerParams[FingerIndex(f)];
+      const int n = params[2] < 0 ? 2 : 3;
+      MarkerJacobianMatrix jac;
+      Eigen::Matrix<double, kNumResiduals, 1> res;
+      RayResidualsAndJacobian(model, pose, targets, &res, &jac);
+      Eigen::MatrixXd jf(kNumResiduals, n);
+      for (int k = 0; k < n; ++k) jf.col(k) = jac.col(params[k]);
+      const Eigen::MatrixXd hess = jf.transpose() * jf * inv_var;
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(hess);
+      for (int k = 0; k < n; ++k) {  // ascending eigenvalues: weakest direction first
+        const double lambda = std::max(0.0, eig.eigenvalues()[k]);
+        const double sigma_deg = lambda > 0 ? RadToDeg(1.0 / std::sqrt(lambda)) : std::numeric_limits<double>::infinity();
+        if (sigma_deg < options.min_direction_sigma_deg) continue;
+        const Eigen::VectorXd dir = eig.eigenvectors().col(k);
+        double t = 0;
+        for (double step_deg : steps) {
+          const double step = DegToRad(step_deg);
+          for (int moves = 0; moves < 4; ++moves) {
+            bool moved = false;
+            for (double sign : {1.0, -1.0}) {
+              ReducedPose trial = pose;
+              for (int q = 0; q < n; ++q) trial[params[q]] += (t + sign * step) * dir[q] - t * dir[q];
+              trial = clamp(trial);
+              const double c = cost(trial);
+              if (c < best) {
+                best = c;
+                best_sil = last_sil;
+                pose = trial;
+                t += sign * step;
+                moved = true;
+                break;
+              }
+            }
+            if (!moved) break;
+          }
+        }
+      }
+    }
+  }
+  out.cost_end = best;
+  out.silhouette_end = best_sil;
+
+  // The result (scale 1 relative to the model, checked above).
+  FitResult& r = out.fit;
+  r = start;
+  const HandPose full = ToFull(model, pose);
+  const HandKinematics kin = ForwardKinematics(model, full);
+  r.pose = full;
+  for (int i = 0; i < kNumMarkers; ++i) r.fitted_markers[i] = kin.markers[i];
+  for (int k = 0; k < kNumKeypoints; ++k) r.keypoints[k] = kin.keypoints[k];
+  double num = 0, den = 0;
+  for (Finger f : kAllFingers) {
+    const int i = FingerIndex(f);
+    const int tip = kThumbTip + i;
+    r.tip_measured[i] = observations.points.position_mm[tip].has_value();
+    r.tip_distance_mm[i] = r.tip_measured[i] ? (r.fitted_markers[tip] - *observations.points.position_mm[tip]).norm() : 0.0;
+    if (!r.tip_measured[i]) continue;
+    num += r.tip_distance_mm[i];
+    den += model.FingerLengthMm(f);
+  }
+  r.error_rate = den > 0 ? num / den : 0.0;
+  if (!r.error_rate_per_step.empty()) {
+    r.error_rate_per_step.push_back(r.error_rate);
+    r.step_names.push_back("silhouette");
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::ostringstream msg;
+  msg << (r.message.empty() ? "" : r.message + "; ") << "silhouette refinement: cost " << out.cost_start << " -> "
+      << out.cost_end << " (silhouette " << out.silhouette_start << " -> " << out.silhouette_end << "), "
+      << out.evaluations << " renders of " << views.size() << " view(s)";
+  r.message = msg.str();
+  return out;
+}
+
+}  // namespace handfit

@@ -1,0 +1,108 @@
+#pragma once
+// Analysis by synthesis with the hand's silhouette (beyond the paper; docs/silhouette.md).
+//
+// The markers fix each finger's tip, but one tip per finger leaves the MCP/PIP split poorly
+// conditioned (a nearly straight finger bends at MCP or at PIP for almost the same tip), and a
+// finger whose tip is hidden in both views has no data at all. The images hold the finger
+// outlines: this refinement renders the model's label mask (the procedural mesh the scene is
+// rendered with, hand/hand_mesh.h) at a candidate pose, in a crop around the hand at reduced
+// resolution, in both views, and compares it with the hand segmented from the RGB images
+// (silhouette/hand_segmentation.h). The cost is
+//
+//   J(pose) = sum_i |W_i (site_i - target_i)|^2 / marker_sigma^2          (markers, as FitWithRays)
+//           + silhouette_weight * sum_views C(view)                          (silhouette)
+//
+//   C = sum_p model(p) (1 - cov(p)) max(1, D_seg(p)) + sum_p (1 - model(p)) cov(p) max(1, D_model(p))
+//
+// with cov the segmented hand's coverage of the (reduced) pixel, D_seg the distance (reduced px)
+// to the nearest segmented pixel and D_model the distance to the nearest rendered model pixel: a
+// chamfer-weighted XOR, smoother than the XOR count since a finger rendered far from the
+// segmented one costs more than one rendered next to it.
+//
+// Optimiser: per finger (thumb cmc_rot/mcp_flex/ip, index abd/mcp/pip, middle mcp/pip, ring and
+// little abd/mcp/pip; the wrist is kept), a pattern search along the eigenvectors of the marker
+// term's Hessian over that finger's parameters (weakest first; directions the markers determine
+// to better than `min_direction_sigma_deg` are skipped), steps `steps_deg` on each, within the
+// joint limits; `sweeps` passes over the fingers. Deterministic. Markers stay the primary data:
+// along well-determined directions the marker term dominates.
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "core/camera.h"
+#include "core/image.h"
+#include "fitter/fitter.h"
+#include "fitter/ray_refine.h"
+#include "hand/hand_model.h"
+#include "renderer/renderer.h"
+
+namespace handfit {
+
+// One view of the frame: its camera, where it sits relative to the observations' frame (the
+// frame of the markers and of the fitted pose; camera 1 for a stereo frame: identity for the
+// left view, Cam2FromCam1 for the right) and the segmented hand (SegmentHand, full resolution,
+// nonzero = hand).
+struct SilhouetteView {
+  CameraIntrinsics camera;
+  Eigen::Isometry3d cam_from_frame = Eigen::Isometry3d::Identity();
+  ImageGray8 hand_mask;
+};
+
+struct SilhouetteOptions {
+  double scale = 0.5;       // rendering / comparison resolution: 1, 0.5 or 0.25 of the image
+  int margin_px = 24;       // crop = segmented hand's bounding box + margin (full-res px)
+  // Tuned on the quick e2e_accuracy run (seed 1, report's rig; docs/silhouette.md): 0.1 / 0.15 /
+  // 0.2 / 0.25 / 0.3 mm gave 0.87 / 0.81 / 0.76 / 0.73 / 1.15 deg; 0.2 keeps E below 0.002.
+  double marker_sigma_mm = 0.2;
+  double silhouette_weight = 1.0;  // per reduced pixel x distance
+  std::vector<double> steps_deg = {3.0, 1.0, 0.3};
+  // A finger with neither a point nor a ray for its tip: larger steps (the start can be far off).
+  std::vector<double> hidden_steps_deg = {12.0, 4.0, 1.5};
+  int sweeps = 1;
+  int hidden_sweeps = 3;
+  double min_direction_sigma_deg = 0.3;  // skip directions the markers fix better than this
+  bool refine_thumb = true;
+  void Check() const;  // throws std::invalid_argument naming the value
+};
+
+struct SilhouetteFit {
+  FitResult fit;  // the refined fit (status/message of the start, the message extended)
+  double cost_start = 0, cost_end = 0;              // J
+  double silhouette_start = 0, silhouette_end = 0;  // sum of C over the views
+  int evaluations = 0;                              // renders of the pair of views
+  double seconds = 0;
+};
+
+class SilhouetteRefiner {
+ public:
+  // Builds the procedural mesh of `model` (as scenes/render_scene.cc does for the procedural
+  // scenes; marker radius `marker_radius_mm`) and renders with `renderer` (label mask only).
+  // The renderer must outlive the refiner and be used on the calling thread.
+  SilhouetteRefiner(const HandModel& model, Renderer& renderer, double marker_radius_mm = 5.0);
+  ~SilhouetteRefiner();
+  SilhouetteRefiner(const SilhouetteRefiner&) = delete;
+  SilhouetteRefiner& operator=(const SilhouetteRefiner&) = delete;
+
+  // Refines `start` (a FitWithRays result in the observations' frame, not failed). Throws
+  // std::invalid_argument for a failed start, a hand scale other than the model's, no views,
+  // an empty or wrongly sized mask, a mask with no hand pixel, or bad options.
+  SilhouetteFit Refine(const FitResult& start, const MarkerObservations& observations,
+                       const std::vector<SilhouetteView>& views, const SilhouetteOptions& options = {}) const;
+
+  // The silhouette term (sum of C over the views) of `pose` (27 DOF, observations' frame):
+  // for tests and diagnostics. Same errors as Refine.
+  double SilhouetteCost(const HandPose& pose, const std::vector<SilhouetteView>& views,
+                        const SilhouetteOptions& options = {}) const;
+
+  const HandModel& model() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace handfit

@@ -1,0 +1,4 @@
+if(TARGET handfit_silhouette AND TARGET handfit_scenes)
+  handfit_add_test(NAME silhouette/silhouette_test SRCS silhouette_test.cc
+    LIBS handfit::silhouette handfit::scenes)
+endif()

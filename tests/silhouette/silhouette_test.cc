@@ -1,0 +1,200 @@
+#include "silhouette/silhouette_refine.h"
+
+#include <chrono>
+#include <cstdio>
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+
+#include "core/units.h"
+#include "hand/kinematics.h"
+#include "hand/pose_io.h"
+#include "scenes/render_scene.h"
+#include "silhouette/hand_segmentation.h"
+
+namespace handfit {
+namespace {
+
+constexpr double kMinSegmentationIou = 0.97;  // segmented hand vs the renderer's mask (test only)
+constexpr double kBackTolDeg = 1.0;           // perturbed finger brought back, per angle
+constexpr double kHiddenGainDeg = 5.0;        // a hidden finger's mean angle error falls by at least this
+
+// The report's rig: the default rig tilted 20 deg towards the wrist (reports/exp_e2e.cc).
+SceneSpec TestScene(const HandPose& pose, double image_noise = 0.0) {
+  SceneSpec spec = MakeScene(pose, 7);
+  spec.rig.placement.elevation_rad = DegToRad(-20);
+  spec.image_noise_sigma = image_noise;
+  return spec;
+}
+
+HandPose TestPose(const HandModel& model) {
+  HandPose pose = LoadGesture(model, "open");
+  pose[kWristRx] = DegToRad(10);
+  pose[kWristRy] = DegToRad(-15);
+  pose[kWristRz] = DegToRad(20);
+  pose[kIndexMcpFlex] = DegToRad(20);
+  pose[kIndexPip] = DegToRad(30);
+  pose[kIndexDip] = DegToRad(20);
+  return pose;
+}
+
+struct Frame {
+  StereoScene scene;
+  HandPose truth_in_cam1;
+  std::vector<SilhouetteView> views;
+  MarkerObservations markers;  // true marker centres, camera 1
+};
+
+Renderer& TestRenderer() {
+  static Renderer* r = new Renderer();
+  return *r;
+}
+
+Frame RenderFrame(const HandModel& model, const HandPose& pose, double image_noise = 0.0) {
+  Frame f;
+  f.scene = RenderStereoScene(TestRenderer(), TestScene(pose, image_noise));
+  f.truth_in_cam1 = f.scene.truth.pose;
+  f.truth_in_cam1.SetWorldFromWrist(f.scene.truth.cam1_from_world * f.scene.truth.pose.WorldFromWrist());
+  f.views.push_back({f.scene.calibration.camera1, Eigen::Isometry3d::Identity(), SegmentHand(f.scene.left.rgb)});
+  f.views.push_back({f.scene.calibration.camera2, f.scene.calibration.Cam2FromCam1(), SegmentHand(f.scene.right.rgb)});
+  for (int m = 0; m < kNumMarkers; ++m) f.markers.points.position_mm[m] = f.scene.truth.markers_in_cam1[m];
+  (void)model;
+  return f;
+}
+
+FitResult StartFrom(const HandModel& model, const HandPose& pose) {
+  FitResult r;
+  r.status = FitStatus::kOk;
+  r.method = FitMethod::kRefined;
+  r.hand_scale = model.scale().uniform;
+  r.pose = pose;
+  return r;
+}
+
+double Iou(const ImageGray8& seg, const ImageGray8& truth_mask) {
+  int inter = 0, uni = 0;
+  for (size_t i = 0; i < seg.data.size(); ++i) {
+    const bool a = seg.data[i] != 0, b = truth_mask.data[i] != 0;
+    inter += a && b;
+    uni += a || b;
+  }
+  return uni ? static_cast<double>(inter) / uni : 0.0;
+}
+
+class SilhouetteTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!OsMesaAvailable()) GTEST_SKIP() << "OSMesa not available";
+  }
+};
+
+TEST_F(SilhouetteTest, SegmentationMatchesTheRenderedHand) {
+  const HandModel model;
+  for (double noise : {0.0, 5.0}) {
+    const Frame f = RenderFrame(model, TestPose(model), noise);
+    const double iou_l = Iou(f.views[0].hand_mask, f.scene.left.mask);
+    const double iou_r = Iou(f.views[1].hand_mask, f.scene.right.mask);
+    std::printf("image noise %.0f: IoU left %.4f right %.4f\n", noise, iou_l, iou_r);
+    EXPECT_GT(iou_l, kMinSegmentationIou);
+    EXPECT_GT(iou_r, kMinSegmentationIou);
+  }
+}
+
+TEST_F(SilhouetteTest, CostIsLowestNearTheTruth) {
+  const HandModel model;
+  const Frame f = RenderFrame(model, TestPose(model));
+  SilhouetteRefiner refiner(model, TestRenderer());
+  const double at_truth = refiner.SilhouetteCost(f.truth_in_cam1, f.views);
+  for (double d : {-8.0, -4.0, -2.0, -1.0, 1.0, 2.0, 4.0, 8.0}) {
+    HandPose p = f.truth_in_cam1;
+    p[kIndexPip] += DegToRad(d);
+    p[kIndexDip] += DegToRad(d) * 2.0 / 3.0;
+    const double c = refiner.SilhouetteCost(p, f.views);
+    std::printf("index pip %+.0f deg: cost %.1f (truth %.1f)\n", d, c, at_truth);
+    if (std::abs(d) >= 2.0) {
+      EXPECT_GT(c, at_truth) << "index pip offset " << d << " deg";
+    }
+  }
+}
+
+TEST_F(SilhouetteTest, BringsAPerturbedFingerBack) {
+  const HandModel model;
+  const Frame f = RenderFrame(model, TestPose(model));
+  SilhouetteRefiner refiner(model, TestRenderer());
+  HandPose start = f.truth_in_cam1;
+  // Along the weak direction: more MCP, less PIP (the tip moves little).
+  start[kIndexMcpFlex] += DegToRad(6);
+  start[kIndexPip] -= DegToRad(9);
+  start[kIndexDip] = start[kIndexPip] * 2.0 / 3.0;
+  const SilhouetteFit fit = refiner.Refine(StartFrom(model, start), f.markers, f.views);
+  std::printf("%s; %.3f s\n", fit.fit.message.c_str(), fit.seconds);
+  for (int d : {kIndexMcpAbd, kIndexMcpFlex, kIndexPip}) {
+    std::printf("%s: start %.2f refined %.2f truth %.2f deg\n", DofNames()[d].c_str(), RadToDeg(start[d]),
+                RadToDeg(fit.fit.pose[d]), RadToDeg(f.truth_in_cam1[d]));
+    EXPECT_NEAR(RadToDeg(fit.fit.pose[d]), RadToDeg(f.truth_in_cam1[d]), kBackTolDeg) << DofNames()[d];
+  }
+  EXPECT_LT(fit.cost_end, fit.cost_start);
+}
+
+// The ring tip hidden (no marker): the finger starts far from the truth and the silhouette
+// alone moves it towards the truth.
+TEST_F(SilhouetteTest, MovesAHiddenFingerTowardsTheTruth) {
+  const HandModel model;
+  HandPose pose = TestPose(model);
+  pose[kRingMcpFlex] = DegToRad(40);
+  pose[kRingPip] = DegToRad(20);
+  pose[kRingDip] = pose[kRingPip] * 2.0 / 3.0;
+  Frame f = RenderFrame(model, pose);
+  f.markers.points.position_mm[kRingTip].reset();
+  HandPose start = f.truth_in_cam1;
+  start[kRingMcpAbd] = 0.0;
+  start[kRingMcpFlex] = DegToRad(10);
+  start[kRingPip] = DegToRad(50);
+  start[kRingDip] = start[kRingPip] * 2.0 / 3.0;
+  SilhouetteRefiner refiner(model, TestRenderer());
+  const SilhouetteFit fit = refiner.Refine(StartFrom(model, start), f.markers, f.views);
+  const auto ring_error = [&](const HandPose& p) {
+    double e = 0;
+    for (int d : {kRingMcpAbd, kRingMcpFlex, kRingPip}) e += std::abs(RadToDeg(p[d] - f.truth_in_cam1[d])) / 3.0;
+    return e;
+  };
+  std::printf("%s; ring mean error %.2f -> %.2f deg\n", fit.fit.message.c_str(), ring_error(start),
+              ring_error(fit.fit.pose));
+  EXPECT_LT(ring_error(fit.fit.pose), ring_error(start) - kHiddenGainDeg);
+}
+
+TEST_F(SilhouetteTest, BadInputIsAClearError) {
+  const HandModel model;
+  const Frame f = RenderFrame(model, TestPose(model));
+  SilhouetteRefiner refiner(model, TestRenderer());
+  const FitResult ok = StartFrom(model, f.truth_in_cam1);
+  const auto expect_error = [&](const FitResult& start, const std::vector<SilhouetteView>& views,
+                                const SilhouetteOptions& o, const std::string& needle) {
+    try {
+      refiner.Refine(start, f.markers, views, o);
+      ADD_FAILURE() << "no error; expected one containing '" << needle << "'";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  FitResult failed = ok;
+  failed.status = FitStatus::kFailed;
+  expect_error(failed, f.views, {}, "start fit failed");
+  FitResult scaled = ok;
+  scaled.hand_scale = 1.1;
+  expect_error(scaled, f.views, {}, "hand scale");
+  expect_error(ok, {}, {}, "no views");
+  std::vector<SilhouetteView> empty = f.views;
+  empty[1].hand_mask = ImageGray8(f.views[1].camera.width_px, f.views[1].camera.height_px, 0);
+  expect_error(ok, empty, {}, "no hand pixel");
+  std::vector<SilhouetteView> small = f.views;
+  small[0].hand_mask = ImageGray8(10, 10, 255);
+  expect_error(ok, small, {}, "mask is 10x10");
+  SilhouetteOptions bad;
+  bad.scale = 0.3;
+  expect_error(ok, f.views, bad, "scale 0.3");
+  EXPECT_THROW(SegmentHand(ImageRgb8()), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace handfit
