@@ -55,7 +55,7 @@ struct FitOptions {
   // refine_retry_rms_mm, also from the n - 1 lowest-cost alternative starts (the exact wrist
   // rolled about the a-b line in 30 deg steps, every finger re-solved by the exact IK); the fit
   // of lowest marker residual is kept. Deterministic.
-  int refine_starts = 5;
+  int refine_starts = 8;
   double refine_retry_rms_mm = 4.0;
   // Record E(j) (Eq. 20) after every adjustment step (costs one FK per step).
   bool record_error_steps = true;
