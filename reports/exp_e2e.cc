@@ -240,7 +240,9 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
     double image_noise;
     bool default_rig;
     int msaa_samples = 4;
-    bool silhouette = false;  // also run refined_silhouette (the report's rig only: its time)
+    // Also run refined_silhouette: the targets' condition only (its time; docs/reports.md has
+    // the MSAA 0 numbers measured once).
+    bool silhouette = false;
   };
   // "noise_free" and "image_noise_5" keep the default rig (the regression thresholds were set on
   // it); the report's rig is the third condition, which the targets read.
@@ -251,7 +253,7 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
        "noise-free rendering, report's rig (" + FormatNumber(kReportRigElevationDeg, 0) + " deg elevation)", 0.0,
        false, 4, true},
       {"report_rig_noise_free_msaa0",
-       "noise-free rendering, report's rig, MSAA 0 (no multisampling: the real-time setting)", 0.0, false, 0, true}};
+       "noise-free rendering, report's rig, MSAA 0 (no multisampling: the real-time setting)", 0.0, false, 0}};
   const std::vector<Variant> variants = MethodVariants(true);
   HtmlTable stage;
   stage.caption = "Error per stage, mean / p95 / max over " + std::to_string(frames) +
