@@ -46,7 +46,7 @@ void AddImageNoise(double sigma, uint64_t seed, ImageRgb8* image);
 
 // The default-size hand mesh model every sample is re-skinned from (hand/hand_mesh.h
 // BuildHandMesh of the default HandModel and palette). Built once per process on first use
-// (about 60-130 ms), then shared read-only by every SampleRenderer, so that neither each worker
+// (~130 ms measured at load 6), then shared read-only by every SampleRenderer, so that neither each worker
 // of a run nor each run of a process builds it again. Thread-safe.
 const HandMeshModel& DefaultSampleMeshModel();
 

@@ -214,6 +214,10 @@ void BM_DatasetJobsPaired(benchmark::State& state) {
               median_ratio, *std::min_element(ratio.begin(), ratio.end()), *std::max_element(ratio.begin(), ratio.end()),
               ratio.size(), median_ratio >= 1.7 ? "met" : "missed", median2, median2 >= 20 ? "met" : "missed",
               load_before, load_after);
+  if (std::max(load_before, load_after) > 1.5)
+    std::printf("  WARNING: load average above 1.5: the ratio is not meaningful. With the kernel's autogroup\n"
+                "  scheduling (/proc/sys/kernel/sched_autogroup_enabled) each busy session gets an equal share\n"
+                "  of the cores whatever its thread count, so a second job adds no CPU time; measure idle.\n");
   std::fflush(stdout);
   state.counters["jobs1_per_s"] = median1;
   state.counters["jobs2_per_s"] = median2;
