@@ -107,7 +107,6 @@ uniform vec3 u_light_rgb[4];
 uniform float u_ambient;
 uniform vec2 u_skin_specular;    // strength, shininess
 uniform vec2 u_marker_specular;
-uniform float u_alpha_floor;     // 1: alpha = 1 (coverage, the MSAA pass), 0: alpha = label
 layout(location = 0) out vec4 o_color_label;
 void main() {
   vec3 n = normalize(v_normal);
@@ -123,7 +122,7 @@ void main() {
     float s = nl > 0.0 ? pow(max(dot(r, v), 0.0), spec.y) : 0.0;
     c += u_light_rgb[i] * (albedo * nl + spec.x * s);
   }
-  o_color_label = vec4(pow(clamp(c, 0.0, 1.0), vec3(1.0 / 2.2)), max(v_label, u_alpha_floor));
+  o_color_label = vec4(pow(clamp(c, 0.0, 1.0), vec3(1.0 / 2.2)), v_label);
 }
 )";
 
@@ -484,27 +483,6 @@ void SplitRgbaRange(const uint8_t* src, uint8_t* rgb, uint8_t* mask, const uint8
   if (mask != nullptr) return SplitRgba<false, true, false>(src, rgb, mask, bg, begin, end);
 }
 
-// MSAA: resolved premultiplied RGB + coverage (alpha) over the background,
-// rgb + (255 - coverage) bg / 255 rounded; coverage 0 gives the background's bytes, 255 the
-// mesh's. Edge pixels differ from drawing the background into every sample and resolving by up
-// to a level of rounding (docs/renderer.md, "MSAA 4").
-void CompositeOverBackground(const uint8_t* premultiplied, const uint8_t* bg, uint8_t* rgb, size_t begin, size_t end) {
-  for (size_t i = begin; i < end; ++i) {
-    const uint8_t* p = premultiplied + 4 * i;
-    const unsigned coverage = p[3];
-    if (coverage == 0) {
-      std::memcpy(rgb + 3 * i, bg + 3 * i, 3);
-    } else if (coverage == 255) {
-      std::memcpy(rgb + 3 * i, p, 3);
-    } else {
-      for (int k = 0; k < 3; ++k) {
-        const unsigned v = p[k] + ((255u - coverage) * bg[3 * i + k] + 127u) / 255u;
-        rgb[3 * i + k] = static_cast<uint8_t>(std::min(v, 255u));
-      }
-    }
-  }
-}
-
 // Window depth -> camera z (ReversedDepth) in place; 0 (the cleared far plane) -> 0, background.
 // Blocks of 8 pixels that are all background (bits all 0) are skipped: they already hold 0.0f,
 // and most of a view is background (the double division is the cost, ~1.8 -> ~0.8 ms per
@@ -534,8 +512,7 @@ struct Renderer::Impl {
   struct LitProgram {
     GLuint program = 0;
     CameraUniforms camera;
-    GLint cam_center = -1, light_dir = -1, light_rgb = -1, ambient = -1, skin_specular = -1, marker_specular = -1,
-          alpha_floor = -1;
+    GLint cam_center = -1, light_dir = -1, light_rgb = -1, ambient = -1, skin_specular = -1, marker_specular = -1;
   };
   std::array<LitProgram, kMaxLights + 1> lit{};
   GLuint label_program = 0;  // same vertex stage, label only (kLabelFragmentShader)
@@ -565,8 +542,6 @@ struct Renderer::Impl {
   int background_uploaded_width = 0;
   int background_uploaded_height = 0;
   std::vector<uint8_t> readback;
-  // MSAA: the resolved pass 1, premultiplied RGB over (0, 0, 0) and coverage in alpha.
-  std::vector<uint8_t> readback_coverage;
   RowChunks post;  // the read-back's CPU post-processing, on this thread and one helper
   // The gradient/image background as GL draws it (RGB, top row first), for the single-sample
   // path: drawn once by DrawBackground and read back, then composited on the CPU into the
@@ -824,7 +799,6 @@ const Renderer::Impl::LitProgram& Renderer::Impl::Lit(int num_lights) {
   p.ambient = glGetUniformLocation(p.program, "u_ambient");
   p.skin_specular = glGetUniformLocation(p.program, "u_skin_specular");
   p.marker_specular = glGetUniformLocation(p.program, "u_marker_specular");
-  p.alpha_floor = glGetUniformLocation(p.program, "u_alpha_floor");
   return p;
 }
 
@@ -998,14 +972,12 @@ void Renderer::RenderInto(const Mesh& mesh,
   glUniform2f(lit.skin_specular, static_cast<float>(lighting.skin_specular), static_cast<float>(lighting.skin_shininess));
   glUniform2f(lit.marker_specular, static_cast<float>(lighting.marker_specular),
               static_cast<float>(lighting.marker_shininess));
-  const bool msaa_pass = im.samples > 0 && outputs.rgb;
-  glUniform1f(lit.alpha_floor, msaa_pass ? 1.0f : 0.0f);
   gl::CheckGlError("upload");
-  // Single-sample RGB over a gradient or image: the background is composited on the CPU into
-  // the label-0 pixels. MSAA (any background): by coverage, rgb + (1 - coverage) background.
-  const bool composite_background =
-      outputs.rgb && !msaa_pass && background.kind != Background::Kind::kSolid && !im.mesh_has_label_zero;
-  if (composite_background || msaa_pass) im.CacheBackgroundRgb(background, rw, rh);
+  const bool msaa_pass = im.samples > 0 && outputs.rgb;
+  // Single-sample RGB over a gradient or image: the background is composited on the CPU.
+  const bool composite_background = outputs.rgb && !msaa_pass && background.kind != Background::Kind::kSolid &&
+                                     !im.mesh_has_label_zero;
+  if (composite_background) im.CacheBackgroundRgb(background, rw, rh);
   const Clock::time_point t1 = Clock::now();
 
   const float clear_rgba[4] = {background.color_top[0] / 255.0f, background.color_top[1] / 255.0f,
@@ -1015,22 +987,18 @@ void Renderer::RenderInto(const Mesh& mesh,
   const GLenum first = GL_COLOR_ATTACHMENT0;
   glViewport(0, 0, rw, rh);
   if (msaa_pass) {
-    // Pass 1: the mesh alone, multisampled over (0, 0, 0, 0) with alpha 1, resolved into the
-    // colour attachment: premultiplied RGB and the pixel's coverage; read back now, composited
-    // over the cached background on the CPU (no multisampled full-screen background pass).
+    // Pass 1: the RGB image, multisampled, resolved into the colour attachment.
     glBindFramebuffer(GL_FRAMEBUFFER, im.fbo_ms);
     glDrawBuffers(1, &first);
-    glClearBufferfv(GL_COLOR, 0, zero);
+    glClearBufferfv(GL_COLOR, 0, clear_rgba);
     glClearBufferfv(GL_DEPTH, 0, &depth_clear);
+    im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
     im.DrawMesh(mesh, lit.program);
     glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo_ms);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, im.fbo);
     glReadBuffer(GL_COLOR_ATTACHMENT0);
     glDrawBuffers(1, &first);
     glBlitFramebuffer(0, 0, rw, rh, 0, 0, rw, rh, GL_COLOR_BUFFER_BIT, GL_NEAREST);
-    glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo);
-    im.readback_coverage.resize(static_cast<size_t>(rw) * rh * 4);
-    glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, im.readback_coverage.data());
     // Pass 2: label (alpha of the colour attachment) and depth, single-sample, unlit.
     glBindFramebuffer(GL_FRAMEBUFFER, im.fbo);
     glDrawBuffers(1, &first);
@@ -1059,8 +1027,7 @@ void Renderer::RenderInto(const Mesh& mesh,
   ShapeImage(view.depth_mm, outputs.depth, rw, rh);
   glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo);
   const size_t npix = static_cast<size_t>(rw) * rh;
-  const bool read_color = outputs.mask || (outputs.rgb && !msaa_pass);  // MSAA RGB: readback_coverage
-  if (read_color) {
+  if (outputs.rgb || outputs.mask) {
     im.readback.resize(npix * 4);  // (CacheBackgroundRgb leaves it this size)
     glReadBuffer(GL_COLOR_ATTACHMENT0);
     glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, im.readback.data());
@@ -1071,7 +1038,7 @@ void Renderer::RenderInto(const Mesh& mesh,
   gl::CheckGlError("read-back");
   current.reset();
   {
-    const uint8_t* src = read_color ? im.readback.data() : nullptr;
+    const uint8_t* src = outputs.rgb || outputs.mask ? im.readback.data() : nullptr;
     uint8_t* rgb = outputs.rgb ? view.rgb.data.data() : nullptr;
     uint8_t* mask = outputs.mask ? view.mask.data.data() : nullptr;
     const uint8_t* bg = composite_background ? im.background_rgb.data() : nullptr;
@@ -1079,17 +1046,10 @@ void Renderer::RenderInto(const Mesh& mesh,
     const double a = reversed.a;
     const double b = reversed.b;
     const size_t row = static_cast<size_t>(rw);
-    const uint8_t* coverage = msaa_pass ? im.readback_coverage.data() : nullptr;
-    const uint8_t* bg_msaa = msaa_pass ? im.background_rgb.data() : nullptr;
     const RowChunks::Fn rows_fn = [&](int row_begin, int row_end) {
       const size_t begin = row * static_cast<size_t>(row_begin);
       const size_t end = row * static_cast<size_t>(row_end);
-      if (coverage != nullptr) {
-        CompositeOverBackground(coverage, bg_msaa, rgb, begin, end);
-        if (mask != nullptr) SplitRgbaRange(src, nullptr, mask, nullptr, begin, end);
-      } else if (src != nullptr) {
-        SplitRgbaRange(src, rgb, mask, bg, begin, end);
-      }
+      if (src != nullptr) SplitRgbaRange(src, rgb, mask, bg, begin, end);
       if (depth != nullptr) WindowDepthToCameraZ(depth, a, b, begin, end);
     };
     im.post.Run(rh, PostChunks(npix), rows_fn);

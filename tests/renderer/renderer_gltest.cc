@@ -377,9 +377,8 @@ TEST_F(RendererGl, DepthOfTiltedBoxFacesIsExactAtEveryInteriorPixel) {
   }
 }
 
-// Single-sample RGB composites the gradient on the CPU into the label-0 pixels (cached per size);
-// the multisampled path composites it by coverage (rgb + (1 - coverage) background) after the
-// resolve. Both must give the same background bytes, also after a size change.
+// Single-sample RGB composites the gradient on the CPU (cached per size); the multisampled path
+// draws it in GL. Both must give the same background bytes, also after a size change.
 TEST_F(RendererGl, CompositedBackgroundMatchesDrawnBackgroundAcrossSizes) {
   RendererOptions msaa;
   msaa.msaa_samples = 4;
