@@ -143,6 +143,27 @@ LeastSquaresFit RefineWithRays(const HandModel& model, const MarkerTargets& targ
   return BoundedLevenbergMarquardt(model, evaluate, start, max_iterations);
 }
 
+void SetFittedPose(const HandModel& model, const ReducedPose& pose, double scale, const MarkerSet& points,
+                   FitResult* result) {
+  const HandPose full = ToFull(model, pose);
+  const HandKinematics kin = ForwardKinematics(model, full);
+  result->pose = full;
+  for (int i : {kWristTx, kWristTy, kWristTz}) result->pose[i] *= scale;
+  for (int i = 0; i < kNumMarkers; ++i) result->fitted_markers[i] = kin.markers[i] * scale;
+  for (int k = 0; k < kNumKeypoints; ++k) result->keypoints[k] = kin.keypoints[k] * scale;
+  double num = 0, den = 0;
+  for (Finger f : kAllFingers) {
+    const int i = FingerIndex(f);
+    result->tip_measured[i] = HasPoint(points, TipOf(f));
+    result->tip_distance_mm[i] =
+        result->tip_measured[i] ? (result->fitted_markers[TipOf(f)] - *points.position_mm[TipOf(f)]).norm() : 0.0;
+    if (!result->tip_measured[i]) continue;
+    num += result->tip_distance_mm[i];
+    den += scale * model.FingerLengthMm(f);
+  }
+  result->error_rate = den > 0 ? num / den : 0.0;
+}
+
 FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observations, const RayFitOptions& options) {
   options.Check();
   const Clock::time_point t_start = Clock::now();
@@ -261,22 +282,7 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
   FitResult result;
   result.method = FitMethod::kRefined;
   result.hand_scale = model.scale().uniform * s;
-  const HandPose full = ToFull(model, best.pose);
-  const HandKinematics kin = ForwardKinematics(model, full);
-  result.pose = full;
-  for (int i : {kWristTx, kWristTy, kWristTz}) result.pose[i] *= s;
-  for (int i = 0; i < kNumMarkers; ++i) result.fitted_markers[i] = kin.markers[i] * s;
-  for (int k = 0; k < kNumKeypoints; ++k) result.keypoints[k] = kin.keypoints[k] * s;
-  double num = 0, den = 0;
-  for (Finger f : kAllFingers) {
-    const int i = FingerIndex(f);
-    result.tip_measured[i] = HasPoint(pts, TipOf(f));
-    result.tip_distance_mm[i] = result.tip_measured[i] ? (result.fitted_markers[TipOf(f)] - *pts.position_mm[TipOf(f)]).norm() : 0.0;
-    if (!result.tip_measured[i]) continue;
-    num += result.tip_distance_mm[i];
-    den += s * model.FingerLengthMm(f);
-  }
-  result.error_rate = den > 0 ? num / den : 0.0;
+  SetFittedPose(model, best.pose, s, pts, &result);
   if (fo.record_error_steps) {
     result.error_rate_per_step = base.error_rate_per_step;
     result.step_names = base.step_names;

@@ -76,6 +76,12 @@ void RayResidualsAndJacobian(const HandModel& model, const ReducedPose& pose, co
 LeastSquaresFit RefineWithRays(const HandModel& model, const MarkerTargets& targets, const ReducedPose& start,
                                int max_iterations);
 
+// Sets `result`'s pose (the model's reduced `pose`, wrist translation x `scale`), fitted markers,
+// keypoints, and per-tip distances and E (Eq. 20) against the 3-D points of `points` (input
+// frame, model x `scale`). Shared by FitWithRays and refinements of its result.
+void SetFittedPose(const HandModel& model, const ReducedPose& pose, double scale, const MarkerSet& points,
+                   FitResult* result);
+
 // Fits the observations (input frame = the frame of the points and rays, mm). Throws only for
 // invalid options. See RayFitOptions for what it does; without rays, with all of wrist, palm
 // and middle present and kInitialPose, it returns exactly fitter.Fit(points, options.fit).

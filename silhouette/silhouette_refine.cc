@@ -215,9 +215,7 @@ const HandModel& SilhouetteRefiner::model() const { return impl_->model; }
 double SilhouetteRefiner::SilhouetteCost(const HandPose& pose, const std::vector<SilhouetteView>& views,
                                          const SilhouetteOptions& options) const {
   options.Check();
-  HANDFIT_CHECK(!views.empty(), "silhouette: no views");
-  const std::vector<PreparedView> prepared = PrepareViews(views, options);
-  return impl_->Silhouette(pose, prepared);
+  return impl_->Silhouette(pose, PrepareViews(views, options));
 }
 
 SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObservations& observations,
@@ -229,9 +227,8 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
   HANDFIT_CHECK(std::abs(start.hand_scale - impl_->model.scale().uniform) < 1e-9,
                 "silhouette: start hand scale " << start.hand_scale << " differs from the model's "
                                                 << impl_->model.scale().uniform);
-  HANDFIT_CHECK(!views.empty(), "silhouette: no views");
   HANDFIT_CHECK(start.pose.AllFinite(), "silhouette: the start pose is not finite");
-  const std::vector<PreparedView> prepared = PrepareViews(views, options);
+  const std::vector<PreparedView> prepared = PrepareViews(views, options);  // checks the views
 
   const HandModel& model = impl_->model;
   const MarkerTargets targets = TargetsOf(observations);
@@ -312,22 +309,7 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
   // The result (scale 1 relative to the model, checked above).
   FitResult& r = out.fit;
   r = start;
-  const HandPose full = ToFull(model, pose);
-  const HandKinematics kin = ForwardKinematics(model, full);
-  r.pose = full;
-  for (int i = 0; i < kNumMarkers; ++i) r.fitted_markers[i] = kin.markers[i];
-  for (int k = 0; k < kNumKeypoints; ++k) r.keypoints[k] = kin.keypoints[k];
-  double num = 0, den = 0;
-  for (Finger f : kAllFingers) {
-    const int i = FingerIndex(f);
-    const int tip = kThumbTip + i;
-    r.tip_measured[i] = observations.points.position_mm[tip].has_value();
-    r.tip_distance_mm[i] = r.tip_measured[i] ? (r.fitted_markers[tip] - *observations.points.position_mm[tip]).norm() : 0.0;
-    if (!r.tip_measured[i]) continue;
-    num += r.tip_distance_mm[i];
-    den += model.FingerLengthMm(f);
-  }
-  r.error_rate = den > 0 ? num / den : 0.0;
+  SetFittedPose(model, pose, 1.0, observations.points, &r);
   if (!r.error_rate_per_step.empty()) {
     r.error_rate_per_step.push_back(r.error_rate);
     r.step_names.push_back("silhouette");
