@@ -345,17 +345,14 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
             sil_renders[mi] += sf.evaluations;
           }
           sil_seconds[mi] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-          per_method[mi].push_back(Score(truth, fit, measured));
-          if (measured.Complete()) complete_fm[mi].push_back(per_method[mi].back().pose.finger_mean_deg);
-          const std::array<double, kNumFingers> pf = PerFingerErrorDeg(truth.pose, fit.pose);
-          for (int f = 0; f < kNumFingers; ++f) (found[f] ? found_finger : missing_finger)[mi].push_back(pf[f]);
-          continue;
+        } else {
+          // The attribution's fits on the true markers (not silhouette-refined: their cost).
+          on_truth[mi].push_back(Score(truth, FitVariant(fitter, v, true_markers, o), true_markers.points));
+          masked_fm[mi].push_back(
+              Score(truth, FitVariant(fitter, v, v.rays ? true_masked : true_masked_points, o), true_masked.points)
+                  .pose.finger_mean_deg);
         }
         per_method[mi].push_back(Score(truth, fit, measured));
-        on_truth[mi].push_back(Score(truth, FitVariant(fitter, v, true_markers, o), true_markers.points));
-        masked_fm[mi].push_back(
-            Score(truth, FitVariant(fitter, v, v.rays ? true_masked : true_masked_points, o), true_masked.points)
-                .pose.finger_mean_deg);
         if (measured.Complete()) complete_fm[mi].push_back(per_method[mi].back().pose.finger_mean_deg);
         const std::array<double, kNumFingers> pf = PerFingerErrorDeg(truth.pose, fit.pose);
         for (int f = 0; f < kNumFingers; ++f) (found[f] ? found_finger : missing_finger)[mi].push_back(pf[f]);
