@@ -734,7 +734,6 @@ struct HandFitter::Impl {
     return cost;
   }
 
-
   // The alternative starts of the refined least squares (docs/fitter.md, "Multi-start"), the
   // `count` of lowest marker cost: every exact wrist candidate rolled about the measured a-b line
   // by k x 30 deg (k = 0..11), fingers II-V and the thumb re-solved by the exact IK for that
