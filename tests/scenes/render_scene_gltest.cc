@@ -58,12 +58,13 @@ std::array<Centroid, kNumMarkers> MarkerCentroids(const ImageGray8& mask) {
   return c;
 }
 
-// Only the marker spheres of a posed mesh (labels >= kLabelFirstMarker).
-Mesh MarkersOnly(const Mesh& mesh) {
+// The vertices (and the triangles among them) of a posed mesh whose label passes keep(label).
+template <typename KeepLabel>
+Mesh FilterByLabel(const Mesh& mesh, KeepLabel keep) {
   Mesh out;
   std::vector<int> remap(mesh.NumVertices(), -1);
   for (size_t i = 0; i < mesh.NumVertices(); ++i) {
-    if (mesh.labels[i] < kLabelFirstMarker) continue;
+    if (!keep(mesh.labels[i])) continue;
     remap[i] = static_cast<int>(out.positions.size());
     out.positions.push_back(mesh.positions[i]);
     out.normals.push_back(mesh.normals[i]);
@@ -74,6 +75,11 @@ Mesh MarkersOnly(const Mesh& mesh) {
     if (remap[t[0]] >= 0 && remap[t[1]] >= 0 && remap[t[2]] >= 0) out.triangles.emplace_back(remap[t[0]], remap[t[1]], remap[t[2]]);
   }
   return out;
+}
+
+// Only the marker spheres (labels >= kLabelFirstMarker).
+Mesh MarkersOnly(const Mesh& mesh) {
+  return FilterByLabel(mesh, [](uint8_t label) { return label >= kLabelFirstMarker; });
 }
 
 
@@ -267,20 +273,7 @@ std::array<Centroid, kNumMarkers> SupersampledCentroids(Renderer& renderer, cons
 
 // Only the triangles of one label (one marker's sphere).
 Mesh LabelOnly(const Mesh& mesh, uint8_t label) {
-  Mesh out;
-  std::vector<int> remap(mesh.NumVertices(), -1);
-  for (size_t i = 0; i < mesh.NumVertices(); ++i) {
-    if (mesh.labels[i] != label) continue;
-    remap[i] = static_cast<int>(out.positions.size());
-    out.positions.push_back(mesh.positions[i]);
-    out.normals.push_back(mesh.normals[i]);
-    out.colors.push_back(mesh.colors[i]);
-    out.labels.push_back(mesh.labels[i]);
-  }
-  for (const Eigen::Vector3i& t : mesh.triangles) {
-    if (remap[t[0]] >= 0 && remap[t[1]] >= 0 && remap[t[2]] >= 0) out.triangles.emplace_back(remap[t[0]], remap[t[1]], remap[t[2]]);
-  }
-  return out;
+  return FilterByLabel(mesh, [label](uint8_t l) { return l == label; });
 }
 
 // How much of a marker's sphere image a rendered view shows, decided from the label buffers:
