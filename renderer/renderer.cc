@@ -506,6 +506,71 @@ void WindowDepthToCameraZ(float* depth, double a, double b, size_t begin, size_t
 // 320x240 and below: there the hand-off would cost more than it saves).
 int PostChunks(size_t npix) { return static_cast<int>(std::clamp<size_t>(npix / (128 * 1024), 1, 8)); }
 
+// A pixel rectangle [x0, x1) x [y0, y1), image rows = GL rows (renderer.h).
+struct PixelBox {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  bool Empty() const { return x1 <= x0 || y1 <= y0; }
+  int Width() const { return x1 - x0; }
+  int Height() const { return y1 - y0; }
+};
+
+// The bounding box of the pixels with alpha (label) != 0 in a width x height RGBA buffer,
+// dilated by `margin` px and clamped to the image; empty when no pixel has a label. Rows are
+// tested 2 pixels at a time; inside the box's rows only the parts outside the box found so far
+// are scanned.
+PixelBox LabelBoundingBox(const uint8_t* rgba, int width, int height, int margin) {
+  const auto label = [&](int x, int y) { return rgba[4 * (static_cast<size_t>(y) * width + x) + 3] != 0; };
+  const auto row_has_label = [&](int y) {
+    const uint8_t* row = rgba + 4 * static_cast<size_t>(y) * width;
+    int x = 0;
+    for (; x + 2 <= width; x += 2) {
+      uint64_t two = 0;
+      std::memcpy(&two, row + 4 * x, 8);
+      if ((two & 0xff000000ff000000ull) != 0) return true;
+    }
+    return x < width && row[4 * x + 3] != 0;
+  };
+  int top = 0;
+  while (top < height && !row_has_label(top)) ++top;
+  if (top == height) return PixelBox{};
+  int bottom = height - 1;
+  while (!row_has_label(bottom)) --bottom;
+  int left = width;
+  int right = -1;
+  for (int y = top; y <= bottom; ++y) {
+    for (int x = 0; x < left; ++x) {
+      if (label(x, y)) {
+        left = x;
+        break;
+      }
+    }
+    for (int x = width - 1; x > right; --x) {
+      if (label(x, y)) {
+        right = x;
+        break;
+      }
+    }
+  }
+  return PixelBox{std::max(0, left - margin), std::max(0, top - margin), std::min(width, right + 1 + margin),
+                  std::min(height, bottom + 1 + margin)};
+}
+
+// Copies the cached background's RGB into the pixels of rows [row_begin, row_end) outside `box`.
+void CopyBackgroundOutsideBox(const uint8_t* bg, uint8_t* rgb, int width, const PixelBox& box, int row_begin,
+                              int row_end) {
+  const size_t row_bytes = 3 * static_cast<size_t>(width);
+  for (int y = row_begin; y < row_end; ++y) {
+    const size_t at = row_bytes * static_cast<size_t>(y);
+    if (box.Empty() || y < box.y0 || y >= box.y1) {
+      std::memcpy(rgb + at, bg + at, row_bytes);
+      continue;
+    }
+    std::memcpy(rgb + at, bg + at, 3 * static_cast<size_t>(box.x0));
+    const size_t right = at + 3 * static_cast<size_t>(box.x1);
+    std::memcpy(rgb + right, bg + right, row_bytes - 3 * static_cast<size_t>(box.x1));
+  }
+}
+
 struct Renderer::Impl {
   gl::OsMesaContext context;
   // The lit program for each light count 0..kMaxLights, built on first use (Lit).
@@ -974,10 +1039,13 @@ void Renderer::RenderInto(const Mesh& mesh,
               static_cast<float>(lighting.marker_shininess));
   gl::CheckGlError("upload");
   const bool msaa_pass = im.samples > 0 && outputs.rgb;
+  // MSAA over the mesh's box only (options_.msaa_whole_view: the whole view). A mesh with
+  // label-0 vertices has no box to find: the whole view.
+  const bool msaa_boxed = msaa_pass && !options_.msaa_whole_view && !im.mesh_has_label_zero;
   // Single-sample RGB over a gradient or image: the background is composited on the CPU.
   const bool composite_background = outputs.rgb && !msaa_pass && background.kind != Background::Kind::kSolid &&
                                      !im.mesh_has_label_zero;
-  if (composite_background) im.CacheBackgroundRgb(background, rw, rh);
+  if (composite_background || msaa_boxed) im.CacheBackgroundRgb(background, rw, rh);
   const Clock::time_point t1 = Clock::now();
 
   const float clear_rgba[4] = {background.color_top[0] / 255.0f, background.color_top[1] / 255.0f,
@@ -985,28 +1053,74 @@ void Renderer::RenderInto(const Mesh& mesh,
   const float zero[4] = {0, 0, 0, 0};
   const float depth_clear = 0.0f;  // the far plane in the reversed mapping
   const GLenum first = GL_COLOR_ATTACHMENT0;
+  const size_t npix = static_cast<size_t>(rw) * rh;
+  ShapeImage(view.rgb, outputs.rgb, rw, rh);
+  ShapeImage(view.mask, outputs.mask, rw, rh);
+  ShapeImage(view.depth_mm, outputs.depth, rw, rh);
+  // Read-back of the single-sample framebuffer: GL row v is image row v, so the buffers come
+  // out top row first. `label_rgba`: the RGBA attachment is needed (label, or RGB + label).
+  const auto read_single_sample = [&](bool label_rgba) {
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo);
+    if (label_rgba) {
+      im.readback.resize(npix * 4);  // (CacheBackgroundRgb leaves it this size)
+      glReadBuffer(GL_COLOR_ATTACHMENT0);
+      glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, im.readback.data());
+    }
+    if (outputs.depth) glReadPixels(0, 0, rw, rh, GL_DEPTH_COMPONENT, GL_FLOAT, view.depth_mm.data.data());
+    gl::CheckGlError("read-back");
+  };
   glViewport(0, 0, rw, rh);
+  double draw_s = 0.0;
+  double readback_s = 0.0;
+  PixelBox box;  // the boxed MSAA pass's rectangle
   if (msaa_pass) {
-    // Pass 1: the RGB image, multisampled, resolved into the colour attachment.
-    glBindFramebuffer(GL_FRAMEBUFFER, im.fbo_ms);
-    glDrawBuffers(1, &first);
-    glClearBufferfv(GL_COLOR, 0, clear_rgba);
-    glClearBufferfv(GL_DEPTH, 0, &depth_clear);
-    im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
-    im.DrawMesh(mesh, lit.program);
-    glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo_ms);
-    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, im.fbo);
-    glReadBuffer(GL_COLOR_ATTACHMENT0);
-    glDrawBuffers(1, &first);
-    glBlitFramebuffer(0, 0, rw, rh, 0, 0, rw, rh, GL_COLOR_BUFFER_BIT, GL_NEAREST);
-    // Pass 2: label (alpha of the colour attachment) and depth, single-sample, unlit.
+    // Pass 1: label (alpha of the colour attachment) and depth, single-sample, unlit. First, so
+    // that its label read-back gives the box of pass 2.
     glBindFramebuffer(GL_FRAMEBUFFER, im.fbo);
     glDrawBuffers(1, &first);
-    glColorMaski(0, GL_FALSE, GL_FALSE, GL_FALSE, GL_TRUE);
     glClearBufferfv(GL_COLOR, 0, zero);
     glClearBufferfv(GL_DEPTH, 0, &depth_clear);
     im.DrawMesh(mesh, im.label_program);
-    glColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+    glFinish();
+    gl::CheckGlError("draw");
+    const Clock::time_point p1 = Clock::now();
+    draw_s += Seconds(t1, p1);
+    read_single_sample(true);
+    box = msaa_boxed ? LabelBoundingBox(im.readback.data(), rw, rh, kMsaaBoxMarginPx) : PixelBox{0, 0, rw, rh};
+    const Clock::time_point p2 = Clock::now();
+    readback_s += Seconds(p1, p2);
+    if (!box.Empty()) {
+      // Pass 2: the RGB image, multisampled, over the box (scissor: the clears, the draws and
+      // the resolve), resolved into the single-sample colour attachment (its label is already
+      // read) and read back into the box of view.rgb.
+      glEnable(GL_SCISSOR_TEST);
+      glScissor(box.x0, box.y0, box.Width(), box.Height());
+      glBindFramebuffer(GL_FRAMEBUFFER, im.fbo_ms);
+      glDrawBuffers(1, &first);
+      glClearBufferfv(GL_COLOR, 0, clear_rgba);
+      glClearBufferfv(GL_DEPTH, 0, &depth_clear);
+      im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
+      im.DrawMesh(mesh, lit.program);
+      glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo_ms);
+      glBindFramebuffer(GL_DRAW_FRAMEBUFFER, im.fbo);
+      glReadBuffer(GL_COLOR_ATTACHMENT0);
+      glDrawBuffers(1, &first);
+      glBlitFramebuffer(box.x0, box.y0, box.x1, box.y1, box.x0, box.y0, box.x1, box.y1, GL_COLOR_BUFFER_BIT,
+                        GL_NEAREST);
+      glDisable(GL_SCISSOR_TEST);
+      glFinish();
+      gl::CheckGlError("draw");
+      const Clock::time_point p3 = Clock::now();
+      draw_s += Seconds(p2, p3);
+      glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo);
+      glReadBuffer(GL_COLOR_ATTACHMENT0);
+      glPixelStorei(GL_PACK_ROW_LENGTH, rw);
+      glReadPixels(box.x0, box.y0, box.Width(), box.Height(), GL_RGB, GL_UNSIGNED_BYTE,
+                   view.rgb.data.data() + 3 * (static_cast<size_t>(box.y0) * rw + box.x0));
+      glPixelStorei(GL_PACK_ROW_LENGTH, 0);
+      gl::CheckGlError("read-back");
+      readback_s += Seconds(p3, Clock::now());
+    }
   } else {
     glBindFramebuffer(GL_FRAMEBUFFER, im.fbo);
     glDrawBuffers(1, &first);
@@ -1016,32 +1130,23 @@ void Renderer::RenderInto(const Mesh& mesh,
       im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
     }
     im.DrawMesh(mesh, outputs.rgb ? lit.program : im.label_program);
+    glFinish();
+    gl::CheckGlError("draw");
+    const Clock::time_point p1 = Clock::now();
+    draw_s += Seconds(t1, p1);
+    read_single_sample(outputs.rgb || outputs.mask);
+    readback_s += Seconds(p1, Clock::now());
   }
-  glFinish();
-  gl::CheckGlError("draw");
-  const Clock::time_point t2 = Clock::now();
-
-  // Read-back: GL row v is image row v, so the buffers come out top row first.
-  ShapeImage(view.rgb, outputs.rgb, rw, rh);
-  ShapeImage(view.mask, outputs.mask, rw, rh);
-  ShapeImage(view.depth_mm, outputs.depth, rw, rh);
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo);
-  const size_t npix = static_cast<size_t>(rw) * rh;
-  if (outputs.rgb || outputs.mask) {
-    im.readback.resize(npix * 4);  // (CacheBackgroundRgb leaves it this size)
-    glReadBuffer(GL_COLOR_ATTACHMENT0);
-    glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, im.readback.data());
-  }
-  if (outputs.depth) {
-    glReadPixels(0, 0, rw, rh, GL_DEPTH_COMPONENT, GL_FLOAT, view.depth_mm.data.data());
-  }
-  gl::CheckGlError("read-back");
   current.reset();
+  const Clock::time_point t2 = Clock::now();
   {
+    // CPU post-processing in row chunks. Single-sample: RGBA -> RGB (+ background composite)
+    // and label. MSAA: the label from pass 1's RGBA; RGB outside the box from the cached
+    // background (boxed) or, whole view, already complete from the read-back.
     const uint8_t* src = outputs.rgb || outputs.mask ? im.readback.data() : nullptr;
     uint8_t* rgb = outputs.rgb ? view.rgb.data.data() : nullptr;
     uint8_t* mask = outputs.mask ? view.mask.data.data() : nullptr;
-    const uint8_t* bg = composite_background ? im.background_rgb.data() : nullptr;
+    const uint8_t* bg = composite_background || msaa_boxed ? im.background_rgb.data() : nullptr;
     float* depth = outputs.depth ? view.depth_mm.data.data() : nullptr;
     const double a = reversed.a;
     const double b = reversed.b;
@@ -1049,7 +1154,12 @@ void Renderer::RenderInto(const Mesh& mesh,
     const RowChunks::Fn rows_fn = [&](int row_begin, int row_end) {
       const size_t begin = row * static_cast<size_t>(row_begin);
       const size_t end = row * static_cast<size_t>(row_end);
-      if (src != nullptr) SplitRgbaRange(src, rgb, mask, bg, begin, end);
+      if (msaa_pass) {
+        if (mask != nullptr) SplitRgbaRange(src, nullptr, mask, nullptr, begin, end);
+        if (msaa_boxed) CopyBackgroundOutsideBox(bg, rgb, rw, box, row_begin, row_end);
+      } else if (src != nullptr) {
+        SplitRgbaRange(src, rgb, mask, bg, begin, end);
+      }
       if (depth != nullptr) WindowDepthToCameraZ(depth, a, b, begin, end);
     };
     im.post.Run(rh, PostChunks(npix), rows_fn);
@@ -1057,8 +1167,8 @@ void Renderer::RenderInto(const Mesh& mesh,
   const Clock::time_point t3 = Clock::now();
 
   timing_.upload_s = Seconds(t0, t1);
-  timing_.draw_s = Seconds(t1, t2);
-  timing_.readback_s = Seconds(t2, t3);
+  timing_.draw_s = draw_s;
+  timing_.readback_s = readback_s + Seconds(t2, t3);
 }
 
 }  // namespace handfit

@@ -77,11 +77,23 @@ struct RendererOptions {
   // 0 or 1: no multisampling; otherwise the sample count for the RGB image (2, 4, 8). Depth and
   // mask are always single-sample (one label and one depth per pixel centre).
   int msaa_samples = 0;
+  // With multisampling, where the multisampled RGB pass runs. false (default): only over the
+  // bounding box of the mesh's pixels (label != 0 in the single-sample label pass, which runs
+  // first), dilated by kMsaaBoxMarginPx and clamped to the view; outside it the RGB is the
+  // background as the single-sample path composites it (no mesh sample reaches there). true:
+  // over the whole view (the method before session 5; a reference for tests and benchmarks).
+  // Depth and mask are the same either way; RGB differs by at most a level (docs/renderer.md).
+  bool msaa_whole_view = false;
   // Near and far clip planes along z, mm. Geometry outside is not drawn.
   double near_mm = 10.0;
   double far_mm = 5000.0;
   void Check() const;  // throws std::invalid_argument
 };
+
+// Margin around the mesh pixels' bounding box for the boxed MSAA pass, px: a 4x sample sits at
+// most 0.375 px from its pixel centre, so a pixel with mesh samples but an uncovered centre is
+// next to a covered one unless the silhouette is thinner than a pixel there.
+inline constexpr int kMsaaBoxMarginPx = 2;
 
 struct RenderedView {
   ImageRgb8 rgb;

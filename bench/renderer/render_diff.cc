@@ -4,18 +4,26 @@
 //   render_diff --save DIR      renders the cases below and writes each view's raw images
 //   render_diff --compare DIR   renders them again and compares with DIR's files
 //
+//   render_diff --boxed-vs-whole renders the MSAA cases with the boxed MSAA pass (the default)
+//                                and with RendererOptions::msaa_whole_view, and compares them
+//
 // Cases: the default scene (640x480 with its lens distortion and MSAA 4, as `handfit render`),
-// the same without MSAA, and at 1280x960 without MSAA; both views each. Reported per view: RGB
-// max and mean absolute difference (levels, over all pixels and channels) and the number of
-// channels that differ; mask pixels that differ; depth max and mean |difference| (mm) over the
-// pixels that are foreground in both, and pixels foreground in only one.
+// the same without MSAA, and at 1280x960 without MSAA; then MSAA 4 at 640x480 with the fingers
+// of four gestures (fist, point, victory, thumbs_up; the default wrist) and the open hand moved
+// so that it is cut by the image border; both views each. Reported per view: RGB max and mean
+// absolute difference (levels, over all pixels and channels) and the number of channels that
+// differ; mask pixels that differ; depth max and mean |difference| (mm) over the pixels that are
+// foreground in both, and pixels foreground in only one.
 
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "hand/joints.h"
+#include "hand/pose_io.h"
 #include "renderer/renderer.h"
 #include "scenes/render_scene.h"
 #include "scenes/scene.h"
@@ -27,10 +35,17 @@ struct Case {
   std::string name;
   int scale;
   int msaa;
+  std::string gesture;  // "": the default pose; else this gesture's fingers on the default wrist
+  double wrist_shift_x_mm = 0.0;  // added to the wrist's world x
 };
 
 SceneSpec CaseScene(const Case& c) {
   SceneSpec spec = DefaultScene();
+  if (!c.gesture.empty()) {
+    const HandPose fingers = LoadGesture(SceneHandModel(spec), c.gesture);
+    for (int dof = kWristRz + 1; dof < kNumDofs; ++dof) spec.pose[dof] = fingers[dof];
+  }
+  spec.pose[kWristTx] += c.wrist_shift_x_mm;
   for (CameraIntrinsics* cam : {&spec.rig.camera1, &spec.rig.camera2}) {
     cam->width_px *= c.scale;
     cam->height_px *= c.scale;
@@ -59,11 +74,9 @@ std::vector<T> ReadRaw(const std::string& path, size_t n) {
   return data;
 }
 
-void Compare(const std::string& label, const RenderedView& now, const std::string& prefix) {
+void Compare(const std::string& label, const RenderedView& now, const std::vector<uint8_t>& rgb,
+             const std::vector<uint8_t>& mask, const std::vector<float>& depth) {
   const size_t npix = static_cast<size_t>(now.rgb.width) * now.rgb.height;
-  const auto rgb = ReadRaw<uint8_t>(prefix + "_rgb.raw", npix * 3);
-  const auto mask = ReadRaw<uint8_t>(prefix + "_mask.raw", npix);
-  const auto depth = ReadRaw<float>(prefix + "_depth.raw", npix);
   int rgb_max = 0;
   double rgb_sum = 0;
   size_t rgb_differ = 0;
@@ -91,29 +104,63 @@ void Compare(const std::string& label, const RenderedView& now, const std::strin
   std::printf("%-22s rgb max %d mean %.5f differing %zu/%zu | mask differing %zu | depth max %.6f mm mean %.6f mm over %zu px, fg in one only %zu\n",
               label.c_str(), rgb_max, rgb_sum / double(npix * 3), rgb_differ, npix * 3, mask_differ, depth_max,
               depth_both > 0 ? depth_sum / double(depth_both) : 0.0, depth_both, depth_only_one);
+  size_t border = 0;  // mask pixels on the image border (the border case must have some)
+  for (int x = 0; x < now.mask.width; ++x) {
+    border += now.mask.data[x] != 0;
+    border += now.mask.data[static_cast<size_t>(now.mask.height - 1) * now.mask.width + x] != 0;
+  }
+  for (int y = 0; y < now.mask.height; ++y) {
+    border += now.mask.data[static_cast<size_t>(y) * now.mask.width] != 0;
+    border += now.mask.data[static_cast<size_t>(y) * now.mask.width + now.mask.width - 1] != 0;
+  }
+  if (border > 0) std::printf("%-22s %zu mask pixels on the image border\n", label.c_str(), border);
+}
+
+void CompareWithFiles(const std::string& label, const RenderedView& now, const std::string& prefix) {
+  if (!std::ifstream(prefix + "_rgb.raw")) {
+    std::printf("%-22s not in the saved set (an older render_diff): skipped\n", label.c_str());
+    return;
+  }
+  const size_t npix = static_cast<size_t>(now.rgb.width) * now.rgb.height;
+  Compare(label, now, ReadRaw<uint8_t>(prefix + "_rgb.raw", npix * 3), ReadRaw<uint8_t>(prefix + "_mask.raw", npix),
+          ReadRaw<float>(prefix + "_depth.raw", npix));
 }
 
 int Main(int argc, char** argv) {
-  if (argc != 3 || (std::string(argv[1]) != "--save" && std::string(argv[1]) != "--compare")) {
-    std::fprintf(stderr, "usage: render_diff --save DIR | --compare DIR\n");
+  const std::string mode = argc >= 2 ? argv[1] : "";
+  const bool boxed_vs_whole = argc == 2 && mode == "--boxed-vs-whole";
+  if (!boxed_vs_whole && (argc != 3 || (mode != "--save" && mode != "--compare"))) {
+    std::fprintf(stderr, "usage: render_diff --save DIR | --compare DIR | --boxed-vs-whole\n");
     return 2;
   }
-  const bool save = std::string(argv[1]) == "--save";
-  const std::string dir = argv[2];
-  const std::vector<Case> cases = {{"default_msaa4", 1, 4}, {"default_msaa0", 1, 0}, {"x2_msaa0", 2, 0}};
+  const bool save = mode == "--save";
+  const std::string dir = argc == 3 ? argv[2] : "";
+  const std::vector<Case> cases = {{"default_msaa4", 1, 4, "", 0.0},       {"default_msaa0", 1, 0, "", 0.0},
+                                   {"x2_msaa0", 2, 0, "", 0.0},            {"fist_msaa4", 1, 4, "fist", 0.0},
+                                   {"point_msaa4", 1, 4, "point", 0.0},    {"victory_msaa4", 1, 4, "victory", 0.0},
+                                   {"thumbs_up_msaa4", 1, 4, "thumbs_up", 0.0}, {"border_msaa4", 1, 4, "", 160.0}};
   Renderer renderer;
+  RendererOptions whole_options;
+  whole_options.msaa_whole_view = true;
+  Renderer whole(whole_options);
   for (const Case& c : cases) {
+    if (boxed_vs_whole && c.msaa == 0) continue;
     const SceneSpec spec = CaseScene(c);
     const StereoScene scene = RenderStereoScene(renderer, spec);
+    std::optional<StereoScene> reference;
+    if (boxed_vs_whole) reference = RenderStereoScene(whole, spec);
     for (const auto& [side, view] : {std::pair<std::string, const RenderedView*>{"left", &scene.left},
                                      std::pair<std::string, const RenderedView*>{"right", &scene.right}}) {
       const std::string prefix = dir + "/" + c.name + "_" + side;
-      if (save) {
+      if (boxed_vs_whole) {
+        const RenderedView& ref = side == "left" ? reference->left : reference->right;
+        Compare(c.name + " " + side, *view, ref.rgb.data, ref.mask.data, ref.depth_mm.data);
+      } else if (save) {
         WriteRaw(prefix + "_rgb.raw", view->rgb.data);
         WriteRaw(prefix + "_mask.raw", view->mask.data);
         WriteRaw(prefix + "_depth.raw", view->depth_mm.data);
       } else {
-        Compare(c.name + " " + side, *view, prefix);
+        CompareWithFiles(c.name + " " + side, *view, prefix);
       }
     }
   }

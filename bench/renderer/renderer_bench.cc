@@ -68,7 +68,7 @@ Views MakeViews(const SceneSpec& spec) {
   return v;
 }
 
-void BM_StereoRender(benchmark::State& state) {
+void StereoRender(benchmark::State& state, bool msaa_whole_view) {
   const int scale = static_cast<int>(state.range(0));
   const int msaa = static_cast<int>(state.range(1));
   const bool mask_depth = state.range(2) != 0;
@@ -76,6 +76,7 @@ void BM_StereoRender(benchmark::State& state) {
   const Views v = MakeViews(spec);
   RendererOptions options;
   options.msaa_samples = msaa;
+  options.msaa_whole_view = msaa_whole_view;
   Renderer renderer(options);
   const RenderOutputs outputs{true, mask_depth, mask_depth};
   for (int i = 0; i < kWarmUpPairs; ++i) {
@@ -102,8 +103,15 @@ void BM_StereoRender(benchmark::State& state) {
   state.counters["upload_ms"] = 1e3 * upload / n;
   state.counters["triangles"] = static_cast<double>(v.mesh.NumTriangles());
   state.SetLabel(std::to_string(spec.rig.camera1.width_px) + "x" + std::to_string(spec.rig.camera1.height_px) +
-                 (msaa > 1 ? " msaa" + std::to_string(msaa) : "") + (mask_depth ? " rgb+depth+mask" : " rgb"));
+                 (msaa > 1 ? " msaa" + std::to_string(msaa) : "") + (mask_depth ? " rgb+depth+mask" : " rgb") +
+                 (msaa > 1 && msaa_whole_view ? " whole view" : ""));
 }
+
+// Args: {scale, msaa, depth+mask}. MSAA over the mesh's bounding box (the default).
+void BM_StereoRender(benchmark::State& state) { StereoRender(state, false); }
+// The same with the multisampled pass over the whole view (RendererOptions::msaa_whole_view,
+// the method before session 5), for a before/after in one binary.
+void BM_StereoRenderMsaaWholeView(benchmark::State& state) { StereoRender(state, true); }
 
 void BM_StereoRenderTwoThreads(benchmark::State& state) {
   const int scale = static_cast<int>(state.range(0));
@@ -317,6 +325,7 @@ BENCHMARK(BM_StereoRender)
     ->Args({2, 4, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+BENCHMARK(BM_StereoRenderMsaaWholeView)->Args({1, 4, 1})->Args({2, 4, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_StereoRenderTwoThreads)->Args({1, 0})->Args({2, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_StereoPngEncode)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 

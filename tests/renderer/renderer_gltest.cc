@@ -222,6 +222,120 @@ TEST_F(RendererGl, MultisamplingSmoothsRgbButKeepsMaskAndDepth) {
   EXPECT_NE(a.rgb.data, b.rgb.data);
 }
 
+// Boxed MSAA (the default: the multisampled pass only over the mesh pixels' bounding box,
+// dilated by kMsaaBoxMarginPx) against the whole-view MSAA pass (RendererOptions::
+// msaa_whole_view): mask and depth identical; RGB identical outside the dilated box (no mesh
+// sample reaches there, both show the background) and within kBoxedMsaaTolLevels inside it (the
+// same multisampled draw; the background drawn under MSAA vs the cached single-sample one).
+constexpr int kBoxedMsaaTolLevels = 1;
+
+struct BoxedVsWholeView {
+  int max_inside = 0;   // max |RGB difference| inside the dilated box, levels
+  int max_outside = 0;  // the same outside it
+  bool mask_equal = false;
+  bool depth_equal = false;
+};
+
+BoxedVsWholeView CompareBoxedWithWholeView(const RenderedView& boxed, const RenderedView& whole) {
+  BoxedVsWholeView r;
+  r.mask_equal = boxed.mask.data == whole.mask.data;
+  r.depth_equal = boxed.depth_mm.data == whole.depth_mm.data;
+  const int w = whole.mask.width;
+  const int h = whole.mask.height;
+  int x0 = w, y0 = h, x1 = -1, y1 = -1;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (*whole.mask.Pixel(x, y) != 0) {
+        x0 = std::min(x0, x);
+        x1 = std::max(x1, x);
+        y0 = std::min(y0, y);
+        y1 = std::max(y1, y);
+      }
+    }
+  }
+  x0 -= kMsaaBoxMarginPx;
+  y0 -= kMsaaBoxMarginPx;
+  x1 += kMsaaBoxMarginPx;
+  y1 += kMsaaBoxMarginPx;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const bool inside = x >= x0 && x <= x1 && y >= y0 && y <= y1;
+      for (int k = 0; k < 3; ++k) {
+        const int d = std::abs(int(boxed.rgb.Pixel(x, y)[k]) - int(whole.rgb.Pixel(x, y)[k]));
+        (inside ? r.max_inside : r.max_outside) = std::max(inside ? r.max_inside : r.max_outside, d);
+      }
+    }
+  }
+  return r;
+}
+
+TEST_F(RendererGl, BoxedMsaaMatchesWholeViewMsaa) {
+  RendererOptions boxed_options;
+  boxed_options.msaa_samples = 4;
+  RendererOptions whole_options = boxed_options;
+  whole_options.msaa_whole_view = true;
+  Renderer boxed(boxed_options);
+  Renderer whole(whole_options);
+  CameraIntrinsics camera = MakeCamera();
+  camera.distortion = {-0.2, 0.05, 0.001, -0.001, 0.0};
+  Background gradient;
+  gradient.kind = Background::Kind::kGradient;
+  gradient.color_top = {20, 30, 90};
+  gradient.color_bottom = {230, 200, 40};
+  Background image;
+  image.kind = Background::Kind::kImage;
+  image.image = ImageRgb8(camera.width_px, camera.height_px);
+  for (int y = 0; y < camera.height_px; ++y) {
+    for (int x = 0; x < camera.width_px; ++x) {
+      uint8_t* p = image.image.Pixel(x, y);
+      p[0] = static_cast<uint8_t>(x);
+      p[1] = static_cast<uint8_t>(3 * y);
+      p[2] = static_cast<uint8_t>((x * y) % 251);
+    }
+  }
+  Mesh at_border;  // cut by the left and top image borders
+  testing::AppendBox(at_border, Eigen::Vector3d(-200, -150, 600), Eigen::Vector3d(60, 45, 10), kLabelHand,
+                     {200, 150, 120});
+  testing::AppendSphere(at_border, Eigen::Vector3d(-215, -170, 550), 12.0, kLabelFirstMarker + 1, {0, 120, 255});
+  Mesh at_bottom_right;  // cut by the right and bottom borders
+  testing::AppendSphere(at_bottom_right, Eigen::Vector3d(220, 170, 600), 60.0, kLabelFirstMarker + 2, {255, 0, 80});
+  Mesh with_label_zero = SpheresAndBox();  // no box to find: the whole view either way
+  testing::AppendSphere(with_label_zero, Eigen::Vector3d(0, 40, 450), 5.0, 0, {90, 90, 90});
+  struct Case {
+    const char* name;
+    Mesh mesh;
+    const Background* background;
+  };
+  const Background solid;
+  const std::vector<Case> cases = {
+      {"spheres and box, gradient", SpheresAndBox(), &gradient},
+      {"spheres and box, image", SpheresAndBox(), &image},
+      {"spheres and box, solid", SpheresAndBox(), &solid},
+      {"at the top-left border", at_border, &gradient},
+      {"at the bottom-right border", at_bottom_right, &image},
+      {"empty view", Mesh(), &gradient},
+      {"label-0 vertices", with_label_zero, &gradient},
+      // After a small mesh, a large one and back: RenderInto must not keep the previous box.
+      {"spheres and box again", SpheresAndBox(), &gradient},
+  };
+  RenderedView boxed_view;  // reused across cases, as a render loop does
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    boxed.RenderInto(c.mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), *c.background, boxed_view);
+    const RenderedView whole_view = whole.Render(c.mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), *c.background);
+    const BoxedVsWholeView r = CompareBoxedWithWholeView(boxed_view, whole_view);
+    EXPECT_TRUE(r.mask_equal);
+    EXPECT_TRUE(r.depth_equal);
+    EXPECT_LE(r.max_inside, kBoxedMsaaTolLevels);
+    EXPECT_EQ(r.max_outside, 0);
+  }
+  // The border cases did reach the border (else they test nothing).
+  const RenderedView border = boxed.Render(at_border, camera, Eigen::Isometry3d::Identity(), Lighting(), gradient);
+  EXPECT_NE(*border.mask.Pixel(0, 0), 0);
+  const RenderedView corner = boxed.Render(at_bottom_right, camera, Eigen::Isometry3d::Identity(), Lighting(), image);
+  EXPECT_NE(*corner.mask.Pixel(camera.width_px - 1, camera.height_px - 1), 0);
+}
+
 TEST_F(RendererGl, GradientBackground) {
   Renderer renderer;
   const CameraIntrinsics camera = MakeCamera();
