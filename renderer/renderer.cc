@@ -555,6 +555,54 @@ PixelBox LabelBoundingBox(const uint8_t* rgba, int width, int height, int margin
                   std::min(height, bottom + 1 + margin)};
 }
 
+// The pixels that can hold a mesh sample, from the vertices' projections (the vertex shader's
+// mapping, in double; float rounding is far below the margin): a triangle's samples lie inside
+// its vertices' bounding box, since edges are straight in the image (renderer.h). Pixel u holds
+// samples in [u - 0.5, u + 0.5). All vertices count, not only the visible ones (a superset).
+// The whole view when a vertex is at or behind the near plane (the clipped triangle can reach
+// anywhere) or a projection is not finite; empty without triangles.
+PixelBox VertexBoundingBox(const Mesh& mesh,
+                           const CameraIntrinsics& camera,
+                           const Eigen::Isometry3d& cam_from_world,
+                           double near_mm,
+                           double r2_max,
+                           int margin) {
+  const PixelBox whole{0, 0, camera.width_px, camera.height_px};
+  if (mesh.triangles.empty()) return PixelBox{};
+  const bool distort = camera.HasDistortion();
+  const std::array<double, 5>& k = camera.distortion;
+  double u_min = INFINITY, u_max = -INFINITY, v_min = INFINITY, v_max = -INFINITY;
+  for (const Eigen::Vector3f& position : mesh.positions) {
+    const Eigen::Vector3d c = cam_from_world * position.cast<double>();
+    if (!(c.z() > near_mm)) return whole;
+    double x = c.x() / c.z();
+    double y = c.y() / c.z();
+    if (distort) {
+      const double r2 = x * x + y * y;
+      const double rc = std::min(r2, r2_max);
+      const double radial = 1.0 + rc * (k[0] + rc * (k[1] + rc * k[4]));
+      const double xd = x * radial + 2.0 * k[2] * x * y + k[3] * (r2 + 2.0 * x * x);
+      const double yd = y * radial + k[2] * (r2 + 2.0 * y * y) + 2.0 * k[3] * x * y;
+      x = xd;
+      y = yd;
+    }
+    const double u = camera.fx_px * x + camera.cx_px;
+    const double v = camera.fy_px * y + camera.cy_px;
+    u_min = std::min(u_min, u);
+    u_max = std::max(u_max, u);
+    v_min = std::min(v_min, v);
+    v_max = std::max(v_max, v);
+  }
+  if (!std::isfinite(u_min) || !std::isfinite(u_max) || !std::isfinite(v_min) || !std::isfinite(v_max)) return whole;
+  const auto clamp_to = [](double value, int hi) { return static_cast<int>(std::clamp(value, 0.0, double(hi))); };
+  PixelBox box{clamp_to(std::floor(u_min + 0.5) - margin, camera.width_px),
+               clamp_to(std::floor(v_min + 0.5) - margin, camera.height_px),
+               clamp_to(std::floor(u_max + 0.5) + 1 + margin, camera.width_px),
+               clamp_to(std::floor(v_max + 0.5) + 1 + margin, camera.height_px)};
+  if (box.Empty()) return PixelBox{};
+  return box;
+}
+
 // Copies the cached background's RGB into the pixels of rows [row_begin, row_end) outside `box`.
 void CopyBackgroundOutsideBox(const uint8_t* bg, uint8_t* rgb, int width, const PixelBox& box, int row_begin,
                               int row_end) {
@@ -1073,7 +1121,14 @@ void Renderer::RenderInto(const Mesh& mesh,
   double draw_s = 0.0;
   double readback_s = 0.0;
   PixelBox box;  // the boxed MSAA pass's rectangle
-  if (msaa_pass) {
+  // RGB only (the end-to-end pipeline): no label pass at all; the box comes from the vertices.
+  const bool label_pass = msaa_pass && (outputs.mask || outputs.depth || !msaa_boxed);
+  if (msaa_pass && !label_pass) {
+    box = VertexBoundingBox(mesh, camera, cam_from_world, options_.near_mm, r2_max, kMsaaBoxMarginPx);
+  }
+  const Clock::time_point p0 = Clock::now();
+  readback_s += Seconds(t1, p0);
+  if (label_pass) {
     // Pass 1: label (alpha of the colour attachment) and depth, single-sample, unlit. First, so
     // that its label read-back gives the box of pass 2.
     glBindFramebuffer(GL_FRAMEBUFFER, im.fbo);
@@ -1084,11 +1139,13 @@ void Renderer::RenderInto(const Mesh& mesh,
     glFinish();
     gl::CheckGlError("draw");
     const Clock::time_point p1 = Clock::now();
-    draw_s += Seconds(t1, p1);
+    draw_s += Seconds(p0, p1);
     read_single_sample(true);
     box = msaa_boxed ? LabelBoundingBox(im.readback.data(), rw, rh, kMsaaBoxMarginPx) : PixelBox{0, 0, rw, rh};
+    readback_s += Seconds(p1, Clock::now());
+  }
+  if (msaa_pass) {
     const Clock::time_point p2 = Clock::now();
-    readback_s += Seconds(p1, p2);
     if (!box.Empty()) {
       // Pass 2: the RGB image, multisampled, over the box (scissor: the clears, the draws and
       // the resolve), resolved into the single-sample colour attachment (its label is already
@@ -1133,7 +1190,7 @@ void Renderer::RenderInto(const Mesh& mesh,
     glFinish();
     gl::CheckGlError("draw");
     const Clock::time_point p1 = Clock::now();
-    draw_s += Seconds(t1, p1);
+    draw_s += Seconds(p0, p1);
     read_single_sample(outputs.rgb || outputs.mask);
     readback_s += Seconds(p1, Clock::now());
   }

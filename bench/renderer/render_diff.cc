@@ -155,6 +155,16 @@ int Main(int argc, char** argv) {
       if (boxed_vs_whole) {
         const RenderedView& ref = side == "left" ? reference->left : reference->right;
         Compare(c.name + " " + side, *view, ref.rgb.data, ref.mask.data, ref.depth_mm.data);
+        // RGB only, as the end-to-end pipeline renders (no label pass; the box from the vertices).
+        const StereoCalibration& calib = scene.calibration;
+        const Eigen::Isometry3d cam1_from_world = Cam1FromWorld(spec.rig);
+        const bool left = side == "left";
+        RenderedView rgb_only = renderer.Render(scene.mesh, left ? calib.camera1 : calib.camera2,
+                                                left ? cam1_from_world : calib.Cam2FromCam1() * cam1_from_world,
+                                                spec.lighting, spec.background, RenderOutputs{true, false, false});
+        rgb_only.mask = ref.mask;  // not rendered: the reference's, so that only RGB is compared
+        rgb_only.depth_mm = ref.depth_mm;
+        Compare(c.name + " " + side + " rgb", rgb_only, ref.rgb.data, ref.mask.data, ref.depth_mm.data);
       } else if (save) {
         WriteRaw(prefix + "_rgb.raw", view->rgb.data);
         WriteRaw(prefix + "_mask.raw", view->mask.data);

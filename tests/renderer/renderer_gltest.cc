@@ -318,7 +318,10 @@ TEST_F(RendererGl, BoxedMsaaMatchesWholeViewMsaa) {
       // After a small mesh, a large one and back: RenderInto must not keep the previous box.
       {"spheres and box again", SpheresAndBox(), &gradient},
   };
+  // RGB only: no label pass, the box comes from the projected vertices.
+  const RenderOutputs rgb_only{true, false, false};
   RenderedView boxed_view;  // reused across cases, as a render loop does
+  RenderedView boxed_rgb_view;
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
     boxed.RenderInto(c.mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), *c.background, boxed_view);
@@ -328,7 +331,27 @@ TEST_F(RendererGl, BoxedMsaaMatchesWholeViewMsaa) {
     EXPECT_TRUE(r.depth_equal);
     EXPECT_LE(r.max_inside, kBoxedMsaaTolLevels);
     EXPECT_EQ(r.max_outside, 0);
+    boxed.RenderInto(c.mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), *c.background, boxed_rgb_view, rgb_only);
+    ASSERT_TRUE(boxed_rgb_view.mask.data.empty());
+    boxed_rgb_view.mask = whole_view.mask;  // for the box in the comparison
+    boxed_rgb_view.depth_mm = whole_view.depth_mm;
+    const BoxedVsWholeView rgb = CompareBoxedWithWholeView(boxed_rgb_view, whole_view);
+    EXPECT_LE(rgb.max_inside, kBoxedMsaaTolLevels) << "RGB only";
+    EXPECT_EQ(rgb.max_outside, 0) << "RGB only";
   }
+  // A mesh through the near plane (RGB only: the vertex box falls back to the whole view).
+  Mesh through_near;
+  testing::AppendBox(through_near, Eigen::Vector3d(40, 20, 60), Eigen::Vector3d(30, 20, 80), kLabelHand, {180, 90, 60});
+  RendererOptions near_options = boxed_options;
+  near_options.near_mm = 30.0;
+  Renderer near_boxed(near_options);
+  near_options.msaa_whole_view = true;
+  Renderer near_whole(near_options);
+  const RenderedView near_rgb =
+      near_boxed.Render(through_near, camera, Eigen::Isometry3d::Identity(), Lighting(), gradient, rgb_only);
+  const RenderedView near_reference =
+      near_whole.Render(through_near, camera, Eigen::Isometry3d::Identity(), Lighting(), gradient, rgb_only);
+  EXPECT_EQ(near_rgb.rgb.data, near_reference.rgb.data);
   // The border cases did reach the border (else they test nothing).
   const RenderedView border = boxed.Render(at_border, camera, Eigen::Isometry3d::Identity(), Lighting(), gradient);
   EXPECT_NE(*border.mask.Pixel(0, 0), 0);
