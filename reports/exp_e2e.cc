@@ -335,9 +335,11 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
           // Segmented from the RGB images (background subtraction), never the renderer's mask.
           const auto t0 = std::chrono::steady_clock::now();
           if (views.empty()) {
-            views.push_back({r.scene.calibration.camera1, Eigen::Isometry3d::Identity(), SegmentHand(r.scene.left.rgb)});
-            views.push_back(
-                {r.scene.calibration.camera2, r.scene.calibration.Cam2FromCam1(), SegmentHand(r.scene.right.rgb)});
+            // Visibility evidence: which markers the detector found in each view (its outcome only).
+            views.push_back({r.scene.calibration.camera1, Eigen::Isometry3d::Identity(), SegmentHand(r.scene.left.rgb),
+                             MarkersDetected(r.markers.left)});
+            views.push_back({r.scene.calibration.camera2, r.scene.calibration.Cam2FromCam1(),
+                             SegmentHand(r.scene.right.rgb), MarkersDetected(r.markers.right)});
           }
           if (fit.status != FitStatus::kFailed) {
             const SilhouetteFit sf = refiner.Refine(fit, obs, views);

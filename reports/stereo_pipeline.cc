@@ -213,4 +213,10 @@ std::array<std::optional<Eigen::Vector2d>, kNumKeypoints> ProjectKeypointsLeft(c
   return out;
 }
 
+std::array<bool, kNumMarkers> MarkersDetected(const ViewDetections& view) {
+  std::array<bool, kNumMarkers> found{};
+  for (int m = 0; m < kNumMarkers; ++m) found[m] = view.markers[m].Found();
+  return found;
+}
+
 }  // namespace handfit

@@ -109,6 +109,10 @@ MarkerObservations ObservationsFromStereo(const StereoMarkers& markers, const St
 MarkerObservations TrueObservations(const MarkerObservations& measured,
                                     const std::array<Eigen::Vector3d, kNumMarkers>& true_in_cam1);
 
+// Which markers the detector found in one view (any candidate of the colour, paired or not): the
+// silhouette refinement's visibility evidence (SilhouetteView::markers_detected).
+std::array<bool, kNumMarkers> MarkersDetected(const ViewDetections& view);
+
 // Why markers were not triangulated, counted over frames.
 struct MissingByCause {
   int one_view = 0;      // detected in one image only (missing_left / missing_right)

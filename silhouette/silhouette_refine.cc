@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
@@ -15,11 +17,14 @@
 #include "hand/hand_mesh.h"
 #include "hand/hand_pose.h"
 #include "hand/kinematics.h"
+#include "hand/mesh.h"
 
 namespace handfit {
 
 void SilhouetteOptions::Check() const {
   HANDFIT_CHECK(scale == 1.0 || scale == 0.5 || scale == 0.25, "silhouette: scale " << scale << " is not 1, 0.5 or 0.25");
+  HANDFIT_CHECK(final_step_scale == 1.0 || final_step_scale == 0.5 || final_step_scale == 0.25,
+                "silhouette: final_step_scale " << final_step_scale << " is not 1, 0.5 or 0.25");
   HANDFIT_CHECK(margin_px >= 0 && margin_px <= 200, "silhouette: margin_px " << margin_px << " outside [0, 200]");
   HANDFIT_CHECK(std::isfinite(marker_sigma_mm) && marker_sigma_mm > 0,
                 "silhouette: marker_sigma_mm " << marker_sigma_mm << " must be > 0");
@@ -35,6 +40,14 @@ void SilhouetteOptions::Check() const {
   }
   HANDFIT_CHECK(std::isfinite(min_direction_sigma_deg) && min_direction_sigma_deg >= 0,
                 "silhouette: min_direction_sigma_deg " << min_direction_sigma_deg << " must be >= 0");
+  HANDFIT_CHECK(std::isfinite(visibility_weight) && visibility_weight >= 0,
+                "silhouette: visibility_weight " << visibility_weight << " must be >= 0");
+  HANDFIT_CHECK(std::isfinite(visibility_min_area_px) && visibility_min_area_px >= 0,
+                "silhouette: visibility_min_area_px " << visibility_min_area_px << " must be >= 0");
+  HANDFIT_CHECK(hidden_prior_samples >= 0 && hidden_prior_samples <= 4096,
+                "silhouette: hidden_prior_samples " << hidden_prior_samples << " outside [0, 4096]");
+  HANDFIT_CHECK(std::isfinite(hidden_prior_temperature) && hidden_prior_temperature > 0,
+                "silhouette: hidden_prior_temperature " << hidden_prior_temperature << " must be > 0");
 }
 
 namespace {
@@ -46,6 +59,8 @@ struct PreparedView {
   cv::Mat coverage;  // CV_32F, segmented hand's share of each reduced pixel
   cv::Mat valid;     // CV_8U, 1 inside the image (crops of a common size may reach past its border)
   cv::Mat d_seg;     // CV_32F, distance (reduced px) to the nearest pixel with coverage >= 0.5
+  std::optional<std::array<bool, kNumMarkers>> markers_detected;
+  double min_marker_px = 0;  // visibility_min_area_px in reduced px
 };
 
 struct Crop {
@@ -88,6 +103,8 @@ PreparedView Prepare(const SilhouetteView& view, const SilhouetteOptions& option
   const int u0 = crop.u0, v0 = crop.v0, w = crop.w, h = crop.h;
   PreparedView p;
   p.cam_from_frame = view.cam_from_frame;
+  p.markers_detected = view.markers_detected;
+  p.min_marker_px = options.visibility_min_area_px / (f * f);
   p.camera = view.camera;
   p.camera.width_px = w;
   p.camera.height_px = h;
@@ -143,6 +160,19 @@ constexpr std::array<std::array<int, 3>, kNumFingers> kFingerParams = {{
     {kRLittleMcpAbd, kRLittleMcpFlex, kRLittlePip},
 }};
 
+// The radical inverse of `index` in `base`: the Halton sequence's coordinate, in [0, 1).
+double RadicalInverse(int index, int base) {
+  double result = 0, f = 1.0 / base;
+  for (int i = index; i > 0; i /= base, f /= base) result += f * (i % base);
+  return result;
+}
+
+// The silhouette and visibility terms of one pose.
+struct Terms {
+  double silhouette = 0;
+  double visibility = 0;
+};
+
 }  // namespace
 
 struct SilhouetteRefiner::Impl {
@@ -156,18 +186,24 @@ struct SilhouetteRefiner::Impl {
   Lighting lighting;
   Background background;
 
-  double ViewCost(const PreparedView& v) const {
+  Terms ViewCost(const PreparedView& v) const {
     const cv::Mat& cov = v.coverage;
     cv::Mat model_zero(cov.rows, cov.cols, CV_8U);  // 0 where the model is
     const ImageGray8& mask = rendered.mask;
+    std::array<int, kNumMarkers> marker_px{};
     for (int y = 0; y < cov.rows; ++y) {
       uint8_t* out = model_zero.ptr<uint8_t>(y);
       const uint8_t* in = mask.Pixel(0, y);
-      for (int x = 0; x < cov.cols; ++x) out[x] = in[x] ? 0 : 255;
+      const uint8_t* ok = v.valid.ptr<uint8_t>(y);
+      for (int x = 0; x < cov.cols; ++x) {
+        out[x] = in[x] ? 0 : 255;
+        const int m = static_cast<int>(in[x]) - kLabelFirstMarker;
+        if (ok[x] && m >= 0 && m < kNumMarkers) ++marker_px[m];
+      }
     }
     cv::Mat d_model;
     cv::distanceTransform(model_zero, d_model, cv::DIST_L2, cv::DIST_MASK_PRECISE);
-    double c = 0;
+    Terms t;
     for (int y = 0; y < cov.rows; ++y) {
       const uint8_t* mz = model_zero.ptr<uint8_t>(y);
       const float* cv_ = cov.ptr<float>(y);
@@ -177,22 +213,29 @@ struct SilhouetteRefiner::Impl {
       for (int x = 0; x < cov.cols; ++x) {
         if (!ok[x]) continue;
         if (!mz[x]) {
-          c += (1.0 - cv_[x]) * std::max(1.0f, ds[x]);
+          t.silhouette += (1.0 - cv_[x]) * std::max(1.0f, ds[x]);
         } else {
-          c += cv_[x] * std::max(1.0f, dm[x]);
+          t.silhouette += cv_[x] * std::max(1.0f, dm[x]);
         }
       }
     }
-    return c;
+    if (v.markers_detected) {
+      for (int m = 0; m < kNumMarkers; ++m) {
+        if (!(*v.markers_detected)[m]) t.visibility += std::max(0.0, marker_px[m] - v.min_marker_px);
+      }
+    }
+    return t;
   }
 
-  double Silhouette(const HandPose& pose, const std::vector<PreparedView>& views) const {
+  Terms Evaluate(const HandPose& pose, const std::vector<PreparedView>& views) const {
     const HandKinematics kin = ForwardKinematics(model, pose);
     PoseHandMesh(mesh_model, kin, &mesh);
-    double c = 0;
+    Terms c;
     for (const PreparedView& v : views) {
       renderer->RenderInto(mesh, v.camera, v.cam_from_frame, lighting, background, rendered, RenderOutputs{false, false, true});
-      c += ViewCost(v);
+      const Terms t = ViewCost(v);
+      c.silhouette += t.silhouette;
+      c.visibility += t.visibility;
     }
     return c;
   }
@@ -215,7 +258,13 @@ const HandModel& SilhouetteRefiner::model() const { return impl_->model; }
 double SilhouetteRefiner::SilhouetteCost(const HandPose& pose, const std::vector<SilhouetteView>& views,
                                          const SilhouetteOptions& options) const {
   options.Check();
-  return impl_->Silhouette(pose, PrepareViews(views, options));
+  return impl_->Evaluate(pose, PrepareViews(views, options)).silhouette;
+}
+
+double SilhouetteRefiner::VisibilityCost(const HandPose& pose, const std::vector<SilhouetteView>& views,
+                                         const SilhouetteOptions& options) const {
+  options.Check();
+  return impl_->Evaluate(pose, PrepareViews(views, options)).visibility;
 }
 
 SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObservations& observations,
@@ -239,11 +288,24 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
     RayResidualsAndJacobian(model, r, targets, &res, nullptr);
     return res.squaredNorm() * inv_var;
   };
-  double last_sil = 0;
+  // The last step of found fingers at final_step_scale: its own crop; the image terms times
+  // (scale / final_step_scale)^2 so that they weigh per image area as at `scale`.
+  std::vector<PreparedView> fine;
+  double fine_area = 1.0;
+  if (options.final_step_scale != options.scale) {
+    SilhouetteOptions fo = options;
+    fo.scale = options.final_step_scale;
+    fine = PrepareViews(views, fo);
+    fine_area = (options.scale / options.final_step_scale) * (options.scale / options.final_step_scale);
+  }
+  const std::vector<PreparedView>* active = &prepared;
+  double area = 1.0;
+  Terms last;
   const auto cost = [&](const ReducedPose& r) {
     ++out.evaluations;
-    last_sil = impl_->Silhouette(ToFull(model, r), prepared);
-    return marker_cost(r) + options.silhouette_weight * last_sil;
+    last = impl_->Evaluate(ToFull(model, r), *active);
+    return marker_cost(r) +
+           area * (options.silhouette_weight * last.silhouette + options.visibility_weight * last.visibility);
   };
   const auto clamp = [&](ReducedPose r) {
     for (int i = 0; i < kNumReduced; ++i) r[i] = std::clamp(r[i], impl_->limits[i].lower, impl_->limits[i].upper);
@@ -253,10 +315,43 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
   ReducedPose pose = clamp(ToReduced(model, start.pose, 1e-6));
   double best = cost(pose);
   out.cost_start = best;
-  out.silhouette_start = last_sil;
-  double best_sil = last_sil;
+  out.silhouette_start = last.silhouette;
+  out.visibility_start = last.visibility;
+  Terms best_terms = last;
   std::array<bool, kNumFingers> hidden{};
   for (Finger f : kAllFingers) hidden[FingerIndex(f)] = targets.weight[kThumbTip + FingerIndex(f)].isZero();
+  // Hidden fingers: the posterior mean of the finger's parameters under a uniform prior within
+  // the joint limits, the rest of the hand as it is (Halton samples, weights exp(-dJ / T)).
+  for (Finger f : kAllFingers) {
+    if (!hidden[FingerIndex(f)] || options.hidden_prior_samples == 0) continue;
+    if (f == Finger::kThumb && !options.refine_thumb) continue;
+    const std::array<int, 3>& params = kFingerParams[FingerIndex(f)];
+    const int n = params[2] < 0 ? 2 : 3;
+    constexpr std::array<int, 3> kBases = {2, 3, 5};
+    std::vector<std::pair<double, ReducedPose>> samples;
+    for (int k = 1; k <= options.hidden_prior_samples; ++k) {
+      ReducedPose trial = pose;
+      for (int q = 0; q < n; ++q) {
+        const JointLimit& l = impl_->limits[params[q]];
+        trial[params[q]] = l.lower + RadicalInverse(k, kBases[q]) * (l.upper - l.lower);
+      }
+      samples.emplace_back(cost(trial), trial);
+    }
+    double j_min = std::numeric_limits<double>::infinity();
+    for (const auto& s : samples) j_min = std::min(j_min, s.first);
+    ReducedPose mean = pose;
+    double w_sum = 0;
+    std::array<double, 3> acc{};
+    for (const auto& s : samples) {
+      const double w = std::exp(-(s.first - j_min) / options.hidden_prior_temperature);
+      w_sum += w;
+      for (int q = 0; q < n; ++q) acc[q] += w * s.second[params[q]];
+    }
+    for (int q = 0; q < n; ++q) mean[params[q]] = acc[q] / w_sum;
+    pose = clamp(mean);
+    best = cost(pose);
+    best_terms = last;
+  }
   const int max_sweeps = std::max(options.sweeps, options.hidden_sweeps);
   for (int sweep = 0; sweep < max_sweeps; ++sweep) {
     for (Finger f : kAllFingers) {
@@ -273,13 +368,16 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
       for (int k = 0; k < n; ++k) jf.col(k) = jac.col(params[k]);
       const Eigen::MatrixXd hess = jf.transpose() * jf * inv_var;
       const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(hess);
-      for (int k = 0; k < n; ++k) {  // ascending eigenvalues: weakest direction first
+      // Directions worth searching: ascending eigenvalues, weakest first.
+      std::vector<Eigen::VectorXd> dirs;
+      for (int k = 0; k < n; ++k) {
         const double lambda = std::max(0.0, eig.eigenvalues()[k]);
         const double sigma_deg = lambda > 0 ? RadToDeg(1.0 / std::sqrt(lambda)) : std::numeric_limits<double>::infinity();
-        if (sigma_deg < options.min_direction_sigma_deg) continue;
-        const Eigen::VectorXd dir = eig.eigenvectors().col(k);
+        if (sigma_deg >= options.min_direction_sigma_deg) dirs.push_back(eig.eigenvectors().col(k));
+      }
+      const auto search = [&](const Eigen::VectorXd& dir, const std::vector<double>& step_list) {
         double t = 0;
-        for (double step_deg : steps) {
+        for (double step_deg : step_list) {
           const double step = DegToRad(step_deg);
           for (int moves = 0; moves < 4; ++moves) {
             bool moved = false;
@@ -290,7 +388,7 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
               const double c = cost(trial);
               if (c < best) {
                 best = c;
-                best_sil = last_sil;
+                best_terms = last;
                 pose = trial;
                 t += sign * step;
                 moved = true;
@@ -300,11 +398,28 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
             if (!moved) break;
           }
         }
+      };
+      if (is_hidden || fine.empty() || dirs.empty()) {
+        for (const Eigen::VectorXd& dir : dirs) search(dir, steps);
+      } else {
+        // All but the last step at `scale`, then the last step at `final_step_scale`.
+        const std::vector<double> coarse_steps(steps.begin(), steps.end() - 1);
+        for (const Eigen::VectorXd& dir : dirs) search(dir, coarse_steps);
+        active = &fine;
+        area = fine_area;
+        best = cost(pose);
+        best_terms = last;
+        for (const Eigen::VectorXd& dir : dirs) search(dir, {steps.back()});
+        active = &prepared;
+        area = 1.0;
+        best = cost(pose);
+        best_terms = last;
       }
     }
   }
   out.cost_end = best;
-  out.silhouette_end = best_sil;
+  out.silhouette_end = best_terms.silhouette;
+  out.visibility_end = best_terms.visibility;
 
   // The result (scale 1 relative to the model, checked above).
   FitResult& r = out.fit;
@@ -317,7 +432,8 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::ostringstream msg;
   msg << (r.message.empty() ? "" : r.message + "; ") << "silhouette refinement: cost " << out.cost_start << " -> "
-      << out.cost_end << " (silhouette " << out.silhouette_start << " -> " << out.silhouette_end << "), "
+      << out.cost_end << " (silhouette " << out.silhouette_start << " -> " << out.silhouette_end << ", visibility " << out.visibility_start << " -> "
+      << out.visibility_end << "), "
       << out.evaluations << " renders of " << views.size() << " view(s)";
   r.message = msg.str();
   return out;

@@ -2,15 +2,19 @@
 
 #include <chrono>
 #include <cstdio>
+#include <optional>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
 
 #include "core/units.h"
+#include "core/rng.h"
+#include "hand/hand_pose.h"
 #include "hand/kinematics.h"
 #include "hand/pose_io.h"
 #include "scenes/render_scene.h"
 #include "silhouette/hand_segmentation.h"
+#include "vision/marker_detection.h"
 
 namespace handfit {
 namespace {
@@ -18,6 +22,13 @@ namespace {
 constexpr double kMinSegmentationIou = 0.97;  // segmented hand vs the renderer's mask (test only)
 constexpr double kBackTolDeg = 1.0;           // perturbed finger brought back, per angle
 constexpr double kHiddenGainDeg = 5.0;        // a hidden finger's mean angle error falls by at least this
+// A finger whose tip marker is hidden, mean of its three angles' errors at the end: with the
+// silhouette of the whole finger in view (the first hidden-finger test; 0.85 deg measured, 11.4
+// before the posterior-mean start) and folded behind the other fingers (the second; its PIP has
+// no outline: 7.6 measured).
+constexpr double kHiddenTolDeg = 3.0;
+constexpr double kHiddenBehindTolDeg = 10.0;
+constexpr double kMinShownMarkerPx = 10.0;    // reduced px of a hidden marker the less-flexed pose shows (at least)
 
 // The report's rig: the default rig tilted 20 deg towards the wrist (reports/exp_e2e.cc).
 SceneSpec TestScene(const HandPose& pose, double image_noise = 0.0) {
@@ -55,11 +66,23 @@ Frame RenderFrame(const HandModel& model, const HandPose& pose, double image_noi
   f.scene = RenderStereoScene(TestRenderer(), TestScene(pose, image_noise));
   f.truth_in_cam1 = f.scene.truth.pose;
   f.truth_in_cam1.SetWorldFromWrist(f.scene.truth.cam1_from_world * f.scene.truth.pose.WorldFromWrist());
-  f.views.push_back({f.scene.calibration.camera1, Eigen::Isometry3d::Identity(), SegmentHand(f.scene.left.rgb)});
-  f.views.push_back({f.scene.calibration.camera2, f.scene.calibration.Cam2FromCam1(), SegmentHand(f.scene.right.rgb)});
+  f.views.push_back({f.scene.calibration.camera1, Eigen::Isometry3d::Identity(), SegmentHand(f.scene.left.rgb), std::nullopt});
+  f.views.push_back({f.scene.calibration.camera2, f.scene.calibration.Cam2FromCam1(), SegmentHand(f.scene.right.rgb), std::nullopt});
   for (int m = 0; m < kNumMarkers; ++m) f.markers.points.position_mm[m] = f.scene.truth.markers_in_cam1[m];
   (void)model;
   return f;
+}
+
+// The detector's outcome per view (which colours it found), as the pipeline gives it.
+void SetDetections(Frame* f) {
+  static const MarkerDetector detector(DefaultPalette());
+  const ImageRgb8* images[2] = {&f->scene.left.rgb, &f->scene.right.rgb};
+  for (int v = 0; v < 2; ++v) {
+    const ViewDetections d = detector.Detect(*images[v]);
+    std::array<bool, kNumMarkers> found{};
+    for (int m = 0; m < kNumMarkers; ++m) found[m] = d.markers[m].Found();
+    f->views[v].markers_detected = found;
+  }
 }
 
 FitResult StartFrom(const HandModel& model, const HandPose& pose) {
@@ -161,6 +184,7 @@ TEST_F(SilhouetteTest, MovesAHiddenFingerTowardsTheTruth) {
   std::printf("%s; ring mean error %.2f -> %.2f deg\n", fit.fit.message.c_str(), ring_error(start),
               ring_error(fit.fit.pose));
   EXPECT_LT(ring_error(fit.fit.pose), ring_error(start) - kHiddenGainDeg);
+  EXPECT_LT(ring_error(fit.fit.pose), kHiddenTolDeg);
 }
 
 TEST_F(SilhouetteTest, BadInputIsAClearError) {
@@ -193,7 +217,76 @@ TEST_F(SilhouetteTest, BadInputIsAClearError) {
   SilhouetteOptions bad;
   bad.scale = 0.3;
   expect_error(ok, f.views, bad, "scale 0.3");
+  SilhouetteOptions bad_t;
+  bad_t.hidden_prior_temperature = 0.0;
+  expect_error(ok, f.views, bad_t, "hidden_prior_temperature 0");
+  SilhouetteOptions bad_v;
+  bad_v.visibility_weight = -1.0;
+  expect_error(ok, f.views, bad_v, "visibility_weight -1");
   EXPECT_THROW(SegmentHand(ImageRgb8()), std::invalid_argument);
+}
+
+// A random finger pose (SampleFingerPose, seed 1008) with TestPose's wrist: its ring tip marker
+// is hidden in both views (behind the other fingers; checked with the detector below).
+HandPose HiddenRingPose(const HandModel& model) {
+  Rng rng(1008);
+  HandPose pose = SampleFingerPose(model, rng);
+  const HandPose t = TestPose(model);
+  for (int d : {kWristTx, kWristTy, kWristTz, kWristRx, kWristRy, kWristRz}) pose[d] = t[d];
+  return pose;
+}
+
+TEST_F(SilhouetteTest, VisibilityIsZeroAtTheTruthAndPositiveForAShownHiddenMarker) {
+  const HandModel model;
+  Frame f = RenderFrame(model, HiddenRingPose(model));
+  SetDetections(&f);
+  for (const SilhouetteView& v : f.views) {
+    ASSERT_FALSE((*v.markers_detected)[kRingTip]) << "the test pose should hide the ring tip";
+    ASSERT_TRUE((*v.markers_detected)[kMiddleTip]);
+  }
+  SilhouetteRefiner refiner(model, TestRenderer());
+  EXPECT_EQ(refiner.VisibilityCost(f.truth_in_cam1, f.views), 0.0);
+  HandPose shown = f.truth_in_cam1;  // the ring less flexed: its tip marker shows above the others
+  shown[kRingMcpFlex] = DegToRad(60);
+  shown[kRingPip] = DegToRad(30);
+  shown[kRingDip] = shown[kRingPip] * 2.0 / 3.0;
+  const double c = refiner.VisibilityCost(shown, f.views);
+  std::printf("visibility: truth 0, ring at MCP 60 / PIP 30 deg %.1f reduced px\n", c);
+  EXPECT_GT(c, kMinShownMarkerPx);
+  // Without the detector's outcome there is no visibility term.
+  std::vector<SilhouetteView> unknown = f.views;
+  for (SilhouetteView& v : unknown) v.markers_detected.reset();
+  EXPECT_EQ(refiner.VisibilityCost(shown, unknown), 0.0);
+}
+
+// The ring tip hidden in both views behind the other fingers, started extended (56 deg off):
+// the posterior mean (silhouette + visibility: the tip must stay hidden) + pattern search bring
+// it near the truth.
+TEST_F(SilhouetteTest, BringsAFingerHiddenInBothViewsNearTheTruth) {
+  const HandModel model;
+  Frame f = RenderFrame(model, HiddenRingPose(model));
+  SetDetections(&f);
+  f.markers.points.position_mm[kRingTip].reset();
+  HandPose start = f.truth_in_cam1;
+  start[kRingMcpAbd] = 0.0;
+  start[kRingMcpFlex] = DegToRad(0);
+  start[kRingPip] = DegToRad(0);
+  start[kRingDip] = start[kRingPip] * 2.0 / 3.0;
+  SilhouetteRefiner refiner(model, TestRenderer());
+  const SilhouetteFit fit = refiner.Refine(StartFrom(model, start), f.markers, f.views);
+  const auto ring_error = [&](const HandPose& p) {
+    double e = 0;
+    for (int d : {kRingMcpAbd, kRingMcpFlex, kRingPip}) e += std::abs(RadToDeg(p[d] - f.truth_in_cam1[d])) / 3.0;
+    return e;
+  };
+  std::printf("%s; ring mean error %.2f -> %.2f deg; %.3f s\n", fit.fit.message.c_str(), ring_error(start),
+              ring_error(fit.fit.pose), fit.seconds);
+  for (int d : {kRingMcpAbd, kRingMcpFlex, kRingPip}) {
+    std::printf("%s: start %.2f refined %.2f truth %.2f deg\n", DofNames()[d].c_str(), RadToDeg(start[d]),
+                RadToDeg(fit.fit.pose[d]), RadToDeg(f.truth_in_cam1[d]));
+  }
+  EXPECT_LT(ring_error(fit.fit.pose), kHiddenBehindTolDeg);
+  EXPECT_EQ(fit.visibility_end, 0.0);
 }
 
 }  // namespace
