@@ -1,5 +1,6 @@
 // End to end through rendering: Fig. 14, accuracy with per-stage attribution, recognition, speed.
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -490,6 +491,58 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
   wrong.header = {"truth", "instance", "markers missing", "fit status", "recognised as", "distance (deg)",
                   "on true markers"};
   const size_t refined = 2;
+  // refined_silhouette beside refined (docs/silhouette.md), report's rig only: an honesty check.
+  // Its start for a finger whose tip was seen in neither view is the posterior mean under a
+  // uniform prior within the joint limits, which is how e2e_accuracy draws its truth poses; the
+  // gestures are not uniform draws (fist, point, ...). Nothing here is tuned on gestures.
+  struct FingerErrors {
+    std::vector<double> finger_mean, found, missing, E;
+    void Add(const SceneTruth& truth, const FitResult& fit, const FingerMask& informed) {
+      finger_mean.push_back(ComparePoses(truth.pose, fit.pose, truth.cam1_from_world).finger_mean_deg);
+      E.push_back(fit.error_rate);
+      const std::array<double, kNumFingers> pf = PerFingerErrorDeg(truth.pose, fit.pose);
+      for (int f = 0; f < kNumFingers; ++f) (informed[f] ? found : missing).push_back(pf[f]);
+    }
+  };
+  // One rig's refined and refined_silhouette fits of the same instances.
+  struct SilhouetteCheck {
+    FingerErrors refined, silhouette;
+    ConfusionMatrix cm_refined, cm_refined_all, cm_silhouette, cm_silhouette_all;
+    double seconds = 0, renders = 0;
+    explicit SilhouetteCheck(const std::vector<std::string>& n)
+        : cm_refined(n), cm_refined_all(n), cm_silhouette(n), cm_silhouette_all(n) {}
+  };
+  SilhouetteCheck check_report_rig(names), check_default_rig(names);
+  Renderer silhouette_renderer;
+  const SilhouetteRefiner refiner(fitter.model(), silhouette_renderer);
+  // The silhouette refinement of a refined fit (as in e2e_accuracy: segmented RGB images, the
+  // detector's outcome per view), both fits scored and classified.
+  const auto run_check = [&](SilhouetteCheck& c, const Rendered& r, const MarkerObservations& obs,
+                             const FitResult& fit, int g) {
+    const FingerMask informed = InformedFingers(obs);
+    FitResult sil = fit;
+    const auto t0 = std::chrono::steady_clock::now();
+    if (fit.status != FitStatus::kFailed) {
+      const std::vector<SilhouetteView> views = {
+          {r.scene.calibration.camera1, Eigen::Isometry3d::Identity(), SegmentHand(r.scene.left.rgb),
+           MarkersDetected(r.markers.left)},
+          {r.scene.calibration.camera2, r.scene.calibration.Cam2FromCam1(), SegmentHand(r.scene.right.rgb),
+           MarkersDetected(r.markers.right)}};
+      const SilhouetteFit sf = refiner.Refine(fit, obs, views);
+      sil = sf.fit;
+      c.renders += sf.evaluations;
+    }
+    c.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    c.refined.Add(r.scene.truth, fit, informed);
+    c.silhouette.Add(r.scene.truth, sil, informed);
+    const auto classify = [&](const FitResult& f, ConfusionMatrix& measured_cm, ConfusionMatrix& all_cm) {
+      const bool failed = f.status == FitStatus::kFailed;
+      measured_cm.Add(g, failed ? -1 : classifier.Classify(f.pose, informed).index);
+      all_cm.Add(g, failed ? -1 : classifier.Classify(f.pose).index);
+    };
+    classify(fit, c.cm_refined, c.cm_refined_all);
+    classify(sil, c.cm_silhouette, c.cm_silhouette_all);
+  };
   for (size_t g = 0; g < names.size(); ++g) {
     ctx.log.Line("e2e gestures: " + names[g] + " (" + std::to_string(g + 1) + " / " + std::to_string(names.size()) +
                  "), " + std::to_string(per_gesture) + " instances, report's and default rig");
@@ -510,6 +563,7 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
           o.record_error_steps = false;
           const FitResult fit = FitVariant(fitter, variants[mi], dobs, o);
           cms_default_rig[mi].Add(static_cast<int>(g), ClassifyVariant(classifier, variants[mi], fit, dobs).index);
+          if (mi == refined) run_check(check_default_rig, d, dobs, fit, static_cast<int>(g));
         }
       }
       const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(truth, ctx.options.seed + 31 * g + i));
@@ -551,6 +605,7 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
                                 FitStatusName(fit.status), match.name, FormatNumber(match.distance_deg, 1),
                                 on_truth.name});
         }
+        if (mi == refined) run_check(check_report_rig, r, obs, fit, static_cast<int>(g));
       }
     }
   }
@@ -623,7 +678,53 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
     }
     pg.rows.push_back(row);
   }
+  HtmlTable sil_table;
+  sil_table.caption =
+      "refined_silhouette beside refined on the same rendered gesture instances (noise-free, both rigs): "
+      "recognition and finger joint error (deg, mean over instances; by finger: tip found in at least one view "
+      "vs in neither). The silhouette refinement starts a finger whose tip was seen in neither view from the "
+      "posterior mean under a uniform prior within the joint limits, which matches e2e_accuracy's random poses "
+      "but not the gestures; this table shows what that prior does on poses it was not drawn from";
+  sil_table.header = {"rig",
+                      "method",
+                      "accuracy (measured fingers)",
+                      "accuracy (all angles)",
+                      "finger joints, mean (deg)",
+                      "fingers with tip found (deg, count)",
+                      "fingers with tip in neither view (deg, count)",
+                      "E (Eq. 20), mean",
+                      "ms / frame (renders)"};
+  const auto mean_or_nan = [](const std::vector<double>& v) {
+    return v.empty() ? std::numeric_limits<double>::quiet_NaN() : Summarize(v).mean;
+  };
+  const auto check_rows = [&](const std::string& rig_key, const std::string& rig_label, const SilhouetteCheck& c) {
+    const auto row = [&](const std::string& name, const FingerErrors& e, const ConfusionMatrix& cm,
+                         const ConfusionMatrix& cm_all, const std::string& time_cell) {
+      const std::string k = "/silhouette_check/" + rig_key + "/" + name;
+      s.metrics[Json::json_pointer(k + "/confusion")] = cm.ToJson();
+      s.metrics[Json::json_pointer(k + "/fingers_tip_found")] = e.found.size();
+      s.metrics[Json::json_pointer(k + "/fingers_tip_missing")] = e.missing.size();
+      sil_table.rows.push_back(
+          {rig_label, name, Record(s.metrics, k + "/accuracy_percent", 100.0 * cm.Accuracy(), 2) + " %",
+           Record(s.metrics, k + "/all_angles_accuracy_percent", 100.0 * cm_all.Accuracy(), 2) + " %",
+           Record(s.metrics, k + "/finger_mean_deg", mean_or_nan(e.finger_mean), 3),
+           Record(s.metrics, k + "/tip_found_finger_mean_deg", mean_or_nan(e.found), 3) + " (" +
+               std::to_string(e.found.size()) + ")",
+           Record(s.metrics, k + "/tip_missing_finger_mean_deg", mean_or_nan(e.missing), 3) + " (" +
+               std::to_string(e.missing.size()) + ")",
+           Record(s.metrics, k + "/E_mean", mean_or_nan(e.E), 5), time_cell});
+    };
+    const double n = std::max<size_t>(1, c.silhouette.E.size());
+    const std::string k = "/silhouette_check/" + rig_key + "/refined_silhouette";
+    row("refined", c.refined, c.cm_refined, c.cm_refined_all, "-");
+    row("refined_silhouette", c.silhouette, c.cm_silhouette, c.cm_silhouette_all,
+        Record(s.metrics, k + "/ms_per_frame", 1e3 * c.seconds / n, 0) + " (" +
+            Record(s.metrics, k + "/renders_per_frame", c.renders / n, 0) + ")");
+  };
+  check_rows("report_rig", "report's rig", check_report_rig);
+  check_rows("default_rig", "default rig (elevation 0)", check_default_rig);
   s.tables.push_back(acc);
+  s.tables.push_back(sil_table);
   s.tables.push_back(pg);
   s.tables.push_back(
       cms[refined].ToTable("Confusion matrix, refined method, end to end, measured fingers (rows: truth)"));

@@ -46,6 +46,8 @@ void SilhouetteOptions::Check() const {
                 "silhouette: visibility_min_area_px " << visibility_min_area_px << " must be >= 0");
   HANDFIT_CHECK(hidden_prior_samples >= 0 && hidden_prior_samples <= 4096,
                 "silhouette: hidden_prior_samples " << hidden_prior_samples << " outside [0, 4096]");
+  HANDFIT_CHECK(ray_prior_samples >= 0 && ray_prior_samples <= 4096,
+                "silhouette: ray_prior_samples " << ray_prior_samples << " outside [0, 4096]");
   HANDFIT_CHECK(std::isfinite(hidden_prior_temperature) && hidden_prior_temperature > 0,
                 "silhouette: hidden_prior_temperature " << hidden_prior_temperature << " must be > 0");
 }
@@ -349,6 +351,52 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
     }
     for (int q = 0; q < n; ++q) mean[params[q]] = acc[q] / w_sum;
     pose = clamp(mean);
+    best = cost(pose);
+    best_terms = last;
+  }
+  // Ray-only fingers: the posterior mean along the one angle the ray leaves free.
+  const auto solve_onto_ray = [&](ReducedPose r, const std::array<int, 3>& params) {
+    for (int it = 0; it < 10; ++it) {
+      MarkerJacobianMatrix jac;
+      Eigen::Matrix<double, kNumResiduals, 1> res;
+      RayResidualsAndJacobian(model, r, targets, &res, &jac);
+      Eigen::Matrix<double, kNumResiduals, 2> j2;
+      j2.col(0) = jac.col(params[0]);
+      j2.col(1) = jac.col(params[2]);
+      const Eigen::Matrix2d h = j2.transpose() * j2 + 1e-6 * Eigen::Matrix2d::Identity();
+      const Eigen::Vector2d delta = -h.ldlt().solve(j2.transpose() * res);
+      r[params[0]] += delta[0];
+      r[params[2]] += delta[1];
+      r = clamp(r);
+      if (delta.norm() < 1e-6) break;
+    }
+    return r;
+  };
+  for (Finger f : kAllFingers) {
+    const int tip = kThumbTip + FingerIndex(f);
+    const bool ray_only = !observations.points.position_mm[tip] && observations.rays[tip].has_value();
+    if (!ray_only || options.ray_prior_samples == 0 || f == Finger::kMiddle) continue;
+    if (f == Finger::kThumb && !options.refine_thumb) continue;
+    const std::array<int, 3>& params = kFingerParams[FingerIndex(f)];
+    const JointLimit& l = impl_->limits[params[1]];
+    std::vector<std::pair<double, double>> samples;  // (J, MCP flexion)
+    for (int k = 0; k < options.ray_prior_samples; ++k) {
+      ReducedPose trial = pose;
+      trial[params[1]] = l.lower + (k + 0.5) / options.ray_prior_samples * (l.upper - l.lower);
+      trial = solve_onto_ray(trial, params);
+      samples.emplace_back(cost(trial), trial[params[1]]);
+    }
+    double j_min = std::numeric_limits<double>::infinity();
+    for (const auto& s : samples) j_min = std::min(j_min, s.first);
+    double w_sum = 0, acc = 0;
+    for (const auto& s : samples) {
+      const double w = std::exp(-(s.first - j_min) / options.hidden_prior_temperature);
+      w_sum += w;
+      acc += w * s.second;
+    }
+    ReducedPose mean = pose;
+    mean[params[1]] = acc / w_sum;
+    pose = solve_onto_ray(clamp(mean), params);
     best = cost(pose);
     best_terms = last;
   }

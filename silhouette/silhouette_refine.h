@@ -90,6 +90,12 @@ struct SilhouetteOptions {
   // Seed 2: 64 / 128 / 256 samples took hidden fingers 9.4 -> 3.2 / 1.8 / 1.6 deg; T 5-80 alike.
   int hidden_prior_samples = 256;
   double hidden_prior_temperature = 20.0;
+  // Fingers whose tip is a ray only (seen in one view; not the middle finger, whose two
+  // parameters the ray fixes): the ray leaves one free angle. Samples of the MCP flexion
+  // (stratified over its range), the finger's other two parameters solved onto the ray
+  // (Gauss-Newton on the marker term), weighted as above; the start is the weighted mean of the
+  // MCP flexion with the other two solved again. 0: start from the FitWithRays pose.
+  int ray_prior_samples = 0;
   void Check() const;  // throws std::invalid_argument naming the value
 };
 

@@ -28,6 +28,7 @@ constexpr double kHiddenGainDeg = 5.0;        // a hidden finger's mean angle er
 // no outline: 7.6 measured).
 constexpr double kHiddenTolDeg = 3.0;
 constexpr double kHiddenBehindTolDeg = 10.0;
+constexpr double kRayOnlyTolDeg = 1.5;  // a ray-only finger's mean angle error at the end
 constexpr double kMinShownMarkerPx = 10.0;    // reduced px of a hidden marker the less-flexed pose shows (at least)
 
 // The report's rig: the default rig tilted 20 deg towards the wrist (reports/exp_e2e.cc).
@@ -287,6 +288,37 @@ TEST_F(SilhouetteTest, BringsAFingerHiddenInBothViewsNearTheTruth) {
   }
   EXPECT_LT(ring_error(fit.fit.pose), kHiddenBehindTolDeg);
   EXPECT_EQ(fit.visibility_end, 0.0);
+}
+
+// The index tip seen by camera 1 only (a ray: one free angle left) and started along it with
+// the MCP 25 deg off: the posterior mean along the ray (ray_prior_samples) + pattern search bring
+// the finger back near the truth.
+TEST_F(SilhouetteTest, BringsARayOnlyFingerBackAlongItsRay) {
+  const HandModel model;
+  Frame f = RenderFrame(model, TestPose(model));
+  SetDetections(&f);
+  const Eigen::Vector3d tip = *f.markers.points.position_mm[kIndexTip];
+  f.markers.points.position_mm[kIndexTip].reset();
+  f.markers.rays[kIndexTip] = MarkerRay{Eigen::Vector3d::Zero(), tip.normalized()};
+  HandPose start = f.truth_in_cam1;
+  start[kIndexMcpFlex] += DegToRad(25);
+  start[kIndexPip] -= DegToRad(25);
+  start[kIndexDip] = start[kIndexPip] * 2.0 / 3.0;
+  SilhouetteRefiner refiner(model, TestRenderer());
+  SilhouetteOptions options;
+  options.ray_prior_samples = 32;
+  const SilhouetteFit fit = refiner.Refine(StartFrom(model, start), f.markers, f.views, options);
+  const auto index_error = [&](const HandPose& p) {
+    double e = 0;
+    for (int d : {kIndexMcpAbd, kIndexMcpFlex, kIndexPip}) e += std::abs(RadToDeg(p[d] - f.truth_in_cam1[d])) / 3.0;
+    return e;
+  };
+  std::printf("%s; index mean error %.2f -> %.2f deg; %.3f s\n", fit.fit.message.c_str(), index_error(start),
+              index_error(fit.fit.pose), fit.seconds);
+  EXPECT_LT(index_error(fit.fit.pose), kRayOnlyTolDeg);
+  SilhouetteOptions bad;
+  bad.ray_prior_samples = -1;
+  EXPECT_THROW(refiner.Refine(StartFrom(model, start), f.markers, f.views, bad), std::invalid_argument);
 }
 
 }  // namespace
