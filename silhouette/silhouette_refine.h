@@ -95,7 +95,8 @@ struct SilhouetteOptions {
   // (stratified over its range), the finger's other two parameters solved onto the ray
   // (Gauss-Newton on the marker term), weighted as above; the start is the weighted mean of the
   // MCP flexion with the other two solved again. 0: start from the FitWithRays pose.
-  int ray_prior_samples = 0;
+  // Seed 2, full e2e_accuracy: 32 took found fingers 0.429 -> 0.413 deg (+1 render pair / frame).
+  int ray_prior_samples = 32;
   void Check() const;  // throws std::invalid_argument naming the value
 };
 
