@@ -40,6 +40,11 @@ def pointers():
     # The silhouette refinement (docs/silhouette.md): run on the report's rig only.
     for q in ["E/mean", "finger_mean_deg/mean"]:
         out.append((f"/sections/e2e_accuracy/report_rig_noise_free/refined_silhouette/{q}", "max", True))
+    # ... and on the rendered gestures (e2e_gestures' silhouette check, report's rig): not uniform
+    # draws, so its uniform hidden-finger prior does not match them (docs/silhouette.md).
+    gk = "/sections/e2e_gestures/silhouette_check/report_rig/refined_silhouette"
+    out.append((f"{gk}/accuracy_percent", "min", True))
+    out.append((f"{gk}/finger_mean_deg", "max", True))
     for cond in ["noise_free", "image_noise_5", "report_rig_noise_free"]:
         out.append((f"/sections/e2e_accuracy/{cond}/detection_px/mean", "max", True))
         out.append((f"/sections/e2e_accuracy/{cond}/triangulation_mm/mean", "max", True))
