@@ -1,6 +1,8 @@
 #include "silhouette/silhouette_refine.h"
 
+#include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <optional>
 #include <stdexcept>
@@ -48,6 +50,13 @@ HandPose TestPose(const HandModel& model) {
   pose[kIndexPip] = DegToRad(30);
   pose[kIndexDip] = DegToRad(20);
   return pose;
+}
+
+// Mean |error| (deg) of a finger's three free angles (abd, MCP flex, PIP) against the truth.
+double FingerMeanErrorDeg(const HandPose& pose, const HandPose& truth, std::array<int, 3> dofs) {
+  double e = 0;
+  for (int d : dofs) e += std::abs(RadToDeg(pose[d] - truth[d])) / 3.0;
+  return e;
 }
 
 struct Frame {
@@ -178,9 +187,7 @@ TEST_F(SilhouetteTest, MovesAHiddenFingerTowardsTheTruth) {
   SilhouetteRefiner refiner(model, TestRenderer());
   const SilhouetteFit fit = refiner.Refine(StartFrom(model, start), f.markers, f.views);
   const auto ring_error = [&](const HandPose& p) {
-    double e = 0;
-    for (int d : {kRingMcpAbd, kRingMcpFlex, kRingPip}) e += std::abs(RadToDeg(p[d] - f.truth_in_cam1[d])) / 3.0;
-    return e;
+    return FingerMeanErrorDeg(p, f.truth_in_cam1, {kRingMcpAbd, kRingMcpFlex, kRingPip});
   };
   std::printf("%s; ring mean error %.2f -> %.2f deg\n", fit.fit.message.c_str(), ring_error(start),
               ring_error(fit.fit.pose));
@@ -276,9 +283,7 @@ TEST_F(SilhouetteTest, BringsAFingerHiddenInBothViewsNearTheTruth) {
   SilhouetteRefiner refiner(model, TestRenderer());
   const SilhouetteFit fit = refiner.Refine(StartFrom(model, start), f.markers, f.views);
   const auto ring_error = [&](const HandPose& p) {
-    double e = 0;
-    for (int d : {kRingMcpAbd, kRingMcpFlex, kRingPip}) e += std::abs(RadToDeg(p[d] - f.truth_in_cam1[d])) / 3.0;
-    return e;
+    return FingerMeanErrorDeg(p, f.truth_in_cam1, {kRingMcpAbd, kRingMcpFlex, kRingPip});
   };
   std::printf("%s; ring mean error %.2f -> %.2f deg; %.3f s\n", fit.fit.message.c_str(), ring_error(start),
               ring_error(fit.fit.pose), fit.seconds);
@@ -309,9 +314,7 @@ TEST_F(SilhouetteTest, BringsARayOnlyFingerBackAlongItsRay) {
   options.ray_prior_samples = 32;
   const SilhouetteFit fit = refiner.Refine(StartFrom(model, start), f.markers, f.views, options);
   const auto index_error = [&](const HandPose& p) {
-    double e = 0;
-    for (int d : {kIndexMcpAbd, kIndexMcpFlex, kIndexPip}) e += std::abs(RadToDeg(p[d] - f.truth_in_cam1[d])) / 3.0;
-    return e;
+    return FingerMeanErrorDeg(p, f.truth_in_cam1, {kIndexMcpAbd, kIndexMcpFlex, kIndexPip});
   };
   std::printf("%s; index mean error %.2f -> %.2f deg; %.3f s\n", fit.fit.message.c_str(), index_error(start),
               index_error(fit.fit.pose), fit.seconds);
