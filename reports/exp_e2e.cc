@@ -491,7 +491,7 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
   wrong.header = {"truth", "instance", "markers missing", "fit status", "recognised as", "distance (deg)",
                   "on true markers"};
   const size_t refined = 2;
-  // refined_silhouette beside refined (docs/silhouette.md), report's rig only: an honesty check.
+  // refined_silhouette beside refined (docs/silhouette.md), on both rigs: an honesty check.
   // Its start for a finger whose tip was seen in neither view is the posterior mean under a
   // uniform prior within the joint limits, which is how e2e_accuracy draws its truth poses; the
   // gestures are not uniform draws (fist, point, ...). Nothing here is tuned on gestures.
