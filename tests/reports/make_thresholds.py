@@ -4,8 +4,8 @@
     build/bin/handfit report --out /tmp/q --quick --seed 1
     tests/reports/make_thresholds.py /tmp/q/metrics.json > tests/reports/report_thresholds.json
 
-Margin (docs/reports.md): errors max = measured * 1.10 + 0.05 (the metric's unit); accuracies
-min = measured - 2 percentage points. Only run this to set the bounds deliberately (a new metric, or
+Margin (docs/reports.md): errors max = measured * 1.10 + 0.05 (the metric's unit; for E, whose
+target is 0.002, + 0.0005); accuracies min = measured - 2 percentage points. Only run this to set the bounds deliberately (a new metric, or
 an improvement to lock in); never to make a failing test pass.
 """
 import json
@@ -51,6 +51,15 @@ def pointers():
     return out
 
 
+def is_error_rate(pointer):
+    """E (Eq. 20) is dimensionless and its target is 0.002: a slack of 0.05 would never fail."""
+    return pointer.endswith("/E/mean") or "/final_E_summary/" in pointer
+
+
+def absolute_slack(pointer):
+    return 0.0005 if is_error_rate(pointer) else 0.05
+
+
 def get(metrics, pointer):
     node = metrics
     for token in pointer.strip("/").split("/"):
@@ -70,7 +79,7 @@ def main():
             continue
         row = {"pointer": pointer, "measured": value}
         if kind == "max":
-            row["max"] = round(value * 1.10 + 0.05, 6)
+            row["max"] = round(value * 1.10 + absolute_slack(pointer), 6)
         else:
             row["min"] = round(min(100.0, value - 2.0), 6)
         if e2e:
@@ -82,7 +91,7 @@ def main():
         "seed": 1,
         "mode": "quick",
         "set_from": metrics["version"],
-        "margin": "errors: max = measured * 1.10 + 0.05 (metric's unit); accuracies: min = measured - 2 points",
+        "margin": "errors: max = measured * 1.10 + 0.05 (metric's unit; E of Eq. 20: + 0.0005); accuracies: min = measured - 2 points",
         "thresholds": rows,
     }
     json.dump(out, sys.stdout, indent=2)
