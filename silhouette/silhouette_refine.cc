@@ -169,6 +169,24 @@ double RadicalInverse(int index, int base) {
   return result;
 }
 
+// The samples' values weighted by exp(-(J - J_min) / T): with samples drawn from the prior and
+// exp(-J / T) as the likelihood, the posterior mean (J_min only keeps the weights finite).
+template <size_t N>
+std::array<double, N> PosteriorMean(const std::vector<std::pair<double, std::array<double, N>>>& samples,
+                                    double temperature) {
+  double j_min = std::numeric_limits<double>::infinity();
+  for (const auto& s : samples) j_min = std::min(j_min, s.first);
+  double w_sum = 0;
+  std::array<double, N> acc{};
+  for (const auto& s : samples) {
+    const double w = std::exp(-(s.first - j_min) / temperature);
+    w_sum += w;
+    for (size_t q = 0; q < N; ++q) acc[q] += w * s.second[q];
+  }
+  for (double& a : acc) a /= w_sum;
+  return acc;
+}
+
 // The silhouette and visibility terms of one pose.
 struct Terms {
   double silhouette = 0;
@@ -320,6 +338,11 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
   out.silhouette_start = last.silhouette;
   out.visibility_start = last.visibility;
   Terms best_terms = last;
+  // The current pose's cost becomes the one to beat (after a jump, or a change of resolution).
+  const auto rescore = [&] {
+    best = cost(pose);
+    best_terms = last;
+  };
   std::array<bool, kNumFingers> hidden{};
   for (Finger f : kAllFingers) hidden[FingerIndex(f)] = targets.weight[kThumbTip + FingerIndex(f)].isZero();
   // Hidden fingers: the posterior mean of the finger's parameters under a uniform prior within
@@ -330,29 +353,20 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
     const std::array<int, 3>& params = kFingerParams[FingerIndex(f)];
     const int n = params[2] < 0 ? 2 : 3;
     constexpr std::array<int, 3> kBases = {2, 3, 5};
-    std::vector<std::pair<double, ReducedPose>> samples;
+    std::vector<std::pair<double, std::array<double, 3>>> samples;  // (J, the finger's parameters)
     for (int k = 1; k <= options.hidden_prior_samples; ++k) {
       ReducedPose trial = pose;
+      std::array<double, 3> values{};
       for (int q = 0; q < n; ++q) {
         const JointLimit& l = impl_->limits[params[q]];
-        trial[params[q]] = l.lower + RadicalInverse(k, kBases[q]) * (l.upper - l.lower);
+        values[q] = trial[params[q]] = l.lower + RadicalInverse(k, kBases[q]) * (l.upper - l.lower);
       }
-      samples.emplace_back(cost(trial), trial);
+      samples.emplace_back(cost(trial), values);
     }
-    double j_min = std::numeric_limits<double>::infinity();
-    for (const auto& s : samples) j_min = std::min(j_min, s.first);
-    ReducedPose mean = pose;
-    double w_sum = 0;
-    std::array<double, 3> acc{};
-    for (const auto& s : samples) {
-      const double w = std::exp(-(s.first - j_min) / options.hidden_prior_temperature);
-      w_sum += w;
-      for (int q = 0; q < n; ++q) acc[q] += w * s.second[params[q]];
-    }
-    for (int q = 0; q < n; ++q) mean[params[q]] = acc[q] / w_sum;
-    pose = clamp(mean);
-    best = cost(pose);
-    best_terms = last;
+    const std::array<double, 3> mean = PosteriorMean(samples, options.hidden_prior_temperature);
+    for (int q = 0; q < n; ++q) pose[params[q]] = mean[q];
+    pose = clamp(pose);
+    rescore();
   }
   // Ray-only fingers: the posterior mean along the one angle the ray leaves free.
   const auto solve_onto_ray = [&](ReducedPose r, const std::array<int, 3>& params) {
@@ -379,26 +393,17 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
     if (f == Finger::kThumb && !options.refine_thumb) continue;
     const std::array<int, 3>& params = kFingerParams[FingerIndex(f)];
     const JointLimit& l = impl_->limits[params[1]];
-    std::vector<std::pair<double, double>> samples;  // (J, MCP flexion)
+    std::vector<std::pair<double, std::array<double, 1>>> samples;  // (J, MCP flexion)
     for (int k = 0; k < options.ray_prior_samples; ++k) {
       ReducedPose trial = pose;
       trial[params[1]] = l.lower + (k + 0.5) / options.ray_prior_samples * (l.upper - l.lower);
       trial = solve_onto_ray(trial, params);
-      samples.emplace_back(cost(trial), trial[params[1]]);
-    }
-    double j_min = std::numeric_limits<double>::infinity();
-    for (const auto& s : samples) j_min = std::min(j_min, s.first);
-    double w_sum = 0, acc = 0;
-    for (const auto& s : samples) {
-      const double w = std::exp(-(s.first - j_min) / options.hidden_prior_temperature);
-      w_sum += w;
-      acc += w * s.second;
+      samples.emplace_back(cost(trial), std::array<double, 1>{trial[params[1]]});
     }
     ReducedPose mean = pose;
-    mean[params[1]] = acc / w_sum;
+    mean[params[1]] = PosteriorMean(samples, options.hidden_prior_temperature)[0];
     pose = solve_onto_ray(clamp(mean), params);
-    best = cost(pose);
-    best_terms = last;
+    rescore();
   }
   const int max_sweeps = std::max(options.sweeps, options.hidden_sweeps);
   for (int sweep = 0; sweep < max_sweeps; ++sweep) {
@@ -455,13 +460,11 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
         for (const Eigen::VectorXd& dir : dirs) search(dir, coarse_steps);
         active = &fine;
         area = fine_area;
-        best = cost(pose);
-        best_terms = last;
+        rescore();
         for (const Eigen::VectorXd& dir : dirs) search(dir, {steps.back()});
         active = &prepared;
         area = 1.0;
-        best = cost(pose);
-        best_terms = last;
+        rescore();
       }
     }
   }
