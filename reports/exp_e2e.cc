@@ -26,6 +26,16 @@ struct Rendered {
   StereoMarkers markers;
 };
 
+// The silhouette refinement's views of a rendered frame: the hand segmented from the RGB images
+// (background subtraction, never the renderer's mask) and, as visibility evidence, which markers
+// the detector found in each view (its outcome only).
+std::vector<SilhouetteView> SilhouetteViewsOf(const Rendered& r) {
+  return {{r.scene.calibration.camera1, Eigen::Isometry3d::Identity(), SegmentHand(r.scene.left.rgb),
+           MarkersDetected(r.markers.left)},
+          {r.scene.calibration.camera2, r.scene.calibration.Cam2FromCam1(), SegmentHand(r.scene.right.rgb),
+           MarkersDetected(r.markers.right)}};
+}
+
 // Renders both views (one renderer: accuracy, not speed, matters here), then detects and
 // triangulates.
 Rendered RenderAndMeasure(Renderer& renderer, const MarkerDetector& detector, const SceneSpec& spec) {
@@ -333,15 +343,8 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
         o.record_error_steps = false;
         FitResult fit = FitVariant(fitter, v, obs, o);
         if (v.silhouette) {
-          // Segmented from the RGB images (background subtraction), never the renderer's mask.
           const auto t0 = std::chrono::steady_clock::now();
-          if (views.empty()) {
-            // Visibility evidence: which markers the detector found in each view (its outcome only).
-            views.push_back({r.scene.calibration.camera1, Eigen::Isometry3d::Identity(), SegmentHand(r.scene.left.rgb),
-                             MarkersDetected(r.markers.left)});
-            views.push_back({r.scene.calibration.camera2, r.scene.calibration.Cam2FromCam1(),
-                             SegmentHand(r.scene.right.rgb), MarkersDetected(r.markers.right)});
-          }
+          if (views.empty()) views = SilhouetteViewsOf(r);
           if (fit.status != FitStatus::kFailed) {
             const SilhouetteFit sf = refiner.Refine(fit, obs, views);
             fit = sf.fit;
@@ -523,12 +526,7 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
     FitResult sil = fit;
     const auto t0 = std::chrono::steady_clock::now();
     if (fit.status != FitStatus::kFailed) {
-      const std::vector<SilhouetteView> views = {
-          {r.scene.calibration.camera1, Eigen::Isometry3d::Identity(), SegmentHand(r.scene.left.rgb),
-           MarkersDetected(r.markers.left)},
-          {r.scene.calibration.camera2, r.scene.calibration.Cam2FromCam1(), SegmentHand(r.scene.right.rgb),
-           MarkersDetected(r.markers.right)}};
-      const SilhouetteFit sf = refiner.Refine(fit, obs, views);
+      const SilhouetteFit sf = refiner.Refine(fit, obs, SilhouetteViewsOf(r));
       sil = sf.fit;
       c.renders += sf.evaluations;
     }
