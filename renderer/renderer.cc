@@ -7,8 +7,11 @@
 #include <condition_variable>
 #include <cstring>
 #include <functional>
+#include <initializer_list>
+#include <iterator>
 #include <mutex>
 #include <stdexcept>
+#include <string>
 #include <thread>
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -54,7 +57,12 @@ struct GpuVertex {
 };
 static_assert(sizeof(GpuVertex) == 28);
 
-const char* kMeshVertexShader = R"(#version 330 core
+// GLSL sources are assembled from the chunks below (ShaderSource): the "#version" line, the
+// light count as a #define, then the chunks. Every mesh program shares kProjectGlsl, so the
+// label, per-pixel and per-vertex programs put a vertex on exactly the same pixel position.
+
+// The camera: world -> camera -> (lens distortion) -> clip position.
+const char* kProjectGlsl = R"(
 layout(location = 0) in vec3 a_position;
 layout(location = 1) in vec3 a_normal;
 layout(location = 2) in vec4 a_color_label;
@@ -65,15 +73,7 @@ uniform vec4 u_k;              // fx, fy, cx, cy
 uniform vec2 u_size;           // width, height
 uniform float u_dist[5];       // k1, k2, p1, p2, k3
 uniform float u_r2_max;        // radial term clamped beyond this r^2 (where the polynomial folds)
-out vec3 v_position;
-out vec3 v_normal;
-out vec3 v_albedo;
-flat out float v_label;
-void main() {
-  v_position = a_position;
-  v_normal = a_normal;
-  v_albedo = pow(a_color_label.rgb, vec3(2.2));  // sRGB vertex colour -> linear, per vertex
-  v_label = a_color_label.a;
+vec4 ClipPosition() {
   vec4 cam = u_cam_from_world * vec4(a_position, 1.0);
   vec4 clip = u_clip_from_cam * cam;
   if (u_distort == 1 && cam.z > 0.0) {
@@ -89,31 +89,26 @@ void main() {
     vec2 ndc = (2.0 * px + 1.0) / u_size - 1.0;
     clip.xy = ndc * cam.z;
   }
-  gl_Position = clip;
+  return clip;
 }
+vec3 LinearAlbedo() { return pow(a_color_label.rgb, vec3(2.2)); }  // sRGB vertex colour -> linear
 )";
 
-// Compiled once per light count (NUM_LIGHTS is #defined after the #version line, see
-// LitFragmentSource): llvmpipe runs a loop over a uniform count with per-iteration mask
-// bookkeeping; a constant count is unrolled (the image is the same, the draw ~20 % faster).
-const char* kMeshFragmentShader = R"(#version 330 core
-in vec3 v_position;
-in vec3 v_normal;
-in vec3 v_albedo;
-flat in float v_label;
+// Phong lighting of a surface point (world frame), linear RGB, and the display encoding. NUM_LIGHTS
+// is a constant: llvmpipe runs a loop over a uniform count with per-iteration mask bookkeeping; a
+// constant count is unrolled (the image is the same, the draw ~20 % faster).
+const char* kPhongGlsl = R"(
 uniform vec3 u_cam_center;
 uniform vec3 u_light_dir[4];
 uniform vec3 u_light_rgb[4];
 uniform float u_ambient;
 uniform vec2 u_skin_specular;    // strength, shininess
 uniform vec2 u_marker_specular;
-layout(location = 0) out vec4 o_color_label;
-void main() {
-  vec3 n = normalize(v_normal);
-  vec3 v = normalize(u_cam_center - v_position);
-  if (dot(n, v) < 0.0) n = -n;
-  vec3 albedo = v_albedo;
-  vec2 spec = v_label > 1.5 / 255.0 ? u_marker_specular : u_skin_specular;
+vec3 Phong(vec3 position, vec3 normal, vec3 albedo, float label, bool face_viewer) {
+  vec3 n = normalize(normal);
+  vec3 v = normalize(u_cam_center - position);
+  if (face_viewer && dot(n, v) < 0.0) n = -n;
+  vec2 spec = label > 1.5 / 255.0 ? u_marker_specular : u_skin_specular;
   vec3 c = albedo * u_ambient;
   for (int i = 0; i < NUM_LIGHTS; ++i) {
     vec3 l = u_light_dir[i];
@@ -122,22 +117,75 @@ void main() {
     float s = nl > 0.0 ? pow(max(dot(r, v), 0.0), spec.y) : 0.0;
     c += u_light_rgb[i] * (albedo * nl + spec.x * s);
   }
-  o_color_label = vec4(pow(clamp(c, 0.0, 1.0), vec3(1.0 / 2.2)), v_label);
+  return c;
 }
+vec3 Encode(vec3 linear) { return pow(clamp(linear, 0.0, 1.0), vec3(1.0 / 2.2)); }
 )";
 
-// Label and depth only (RGB not wanted, or the single-sample pass after a multisampled RGB
+// Per-pixel lighting (RendererOptions::lighting_per_pixel): the vertex stage passes the surface
+// point on; the normal is turned towards the viewer (two-sided).
+const char* kPerPixelVertexMain = R"(
+out vec3 v_position;
+out vec3 v_normal;
+out vec3 v_albedo;
+flat out float v_label;
+void main() {
+  v_position = a_position;
+  v_normal = a_normal;
+  v_albedo = LinearAlbedo();
+  v_label = a_color_label.a;
+  gl_Position = ClipPosition();
+}
+)";
+const char* kPerPixelFragmentMain = R"(
+in vec3 v_position;
+in vec3 v_normal;
+in vec3 v_albedo;
+flat in float v_label;
+layout(location = 0) out vec4 o_color_label;
+void main() { o_color_label = vec4(Encode(Phong(v_position, v_normal, v_albedo, v_label, true)), v_label); }
+)";
+
+// Per-vertex lighting (the default, see RendererOptions::lighting_per_pixel): lit and encoded at
+// the vertices, interpolated at the centroid of each pixel's covered samples (no extrapolation
+// past a silhouette under MSAA). llvmpipe shades every pixel of every 4x4 block that a triangle
+// touches, so on the hand's few-pixel triangles the per-pixel program cost more than the
+// rasterisation. The normal is not turned towards the viewer (a closed mesh's visible vertex
+// normals at the silhouette point slightly away; flipping them would put a seam there).
+const char* kPerVertexVertexMain = R"(
+centroid out vec3 v_color;
+flat out float v_label;
+void main() {
+  v_color = Encode(Phong(a_position, a_normal, LinearAlbedo(), a_color_label.a, false));
+  v_label = a_color_label.a;
+  gl_Position = ClipPosition();
+}
+)";
+const char* kPerVertexFragmentMain = R"(
+centroid in vec3 v_color;
+flat in float v_label;
+layout(location = 0) out vec4 o_color_label;
+void main() { o_color_label = vec4(v_color, v_label); }
+)";
+
+// Label and depth only (RGB not wanted, or the single-sample pass before a multisampled RGB
 // pass): no lighting.
-const char* kLabelFragmentShader = R"(#version 330 core
+const char* kLabelVertexMain = R"(
+flat out float v_label;
+void main() {
+  v_label = a_color_label.a;
+  gl_Position = ClipPosition();
+}
+)";
+const char* kLabelFragmentMain = R"(
 flat in float v_label;
 layout(location = 0) out vec4 o_color_label;
 void main() { o_color_label = vec4(0.0, 0.0, 0.0, v_label); }
 )";
 
-std::string LitFragmentSource(int num_lights) {
-  std::string source = kMeshFragmentShader;
-  const size_t line_end = source.find('\n');
-  source.insert(line_end + 1, "#define NUM_LIGHTS " + std::to_string(num_lights) + "\n");
+std::string ShaderSource(int num_lights, std::initializer_list<const char*> chunks) {
+  std::string source = "#version 330 core\n#define NUM_LIGHTS " + std::to_string(num_lights) + "\n";
+  for (const char* chunk : chunks) source += chunk;
   return source;
 }
 
@@ -294,6 +342,18 @@ struct CameraUniforms {
     size = glGetUniformLocation(program, "u_size");
     dist = glGetUniformLocation(program, "u_dist");
     r2_max = glGetUniformLocation(program, "u_r2_max");
+  }
+};
+
+struct LightingUniforms {
+  GLint cam_center = -1, light_dir = -1, light_rgb = -1, ambient = -1, skin_specular = -1, marker_specular = -1;
+  void Locate(GLuint program) {
+    cam_center = glGetUniformLocation(program, "u_cam_center");
+    light_dir = glGetUniformLocation(program, "u_light_dir");
+    light_rgb = glGetUniformLocation(program, "u_light_rgb");
+    ambient = glGetUniformLocation(program, "u_ambient");
+    skin_specular = glGetUniformLocation(program, "u_skin_specular");
+    marker_specular = glGetUniformLocation(program, "u_marker_specular");
   }
 };
 
@@ -621,14 +681,18 @@ void CopyBackgroundOutsideBox(const uint8_t* bg, uint8_t* rgb, int width, const 
 
 struct Renderer::Impl {
   gl::OsMesaContext context;
-  // The lit program for each light count 0..kMaxLights, built on first use (Lit).
+  // The lit programs for each light count 0..kMaxLights, built on first use (Lit): per vertex
+  // (the default) and per pixel (RendererOptions::lighting_per_pixel).
   struct LitProgram {
     GLuint program = 0;
     CameraUniforms camera;
-    GLint cam_center = -1, light_dir = -1, light_rgb = -1, ambient = -1, skin_specular = -1, marker_specular = -1;
+    LightingUniforms lighting;
   };
-  std::array<LitProgram, kMaxLights + 1> lit{};
-  GLuint label_program = 0;  // same vertex stage, label only (kLabelFragmentShader)
+  struct LitPrograms {
+    LitProgram per_pixel, per_vertex;
+  };
+  std::array<LitPrograms, kMaxLights + 1> lit{};
+  GLuint label_program = 0;  // same projection, label only
   bool clip_zero_to_one = false;  // glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE) is set
   GLuint background_program = 0;
   GLuint mesh_vao = 0;
@@ -676,8 +740,11 @@ struct Renderer::Impl {
   void Resize(int width, int height);
   void Upload(const Mesh& mesh);
   void DrawBackground(const Background& background, int offset_x, int offset_y, int width, int height);
-  void DrawMesh(const Mesh& mesh, GLuint program);
-  const LitProgram& Lit(int num_lights);
+  // Draws triangles [first, first + count) of the uploaded index buffer.
+  void DrawTriangles(GLuint program, size_t first, size_t count);
+  void DrawLabels(const Mesh& mesh) { DrawTriangles(label_program, 0, mesh.triangles.size()); }
+  void DrawLit(const Mesh& mesh, const LitPrograms& programs, bool per_pixel);
+  const LitPrograms& Lit(int num_lights);
   // Updates background_rgb for this background and size (a GL pass only when either changed).
   // Leaves the single-sample framebuffer bound with undefined contents.
   void CacheBackgroundRgb(const Background& background, int width, int height);
@@ -685,7 +752,9 @@ struct Renderer::Impl {
 
 Renderer::Impl::Impl(int msaa_samples) : samples(msaa_samples > 1 ? msaa_samples : 0) {
   const gl::CurrentScope current(context);
-  label_program = gl::BuildProgram(kMeshVertexShader, kLabelFragmentShader, "label");
+  const std::string label_vertex = ShaderSource(0, {kProjectGlsl, kLabelVertexMain});
+  const std::string label_fragment = ShaderSource(0, {kLabelFragmentMain});
+  label_program = gl::BuildProgram(label_vertex.c_str(), label_fragment.c_str(), "label");
   background_program = gl::BuildProgram(kBackgroundVertexShader, kBackgroundFragmentShader, "background");
   label_camera.Locate(label_program);
   u_bg_mode = glGetUniformLocation(background_program, "u_mode");
@@ -745,8 +814,10 @@ Renderer::Impl::~Impl() {
   } catch (...) {
     return;  // the context goes with the OsMesaContext destructor anyway
   }
-  for (const LitProgram& p : lit) {
-    if (p.program != 0) glDeleteProgram(p.program);
+  for (const LitPrograms& p : lit) {
+    for (const GLuint program : {p.per_pixel.program, p.per_vertex.program}) {
+      if (program != 0) glDeleteProgram(program);
+    }
   }
   glDeleteProgram(label_program);
   glDeleteProgram(background_program);
@@ -897,21 +968,22 @@ void Renderer::Impl::DrawBackground(const Background& background, int offset_x, 
   glDepthMask(GL_TRUE);
 }
 
-const Renderer::Impl::LitProgram& Renderer::Impl::Lit(int num_lights) {
+const Renderer::Impl::LitPrograms& Renderer::Impl::Lit(int num_lights) {
   HANDFIT_CHECK(num_lights >= 0 && num_lights <= kMaxLights, "renderer: " << num_lights << " lights, at most " << kMaxLights);
-  LitProgram& p = lit[static_cast<size_t>(num_lights)];
-  if (p.program != 0) return p;
+  LitPrograms& p = lit[static_cast<size_t>(num_lights)];
+  if (p.per_pixel.program != 0) return p;
   // Compilation stays serialised, as in the constructor (the context is current).
   std::lock_guard<std::mutex> lock(gl::GlMutex());
-  const std::string fragment = LitFragmentSource(num_lights);
-  p.program = gl::BuildProgram(kMeshVertexShader, fragment.c_str(), "mesh");
-  p.camera.Locate(p.program);
-  p.cam_center = glGetUniformLocation(p.program, "u_cam_center");
-  p.light_dir = glGetUniformLocation(p.program, "u_light_dir");
-  p.light_rgb = glGetUniformLocation(p.program, "u_light_rgb");
-  p.ambient = glGetUniformLocation(p.program, "u_ambient");
-  p.skin_specular = glGetUniformLocation(p.program, "u_skin_specular");
-  p.marker_specular = glGetUniformLocation(p.program, "u_marker_specular");
+  const auto build = [num_lights](LitProgram& program, const char* vertex_main, const char* fragment_main,
+                                  const char* name) {
+    const std::string vertex = ShaderSource(num_lights, {kProjectGlsl, kPhongGlsl, vertex_main});
+    const std::string fragment = ShaderSource(num_lights, {kPhongGlsl, fragment_main});
+    program.program = gl::BuildProgram(vertex.c_str(), fragment.c_str(), name);
+    program.camera.Locate(program.program);
+    program.lighting.Locate(program.program);
+  };
+  build(p.per_pixel, kPerPixelVertexMain, kPerPixelFragmentMain, "lit per pixel");
+  build(p.per_vertex, kPerVertexVertexMain, kPerVertexFragmentMain, "lit per vertex");
   return p;
 }
 
@@ -949,12 +1021,18 @@ void Renderer::Impl::CacheBackgroundRgb(const Background& background, int width,
   background_rgb_height = height;
 }
 
-void Renderer::Impl::DrawMesh(const Mesh& mesh, GLuint program) {
+void Renderer::Impl::DrawTriangles(GLuint program, size_t first, size_t count) {
+  if (count == 0) return;
   glEnable(GL_DEPTH_TEST);
   glEnable(GL_CULL_FACE);
   glUseProgram(program);
   glBindVertexArray(mesh_vao);
-  glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(mesh.triangles.size() * 3), GL_UNSIGNED_INT, nullptr);
+  glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(count * 3), GL_UNSIGNED_INT,
+                 reinterpret_cast<const void*>(first * sizeof(Eigen::Vector3i)));
+}
+
+void Renderer::Impl::DrawLit(const Mesh& mesh, const LitPrograms& programs, bool per_pixel) {
+  DrawTriangles(per_pixel ? programs.per_pixel.program : programs.per_vertex.program, 0, mesh.triangles.size());
 }
 
 Renderer::Renderer(const RendererOptions& options) : options_(options) {
@@ -1056,9 +1134,10 @@ void Renderer::RenderInto(const Mesh& mesh,
   std::array<float, 5> dist{};
   for (int k = 0; k < 5; ++k) dist[k] = static_cast<float>(camera.distortion[k]);
   const float r2_max = camera.HasDistortion() ? static_cast<float>(RadialMonotoneLimitR2(camera)) : 4.0f;
-  const Impl::LitProgram& lit = im.Lit(static_cast<int>(lighting.lights.size()));
+  const Impl::LitPrograms& lit = im.Lit(static_cast<int>(lighting.lights.size()));
   for (const auto& [program, u] : {std::pair<GLuint, const CameraUniforms*>{im.label_program, &im.label_camera},
-                                   std::pair<GLuint, const CameraUniforms*>{lit.program, &lit.camera}}) {
+                                   std::pair<GLuint, const CameraUniforms*>{lit.per_pixel.program, &lit.per_pixel.camera},
+                                   std::pair<GLuint, const CameraUniforms*>{lit.per_vertex.program, &lit.per_vertex.camera}}) {
     glUseProgram(program);
     glUniformMatrix4fv(u->cam_from_world, 1, GL_FALSE, glm::value_ptr(cam_from_world_gl));
     glUniformMatrix4fv(u->clip_from_cam, 1, GL_FALSE, glm::value_ptr(clip_from_cam));
@@ -1069,7 +1148,6 @@ void Renderer::RenderInto(const Mesh& mesh,
     glUniform1fv(u->dist, 5, dist.data());
     glUniform1f(u->r2_max, r2_max);
   }
-  glUniform3fv(lit.cam_center, 1, cam_center.data());
   std::array<float, 3 * kMaxLights> dirs{};
   std::array<float, 3 * kMaxLights> rgbs{};
   for (size_t i = 0; i < lighting.lights.size(); ++i) {
@@ -1079,12 +1157,17 @@ void Renderer::RenderInto(const Mesh& mesh,
       rgbs[3 * i + k] = static_cast<float>(lighting.lights[i].color[k] * lighting.lights[i].intensity);
     }
   }
-  glUniform3fv(lit.light_dir, kMaxLights, dirs.data());
-  glUniform3fv(lit.light_rgb, kMaxLights, rgbs.data());
-  glUniform1f(lit.ambient, static_cast<float>(lighting.ambient));
-  glUniform2f(lit.skin_specular, static_cast<float>(lighting.skin_specular), static_cast<float>(lighting.skin_shininess));
-  glUniform2f(lit.marker_specular, static_cast<float>(lighting.marker_specular),
-              static_cast<float>(lighting.marker_shininess));
+  for (const Impl::LitProgram* p : {&lit.per_pixel, &lit.per_vertex}) {
+    const LightingUniforms& u = p->lighting;
+    glUseProgram(p->program);
+    glUniform3fv(u.cam_center, 1, cam_center.data());
+    glUniform3fv(u.light_dir, kMaxLights, dirs.data());
+    glUniform3fv(u.light_rgb, kMaxLights, rgbs.data());
+    glUniform1f(u.ambient, static_cast<float>(lighting.ambient));
+    glUniform2f(u.skin_specular, static_cast<float>(lighting.skin_specular), static_cast<float>(lighting.skin_shininess));
+    glUniform2f(u.marker_specular, static_cast<float>(lighting.marker_specular),
+                static_cast<float>(lighting.marker_shininess));
+  }
   gl::CheckGlError("upload");
   const bool msaa_pass = im.samples > 0 && outputs.rgb;
   // MSAA over the mesh's box only (options_.msaa_whole_view: the whole view). A mesh with
@@ -1135,7 +1218,7 @@ void Renderer::RenderInto(const Mesh& mesh,
     glDrawBuffers(1, &first);
     glClearBufferfv(GL_COLOR, 0, zero);
     glClearBufferfv(GL_DEPTH, 0, &depth_clear);
-    im.DrawMesh(mesh, im.label_program);
+    im.DrawLabels(mesh);
     glFinish();
     gl::CheckGlError("draw");
     const Clock::time_point p1 = Clock::now();
@@ -1157,7 +1240,7 @@ void Renderer::RenderInto(const Mesh& mesh,
       glClearBufferfv(GL_COLOR, 0, clear_rgba);
       glClearBufferfv(GL_DEPTH, 0, &depth_clear);
       im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
-      im.DrawMesh(mesh, lit.program);
+      im.DrawLit(mesh, lit, options_.lighting_per_pixel);
       glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo_ms);
       glBindFramebuffer(GL_DRAW_FRAMEBUFFER, im.fbo);
       glReadBuffer(GL_COLOR_ATTACHMENT0);
@@ -1186,7 +1269,11 @@ void Renderer::RenderInto(const Mesh& mesh,
     if (outputs.rgb && !composite_background) {
       im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
     }
-    im.DrawMesh(mesh, outputs.rgb ? lit.program : im.label_program);
+    if (outputs.rgb) {
+      im.DrawLit(mesh, lit, options_.lighting_per_pixel);
+    } else {
+      im.DrawLabels(mesh);
+    }
     glFinish();
     gl::CheckGlError("draw");
     const Clock::time_point p1 = Clock::now();

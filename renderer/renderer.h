@@ -84,6 +84,11 @@ struct RendererOptions {
   // over the whole view (the method before session 5; a reference for tests and benchmarks).
   // Depth and mask are the same either way; RGB differs by at most a level (docs/renderer.md).
   bool msaa_whole_view = false;
+  // Where the Lighting model is evaluated. false (default): at the vertices, the display-encoded
+  // colour interpolated across each triangle (the procedural hand's triangles cover a few pixels,
+  // its marker spheres' about one). true: per pixel (the method before session 6; a reference for
+  // tests and benchmarks, ~20 % slower). docs/renderer.md "Round 5".
+  bool lighting_per_pixel = false;
   // Near and far clip planes along z, mm. Geometry outside is not drawn.
   double near_mm = 10.0;
   double far_mm = 5000.0;

@@ -755,46 +755,56 @@ ReportSection RunSpeed(const ExperimentContext& ctx, const HandFitter& fitter) {
   t.caption = "Mean wall time per stage (ms) and frames per second, 640x480, default scene, refined fit, " +
               std::to_string(frames) + " frames per row; target >= 60 frames/s. The accuracy and recognition "
               "sections render with 4x MSAA (the default scene)";
-  t.header = {"MSAA samples", "render workers", "pose mesh", "render (both views)", "detect (both views)",
-              "triangulate", "fit", "total", "frames/s", "frames with 7/7 markers", "target 60 frames/s"};
-  for (int msaa : {0, 4}) {
-    for (int workers : {1, 2}) {
-      ctx.log.Line("e2e speed: msaa " + std::to_string(msaa) + ", " + std::to_string(workers) + " render worker(s)");
-      PipelineOptions po;
-      po.render_workers = workers;
-      StereoPipeline pipeline(po);
-      FitOptions o;
-      o.method = FitMethod::kRefined;
-      o.record_error_steps = false;
-      StageTimes sum;
-      int complete = 0;
-      const auto run_frame = [&](int i, bool record) {
-        Rng rng = RngForItem(ctx.options.seed ^ 0x5eed, static_cast<uint64_t>(i));
-        SceneSpec spec = MakeReportScene(SampleTestPose(ctx.model, rng, DegToRad(15)), i);
-        spec.msaa_samples = msaa;
-        const StereoFrame f = pipeline.Run(spec, fitter, o);
-        if (!record) return;
-        if (f.markers.markers_in_cam1.Complete()) ++complete;
-        sum += f.times;
-      };
-      for (int i = 0; i < 3; ++i) run_frame(i, false);  // warm-up (mesh cache, GL buffers)
-      for (int i = 0; i < frames; ++i) run_frame(i, true);
-      const std::string k = "/msaa" + std::to_string(msaa) + (workers == 1 ? "/one_worker" : "/two_workers");
-      const double n = frames;
-      const double fps = n / sum.total_s;
-      s.metrics[Json::json_pointer(k + "/target_met")] = fps >= kTargetFps;
-      t.rows.push_back({std::to_string(msaa), std::to_string(workers),
-                        Record(s.metrics, k + "/pose_ms", 1e3 * sum.pose_s / n, 2),
-                        Record(s.metrics, k + "/render_ms", 1e3 * sum.render_s / n, 2),
-                        Record(s.metrics, k + "/detect_ms", 1e3 * sum.detect_s / n, 2),
-                        Record(s.metrics, k + "/triangulate_ms", 1e3 * sum.triangulate_s / n, 3),
-                        Record(s.metrics, k + "/fit_ms", 1e3 * sum.fit_s / n, 3),
-                        Record(s.metrics, k + "/total_ms", 1e3 * sum.total_s / n, 2),
-                        Record(s.metrics, k + "/frames_per_s", fps, 1),
-                        Record(s.metrics, k + "/complete_fraction", complete / n, 2),
-                        fps >= kTargetFps ? "met" : "missed"});
-      t.row_classes.push_back(fps >= kTargetFps ? "met" : "missed");
-    }
+  t.header = {"MSAA samples", "render workers", "lighting", "pose mesh", "render (both views)",
+              "detect (both views)", "triangulate", "fit", "total", "frames/s", "frames with 7/7 markers",
+              "target 60 frames/s"};
+  struct Config {
+    int msaa, workers;
+    bool per_pixel_lighting;  // the renderer before session 6 (RendererOptions::lighting_per_pixel)
+  };
+  for (const Config& config : {Config{0, 1, false}, Config{0, 2, false}, Config{4, 1, false}, Config{4, 2, false},
+                               Config{4, 2, true}}) {
+    const int msaa = config.msaa;
+    const int workers = config.workers;
+    ctx.log.Line("e2e speed: msaa " + std::to_string(msaa) + ", " + std::to_string(workers) + " render worker(s)" +
+                 (config.per_pixel_lighting ? ", lit per pixel" : ""));
+    PipelineOptions po;
+    po.render_workers = workers;
+    po.renderer.lighting_per_pixel = config.per_pixel_lighting;
+    StereoPipeline pipeline(po);
+    FitOptions o;
+    o.method = FitMethod::kRefined;
+    o.record_error_steps = false;
+    StageTimes sum;
+    int complete = 0;
+    const auto run_frame = [&](int i, bool record) {
+      Rng rng = RngForItem(ctx.options.seed ^ 0x5eed, static_cast<uint64_t>(i));
+      SceneSpec spec = MakeReportScene(SampleTestPose(ctx.model, rng, DegToRad(15)), i);
+      spec.msaa_samples = msaa;
+      const StereoFrame f = pipeline.Run(spec, fitter, o);
+      if (!record) return;
+      if (f.markers.markers_in_cam1.Complete()) ++complete;
+      sum += f.times;
+    };
+    for (int i = 0; i < 3; ++i) run_frame(i, false);  // warm-up (mesh cache, GL buffers)
+    for (int i = 0; i < frames; ++i) run_frame(i, true);
+    const std::string k = "/msaa" + std::to_string(msaa) + (workers == 1 ? "/one_worker" : "/two_workers") +
+                          (config.per_pixel_lighting ? "_lit_per_pixel" : "");
+    const double n = frames;
+    const double fps = n / sum.total_s;
+    s.metrics[Json::json_pointer(k + "/target_met")] = fps >= kTargetFps;
+    t.rows.push_back({std::to_string(msaa), std::to_string(workers),
+                      config.per_pixel_lighting ? "per pixel (before)" : "per vertex",
+                      Record(s.metrics, k + "/pose_ms", 1e3 * sum.pose_s / n, 2),
+                      Record(s.metrics, k + "/render_ms", 1e3 * sum.render_s / n, 2),
+                      Record(s.metrics, k + "/detect_ms", 1e3 * sum.detect_s / n, 2),
+                      Record(s.metrics, k + "/triangulate_ms", 1e3 * sum.triangulate_s / n, 3),
+                      Record(s.metrics, k + "/fit_ms", 1e3 * sum.fit_s / n, 3),
+                      Record(s.metrics, k + "/total_ms", 1e3 * sum.total_s / n, 2),
+                      Record(s.metrics, k + "/frames_per_s", fps, 1),
+                      Record(s.metrics, k + "/complete_fraction", complete / n, 2),
+                      fps >= kTargetFps ? "met" : "missed"});
+    t.row_classes.push_back(fps >= kTargetFps ? "met" : "missed");
   }
   s.tables.push_back(t);
   s.paragraphs.push_back(
@@ -802,7 +812,9 @@ ReportSection RunSpeed(const ExperimentContext& ctx, const HandFitter& fitter) {
       "whatever load it had), measured while nothing else of the report runs. With two workers the right view is "
       "rendered and detected on a second thread with its own OSMesa context; both contexts share llvmpipe's "
       "rasteriser threads, which already use both cores, so the two renders overlap only partly. MSAA 0 renders without multisampling (what a "
-      "real-time user would pick); MSAA 4 is the default scene that the accuracy sections use. "
+      "real-time user would pick); MSAA 4 is the default scene that the accuracy sections use. The lighting is "
+      "evaluated per vertex (docs/renderer.md, Round 5); the last row lights per pixel as the renderer did before, "
+      "a baseline measured in the same run. "
       "bench/reports/e2e_bench.cc measures the same pipeline with Google Benchmark.");
   return s;
 }

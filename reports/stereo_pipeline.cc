@@ -24,8 +24,8 @@ void PipelineOptions::Check() const {
 
 StereoPipeline::StereoPipeline(const PipelineOptions& options)
     : options_(options), detector_((options.Check(), DefaultPalette())) {
-  left_renderer_ = std::make_unique<Renderer>();
-  if (options_.render_workers == 2) right_renderer_ = std::make_unique<Renderer>();
+  left_renderer_ = std::make_unique<Renderer>(options_.renderer);
+  if (options_.render_workers == 2) right_renderer_ = std::make_unique<Renderer>(options_.renderer);
 }
 
 StereoPipeline::~StereoPipeline() {

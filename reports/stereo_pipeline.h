@@ -56,6 +56,7 @@ struct StereoFrame {
 struct PipelineOptions {
   int render_workers = 2;  // 1: both views on the calling thread; 2: one worker for the right view
   RenderOutputs outputs = {true, false, false};  // detection needs RGB only
+  RendererOptions renderer;  // its msaa_samples is ignored: each scene's SceneSpec::msaa_samples
   StereoMatchOptions match;
   // The refined method also fits markers detected in one view only, by their camera ray, and
   // orients the wrist without the palm marker (FitWithRays, fitter/ray_refine.h).

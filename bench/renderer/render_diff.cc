@@ -6,6 +6,8 @@
 //
 //   render_diff --boxed-vs-whole renders the MSAA cases with the boxed MSAA pass (the default)
 //                                and with RendererOptions::msaa_whole_view, and compares them
+//   render_diff --vertex-vs-pixel renders every case lit per vertex (the default) and with
+//                                RendererOptions::lighting_per_pixel, and compares them
 //
 // Cases: the default scene (640x480 with its lens distortion and MSAA 4, as `handfit render`),
 // the same without MSAA, and at 1280x960 without MSAA; then MSAA 4 at 640x480 with the fingers
@@ -15,6 +17,7 @@
 // differ; mask pixels that differ; depth max and mean |difference| (mm) over the pixels that are
 // foreground in both, and pixels foreground in only one.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -104,6 +107,27 @@ void Compare(const std::string& label, const RenderedView& now, const std::vecto
   std::printf("%-22s rgb max %d mean %.5f differing %zu/%zu | mask differing %zu | depth max %.6f mm mean %.6f mm over %zu px, fg in one only %zu\n",
               label.c_str(), rgb_max, rgb_sum / double(npix * 3), rgb_differ, npix * 3, mask_differ, depth_max,
               depth_both > 0 ? depth_sum / double(depth_both) : 0.0, depth_both, depth_only_one);
+  // RGB away from label edges (a pixel whose 3x3 neighbourhood has one label), where shading
+  // rather than coverage decides the colour.
+  int interior_max = 0;
+  size_t over8 = 0, over8_edge = 0;
+  const int w = now.rgb.width;
+  for (size_t i = 0; i < npix; ++i) {
+    int d = 0;
+    for (int k = 0; k < 3; ++k) d = std::max(d, std::abs(int(rgb[3 * i + k]) - int(now.rgb.data[3 * i + k])));
+    const int x = static_cast<int>(i % w), y = static_cast<int>(i / w);
+    bool edge = false;
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int xx = std::clamp(x + dx, 0, w - 1), yy = std::clamp(y + dy, 0, now.rgb.height - 1);
+        edge = edge || now.mask.data[static_cast<size_t>(yy) * w + xx] != now.mask.data[i];
+      }
+    }
+    if (!edge) interior_max = std::max(interior_max, d);
+    if (d > 8) ++(edge ? over8_edge : over8);
+  }
+  std::printf("%-22s rgb away from label edges: max %d; pixels > 8 levels off: %zu inside, %zu at an edge\n",
+              label.c_str(), interior_max, over8, over8_edge);
   size_t border = 0;  // mask pixels on the image border (the border case must have some)
   for (int x = 0; x < now.mask.width; ++x) {
     border += now.mask.data[x] != 0;
@@ -129,8 +153,9 @@ void CompareWithFiles(const std::string& label, const RenderedView& now, const s
 int Main(int argc, char** argv) {
   const std::string mode = argc >= 2 ? argv[1] : "";
   const bool boxed_vs_whole = argc == 2 && mode == "--boxed-vs-whole";
-  if (!boxed_vs_whole && (argc != 3 || (mode != "--save" && mode != "--compare"))) {
-    std::fprintf(stderr, "usage: render_diff --save DIR | --compare DIR | --boxed-vs-whole\n");
+  const bool vertex_vs_pixel = argc == 2 && mode == "--vertex-vs-pixel";
+  if (!boxed_vs_whole && !vertex_vs_pixel && (argc != 3 || (mode != "--save" && mode != "--compare"))) {
+    std::fprintf(stderr, "usage: render_diff --save DIR | --compare DIR | --boxed-vs-whole | --vertex-vs-pixel\n");
     return 2;
   }
   const bool save = mode == "--save";
@@ -143,10 +168,19 @@ int Main(int argc, char** argv) {
   RendererOptions whole_options;
   whole_options.msaa_whole_view = true;
   Renderer whole(whole_options);
+  RendererOptions per_pixel_options;
+  per_pixel_options.lighting_per_pixel = true;
+  Renderer per_pixel(per_pixel_options);
   for (const Case& c : cases) {
     if (boxed_vs_whole && c.msaa == 0) continue;
     const SceneSpec spec = CaseScene(c);
     const StereoScene scene = RenderStereoScene(renderer, spec);
+    if (vertex_vs_pixel) {
+      const StereoScene ref = RenderStereoScene(per_pixel, spec);
+      Compare(c.name + " left", scene.left, ref.left.rgb.data, ref.left.mask.data, ref.left.depth_mm.data);
+      Compare(c.name + " right", scene.right, ref.right.rgb.data, ref.right.mask.data, ref.right.depth_mm.data);
+      continue;
+    }
     std::optional<StereoScene> reference;
     if (boxed_vs_whole) reference = RenderStereoScene(whole, spec);
     for (const auto& [side, view] : {std::pair<std::string, const RenderedView*>{"left", &scene.left},

@@ -1,6 +1,7 @@
 // Whole stereo frames per second, end to end: pose the mesh, render both views (640x480, the
 // default scene), detect the markers, triangulate, fit (refined). 1 vs 2 render workers (one
-// OSMesa context each). Counters: frames/s and the mean time of each stage (ms).
+// OSMesa context each), lit per vertex (the default) or per pixel. Counters: frames/s
+// and the mean time of each stage (ms).
 // Target (issue 6): >= 60 stereo frames/s on the 2-core reference machine.
 
 #include <benchmark/benchmark.h>
@@ -15,6 +16,7 @@ namespace {
 void BM_StereoFrame(benchmark::State& state) {
   const int workers = static_cast<int>(state.range(0));
   const int msaa = static_cast<int>(state.range(1));
+  const bool per_pixel_lighting = state.range(2) != 0;
   if (!OsMesaAvailable()) {
     state.SkipWithError("OSMesa not available");
     return;
@@ -23,6 +25,7 @@ void BM_StereoFrame(benchmark::State& state) {
   const HandFitter fitter(model);
   PipelineOptions po;
   po.render_workers = workers;
+  po.renderer.lighting_per_pixel = per_pixel_lighting;
   StereoPipeline pipeline(po);
   FitOptions fit;
   fit.method = FitMethod::kRefined;
@@ -54,8 +57,10 @@ void BM_StereoFrame(benchmark::State& state) {
   state.counters["fit_ms"] = 1e3 * sum.fit_s / n;
   state.counters["complete_frac"] = complete / n;
 }
-// Arguments: render workers, MSAA samples (the default scene uses 4).
-BENCHMARK(BM_StereoFrame)->ArgNames({"workers", "msaa"})->Args({1, 4})->Args({2, 4})->Args({1, 0})->Args({2, 0})
+// Arguments: render workers, MSAA samples (the default scene uses 4), lit per pixel (1: the renderer
+// before session 6, RendererOptions::lighting_per_pixel, as a baseline in the same run).
+BENCHMARK(BM_StereoFrame)->ArgNames({"workers", "msaa", "per_pixel_lighting"})
+    ->Args({1, 4, 0})->Args({2, 4, 0})->Args({1, 0, 0})->Args({2, 0, 0})->Args({2, 4, 1})->Args({2, 0, 1})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
 }  // namespace

@@ -1,6 +1,8 @@
 // The scene pipeline end to end on the procedural hand: marker centroids, depth, determinism,
 // triangulation through calib.yml with plain OpenCV, output files. Skipped without OSMesa.
 
+#include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -18,6 +20,8 @@
 #include "core/rng.h"
 #include "core/units.h"
 #include "hand/hand_pose.h"
+#include "hand/joints.h"
+#include "hand/pose_io.h"
 #include "hand/webxr_hand.h"
 #include "renderer/renderer.h"
 #include "scenes/render_scene.h"
@@ -495,6 +499,66 @@ TEST_F(SceneGl, PerVertexDistortionMatchesOpenCvProjectPoints) {
   std::cout << "per-vertex distortion vs cv::projectPoints: " << checked << " sphere positions, max deviation " << max_dev
             << " px (distortion displaces them by up to " << max_shift << " px)\n";
   EXPECT_GT(max_shift, 5.0);
+}
+
+// Lighting per vertex (the default) against per pixel (RendererOptions::lighting_per_pixel, the
+// renderer before session 6) on the default scene and a fist: the same projection code, so mask
+// and depth are identical; the RGB of pixels away from label edges (3x3 neighbourhood of one
+// label: shading, not coverage) is close on average and rarely far off (a marker's highlight is
+// narrower than its triangles, and the skin's silhouette rim is not turned towards the viewer).
+// Measured (docs/renderer.md, Round 5): mean 0.41-0.54 levels per channel, 0.14-0.47 % of the
+// pixels more than 8 levels off.
+constexpr double kVertexLightingMeanTolLevels = 1.0;
+constexpr double kVertexLightingFarFractionTol = 0.015;  // more than 8 levels off
+
+TEST_F(SceneGl, VertexLightingMatchesPixelLightingAwayFromEdges) {
+  Renderer per_vertex;
+  RendererOptions options;
+  options.lighting_per_pixel = true;
+  Renderer per_pixel(options);
+  SceneSpec fist = DefaultScene();
+  fist.name = "fist";
+  const HandPose fingers = LoadGesture(SceneHandModel(fist), "fist");
+  for (int dof = kWristRz + 1; dof < kNumDofs; ++dof) fist.pose[dof] = fingers[dof];
+  for (const SceneSpec& spec : {DefaultScene(), fist}) {
+    const StereoScene a = RenderStereoScene(per_vertex, spec);
+    const StereoScene b = RenderStereoScene(per_pixel, spec);
+    for (const auto& [va, vb] : {std::pair{&a.left, &b.left}, std::pair{&a.right, &b.right}}) {
+      EXPECT_EQ(va->mask.data, vb->mask.data);
+      EXPECT_EQ(va->depth_mm.data, vb->depth_mm.data);
+      const int w = va->mask.width;
+      const int h = va->mask.height;
+      double sum = 0;
+      size_t channels = 0, far = 0, pixels = 0;
+      for (int y = 1; y + 1 < h; ++y) {
+        for (int x = 1; x + 1 < w; ++x) {
+          const uint8_t label = *va->mask.Pixel(x, y);
+          bool interior = label != 0;
+          for (int dy = -1; dy <= 1 && interior; ++dy) {
+            for (int dx = -1; dx <= 1; ++dx) interior = interior && *va->mask.Pixel(x + dx, y + dy) == label;
+          }
+          if (!interior) continue;
+          int worst = 0;
+          for (int k = 0; k < 3; ++k) {
+            const int d = std::abs(int(va->rgb.Pixel(x, y)[k]) - int(vb->rgb.Pixel(x, y)[k]));
+            sum += d;
+            worst = std::max(worst, d);
+          }
+          channels += 3;
+          ++pixels;
+          far += worst > 8;
+        }
+      }
+      ASSERT_GT(pixels, 10000u);
+      const double mean = sum / static_cast<double>(channels);
+      const double far_fraction = static_cast<double>(far) / static_cast<double>(pixels);
+      std::printf("%s: %zu interior pixels, mean |diff| %.3f levels, %.4f more than 8 levels off\n",
+                  spec.name.c_str(), pixels, mean, far_fraction);
+      EXPECT_LE(mean, kVertexLightingMeanTolLevels);
+      EXPECT_LE(far_fraction, kVertexLightingFarFractionTol);
+      EXPECT_NE(va->rgb.data, vb->rgb.data);  // the option does switch the lighting
+    }
+  }
 }
 
 TEST_F(SceneGl, SameSceneTwiceGivesIdenticalFiles) {
