@@ -25,10 +25,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Icosphere level of the marker spheres (1280 triangles each). Level 2 (320) leaves silhouette
-// facets 0.07 px inside a 6 px sphere image, which pushes the worst mask-centroid error over
-// 50 seeded scenes from 0.24 to 0.25 px; level 3 keeps the tessellation well below the pixel
-// quantisation.
+// Icosphere level of the marker spheres (1280 triangles each; 40 % of the scene's triangles).
+// Level 2 (320) would render ~3 ms faster per stereo frame but measurably worsens detection
+// (session 6, quick report, seed 1: detection 0.085 -> 0.090 px, the report rig's triangulation
+// 0.19 -> 0.23 mm; mask-centroid error over 50 seeded scenes max 0.184 -> 0.192 px).
 constexpr int kMarkerSubdivisions = 3;
 
 // Building the procedural surface (surface nets + skinning weights) costs far more than posing
