@@ -8,7 +8,6 @@
 #include <cstring>
 #include <functional>
 #include <initializer_list>
-#include <iterator>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -681,17 +680,14 @@ void CopyBackgroundOutsideBox(const uint8_t* bg, uint8_t* rgb, int width, const 
 
 struct Renderer::Impl {
   gl::OsMesaContext context;
-  // The lit programs for each light count 0..kMaxLights, built on first use (Lit): per vertex
-  // (the default) and per pixel (RendererOptions::lighting_per_pixel).
+  // The lit program for each light count 0..kMaxLights, lit per vertex ([0], the default) or per
+  // pixel ([1], RendererOptions::lighting_per_pixel), built on first use (Lit).
   struct LitProgram {
     GLuint program = 0;
     CameraUniforms camera;
     LightingUniforms lighting;
   };
-  struct LitPrograms {
-    LitProgram per_pixel, per_vertex;
-  };
-  std::array<LitPrograms, kMaxLights + 1> lit{};
+  std::array<std::array<LitProgram, 2>, kMaxLights + 1> lit{};
   GLuint label_program = 0;  // same projection, label only
   bool clip_zero_to_one = false;  // glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE) is set
   GLuint background_program = 0;
@@ -740,11 +736,8 @@ struct Renderer::Impl {
   void Resize(int width, int height);
   void Upload(const Mesh& mesh);
   void DrawBackground(const Background& background, int offset_x, int offset_y, int width, int height);
-  // Draws triangles [first, first + count) of the uploaded index buffer.
-  void DrawTriangles(GLuint program, size_t first, size_t count);
-  void DrawLabels(const Mesh& mesh) { DrawTriangles(label_program, 0, mesh.triangles.size()); }
-  void DrawLit(const Mesh& mesh, const LitPrograms& programs, bool per_pixel);
-  const LitPrograms& Lit(int num_lights);
+  void DrawMesh(const Mesh& mesh, GLuint program);
+  const LitProgram& Lit(int num_lights, bool per_pixel);
   // Updates background_rgb for this background and size (a GL pass only when either changed).
   // Leaves the single-sample framebuffer bound with undefined contents.
   void CacheBackgroundRgb(const Background& background, int width, int height);
@@ -814,9 +807,9 @@ Renderer::Impl::~Impl() {
   } catch (...) {
     return;  // the context goes with the OsMesaContext destructor anyway
   }
-  for (const LitPrograms& p : lit) {
-    for (const GLuint program : {p.per_pixel.program, p.per_vertex.program}) {
-      if (program != 0) glDeleteProgram(program);
+  for (const std::array<LitProgram, 2>& per_light_count : lit) {
+    for (const LitProgram& p : per_light_count) {
+      if (p.program != 0) glDeleteProgram(p.program);
     }
   }
   glDeleteProgram(label_program);
@@ -968,22 +961,19 @@ void Renderer::Impl::DrawBackground(const Background& background, int offset_x, 
   glDepthMask(GL_TRUE);
 }
 
-const Renderer::Impl::LitPrograms& Renderer::Impl::Lit(int num_lights) {
+const Renderer::Impl::LitProgram& Renderer::Impl::Lit(int num_lights, bool per_pixel) {
   HANDFIT_CHECK(num_lights >= 0 && num_lights <= kMaxLights, "renderer: " << num_lights << " lights, at most " << kMaxLights);
-  LitPrograms& p = lit[static_cast<size_t>(num_lights)];
-  if (p.per_pixel.program != 0) return p;
+  LitProgram& p = lit[static_cast<size_t>(num_lights)][per_pixel ? 1 : 0];
+  if (p.program != 0) return p;
   // Compilation stays serialised, as in the constructor (the context is current).
   std::lock_guard<std::mutex> lock(gl::GlMutex());
-  const auto build = [num_lights](LitProgram& program, const char* vertex_main, const char* fragment_main,
-                                  const char* name) {
-    const std::string vertex = ShaderSource(num_lights, {kProjectGlsl, kPhongGlsl, vertex_main});
-    const std::string fragment = ShaderSource(num_lights, {kPhongGlsl, fragment_main});
-    program.program = gl::BuildProgram(vertex.c_str(), fragment.c_str(), name);
-    program.camera.Locate(program.program);
-    program.lighting.Locate(program.program);
-  };
-  build(p.per_pixel, kPerPixelVertexMain, kPerPixelFragmentMain, "lit per pixel");
-  build(p.per_vertex, kPerVertexVertexMain, kPerVertexFragmentMain, "lit per vertex");
+  const std::string vertex =
+      ShaderSource(num_lights, {kProjectGlsl, kPhongGlsl, per_pixel ? kPerPixelVertexMain : kPerVertexVertexMain});
+  const std::string fragment =
+      ShaderSource(num_lights, {kPhongGlsl, per_pixel ? kPerPixelFragmentMain : kPerVertexFragmentMain});
+  p.program = gl::BuildProgram(vertex.c_str(), fragment.c_str(), per_pixel ? "lit per pixel" : "lit per vertex");
+  p.camera.Locate(p.program);
+  p.lighting.Locate(p.program);
   return p;
 }
 
@@ -1021,18 +1011,12 @@ void Renderer::Impl::CacheBackgroundRgb(const Background& background, int width,
   background_rgb_height = height;
 }
 
-void Renderer::Impl::DrawTriangles(GLuint program, size_t first, size_t count) {
-  if (count == 0) return;
+void Renderer::Impl::DrawMesh(const Mesh& mesh, GLuint program) {
   glEnable(GL_DEPTH_TEST);
   glEnable(GL_CULL_FACE);
   glUseProgram(program);
   glBindVertexArray(mesh_vao);
-  glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(count * 3), GL_UNSIGNED_INT,
-                 reinterpret_cast<const void*>(first * sizeof(Eigen::Vector3i)));
-}
-
-void Renderer::Impl::DrawLit(const Mesh& mesh, const LitPrograms& programs, bool per_pixel) {
-  DrawTriangles(per_pixel ? programs.per_pixel.program : programs.per_vertex.program, 0, mesh.triangles.size());
+  glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(mesh.triangles.size() * 3), GL_UNSIGNED_INT, nullptr);
 }
 
 Renderer::Renderer(const RendererOptions& options) : options_(options) {
@@ -1134,10 +1118,9 @@ void Renderer::RenderInto(const Mesh& mesh,
   std::array<float, 5> dist{};
   for (int k = 0; k < 5; ++k) dist[k] = static_cast<float>(camera.distortion[k]);
   const float r2_max = camera.HasDistortion() ? static_cast<float>(RadialMonotoneLimitR2(camera)) : 4.0f;
-  const Impl::LitPrograms& lit = im.Lit(static_cast<int>(lighting.lights.size()));
+  const Impl::LitProgram& lit = im.Lit(static_cast<int>(lighting.lights.size()), options_.lighting_per_pixel);
   for (const auto& [program, u] : {std::pair<GLuint, const CameraUniforms*>{im.label_program, &im.label_camera},
-                                   std::pair<GLuint, const CameraUniforms*>{lit.per_pixel.program, &lit.per_pixel.camera},
-                                   std::pair<GLuint, const CameraUniforms*>{lit.per_vertex.program, &lit.per_vertex.camera}}) {
+                                   std::pair<GLuint, const CameraUniforms*>{lit.program, &lit.camera}}) {
     glUseProgram(program);
     glUniformMatrix4fv(u->cam_from_world, 1, GL_FALSE, glm::value_ptr(cam_from_world_gl));
     glUniformMatrix4fv(u->clip_from_cam, 1, GL_FALSE, glm::value_ptr(clip_from_cam));
@@ -1157,17 +1140,13 @@ void Renderer::RenderInto(const Mesh& mesh,
       rgbs[3 * i + k] = static_cast<float>(lighting.lights[i].color[k] * lighting.lights[i].intensity);
     }
   }
-  for (const Impl::LitProgram* p : {&lit.per_pixel, &lit.per_vertex}) {
-    const LightingUniforms& u = p->lighting;
-    glUseProgram(p->program);
-    glUniform3fv(u.cam_center, 1, cam_center.data());
-    glUniform3fv(u.light_dir, kMaxLights, dirs.data());
-    glUniform3fv(u.light_rgb, kMaxLights, rgbs.data());
-    glUniform1f(u.ambient, static_cast<float>(lighting.ambient));
-    glUniform2f(u.skin_specular, static_cast<float>(lighting.skin_specular), static_cast<float>(lighting.skin_shininess));
-    glUniform2f(u.marker_specular, static_cast<float>(lighting.marker_specular),
-                static_cast<float>(lighting.marker_shininess));
-  }
+  const LightingUniforms& u = lit.lighting;  // lit.program is still in use (the loop above)
+  glUniform3fv(u.cam_center, 1, cam_center.data());
+  glUniform3fv(u.light_dir, kMaxLights, dirs.data());
+  glUniform3fv(u.light_rgb, kMaxLights, rgbs.data());
+  glUniform1f(u.ambient, static_cast<float>(lighting.ambient));
+  glUniform2f(u.skin_specular, static_cast<float>(lighting.skin_specular), static_cast<float>(lighting.skin_shininess));
+  glUniform2f(u.marker_specular, static_cast<float>(lighting.marker_specular), static_cast<float>(lighting.marker_shininess));
   gl::CheckGlError("upload");
   const bool msaa_pass = im.samples > 0 && outputs.rgb;
   // MSAA over the mesh's box only (options_.msaa_whole_view: the whole view). A mesh with
@@ -1218,7 +1197,7 @@ void Renderer::RenderInto(const Mesh& mesh,
     glDrawBuffers(1, &first);
     glClearBufferfv(GL_COLOR, 0, zero);
     glClearBufferfv(GL_DEPTH, 0, &depth_clear);
-    im.DrawLabels(mesh);
+    im.DrawMesh(mesh, im.label_program);
     glFinish();
     gl::CheckGlError("draw");
     const Clock::time_point p1 = Clock::now();
@@ -1240,7 +1219,7 @@ void Renderer::RenderInto(const Mesh& mesh,
       glClearBufferfv(GL_COLOR, 0, clear_rgba);
       glClearBufferfv(GL_DEPTH, 0, &depth_clear);
       im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
-      im.DrawLit(mesh, lit, options_.lighting_per_pixel);
+      im.DrawMesh(mesh, lit.program);
       glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo_ms);
       glBindFramebuffer(GL_DRAW_FRAMEBUFFER, im.fbo);
       glReadBuffer(GL_COLOR_ATTACHMENT0);
@@ -1269,11 +1248,7 @@ void Renderer::RenderInto(const Mesh& mesh,
     if (outputs.rgb && !composite_background) {
       im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
     }
-    if (outputs.rgb) {
-      im.DrawLit(mesh, lit, options_.lighting_per_pixel);
-    } else {
-      im.DrawLabels(mesh);
-    }
+    im.DrawMesh(mesh, outputs.rgb ? lit.program : im.label_program);
     glFinish();
     gl::CheckGlError("draw");
     const Clock::time_point p1 = Clock::now();
