@@ -331,30 +331,6 @@ bool OsMesaAvailable() {
 
 // Uniform locations of the vertex stage (camera, projection, distortion), which the lit and the
 // label-only programs share.
-struct CameraUniforms {
-  GLint cam_from_world = -1, clip_from_cam = -1, distort = -1, k = -1, size = -1, dist = -1, r2_max = -1;
-  void Locate(GLuint program) {
-    cam_from_world = glGetUniformLocation(program, "u_cam_from_world");
-    clip_from_cam = glGetUniformLocation(program, "u_clip_from_cam");
-    distort = glGetUniformLocation(program, "u_distort");
-    k = glGetUniformLocation(program, "u_k");
-    size = glGetUniformLocation(program, "u_size");
-    dist = glGetUniformLocation(program, "u_dist");
-    r2_max = glGetUniformLocation(program, "u_r2_max");
-  }
-};
-
-struct LightingUniforms {
-  GLint cam_center = -1, light_dir = -1, light_rgb = -1, ambient = -1, skin_specular = -1, marker_specular = -1;
-  void Locate(GLuint program) {
-    cam_center = glGetUniformLocation(program, "u_cam_center");
-    light_dir = glGetUniformLocation(program, "u_light_dir");
-    light_rgb = glGetUniformLocation(program, "u_light_rgb");
-    ambient = glGetUniformLocation(program, "u_ambient");
-    skin_specular = glGetUniformLocation(program, "u_skin_specular");
-    marker_specular = glGetUniformLocation(program, "u_marker_specular");
-  }
-};
 
 // Depth: the GL depth buffer itself (GL_DEPTH_COMPONENT32F), read back as float and turned into
 // camera z on the CPU, with a reversed mapping for precision. The window depth is
@@ -373,6 +349,85 @@ struct ReversedDepth {
   // Row 2 of the clip-from-camera matrix (acting on (x, y, z, 1)).
   Eigen::Vector4d ClipZRow(bool zero_to_one) const {
     return zero_to_one ? Eigen::Vector4d(0, 0, a, b) : Eigen::Vector4d(0, 0, 2 * a - 1, 2 * b);
+  }
+};
+
+// The camera's uniforms as every mesh program's projection (kProjectGlsl) takes them, computed
+// once per render: x, y and w rows of the clip matrix as GlProjectionFromK, the z row mapping to
+// the reversed depth (ReversedDepth).
+struct CameraUniformValues {
+  glm::mat4 cam_from_world;
+  glm::mat4 clip_from_cam;
+  bool distort = false;
+  std::array<float, 4> k{};  // fx, fy, cx, cy
+  std::array<float, 2> size{};
+  std::array<float, 5> dist{};
+  float r2_max = 4.0f;
+  CameraUniformValues(const CameraIntrinsics& camera, const Eigen::Isometry3d& cam_from_world_d, double near_mm,
+                      double far_mm, const ReversedDepth& reversed, bool clip_zero_to_one, float radial_r2_max)
+      : cam_from_world(ToGlm(cam_from_world_d.matrix())), distort(camera.HasDistortion()), r2_max(radial_r2_max) {
+    Eigen::Matrix4d clip = GlProjectionFromK(camera, near_mm, far_mm);
+    clip.row(2) = reversed.ClipZRow(clip_zero_to_one).transpose();
+    clip_from_cam = ToGlm(clip);
+    k = {static_cast<float>(camera.fx_px), static_cast<float>(camera.fy_px), static_cast<float>(camera.cx_px),
+         static_cast<float>(camera.cy_px)};
+    size = {static_cast<float>(camera.width_px), static_cast<float>(camera.height_px)};
+    for (int i = 0; i < 5; ++i) dist[i] = static_cast<float>(camera.distortion[i]);
+  }
+};
+
+// Uniform locations of kProjectGlsl in one program; Set writes them into the program in use.
+struct CameraUniforms {
+  GLint cam_from_world = -1, clip_from_cam = -1, distort = -1, k = -1, size = -1, dist = -1, r2_max = -1;
+  void Locate(GLuint program) {
+    cam_from_world = glGetUniformLocation(program, "u_cam_from_world");
+    clip_from_cam = glGetUniformLocation(program, "u_clip_from_cam");
+    distort = glGetUniformLocation(program, "u_distort");
+    k = glGetUniformLocation(program, "u_k");
+    size = glGetUniformLocation(program, "u_size");
+    dist = glGetUniformLocation(program, "u_dist");
+    r2_max = glGetUniformLocation(program, "u_r2_max");
+  }
+  void Set(const CameraUniformValues& v) const {
+    glUniformMatrix4fv(cam_from_world, 1, GL_FALSE, glm::value_ptr(v.cam_from_world));
+    glUniformMatrix4fv(clip_from_cam, 1, GL_FALSE, glm::value_ptr(v.clip_from_cam));
+    glUniform1i(distort, v.distort ? 1 : 0);
+    glUniform4f(k, v.k[0], v.k[1], v.k[2], v.k[3]);
+    glUniform2f(size, v.size[0], v.size[1]);
+    glUniform1fv(dist, 5, v.dist.data());
+    glUniform1f(r2_max, v.r2_max);
+  }
+};
+
+// Uniform locations of kPhongGlsl in one program; Set writes them into the program in use.
+struct LightingUniforms {
+  GLint cam_center = -1, light_dir = -1, light_rgb = -1, ambient = -1, skin_specular = -1, marker_specular = -1;
+  void Locate(GLuint program) {
+    cam_center = glGetUniformLocation(program, "u_cam_center");
+    light_dir = glGetUniformLocation(program, "u_light_dir");
+    light_rgb = glGetUniformLocation(program, "u_light_rgb");
+    ambient = glGetUniformLocation(program, "u_ambient");
+    skin_specular = glGetUniformLocation(program, "u_skin_specular");
+    marker_specular = glGetUniformLocation(program, "u_marker_specular");
+  }
+  void Set(const Lighting& lighting, const Eigen::Isometry3d& cam_from_world) const {
+    const Eigen::Vector3f center = cam_from_world.inverse().translation().cast<float>();
+    std::array<float, 3 * kMaxLights> dirs{};
+    std::array<float, 3 * kMaxLights> rgbs{};
+    for (size_t i = 0; i < lighting.lights.size(); ++i) {
+      const Eigen::Vector3d d = lighting.lights[i].direction_to_light_in_world.normalized();
+      for (int c = 0; c < 3; ++c) {
+        dirs[3 * i + c] = static_cast<float>(d[c]);
+        rgbs[3 * i + c] = static_cast<float>(lighting.lights[i].color[c] * lighting.lights[i].intensity);
+      }
+    }
+    glUniform3fv(cam_center, 1, center.data());
+    glUniform3fv(light_dir, kMaxLights, dirs.data());
+    glUniform3fv(light_rgb, kMaxLights, rgbs.data());
+    glUniform1f(ambient, static_cast<float>(lighting.ambient));
+    glUniform2f(skin_specular, static_cast<float>(lighting.skin_specular), static_cast<float>(lighting.skin_shininess));
+    glUniform2f(marker_specular, static_cast<float>(lighting.marker_specular),
+                static_cast<float>(lighting.marker_shininess));
   }
 };
 
@@ -1107,46 +1162,16 @@ void Renderer::RenderInto(const Mesh& mesh,
   im.Resize(rw, rh);
   im.Upload(mesh);
 
-  // Uniforms.
-  // x, y and w rows as GlProjectionFromK; the z row maps to the reversed depth (ReversedDepth).
-  const ReversedDepth reversed(options_.near_mm, options_.far_mm);
-  Eigen::Matrix4d clip_from_cam_d = GlProjectionFromK(camera, options_.near_mm, options_.far_mm);
-  clip_from_cam_d.row(2) = reversed.ClipZRow(im.clip_zero_to_one).transpose();
-  const glm::mat4 clip_from_cam = ToGlm(clip_from_cam_d);
-  const glm::mat4 cam_from_world_gl = ToGlm(cam_from_world.matrix());
-  const Eigen::Vector3f cam_center = (cam_from_world.inverse().translation()).cast<float>();
-  std::array<float, 5> dist{};
-  for (int k = 0; k < 5; ++k) dist[k] = static_cast<float>(camera.distortion[k]);
-  const float r2_max = camera.HasDistortion() ? static_cast<float>(RadialMonotoneLimitR2(camera)) : 4.0f;
   const Impl::LitProgram& lit = im.Lit(static_cast<int>(lighting.lights.size()), options_.lighting_per_pixel);
-  for (const auto& [program, u] : {std::pair<GLuint, const CameraUniforms*>{im.label_program, &im.label_camera},
-                                   std::pair<GLuint, const CameraUniforms*>{lit.program, &lit.camera}}) {
-    glUseProgram(program);
-    glUniformMatrix4fv(u->cam_from_world, 1, GL_FALSE, glm::value_ptr(cam_from_world_gl));
-    glUniformMatrix4fv(u->clip_from_cam, 1, GL_FALSE, glm::value_ptr(clip_from_cam));
-    glUniform1i(u->distort, camera.HasDistortion() ? 1 : 0);
-    glUniform4f(u->k, static_cast<float>(camera.fx_px), static_cast<float>(camera.fy_px),
-                static_cast<float>(camera.cx_px), static_cast<float>(camera.cy_px));
-    glUniform2f(u->size, static_cast<float>(rw), static_cast<float>(rh));
-    glUniform1fv(u->dist, 5, dist.data());
-    glUniform1f(u->r2_max, r2_max);
-  }
-  std::array<float, 3 * kMaxLights> dirs{};
-  std::array<float, 3 * kMaxLights> rgbs{};
-  for (size_t i = 0; i < lighting.lights.size(); ++i) {
-    const Eigen::Vector3d d = lighting.lights[i].direction_to_light_in_world.normalized();
-    for (int k = 0; k < 3; ++k) {
-      dirs[3 * i + k] = static_cast<float>(d[k]);
-      rgbs[3 * i + k] = static_cast<float>(lighting.lights[i].color[k] * lighting.lights[i].intensity);
-    }
-  }
-  const LightingUniforms& u = lit.lighting;  // lit.program is still in use (the loop above)
-  glUniform3fv(u.cam_center, 1, cam_center.data());
-  glUniform3fv(u.light_dir, kMaxLights, dirs.data());
-  glUniform3fv(u.light_rgb, kMaxLights, rgbs.data());
-  glUniform1f(u.ambient, static_cast<float>(lighting.ambient));
-  glUniform2f(u.skin_specular, static_cast<float>(lighting.skin_specular), static_cast<float>(lighting.skin_shininess));
-  glUniform2f(u.marker_specular, static_cast<float>(lighting.marker_specular), static_cast<float>(lighting.marker_shininess));
+  const ReversedDepth reversed(options_.near_mm, options_.far_mm);
+  const float r2_max = camera.HasDistortion() ? static_cast<float>(RadialMonotoneLimitR2(camera)) : 4.0f;
+  const CameraUniformValues camera_values(camera, cam_from_world, options_.near_mm, options_.far_mm, reversed,
+                                          im.clip_zero_to_one, r2_max);
+  glUseProgram(im.label_program);
+  im.label_camera.Set(camera_values);
+  glUseProgram(lit.program);
+  lit.camera.Set(camera_values);
+  lit.lighting.Set(lighting, cam_from_world);
   gl::CheckGlError("upload");
   const bool msaa_pass = im.samples > 0 && outputs.rgb;
   // MSAA over the mesh's box only (options_.msaa_whole_view: the whole view). A mesh with
