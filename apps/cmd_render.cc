@@ -9,6 +9,7 @@
 #include "renderer/renderer.h"
 #include "scenes/render_scene.h"
 #include "scenes/scene.h"
+#include "vision/image_io.h"
 
 namespace handfit::cli {
 namespace {
@@ -34,7 +35,7 @@ void RunRender(const RenderArgs& args) {
   WriteSceneOutputs(args.out_dir, scene);
   if (extra) {
     const RenderedView view = RenderExtraView(left, spec, scene.mesh, *extra);
-    WritePng(args.out_dir + "/" + args.view + ".png", view.rgb);
+    WriteImageRgb(args.out_dir + "/" + args.view + ".png", view.rgb);
   }
   int visible_left = 0;
   int visible_right = 0;

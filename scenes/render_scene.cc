@@ -19,6 +19,7 @@
 #include "hand/pose_io.h"
 #include "hand/webxr_hand.h"
 #include "vision/calibration_io.h"
+#include "vision/image_io.h"
 
 namespace handfit {
 namespace {
@@ -86,21 +87,6 @@ Json Vec2Json(const Eigen::Vector2d& v) { return Json::array({v.x(), v.y()}); }
 
 Json ViewMarkerJson(const ViewTruth& view, int m) {
   return {{"px", Vec2Json(view.marker_px[m])}, {"visible", view.marker_visible[m]}, {"pixels", view.marker_pixel_count[m]}};
-}
-
-cv::Mat WrapRgbAsBgr(const ImageRgb8& image, cv::Mat& bgr) {
-  const cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.data.data()));
-  bgr.create(image.height, image.width, CV_8UC3);
-  for (int y = 0; y < image.height; ++y) {
-    const uint8_t* s = rgb.ptr<uint8_t>(y);
-    uint8_t* d = bgr.ptr<uint8_t>(y);
-    for (int x = 0; x < image.width; ++x) {
-      d[3 * x] = s[3 * x + 2];
-      d[3 * x + 1] = s[3 * x + 1];
-      d[3 * x + 2] = s[3 * x];
-    }
-  }
-  return bgr;
 }
 
 void Write(const std::string& path, const cv::Mat& mat, const std::vector<int>& params = {}) {
@@ -318,11 +304,6 @@ Json SceneTruthToJson(const SceneTruth& t, const StereoCalibration& calibration)
   return j;
 }
 
-void WritePng(const std::string& path, const ImageRgb8& image) {
-  cv::Mat bgr;
-  Write(path, WrapRgbAsBgr(image, bgr), {cv::IMWRITE_PNG_COMPRESSION, 1});
-}
-
 void WritePng(const std::string& path, const ImageGray8& image) {
   const cv::Mat m(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
   Write(path, m, {cv::IMWRITE_PNG_COMPRESSION, 1});
@@ -331,21 +312,6 @@ void WritePng(const std::string& path, const ImageGray8& image) {
 void WriteDepthTiff(const std::string& path, const ImageDepth32f& depth_mm) {
   const cv::Mat m(depth_mm.height, depth_mm.width, CV_32FC1, const_cast<float*>(depth_mm.data.data()));
   Write(path, m);
-}
-
-ImageRgb8 ReadPngRgb(const std::string& path) {
-  const cv::Mat bgr = Read(path, cv::IMREAD_COLOR);
-  ImageRgb8 out(bgr.cols, bgr.rows);
-  for (int y = 0; y < bgr.rows; ++y) {
-    const uint8_t* s = bgr.ptr<uint8_t>(y);
-    uint8_t* d = out.Pixel(0, y);
-    for (int x = 0; x < bgr.cols; ++x) {
-      d[3 * x] = s[3 * x + 2];
-      d[3 * x + 1] = s[3 * x + 1];
-      d[3 * x + 2] = s[3 * x];
-    }
-  }
-  return out;
 }
 
 ImageGray8 ReadPngGray(const std::string& path) {
@@ -369,8 +335,8 @@ void WriteSceneOutputs(const std::string& dir, const StereoScene& scene) {
   fs::create_directories(dir, ec);
   if (ec) throw std::runtime_error("cannot create output folder '" + dir + "': " + ec.message());
   const fs::path d(dir);
-  WritePng((d / "left.png").string(), scene.left.rgb);
-  WritePng((d / "right.png").string(), scene.right.rgb);
+  WriteImageRgb((d / "left.png").string(), scene.left.rgb);
+  WriteImageRgb((d / "right.png").string(), scene.right.rgb);
   WriteDepthTiff((d / "left_depth.tiff").string(), scene.left.depth_mm);
   WriteDepthTiff((d / "right_depth.tiff").string(), scene.right.depth_mm);
   WritePng((d / "left_mask.png").string(), scene.left.mask);

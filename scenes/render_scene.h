@@ -100,12 +100,10 @@ void WriteSceneOutputs(const std::string& dir, const StereoScene& scene);
 // truth.json content (handfit.truth/1).
 Json SceneTruthToJson(const SceneTruth& truth, const StereoCalibration& calibration);
 
-// Image files, shared with the dataset writer. PNG for 8-bit images, 32-bit float TIFF for
-// depth. Throw std::runtime_error naming the file.
-void WritePng(const std::string& path, const ImageRgb8& image);
+// Image files: PNG for masks, 32-bit float TIFF for depth (RGB images: vision/image_io.h). Throw
+// std::runtime_error naming the file.
 void WritePng(const std::string& path, const ImageGray8& image);
 void WriteDepthTiff(const std::string& path, const ImageDepth32f& depth_mm);
-ImageRgb8 ReadPngRgb(const std::string& path);
 ImageGray8 ReadPngGray(const std::string& path);
 ImageDepth32f ReadDepthTiff(const std::string& path);
 

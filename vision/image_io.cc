@@ -53,7 +53,7 @@ void WriteImageRgb(const std::string& path, const ImageRgb8& image) {
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
   bool ok = false;
   try {
-    ok = cv::imwrite(path, bgr);
+    ok = cv::imwrite(path, bgr, {cv::IMWRITE_PNG_COMPRESSION, 1});  // ignored by other formats
   } catch (const cv::Exception& e) {
     throw std::runtime_error(StrCat("cannot write image '", path, "': ", e.what()));
   }

@@ -12,7 +12,8 @@ namespace handfit {
 // std::runtime_error naming the file when it is missing or cannot be decoded.
 ImageRgb8 ReadImageRgb(const std::string& path);
 
-// Writes an RGB image (format by extension). Throws std::runtime_error naming the file.
+// Writes an RGB image (format by extension; PNG at zlib level 1, fast: the scenes' and the CLI's
+// renders). Throws std::runtime_error naming the file.
 void WriteImageRgb(const std::string& path, const ImageRgb8& image);
 
 }  // namespace handfit

@@ -28,6 +28,7 @@
 #include "scenes/scene.h"
 #include "tests/matchers.h"
 #include "tests/test_util.h"
+#include "vision/image_io.h"
 
 namespace handfit {
 namespace {
@@ -593,7 +594,7 @@ TEST_F(SceneGl, OutputsReadBack) {
   WriteSceneOutputs(dir.string(), scene);
   EXPECT_EQ(ReadDepthTiff((dir / "left_depth.tiff").string()).data, scene.left.depth_mm.data);
   EXPECT_EQ(ReadPngGray((dir / "right_mask.png").string()).data, scene.right.mask.data);
-  EXPECT_EQ(ReadPngRgb((dir / "left.png").string()).data, scene.left.rgb.data);
+  EXPECT_EQ(ReadImageRgb((dir / "left.png").string()).data, scene.left.rgb.data);
   const Json truth = ReadJsonFile((dir / "truth.json").string());
   EXPECT_EQ(truth["format"], "handfit.truth/1");
   EXPECT_EQ(truth["markers"].size(), 7u);
