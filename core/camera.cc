@@ -1,5 +1,6 @@
 #include "core/camera.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/check.h"
@@ -31,11 +32,12 @@ void CameraIntrinsics::Check() const {
   }
 }
 
-Eigen::Vector2d DistortNormalized(const CameraIntrinsics& camera, const Eigen::Vector2d& xy) {
+Eigen::Vector2d DistortNormalized(const CameraIntrinsics& camera, const Eigen::Vector2d& xy, double radial_r2_max) {
   const auto& [k1, k2, p1, p2, k3] = camera.distortion;
   const double x = xy.x(), y = xy.y();
   const double r2 = x * x + y * y;
-  const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+  const double rc = std::min(r2, radial_r2_max);
+  const double radial = 1 + rc * (k1 + rc * (k2 + rc * k3));
   return {x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
           y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y};
 }

@@ -8,6 +8,7 @@
 // x_in_cam2 = R * x_in_cam1 + T (the convention of cv::stereoCalibrate).
 
 #include <array>
+#include <limits>
 #include <optional>
 
 #include <Eigen/Core>
@@ -30,8 +31,10 @@ struct CameraIntrinsics {
   void Check() const;
 };
 
-// Distorts normalised image coordinates (x/z, y/z) with OpenCV's model.
-Eigen::Vector2d DistortNormalized(const CameraIntrinsics& camera, const Eigen::Vector2d& xy);
+// Distorts normalised image coordinates (x/z, y/z) with OpenCV's model. `radial_r2_max` clamps
+// r^2 in the radial term only (the renderer's vertex shader does, where the polynomial folds).
+Eigen::Vector2d DistortNormalized(const CameraIntrinsics& camera, const Eigen::Vector2d& xy,
+                                  double radial_r2_max = std::numeric_limits<double>::infinity());
 
 // Inverts DistortNormalized by fixed-point iteration (as cv::undistortPoints does).
 Eigen::Vector2d UndistortNormalized(const CameraIntrinsics& camera, const Eigen::Vector2d& xy_distorted);

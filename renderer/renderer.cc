@@ -684,24 +684,14 @@ PixelBox VertexBoundingBox(const Mesh& mesh,
   const PixelBox whole{0, 0, camera.width_px, camera.height_px};
   if (mesh.triangles.empty()) return PixelBox{};
   const bool distort = camera.HasDistortion();
-  const std::array<double, 5>& k = camera.distortion;
   double u_min = INFINITY, u_max = -INFINITY, v_min = INFINITY, v_max = -INFINITY;
   for (const Eigen::Vector3f& position : mesh.positions) {
     const Eigen::Vector3d c = cam_from_world * position.cast<double>();
     if (!(c.z() > near_mm)) return whole;
-    double x = c.x() / c.z();
-    double y = c.y() / c.z();
-    if (distort) {
-      const double r2 = x * x + y * y;
-      const double rc = std::min(r2, r2_max);
-      const double radial = 1.0 + rc * (k[0] + rc * (k[1] + rc * k[4]));
-      const double xd = x * radial + 2.0 * k[2] * x * y + k[3] * (r2 + 2.0 * x * x);
-      const double yd = y * radial + k[2] * (r2 + 2.0 * y * y) + 2.0 * k[3] * x * y;
-      x = xd;
-      y = yd;
-    }
-    const double u = camera.fx_px * x + camera.cx_px;
-    const double v = camera.fy_px * y + camera.cy_px;
+    Eigen::Vector2d xy = c.head<2>() / c.z();
+    if (distort) xy = DistortNormalized(camera, xy, r2_max);
+    const double u = camera.fx_px * xy.x() + camera.cx_px;
+    const double v = camera.fy_px * xy.y() + camera.cy_px;
     u_min = std::min(u_min, u);
     u_max = std::max(u_max, u);
     v_min = std::min(v_min, v);
