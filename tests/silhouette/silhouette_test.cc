@@ -59,6 +59,21 @@ double FingerMeanErrorDeg(const HandPose& pose, const HandPose& truth, std::arra
   return e;
 }
 
+// FingerMeanErrorDeg of the ring finger.
+double RingErrorDeg(const HandPose& pose, const HandPose& truth) {
+  return FingerMeanErrorDeg(pose, truth, {kRingMcpAbd, kRingMcpFlex, kRingPip});
+}
+
+// `truth` with the ring finger unspread and at the given MCP flexion and PIP (DIP coupled, 2/3).
+HandPose RingMovedTo(const HandPose& truth, double mcp_flex_deg, double pip_deg) {
+  HandPose start = truth;
+  start[kRingMcpAbd] = 0.0;
+  start[kRingMcpFlex] = DegToRad(mcp_flex_deg);
+  start[kRingPip] = DegToRad(pip_deg);
+  start[kRingDip] = start[kRingPip] * 2.0 / 3.0;
+  return start;
+}
+
 struct Frame {
   StereoScene scene;
   HandPose truth_in_cam1;
@@ -179,16 +194,10 @@ TEST_F(SilhouetteTest, MovesAHiddenFingerTowardsTheTruth) {
   pose[kRingDip] = pose[kRingPip] * 2.0 / 3.0;
   Frame f = RenderFrame(model, pose);
   f.markers.points.position_mm[kRingTip].reset();
-  HandPose start = f.truth_in_cam1;
-  start[kRingMcpAbd] = 0.0;
-  start[kRingMcpFlex] = DegToRad(10);
-  start[kRingPip] = DegToRad(50);
-  start[kRingDip] = start[kRingPip] * 2.0 / 3.0;
+  const HandPose start = RingMovedTo(f.truth_in_cam1, 10, 50);
   SilhouetteRefiner refiner(model, TestRenderer());
   const SilhouetteFit fit = refiner.Refine(StartFrom(model, start), f.markers, f.views);
-  const auto ring_error = [&](const HandPose& p) {
-    return FingerMeanErrorDeg(p, f.truth_in_cam1, {kRingMcpAbd, kRingMcpFlex, kRingPip});
-  };
+  const auto ring_error = [&](const HandPose& p) { return RingErrorDeg(p, f.truth_in_cam1); };
   std::printf("%s; ring mean error %.2f -> %.2f deg\n", fit.fit.message.c_str(), ring_error(start),
               ring_error(fit.fit.pose));
   EXPECT_LT(ring_error(fit.fit.pose), ring_error(start) - kHiddenGainDeg);
@@ -275,16 +284,10 @@ TEST_F(SilhouetteTest, BringsAFingerHiddenInBothViewsNearTheTruth) {
   Frame f = RenderFrame(model, HiddenRingPose(model));
   SetDetections(&f);
   f.markers.points.position_mm[kRingTip].reset();
-  HandPose start = f.truth_in_cam1;
-  start[kRingMcpAbd] = 0.0;
-  start[kRingMcpFlex] = DegToRad(0);
-  start[kRingPip] = DegToRad(0);
-  start[kRingDip] = start[kRingPip] * 2.0 / 3.0;
+  const HandPose start = RingMovedTo(f.truth_in_cam1, 0, 0);
   SilhouetteRefiner refiner(model, TestRenderer());
   const SilhouetteFit fit = refiner.Refine(StartFrom(model, start), f.markers, f.views);
-  const auto ring_error = [&](const HandPose& p) {
-    return FingerMeanErrorDeg(p, f.truth_in_cam1, {kRingMcpAbd, kRingMcpFlex, kRingPip});
-  };
+  const auto ring_error = [&](const HandPose& p) { return RingErrorDeg(p, f.truth_in_cam1); };
   std::printf("%s; ring mean error %.2f -> %.2f deg; %.3f s\n", fit.fit.message.c_str(), ring_error(start),
               ring_error(fit.fit.pose), fit.seconds);
   for (int d : {kRingMcpAbd, kRingMcpFlex, kRingPip}) {
