@@ -752,7 +752,8 @@ ReportSection RunSpeed(const ExperimentContext& ctx, const HandFitter& fitter) {
   const int frames = ctx.options.quick ? 20 : 100;
   constexpr double kTargetFps = 60.0;
   HtmlTable t;
-  t.caption = "Mean wall time per stage (ms) and frames per second, 640x480, default scene, refined fit, " +
+  t.caption = "Mean wall time per stage (ms) and frames per second, 640x480, the report's rig (the default scene "
+              "seen from " + FormatNumber(kReportRigElevationDeg, 0) + " deg elevation), refined fit, " +
               std::to_string(frames) + " frames per row; target >= 60 frames/s. The accuracy and recognition "
               "sections render with 4x MSAA (the default scene)";
   t.header = {"MSAA samples", "render workers", "lighting", "pose mesh", "render (both views)",
