@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <map>
+#include <mutex>
 #include <stdexcept>
 #include <unordered_map>
 #include <utility>
@@ -519,8 +520,11 @@ HandMeshModel BuildHandMesh(const HandModel& model, const Palette& palette, cons
   out.triangles = std::move(net.triangles);
   ComputeSkinWeights(field, options.skin_band_mm * model.scale().uniform, &out);
   for (int i = 0; i < kNumFrames; ++i) out.frame_from_rest[i] = mesh_kin.world_from_frame[i].inverse();
-  BuildUnitIcosphere(options.marker_subdivisions, &out.unit_sphere_positions, &out.unit_sphere_triangles);
+  if (!options.exact_marker_spheres) {
+    BuildUnitIcosphere(options.marker_subdivisions, &out.unit_sphere_positions, &out.unit_sphere_triangles);
+  }
   out.marker_radius_mm = options.marker_radius_mm;
+  out.exact_marker_spheres = options.exact_marker_spheres;
   out.skin_srgb = options.skin_srgb;
   for (int m = 0; m < kNumMarkers; ++m) out.marker_srgb[m] = palette[m].srgb;
   return out;
@@ -564,6 +568,13 @@ void PoseHandMesh(const HandMeshModel& mesh_model, const HandKinematics& kinemat
       out->normals[base + v] = mesh_model.unit_sphere_positions[v];
     }
   }
+  out->spheres.clear();
+  if (mesh_model.exact_marker_spheres) {
+    for (int m = 0; m < kNumMarkers; ++m) {
+      out->spheres.push_back({kinematics.markers[m].cast<float>(), radius, mesh_model.marker_srgb[m],
+                              static_cast<uint8_t>(kLabelFirstMarker + m)});
+    }
+  }
 
   // Topology, colours and labels do not depend on the pose; refill only when they differ in size.
   const size_t nt = n_skin_tris + kNumMarkers * n_sphere_tris;
@@ -603,6 +614,44 @@ void PoseHandMesh(const HandMeshModel& mesh_model, const HandKinematics& kinemat
     const float norm = out->normals[v].norm();
     out->normals[v] = norm > 0.0f ? Eigen::Vector3f(out->normals[v] / norm) : Eigen::Vector3f::UnitY();
   }
+}
+
+Mesh TessellateSpheres(const Mesh& mesh, int levels) {
+  HANDFIT_CHECK(levels >= 0 && levels <= 5, "TessellateSpheres: levels " << levels << " outside [0, 5]");
+  Mesh out = mesh;
+  out.spheres.clear();
+  if (mesh.spheres.empty()) return out;
+  // Optional per-vertex arrays get their defaults first, so that the spheres' can be appended.
+  const size_t nv = out.positions.size();
+  if (out.normals.empty() && nv > 0) ComputeVertexNormals(&out);
+  if (out.colors.empty()) out.colors.assign(nv, {255, 255, 255});
+  if (out.labels.empty()) out.labels.assign(nv, kLabelHand);
+  // Built once per level (a renderer's reference mode tessellates every frame).
+  struct UnitIcosphere {
+    std::vector<Eigen::Vector3f> positions;
+    std::vector<Eigen::Vector3i> triangles;
+  };
+  static std::array<UnitIcosphere, 6> unit_spheres;
+  static std::array<std::once_flag, 6> built;
+  std::call_once(built[levels], [levels] {
+    BuildUnitIcosphere(levels, &unit_spheres[levels].positions, &unit_spheres[levels].triangles);
+  });
+  const std::vector<Eigen::Vector3f>& unit_positions = unit_spheres[levels].positions;
+  const std::vector<Eigen::Vector3i>& unit_triangles = unit_spheres[levels].triangles;
+  for (size_t s = 0; s < mesh.spheres.size(); ++s) {
+    const MeshSphere& sphere = mesh.spheres[s];
+    HANDFIT_CHECK(sphere.center.allFinite() && std::isfinite(sphere.radius_mm) && sphere.radius_mm > 0.0f,
+                  "TessellateSpheres: sphere " << s << " has a non-finite centre or a radius <= 0");
+    const int base = static_cast<int>(out.positions.size());
+    for (const Eigen::Vector3f& u : unit_positions) {
+      out.positions.push_back(sphere.center + sphere.radius_mm * u);
+      out.normals.push_back(u);
+      out.colors.push_back(sphere.color);
+      out.labels.push_back(sphere.label);
+    }
+    for (const Eigen::Vector3i& t : unit_triangles) out.triangles.push_back(t + Eigen::Vector3i::Constant(base));
+  }
+  return out;
 }
 
 Mesh PoseHandMesh(const HandMeshModel& mesh_model, const HandKinematics& kinematics) {

@@ -36,6 +36,9 @@ struct HandMeshOptions {
   // triangle count does not depend on the hand size.
   double grid_spacing_mm = 3.0;  // surface-nets cell size at scale 1 (about 14k skin triangles)
   int marker_subdivisions = 2;   // icosphere subdivision level of each marker sphere (320 tris)
+  // true: the markers are exact spheres (Mesh::spheres, ray-cast by the renderer) instead of
+  // icospheres; marker_subdivisions is then unused.
+  bool exact_marker_spheres = false;
   // Blending: smooth-minimum radius between phalanges and the palm (webbing), and between
   // consecutive phalanges of a finger (joint creases).
   double palm_blend_mm = 7.0;
@@ -65,10 +68,12 @@ class HandMeshModel {
   std::vector<std::array<float, kMaxInfluences>> bone_weights;
   // Inverse of each frame's world_from_frame in the mesh pose (frame_from_rest).
   std::array<Eigen::Isometry3d, kNumFrames> frame_from_rest;
-  // One unit marker sphere (centred at the origin, radius 1) replicated for the seven markers.
+  // One unit marker sphere (centred at the origin, radius 1) replicated for the seven markers;
+  // empty with exact_marker_spheres.
   std::vector<Eigen::Vector3f> unit_sphere_positions;
   std::vector<Eigen::Vector3i> unit_sphere_triangles;
   double marker_radius_mm = 5.0;
+  bool exact_marker_spheres = false;  // HandMeshOptions::exact_marker_spheres
   std::array<uint8_t, 3> skin_srgb{};
   std::array<std::array<uint8_t, 3>, kNumMarkers> marker_srgb{};
 
@@ -83,7 +88,8 @@ HandMeshModel BuildHandMesh(const HandModel& model, const Palette& palette, cons
 
 // Poses the skin by linear-blend skinning and places the seven marker spheres at
 // kinematics.markers. World frame, mm. Vertex order: skin vertices first (label kLabelHand),
-// then marker m's sphere (label kLabelFirstMarker + m), m = 0..6.
+// then marker m's sphere (label kLabelFirstMarker + m), m = 0..6 — or, with exact marker spheres,
+// skin vertices only and Mesh::spheres[m] for marker m.
 Mesh PoseHandMesh(const HandMeshModel& mesh_model, const HandKinematics& kinematics);
 // Same, reusing `out`'s buffers (no allocation after the first call with the same model).
 void PoseHandMesh(const HandMeshModel& mesh_model, const HandKinematics& kinematics, Mesh* out);
@@ -91,6 +97,12 @@ void PoseHandMesh(const HandMeshModel& mesh_model, const HandKinematics& kinemat
 // Unit icosphere (radius 1, centred at the origin): an icosahedron subdivided `levels` times,
 // triangles CCW from outside. 20 * 4^levels triangles.
 void BuildUnitIcosphere(int levels, std::vector<Eigen::Vector3f>* positions, std::vector<Eigen::Vector3i>* triangles);
+
+// `mesh` with its exact spheres replaced by icospheres of `levels` subdivisions (triangles appended
+// after the mesh's own, one vertex set per sphere, normals exact): for consumers that need
+// triangles only (assimp export, triangle-only renderers). Throws std::invalid_argument for
+// levels outside [0, 5] or a sphere with a non-finite centre or a radius <= 0.
+Mesh TessellateSpheres(const Mesh& mesh, int levels);
 
 // Recomputes unit per-vertex normals as the normalised sum of area-weighted face normals.
 void ComputeVertexNormals(Mesh* mesh);

@@ -65,8 +65,8 @@ uint8_t LabelFromName(const std::string& name) {
 
 void CheckMesh(const Mesh& mesh) {
   const size_t nv = mesh.positions.size();
-  HANDFIT_CHECK(nv > 0 && !mesh.triangles.empty(), "ExportMesh: empty mesh (" << nv << " vertices, "
-                                                                               << mesh.triangles.size() << " triangles)");
+  HANDFIT_CHECK((nv > 0 && !mesh.triangles.empty()) || !mesh.spheres.empty(),
+                "ExportMesh: empty mesh (" << nv << " vertices, " << mesh.triangles.size() << " triangles, no spheres)");
   HANDFIT_CHECK(mesh.normals.empty() || mesh.normals.size() == nv,
                 "ExportMesh: " << mesh.normals.size() << " normals for " << nv << " vertices");
   HANDFIT_CHECK(mesh.colors.empty() || mesh.colors.size() == nv,
@@ -237,8 +237,9 @@ std::string MeshFormatFromPath(const std::string& path) {
 void ExportMesh(const Mesh& mesh, const std::string& path) {
   const std::string format = MeshFormatFromPath(path);
   CheckMesh(mesh);
+  const Mesh triangles = TessellateSpheres(mesh, kExportSphereSubdivisions);
   const bool gltf = format != "obj";
-  std::unique_ptr<aiScene> scene = BuildScene(mesh, gltf);
+  std::unique_ptr<aiScene> scene = BuildScene(triangles, gltf);
   const char* format_id = format == "glb" ? "glb2" : format == "gltf" ? "gltf2" : "obj";
   Assimp::Exporter exporter;
   // Write the scene as built: no post-processing (it would join or reorder vertices).

@@ -12,12 +12,16 @@
 // its colour, so plain viewers show the markers coloured even without vertex colours. Import
 // maps these names back to labels (any other mesh: kLabelHand) and concatenates all meshes of
 // the scene (node transforms applied) into one Mesh, vertex order per mesh preserved.
+// Exact spheres (Mesh::spheres) are written as icospheres of kExportSphereSubdivisions levels
+// (formats without spheres); they come back as triangles.
 
 #include <string>
 
 #include "hand/mesh.h"
 
 namespace handfit {
+
+inline constexpr int kExportSphereSubdivisions = 3;  // 1280 triangles per sphere
 
 // Writes `mesh` (positions in mm). Throws std::invalid_argument for an unsupported extension
 // or an inconsistent mesh (attribute sizes, indices), std::runtime_error naming the path when

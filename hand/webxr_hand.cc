@@ -254,6 +254,13 @@ Mesh PoseWebXrHand(const WebXrHand& hand, const HandModel& model, const HandKine
   mesh.colors.assign(n_skin, options.skin_srgb);
   mesh.labels.assign(n_skin, kLabelHand);
   const float radius = static_cast<float>(options.marker_radius_mm);
+  if (options.exact_marker_spheres) {
+    for (int m = 0; m < kNumMarkers; ++m) {
+      mesh.spheres.push_back(
+          {kinematics.markers[m].cast<float>(), radius, palette[m].srgb, static_cast<uint8_t>(kLabelFirstMarker + m)});
+    }
+    return mesh;
+  }
   for (int m = 0; m < kNumMarkers; ++m) {
     const int base = static_cast<int>(mesh.positions.size());
     const Eigen::Vector3f centre = kinematics.markers[m].cast<float>();

@@ -341,3 +341,75 @@ INSTANTIATE_TEST_SUITE_P(Scales, BuildHandMeshScale,
 
 }  // namespace
 }  // namespace handfit
+
+namespace handfit {
+namespace {
+
+// Exact marker spheres (HandMeshOptions::exact_marker_spheres): the skin alone as triangles and
+// the seven markers as Mesh::spheres; tessellated at level L they are, byte for byte, the mesh
+// posed with icospheres of level L.
+TEST(ExactMarkerSpheres, PosedMeshIsTheSkinPlusSevenSpheresAtTheMarkers) {
+  const HandModel model;
+  const HandKinematics kin = ForwardKinematics(model, LoadGesture(model, "fist"));
+  HandMeshOptions options;
+  options.exact_marker_spheres = true;
+  options.marker_radius_mm = 6.5;
+  const HandMeshModel exact_model = BuildHandMesh(model, DefaultPalette(), options);
+  const Mesh exact = PoseHandMesh(exact_model, kin);
+  EXPECT_EQ(exact.NumVertices(), exact_model.NumSkinVertices());
+  EXPECT_EQ(exact.NumTriangles(), exact_model.triangles.size());
+  EXPECT_TRUE(std::all_of(exact.labels.begin(), exact.labels.end(), [](uint8_t l) { return l == kLabelHand; }));
+  ASSERT_EQ(exact.spheres.size(), static_cast<size_t>(kNumMarkers));
+  for (int m = 0; m < kNumMarkers; ++m) {
+    EXPECT_EQ(exact.spheres[m].center, kin.markers[m].cast<float>()) << "marker " << m;
+    EXPECT_EQ(exact.spheres[m].radius_mm, 6.5f);
+    EXPECT_EQ(exact.spheres[m].label, kLabelFirstMarker + m);
+    EXPECT_EQ(exact.spheres[m].color, DefaultPalette()[m].srgb);
+  }
+  // Posing into a buffer that held icospheres leaves none behind, and back.
+  options.exact_marker_spheres = false;
+  options.marker_subdivisions = 3;
+  const HandMeshModel icosphere_model = BuildHandMesh(model, DefaultPalette(), options);
+  Mesh reused = PoseHandMesh(icosphere_model, kin);
+  EXPECT_TRUE(reused.spheres.empty());
+  PoseHandMesh(exact_model, kin, &reused);
+  EXPECT_EQ(reused.positions, exact.positions);
+  EXPECT_EQ(reused.triangles, exact.triangles);
+  EXPECT_EQ(reused.spheres.size(), exact.spheres.size());
+
+  const Mesh tessellated = TessellateSpheres(exact, 3);
+  const Mesh icospheres = PoseHandMesh(icosphere_model, kin);
+  EXPECT_TRUE(tessellated.spheres.empty());
+  EXPECT_EQ(tessellated.positions, icospheres.positions);
+  EXPECT_EQ(tessellated.normals, icospheres.normals);
+  EXPECT_EQ(tessellated.colors, icospheres.colors);
+  EXPECT_EQ(tessellated.labels, icospheres.labels);
+  EXPECT_EQ(tessellated.triangles, icospheres.triangles);
+}
+
+TEST(TessellateSpheres, FillsMissingAttributesAndRejectsBadInput) {
+  Mesh mesh;  // a triangle without normals, colours or labels, and one sphere
+  mesh.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  mesh.triangles = {{0, 1, 2}};
+  mesh.spheres.push_back({Eigen::Vector3f(5, 0, 0), 2.0f, {10, 20, 30}, kLabelFirstMarker});
+  const Mesh out = TessellateSpheres(mesh, 0);
+  ASSERT_EQ(out.NumVertices(), 3u + 12u);
+  EXPECT_EQ(out.normals.size(), out.NumVertices());
+  EXPECT_EQ(out.colors.size(), out.NumVertices());
+  EXPECT_EQ(out.labels.size(), out.NumVertices());
+  EXPECT_EQ(out.NumTriangles(), 1u + 20u);
+  EXPECT_EQ(out.labels[0], kLabelHand);
+  for (size_t v = 3; v < out.NumVertices(); ++v) {
+    EXPECT_NEAR((out.positions[v] - mesh.spheres[0].center).norm(), 2.0f, 1e-5f);
+    EXPECT_EQ(out.labels[v], kLabelFirstMarker);
+  }
+  EXPECT_THROW(TessellateSpheres(mesh, 6), std::invalid_argument);
+  mesh.spheres[0].radius_mm = 0.0f;
+  EXPECT_THROW(TessellateSpheres(mesh, 2), std::invalid_argument);
+  mesh.spheres[0].radius_mm = 1.0f;
+  mesh.spheres[0].center.x() = std::nanf("");
+  EXPECT_THROW(TessellateSpheres(mesh, 2), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace handfit

@@ -116,6 +116,29 @@ TEST(MeshIo, GlbVertexOrderPreserved) {
   EXPECT_EQ(back.triangles, FistMesh().triangles);
 }
 
+// Exact spheres have no file form: they are written as icospheres of kExportSphereSubdivisions.
+TEST(MeshIo, ExactSpheresAreWrittenAsIcospheres) {
+  const HandModel model;
+  HandMeshOptions options;
+  options.exact_marker_spheres = true;
+  const Mesh exact = PoseHandMesh(BuildHandMesh(model, DefaultPalette(), options),
+                                  ForwardKinematics(model, LoadGesture(model, "fist")));
+  ASSERT_EQ(exact.spheres.size(), 7u);
+  const std::filesystem::path dir = testing::CreateTestDir();
+  for (const std::string ext : {".glb", ".obj"}) {
+    const std::string a = (dir / ("exact" + ext)).string();
+    const std::string b = (dir / ("tessellated" + ext)).string();
+    ExportMesh(exact, a);
+    ExportMesh(TessellateSpheres(exact, kExportSphereSubdivisions), b);
+    const Mesh back_a = ImportMesh(a);  // (the files name their own material files: compare content)
+    const Mesh back_b = ImportMesh(b);
+    EXPECT_EQ(back_a.positions, back_b.positions) << ext;
+    EXPECT_EQ(back_a.labels, back_b.labels) << ext;
+    EXPECT_EQ(back_a.triangles, back_b.triangles) << ext;
+    EXPECT_EQ(back_a.NumTriangles(), exact.NumTriangles() + 7 * 1280) << ext;
+  }
+}
+
 TEST(MeshIo, BadExtensionIsAClearError) {
   const auto dir = testing::CreateTestDir();
   try {
