@@ -25,7 +25,9 @@
 
 #include "core/check.h"
 #include "core/malloc_tuning.h"
+#include "hand/hand_mesh.h"
 #include "renderer/gl_context.h"
+#include "renderer/sphere_impostors.h"
 
 namespace handfit {
 namespace {
@@ -182,8 +184,10 @@ layout(location = 0) out vec4 o_color_label;
 void main() { o_color_label = vec4(0.0, 0.0, 0.0, v_label); }
 )";
 
-std::string ShaderSource(int num_lights, std::initializer_list<const char*> chunks) {
-  std::string source = "#version 330 core\n#define NUM_LIGHTS " + std::to_string(num_lights) + "\n";
+// GLSL 3.30 for the mesh programs; 4.00 for the sphere impostors (gl_SampleMask).
+std::string ShaderSource(int glsl_version, int num_lights, std::initializer_list<const char*> chunks) {
+  std::string source =
+      "#version " + std::to_string(glsl_version) + " core\n#define NUM_LIGHTS " + std::to_string(num_lights) + "\n";
   for (const char* chunk : chunks) source += chunk;
   return source;
 }
@@ -231,6 +235,11 @@ void CheckMesh(const Mesh& mesh) {
       HANDFIT_CHECK(tri[k] >= 0 && static_cast<size_t>(tri[k]) < n,
                     "renderer: triangle " << t << " has vertex index " << tri[k] << " outside [0, " << n << ")");
     }
+  }
+  for (size_t i = 0; i < mesh.spheres.size(); ++i) {
+    const MeshSphere& sphere = mesh.spheres[i];
+    HANDFIT_CHECK(sphere.center.allFinite() && std::isfinite(sphere.radius_mm) && sphere.radius_mm > 0.0f,
+                  "renderer: sphere " << i << " has a non-finite centre or a radius that is not > 0");
   }
 }
 
@@ -431,11 +440,35 @@ struct LightingUniforms {
   }
 };
 
-bool HasClipControl() {
+// Uniform locations of the sphere fragment stage (kSphereFragmentMain) besides the camera's.
+struct SphereUniforms {
+  GLint samples = -1, sample_pos = -1, depth_ab = -1, world_from_cam = -1;
+  void Locate(GLuint program) {
+    samples = glGetUniformLocation(program, "u_samples");
+    sample_pos = glGetUniformLocation(program, "u_sample_pos");
+    depth_ab = glGetUniformLocation(program, "u_depth_ab");
+    world_from_cam = glGetUniformLocation(program, "u_world_from_cam");
+  }
+  // `sample_positions`: 2 floats per sample; num_samples 0 for a single-sample target.
+  void Set(int num_samples, const std::vector<float>& sample_positions, const ReversedDepth& reversed,
+           const Eigen::Isometry3d& cam_from_world) const {
+    glUniform1i(samples, num_samples);
+    if (num_samples > 0) glUniform2fv(sample_pos, num_samples, sample_positions.data());
+    glUniform2f(depth_ab, static_cast<float>(reversed.a), static_cast<float>(reversed.b));
+    const glm::mat4 world_from_cam_f = ToGlm(cam_from_world.inverse().matrix());
+    glUniformMatrix4fv(world_from_cam, 1, GL_FALSE, glm::value_ptr(world_from_cam_f));
+  }
+};
+
+bool GlVersionAtLeast(int want_major, int want_minor) {
   GLint major = 0, minor = 0;
   glGetIntegerv(GL_MAJOR_VERSION, &major);
   glGetIntegerv(GL_MINOR_VERSION, &minor);
-  if (major > 4 || (major == 4 && minor >= 5)) return true;
+  return major > want_major || (major == want_major && minor >= want_minor);
+}
+
+bool HasClipControl() {
+  if (GlVersionAtLeast(4, 5)) return true;
   GLint n = 0;
   glGetIntegerv(GL_NUM_EXTENSIONS, &n);
   for (GLint i = 0; i < n; ++i) {
@@ -672,22 +705,24 @@ PixelBox LabelBoundingBox(const uint8_t* rgba, int width, int height, int margin
 // The pixels that can hold a mesh sample, from the vertices' projections (the vertex shader's
 // mapping, in double; float rounding is far below the margin): a triangle's samples lie inside
 // its vertices' bounding box, since edges are straight in the image (renderer.h). Pixel u holds
-// samples in [u - 0.5, u + 0.5). All vertices count, not only the visible ones (a superset).
-// The whole view when a vertex is at or behind the near plane (the clipped triangle can reach
-// anywhere) or a projection is not finite; empty without triangles.
+// samples in [u - 0.5, u + 0.5). All vertices count, not only the visible ones (a superset), and
+// so do the sphere impostors' quad corners (a sphere's samples lie inside its quad). The whole
+// view when a vertex is at or behind the near plane (the clipped triangle can reach anywhere) or
+// a projection is not finite; empty without triangles and quads.
 PixelBox VertexBoundingBox(const Mesh& mesh,
+                           const std::vector<internal::SphereQuadVertex>& sphere_quads,
                            const CameraIntrinsics& camera,
                            const Eigen::Isometry3d& cam_from_world,
                            double near_mm,
                            double r2_max,
                            int margin) {
   const PixelBox whole{0, 0, camera.width_px, camera.height_px};
-  if (mesh.triangles.empty()) return PixelBox{};
+  if (mesh.triangles.empty() && sphere_quads.empty()) return PixelBox{};
   const bool distort = camera.HasDistortion();
   double u_min = INFINITY, u_max = -INFINITY, v_min = INFINITY, v_max = -INFINITY;
-  for (const Eigen::Vector3f& position : mesh.positions) {
+  const auto add = [&](const Eigen::Vector3f& position) {
     const Eigen::Vector3d c = cam_from_world * position.cast<double>();
-    if (!(c.z() > near_mm)) return whole;
+    if (!(c.z() > near_mm)) return false;
     Eigen::Vector2d xy = c.head<2>() / c.z();
     if (distort) xy = DistortNormalized(camera, xy, r2_max);
     const double u = camera.fx_px * xy.x() + camera.cx_px;
@@ -696,6 +731,13 @@ PixelBox VertexBoundingBox(const Mesh& mesh,
     u_max = std::max(u_max, u);
     v_min = std::min(v_min, v);
     v_max = std::max(v_max, v);
+    return true;
+  };
+  for (const Eigen::Vector3f& position : mesh.positions) {
+    if (!add(position)) return whole;
+  }
+  for (const internal::SphereQuadVertex& corner : sphere_quads) {
+    if (!add(Eigen::Vector3f(corner.position[0], corner.position[1], corner.position[2]))) return whole;
   }
   if (!std::isfinite(u_min) || !std::isfinite(u_max) || !std::isfinite(v_min) || !std::isfinite(v_max)) return whole;
   const auto clamp_to = [](double value, int hi) { return static_cast<int>(std::clamp(value, 0.0, double(hi))); };
@@ -734,6 +776,23 @@ struct Renderer::Impl {
   };
   std::array<std::array<LitProgram, 2>, kMaxLights + 1> lit{};
   GLuint label_program = 0;  // same projection, label only
+  // Sphere impostors (renderer/sphere_impostors.h): label only, and lit per light count (built
+  // on first use, LitSpheres). Without GL 4.0 the spheres are drawn as icospheres instead.
+  struct SphereProgram {
+    GLuint program = 0;
+    CameraUniforms camera;
+    LightingUniforms lighting;
+    SphereUniforms sphere;
+  };
+  bool sphere_impostors = false;
+  SphereProgram label_spheres;
+  std::array<SphereProgram, kMaxLights + 1> lit_spheres{};
+  GLuint sphere_vao = 0;
+  GLuint sphere_vbo = 0;
+  size_t sphere_vbo_capacity_bytes = 0;
+  std::vector<internal::SphereQuadVertex> staging_spheres;
+  std::vector<float> sample_positions;  // of the multisampled framebuffer, 2 floats per sample
+  int drawn_samples = 0;                // its actual sample count
   bool clip_zero_to_one = false;  // glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE) is set
   GLuint background_program = 0;
   GLuint mesh_vao = 0;
@@ -779,10 +838,14 @@ struct Renderer::Impl {
   ~Impl();
   void SetSamples(int msaa_samples);
   void Resize(int width, int height);
-  void Upload(const Mesh& mesh);
+  // The mesh's triangles, and its spheres' impostor quads for this camera.
+  void Upload(const Mesh& mesh, const Eigen::Isometry3d& cam_from_world, double near_mm);
   void DrawBackground(const Background& background, int offset_x, int offset_y, int width, int height);
-  void DrawMesh(const Mesh& mesh, GLuint program);
+  // The triangles with `program`, then the uploaded sphere quads with `spheres` (when any).
+  void DrawMesh(const Mesh& mesh, GLuint program, const SphereProgram& spheres);
   const LitProgram& Lit(int num_lights, bool per_pixel);
+  const SphereProgram& LitSpheres(int num_lights);
+  SphereProgram BuildSphereProgram(int num_lights, bool lit_colour);
   // Updates background_rgb for this background and size (a GL pass only when either changed).
   // Leaves the single-sample framebuffer bound with undefined contents.
   void CacheBackgroundRgb(const Background& background, int width, int height);
@@ -790,8 +853,8 @@ struct Renderer::Impl {
 
 Renderer::Impl::Impl(int msaa_samples) : samples(msaa_samples > 1 ? msaa_samples : 0) {
   const gl::CurrentScope current(context);
-  const std::string label_vertex = ShaderSource(0, {kProjectGlsl, kLabelVertexMain});
-  const std::string label_fragment = ShaderSource(0, {kLabelFragmentMain});
+  const std::string label_vertex = ShaderSource(330, 0, {kProjectGlsl, kLabelVertexMain});
+  const std::string label_fragment = ShaderSource(330, 0, {kLabelFragmentMain});
   label_program = gl::BuildProgram(label_vertex.c_str(), label_fragment.c_str(), "label");
   background_program = gl::BuildProgram(kBackgroundVertexShader, kBackgroundFragmentShader, "background");
   label_camera.Locate(label_program);
@@ -816,6 +879,24 @@ Renderer::Impl::Impl(int msaa_samples) : samples(msaa_samples > 1 ? msaa_samples
   glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(GpuVertex), reinterpret_cast<void*>(offsetof(GpuVertex, normal)));
   glVertexAttribPointer(2, 4, GL_UNSIGNED_BYTE, GL_TRUE, sizeof(GpuVertex),
                         reinterpret_cast<void*>(offsetof(GpuVertex, color_label)));
+  sphere_impostors = GlVersionAtLeast(4, 0);
+  if (sphere_impostors) {
+    label_spheres = BuildSphereProgram(0, false);
+    using internal::SphereQuadVertex;
+    glGenVertexArrays(1, &sphere_vao);
+    glGenBuffers(1, &sphere_vbo);
+    glBindVertexArray(sphere_vao);
+    glBindBuffer(GL_ARRAY_BUFFER, sphere_vbo);
+    glEnableVertexAttribArray(0);
+    glEnableVertexAttribArray(2);
+    glEnableVertexAttribArray(3);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(SphereQuadVertex),
+                          reinterpret_cast<void*>(offsetof(SphereQuadVertex, position)));
+    glVertexAttribPointer(2, 4, GL_UNSIGNED_BYTE, GL_TRUE, sizeof(SphereQuadVertex),
+                          reinterpret_cast<void*>(offsetof(SphereQuadVertex, color_label)));
+    glVertexAttribPointer(3, 4, GL_FLOAT, GL_FALSE, sizeof(SphereQuadVertex),
+                          reinterpret_cast<void*>(offsetof(SphereQuadVertex, sphere_in_cam)));
+  }
   glBindVertexArray(0);
 
   glGenTextures(1, &background_texture);
@@ -858,6 +939,12 @@ Renderer::Impl::~Impl() {
     }
   }
   glDeleteProgram(label_program);
+  if (label_spheres.program != 0) glDeleteProgram(label_spheres.program);
+  for (const SphereProgram& p : lit_spheres) {
+    if (p.program != 0) glDeleteProgram(p.program);
+  }
+  if (sphere_vao != 0) glDeleteVertexArrays(1, &sphere_vao);
+  if (sphere_vbo != 0) glDeleteBuffers(1, &sphere_vbo);
   glDeleteProgram(background_program);
   glDeleteVertexArrays(1, &mesh_vao);
   glDeleteVertexArrays(1, &empty_vao);
@@ -922,13 +1009,19 @@ void Renderer::Impl::Resize(int width, int height) {
     if (status != GL_FRAMEBUFFER_COMPLETE) {
       throw std::runtime_error(StrCat("renderer: multisampled framebuffer incomplete (status 0x", std::hex, status, ")"));
     }
+    // The sphere impostors test coverage at the sample positions themselves.
+    glGetIntegerv(GL_SAMPLES, &drawn_samples);
+    HANDFIT_CHECK(drawn_samples >= 1 && drawn_samples <= 16,
+                  "renderer: multisampled framebuffer has " << drawn_samples << " samples (sphere impostors: 1-16)");
+    sample_positions.assign(2 * static_cast<size_t>(drawn_samples), 0.0f);
+    for (int i = 0; i < drawn_samples; ++i) glGetMultisamplefv(GL_SAMPLE_POSITION, i, &sample_positions[2 * i]);
   }
   fbo_width = width;
   fbo_height = height;
   gl::CheckGlError("framebuffer resize");
 }
 
-void Renderer::Impl::Upload(const Mesh& mesh) {
+void Renderer::Impl::Upload(const Mesh& mesh, const Eigen::Isometry3d& cam_from_world, double near_mm) {
   const size_t n = mesh.positions.size();
   staging_vertices.resize(n);
   for (size_t i = 0; i < n; ++i) {
@@ -961,6 +1054,21 @@ void Renderer::Impl::Upload(const Mesh& mesh) {
     }
     if (ibytes > 0) glBufferSubData(GL_ELEMENT_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(ibytes), mesh.triangles.data());
     uploaded_triangles = mesh.triangles;
+  }
+  staging_spheres.clear();
+  if (!mesh.spheres.empty()) {
+    HANDFIT_CHECK(sphere_impostors, "renderer: exact spheres need GL 4.0 (tessellate them first)");
+    internal::AppendSphereQuads(mesh.spheres, cam_from_world, near_mm, &staging_spheres);
+    mesh_has_label_zero = mesh_has_label_zero || std::any_of(mesh.spheres.begin(), mesh.spheres.end(),
+                                                             [](const MeshSphere& s) { return s.label == 0; });
+    const size_t sbytes = staging_spheres.size() * sizeof(internal::SphereQuadVertex);
+    glBindVertexArray(sphere_vao);
+    glBindBuffer(GL_ARRAY_BUFFER, sphere_vbo);
+    if (sbytes > sphere_vbo_capacity_bytes) {
+      sphere_vbo_capacity_bytes = std::max(sbytes, sphere_vbo_capacity_bytes * 3 / 2);
+      glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(sphere_vbo_capacity_bytes), nullptr, GL_STREAM_DRAW);
+    }
+    if (sbytes > 0) glBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(sbytes), staging_spheres.data());
   }
 }
 
@@ -1013,9 +1121,9 @@ const Renderer::Impl::LitProgram& Renderer::Impl::Lit(int num_lights, bool per_p
   // Compilation stays serialised, as in the constructor (the context is current).
   std::lock_guard<std::mutex> lock(gl::GlMutex());
   const std::string vertex =
-      ShaderSource(num_lights, {kProjectGlsl, kPhongGlsl, per_pixel ? kPerPixelVertexMain : kPerVertexVertexMain});
+      ShaderSource(330, num_lights, {kProjectGlsl, kPhongGlsl, per_pixel ? kPerPixelVertexMain : kPerVertexVertexMain});
   const std::string fragment =
-      ShaderSource(num_lights, {kPhongGlsl, per_pixel ? kPerPixelFragmentMain : kPerVertexFragmentMain});
+      ShaderSource(330, num_lights, {kPhongGlsl, per_pixel ? kPerPixelFragmentMain : kPerVertexFragmentMain});
   p.program = gl::BuildProgram(vertex.c_str(), fragment.c_str(), per_pixel ? "lit per pixel" : "lit per vertex");
   p.camera.Locate(p.program);
   p.lighting.Locate(p.program);
@@ -1056,12 +1164,39 @@ void Renderer::Impl::CacheBackgroundRgb(const Background& background, int width,
   background_rgb_height = height;
 }
 
-void Renderer::Impl::DrawMesh(const Mesh& mesh, GLuint program) {
+void Renderer::Impl::DrawMesh(const Mesh& mesh, GLuint program, const SphereProgram& spheres) {
   glEnable(GL_DEPTH_TEST);
   glEnable(GL_CULL_FACE);
   glUseProgram(program);
   glBindVertexArray(mesh_vao);
   glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(mesh.triangles.size() * 3), GL_UNSIGNED_INT, nullptr);
+  if (staging_spheres.empty()) return;
+  glDisable(GL_CULL_FACE);  // the quads' winding is arbitrary
+  glUseProgram(spheres.program);
+  glBindVertexArray(sphere_vao);
+  glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(staging_spheres.size()));
+}
+
+Renderer::Impl::SphereProgram Renderer::Impl::BuildSphereProgram(int num_lights, bool lit_colour) {
+  const std::string vertex = ShaderSource(400, num_lights, {kProjectGlsl, internal::kSphereVertexMain});
+  const std::string fragment =
+      lit_colour ? ShaderSource(400, num_lights, {"#define SPHERE_LIT\n", kPhongGlsl, internal::kSphereFragmentMain})
+                 : ShaderSource(400, num_lights, {internal::kSphereFragmentMain});
+  SphereProgram p;
+  p.program = gl::BuildProgram(vertex.c_str(), fragment.c_str(), lit_colour ? "lit spheres" : "label spheres");
+  p.camera.Locate(p.program);
+  p.lighting.Locate(p.program);
+  p.sphere.Locate(p.program);
+  return p;
+}
+
+const Renderer::Impl::SphereProgram& Renderer::Impl::LitSpheres(int num_lights) {
+  HANDFIT_CHECK(num_lights >= 0 && num_lights <= kMaxLights, "renderer: " << num_lights << " lights, at most " << kMaxLights);
+  SphereProgram& p = lit_spheres[static_cast<size_t>(num_lights)];
+  if (p.program != 0 || !sphere_impostors) return p;
+  std::lock_guard<std::mutex> lock(gl::GlMutex());
+  p = BuildSphereProgram(num_lights, true);
+  return p;
 }
 
 Renderer::Renderer(const RendererOptions& options) : options_(options) {
@@ -1124,7 +1259,7 @@ void ShapeImage(ImageT& image, bool wanted, int width, int height) {
 
 }  // namespace
 
-void Renderer::RenderInto(const Mesh& mesh,
+void Renderer::RenderInto(const Mesh& mesh_in,
                           const CameraIntrinsics& camera,
                           const Eigen::Isometry3d& cam_from_world,
                           const Lighting& lighting,
@@ -1134,7 +1269,7 @@ void Renderer::RenderInto(const Mesh& mesh,
   using Clock = std::chrono::steady_clock;
   camera.Check();
   lighting.Check();
-  CheckMesh(mesh);
+  CheckMesh(mesh_in);
   HANDFIT_CHECK(cam_from_world.matrix().allFinite(), "renderer: cam_from_world is not finite");
   timing_ = RenderTiming{};
   Impl& im = *impl_;
@@ -1149,8 +1284,13 @@ void Renderer::RenderInto(const Mesh& mesh,
   constexpr int offset_y = 0;
 
   const Clock::time_point t0 = Clock::now();
+  // Exact spheres are ray-cast impostors, or icospheres (options_.spheres_as_triangles, or no GL 4.0).
+  Mesh tessellated;
+  const bool tessellate = !mesh_in.spheres.empty() && (options_.spheres_as_triangles || !im.sphere_impostors);
+  if (tessellate) tessellated = TessellateSpheres(mesh_in, kSphereTriangleSubdivisions);
+  const Mesh& mesh = tessellate ? tessellated : mesh_in;
   im.Resize(rw, rh);
-  im.Upload(mesh);
+  im.Upload(mesh, cam_from_world, options_.near_mm);
 
   const Impl::LitProgram& lit = im.Lit(static_cast<int>(lighting.lights.size()), options_.lighting_per_pixel);
   const ReversedDepth reversed(options_.near_mm, options_.far_mm);
@@ -1162,8 +1302,18 @@ void Renderer::RenderInto(const Mesh& mesh,
   glUseProgram(lit.program);
   lit.camera.Set(camera_values);
   lit.lighting.Set(lighting, cam_from_world);
-  gl::CheckGlError("upload");
   const bool msaa_pass = im.samples > 0 && outputs.rgb;
+  const Impl::SphereProgram& lit_spheres = im.LitSpheres(static_cast<int>(lighting.lights.size()));
+  if (!im.staging_spheres.empty()) {
+    glUseProgram(im.label_spheres.program);
+    im.label_spheres.camera.Set(camera_values);
+    im.label_spheres.sphere.Set(0, im.sample_positions, reversed, cam_from_world);
+    glUseProgram(lit_spheres.program);
+    lit_spheres.camera.Set(camera_values);
+    lit_spheres.lighting.Set(lighting, cam_from_world);
+    lit_spheres.sphere.Set(msaa_pass ? im.drawn_samples : 0, im.sample_positions, reversed, cam_from_world);
+  }
+  gl::CheckGlError("upload");
   // MSAA over the mesh's box only (options_.msaa_whole_view: the whole view). A mesh with
   // label-0 vertices has no box to find: the whole view.
   const bool msaa_boxed = msaa_pass && !options_.msaa_whole_view && !im.mesh_has_label_zero;
@@ -1201,7 +1351,7 @@ void Renderer::RenderInto(const Mesh& mesh,
   // RGB only (the end-to-end pipeline): no label pass at all; the box comes from the vertices.
   const bool label_pass = msaa_pass && (outputs.mask || outputs.depth || !msaa_boxed);
   if (msaa_pass && !label_pass) {
-    box = VertexBoundingBox(mesh, camera, cam_from_world, options_.near_mm, r2_max, kMsaaBoxMarginPx);
+    box = VertexBoundingBox(mesh, im.staging_spheres, camera, cam_from_world, options_.near_mm, r2_max, kMsaaBoxMarginPx);
   }
   const Clock::time_point p0 = Clock::now();
   readback_s += Seconds(t1, p0);
@@ -1212,7 +1362,7 @@ void Renderer::RenderInto(const Mesh& mesh,
     glDrawBuffers(1, &first);
     glClearBufferfv(GL_COLOR, 0, zero);
     glClearBufferfv(GL_DEPTH, 0, &depth_clear);
-    im.DrawMesh(mesh, im.label_program);
+    im.DrawMesh(mesh, im.label_program, im.label_spheres);
     glFinish();
     gl::CheckGlError("draw");
     const Clock::time_point p1 = Clock::now();
@@ -1234,7 +1384,7 @@ void Renderer::RenderInto(const Mesh& mesh,
       glClearBufferfv(GL_COLOR, 0, clear_rgba);
       glClearBufferfv(GL_DEPTH, 0, &depth_clear);
       im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
-      im.DrawMesh(mesh, lit.program);
+      im.DrawMesh(mesh, lit.program, lit_spheres);
       glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo_ms);
       glBindFramebuffer(GL_DRAW_FRAMEBUFFER, im.fbo);
       glReadBuffer(GL_COLOR_ATTACHMENT0);
@@ -1263,7 +1413,7 @@ void Renderer::RenderInto(const Mesh& mesh,
     if (outputs.rgb && !composite_background) {
       im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
     }
-    im.DrawMesh(mesh, outputs.rgb ? lit.program : im.label_program);
+    im.DrawMesh(mesh, outputs.rgb ? lit.program : im.label_program, outputs.rgb ? lit_spheres : im.label_spheres);
     glFinish();
     gl::CheckGlError("draw");
     const Clock::time_point p1 = Clock::now();

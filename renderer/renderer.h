@@ -21,6 +21,13 @@
 // distortion's curvature (hand-mesh triangles span ~3 px; a 3 px edge at k1 = -0.3 bends by
 // < 0.001 px). Large flat polygons (a wall, a table) would need a finer tessellation.
 //
+// Exact spheres (Mesh::spheres, the markers) are ray-cast (renderer/sphere_impostors.h): each
+// pixel centre, or each MSAA sample, is undistorted into its camera ray and tested against the
+// sphere, so the outline, the depth and the label are the true sphere's (no facets), at the cost
+// of two triangles per sphere. This needs GL 4.0 (gl_SampleMask); without it, or with
+// RendererOptions::spheres_as_triangles, spheres are drawn as icospheres. A sphere that reaches
+// the near plane is not drawn.
+//
 // Outputs per view:
 //   rgb      sRGB, 8 bits per channel.
 //   depth_mm metric depth along the camera z axis, float mm, 0 for background.
@@ -89,6 +96,9 @@ struct RendererOptions {
   // its marker spheres' about one). true: per pixel (the method before session 6; a reference for
   // tests and benchmarks, ~20 % slower). docs/renderer.md "Round 5".
   bool lighting_per_pixel = false;
+  // Exact spheres drawn as icospheres of kSphereTriangleSubdivisions levels instead of ray-cast
+  // (the method before session 7; a reference for tests and benchmarks). docs/renderer.md "Round 6".
+  bool spheres_as_triangles = false;
   // Near and far clip planes along z, mm. Geometry outside is not drawn.
   double near_mm = 10.0;
   double far_mm = 5000.0;
@@ -99,6 +109,10 @@ struct RendererOptions {
 // most 0.375 px from its pixel centre, so a pixel with mesh samples but an uncovered centre is
 // next to a covered one unless the silhouette is thinner than a pixel there.
 inline constexpr int kMsaaBoxMarginPx = 2;
+
+// Icosphere level of exact spheres drawn as triangles (1280 triangles each; the scenes' marker
+// spheres were meshed so before they became exact).
+inline constexpr int kSphereTriangleSubdivisions = 3;
 
 struct RenderedView {
   ImageRgb8 rgb;

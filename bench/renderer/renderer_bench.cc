@@ -29,6 +29,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "hand/hand_mesh.h"
 #include "renderer/renderer.h"
 #include "scenes/render_scene.h"
 #include "scenes/scene.h"
@@ -73,7 +74,9 @@ void StereoRender(benchmark::State& state, bool msaa_whole_view) {
   const int msaa = static_cast<int>(state.range(1));
   const bool mask_depth = state.range(2) != 0;
   const SceneSpec spec = BenchScene(scale, msaa);
-  const Views v = MakeViews(spec);
+  Views v = MakeViews(spec);
+  // The marker spheres as icospheres, posed as triangles (the renderer before session 7).
+  if (state.range(3) != 0) v.mesh = TessellateSpheres(v.mesh, kSphereTriangleSubdivisions);
   RendererOptions options;
   options.msaa_samples = msaa;
   options.msaa_whole_view = msaa_whole_view;
@@ -107,7 +110,7 @@ void StereoRender(benchmark::State& state, bool msaa_whole_view) {
                  (msaa > 1 && msaa_whole_view ? " whole view" : ""));
 }
 
-// Args: {scale, msaa, depth+mask}. MSAA over the mesh's bounding box (the default).
+// Args: see the BENCHMARK lines at the end. MSAA over the mesh's bounding box (the default).
 void BM_StereoRender(benchmark::State& state) { StereoRender(state, false); }
 // The same with the multisampled pass over the whole view (RendererOptions::msaa_whole_view,
 // the method before session 5), for a before/after in one binary.
@@ -317,15 +320,20 @@ void BM_VsFloor(benchmark::State& state) {
 BENCHMARK(BM_FloorStereo)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 // Args: {scale, depth+mask}
 BENCHMARK(BM_VsFloor)->Args({1, 1})->Args({2, 1})->Args({1, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
+// Args: {scale, msaa, depth+mask, marker spheres as icospheres (1: the renderer before session 7,
+// as a baseline in the same run)}. MSAA over the mesh's bounding box (the default).
 BENCHMARK(BM_StereoRender)
-    ->Args({1, 0, 0})
-    ->Args({1, 0, 1})
-    ->Args({1, 4, 1})
-    ->Args({2, 0, 1})
-    ->Args({2, 4, 1})
+    ->Args({1, 0, 0, 0})
+    ->Args({1, 0, 1, 0})
+    ->Args({1, 4, 0, 0})
+    ->Args({1, 4, 0, 1})
+    ->Args({1, 4, 1, 0})
+    ->Args({1, 4, 1, 1})
+    ->Args({2, 0, 1, 0})
+    ->Args({2, 4, 1, 0})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
-BENCHMARK(BM_StereoRenderMsaaWholeView)->Args({1, 4, 1})->Args({2, 4, 1})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_StereoRenderMsaaWholeView)->Args({1, 4, 1, 0})->Args({2, 4, 1, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_StereoRenderTwoThreads)->Args({1, 0})->Args({2, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_StereoPngEncode)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
