@@ -38,14 +38,19 @@ if(HANDFIT_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
-# Build-time facts the code needs at run time.
-execute_process(COMMAND git describe --always --dirty --tags
-                WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                OUTPUT_VARIABLE HANDFIT_GIT_DESCRIBE
-                OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT HANDFIT_GIT_DESCRIBE)
-  set(HANDFIT_GIT_DESCRIBE "unknown")
-endif()
+# Build-time facts the code needs at run time: the version (`git describe`) as a generated header,
+# re-written on every build when it changed (cmake/WriteGitDescribe.cmake). Targets that stamp it
+# link handfit_version_header.
+set(HANDFIT_GENERATED_DIR ${PROJECT_BINARY_DIR}/generated)
+add_custom_target(handfit_version ALL
+                  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                          -DOUT=${HANDFIT_GENERATED_DIR}/handfit_version.h
+                          -P ${PROJECT_SOURCE_DIR}/cmake/WriteGitDescribe.cmake
+                  BYPRODUCTS ${HANDFIT_GENERATED_DIR}/handfit_version.h
+                  COMMENT "Stamping the version (git describe)")
+add_library(handfit_version_header INTERFACE)
+target_include_directories(handfit_version_header INTERFACE ${HANDFIT_GENERATED_DIR})
+add_dependencies(handfit_version_header handfit_version)
 
 add_subdirectory(core)
 add_subdirectory(hand)

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "handfit_version.h"  // generated at build time (cmake/WriteGitDescribe.cmake)
 #include "core/check.h"
 #include "dataset/dataset_config.h"
 #include "dataset/dataset_index.h"
@@ -79,7 +80,7 @@ void RunGenerate(const DatasetArgs& args) {
   if (!args.shard.empty()) options.shard = dataset::ParseShard(args.shard);
   options.jobs = args.jobs;
   options.resume = args.resume;
-  options.version = HANDFIT_VERSION;
+  options.version = HANDFIT_GIT_DESCRIBE;
   options.progress_tty = ::isatty(STDERR_FILENO) != 0;
   options.progress_interval_s = args.progress_interval_s;
   const dataset::GenerateSummary summary = dataset::GenerateDataset(config, options, std::cerr);

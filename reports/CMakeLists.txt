@@ -4,8 +4,8 @@
 # Parts whose upstream stage is not built are left out, and the report says so on its page.
 set(srcs stats.cc gnuplot.cc html_writer.cc machine_info.cc targets.cc gesture_classifier.cc experiment.cc report.cc)
 set(public_libs handfit::hand)
-set(private_libs)
-set(defs HANDFIT_REPORTS_VERSION="${HANDFIT_GIT_DESCRIBE}")
+set(private_libs handfit_version_header)
+set(defs)
 if(TARGET handfit_fitter)
   list(APPEND srcs exp_model.cc exp_noise.cc exp_fitting.cc)
   list(APPEND public_libs handfit::fitter)

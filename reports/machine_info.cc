@@ -5,9 +5,7 @@
 #include <fstream>
 #include <thread>
 
-#ifndef HANDFIT_REPORTS_VERSION
-#define HANDFIT_REPORTS_VERSION "unknown"
-#endif
+#include "handfit_version.h"  // generated at build time (cmake/WriteGitDescribe.cmake)
 
 namespace handfit {
 
@@ -29,7 +27,7 @@ MachineInfo ReadMachineInfo() {
   return info;
 }
 
-std::string HandfitVersion() { return HANDFIT_REPORTS_VERSION; }
+std::string HandfitVersion() { return HANDFIT_GIT_DESCRIBE; }
 
 std::string IsoDateUtcNow() {
   const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
