@@ -756,22 +756,25 @@ ReportSection RunSpeed(const ExperimentContext& ctx, const HandFitter& fitter) {
               "seen from " + FormatNumber(kReportRigElevationDeg, 0) + " deg elevation), refined fit, " +
               std::to_string(frames) + " frames per row; target >= 60 frames/s. The accuracy and recognition "
               "sections render with 4x MSAA (the default scene)";
-  t.header = {"MSAA samples", "render workers", "lighting", "pose mesh", "render (both views)",
+  t.header = {"MSAA samples", "render workers", "lighting", "marker spheres", "pose mesh", "render (both views)",
               "detect (both views)", "triangulate", "fit", "total", "frames/s", "frames with 7/7 markers",
               "target 60 frames/s"};
   struct Config {
     int msaa, workers;
     bool per_pixel_lighting;  // the renderer before session 6 (RendererOptions::lighting_per_pixel)
+    bool triangle_spheres;    // the renderer before session 7 (RendererOptions::spheres_as_triangles)
   };
-  for (const Config& config : {Config{0, 1, false}, Config{0, 2, false}, Config{4, 1, false}, Config{4, 2, false},
-                               Config{4, 2, true}}) {
+  for (const Config& config : {Config{0, 1, false, false}, Config{0, 2, false, false}, Config{4, 1, false, false},
+                               Config{4, 2, false, false}, Config{4, 2, false, true}, Config{4, 2, true, true}}) {
     const int msaa = config.msaa;
     const int workers = config.workers;
     ctx.log.Line("e2e speed: msaa " + std::to_string(msaa) + ", " + std::to_string(workers) + " render worker(s)" +
-                 (config.per_pixel_lighting ? ", lit per pixel" : ""));
+                 (config.per_pixel_lighting ? ", lit per pixel" : "") +
+                 (config.triangle_spheres ? ", icosphere markers" : ""));
     PipelineOptions po;
     po.render_workers = workers;
     po.renderer.lighting_per_pixel = config.per_pixel_lighting;
+    po.renderer.spheres_as_triangles = config.triangle_spheres;
     StereoPipeline pipeline(po);
     FitOptions o;
     o.method = FitMethod::kRefined;
@@ -790,12 +793,14 @@ ReportSection RunSpeed(const ExperimentContext& ctx, const HandFitter& fitter) {
     for (int i = 0; i < 3; ++i) run_frame(i, false);  // warm-up (mesh cache, GL buffers)
     for (int i = 0; i < frames; ++i) run_frame(i, true);
     const std::string k = "/msaa" + std::to_string(msaa) + (workers == 1 ? "/one_worker" : "/two_workers") +
-                          (config.per_pixel_lighting ? "_lit_per_pixel" : "");
+                          (config.per_pixel_lighting ? "_lit_per_pixel" : "") +
+                          (config.triangle_spheres ? "_icosphere_markers" : "");
     const double n = frames;
     const double fps = n / sum.total_s;
     s.metrics[Json::json_pointer(k + "/target_met")] = fps >= kTargetFps;
     t.rows.push_back({std::to_string(msaa), std::to_string(workers),
                       config.per_pixel_lighting ? "per pixel (before)" : "per vertex",
+                      config.triangle_spheres ? "icospheres (before)" : "exact",
                       Record(s.metrics, k + "/pose_ms", 1e3 * sum.pose_s / n, 2),
                       Record(s.metrics, k + "/render_ms", 1e3 * sum.render_s / n, 2),
                       Record(s.metrics, k + "/detect_ms", 1e3 * sum.detect_s / n, 2),
@@ -814,8 +819,9 @@ ReportSection RunSpeed(const ExperimentContext& ctx, const HandFitter& fitter) {
       "rendered and detected on a second thread with its own OSMesa context; both contexts share llvmpipe's "
       "rasteriser threads, which already use both cores, so the two renders overlap only partly. MSAA 0 renders without multisampling (what a "
       "real-time user would pick); MSAA 4 is the default scene that the accuracy sections use. The lighting is "
-      "evaluated per vertex (docs/renderer.md, Round 5); the last row lights per pixel as the renderer did before, "
-      "a baseline measured in the same run. "
+      "evaluated per vertex (docs/renderer.md, Round 5) and the marker spheres are ray-cast exactly (Round 6); the "
+      "last two rows draw the markers as 1280-triangle icospheres, the last one also lit per pixel, as the renderer "
+      "did before sessions 7 and 6: baselines measured in the same run. "
       "bench/reports/e2e_bench.cc measures the same pipeline with Google Benchmark.");
   return s;
 }

@@ -26,11 +26,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Icosphere level of the marker spheres (1280 triangles each; 40 % of the scene's triangles).
-// Level 2 (320) would render ~3 ms faster per stereo frame but measurably worsens detection
-// (session 6, quick report, seed 1: detection 0.085 -> 0.090 px, the report rig's triangulation
-// 0.19 -> 0.23 mm; mask-centroid error over 50 seeded scenes max 0.184 -> 0.192 px).
-constexpr int kMarkerSubdivisions = 3;
+// The marker spheres are exact (Mesh::spheres), ray-cast by the renderer (docs/renderer.md, "Exact
+// spheres"). Until session 7 they were icospheres of level 3 (1280 triangles each, 40 % of the
+// scene's triangles); level 2 would have rendered ~3 ms faster per stereo frame but worsened
+// detection (0.085 -> 0.090 px, the report rig's triangulation 0.19 -> 0.23 mm). The exact spheres
+// render faster than level 3 and improve both (quick report, seed 1: detection 0.086 -> 0.064 px,
+// the report rig's triangulation 0.20 -> 0.16 mm).
 
 // Building the procedural surface (surface nets + skinning weights) costs far more than posing
 // it; scenes with the same hand size and marker radius share one build. The cache is keyed by
@@ -51,7 +52,7 @@ std::shared_ptr<const HandMeshModel> CachedHandMesh(const HandModel& model, doub
   }
   HandMeshOptions options;
   options.marker_radius_mm = marker_radius_mm;
-  options.marker_subdivisions = kMarkerSubdivisions;
+  options.exact_marker_spheres = true;
   auto mesh = std::make_shared<const HandMeshModel>(BuildHandMesh(model, DefaultPalette(), options));
   std::lock_guard<std::mutex> lock(mutex);
   if (cache.size() >= 8) cache.erase(cache.begin());
@@ -120,7 +121,7 @@ PosedScene PoseScene(const SceneSpec& spec) {
   } else {
     HandMeshOptions options;
     options.marker_radius_mm = spec.marker_radius_mm;
-    options.marker_subdivisions = kMarkerSubdivisions;
+    options.exact_marker_spheres = true;
     out.mesh = PoseWebXrHand(*CachedWebXrHand(), model, kin, DefaultPalette(), options);
   }
   return out;

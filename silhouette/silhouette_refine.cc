@@ -267,6 +267,9 @@ SilhouetteRefiner::SilhouetteRefiner(const HandModel& model, Renderer& renderer,
   impl_->renderer = &renderer;
   HandMeshOptions mo;
   mo.marker_radius_mm = marker_radius_mm;
+  // The model keeps icosphere markers (level 2), although the scenes' are exact: with exact ones
+  // its thousands of small label renders per frame ran ~15 % slower (the sphere draw's fixed cost)
+  // for the same accuracy (120 frames, seed 1: 0.442 vs 0.435 deg; docs/silhouette.md).
   impl_->mesh_model = BuildHandMesh(model, DefaultPalette(), mo);
   impl_->limits = ReducedLimits(model);
 }

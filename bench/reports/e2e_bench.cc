@@ -1,6 +1,7 @@
 // Whole stereo frames per second, end to end: pose the mesh, render both views (640x480, the
 // default scene), detect the markers, triangulate, fit (refined). 1 vs 2 render workers (one
-// OSMesa context each), lit per vertex (the default) or per pixel. Counters: frames/s
+// OSMesa context each), lit per vertex (the default) or per pixel, marker spheres ray-cast (the
+// default) or drawn as icospheres. Counters: frames/s
 // and the mean time of each stage (ms).
 // Target (issue 6): >= 60 stereo frames/s on the 2-core reference machine.
 
@@ -17,6 +18,7 @@ void BM_StereoFrame(benchmark::State& state) {
   const int workers = static_cast<int>(state.range(0));
   const int msaa = static_cast<int>(state.range(1));
   const bool per_pixel_lighting = state.range(2) != 0;
+  const bool triangle_spheres = state.range(3) != 0;
   if (!OsMesaAvailable()) {
     state.SkipWithError("OSMesa not available");
     return;
@@ -26,6 +28,7 @@ void BM_StereoFrame(benchmark::State& state) {
   PipelineOptions po;
   po.render_workers = workers;
   po.renderer.lighting_per_pixel = per_pixel_lighting;
+  po.renderer.spheres_as_triangles = triangle_spheres;
   StereoPipeline pipeline(po);
   FitOptions fit;
   fit.method = FitMethod::kRefined;
@@ -58,9 +61,12 @@ void BM_StereoFrame(benchmark::State& state) {
   state.counters["complete_frac"] = complete / n;
 }
 // Arguments: render workers, MSAA samples (the default scene uses 4), lit per pixel (1: the renderer
-// before session 6, RendererOptions::lighting_per_pixel, as a baseline in the same run).
-BENCHMARK(BM_StereoFrame)->ArgNames({"workers", "msaa", "per_pixel_lighting"})
-    ->Args({1, 4, 0})->Args({2, 4, 0})->Args({1, 0, 0})->Args({2, 0, 0})->Args({2, 4, 1})->Args({2, 0, 1})
+// before session 6, RendererOptions::lighting_per_pixel), marker spheres as icospheres (1: the
+// renderer before session 7, RendererOptions::spheres_as_triangles); the last two are baselines
+// measured in the same run.
+BENCHMARK(BM_StereoFrame)->ArgNames({"workers", "msaa", "per_pixel_lighting", "triangle_spheres"})
+    ->Args({1, 4, 0, 0})->Args({2, 4, 0, 0})->Args({1, 0, 0, 0})->Args({2, 0, 0, 0})->Args({2, 4, 0, 1})
+    ->Args({2, 0, 0, 1})->Args({2, 4, 1, 1})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
 }  // namespace

@@ -4,6 +4,12 @@
     build/bin/handfit report --out /tmp/q --quick --seed 1
     tests/reports/make_thresholds.py /tmp/q/metrics.json > tests/reports/report_thresholds.json
 
+With --tighten-only OLD.json each bound is the tighter of OLD's and the proposed one (rows OLD
+lacks are added): locks in what improved and loosens nothing that got worse, e.g.
+
+    tests/reports/make_thresholds.py /tmp/q/metrics.json \
+        --tighten-only tests/reports/report_thresholds.json > /tmp/t.json
+
 Margin (docs/reports.md): errors max = measured * 1.10 + 0.05 (the metric's unit; for E, whose
 target is 0.002, + 0.0005); accuracies min = measured - 2 percentage points. Only run this to set the bounds deliberately (a new metric, or
 an improvement to lock in); never to make a failing test pass.
@@ -67,8 +73,28 @@ def get(metrics, pointer):
     return node
 
 
+def tighten(rows, old_rows):
+    """Each row's bound: the tighter of the proposed one and the old one for the same pointer."""
+    old = {r["pointer"]: r for r in old_rows}
+    for row in rows:
+        before = old.get(row["pointer"])
+        if before is None:
+            continue
+        if "max" in row and "max" in before:
+            row["max"] = min(row["max"], before["max"])
+        elif "min" in row and "min" in before:
+            row["min"] = max(row["min"], before["min"])
+    return rows
+
+
 def main():
-    metrics = json.load(open(sys.argv[1]))
+    args = sys.argv[1:]
+    old_rows = None
+    if "--tighten-only" in args:
+        i = args.index("--tighten-only")
+        old_rows = json.load(open(args[i + 1]))["thresholds"]
+        del args[i:i + 2]
+    metrics = json.load(open(args[0]))
     assert metrics["quick"] and metrics["seed"] == 1, "thresholds are for the quick run with seed 1"
     rows = []
     for pointer, kind, e2e in pointers():
@@ -85,13 +111,16 @@ def main():
         if e2e:
             row["e2e"] = True
         rows.append(row)
+    if old_rows is not None:
+        rows = tighten(rows, old_rows)
     out = {
         "format": "handfit.report_thresholds/1",
         "version": 1,
         "seed": 1,
         "mode": "quick",
         "set_from": metrics["version"],
-        "margin": "errors: max = measured * 1.10 + 0.05 (metric's unit; E of Eq. 20: + 0.0005); accuracies: min = measured - 2 points",
+        "margin": "errors: max = measured * 1.10 + 0.05 (metric's unit; E of Eq. 20: + 0.0005); accuracies: min = measured - 2 points"
+        + ("; tightened only: each bound the tighter of this and the previous file's" if old_rows is not None else ""),
         "thresholds": rows,
     }
     json.dump(out, sys.stdout, indent=2)

@@ -63,7 +63,8 @@ std::array<Centroid, kNumMarkers> MarkerCentroids(const ImageGray8& mask) {
   return c;
 }
 
-// The vertices (and the triangles among them) of a posed mesh whose label passes keep(label).
+// The vertices (and the triangles among them) and the exact spheres of a posed mesh whose label
+// passes keep(label).
 template <typename KeepLabel>
 Mesh FilterByLabel(const Mesh& mesh, KeepLabel keep) {
   Mesh out;
@@ -78,6 +79,9 @@ Mesh FilterByLabel(const Mesh& mesh, KeepLabel keep) {
   }
   for (const Eigen::Vector3i& t : mesh.triangles) {
     if (remap[t[0]] >= 0 && remap[t[1]] >= 0 && remap[t[2]] >= 0) out.triangles.emplace_back(remap[t[0]], remap[t[1]], remap[t[2]]);
+  }
+  for (const MeshSphere& sphere : mesh.spheres) {
+    if (keep(sphere.label)) out.spheres.push_back(sphere);
   }
   return out;
 }
