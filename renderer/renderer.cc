@@ -787,6 +787,7 @@ struct Renderer::Impl {
   bool sphere_impostors = false;
   SphereProgram label_spheres;
   std::array<SphereProgram, kMaxLights + 1> lit_spheres{};
+  const SphereProgram no_spheres{};  // for draws without spheres (DrawMesh draws none)
   GLuint sphere_vao = 0;
   GLuint sphere_vbo = 0;
   size_t sphere_vbo_capacity_bytes = 0;
@@ -845,6 +846,11 @@ struct Renderer::Impl {
   void DrawMesh(const Mesh& mesh, GLuint program, const SphereProgram& spheres);
   const LitProgram& Lit(int num_lights, bool per_pixel);
   const SphereProgram& LitSpheres(int num_lights);
+  // Sets this frame's uniforms of the label and the lit sphere programs and returns the lit one
+  // (no_spheres when nothing was uploaded); lit_samples: the MSAA sample count of the lit pass.
+  const SphereProgram& PrepareSpheres(const CameraUniformValues& camera, const Lighting& lighting,
+                                      const ReversedDepth& reversed, const Eigen::Isometry3d& cam_from_world,
+                                      int lit_samples);
   SphereProgram BuildSphereProgram(int num_lights, bool lit_colour);
   // Updates background_rgb for this background and size (a GL pass only when either changed).
   // Leaves the single-sample framebuffer bound with undefined contents.
@@ -1177,6 +1183,23 @@ void Renderer::Impl::DrawMesh(const Mesh& mesh, GLuint program, const SphereProg
   glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(staging_spheres.size()));
 }
 
+const Renderer::Impl::SphereProgram& Renderer::Impl::PrepareSpheres(const CameraUniformValues& camera,
+                                                                   const Lighting& lighting,
+                                                                   const ReversedDepth& reversed,
+                                                                   const Eigen::Isometry3d& cam_from_world,
+                                                                   int lit_samples) {
+  if (staging_spheres.empty()) return no_spheres;
+  glUseProgram(label_spheres.program);
+  label_spheres.camera.Set(camera);
+  label_spheres.sphere.Set(0, sample_positions, reversed, cam_from_world);
+  const SphereProgram& lit_program = LitSpheres(static_cast<int>(lighting.lights.size()));
+  glUseProgram(lit_program.program);
+  lit_program.camera.Set(camera);
+  lit_program.lighting.Set(lighting, cam_from_world);
+  lit_program.sphere.Set(lit_samples, sample_positions, reversed, cam_from_world);
+  return lit_program;
+}
+
 Renderer::Impl::SphereProgram Renderer::Impl::BuildSphereProgram(int num_lights, bool lit_colour) {
   const std::string vertex = ShaderSource(400, num_lights, {kProjectGlsl, internal::kSphereVertexMain});
   const std::string fragment =
@@ -1193,7 +1216,7 @@ Renderer::Impl::SphereProgram Renderer::Impl::BuildSphereProgram(int num_lights,
 const Renderer::Impl::SphereProgram& Renderer::Impl::LitSpheres(int num_lights) {
   HANDFIT_CHECK(num_lights >= 0 && num_lights <= kMaxLights, "renderer: " << num_lights << " lights, at most " << kMaxLights);
   SphereProgram& p = lit_spheres[static_cast<size_t>(num_lights)];
-  if (p.program != 0 || !sphere_impostors) return p;
+  if (p.program != 0) return p;
   std::lock_guard<std::mutex> lock(gl::GlMutex());
   p = BuildSphereProgram(num_lights, true);
   return p;
@@ -1303,16 +1326,8 @@ void Renderer::RenderInto(const Mesh& mesh_in,
   lit.camera.Set(camera_values);
   lit.lighting.Set(lighting, cam_from_world);
   const bool msaa_pass = im.samples > 0 && outputs.rgb;
-  const Impl::SphereProgram& lit_spheres = im.LitSpheres(static_cast<int>(lighting.lights.size()));
-  if (!im.staging_spheres.empty()) {
-    glUseProgram(im.label_spheres.program);
-    im.label_spheres.camera.Set(camera_values);
-    im.label_spheres.sphere.Set(0, im.sample_positions, reversed, cam_from_world);
-    glUseProgram(lit_spheres.program);
-    lit_spheres.camera.Set(camera_values);
-    lit_spheres.lighting.Set(lighting, cam_from_world);
-    lit_spheres.sphere.Set(msaa_pass ? im.drawn_samples : 0, im.sample_positions, reversed, cam_from_world);
-  }
+  const Impl::SphereProgram& lit_spheres =
+      im.PrepareSpheres(camera_values, lighting, reversed, cam_from_world, msaa_pass ? im.drawn_samples : 0);
   gl::CheckGlError("upload");
   // MSAA over the mesh's box only (options_.msaa_whole_view: the whole view). A mesh with
   // label-0 vertices has no box to find: the whole view.
