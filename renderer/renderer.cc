@@ -1307,9 +1307,12 @@ void Renderer::RenderInto(const Mesh& mesh_in,
   constexpr int offset_y = 0;
 
   const Clock::time_point t0 = Clock::now();
-  // Exact spheres are ray-cast impostors, or icospheres (options_.spheres_as_triangles, or no GL 4.0).
+  // Exact spheres are ray-cast impostors, or icospheres: options_.spheres_as_triangles, no GL 4.0,
+  // or a sphere reaching the near plane (triangles are clipped there; an impostor cannot be).
   Mesh tessellated;
-  const bool tessellate = !mesh_in.spheres.empty() && (options_.spheres_as_triangles || !im.sphere_impostors);
+  const bool tessellate =
+      !mesh_in.spheres.empty() && (options_.spheres_as_triangles || !im.sphere_impostors ||
+                                   !internal::SphereQuadsFit(mesh_in.spheres, cam_from_world, options_.near_mm));
   if (tessellate) tessellated = TessellateSpheres(mesh_in, kSphereTriangleSubdivisions);
   const Mesh& mesh = tessellate ? tessellated : mesh_in;
   im.Resize(rw, rh);

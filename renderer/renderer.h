@@ -25,8 +25,8 @@
 // pixel centre, or each MSAA sample, is undistorted into its camera ray and tested against the
 // sphere, so the outline, the depth and the label are the true sphere's (no facets), at the cost
 // of two triangles per sphere. This needs GL 4.0 (gl_SampleMask); without it, or with
-// RendererOptions::spheres_as_triangles, spheres are drawn as icospheres. A sphere that reaches
-// the near plane is not drawn.
+// RendererOptions::spheres_as_triangles, spheres are drawn as icospheres; so are all of a
+// render's spheres when one of them reaches the near plane (triangles are clipped there).
 //
 // Outputs per view:
 //   rgb      sRGB, 8 bits per channel.

@@ -6,46 +6,51 @@
 
 namespace handfit::internal {
 
-int AppendSphereQuads(const std::vector<MeshSphere>& spheres,
-                      const Eigen::Isometry3d& cam_from_world,
-                      double near_mm,
-                      std::vector<SphereQuadVertex>* out) {
+std::optional<std::array<Eigen::Vector3d, 4>> SphereQuadInCam(const Eigen::Vector3d& center, double radius,
+                                                             double near_mm) {
+  if (!(center.z() - radius > near_mm)) return std::nullopt;
+  // The disc where the tangent cone from the camera centre crosses the plane through the
+  // centre perpendicular to the viewing ray has radius r d / sqrt(d^2 - r^2).
+  const double distance = center.norm();
+  const Eigen::Vector3d axis = center / distance;
+  const double half = kSphereQuadMargin * radius * distance / std::sqrt(distance * distance - radius * radius);
+  const Eigen::Vector3d e1 = axis.unitOrthogonal() * half;
+  const Eigen::Vector3d e2 = axis.cross(e1);
+  const std::array<Eigen::Vector3d, 4> corners = {center - e1 - e2, center + e1 - e2, center + e1 + e2,
+                                                  center - e1 + e2};
+  for (const Eigen::Vector3d& corner : corners) {
+    if (!(corner.z() > near_mm)) return std::nullopt;
+  }
+  return corners;
+}
+
+bool SphereQuadsFit(const std::vector<MeshSphere>& spheres, const Eigen::Isometry3d& cam_from_world, double near_mm) {
+  for (const MeshSphere& sphere : spheres) {
+    if (!SphereQuadInCam(cam_from_world * sphere.center.cast<double>(), sphere.radius_mm, near_mm)) return false;
+  }
+  return true;
+}
+
+void AppendSphereQuads(const std::vector<MeshSphere>& spheres,
+                       const Eigen::Isometry3d& cam_from_world,
+                       double near_mm,
+                       std::vector<SphereQuadVertex>* out) {
   const Eigen::Isometry3d world_from_cam = cam_from_world.inverse();
-  int left_out = 0;
   for (const MeshSphere& sphere : spheres) {
     const Eigen::Vector3d center = cam_from_world * sphere.center.cast<double>();
-    const double radius = sphere.radius_mm;
-    if (!(center.z() - radius > near_mm)) {
-      ++left_out;
-      continue;
-    }
-    // The disc where the tangent cone from the camera centre crosses the plane through the
-    // centre perpendicular to the viewing ray has radius r d / sqrt(d^2 - r^2).
-    const double distance = center.norm();
-    const Eigen::Vector3d axis = center / distance;
-    const double half = kSphereQuadMargin * radius * distance / std::sqrt(distance * distance - radius * radius);
-    const Eigen::Vector3d e1 = axis.unitOrthogonal() * half;
-    const Eigen::Vector3d e2 = axis.cross(e1);
-    const std::array<Eigen::Vector3d, 4> corners = {center - e1 - e2, center + e1 - e2, center + e1 + e2,
-                                                    center - e1 + e2};
-    bool in_front = true;
-    for (const Eigen::Vector3d& corner : corners) in_front = in_front && corner.z() > near_mm;
-    if (!in_front) {
-      ++left_out;
-      continue;
-    }
+    const std::optional<std::array<Eigen::Vector3d, 4>> corners = SphereQuadInCam(center, sphere.radius_mm, near_mm);
+    if (!corners) continue;
     SphereQuadVertex vertex{};
-    const Eigen::Vector4f sphere_in_cam(center.x(), center.y(), center.z(), radius);
+    const Eigen::Vector4f sphere_in_cam(center.x(), center.y(), center.z(), sphere.radius_mm);
     std::memcpy(vertex.sphere_in_cam, sphere_in_cam.data(), sizeof(vertex.sphere_in_cam));
     for (int c = 0; c < 3; ++c) vertex.color_label[c] = sphere.color[c];
     vertex.color_label[3] = sphere.label;
     for (int k : {0, 1, 2, 0, 2, 3}) {
-      const Eigen::Vector3f corner_in_world = (world_from_cam * corners[k]).cast<float>();
+      const Eigen::Vector3f corner_in_world = (world_from_cam * (*corners)[k]).cast<float>();
       std::memcpy(vertex.position, corner_in_world.data(), sizeof(vertex.position));
       out->push_back(vertex);
     }
   }
-  return left_out;
 }
 
 // a_position is the quad corner, projected (and distorted) by ClipPosition like any vertex;

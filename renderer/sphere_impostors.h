@@ -8,6 +8,8 @@
 // costs two triangles instead of an icosphere's hundreds of pixel-sized ones, and its outline
 // is exact (no facets). docs/renderer.md "Round 6".
 
+#include <array>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -33,13 +35,21 @@ static_assert(sizeof(SphereQuadVertex) == 32);
 // the ray test, so the margin costs time (1.5 was ~2 ms per stereo pair slower on llvmpipe).
 inline constexpr double kSphereQuadMargin = 1.1;
 
-// Appends the six vertices of each sphere's quad for a camera at `cam_from_world`. A sphere
-// that is not entirely beyond the near plane (centre z - radius <= near_mm), or whose quad would
-// reach it, is left out (it is not drawn); returns the number left out.
-int AppendSphereQuads(const std::vector<MeshSphere>& spheres,
-                      const Eigen::Isometry3d& cam_from_world,
-                      double near_mm,
-                      std::vector<SphereQuadVertex>* out);
+// The quad's corners (camera frame) for a sphere centred at `center_in_cam`; nullopt when the
+// sphere is not entirely beyond the near plane (centre z - radius <= near_mm) or its quad reaches it.
+std::optional<std::array<Eigen::Vector3d, 4>> SphereQuadInCam(const Eigen::Vector3d& center_in_cam, double radius_mm,
+                                                             double near_mm);
+
+// Whether every sphere has a quad for this camera; the renderer tessellates the spheres otherwise,
+// so that a sphere reaching the near plane is clipped like any triangle instead of vanishing.
+bool SphereQuadsFit(const std::vector<MeshSphere>& spheres, const Eigen::Isometry3d& cam_from_world, double near_mm);
+
+// Appends the six vertices of each sphere's quad for a camera at `cam_from_world` (a sphere
+// without a quad is skipped: check SphereQuadsFit first).
+void AppendSphereQuads(const std::vector<MeshSphere>& spheres,
+                       const Eigen::Isometry3d& cam_from_world,
+                       double near_mm,
+                       std::vector<SphereQuadVertex>* out);
 
 // GLSL "main" chunks of the sphere programs (renderer.cc assembles them after its projection
 // and Phong chunks; they need GLSL 4.00 for gl_SampleMask).

@@ -204,21 +204,24 @@ TEST_F(SphereImpostorGl, BoxedMsaaWithoutLabelPassCoversTheSpheres) {
   }
 }
 
-TEST_F(SphereImpostorGl, SphereReachingTheNearPlaneIsNotDrawn) {
+// An impostor cannot be clipped: a render with a sphere that reaches the near plane draws its
+// spheres as icospheres, which the near plane clips like any triangle.
+TEST_F(SphereImpostorGl, SphereReachingTheNearPlaneIsDrawnClippedAsTriangles) {
   RendererOptions options;
   options.near_mm = 10.0;
   Renderer renderer(options);
   Mesh mesh;
   mesh.spheres.push_back({Eigen::Vector3f(0, 0, 14), 5.0f, {255, 0, 0}, kLabelFirstMarker});  // reaches z = 9
   mesh.spheres.push_back({Eigen::Vector3f(20, 0, 400), 5.0f, {0, 255, 0}, kLabelFirstMarker + 1});
-  const RenderedView view = renderer.Render(mesh, MakeCamera(false), Eigen::Isometry3d::Identity(), Lighting(), Background());
-  int first = 0, second = 0;
-  for (uint8_t label : view.mask.data) {
-    first += label == kLabelFirstMarker ? 1 : 0;
-    second += label == kLabelFirstMarker + 1 ? 1 : 0;
-  }
-  EXPECT_EQ(first, 0);
-  EXPECT_GT(second, 50);
+  const CameraIntrinsics camera = MakeCamera(false);
+  const RenderedView view = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
+  const RenderedView triangles = renderer.Render(TessellateSpheres(mesh, kSphereTriangleSubdivisions), camera,
+                                                 Eigen::Isometry3d::Identity(), Lighting(), Background());
+  EXPECT_EQ(view.mask.data, triangles.mask.data);
+  EXPECT_EQ(view.rgb.data, triangles.rgb.data);
+  int near_sphere = 0;
+  for (uint8_t label : view.mask.data) near_sphere += label == kLabelFirstMarker ? 1 : 0;
+  EXPECT_GT(near_sphere, 1000);  // cut open by the near plane, it fills much of the view
 }
 
 TEST_F(SphereImpostorGl, BadSphereThrowsNamingIt) {
