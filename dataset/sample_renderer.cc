@@ -192,8 +192,13 @@ void AddImageNoise(double sigma, uint64_t seed, ImageRgb8* image) {
   }
 }
 
+// The markers are exact spheres (Mesh::spheres, ray-cast by the renderer), as in the scenes.
 const HandMeshModel& DefaultSampleMeshModel() {
-  static const HandMeshModel model = BuildHandMesh(HandModel(), DefaultPalette());
+  static const HandMeshModel model = [] {
+    HandMeshOptions options;
+    options.exact_marker_spheres = true;
+    return BuildHandMesh(HandModel(), DefaultPalette(), options);
+  }();
   return model;
 }
 
@@ -221,7 +226,6 @@ Mesh SampleRenderer::BuildSampleMesh(const SampledScene& scene) const {
   const HandKinematics kin = ForwardKinematics(model, scene.pose);
   Mesh mesh = PoseHandMesh(mesh_model_, kin);
   const size_t num_skin = mesh_model_.NumSkinVertices();
-  const size_t sphere_size = mesh_model_.unit_sphere_positions.size();
   // Skin: linear-blend skinning of the default-size rest surface, each bone's local geometry
   // scaled by its factor, driven by the scaled model's frames.
   std::array<Eigen::Isometry3d, kNumFrames> world_from_rest_scaled;
@@ -240,38 +244,18 @@ Mesh SampleRenderer::BuildSampleMesh(const SampledScene& scene) const {
     mesh.positions[v] = p.cast<float>();
     mesh.colors[v] = scene.skin_srgb;
   }
-  // Marker spheres: the sampled radius about each marker site.
-  const double radius_ratio = scene.marker_radius_mm / mesh_model_.marker_radius_mm;
+  // Marker spheres: the sampled radius about each marker site; a removed marker is not drawn.
+  std::vector<MeshSphere> markers;
   for (int m = 0; m < kNumMarkers; ++m) {
-    const Eigen::Vector3f center = kin.markers[m].cast<float>();
-    for (size_t k = 0; k < sphere_size; ++k) {
-      Eigen::Vector3f& p = mesh.positions[num_skin + m * sphere_size + k];
-      p = center + static_cast<float>(radius_ratio) * (p - center);
-    }
+    MeshSphere sphere = mesh.spheres[m];
+    sphere.radius_mm = static_cast<float>(scene.marker_radius_mm);
+    if (!scene.marker_removed[m]) markers.push_back(sphere);
   }
-  // Removed markers: drop their triangles (their vertices stay, unreferenced).
-  bool any_removed = false;
-  for (bool r : scene.marker_removed) any_removed = any_removed || r;
-  if (any_removed) {
-    std::vector<Eigen::Vector3i> kept;
-    kept.reserve(mesh.triangles.size());
-    for (const Eigen::Vector3i& t : mesh.triangles) {
-      const uint8_t label = mesh.labels[t[0]];
-      const bool removed = label >= kLabelFirstMarker && scene.marker_removed[label - kLabelFirstMarker];
-      if (!removed) kept.push_back(t);
-    }
-    mesh.triangles.swap(kept);
-  }
+  mesh.spheres = std::move(markers);
   // Occluders: grey spheres labelled background.
   for (const Occluder& o : scene.occluders) {
-    const int base = static_cast<int>(mesh.positions.size());
-    for (const Eigen::Vector3f& u : mesh_model_.unit_sphere_positions) {
-      mesh.positions.push_back(o.center_in_world.cast<float>() + static_cast<float>(o.radius_mm) * u);
-      mesh.normals.push_back(u.normalized());
-      mesh.colors.push_back({o.grey, o.grey, o.grey});
-      mesh.labels.push_back(kLabelBackground);
-    }
-    for (const Eigen::Vector3i& t : mesh_model_.unit_sphere_triangles) mesh.triangles.push_back(t.array() + base);
+    mesh.spheres.push_back(
+        {o.center_in_world.cast<float>(), static_cast<float>(o.radius_mm), {o.grey, o.grey, o.grey}, kLabelBackground});
   }
   ComputeVertexNormals(&mesh);
   return mesh;
