@@ -765,6 +765,15 @@ void CopyBackgroundOutsideBox(const uint8_t* bg, uint8_t* rgb, int width, const 
   }
 }
 
+constexpr float kZeroRgba[4] = {0, 0, 0, 0};
+constexpr float kDepthClear = 0.0f;  // the far plane in the reversed mapping
+constexpr GLenum kFirstAttachment = GL_COLOR_ATTACHMENT0;
+
+// The background's top colour, label 0: the clear colour of an RGB pass.
+static std::array<float, 4> ClearRgba(const Background& background) {
+  return {background.color_top[0] / 255.0f, background.color_top[1] / 255.0f, background.color_top[2] / 255.0f, 0.0f};
+}
+
 struct Renderer::Impl {
   gl::OsMesaContext context;
   // The lit program for each light count 0..kMaxLights, lit per vertex ([0], the default) or per
@@ -852,6 +861,36 @@ struct Renderer::Impl {
                                       const ReversedDepth& reversed, const Eigen::Isometry3d& cam_from_world,
                                       int lit_samples);
   SphereProgram BuildSphereProgram(int num_lights, bool lit_colour);
+  // One render's inputs and decisions, shared by its passes; each pass adds its time.
+  struct Frame {
+    const Mesh& mesh;
+    const CameraIntrinsics& camera;
+    const Background& background;
+    const RenderOutputs& outputs;
+    RenderedView& view;
+    const LitProgram& lit;
+    const SphereProgram& lit_spheres;
+    bool msaa_pass = false;             // RGB multisampled (pass 2), label and depth from pass 1
+    bool msaa_boxed = false;            // ... over the mesh's box only
+    bool composite_background = false;  // single-sample RGB: background composited on the CPU
+    double draw_s = 0.0;
+    double readback_s = 0.0;
+    int Width() const { return camera.width_px; }
+    int Height() const { return camera.height_px; }
+    size_t Pixels() const { return static_cast<size_t>(Width()) * Height(); }
+  };
+  // Reads the single-sample framebuffer (RGBA when `label_rgba`, and depth when wanted). GL row v
+  // is image row v, so the buffers come out top row first.
+  void ReadSingleSample(Frame& frame, bool label_rgba);
+  // Pass 1 of an MSAA render: label and depth, single-sample, unlit; returns the box of pass 2.
+  PixelBox LabelPass(Frame& frame);
+  // Pass 2: the RGB image, multisampled, over `box`, resolved and read back into view.rgb.
+  void MsaaRgbPass(Frame& frame, const PixelBox& box);
+  // Without MSAA: one single-sample pass for RGB (lit) or label, and depth.
+  void SingleSamplePass(Frame& frame);
+  // The CPU post-processing in row chunks: RGBA split into RGB and label, background outside
+  // the MSAA box, window depth into camera z.
+  void PostProcess(Frame& frame, const PixelBox& box, const ReversedDepth& reversed);
   // Updates background_rgb for this background and size (a GL pass only when either changed).
   // Leaves the single-sample framebuffer bound with undefined contents.
   void CacheBackgroundRgb(const Background& background, int width, int height);
@@ -1147,11 +1186,9 @@ void Renderer::Impl::CacheBackgroundRgb(const Background& background, int width,
   }
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   glViewport(0, 0, width, height);
-  const GLenum first = GL_COLOR_ATTACHMENT0;
-  glDrawBuffers(1, &first);
-  const float clear_rgba[4] = {background.color_top[0] / 255.0f, background.color_top[1] / 255.0f,
-                               background.color_top[2] / 255.0f, 0.0f};
-  glClearBufferfv(GL_COLOR, 0, clear_rgba);
+  glDrawBuffers(1, &kFirstAttachment);
+  const std::array<float, 4> clear_rgba = ClearRgba(background);
+  glClearBufferfv(GL_COLOR, 0, clear_rgba.data());
   DrawBackground(background, 0, 0, width, height);
   const size_t npix = static_cast<size_t>(width) * height;
   readback.resize(npix * 4);
@@ -1303,8 +1340,6 @@ void Renderer::RenderInto(const Mesh& mesh_in,
 
   const int rw = camera.width_px;
   const int rh = camera.height_px;
-  constexpr int offset_x = 0;
-  constexpr int offset_y = 0;
 
   const Clock::time_point t0 = Clock::now();
   // Exact spheres are ray-cast impostors, or icospheres: options_.spheres_as_triangles, no GL 4.0,
@@ -1341,136 +1376,149 @@ void Renderer::RenderInto(const Mesh& mesh_in,
   if (composite_background || msaa_boxed) im.CacheBackgroundRgb(background, rw, rh);
   const Clock::time_point t1 = Clock::now();
 
-  const float clear_rgba[4] = {background.color_top[0] / 255.0f, background.color_top[1] / 255.0f,
-                               background.color_top[2] / 255.0f, 0.0f};
-  const float zero[4] = {0, 0, 0, 0};
-  const float depth_clear = 0.0f;  // the far plane in the reversed mapping
-  const GLenum first = GL_COLOR_ATTACHMENT0;
-  const size_t npix = static_cast<size_t>(rw) * rh;
   ShapeImage(view.rgb, outputs.rgb, rw, rh);
   ShapeImage(view.mask, outputs.mask, rw, rh);
   ShapeImage(view.depth_mm, outputs.depth, rw, rh);
-  // Read-back of the single-sample framebuffer: GL row v is image row v, so the buffers come
-  // out top row first. `label_rgba`: the RGBA attachment is needed (label, or RGB + label).
-  const auto read_single_sample = [&](bool label_rgba) {
-    glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo);
-    if (label_rgba) {
-      im.readback.resize(npix * 4);  // (CacheBackgroundRgb leaves it this size)
-      glReadBuffer(GL_COLOR_ATTACHMENT0);
-      glReadPixels(0, 0, rw, rh, GL_RGBA, GL_UNSIGNED_BYTE, im.readback.data());
-    }
-    if (outputs.depth) glReadPixels(0, 0, rw, rh, GL_DEPTH_COMPONENT, GL_FLOAT, view.depth_mm.data.data());
-    gl::CheckGlError("read-back");
-  };
+  Impl::Frame frame{mesh, camera, background, outputs, view, lit, lit_spheres};
+  frame.msaa_pass = msaa_pass;
+  frame.msaa_boxed = msaa_boxed;
+  frame.composite_background = composite_background;
   glViewport(0, 0, rw, rh);
-  double draw_s = 0.0;
-  double readback_s = 0.0;
   PixelBox box;  // the boxed MSAA pass's rectangle
   // RGB only (the end-to-end pipeline): no label pass at all; the box comes from the vertices.
   const bool label_pass = msaa_pass && (outputs.mask || outputs.depth || !msaa_boxed);
   if (msaa_pass && !label_pass) {
     box = VertexBoundingBox(mesh, im.staging_spheres, camera, cam_from_world, options_.near_mm, r2_max, kMsaaBoxMarginPx);
   }
-  const Clock::time_point p0 = Clock::now();
-  readback_s += Seconds(t1, p0);
-  if (label_pass) {
-    // Pass 1: label (alpha of the colour attachment) and depth, single-sample, unlit. First, so
-    // that its label read-back gives the box of pass 2.
-    glBindFramebuffer(GL_FRAMEBUFFER, im.fbo);
-    glDrawBuffers(1, &first);
-    glClearBufferfv(GL_COLOR, 0, zero);
-    glClearBufferfv(GL_DEPTH, 0, &depth_clear);
-    im.DrawMesh(mesh, im.label_program, im.label_spheres);
-    glFinish();
-    gl::CheckGlError("draw");
-    const Clock::time_point p1 = Clock::now();
-    draw_s += Seconds(p0, p1);
-    read_single_sample(true);
-    box = msaa_boxed ? LabelBoundingBox(im.readback.data(), rw, rh, kMsaaBoxMarginPx) : PixelBox{0, 0, rw, rh};
-    readback_s += Seconds(p1, Clock::now());
-  }
+  frame.readback_s += Seconds(t1, Clock::now());
+  if (label_pass) box = im.LabelPass(frame);
   if (msaa_pass) {
-    const Clock::time_point p2 = Clock::now();
-    if (!box.Empty()) {
-      // Pass 2: the RGB image, multisampled, over the box (scissor: the clears, the draws and
-      // the resolve), resolved into the single-sample colour attachment (its label is already
-      // read) and read back into the box of view.rgb.
-      glEnable(GL_SCISSOR_TEST);
-      glScissor(box.x0, box.y0, box.Width(), box.Height());
-      glBindFramebuffer(GL_FRAMEBUFFER, im.fbo_ms);
-      glDrawBuffers(1, &first);
-      glClearBufferfv(GL_COLOR, 0, clear_rgba);
-      glClearBufferfv(GL_DEPTH, 0, &depth_clear);
-      im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
-      im.DrawMesh(mesh, lit.program, lit_spheres);
-      glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo_ms);
-      glBindFramebuffer(GL_DRAW_FRAMEBUFFER, im.fbo);
-      glReadBuffer(GL_COLOR_ATTACHMENT0);
-      glDrawBuffers(1, &first);
-      glBlitFramebuffer(box.x0, box.y0, box.x1, box.y1, box.x0, box.y0, box.x1, box.y1, GL_COLOR_BUFFER_BIT,
-                        GL_NEAREST);
-      glDisable(GL_SCISSOR_TEST);
-      glFinish();
-      gl::CheckGlError("draw");
-      const Clock::time_point p3 = Clock::now();
-      draw_s += Seconds(p2, p3);
-      glBindFramebuffer(GL_READ_FRAMEBUFFER, im.fbo);
-      glReadBuffer(GL_COLOR_ATTACHMENT0);
-      glPixelStorei(GL_PACK_ROW_LENGTH, rw);
-      glReadPixels(box.x0, box.y0, box.Width(), box.Height(), GL_RGB, GL_UNSIGNED_BYTE,
-                   view.rgb.data.data() + 3 * (static_cast<size_t>(box.y0) * rw + box.x0));
-      glPixelStorei(GL_PACK_ROW_LENGTH, 0);
-      gl::CheckGlError("read-back");
-      readback_s += Seconds(p3, Clock::now());
-    }
+    im.MsaaRgbPass(frame, box);
   } else {
-    glBindFramebuffer(GL_FRAMEBUFFER, im.fbo);
-    glDrawBuffers(1, &first);
-    glClearBufferfv(GL_COLOR, 0, outputs.rgb ? clear_rgba : zero);
-    glClearBufferfv(GL_DEPTH, 0, &depth_clear);
-    if (outputs.rgb && !composite_background) {
-      im.DrawBackground(background, offset_x, offset_y, camera.width_px, camera.height_px);
-    }
-    im.DrawMesh(mesh, outputs.rgb ? lit.program : im.label_program, outputs.rgb ? lit_spheres : im.label_spheres);
-    glFinish();
-    gl::CheckGlError("draw");
-    const Clock::time_point p1 = Clock::now();
-    draw_s += Seconds(p0, p1);
-    read_single_sample(outputs.rgb || outputs.mask);
-    readback_s += Seconds(p1, Clock::now());
+    im.SingleSamplePass(frame);
   }
   current.reset();
   const Clock::time_point t2 = Clock::now();
-  {
-    // CPU post-processing in row chunks. Single-sample: RGBA -> RGB (+ background composite)
-    // and label. MSAA: the label from pass 1's RGBA; RGB outside the box from the cached
-    // background (boxed) or, whole view, already complete from the read-back.
-    const uint8_t* src = outputs.rgb || outputs.mask ? im.readback.data() : nullptr;
-    uint8_t* rgb = outputs.rgb ? view.rgb.data.data() : nullptr;
-    uint8_t* mask = outputs.mask ? view.mask.data.data() : nullptr;
-    const uint8_t* bg = composite_background || msaa_boxed ? im.background_rgb.data() : nullptr;
-    float* depth = outputs.depth ? view.depth_mm.data.data() : nullptr;
-    const double a = reversed.a;
-    const double b = reversed.b;
-    const size_t row = static_cast<size_t>(rw);
-    const RowChunks::Fn rows_fn = [&](int row_begin, int row_end) {
-      const size_t begin = row * static_cast<size_t>(row_begin);
-      const size_t end = row * static_cast<size_t>(row_end);
-      if (msaa_pass) {
-        if (mask != nullptr) SplitRgbaRange(src, nullptr, mask, nullptr, begin, end);
-        if (msaa_boxed) CopyBackgroundOutsideBox(bg, rgb, rw, box, row_begin, row_end);
-      } else if (src != nullptr) {
-        SplitRgbaRange(src, rgb, mask, bg, begin, end);
-      }
-      if (depth != nullptr) WindowDepthToCameraZ(depth, a, b, begin, end);
-    };
-    im.post.Run(rh, PostChunks(npix), rows_fn);
-  }
+  im.PostProcess(frame, box, reversed);
   const Clock::time_point t3 = Clock::now();
 
   timing_.upload_s = Seconds(t0, t1);
-  timing_.draw_s = draw_s;
-  timing_.readback_s = readback_s + Seconds(t2, t3);
+  timing_.draw_s = frame.draw_s;
+  timing_.readback_s = frame.readback_s + Seconds(t2, t3);
+}
+
+void Renderer::Impl::ReadSingleSample(Frame& frame, bool label_rgba) {
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
+  if (label_rgba) {
+    readback.resize(frame.Pixels() * 4);  // (CacheBackgroundRgb leaves it this size)
+    glReadBuffer(GL_COLOR_ATTACHMENT0);
+    glReadPixels(0, 0, frame.Width(), frame.Height(), GL_RGBA, GL_UNSIGNED_BYTE, readback.data());
+  }
+  if (frame.outputs.depth) {
+    glReadPixels(0, 0, frame.Width(), frame.Height(), GL_DEPTH_COMPONENT, GL_FLOAT, frame.view.depth_mm.data.data());
+  }
+  gl::CheckGlError("read-back");
+}
+
+PixelBox Renderer::Impl::LabelPass(Frame& frame) {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point p0 = Clock::now();
+  // The label is the alpha of the colour attachment. First, so that its read-back gives the box.
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+  glDrawBuffers(1, &kFirstAttachment);
+  glClearBufferfv(GL_COLOR, 0, kZeroRgba);
+  glClearBufferfv(GL_DEPTH, 0, &kDepthClear);
+  DrawMesh(frame.mesh, label_program, label_spheres);
+  glFinish();
+  gl::CheckGlError("draw");
+  const Clock::time_point p1 = Clock::now();
+  frame.draw_s += Seconds(p0, p1);
+  ReadSingleSample(frame, true);
+  const PixelBox box = frame.msaa_boxed
+                           ? LabelBoundingBox(readback.data(), frame.Width(), frame.Height(), kMsaaBoxMarginPx)
+                           : PixelBox{0, 0, frame.Width(), frame.Height()};
+  frame.readback_s += Seconds(p1, Clock::now());
+  return box;
+}
+
+void Renderer::Impl::MsaaRgbPass(Frame& frame, const PixelBox& box) {
+  using Clock = std::chrono::steady_clock;
+  if (box.Empty()) return;
+  const Clock::time_point p0 = Clock::now();
+  // Scissored to the box: the clears, the draws and the resolve into the single-sample colour
+  // attachment (whose label pass 1 has already read).
+  const std::array<float, 4> clear_rgba = ClearRgba(frame.background);
+  glEnable(GL_SCISSOR_TEST);
+  glScissor(box.x0, box.y0, box.Width(), box.Height());
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo_ms);
+  glDrawBuffers(1, &kFirstAttachment);
+  glClearBufferfv(GL_COLOR, 0, clear_rgba.data());
+  glClearBufferfv(GL_DEPTH, 0, &kDepthClear);
+  DrawBackground(frame.background, 0, 0, frame.Width(), frame.Height());
+  DrawMesh(frame.mesh, frame.lit.program, frame.lit_spheres);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_ms);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo);
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glDrawBuffers(1, &kFirstAttachment);
+  glBlitFramebuffer(box.x0, box.y0, box.x1, box.y1, box.x0, box.y0, box.x1, box.y1, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  glDisable(GL_SCISSOR_TEST);
+  glFinish();
+  gl::CheckGlError("draw");
+  const Clock::time_point p1 = Clock::now();
+  frame.draw_s += Seconds(p0, p1);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glPixelStorei(GL_PACK_ROW_LENGTH, frame.Width());
+  glReadPixels(box.x0, box.y0, box.Width(), box.Height(), GL_RGB, GL_UNSIGNED_BYTE,
+               frame.view.rgb.data.data() + 3 * (static_cast<size_t>(box.y0) * frame.Width() + box.x0));
+  glPixelStorei(GL_PACK_ROW_LENGTH, 0);
+  gl::CheckGlError("read-back");
+  frame.readback_s += Seconds(p1, Clock::now());
+}
+
+void Renderer::Impl::SingleSamplePass(Frame& frame) {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point p0 = Clock::now();
+  const bool rgb = frame.outputs.rgb;
+  const std::array<float, 4> clear_rgba = ClearRgba(frame.background);
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+  glDrawBuffers(1, &kFirstAttachment);
+  glClearBufferfv(GL_COLOR, 0, rgb ? clear_rgba.data() : kZeroRgba);
+  glClearBufferfv(GL_DEPTH, 0, &kDepthClear);
+  if (rgb && !frame.composite_background) DrawBackground(frame.background, 0, 0, frame.Width(), frame.Height());
+  DrawMesh(frame.mesh, rgb ? frame.lit.program : label_program, rgb ? frame.lit_spheres : label_spheres);
+  glFinish();
+  gl::CheckGlError("draw");
+  const Clock::time_point p1 = Clock::now();
+  frame.draw_s += Seconds(p0, p1);
+  ReadSingleSample(frame, rgb || frame.outputs.mask);
+  frame.readback_s += Seconds(p1, Clock::now());
+}
+
+void Renderer::Impl::PostProcess(Frame& frame, const PixelBox& box, const ReversedDepth& reversed) {
+  // Single-sample: RGBA -> RGB (+ background composite) and label. MSAA: the label from pass 1's
+  // RGBA; RGB outside the box from the cached background (boxed) or, whole view, already
+  // complete from the read-back.
+  const RenderOutputs& outputs = frame.outputs;
+  const uint8_t* src = outputs.rgb || outputs.mask ? readback.data() : nullptr;
+  uint8_t* rgb = outputs.rgb ? frame.view.rgb.data.data() : nullptr;
+  uint8_t* mask = outputs.mask ? frame.view.mask.data.data() : nullptr;
+  const uint8_t* bg = frame.composite_background || frame.msaa_boxed ? background_rgb.data() : nullptr;
+  float* depth = outputs.depth ? frame.view.depth_mm.data.data() : nullptr;
+  const int width = frame.Width();
+  const size_t row = static_cast<size_t>(width);
+  const RowChunks::Fn rows_fn = [&](int row_begin, int row_end) {
+    const size_t begin = row * static_cast<size_t>(row_begin);
+    const size_t end = row * static_cast<size_t>(row_end);
+    if (frame.msaa_pass) {
+      if (mask != nullptr) SplitRgbaRange(src, nullptr, mask, nullptr, begin, end);
+      if (frame.msaa_boxed) CopyBackgroundOutsideBox(bg, rgb, width, box, row_begin, row_end);
+    } else if (src != nullptr) {
+      SplitRgbaRange(src, rgb, mask, bg, begin, end);
+    }
+    if (depth != nullptr) WindowDepthToCameraZ(depth, reversed.a, reversed.b, begin, end);
+  };
+  post.Run(frame.Height(), PostChunks(frame.Pixels()), rows_fn);
 }
 
 }  // namespace handfit
