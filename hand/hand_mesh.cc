@@ -571,8 +571,7 @@ void PoseHandMesh(const HandMeshModel& mesh_model, const HandKinematics& kinemat
   out->spheres.clear();
   if (mesh_model.exact_marker_spheres) {
     for (int m = 0; m < kNumMarkers; ++m) {
-      out->spheres.push_back({kinematics.markers[m].cast<float>(), radius, mesh_model.marker_srgb[m],
-                              static_cast<uint8_t>(kLabelFirstMarker + m)});
+      out->spheres.push_back(MarkerSphere(kinematics, m, radius, mesh_model.marker_srgb[m]));
     }
   }
 
@@ -616,6 +615,11 @@ void PoseHandMesh(const HandMeshModel& mesh_model, const HandKinematics& kinemat
   }
 }
 
+MeshSphere MarkerSphere(const HandKinematics& kinematics, int marker, float radius_mm,
+                        const std::array<uint8_t, 3>& srgb) {
+  return {kinematics.markers[marker].cast<float>(), radius_mm, srgb, static_cast<uint8_t>(kLabelFirstMarker + marker)};
+}
+
 Mesh TessellateSpheres(const Mesh& mesh, int levels) {
   HANDFIT_CHECK(levels >= 0 && levels <= 5, "TessellateSpheres: levels " << levels << " outside [0, 5]");
   Mesh out = mesh;
@@ -640,8 +644,7 @@ Mesh TessellateSpheres(const Mesh& mesh, int levels) {
   const std::vector<Eigen::Vector3i>& unit_triangles = unit_spheres[levels].triangles;
   for (size_t s = 0; s < mesh.spheres.size(); ++s) {
     const MeshSphere& sphere = mesh.spheres[s];
-    HANDFIT_CHECK(sphere.center.allFinite() && std::isfinite(sphere.radius_mm) && sphere.radius_mm > 0.0f,
-                  "TessellateSpheres: sphere " << s << " has a non-finite centre or a radius <= 0");
+    HANDFIT_CHECK(sphere.Valid(), "TessellateSpheres: sphere " << s << " has a non-finite centre or a radius <= 0");
     const int base = static_cast<int>(out.positions.size());
     for (const Eigen::Vector3f& u : unit_positions) {
       out.positions.push_back(sphere.center + sphere.radius_mm * u);

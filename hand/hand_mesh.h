@@ -98,6 +98,11 @@ void PoseHandMesh(const HandMeshModel& mesh_model, const HandKinematics& kinemat
 // triangles CCW from outside. 20 * 4^levels triangles.
 void BuildUnitIcosphere(int levels, std::vector<Eigen::Vector3f>* positions, std::vector<Eigen::Vector3i>* triangles);
 
+// Marker `marker`'s exact sphere: centred on kinematics.markers[marker], labelled
+// kLabelFirstMarker + marker.
+MeshSphere MarkerSphere(const HandKinematics& kinematics, int marker, float radius_mm,
+                        const std::array<uint8_t, 3>& srgb);
+
 // `mesh` with its exact spheres replaced by icospheres of `levels` subdivisions (triangles appended
 // after the mesh's own, one vertex set per sphere, normals exact): for consumers that need
 // triangles only (assimp export, triangle-only renderers). Throws std::invalid_argument for

@@ -6,6 +6,7 @@
 // them (TessellateSpheres, hand/hand_mesh.h).
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -25,6 +26,8 @@ struct MeshSphere {
   float radius_mm = 0.0f;
   std::array<uint8_t, 3> color{};  // sRGB
   uint8_t label = kLabelHand;
+  // A finite centre and a finite radius > 0 (what the renderer and TessellateSpheres accept).
+  bool Valid() const { return center.allFinite() && std::isfinite(radius_mm) && radius_mm > 0.0f; }
 };
 
 struct Mesh {

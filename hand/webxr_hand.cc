@@ -256,8 +256,7 @@ Mesh PoseWebXrHand(const WebXrHand& hand, const HandModel& model, const HandKine
   const float radius = static_cast<float>(options.marker_radius_mm);
   if (options.exact_marker_spheres) {
     for (int m = 0; m < kNumMarkers; ++m) {
-      mesh.spheres.push_back(
-          {kinematics.markers[m].cast<float>(), radius, palette[m].srgb, static_cast<uint8_t>(kLabelFirstMarker + m)});
+      mesh.spheres.push_back(MarkerSphere(kinematics, m, radius, palette[m].srgb));
     }
     return mesh;
   }

@@ -238,8 +238,7 @@ void CheckMesh(const Mesh& mesh) {
   }
   for (size_t i = 0; i < mesh.spheres.size(); ++i) {
     const MeshSphere& sphere = mesh.spheres[i];
-    HANDFIT_CHECK(sphere.center.allFinite() && std::isfinite(sphere.radius_mm) && sphere.radius_mm > 0.0f,
-                  "renderer: sphere " << i << " has a non-finite centre or a radius that is not > 0");
+    HANDFIT_CHECK(sphere.Valid(), "renderer: sphere " << i << " has a non-finite centre or a radius that is not > 0");
   }
 }
 
@@ -337,9 +336,6 @@ bool OsMesaAvailable() {
   }();
   return available;
 }
-
-// Uniform locations of the vertex stage (camera, projection, distortion), which the lit and the
-// label-only programs share.
 
 // Depth: the GL depth buffer itself (GL_DEPTH_COMPONENT32F), read back as float and turned into
 // camera z on the CPU, with a reversed mapping for precision. The window depth is

@@ -40,17 +40,6 @@ class RendererGl : public ::testing::Test {
   }
 };
 
-CameraIntrinsics MakeCamera() {
-  CameraIntrinsics c;
-  c.width_px = 320;
-  c.height_px = 240;
-  c.fx_px = 400.0;
-  c.fy_px = 410.0;
-  c.cx_px = 161.3;
-  c.cy_px = 118.6;
-  return c;
-}
-
 struct Centroid {
   Eigen::Vector2d px = Eigen::Vector2d::Zero();
   int count = 0;
@@ -119,7 +108,7 @@ TEST_F(RendererGl, SphereCentroidMatchesConicCentreTopLeftAndBottomRight) {
   // A sphere above-left of the principal point must appear in the top-left quadrant (y-flip),
   // centred on the conic centre to a fraction of a pixel (half-pixel convention).
   Renderer renderer;
-  const CameraIntrinsics camera = MakeCamera();
+  const CameraIntrinsics camera = testing::SmallTestCamera();
   const Mesh mesh = SpheresAndBox();
   const RenderedView view = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
   ASSERT_EQ(view.mask.width, camera.width_px);
@@ -139,7 +128,7 @@ TEST_F(RendererGl, SphereCentroidMatchesConicCentreTopLeftAndBottomRight) {
 TEST_F(RendererGl, HalfPixelShiftMovesCentroidByHalfPixel) {
   // Moving cx by 0.5 px moves the rendered sphere by 0.5 px: the render follows K at sub-pixel level.
   Renderer renderer;
-  CameraIntrinsics camera = MakeCamera();
+  CameraIntrinsics camera = testing::SmallTestCamera();
   Mesh mesh;
   testing::AppendSphere(mesh, Eigen::Vector3d(0, 0, 400), 8.0, kLabelFirstMarker, {255, 0, 0});
   const Centroid c0 = MaskCentroid(
@@ -153,7 +142,7 @@ TEST_F(RendererGl, HalfPixelShiftMovesCentroidByHalfPixel) {
 
 TEST_F(RendererGl, DepthIsFrontSurfaceAlongZ) {
   Renderer renderer;
-  const CameraIntrinsics camera = MakeCamera();
+  const CameraIntrinsics camera = testing::SmallTestCamera();
   const Eigen::Vector3d center(35, 25, 480);
   const Mesh mesh = SpheresAndBox();
   const RenderedView view = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
@@ -171,7 +160,7 @@ TEST_F(RendererGl, DepthIsFrontSurfaceAlongZ) {
 
 TEST_F(RendererGl, SameInputSameBytes) {
   Renderer renderer;
-  const CameraIntrinsics camera = MakeCamera();
+  const CameraIntrinsics camera = testing::SmallTestCamera();
   const Mesh mesh = SpheresAndBox();
   const RenderedView a = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
   const RenderedView b = renderer.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
@@ -185,7 +174,7 @@ TEST_F(RendererGl, SameInputSameBytes) {
 
 TEST_F(RendererGl, RenderIntoReusesTheViewAndMatchesRender) {
   Renderer renderer;
-  const CameraIntrinsics camera = MakeCamera();
+  const CameraIntrinsics camera = testing::SmallTestCamera();
   const Mesh mesh = SpheresAndBox();
   Eigen::Isometry3d moved = Eigen::Isometry3d::Identity();
   moved.translation() = Eigen::Vector3d(-15, 4, 0);
@@ -213,7 +202,7 @@ TEST_F(RendererGl, MultisamplingSmoothsRgbButKeepsMaskAndDepth) {
   msaa.msaa_samples = 4;
   Renderer plain;
   Renderer smooth(msaa);
-  const CameraIntrinsics camera = MakeCamera();
+  const CameraIntrinsics camera = testing::SmallTestCamera();
   const Mesh mesh = SpheresAndBox();
   const RenderedView a = plain.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
   const RenderedView b = smooth.Render(mesh, camera, Eigen::Isometry3d::Identity(), Lighting(), Background());
@@ -276,7 +265,7 @@ TEST_F(RendererGl, BoxedMsaaMatchesWholeViewMsaa) {
   whole_options.msaa_whole_view = true;
   Renderer boxed(boxed_options);
   Renderer whole(whole_options);
-  CameraIntrinsics camera = MakeCamera();
+  CameraIntrinsics camera = testing::SmallTestCamera();
   camera.distortion = {-0.2, 0.05, 0.001, -0.001, 0.0};
   Background gradient;
   gradient.kind = Background::Kind::kGradient;
@@ -361,7 +350,7 @@ TEST_F(RendererGl, BoxedMsaaMatchesWholeViewMsaa) {
 
 TEST_F(RendererGl, GradientBackground) {
   Renderer renderer;
-  const CameraIntrinsics camera = MakeCamera();
+  const CameraIntrinsics camera = testing::SmallTestCamera();
   Background bg;
   bg.kind = Background::Kind::kGradient;
   bg.color_top = {0, 0, 0};
@@ -374,7 +363,7 @@ TEST_F(RendererGl, GradientBackground) {
 
 TEST_F(RendererGl, DistortedRenderPutsSphereAtDistortedProjection) {
   Renderer renderer;
-  CameraIntrinsics camera = MakeCamera();
+  CameraIntrinsics camera = testing::SmallTestCamera();
   camera.distortion = {-0.25, 0.08, 0.001, -0.0015, 0.0};
   Mesh mesh;
   const Eigen::Vector3d center(-130, -95, 450);
@@ -400,7 +389,7 @@ TEST_F(RendererGl, DistortedRenderPutsSphereAtDistortedProjection) {
 TEST_F(RendererGl, TwoRenderersInTwoThreadsMatchSequential) {
   Renderer left;
   Renderer right;
-  const CameraIntrinsics camera = MakeCamera();
+  const CameraIntrinsics camera = testing::SmallTestCamera();
   const Mesh mesh = SpheresAndBox();
   Eigen::Isometry3d right_from_world = Eigen::Isometry3d::Identity();
   right_from_world.translation() = Eigen::Vector3d(-60, 0, 0);
@@ -421,15 +410,16 @@ TEST_F(RendererGl, BadMeshThrowsNamingTheIndex) {
   Mesh mesh = SpheresAndBox();
   mesh.triangles[3] = Eigen::Vector3i(0, 1, 999999);
   try {
-    renderer.Render(mesh, MakeCamera(), Eigen::Isometry3d::Identity(), Lighting(), Background());
+    renderer.Render(mesh, testing::SmallTestCamera(), Eigen::Isometry3d::Identity(), Lighting(), Background());
     FAIL() << "expected std::invalid_argument";
   } catch (const std::invalid_argument& e) {
     EXPECT_THAT(e.what(), ::testing::HasSubstr("999999"));
   }
   mesh = SpheresAndBox();
   mesh.labels.pop_back();
-  EXPECT_THROW(renderer.Render(mesh, MakeCamera(), Eigen::Isometry3d::Identity(), Lighting(), Background()),
-               std::invalid_argument);
+  EXPECT_THROW(
+      renderer.Render(mesh, testing::SmallTestCamera(), Eigen::Isometry3d::Identity(), Lighting(), Background()),
+      std::invalid_argument);
 }
 
 }  // namespace
@@ -440,7 +430,7 @@ namespace {
 
 TEST_F(RendererGl, ImageBackgroundFollowsContentNotAddress) {
   Renderer renderer;
-  const CameraIntrinsics camera = MakeCamera();
+  const CameraIntrinsics camera = testing::SmallTestCamera();
   Background bg;
   bg.kind = Background::Kind::kImage;
   bg.image = ImageRgb8(camera.width_px, camera.height_px, 10);
@@ -481,7 +471,7 @@ constexpr double kPlaneDepthTolMm = 0.01;
 
 TEST_F(RendererGl, DepthOfTiltedBoxFacesIsExactAtEveryInteriorPixel) {
   Renderer renderer;
-  const CameraIntrinsics camera = MakeCamera();
+  const CameraIntrinsics camera = testing::SmallTestCamera();
   const Eigen::Vector3d half(70, 50, 40);
   Mesh box;
   testing::AppendBox(box, Eigen::Vector3d::Zero(), half, kLabelHand, {200, 150, 120});
@@ -526,7 +516,7 @@ TEST_F(RendererGl, CompositedBackgroundMatchesDrawnBackgroundAcrossSizes) {
   bg.color_top = {10, 200, 30};
   bg.color_bottom = {250, 5, 120};
   const Mesh mesh = SpheresAndBox();
-  CameraIntrinsics camera = MakeCamera();
+  CameraIntrinsics camera = testing::SmallTestCamera();
   for (const int width : {320, 160, 320}) {
     camera.width_px = width;
     camera.height_px = width * 3 / 4;
@@ -572,7 +562,7 @@ TEST_F(RendererGl, FrameLoopReusesMemoryInsteadOfFaultingItBackIn) {
   constexpr int kFrames = 40;
   constexpr double kMaxFaultsPerFrame = 25.0;  // the output images alone are 600 pages
   Renderer renderer;
-  CameraIntrinsics camera = MakeCamera();
+  CameraIntrinsics camera = testing::SmallTestCamera();
   camera.width_px = 640;
   camera.height_px = 480;
   Mesh mesh = SpheresAndBox();

@@ -27,13 +27,7 @@ class SphereImpostorGl : public ::testing::Test {
 };
 
 CameraIntrinsics MakeCamera(bool distorted) {
-  CameraIntrinsics c;
-  c.width_px = 320;
-  c.height_px = 240;
-  c.fx_px = 400.0;
-  c.fy_px = 410.0;
-  c.cx_px = 161.3;
-  c.cy_px = 118.6;
+  CameraIntrinsics c = testing::SmallTestCamera();
   if (distorted) c.distortion = {-0.25, 0.08, 0.001, -0.0015, 0.0};
   return c;
 }

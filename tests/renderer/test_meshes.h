@@ -1,13 +1,27 @@
 #pragma once
-// Test meshes built in code: UV spheres (marker-like) and boxes, with labels and colours.
+// Test meshes built in code: UV spheres (marker-like) and boxes, with labels and colours; and
+// the renderer tests' camera.
 
 #include <cmath>
 
 #include <Eigen/Core>
 
+#include "core/camera.h"
 #include "hand/mesh.h"
 
 namespace handfit::testing {
+
+// A small pinhole camera: 320x240, fx != fy, the principal point off the image centre.
+inline CameraIntrinsics SmallTestCamera() {
+  CameraIntrinsics c;
+  c.width_px = 320;
+  c.height_px = 240;
+  c.fx_px = 400.0;
+  c.fy_px = 410.0;
+  c.cx_px = 161.3;
+  c.cy_px = 118.6;
+  return c;
+}
 
 // Appends a UV sphere (outward normals, CCW from outside) to `mesh`.
 inline void AppendSphere(Mesh& mesh,
