@@ -174,10 +174,21 @@ LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerRe
 LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
                                    const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
                                    int max_iterations) {
+  return RefineLeastSquares(model, measured, present, start, max_iterations, ReducedMask{});
+}
+
+LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
+                                   const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
+                                   int max_iterations, const ReducedMask& frozen) {
   const auto evaluate = [&](const ReducedPose& pose, Vec21* residuals, MarkerJacobianMatrix* jacobian) {
     std::array<Eigen::Vector3d, kNumMarkers> sites;
     MarkerSitesAndJacobian(model, pose, RotationParam::kLocal, &sites, jacobian);
-    if (jacobian != nullptr) ZeroMissingRows(present, jacobian);
+    if (jacobian != nullptr) {
+      ZeroMissingRows(present, jacobian);
+      for (int i = 0; i < kNumReduced; ++i) {
+        if (frozen[static_cast<size_t>(i)]) jacobian->col(i).setZero();
+      }
+    }
     Residuals(sites, measured, present, residuals);
   };
   return BoundedLevenbergMarquardt(model, evaluate, start, max_iterations);

@@ -54,6 +54,14 @@ LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eige
                                    const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
                                    int max_iterations);
 
+// The same with the parameters i where `frozen[i]` held at their values in `start` (their Jacobian
+// columns are zero, so the solver never moves them; the wrist's Euler angles by round-off). The noise section's oracle fits use it: the
+// wrist alone with the true finger angles given, the fingers alone with the true wrist given.
+using ReducedMask = std::array<bool, kNumReduced>;
+LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
+                                   const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
+                                   int max_iterations, const ReducedMask& frozen);
+
 // Ceres Levenberg-Marquardt (DENSE_QR, one thread) over the 20 reduced parameters with the
 // joint limits as bounds, from `start`.
 LeastSquaresFit CeresLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <tuple>
 #include <utility>
 #include <sstream>
 
@@ -44,6 +45,11 @@ struct TrialRecord {
   bool has_truth_basin = false;
   double truth_basin_residual_mm2 = 0;
   PoseErrors truth_basin_errors;
+  // The oracle fits, when computed (ExtraFits::given_half): the least squares from the truth with the
+  // 14 true finger angles given (only the wrist fitted), and with the true wrist given (only the
+  // fingers fitted). Each has more information than any fitter of these markers.
+  bool has_given_half = false;
+  PoseErrors fingers_given_errors, wrist_given_errors;
 };
 
 struct LevelRun {
@@ -126,10 +132,42 @@ Cost OwnCost(FitMethod method) {
 using MarkerMask = std::array<bool, kNumMarkers>;
 constexpr MarkerMask kAllMarkersNoisy = {true, true, true, true, true, true, true};
 
-// truth_basin: also solve the marker least squares from the true pose (TrialRecord::truth_basin_*).
+// Least squares beside the method's fit, from the true pose: all 20 parameters (truth_basin,
+// TrialRecord::truth_basin_*), and the two oracles with half of the truth given (given_half).
+struct ExtraFits {
+  bool truth_basin = false;
+  bool given_half = false;
+};
+
+void RunExtraFits(const HandModel& model, const MarkerSet& markers, const HandPose& truth, int max_iterations,
+                  const ExtraFits& extra, TrialRecord* r) {
+  std::array<Eigen::Vector3d, kNumMarkers> measured;
+  std::array<bool, kNumMarkers> present{};
+  for (int k = 0; k < kNumMarkers; ++k) {
+    measured[static_cast<size_t>(k)] = *markers.position_mm[static_cast<size_t>(k)];
+    present[static_cast<size_t>(k)] = true;
+  }
+  const ReducedPose start = ToReduced(model, truth, 1e-6);
+  auto solve = [&](const ReducedMask& frozen) {
+    const LeastSquaresFit ls = RefineLeastSquares(model, measured, present, start, max_iterations, frozen);
+    return std::make_pair(ls.final_cost, ComparePoses(truth, ToFull(model, ls.pose)));
+  };
+  if (extra.truth_basin) {
+    r->has_truth_basin = true;
+    std::tie(r->truth_basin_residual_mm2, r->truth_basin_errors) = solve(ReducedMask{});
+  }
+  if (extra.given_half) {
+    ReducedMask fingers{}, wrist{};
+    for (int i = 0; i < kNumReduced; ++i) (i < kRThumbCmcRot ? wrist : fingers)[static_cast<size_t>(i)] = true;
+    r->has_given_half = true;
+    r->fingers_given_errors = solve(fingers).second;
+    r->wrist_given_errors = solve(wrist).second;
+  }
+}
+
 LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options, double level_mm,
                    int trials, uint64_t stream, const PoseOfTrial& pose_of, const MarkerMask& noisy = kAllMarkersNoisy,
-                   bool truth_basin = false) {
+                   const ExtraFits& extra = {}) {
   LevelRun run;
   run.level_mm = level_mm;
   double total_us = 0;
@@ -145,20 +183,7 @@ LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const
     if (fit.status == FitStatus::kFailed) ++run.failed;
     run.trials.push_back(MakeRecord(clean, truth.pose, fit.pose, truth.gesture));
     SetCosts(ctx.model, clean, markers, fit, &run.trials.back());
-    if (truth_basin) {
-      std::array<Eigen::Vector3d, kNumMarkers> measured;
-      std::array<bool, kNumMarkers> present{};
-      for (int k = 0; k < kNumMarkers; ++k) {
-        measured[static_cast<size_t>(k)] = *markers.position_mm[static_cast<size_t>(k)];
-        present[static_cast<size_t>(k)] = true;
-      }
-      const LeastSquaresFit ls = RefineLeastSquares(ctx.model, measured, present, ToReduced(ctx.model, truth.pose, 1e-6),
-                                                    options.max_solver_iterations);
-      TrialRecord& r = run.trials.back();
-      r.has_truth_basin = true;
-      r.truth_basin_residual_mm2 = ls.final_cost;
-      r.truth_basin_errors = ComparePoses(truth.pose, ToFull(ctx.model, ls.pose));
-    }
+    RunExtraFits(ctx.model, markers, truth.pose, options.max_solver_iterations, extra, &run.trials.back());
     run.errors.push_back(run.trials.back().errors);
     total_us += fit.time.total_us;
   }
@@ -168,14 +193,14 @@ LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const
 
 // The mixed protocol: trial i poses gesture i mod 9 with the wrist rotated uniformly within +-30 deg.
 LevelRun RunLevel(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options, double level_mm,
-                  int trials, uint64_t stream, const std::vector<HandPose>& gestures, bool truth_basin = false) {
+                  int trials, uint64_t stream, const std::vector<HandPose>& gestures, const ExtraFits& extra = {}) {
   return RunTrials(
       ctx, fitter, options, level_mm, trials, stream,
       [&](int i, Rng& rng) {
         const size_t g = static_cast<size_t>(i) % gestures.size();
         return TrialPose{JitterPose(ctx.model, gestures[g], 0.0, DegToRad(kMaxWristRotationDeg), rng), static_cast<int>(g)};
       },
-      kAllMarkersNoisy, truth_basin);
+      kAllMarkersNoisy, extra);
 }
 
 std::vector<double> Column(const LevelRun& run, const std::function<double(const PoseErrors&)>& get) {
@@ -194,6 +219,84 @@ std::string RecordStats(Json& metrics, const std::string& key, const std::vector
 
 std::string Msm(const SummaryStats& st) {
   return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
+}
+
+// What the seven markers allow: refined against the two oracle fits of the same trials
+// (TrialRecord::fingers_given_errors, wrist_given_errors) at each paper level, with the share of
+// trials within the paper's maxima. Records /given_half/<level>/... in `metrics`.
+HtmlTable GivenHalfTable(const std::array<LevelRun, 3>& refined_runs, Json& metrics) {
+  HtmlTable t;
+  t.caption = "What the seven markers allow (mixed protocol, the headline's trials): refined against two oracle "
+              "least-squares fits started at the truth, one given the 14 true finger angles (only the 6 wrist "
+              "parameters fitted), one given the true wrist (only the finger angles fitted). Median / p95 / max, "
+              "deg, and the share of trials under the paper's maxima";
+  t.header = {"noise (mm)", "trials", "wrist: refined", "wrist: true fingers given", "little: refined",
+              "little: true wrist given", "wrist < 12: refined / fingers given", "little < 18: refined / wrist given"};
+  auto share = [](const std::vector<double>& v, double bound) {
+    const auto n = std::count_if(v.begin(), v.end(), [bound](double x) { return x < bound; });
+    return v.empty() ? 0.0 : static_cast<double>(n) / static_cast<double>(v.size());
+  };
+  auto percent = [](double a, double b) { return FormatNumber(100 * a, 1) + " / " + FormatNumber(100 * b, 1) + " %"; };
+  for (int li = 0; li < 3; ++li) {
+    std::vector<double> wrist, wrist_oracle, little, little_oracle;
+    for (const TrialRecord& r : refined_runs[static_cast<size_t>(li)].trials) {
+      if (!r.has_given_half) continue;
+      wrist.push_back(r.errors.WristMaxDeg());
+      wrist_oracle.push_back(r.fingers_given_errors.WristMaxDeg());
+      little.push_back(r.errors.LittleMaxDeg());
+      little_oracle.push_back(r.wrist_given_errors.LittleMaxDeg());
+    }
+    if (wrist.empty()) continue;
+    const std::string base = "/given_half/" + LevelKey(kPaperLevelsMm[static_cast<size_t>(li)]);
+    const std::array<double, 4> shares = {share(wrist, 12.0), share(wrist_oracle, 12.0), share(little, 18.0),
+                                          share(little_oracle, 18.0)};
+    metrics[Json::json_pointer(base + "/trials")] = wrist.size();
+    metrics[Json::json_pointer(base + "/share_wrist_under_12/refined")] = shares[0];
+    metrics[Json::json_pointer(base + "/share_wrist_under_12/fingers_given")] = shares[1];
+    metrics[Json::json_pointer(base + "/share_little_under_18/refined")] = shares[2];
+    metrics[Json::json_pointer(base + "/share_little_under_18/wrist_given")] = shares[3];
+    t.rows.push_back({FormatNumber(kPaperLevelsMm[static_cast<size_t>(li)], 1), std::to_string(wrist.size()),
+                      RecordStats(metrics, base + "/wrist_max_deg/refined", wrist),
+                      RecordStats(metrics, base + "/wrist_max_deg/fingers_given", wrist_oracle),
+                      RecordStats(metrics, base + "/little_max_deg/refined", little),
+                      RecordStats(metrics, base + "/little_max_deg/wrist_given", little_oracle),
+                      percent(shares[0], shares[1]), percent(shares[2], shares[3])});
+  }
+  return t;
+}
+
+// The reading of GivenHalfTable at 7.5 mm; empty when it did not run.
+std::string GivenHalfParagraph(const Json& metrics) {
+  const Json::json_pointer p("/given_half/L7.5mm");
+  if (!metrics.contains(p)) return "";
+  const Json& g = metrics.at(p);
+  auto stat = [&g](const char* key, const char* who, const char* which) {
+    return FormatNumber(g.at(key).at(who).at(which).get<double>(), 1);
+  };
+  const bool wrist_over = g.at("wrist_max_deg").at("fingers_given").at("max").get<double>() >= 12.0;
+  const bool little_over = g.at("little_max_deg").at("wrist_given").at("max").get<double>() >= 18.0;
+  const std::string verdict =
+      wrist_over && little_over
+          ? "Neither gets its maximum under the paper's 12 / 18 deg over this many trials: with the noise read as "
+            "uniform in [-7.5, +7.5] mm per axis, the paper's maxima are below what seven markers carry, so they "
+            "must come from fewer trials or a narrower noise."
+          : std::string("Over this many trials the ") +
+                (wrist_over ? "little-finger oracle is under 18 deg, the wrist oracle is not"
+                            : little_over ? "wrist oracle is under 12 deg, the little-finger oracle is not"
+                                          : "oracles are under the paper's 12 / 18 deg") +
+                "; the maximum grows with the number of trials (the full report has 1000 per level).";
+  return "The oracle fits (table 'What the seven markers allow'). At 7.5 mm, given the 14 true finger angles, the "
+         "least squares of the 6 wrist parameters on the " + std::to_string(g.at("trials").get<int>()) +
+         " trials' noisy markers still has a wrist error p95 / max of " + stat("wrist_max_deg", "fingers_given", "p95") +
+         " / " + stat("wrist_max_deg", "fingers_given", "max") + " deg; given the true wrist, the little finger's is " +
+         stat("little_max_deg", "wrist_given", "p95") + " / " + stat("little_max_deg", "wrist_given", "max") +
+         " deg. Each oracle knows more than any fitter of these markers can. " + verdict +
+         " What a better fitter "
+         "can still win is the distance from refined to the oracles in the median and p95 (wrist median " +
+         stat("wrist_max_deg", "refined", "median") + " against " + stat("wrist_max_deg", "fingers_given", "median") +
+         " deg): that is the room a prior on the finger angles has, not the maxima. The oracles are least squares; "
+         "for bounded (uniform) noise an estimator of the centre of the set of poses consistent with the noise "
+         "bound could have a lower maximum (not tried).";
 }
 
 // A method row of the noise section: its metrics key / label and its fit options.
@@ -437,7 +540,9 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
     for (int li = 0; li < 3; ++li) {
       const double level = kPaperLevelsMm[li];
       const bool residual_cost = OwnCost(variant.options.method) == Cost::kResidual;
-      const LevelRun run = RunLevel(ctx, fitter, variant.options, level, trials, 100 + li, gestures, li == 2 && residual_cost);
+      // The oracles depend on the trials only (the same for every method): computed once, with refined.
+      const ExtraFits extra{li == 2 && residual_cost, variant.options.method == FitMethod::kRefined};
+      const LevelRun run = RunLevel(ctx, fitter, variant.options, level, trials, 100 + li, gestures, extra);
       const std::string base = "/" + mname + "/" + LevelKey(level);
       std::vector<std::string> row = {FormatNumber(level, 1)};
       for (int a = 0; a < 3; ++a) {
@@ -493,7 +598,7 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         fixed_runs[vi][static_cast<size_t>(li)].push_back(
             RunTrials(ctx, fitter, variant.options, level, fixed_trials, 300 + 16 * static_cast<uint64_t>(g) + li,
                       [&pose, g](int, Rng&) { return TrialPose{pose, g}; }, kAllMarkersNoisy,
-                      li == 2 && OwnCost(variant.options.method) == Cost::kResidual));
+                      ExtraFits{li == 2 && OwnCost(variant.options.method) == Cost::kResidual, false}));
       }
       const std::string base = "/fixed_gesture/" + mname + "/" + LevelKey(level);
       for (int g = 0; g < num_gestures; ++g) {
@@ -849,6 +954,9 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         "the frames of a moving hand).";
   }
   s.tables.push_back(headline);
+  for (size_t vi = 0; vi < variants.size(); ++vi) {
+    if (variants[vi].options.method == FitMethod::kRefined) s.tables.push_back(GivenHalfTable(mixed_runs[vi], s.metrics));
+  }
   for (const auto& row : fixed_cost_rows) cost_split.rows.push_back(row);
   s.tables.push_back(cost_split);
   for (const HtmlTable& t : per_method_tables) s.tables.push_back(t);
@@ -872,6 +980,9 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
       "all nine are reported, none is picked. The per-gesture tables show how much the maxima depend on the pose: "
       "the maxima differ by gesture, and none of the nine is a well-conditioned pose for the wrist roll (below).");
   if (!maxima_paragraph.empty()) s.paragraphs.push_back(maxima_paragraph);
+  if (const std::string given_half = GivenHalfParagraph(s.metrics); !given_half.empty()) {
+    s.paragraphs.push_back(given_half);
+  }
   s.paragraphs.push_back(
       "In the fist-like gestures the little finger is curled, so its abduction is weakly observable from the tip. "
       "End to end, the measurement noise comes from rendering, detection and triangulation instead; that "

@@ -81,5 +81,64 @@ TEST(RefineLeastSquares, ConvergesFromAPerturbedStart) {
   EXPECT_LT(fit.final_cost, 1e-8);
 }
 
+
+// The oracle fits of the noise section: half of the parameters given, the other half fitted.
+class RefineWithFrozenParameters : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    Rng rng(23);
+    truth = testing::RandomPose(model, rng);
+    markers = ForwardKinematics(model, truth).markers;
+    present.fill(true);
+    const auto limits = ReducedLimits(model);
+    start = ToReduced(model, truth);
+    for (int i = kRWristTx; i <= kRWristTz; ++i) start[i] += 4.0;
+    for (int i = kRWristRx; i < kNumReduced; ++i) start[i] += DegToRad(4);
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) start[i] = std::clamp(start[i], limits[i].lower, limits[i].upper);
+  }
+  // Freezes the wrist (i < 6) or the fingers (i >= 6) at the truth; the rest starts perturbed.
+  ReducedMask Freeze(bool wrist) {
+    ReducedMask frozen{};
+    const ReducedPose exact = ToReduced(model, truth);
+    for (int i = 0; i < kNumReduced; ++i) {
+      frozen[static_cast<size_t>(i)] = (i < kRThumbCmcRot) == wrist;
+      if (frozen[static_cast<size_t>(i)]) start[i] = exact[i];
+    }
+    return frozen;
+  }
+  const HandModel model;
+  HandPose truth;
+  std::array<Eigen::Vector3d, kNumMarkers> markers;
+  std::array<bool, kNumMarkers> present;
+  ReducedPose start;
+};
+
+TEST_F(RefineWithFrozenParameters, FingersGivenTheWristIsRecoveredAndTheFingersDoNotMove) {
+  const ReducedMask frozen = Freeze(/*wrist=*/false);
+  const LeastSquaresFit fit = RefineLeastSquares(model, markers, present, start, 100, frozen);
+  const ReducedPose exact = ToReduced(model, truth);
+  EXPECT_LT(fit.final_cost, 1e-8);
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) EXPECT_EQ(fit.pose[i], start[i]) << i;
+  for (int i = kRWristTx; i <= kRWristTz; ++i) EXPECT_NEAR(fit.pose[i], exact[i], 1e-5) << i;
+  for (int i = kRWristRx; i <= kRWristRz; ++i) EXPECT_NEAR(fit.pose[i], exact[i], 1e-7) << i;
+}
+
+TEST_F(RefineWithFrozenParameters, WristGivenTheFingersAreRecoveredAndTheWristDoesNotMove) {
+  const ReducedMask frozen = Freeze(/*wrist=*/true);
+  const LeastSquaresFit fit = RefineLeastSquares(model, markers, present, start, 100, frozen);
+  const ReducedPose exact = ToReduced(model, truth);
+  EXPECT_LT(fit.final_cost, 1e-8);
+  // The rotation goes through a matrix and back to Euler angles at every step: round-off only.
+  for (int i = kRWristTx; i < kRThumbCmcRot; ++i) EXPECT_NEAR(fit.pose[i], start[i], 1e-12) << i;
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) EXPECT_NEAR(fit.pose[i], exact[i], 1e-6) << i;
+}
+
+TEST_F(RefineWithFrozenParameters, NothingFrozenIsTheUnmaskedSolve) {
+  const LeastSquaresFit a = RefineLeastSquares(model, markers, present, start, 100);
+  const LeastSquaresFit b = RefineLeastSquares(model, markers, present, start, 100, ReducedMask{});
+  EXPECT_EQ(a.pose.p, b.pose.p);
+  EXPECT_EQ(a.iterations, b.iterations);
+}
+
 }  // namespace
 }  // namespace handfit
