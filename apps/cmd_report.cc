@@ -19,6 +19,7 @@ struct ReportArgs {
   int sweep_trials = 0;
   int fixed_gesture_trials = 0;
   int e2e_frames = 0;
+  std::string marker_noise = "cube";
   std::vector<std::string> only;
 };
 
@@ -39,6 +40,10 @@ void RegisterReportCommand(CLI::App& app) {
                   "noise trials per gesture and level with one fixed pose, the paper's literal protocol "
                   "(default: 1000, quick 20)");
   cmd->add_option("--e2e-frames", args->e2e_frames, "rendered frames of the end-to-end accuracy run (default: 120, quick 12)");
+  cmd->add_option("--marker-noise", args->marker_noise,
+                  "how marker noise 'within L mm' is drawn, in every marker-noise experiment: cube (uniform in "
+                  "[-L, L] per axis), half-cube ([-L/2, L/2]), ball (uniform, radius L), gaussian (sigma L)")
+      ->capture_default_str();
   cmd->add_option("--only", args->only,
                   "run only these sections (comma-separated ids: fig3 fig12 fig13 noise fig15 timing gestures fig14 "
                   "e2e_accuracy e2e_gestures e2e_speed); the others are shown as not selected")
@@ -53,6 +58,7 @@ void RegisterReportCommand(CLI::App& app) {
     options.fixed_gesture_trials = args->fixed_gesture_trials;
     options.e2e_frames = args->e2e_frames;
     options.only = args->only;
+    options.marker_noise = NoiseDistributionFromName(args->marker_noise);
     options.command = "handfit report --out " + args->out + (args->quick ? " --quick" : "") + " --seed " +
                       std::to_string(args->seed);
     // Every option given, so the page's command line reproduces the run.
@@ -62,6 +68,7 @@ void RegisterReportCommand(CLI::App& app) {
       options.command += " --fixed-gesture-trials " + std::to_string(args->fixed_gesture_trials);
     }
     if (args->e2e_frames > 0) options.command += " --e2e-frames " + std::to_string(args->e2e_frames);
+    if (options.marker_noise != NoiseDistribution::kUniformCube) options.command += " --marker-noise " + args->marker_noise;
     if (!args->only.empty()) {
       options.command += " --only ";
       for (size_t i = 0; i < args->only.size(); ++i) {

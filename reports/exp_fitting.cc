@@ -55,7 +55,7 @@ ReportSection RunErrorRateFigure(const ExperimentContext& ctx, const HandFitter&
         const HandPose truth = Presented(LoadGesture(ctx.model, gestures[g]));
         Rng rng = RngForItem(ctx.options.seed ^ 0x15, g);
         const MarkerSet markers =
-            PerturbMarkers(MarkersOf(ctx.model, truth), level, NoiseDistribution::kUniformCube, rng);
+            PerturbMarkers(MarkersOf(ctx.model, truth), level, ctx.options.marker_noise, rng);
         const FitResult fit = fitter.Fit(markers, options);
         const std::string key = "/" + FitMethodName(m) + "/" + LevelKey(level) + "/" + gestures[g];
         rows[g].push_back(Record(s.metrics, key + "/final_E", fit.error_rate, 5));
@@ -140,7 +140,7 @@ ReportSection RunTimingTable(const ExperimentContext& ctx, const HandFitter& fit
     for (int i = 0; i < n; ++i) {
       Rng rng = RngForItem(ctx.options.seed ^ 0x7137, static_cast<uint64_t>(i));
       const HandPose truth = SampleTestPose(ctx.model, rng, DegToRad(30));
-      const MarkerSet markers = PerturbMarkers(MarkersOf(ctx.model, truth), 5.0, NoiseDistribution::kUniformCube, rng);
+      const MarkerSet markers = PerturbMarkers(MarkersOf(ctx.model, truth), 5.0, ctx.options.marker_noise, rng);
       const FitResult fit = fitter.Fit(markers, options);
       w += fit.time.wrist_us;
       f += fit.time.fingers_us;
@@ -217,7 +217,7 @@ ReportSection RunGestureRecognition(const ExperimentContext& ctx, const HandFitt
             } while (classifier.Classify(truth).distance_deg < kNoneMinDistanceDeg);
           }
           const MarkerSet markers =
-              PerturbMarkers(MarkersOf(ctx.model, truth), levels[li], NoiseDistribution::kUniformCube, rng);
+              PerturbMarkers(MarkersOf(ctx.model, truth), levels[li], ctx.options.marker_noise, rng);
           const FitResult fit = fitter.Fit(markers, options);
           cm.Add(g, classifier.Classify(fit.pose).index);
         }

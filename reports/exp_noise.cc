@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <tuple>
 #include <utility>
@@ -175,7 +176,7 @@ LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const
     Rng rng = RngForItem(ctx.options.seed ^ (stream * 0x9E3779B97F4A7C15ull), static_cast<uint64_t>(i));
     const TrialPose truth = pose_of(i, rng);
     const MarkerSet clean = MarkersOf(ctx.model, truth.pose);
-    MarkerSet markers = PerturbMarkers(clean, level_mm, NoiseDistribution::kUniformCube, rng);
+    MarkerSet markers = PerturbMarkers(clean, level_mm, ctx.options.marker_noise, rng);
     for (int k = 0; k < kNumMarkers; ++k) {
       if (!noisy[static_cast<size_t>(k)]) markers.position_mm[static_cast<size_t>(k)] = clean.position_mm[static_cast<size_t>(k)];
     }
@@ -221,46 +222,104 @@ std::string Msm(const SummaryStats& st) {
   return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
 }
 
-// What the seven markers allow: refined against the two oracle fits of the same trials
-// (TrialRecord::fingers_given_errors, wrist_given_errors) at each paper level, with the share of
-// trials within the paper's maxima. Records /given_half/<level>/... in `metrics`.
+// "uniform, +-7.5 mm per axis" and the like, for captions.
+std::string NoiseReadingText(NoiseDistribution distribution, double level_mm) {
+  const auto mm = [](double v) {
+    char buffer[32];
+    std::snprintf(buffer, sizeof(buffer), "%g", v);
+    return std::string(buffer);
+  };
+  switch (distribution) {
+    case NoiseDistribution::kUniformCube: return "uniform, +-" + mm(level_mm) + " mm per axis";
+    case NoiseDistribution::kUniformHalfCube: return "uniform, +-" + mm(level_mm / 2) + " mm per axis";
+    case NoiseDistribution::kUniformBall: return "uniform in a ball of radius " + mm(level_mm) + " mm";
+    case NoiseDistribution::kGaussian: return "Gaussian, sigma " + mm(level_mm) + " mm per axis";
+  }
+  return "";
+}
+
+// Refined against the two oracle fits of the same trials (TrialRecord::fingers_given_errors,
+// wrist_given_errors): trials, median / p95 / max of each, and the shares of trials under the
+// paper's maxima; recorded under `base` in `metrics`. Empty when the oracles did not run.
+std::vector<std::string> GivenHalfCells(const LevelRun& refined_run, Json& metrics, const std::string& base) {
+  std::vector<double> wrist, wrist_oracle, little, little_oracle;
+  for (const TrialRecord& r : refined_run.trials) {
+    if (!r.has_given_half) continue;
+    wrist.push_back(r.errors.WristMaxDeg());
+    wrist_oracle.push_back(r.fingers_given_errors.WristMaxDeg());
+    little.push_back(r.errors.LittleMaxDeg());
+    little_oracle.push_back(r.wrist_given_errors.LittleMaxDeg());
+  }
+  if (wrist.empty()) return {};
+  auto share = [](const std::vector<double>& v, double bound) {
+    const auto n = std::count_if(v.begin(), v.end(), [bound](double x) { return x < bound; });
+    return static_cast<double>(n) / static_cast<double>(v.size());
+  };
+  auto percent = [](double a, double b) { return FormatNumber(100 * a, 1) + " / " + FormatNumber(100 * b, 1) + " %"; };
+  const std::array<double, 4> shares = {share(wrist, 12.0), share(wrist_oracle, 12.0), share(little, 18.0),
+                                        share(little_oracle, 18.0)};
+  metrics[Json::json_pointer(base + "/trials")] = wrist.size();
+  metrics[Json::json_pointer(base + "/share_wrist_under_12/refined")] = shares[0];
+  metrics[Json::json_pointer(base + "/share_wrist_under_12/fingers_given")] = shares[1];
+  metrics[Json::json_pointer(base + "/share_little_under_18/refined")] = shares[2];
+  metrics[Json::json_pointer(base + "/share_little_under_18/wrist_given")] = shares[3];
+  return {std::to_string(wrist.size()),
+          RecordStats(metrics, base + "/wrist_max_deg/refined", wrist),
+          RecordStats(metrics, base + "/wrist_max_deg/fingers_given", wrist_oracle),
+          RecordStats(metrics, base + "/little_max_deg/refined", little),
+          RecordStats(metrics, base + "/little_max_deg/wrist_given", little_oracle),
+          percent(shares[0], shares[1]),
+          percent(shares[2], shares[3])};
+}
+
+const std::vector<std::string> kGivenHalfHeader = {
+    "trials", "wrist: refined", "wrist: true fingers given", "little: refined", "little: true wrist given",
+    "wrist < 12: refined / fingers given", "little < 18: refined / wrist given"};
+
+// What the seven markers allow, per paper level (GivenHalfCells; /given_half/<level>/...).
 HtmlTable GivenHalfTable(const std::array<LevelRun, 3>& refined_runs, Json& metrics) {
   HtmlTable t;
   t.caption = "What the seven markers allow (mixed protocol, the headline's trials): refined against two oracle "
               "least-squares fits started at the truth, one given the 14 true finger angles (only the 6 wrist "
               "parameters fitted), one given the true wrist (only the finger angles fitted). Median / p95 / max, "
               "deg, and the share of trials under the paper's maxima";
-  t.header = {"noise (mm)", "trials", "wrist: refined", "wrist: true fingers given", "little: refined",
-              "little: true wrist given", "wrist < 12: refined / fingers given", "little < 18: refined / wrist given"};
-  auto share = [](const std::vector<double>& v, double bound) {
-    const auto n = std::count_if(v.begin(), v.end(), [bound](double x) { return x < bound; });
-    return v.empty() ? 0.0 : static_cast<double>(n) / static_cast<double>(v.size());
-  };
-  auto percent = [](double a, double b) { return FormatNumber(100 * a, 1) + " / " + FormatNumber(100 * b, 1) + " %"; };
-  for (int li = 0; li < 3; ++li) {
-    std::vector<double> wrist, wrist_oracle, little, little_oracle;
-    for (const TrialRecord& r : refined_runs[static_cast<size_t>(li)].trials) {
-      if (!r.has_given_half) continue;
-      wrist.push_back(r.errors.WristMaxDeg());
-      wrist_oracle.push_back(r.fingers_given_errors.WristMaxDeg());
-      little.push_back(r.errors.LittleMaxDeg());
-      little_oracle.push_back(r.wrist_given_errors.LittleMaxDeg());
-    }
-    if (wrist.empty()) continue;
-    const std::string base = "/given_half/" + LevelKey(kPaperLevelsMm[static_cast<size_t>(li)]);
-    const std::array<double, 4> shares = {share(wrist, 12.0), share(wrist_oracle, 12.0), share(little, 18.0),
-                                          share(little_oracle, 18.0)};
-    metrics[Json::json_pointer(base + "/trials")] = wrist.size();
-    metrics[Json::json_pointer(base + "/share_wrist_under_12/refined")] = shares[0];
-    metrics[Json::json_pointer(base + "/share_wrist_under_12/fingers_given")] = shares[1];
-    metrics[Json::json_pointer(base + "/share_little_under_18/refined")] = shares[2];
-    metrics[Json::json_pointer(base + "/share_little_under_18/wrist_given")] = shares[3];
-    t.rows.push_back({FormatNumber(kPaperLevelsMm[static_cast<size_t>(li)], 1), std::to_string(wrist.size()),
-                      RecordStats(metrics, base + "/wrist_max_deg/refined", wrist),
-                      RecordStats(metrics, base + "/wrist_max_deg/fingers_given", wrist_oracle),
-                      RecordStats(metrics, base + "/little_max_deg/refined", little),
-                      RecordStats(metrics, base + "/little_max_deg/wrist_given", little_oracle),
-                      percent(shares[0], shares[1]), percent(shares[2], shares[3])});
+  t.header = {"noise (mm)"};
+  t.header.insert(t.header.end(), kGivenHalfHeader.begin(), kGivenHalfHeader.end());
+  for (size_t li = 0; li < refined_runs.size(); ++li) {
+    std::vector<std::string> cells =
+        GivenHalfCells(refined_runs[li], metrics, "/given_half/" + LevelKey(kPaperLevelsMm[li]));
+    if (cells.empty()) continue;
+    cells.insert(cells.begin(), FormatNumber(kPaperLevelsMm[li], 1));
+    t.rows.push_back(cells);
+  }
+  return t;
+}
+
+// The paper's "within the ranges of 7.5 mm" read each way of NoiseDistribution: refined and the
+// oracles on the mixed protocol's 7.5 mm poses (/readings/<reading>/L7.5mm/...). `current` is the
+// headline's run (the report's own reading), not repeated.
+HtmlTable ReadingsTable(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& refined,
+                        const std::vector<HandPose>& gestures, int trials, const LevelRun& current, Json& metrics) {
+  HtmlTable t;
+  t.caption = "The paper's noise 'within the ranges of 7.5 mm' read four ways, refined and the oracles (as above) on "
+              "the mixed protocol's 7.5 mm poses: median / p95 / max, deg, and the share of trials under the "
+              "paper's maxima";
+  t.header = {"reading", "per-axis sigma (mm)"};
+  t.header.insert(t.header.end(), kGivenHalfHeader.begin(), kGivenHalfHeader.end());
+  const std::array<double, 4> sigma = {7.5 / std::sqrt(3.0), 3.75 / std::sqrt(3.0), 7.5 / std::sqrt(5.0), 7.5};
+  for (size_t d = 0; d < kAllNoiseDistributions.size(); ++d) {
+    const NoiseDistribution reading = kAllNoiseDistributions[d];
+    ExperimentContext reading_ctx{ctx.model, ctx.options, ctx.log};
+    reading_ctx.options.marker_noise = reading;
+    const LevelRun run = reading == ctx.options.marker_noise
+                             ? current
+                             : RunLevel(reading_ctx, fitter, refined, 7.5, trials, 102, gestures, ExtraFits{false, true});
+    std::vector<std::string> cells =
+        GivenHalfCells(run, metrics, "/readings/" + NoiseDistributionName(reading) + "/L7.5mm");
+    if (cells.empty()) continue;
+    const std::string mark = reading == ctx.options.marker_noise ? " (this report's)" : "";
+    cells.insert(cells.begin(), {NoiseReadingText(reading, 7.5) + mark, FormatNumber(sigma[d], 2)});
+    t.rows.push_back(cells);
   }
   return t;
 }
@@ -466,20 +525,25 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
     Rng rng = RngForItem(ctx.options.seed, 9);
     const HandPose pose = SampleTestPose(ctx.model, rng, DegToRad(kMaxWristRotationDeg));
     const MarkerSet clean = MarkersOf(ctx.model, pose);
-    DataBlock cube{"index tip - true tip, mm, 7.5 mm uniform noise", {"dx_mm", "dy_mm", "dz_mm"}, {}};
+    const std::string reading = NoiseReadingText(ctx.options.marker_noise, 7.5);
+    DataBlock cube{"index tip - true tip, mm, 7.5 mm noise: " + reading, {"dx_mm", "dy_mm", "dz_mm"}, {}};
+    double extent = 0;
     for (int i = 0; i < 500; ++i) {
-      const MarkerSet noisy = PerturbMarkers(clean, 7.5, NoiseDistribution::kUniformCube, rng);
+      const MarkerSet noisy = PerturbMarkers(clean, 7.5, ctx.options.marker_noise, rng);
       const Eigen::Vector3d d = *noisy.position_mm[kIndexTip] - *clean.position_mm[kIndexTip];
       cube.rows.push_back({d.x(), d.y(), d.z()});
+      extent = std::max(extent, d.lpNorm<Eigen::Infinity>());
     }
     WriteDataFile(ctx.DataPath("fig9_cube.dat"), {cube});
+    const std::string range = "[-" + FormatNumber(std::ceil(extent + 0.5), 0) + ":" +
+                              FormatNumber(std::ceil(extent + 0.5), 0) + "]";
     const std::string script =
-        "set title 'Fig. 9: noise distribution of the index tip marker (uniform, +-7.5 mm per axis)'\n"
-        "set xlabel 'dx (mm)'\nset ylabel 'dy (mm)'\nset zlabel 'dz (mm)'\nset xrange [-8:8]\nset yrange [-8:8]\n"
-        "set zrange [-8:8]\nset view 60, 30\nset ticslevel 0\n"
+        "set title " + GnuplotQuote("Fig. 9: noise distribution of the index tip marker (" + reading + ")") +
+        "\nset xlabel 'dx (mm)'\nset ylabel 'dy (mm)'\nset zlabel 'dz (mm)'\nset xrange " + range +
+        "\nset yrange " + range + "\nset zrange " + range + "\nset view 60, 30\nset ticslevel 0\n"
         "splot 'data/fig9_cube.dat' using 1:2:3 with points pt 7 ps 0.4 lc rgb '#1f77b4' title '500 draws'\n";
     s.figures.push_back({RenderGnuplotFigure(ctx.Dir(), {"fig9_noise_cube", script, 700, 600}),
-                         "Fig. 9: 500 draws of the 7.5 mm uniform per-axis noise around the index tip"});
+                         "Fig. 9: 500 draws of the 7.5 mm marker noise around the index tip (" + reading + ")"});
   }
 
   HtmlTable headline;
@@ -955,7 +1019,11 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
   }
   s.tables.push_back(headline);
   for (size_t vi = 0; vi < variants.size(); ++vi) {
-    if (variants[vi].options.method == FitMethod::kRefined) s.tables.push_back(GivenHalfTable(mixed_runs[vi], s.metrics));
+    if (variants[vi].options.method != FitMethod::kRefined) continue;
+    s.tables.push_back(GivenHalfTable(mixed_runs[vi], s.metrics));
+    ctx.log.Line("noise: refined at 7.5 mm under each reading of the paper's noise");
+    s.tables.push_back(
+        ReadingsTable(ctx, fitter, variants[vi].options, gestures, trials, mixed_runs[vi][2], s.metrics));
   }
   for (const auto& row : fixed_cost_rows) cost_split.rows.push_back(row);
   s.tables.push_back(cost_split);

@@ -22,6 +22,21 @@
 
 namespace handfit {
 
+// How a marker's noise "within the range" L (§3.3) is drawn; the paper does not say which it
+// means (docs/reports.md, "Readings of the noise"):
+//   kUniformCube      uniform in [-L, +L] on each of x, y, z (the default; Fig. 9's cube);
+//   kUniformHalfCube  uniform in [-L/2, +L/2]: the range read as the cube's full width;
+//   kUniformBall      uniform in the ball of radius L: the displacement at most L;
+//   kGaussian         normal with sigma = L on each axis.
+enum class NoiseDistribution { kUniformCube, kUniformHalfCube, kUniformBall, kGaussian };
+inline constexpr std::array<NoiseDistribution, 4> kAllNoiseDistributions = {
+    NoiseDistribution::kUniformCube, NoiseDistribution::kUniformHalfCube, NoiseDistribution::kUniformBall,
+    NoiseDistribution::kGaussian};
+// "cube", "half-cube", "ball", "gaussian". FromName throws std::invalid_argument naming the value
+// and the allowed names.
+std::string NoiseDistributionName(NoiseDistribution distribution);
+NoiseDistribution NoiseDistributionFromName(const std::string& name);
+
 struct ReportOptions {
   std::filesystem::path out_dir = "report";
   bool quick = false;  // fewer trials, same code (CI)
@@ -35,6 +50,9 @@ struct ReportOptions {
   int fixed_gesture_trials = 0;
   // End-to-end rendered frames for the accuracy / attribution experiment (full 120, quick 12).
   int e2e_frames = 0;
+  // The reading of the paper's marker noise used by every marker-noise draw of the report (the
+  // noise, fig15 and gestures sections). The noise section also compares all four at 7.5 mm.
+  NoiseDistribution marker_noise = NoiseDistribution::kUniformCube;
   std::string command;  // the command line, for the page
   // Non-empty: run only these sections (ids of kReportSectionIds); the others are shown as
   // "not selected". For iterating on one experiment; a full report leaves it empty.
@@ -80,9 +98,7 @@ HandPose SampleTestPose(const HandModel& model, Rng& rng, double max_wrist_rotat
 // The seven marker sites of `pose` (hand/kinematics.h MarkerSites).
 MarkerSet MarkersOf(const HandModel& model, const HandPose& pose);
 
-enum class NoiseDistribution { kUniformCube, kGaussian };
-// Adds independent noise to x, y and z of every present marker: uniform in [-level, +level]
-// (the paper's "within the ranges", §3.3) or Gaussian with sigma = level.
+// Adds noise of the given reading and level to every present marker (independent per marker).
 MarkerSet PerturbMarkers(const MarkerSet& markers, double level_mm, NoiseDistribution distribution, Rng& rng);
 
 // Wraps an angle difference into (-pi, pi].

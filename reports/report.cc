@@ -138,6 +138,7 @@ ReportSummary RunReport(const ReportOptions& options) {
   out["format"] = "handfit.report_metrics/1";
   out["seed"] = options.seed;
   out["quick"] = options.quick;
+  out["marker_noise"] = NoiseDistributionName(options.marker_noise);
   out["version"] = meta.version;
   out["machine"] = {{"cpu_model", machine.cpu_model}, {"cores", machine.cores}};
   out["date_utc"] = meta.date_utc;

@@ -33,6 +33,9 @@ def pointers():
             for q in ["wrist_max_deg", "little_max_deg"]:
                 for stat in ["median", "p95", "max"]:
                     out.append((f"/sections/noise/fixed_gesture/{m}/L7.5mm/all/{q}/{stat}", "max", False))
+        if m == "refined":  # the oracles beside refined (true fingers given / true wrist given)
+            for q in ["wrist_max_deg/fingers_given", "little_max_deg/wrist_given"]:
+                out.append((f"/sections/noise/given_half/L7.5mm/{q}/p95", "max", False))
         out.append((f"/sections/fig15/{m}/L0.0mm/final_E_summary/max", "max", False))
         for level in ["L0.0mm", "L5.0mm"]:
             out.append((f"/sections/gestures/{m}/{level}/accuracy_percent", "min", False))

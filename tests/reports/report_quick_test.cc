@@ -12,6 +12,7 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -107,6 +108,33 @@ void CheckEveryTargetAndSectionPresent() {
   }
 }
 
+// The oracle fits of the noise section (true fingers given / true wrist given) know more than any
+// fitter: their median errors must be below refined's on the same trials, at every level and for
+// every reading of the paper's noise, and above zero. A broken frozen-parameter solve, a swapped
+// mask or a trial mismatch fails here.
+void CheckOraclesBeatTheFitOnTheSameTrials() {
+  if (!ReportHasFitter()) return;
+  const Json metrics = ReadJsonFile(QuickReport().metrics_json);
+  EXPECT_EQ(metrics.at("marker_noise"), "cube");
+  const Json& noise = metrics.at("sections").at("noise");
+  std::vector<const Json*> runs;
+  for (const char* level : {"L2.5mm", "L5.0mm", "L7.5mm"}) runs.push_back(&noise.at("given_half").at(level));
+  for (const char* reading : {"cube", "half-cube", "ball", "gaussian"}) {
+    runs.push_back(&noise.at("readings").at(reading).at("L7.5mm"));
+  }
+  for (const Json* run : runs) {
+    const Json& wrist = run->at("wrist_max_deg");
+    const Json& little = run->at("little_max_deg");
+    EXPECT_LT(wrist.at("fingers_given").at("median").get<double>(), wrist.at("refined").at("median").get<double>())
+        << run->dump().substr(0, 300);
+    EXPECT_LT(little.at("wrist_given").at("median").get<double>(), little.at("refined").at("median").get<double>())
+        << run->dump().substr(0, 300);
+    // ... and they fit what they are not given: a swapped mask would give zero errors.
+    EXPECT_GT(wrist.at("fingers_given").at("median").get<double>(), 0.1) << run->dump().substr(0, 300);
+    EXPECT_GT(little.at("wrist_given").at("median").get<double>(), 0.1) << run->dump().substr(0, 300);
+  }
+}
+
 // Runs `command`, returns its stdout and exit code.
 int RunCapture(const std::string& command, std::string& output) {
   FILE* pipe = popen(command.c_str(), "r");
@@ -173,6 +201,10 @@ TEST(QuickReport, MeetsThresholdsAndEveryImageLoadsInChromium) {
   {
     SCOPED_TRACE("every section and target present");
     CheckEveryTargetAndSectionPresent();
+  }
+  {
+    SCOPED_TRACE("the noise section's oracles beat refined on the same trials");
+    CheckOraclesBeatTheFitOnTheSameTrials();
   }
   {
     SCOPED_TRACE("headless Chromium: every image loads");
