@@ -31,6 +31,7 @@ struct DetectArgs {
   // track only
   std::string method = "exact";
   std::string hand_scale;
+  FingerPriorArgs prior;
 };
 
 void AddDetectOptions(CLI::App* cmd, DetectArgs* args) {
@@ -84,7 +85,7 @@ void RunDetect(const DetectArgs& args) {
 }
 
 void RunTrack(const DetectArgs& args) {
-  const FitOptions options = FitOptionsFromCli("track", args.method, args.hand_scale);
+  const FitOptions options = FitOptionsFromCli("track", args.method, args.hand_scale, args.prior);
   const StereoMarkers markers = Measure(args);
   PrintSummary(markers);
   const HandFitter fitter{HandModel()};
@@ -114,6 +115,7 @@ void RegisterDetectCommands(CLI::App& app) {
   AddDetectOptions(track, track_args.get());
   track->add_option("--method", track_args->method, "paper | exact | refined | generic")->capture_default_str();
   track->add_option("--hand-scale", track_args->hand_scale, "uniform hand scale in [0.5, 2], or 'auto'");
+  AddFingerPriorOptions(track, &track_args->prior);
   track->add_option("--out", track_args->out_file, "fit JSON (as handfit fit writes, plus the detection)")->required();
   track->callback([track_args] { RunTrack(*track_args); });
 }

@@ -27,6 +27,7 @@ struct FitArgs {
   std::string hand_scale;  // "" (model as is), a number, or "auto"
   std::string out_file;
   bool batch = false;
+  FingerPriorArgs prior;
 };
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
@@ -34,7 +35,7 @@ bool EndsWith(const std::string& s, const std::string& suffix) {
 }
 
 void RunFit(const FitArgs& args) {
-  const FitOptions options = FitOptionsFromCli("fit", args.method, args.hand_scale);
+  const FitOptions options = FitOptionsFromCli("fit", args.method, args.hand_scale, args.prior);
   HANDFIT_CHECK(!args.out_file.empty(), "fit: give --out FILE");
   const HandFitter fitter{HandModel()};
   const bool batch = args.batch || EndsWith(args.markers_file, ".jsonl") || EndsWith(args.markers_file, ".ndjson");
@@ -128,6 +129,7 @@ void RegisterFitCommand(CLI::App& app) {
   cmd->add_option("--out", args->out_file, "output JSON (single) or JSON Lines (batch, one result per input line)")
       ->required();
   cmd->add_flag("--batch", args->batch, "read --markers as JSON Lines whatever its extension");
+  AddFingerPriorOptions(cmd, &args->prior);
   cmd->callback([args] { RunFit(*args); });
 
   auto sargs = std::make_shared<SolutionFunctionArgs>();

@@ -1,19 +1,73 @@
 #pragma once
-// The fitter options shared by `handfit fit` and `handfit track`: --method and --hand-scale.
+// The fitter options shared by `handfit fit` and `handfit track`: --method, --hand-scale and the
+// finger prior (--finger-prior, --prior-sigma-deg, --marker-noise-mm).
 
+#include <algorithm>
 #include <cmath>
 #include <exception>
+#include <filesystem>
+#include <optional>
 #include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
 
 #include "core/check.h"
 #include "fitter/fitter.h"
+#include "hand/pose_io.h"
 
 namespace handfit::cli {
 
+struct FingerPriorArgs {
+  std::string source;  // "" (none), "gestures", or a folder of handfit.pose/1 files
+  double sigma_deg = 10.0;
+  std::optional<double> marker_noise_mm;
+};
+
+inline void AddFingerPriorOptions(CLI::App* cmd, FingerPriorArgs* args) {
+  cmd->add_option("--finger-prior", args->source,
+                  "refined only: MAP fit with a prior on the finger angles around template poses: 'gestures' (the "
+                  "nine of scenes/gestures/) or a folder of handfit.pose/1 JSON files (docs/fitter.md, Finger prior)");
+  cmd->add_option("--prior-sigma-deg", args->sigma_deg, "the prior's sigma per finger angle, deg")
+      ->capture_default_str();
+  cmd->add_option("--marker-noise-mm", args->marker_noise_mm,
+                  "with --finger-prior: the markers' noise, per-axis standard deviation in mm (required)");
+}
+
+// The templates of --finger-prior: the gestures, or every *.json of a folder (sorted by name).
+inline FingerPrior FingerPriorFromCli(const std::string& command, const FingerPriorArgs& args) {
+  const HandModel model;
+  FingerPrior prior;
+  if (args.source == "gestures") {
+    for (const std::string& name : GestureNames()) {
+      prior.templates.push_back(LoadGesture(model, name));
+      prior.names.push_back(name);
+    }
+  } else {
+    HANDFIT_CHECK(std::filesystem::is_directory(args.source),
+                  command << ": --finger-prior '" << args.source << "' is neither 'gestures' nor a folder");
+    std::vector<std::filesystem::path> files;
+    for (const auto& e : std::filesystem::directory_iterator(args.source)) {
+      if (e.path().extension() == ".json") files.push_back(e.path());
+    }
+    std::sort(files.begin(), files.end());
+    HANDFIT_CHECK(!files.empty(), command << ": --finger-prior folder '" << args.source << "' has no .json pose files");
+    for (const auto& f : files) {
+      prior.templates.push_back(LoadPoseFile(model, f.string()));
+      prior.names.push_back(f.stem().string());
+    }
+  }
+  HANDFIT_CHECK(args.marker_noise_mm.has_value(),
+                command << ": --finger-prior needs --marker-noise-mm (the prior's weight against the markers)");
+  prior.marker_noise_mm = *args.marker_noise_mm;
+  prior.sigma_deg = args.sigma_deg;
+  return prior;
+}
+
 // `hand_scale` is "" (the model as is), a number, or "auto". Throws std::invalid_argument,
-// prefixed with `command`, for an unknown method or a scale that is neither.
+// prefixed with `command`, for an unknown method, a scale that is neither, or a bad prior.
 inline FitOptions FitOptionsFromCli(const std::string& command, const std::string& method,
-                                    const std::string& hand_scale) {
+                                    const std::string& hand_scale, const FingerPriorArgs& prior = {}) {
   FitOptions options;
   options.method = FitMethodFromName(method);
   if (hand_scale == "auto") {
@@ -29,6 +83,11 @@ inline FitOptions FitOptionsFromCli(const std::string& command, const std::strin
     HANDFIT_CHECK(used == hand_scale.size() && std::isfinite(s),
                   command << ": --hand-scale '" << hand_scale << "' is neither a number nor 'auto'");
     options.hand_scale = s;
+  }
+  if (!prior.source.empty()) {
+    options.finger_prior = FingerPriorFromCli(command, prior);
+  } else {
+    HANDFIT_CHECK(!prior.marker_noise_mm.has_value(), command << ": --marker-noise-mm is only used with --finger-prior");
   }
   options.Check();
   return options;

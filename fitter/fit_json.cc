@@ -61,6 +61,10 @@ Json FitResultToJson(const FitResult& result) {
   }
   out["iterations"] = result.iterations;
   out["converged"] = result.converged;
+  // Only with a finger prior: the MAP component (its template index, or null for the uniform one).
+  if (result.prior_used) {
+    out["finger_prior"] = {{"template", result.prior_template >= 0 ? Json(result.prior_template) : Json(nullptr)}};
+  }
   out["time_us"] = {{"wrist", Number(result.time.wrist_us)},     {"fingers", Number(result.time.fingers_us)},
                     {"thumb", Number(result.time.thumb_us)},     {"refine", Number(result.time.refine_us)},
                     {"total", Number(result.time.total_us)}};

@@ -825,6 +825,21 @@ std::string FitStatusName(FitStatus status) {
   return "unknown";
 }
 
+void FingerPrior::Check() const {
+  HANDFIT_CHECK(!templates.empty(), "finger prior: no template poses");
+  HANDFIT_CHECK(names.empty() || names.size() == templates.size(),
+                "finger prior: " << names.size() << " names for " << templates.size() << " templates");
+  for (size_t i = 0; i < templates.size(); ++i) {
+    HANDFIT_CHECK(templates[i].AllFinite(), "finger prior: template " << i << " has a non-finite angle");
+  }
+  HANDFIT_CHECK(std::isfinite(sigma_deg) && sigma_deg > 0 && sigma_deg <= 90,
+                "finger prior: sigma " << sigma_deg << " deg outside (0, 90]");
+  HANDFIT_CHECK(std::isfinite(marker_noise_mm) && marker_noise_mm > 0,
+                "finger prior: marker noise " << marker_noise_mm << " mm must be > 0 and finite");
+  HANDFIT_CHECK(std::isfinite(uniform_weight) && uniform_weight >= 0 && uniform_weight < 1,
+                "finger prior: uniform weight " << uniform_weight << " outside [0, 1)");
+}
+
 void FitOptions::Check() const {
   if (hand_scale.has_value()) {
     HANDFIT_CHECK(std::isfinite(*hand_scale) && *hand_scale >= 0.5 && *hand_scale <= 2.0,
@@ -837,6 +852,11 @@ void FitOptions::Check() const {
   HANDFIT_CHECK(refine_starts >= 1 && refine_starts <= 64, "refine starts " << refine_starts << " outside [1, 64]");
   HANDFIT_CHECK(std::isfinite(refine_retry_rms_mm) && refine_retry_rms_mm >= 0,
                 "refine retry rms " << refine_retry_rms_mm << " mm is negative or not finite");
+  if (finger_prior.has_value()) {
+    HANDFIT_CHECK(method == FitMethod::kRefined,
+                  "a finger prior needs method 'refined', not '" << FitMethodName(method) << "'");
+    finger_prior->Check();
+  }
 }
 
 std::string FitResult::Summary() const {
@@ -848,6 +868,54 @@ std::string FitResult::Summary() const {
   if (!message.empty()) s << " (" << message << ")";
   return s.str();
 }
+
+namespace {
+
+struct PriorFit {
+  LeastSquaresFit ls;
+  int component = -1;  // -1: uniform
+  int iterations = 0;  // of the template solves
+};
+
+// The MAP of (pose, component) under `prior` (FitOptions::finger_prior). `plain` is the least
+// squares without a prior: the uniform component's fit. Each template's fit is the least squares
+// with its Gaussian prior from `plain`. The negative log posteriors, in units of the marker noise
+// variance, differ by the components' normalisers: the Gaussian's (7 log(2 pi sigma^2) over the 14
+// finger parameters; its truncation by the limits is ignored) against the uniform's log of the
+// limits' box volume, each less the log of its weight. Markers and sigma in the model's units.
+PriorFit FitWithFingerPrior(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
+                            const std::array<bool, kNumMarkers>& present, const FingerPrior& prior,
+                            double marker_noise, const LeastSquaresFit& plain, int max_iterations) {
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+  const double sigma = DegToRad(prior.sigma_deg);
+  const double noise_var = marker_noise * marker_noise;
+  constexpr int kFingerParams = kNumReduced - kRThumbCmcRot;
+  double log_volume = 0;
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) log_volume += std::log(limits[i].upper - limits[i].lower);
+  const double template_weight = (1.0 - prior.uniform_weight) / static_cast<double>(prior.templates.size());
+  const double gaussian_const = 0.5 * kFingerParams * std::log(2 * kPi * sigma * sigma) - std::log(template_weight);
+  PriorFit best{plain, -1, 0};
+  double best_cost = prior.uniform_weight > 0 ? plain.final_cost / noise_var + log_volume - std::log(prior.uniform_weight)
+                                              : std::numeric_limits<double>::infinity();
+  ParameterPrior gaussian;
+  gaussian.weight.fill(marker_noise / sigma);
+  for (size_t k = 0; k < prior.templates.size(); ++k) {
+    gaussian.mean = ToReduced(model, prior.templates[k], 1e-6);
+    RefineTerms terms;
+    terms.prior = &gaussian;
+    const LeastSquaresFit ls = RefineLeastSquares(model, measured, present, plain.pose, max_iterations, terms);
+    best.iterations += ls.iterations;
+    const double cost = ls.final_cost / noise_var + gaussian_const;
+    if (cost < best_cost) {
+      best_cost = cost;
+      best.ls = ls;
+      best.component = static_cast<int>(k);
+    }
+  }
+  return best;
+}
+
+}  // namespace
 
 // ---- HandFitter ----------------------------------------------------------------------------
 
@@ -1041,10 +1109,20 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
           if (alt.final_cost < ls.final_cost - 1e-9 * (1.0 + ls.final_cost)) ls = alt;
         }
       }
+      log.Add("refine", ls.pose);
+      if (options.finger_prior.has_value()) {
+        const PriorFit map = FitWithFingerPrior(im.model, m.p, m.present, *options.finger_prior,
+                                                options.finger_prior->marker_noise_mm / s, ls,
+                                                options.max_solver_iterations);
+        iterations += map.iterations;
+        ls = map.ls;
+        result.prior_used = true;
+        result.prior_template = map.component;
+        log.Add("prior", ls.pose);
+      }
       pose = ls.pose;
       result.iterations = iterations;
       result.converged = ls.converged;
-      log.Add("refine", pose);
       result.time.refine_us = MicrosSince(t3);
       clamped = {};
     }
@@ -1107,6 +1185,14 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
     if (msg.tellp() > 0) msg << "; ";
     msg << "middle fingertip within " << kMinMiddleOffAxisMm * s
         << " mm of the wrist-palm line: wrist roll from the other fingertips";
+  }
+  if (result.prior_used) {
+    if (msg.tellp() > 0) msg << "; ";
+    const FingerPrior& prior = *options.finger_prior;
+    const int k = result.prior_template;
+    msg << "finger prior: "
+        << (k < 0 ? std::string("none of the templates (uniform)")
+                  : "template " + (prior.names.empty() ? std::to_string(k) : prior.names[static_cast<size_t>(k)]));
   }
   if ((options.method == FitMethod::kRefined || options.method == FitMethod::kGeneric) && !result.converged) {
     if (msg.tellp() > 0) msg << "; ";

@@ -39,6 +39,22 @@ std::string FitMethodName(FitMethod method);
 inline constexpr std::array<FitMethod, 4> kAllFitMethods = {FitMethod::kPaper, FitMethod::kExact,
                                                             FitMethod::kRefined, FitMethod::kGeneric};
 
+// A prior on the 14 finger parameters for `refined` (docs/fitter.md, "Finger prior"; beyond the
+// paper): a mixture of one Gaussian per template pose (sigma_deg on each finger parameter, around
+// the template's angles; its wrist is ignored) and a uniform component over the joint limits ("none
+// of the templates"). The fit is the MAP of (pose, component) with the marker noise stated as
+// marker_noise_mm (per-axis sigma, input units): `refined` as usual is the uniform component's;
+// each template's is the least squares with its prior, started there. With clean markers and a
+// pose far from every template the uniform component wins and the fit is `refined`'s.
+struct FingerPrior {
+  std::vector<HandPose> templates;  // at least one; each must satisfy the model's constraints
+  std::vector<std::string> names;   // empty, or one per template (for FitResult::message)
+  double sigma_deg = 10.0;          // (0, 90]
+  double marker_noise_mm = 1.0;     // > 0, finite
+  double uniform_weight = 0.5;      // prior probability of the uniform component, [0, 1); the rest split evenly
+  void Check() const;               // throws std::invalid_argument naming the value
+};
+
 struct FitOptions {
   FitMethod method = FitMethod::kExact;
   // Uniform hand scale applied to the fitter's model (HandScale::uniform). nullopt: use the
@@ -59,6 +75,8 @@ struct FitOptions {
   double refine_retry_rms_mm = 4.0;
   // Record E(j) (Eq. 20) after every adjustment step (costs one FK per step).
   bool record_error_steps = true;
+  // refined only: the MAP fit under a prior on the finger angles (FingerPrior). nullopt: none.
+  std::optional<FingerPrior> finger_prior;
   // Throws std::invalid_argument naming the value when an option is out of range.
   void Check() const;
 };
@@ -85,6 +103,8 @@ struct FitResult {
   std::vector<double> error_rate_per_step;                     // E(j) after each adjustment step
   std::vector<std::string> step_names;                         // same length: "wrist_coarse", ...
   int iterations = 0;                                          // exact rounds or solver iterations
+  bool prior_used = false;    // FitOptions::finger_prior was applied
+  int prior_template = -1;    // the MAP component: index into FingerPrior::templates; -1 uniform
   bool converged = true;                                       // refined/generic: solver converged
   struct PhaseTimes {
     double wrist_us = 0, fingers_us = 0, thumb_us = 0, refine_us = 0, total_us = 0;

@@ -91,14 +91,15 @@ void MarkerSitesAndJacobian(const HandModel& model, const ReducedPose& reduced, 
 }
 
 LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerResidualFunction& evaluate,
-                                          const ReducedPose& start, int max_iterations) {
+                                          const ReducedPose& start, int max_iterations, const ParameterPrior* prior) {
   const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
   LeastSquaresFit out;
   out.pose = start;
   MarkerJacobianMatrix jac;
   Vec21 res;
   evaluate(out.pose, &res, &jac);
-  double cost = 0.5 * res.squaredNorm();
+  const auto prior_cost = [prior](const ReducedPose& p) { return prior != nullptr ? prior->Cost(p) : 0.0; };
+  double cost = 0.5 * res.squaredNorm() + prior_cost(out.pose);
   double lambda = 1e-4;
   Eigen::Matrix3d rot = RotationFromEulerXyz({out.pose[kRWristRx], out.pose[kRWristRy], out.pose[kRWristRz]});
   bool need_jacobian = false;
@@ -109,8 +110,15 @@ LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerRe
       need_jacobian = false;
     }
     out.iterations = it + 1;
-    const Mat20 h = jac.transpose() * jac;
+    Mat20 h = jac.transpose() * jac;
     Vec20 g = jac.transpose() * res;
+    if (prior != nullptr) {  // finger parameters are additive, so the prior's rows are diagonal
+      for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+        const double w2 = prior->weight[static_cast<size_t>(i)] * prior->weight[static_cast<size_t>(i)];
+        h(i, i) += w2;
+        g[i] += w2 * (out.pose[i] - prior->mean[i]);
+      }
+    }
     // Active set: a parameter at a bound whose descent direction points outwards stays fixed.
     std::array<bool, kNumReduced> active{};
     for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
@@ -146,7 +154,7 @@ LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerRe
     }
     Vec21 cand_res;
     evaluate(cand, &cand_res, nullptr);
-    const double cand_cost = 0.5 * cand_res.squaredNorm();
+    const double cand_cost = 0.5 * cand_res.squaredNorm() + prior_cost(cand);
     if (cand_cost < cost) {
       const double decrease = cost - cand_cost;
       out.pose = cand;
@@ -171,27 +179,35 @@ LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerRe
   return out;
 }
 
-LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
-                                   const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
-                                   int max_iterations) {
-  return RefineLeastSquares(model, measured, present, start, max_iterations, ReducedMask{});
+double ParameterPrior::Cost(const ReducedPose& pose) const {
+  double cost = 0;
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+    const double r = weight[static_cast<size_t>(i)] * (pose[i] - mean[i]);
+    cost += 0.5 * r * r;
+  }
+  return cost;
 }
 
 LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
                                    const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
-                                   int max_iterations, const ReducedMask& frozen) {
+                                   int max_iterations, const RefineTerms& terms) {
   const auto evaluate = [&](const ReducedPose& pose, Vec21* residuals, MarkerJacobianMatrix* jacobian) {
     std::array<Eigen::Vector3d, kNumMarkers> sites;
     MarkerSitesAndJacobian(model, pose, RotationParam::kLocal, &sites, jacobian);
     if (jacobian != nullptr) {
       ZeroMissingRows(present, jacobian);
       for (int i = 0; i < kNumReduced; ++i) {
-        if (frozen[static_cast<size_t>(i)]) jacobian->col(i).setZero();
+        if (terms.frozen[static_cast<size_t>(i)]) jacobian->col(i).setZero();
       }
     }
     Residuals(sites, measured, present, residuals);
   };
-  return BoundedLevenbergMarquardt(model, evaluate, start, max_iterations);
+  if (terms.prior == nullptr) return BoundedLevenbergMarquardt(model, evaluate, start, max_iterations);
+  ParameterPrior prior = *terms.prior;  // a frozen parameter has no prior term either
+  for (int i = 0; i < kNumReduced; ++i) {
+    if (terms.frozen[static_cast<size_t>(i)]) prior.weight[static_cast<size_t>(i)] = 0.0;
+  }
+  return BoundedLevenbergMarquardt(model, evaluate, start, max_iterations, &prior);
 }
 
 namespace {

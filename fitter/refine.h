@@ -43,24 +43,39 @@ using MarkerResidualVector = Eigen::Matrix<double, kNumResiduals, 1>;
 using MarkerResidualFunction =
     std::function<void(const ReducedPose& pose, MarkerResidualVector* residuals, MarkerJacobianMatrix* jacobian)>;
 
+struct ParameterPrior;  // below
+
 // Our LM from `start` on any such residuals: R <- R exp(delta) for the wrist, box constraints
 // ReducedLimits(model) by projection, an active set at the bounds.
 LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerResidualFunction& evaluate,
-                                          const ReducedPose& start, int max_iterations);
+                                          const ReducedPose& start, int max_iterations,
+                                          const ParameterPrior* prior = nullptr);
+
+// Extra terms of RefineLeastSquares (both off by default):
+//   frozen: the parameters i where frozen[i] stay at their values in `start` (their Jacobian columns
+//     are zero, so the solver never moves them; the wrist's Euler angles up to round-off). The
+//     noise section's oracle fits: the wrist alone given the true finger angles, and the reverse.
+//   prior: a Gaussian prior on the finger parameters (ParameterPrior), for MAP fits.
+using ReducedMask = std::array<bool, kNumReduced>;
+struct RefineTerms {
+  ReducedMask frozen{};
+  const ParameterPrior* prior = nullptr;
+};
+
+// A Gaussian prior on finger parameters added to the least squares: the cost gets
+// 0.5 * sum_i (weight_i (p_i - mean_i))^2, in mm^2 like the marker term, so weight_i = (marker
+// noise sigma, mm) / (prior sigma of parameter i, rad). The wrist's six weights are ignored.
+struct ParameterPrior {
+  ReducedPose mean;
+  std::array<double, kNumReduced> weight{};
+  double Cost(const ReducedPose& pose) const;
+};
 
 // BoundedLevenbergMarquardt on the measured marker positions. `present[i]` says whether marker
-// i is used.
+// i is used. final_cost includes the prior's term.
 LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
                                    const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
-                                   int max_iterations);
-
-// The same with the parameters i where `frozen[i]` held at their values in `start` (their Jacobian
-// columns are zero, so the solver never moves them; the wrist's Euler angles by round-off). The noise section's oracle fits use it: the
-// wrist alone with the true finger angles given, the fingers alone with the true wrist given.
-using ReducedMask = std::array<bool, kNumReduced>;
-LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
-                                   const std::array<bool, kNumMarkers>& present, const ReducedPose& start,
-                                   int max_iterations, const ReducedMask& frozen);
+                                   int max_iterations, const RefineTerms& terms = {});
 
 // Ceres Levenberg-Marquardt (DENSE_QR, one thread) over the 20 reduced parameters with the
 // joint limits as bounds, from `start`.

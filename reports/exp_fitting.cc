@@ -191,16 +191,33 @@ ReportSection RunGestureRecognition(const ExperimentContext& ctx, const HandFitt
   acc.header = {"method"};
   for (double l : levels) acc.header.push_back(FormatNumber(l, 1) + " mm");
   std::vector<HtmlTable> matrices;
-  DataBlock plot{"accuracy (%) per noise level", {"noise_mm", "paper", "exact", "refined", "generic"}, {}};
-  std::vector<std::vector<double>> plot_rows(levels.size(), std::vector<double>(5, 0.0));
-  for (size_t li = 0; li < levels.size(); ++li) plot_rows[li][0] = levels[li];
-  for (size_t mi = 0; mi < kAllFitMethods.size(); ++mi) {
-    const FitMethod m = kAllFitMethods[mi];
+  // The four methods, then refined with the nine templates as its finger prior (docs/fitter.md,
+  // "Finger prior"): here the instances are jittered and the "none" poses are far from every
+  // template, so this is where a prior that snaps to the templates would show its cost.
+  std::vector<std::pair<std::string, FitOptions>> variants;
+  for (FitMethod m : kAllFitMethods) {
     FitOptions options;
     options.method = m;
     options.record_error_steps = false;
-    std::vector<std::string> row = {FitMethodName(m)};
+    variants.emplace_back(FitMethodName(m), options);
+  }
+  FitOptions with_prior;
+  with_prior.method = FitMethod::kRefined;
+  with_prior.record_error_steps = false;
+  with_prior.finger_prior = GesturePrior(templates, names, NoiseDistribution::kUniformCube, 1.0);  // noise: below
+  variants.emplace_back(kGesturePriorVariant, with_prior);
+  DataBlock plot{"accuracy (%) per noise level", {"noise_mm"}, {}};
+  for (const auto& v : variants) plot.columns.push_back(v.first);
+  std::vector<std::vector<double>> plot_rows(levels.size(), std::vector<double>(variants.size() + 1, 0.0));
+  for (size_t li = 0; li < levels.size(); ++li) plot_rows[li][0] = levels[li];
+  for (size_t mi = 0; mi < variants.size(); ++mi) {
+    const std::string& method_name = variants[mi].first;
+    std::vector<std::string> row = {method_name};
     for (size_t li = 0; li < levels.size(); ++li) {
+      FitOptions options = variants[mi].second;
+      if (options.finger_prior) {
+        options.finger_prior = GesturePrior(templates, names, ctx.options.marker_noise, levels[li]);
+      }
       ConfusionMatrix cm(names);
       std::vector<double> none_distances;
       for (int g = -1; g < static_cast<int>(names.size()); ++g) {
@@ -222,13 +239,13 @@ ReportSection RunGestureRecognition(const ExperimentContext& ctx, const HandFitt
           cm.Add(g, classifier.Classify(fit.pose).index);
         }
       }
-      const std::string key = "/" + FitMethodName(m) + "/" + LevelKey(levels[li]);
+      const std::string key = "/" + method_name + "/" + LevelKey(levels[li]);
       s.metrics[Json::json_pointer(key + "/confusion")] = cm.ToJson();
       row.push_back(Record(s.metrics, key + "/accuracy_percent", 100.0 * cm.Accuracy(), 2) + " %");
       s.metrics[Json::json_pointer(key + "/gesture_accuracy_percent")] = 100.0 * cm.GestureAccuracy();
       plot_rows[li][mi + 1] = 100.0 * cm.Accuracy();
-      if (m == FitMethod::kRefined || m == FitMethod::kPaper) {
-        matrices.push_back(cm.ToTable("Confusion matrix, " + FitMethodName(m) + " method, " +
+      if (method_name == "refined" || method_name == "paper" || method_name == kGesturePriorVariant) {
+        matrices.push_back(cm.ToTable("Confusion matrix, " + method_name + " method, " +
                                       FormatNumber(levels[li], 1) + " mm marker noise (rows: truth)"));
       }
     }
@@ -239,9 +256,9 @@ ReportSection RunGestureRecognition(const ExperimentContext& ctx, const HandFitt
   std::ostringstream p;
   p << "set title 'Gesture recognition accuracy against marker noise (markers)'\nset xlabel 'noise (mm)'\n"
     << "set ylabel 'accuracy (%)'\nset yrange [*:100.5]\nset key bottom left\nplot";
-  for (int m = 0; m < 4; ++m) {
+  for (size_t m = 0; m < variants.size(); ++m) {
     p << (m ? "," : "") << " 'data/gesture_accuracy.dat' using 1:" << m + 2 << " with linespoints pt 7 title "
-      << GnuplotQuote(FitMethodName(kAllFitMethods[m]));
+      << GnuplotQuote(variants[m].first);
   }
   p << ", 99 with lines dt 2 lc rgb '#555555' title 'target 99 %'\n";
   s.figures.push_back({RenderGnuplotFigure(ctx.Dir(), {"gesture_accuracy", p.str(), 800, 480}),

@@ -150,7 +150,7 @@ void RunExtraFits(const HandModel& model, const MarkerSet& markers, const HandPo
   }
   const ReducedPose start = ToReduced(model, truth, 1e-6);
   auto solve = [&](const ReducedMask& frozen) {
-    const LeastSquaresFit ls = RefineLeastSquares(model, measured, present, start, max_iterations, frozen);
+    const LeastSquaresFit ls = RefineLeastSquares(model, measured, present, start, max_iterations, RefineTerms{frozen});
     return std::make_pair(ls.final_cost, ComparePoses(truth, ToFull(model, ls.pose)));
   };
   if (extra.truth_basin) {
@@ -306,7 +306,6 @@ HtmlTable ReadingsTable(const ExperimentContext& ctx, const HandFitter& fitter, 
               "paper's maxima";
   t.header = {"reading", "per-axis sigma (mm)"};
   t.header.insert(t.header.end(), kGivenHalfHeader.begin(), kGivenHalfHeader.end());
-  const std::array<double, 4> sigma = {7.5 / std::sqrt(3.0), 3.75 / std::sqrt(3.0), 7.5 / std::sqrt(5.0), 7.5};
   for (size_t d = 0; d < kAllNoiseDistributions.size(); ++d) {
     const NoiseDistribution reading = kAllNoiseDistributions[d];
     ExperimentContext reading_ctx{ctx.model, ctx.options, ctx.log};
@@ -318,7 +317,7 @@ HtmlTable ReadingsTable(const ExperimentContext& ctx, const HandFitter& fitter, 
         GivenHalfCells(run, metrics, "/readings/" + NoiseDistributionName(reading) + "/L7.5mm");
     if (cells.empty()) continue;
     const std::string mark = reading == ctx.options.marker_noise ? " (this report's)" : "";
-    cells.insert(cells.begin(), {NoiseReadingText(reading, 7.5) + mark, FormatNumber(sigma[d], 2)});
+    cells.insert(cells.begin(), {NoiseReadingText(reading, 7.5) + mark, FormatNumber(NoiseSigmaMm(reading, 7.5), 2)});
     t.rows.push_back(cells);
   }
   return t;
@@ -362,9 +361,13 @@ std::string GivenHalfParagraph(const Json& metrics) {
 struct Variant {
   std::string name;
   FitOptions options;
+  // refined without a prior: the method the oracles, readings and maxima analyses are run beside.
+  bool PlainRefined() const { return options.method == FitMethod::kRefined && !options.finger_prior; }
 };
 
-std::vector<Variant> NoiseVariants() {
+// The four methods, then refined with the nine gestures as its finger prior ("refined_gesture_prior":
+// the protocol's own poses, so an upper bound on what such a prior gives; beyond the paper).
+std::vector<Variant> NoiseVariants(const std::vector<HandPose>& gestures, const std::vector<std::string>& names) {
   std::vector<Variant> out;
   for (FitMethod method : kAllFitMethods) {
     FitOptions options;
@@ -372,7 +375,22 @@ std::vector<Variant> NoiseVariants() {
     options.record_error_steps = false;
     out.push_back({FitMethodName(method), options});
   }
+  FitOptions map;
+  map.method = FitMethod::kRefined;
+  map.record_error_steps = false;
+  map.finger_prior = GesturePrior(gestures, names, NoiseDistribution::kUniformCube, 1.0);  // noise: OptionsAt
+  out.push_back({kGesturePriorVariant, map});
   return out;
+}
+
+// A variant's options for one noise level: its prior states the level's per-axis sigma.
+FitOptions OptionsAt(const Variant& v, NoiseDistribution distribution, double level_mm) {
+  FitOptions options = v.options;
+  if (options.finger_prior) {
+    options.finger_prior = GesturePrior(options.finger_prior->templates, options.finger_prior->names, distribution,
+                                        level_mm);
+  }
+  return options;
 }
 
 // The trials of one gesture (g < 0: all) of a run, summarised.
@@ -511,6 +529,17 @@ std::vector<std::string> CostSplitRow(const std::string& protocol, const std::st
 
 }  // namespace
 
+FingerPrior GesturePrior(const std::vector<HandPose>& templates, const std::vector<std::string>& names,
+                         NoiseDistribution distribution, double level_mm) {
+  FingerPrior prior;
+  prior.templates = templates;
+  prior.names = names;
+  prior.sigma_deg = 10.0;
+  prior.uniform_weight = 0.5;
+  prior.marker_noise_mm = std::max(NoiseSigmaMm(distribution, level_mm), 0.1);
+  return prior;
+}
+
 ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitter& fitter) {
   ReportSection s;
   s.id = "noise";
@@ -587,12 +616,16 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         RadToDeg(p[kWristRx]), RadToDeg(p[kWristRy]), RadToDeg(p[kWristRz])};
   }
   const int fixed_trials = ctx.options.FixedGestureTrials();
-  const std::vector<Variant> variants = NoiseVariants();
+  const std::vector<Variant> variants = NoiseVariants(gestures, gesture_names);
   // [variant][level]: the mixed protocol's runs; [variant][level][gesture]: the literal protocol's.
   std::vector<std::array<LevelRun, 3>> mixed_runs(variants.size());
   std::vector<std::array<std::vector<LevelRun>, 3>> fixed_runs(variants.size());
   for (size_t vi = 0; vi < variants.size(); ++vi) {
     const Variant& variant = variants[vi];
+    // The cost split diagnoses the four methods' own costs (a MAP fit's cost is neither the residual
+    // nor E); the truth's basin is for the marker-residual methods.
+    const bool diagnosed = !variant.options.finger_prior;
+    const bool truth_basin = diagnosed && OwnCost(variant.options.method) == Cost::kResidual;
     const std::string mname = variant.name;
     ctx.log.Line("noise: method " + mname + ", " + std::to_string(trials) + " trials at 2.5/5/7.5 mm, " +
                  std::to_string(sweep_trials) + " per sweep level");
@@ -603,10 +636,10 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
                 "failed", "mean fit time (us)"};
     for (int li = 0; li < 3; ++li) {
       const double level = kPaperLevelsMm[li];
-      const bool residual_cost = OwnCost(variant.options.method) == Cost::kResidual;
+      const FitOptions options = OptionsAt(variant, ctx.options.marker_noise, level);
       // The oracles depend on the trials only (the same for every method): computed once, with refined.
-      const ExtraFits extra{li == 2 && residual_cost, variant.options.method == FitMethod::kRefined};
-      const LevelRun run = RunLevel(ctx, fitter, variant.options, level, trials, 100 + li, gestures, extra);
+      const ExtraFits extra{li == 2 && truth_basin, variant.PlainRefined()};
+      const LevelRun run = RunLevel(ctx, fitter, options, level, trials, 100 + li, gestures, extra);
       const std::string base = "/" + mname + "/" + LevelKey(level);
       std::vector<std::string> row = {FormatNumber(level, 1)};
       for (int a = 0; a < 3; ++a) {
@@ -630,8 +663,8 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         s.metrics[Json::json_pointer(base + "/per_gesture/" + gesture_names[static_cast<size_t>(g)])] =
             GestureSummaryToJson(SummarizeGesture(run, g));
       }
-      if (li == 2) {
-        headline.rows.push_back({mname, row[1], row[2], row[3], wrist, little, fingers, row[8]});
+      if (li == 2) headline.rows.push_back({mname, row[1], row[2], row[3], wrist, little, fingers, row[8]});
+      if (li == 2 && diagnosed) {
         std::vector<const TrialRecord*> records;
         for (const TrialRecord& r : run.trials) records.push_back(&r);
         const CostSplit split = SplitByCost(records, variant.options.method);
@@ -660,9 +693,9 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
       for (int g = 0; g < num_gestures; ++g) {
         const HandPose& pose = fixed_poses[static_cast<size_t>(g)];
         fixed_runs[vi][static_cast<size_t>(li)].push_back(
-            RunTrials(ctx, fitter, variant.options, level, fixed_trials, 300 + 16 * static_cast<uint64_t>(g) + li,
-                      [&pose, g](int, Rng&) { return TrialPose{pose, g}; }, kAllMarkersNoisy,
-                      ExtraFits{li == 2 && OwnCost(variant.options.method) == Cost::kResidual, false}));
+            RunTrials(ctx, fitter, OptionsAt(variant, ctx.options.marker_noise, level), level, fixed_trials,
+                      300 + 16 * static_cast<uint64_t>(g) + li, [&pose, g](int, Rng&) { return TrialPose{pose, g}; },
+                      kAllMarkersNoisy, ExtraFits{li == 2 && truth_basin, false}));
       }
       const std::string base = "/fixed_gesture/" + mname + "/" + LevelKey(level);
       for (int g = 0; g < num_gestures; ++g) {
@@ -673,7 +706,7 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         for (const TrialRecord& r : run.trials) pooled.push_back(&r);
       }
       s.metrics[Json::json_pointer(base + "/all")] = GestureSummaryToJson(SummarizeTrials(pooled));
-      if (li == 2) {
+      if (li == 2 && diagnosed) {
         const CostSplit split = SplitByCost(pooled, variant.options.method);
         s.metrics[Json::json_pointer(base + "/all/cost_split")] = CostSplitToJson(split, variant.options.method);
         fixed_cost_rows.push_back(CostSplitRow("one fixed pose per gesture", mname, variant.options.method, split));
@@ -683,7 +716,8 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
                                        "little_p95", "little_max"}, {}};
     for (double level : sweep_levels) {
       const LevelRun run =
-          RunLevel(ctx, fitter, variant.options, level, sweep_trials, 200 + static_cast<uint64_t>(level), gestures);
+          RunLevel(ctx, fitter, OptionsAt(variant, ctx.options.marker_noise, level), level, sweep_trials,
+                   200 + static_cast<uint64_t>(level), gestures);
       const SummaryStats w = Summarize(Column(run, [](const PoseErrors& e) { return e.WristMaxDeg(); }));
       const SummaryStats l = Summarize(Column(run, [](const PoseErrors& e) { return e.LittleMaxDeg(); }));
       const std::string base = "/sweep/" + mname + "/" + LevelKey(level);
@@ -1019,7 +1053,7 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
   }
   s.tables.push_back(headline);
   for (size_t vi = 0; vi < variants.size(); ++vi) {
-    if (variants[vi].options.method != FitMethod::kRefined) continue;
+    if (!variants[vi].PlainRefined()) continue;
     s.tables.push_back(GivenHalfTable(mixed_runs[vi], s.metrics));
     ctx.log.Line("noise: refined at 7.5 mm under each reading of the paper's noise");
     s.tables.push_back(

@@ -76,6 +76,16 @@ NoiseDistribution NoiseDistributionFromName(const std::string& name) {
   throw std::invalid_argument("unknown marker noise '" + name + "' (known: " + known + ")");
 }
 
+double NoiseSigmaMm(NoiseDistribution distribution, double level_mm) {
+  switch (distribution) {
+    case NoiseDistribution::kUniformCube: return level_mm / std::sqrt(3.0);
+    case NoiseDistribution::kUniformHalfCube: return 0.5 * level_mm / std::sqrt(3.0);
+    case NoiseDistribution::kUniformBall: return level_mm / std::sqrt(5.0);
+    case NoiseDistribution::kGaussian: return level_mm;
+  }
+  return level_mm;
+}
+
 namespace {
 
 Eigen::Vector3d UniformInCube(Rng& rng, double half_width) {

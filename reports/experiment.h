@@ -98,6 +98,10 @@ HandPose SampleTestPose(const HandModel& model, Rng& rng, double max_wrist_rotat
 // The seven marker sites of `pose` (hand/kinematics.h MarkerSites).
 MarkerSet MarkersOf(const HandModel& model, const HandPose& pose);
 
+// The per-axis standard deviation of a reading at `level_mm`: L/sqrt(3) (cube), L/(2 sqrt(3))
+// (half-cube), L/sqrt(5) (ball), L (gaussian).
+double NoiseSigmaMm(NoiseDistribution distribution, double level_mm);
+
 // Adds noise of the given reading and level to every present marker (independent per marker).
 MarkerSet PerturbMarkers(const MarkerSet& markers, double level_mm, NoiseDistribution distribution, Rng& rng);
 

@@ -8,6 +8,15 @@
 
 namespace handfit {
 
+// The finger prior of the "refined_gesture_prior" variant of the noise and gestures sections
+// (docs/fitter.md, "Finger prior"; beyond the paper): the given templates, sigma 10 deg (a round
+// number chosen before the report ran with it; docs/reports.md has the sensitivity), uniform weight
+// 0.5, and as marker noise the per-axis sigma of `distribution` at `level_mm`, at least 0.1 mm (a
+// sigma must be > 0; level 0 is the sweep's noise-free level).
+FingerPrior GesturePrior(const std::vector<HandPose>& templates, const std::vector<std::string>& names,
+                         NoiseDistribution distribution, double level_mm);
+inline const std::string kGesturePriorVariant = "refined_gesture_prior";
+
 // Fig. 3 (solution functions against their samples), Fig. 12 (reachable (r, eta) region and its
 // polynomial bounds), Fig. 13 (closed-form IK error per finger over the §4.2 grid, Eq. 19,
 // regression against exact). Model-only: no markers are involved.

@@ -126,12 +126,17 @@ std::vector<Target> CollectTargets(const Json& m) {
   }
   t.push_back(Make(m, "noise_trials_7_5", "trials at 7.5 mm marker noise (per method)", "", TargetKind::kAtLeast, 1000, 0,
                    "/noise/trials", "not stated", no_fitter));
-  for (const char* method : {"paper", "exact", "refined", "generic"}) {
+  // refined_gesture_prior: refined with the nine gestures as a finger prior - the protocol's own
+  // poses, so the label says so (reports/exp_noise.cc, docs/fitter.md "Finger prior").
+  for (const char* method : {"paper", "exact", "refined", "generic", "refined_gesture_prior"}) {
     const std::string mm = method;
-    t.push_back(Make(m, "noise_7_5_wrist_max_" + mm, "7.5 mm marker noise, " + mm + ": max wrist angle error", "deg",
+    const std::string label = mm == "refined_gesture_prior"
+                                  ? std::string("refined with the nine gestures as finger prior (the trials' own poses)")
+                                  : mm;
+    t.push_back(Make(m, "noise_7_5_wrist_max_" + mm, "7.5 mm marker noise, " + label + ": max wrist angle error", "deg",
                      TargetKind::kAtMost, 12.0, 0, "/noise/" + mm + "/L7.5mm/wrist_max_deg/max", "about 12 deg (phi_x)",
                      no_fitter));
-    t.push_back(Make(m, "noise_7_5_little_max_" + mm, "7.5 mm marker noise, " + mm + ": max little-finger joint error",
+    t.push_back(Make(m, "noise_7_5_little_max_" + mm, "7.5 mm marker noise, " + label + ": max little-finger joint error",
                      "deg", TargetKind::kAtMost, 18.0, 0, "/noise/" + mm + "/L7.5mm/little_max_deg/max", "about 18 deg",
                      no_fitter));
   }

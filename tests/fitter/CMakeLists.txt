@@ -4,3 +4,4 @@ handfit_add_test(NAME fitter/refine_test SRCS refine_test.cc LIBS handfit::fitte
 handfit_add_test(NAME fitter/noise_test SRCS noise_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/cmd_fit_test SRCS cmd_fit_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/ray_refine_test SRCS ray_refine_test.cc LIBS handfit::fitter)
+handfit_add_test(NAME fitter/finger_prior_test SRCS finger_prior_test.cc LIBS handfit::fitter)

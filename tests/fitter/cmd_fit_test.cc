@@ -203,6 +203,39 @@ TEST(CmdFit, HandScaleAutoRecoversAScaledHand) {
   EXPECT_LT(fit["error_rate"].get<double>(), 1e-4);
 }
 
+TEST(CmdFit, FingerPriorFromGesturesOrAFolderNamesItsTemplateAndBadUseFailsClearly) {
+  const auto dir = CreateTestDir();
+  const std::string m = (dir / "m.json").string(), out = (dir / "f.json").string();
+  ASSERT_EQ(RunCli("pose --gesture victory --markers-out " + m).exit_code, 0);
+  auto r = RunCli("fit --markers " + m + " --method refined --finger-prior gestures --marker-noise-mm 2 --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("finger prior: template victory"), std::string::npos) << r.output;
+  EXPECT_EQ(ReadJsonFile(out)["finger_prior"]["template"], 7);
+  // A folder of pose files: the templates are named by their file stems.
+  std::filesystem::create_directories(dir / "poses");
+  for (const char* g : {"fist", "victory"}) {
+    ASSERT_EQ(RunCli(std::string("pose --gesture ") + g + " --markers-out " + (dir / "tmp.json").string()).exit_code, 0);
+    std::ofstream(dir / "poses" / (std::string(g) + ".json")) << ReadJsonFile((dir / "tmp.json").string())["pose"].dump();
+  }
+  r = RunCli("fit --markers " + m + " --method refined --finger-prior " + (dir / "poses").string() +
+             " --marker-noise-mm 2 --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("finger prior: template victory"), std::string::npos) << r.output;
+  EXPECT_EQ(ReadJsonFile(out)["finger_prior"]["template"], 1);
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"--method exact --finger-prior gestures --marker-noise-mm 2", "needs method 'refined', not 'exact'"},
+      {"--method refined --finger-prior gestures", "needs --marker-noise-mm"},
+      {"--method refined --finger-prior " + (dir / "nope").string() + " --marker-noise-mm 2", "neither 'gestures' nor a folder"},
+      {"--method refined --marker-noise-mm 2", "only used with --finger-prior"},
+      {"--method refined --finger-prior gestures --marker-noise-mm -1", "marker noise -1 mm"},
+      {"--method refined --finger-prior gestures --marker-noise-mm 2 --prior-sigma-deg 0", "sigma 0 deg"}};
+  for (const auto& [args, message] : bad) {
+    r = RunCli("fit --markers " + m + " " + args + " --out " + out);
+    EXPECT_NE(r.exit_code, 0) << args;
+    EXPECT_NE(r.output.find(message), std::string::npos) << args << ": " << r.output;
+  }
+}
+
 TEST(CmdSolutionFunctions, RegeneratesTheShippedCoefficients) {
   const auto dir = CreateTestDir();
   const auto r = RunCli("solution-functions --out " + (dir / "sf.json").string());

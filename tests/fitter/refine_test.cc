@@ -115,7 +115,7 @@ class RefineWithFrozenParameters : public ::testing::Test {
 
 TEST_F(RefineWithFrozenParameters, FingersGivenTheWristIsRecoveredAndTheFingersDoNotMove) {
   const ReducedMask frozen = Freeze(/*wrist=*/false);
-  const LeastSquaresFit fit = RefineLeastSquares(model, markers, present, start, 100, frozen);
+  const LeastSquaresFit fit = RefineLeastSquares(model, markers, present, start, 100, RefineTerms{frozen});
   const ReducedPose exact = ToReduced(model, truth);
   EXPECT_LT(fit.final_cost, 1e-8);
   for (int i = kRThumbCmcRot; i < kNumReduced; ++i) EXPECT_EQ(fit.pose[i], start[i]) << i;
@@ -125,7 +125,7 @@ TEST_F(RefineWithFrozenParameters, FingersGivenTheWristIsRecoveredAndTheFingersD
 
 TEST_F(RefineWithFrozenParameters, WristGivenTheFingersAreRecoveredAndTheWristDoesNotMove) {
   const ReducedMask frozen = Freeze(/*wrist=*/true);
-  const LeastSquaresFit fit = RefineLeastSquares(model, markers, present, start, 100, frozen);
+  const LeastSquaresFit fit = RefineLeastSquares(model, markers, present, start, 100, RefineTerms{frozen});
   const ReducedPose exact = ToReduced(model, truth);
   EXPECT_LT(fit.final_cost, 1e-8);
   // The rotation goes through a matrix and back to Euler angles at every step: round-off only.
@@ -135,7 +135,7 @@ TEST_F(RefineWithFrozenParameters, WristGivenTheFingersAreRecoveredAndTheWristDo
 
 TEST_F(RefineWithFrozenParameters, NothingFrozenIsTheUnmaskedSolve) {
   const LeastSquaresFit a = RefineLeastSquares(model, markers, present, start, 100);
-  const LeastSquaresFit b = RefineLeastSquares(model, markers, present, start, 100, ReducedMask{});
+  const LeastSquaresFit b = RefineLeastSquares(model, markers, present, start, 100, RefineTerms{});
   EXPECT_EQ(a.pose.p, b.pose.p);
   EXPECT_EQ(a.iterations, b.iterations);
 }

@@ -46,6 +46,13 @@ def pointers():
         # hides the palm marker, which moved by one instance (5.6 points) with unrelated vision edits.
         out.append((f"/sections/e2e_accuracy/report_rig_noise_free/{m}/E/mean", "max", True))
         out.append((f"/sections/e2e_accuracy/report_rig_noise_free/{m}/finger_mean_deg/mean", "max", True))
+    # refined with the nine gestures as finger prior (docs/fitter.md, "Finger prior").
+    v = "refined_gesture_prior"
+    for q in ["wrist_max_deg", "little_max_deg"]:
+        for stat in ["median", "p95", "max"]:
+            out.append((f"/sections/noise/{v}/L7.5mm/{q}/{stat}", "max", False))
+    for level in ["L0.0mm", "L5.0mm", "L7.5mm"]:
+        out.append((f"/sections/gestures/{v}/{level}/accuracy_percent", "min", False))
     # The silhouette refinement (docs/silhouette.md): run on the report's rig only.
     for q in ["E/mean", "finger_mean_deg/mean"]:
         out.append((f"/sections/e2e_accuracy/report_rig_noise_free/refined_silhouette/{q}", "max", True))

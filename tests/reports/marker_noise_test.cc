@@ -61,6 +61,7 @@ TEST(MarkerNoise, EachReadingStaysInItsSupportWithItsSpread) {
     EXPECT_LE(max_norm, c.max_norm) << name;
     // ~20000 draws: the sample sigma is within 2 % of the distribution's.
     EXPECT_NEAR(PerAxisStdDev(d), c.sigma, 0.02 * c.sigma) << name;
+    EXPECT_NEAR(NoiseSigmaMm(c.distribution, kLevelMm), c.sigma, 1e-12) << name;
     // Not degenerate: the support is used, up to near its edge.
     if (std::isfinite(c.max_abs_axis)) {
       EXPECT_GT(max_axis, 0.95 * c.max_abs_axis) << name;
