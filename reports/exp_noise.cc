@@ -336,8 +336,10 @@ std::string GivenHalfParagraph(const Json& metrics) {
   const std::string verdict =
       wrist_over && little_over
           ? "Neither gets its maximum under the paper's 12 / 18 deg over this many trials: with the noise read as "
-            "uniform in [-7.5, +7.5] mm per axis, the paper's maxima are below what seven markers carry, so they "
-            "must come from fewer trials or a narrower noise."
+            "uniform in [-7.5, +7.5] mm per axis, no fit of the markers alone reaches the paper's maxima, and no "
+            "knowledge of the finger angles brings the wrist under 12 deg; the paper's numbers must come from "
+            "fewer trials or a narrower noise. A prior on the finger angles can still bring the little finger "
+            "under 18 deg (refined_gesture_prior)."
           : std::string("Over this many trials the ") +
                 (wrist_over ? "little-finger oracle is under 18 deg, the wrist oracle is not"
                             : little_over ? "wrist oracle is under 12 deg, the little-finger oracle is not"
@@ -352,7 +354,8 @@ std::string GivenHalfParagraph(const Json& metrics) {
          " What a better fitter "
          "can still win is the distance from refined to the oracles in the median and p95 (wrist median " +
          stat("wrist_max_deg", "refined", "median") + " against " + stat("wrist_max_deg", "fingers_given", "median") +
-         " deg): that is the room a prior on the finger angles has, not the maxima. The oracles are least squares; "
+         " deg): the room a prior on the finger angles has (refined_gesture_prior in the tables above). The oracles "
+         "are least squares; "
          "for bounded (uniform) noise an estimator of the centre of the set of poses consistent with the noise "
          "bound could have a lower maximum (not tried).";
 }

@@ -8,7 +8,9 @@
 #include <time.h>
 
 #include <cmath>
+#include <algorithm>
 #include <map>
+#include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -18,6 +20,7 @@
 #include "core/units.h"
 #include "fitter/fitter.h"
 #include "hand/kinematics.h"
+#include "hand/pose_io.h"
 
 namespace handfit {
 namespace {
@@ -75,6 +78,21 @@ FitOptions Options(FitMethod method) {
   return o;
 }
 
+// refined with the nine gestures as finger prior (docs/fitter.md, "Finger prior"), the marker noise
+// stated as the sets' per-axis sigma: one least squares per template on top of refined. The sets
+// are random poses, so this times the prior's cost, not its benefit (the report measures that).
+FitOptions GesturePriorOptions(double noise_mm) {
+  FitOptions o = Options(FitMethod::kRefined);
+  FingerPrior prior;
+  for (const std::string& name : GestureNames()) {
+    prior.templates.push_back(LoadGesture(Fitter().model(), name));
+    prior.names.push_back(name);
+  }
+  prior.marker_noise_mm = std::max(noise_mm / std::sqrt(3.0), 0.1);
+  o.finger_prior = prior;
+  return o;
+}
+
 double MicrosPerFit(FitMethod method, double noise_mm) {
   const Dataset& d = Sets(noise_mm);
   const FitOptions options = Options(method);
@@ -90,9 +108,8 @@ double GenericMicros(double noise_mm) {
   return it->second;
 }
 
-void BM_Fit(benchmark::State& state, FitMethod method, double noise_mm) {
+void BM_Fit(benchmark::State& state, const FitOptions& options, double noise_mm) {
   const Dataset& d = Sets(noise_mm);
-  const FitOptions options = Options(method);
   // Accuracy over all sets (outside the timed loop).
   double wrist_sum = 0, wrist_max = 0, finger_sum = 0, finger_max = 0, e_sum = 0;
   int failures = 0, not_converged = 0;
@@ -134,10 +151,13 @@ void BM_Fit(benchmark::State& state, FitMethod method, double noise_mm) {
 
 void RegisterAll() {
   for (double noise : {0.0, 5.0}) {
+    const std::string suffix = noise == 0.0 ? "/noise_free" : "/noise_5mm";
     for (FitMethod m : kAllFitMethods) {
-      const std::string name = "Fit/" + FitMethodName(m) + (noise == 0.0 ? "/noise_free" : "/noise_5mm");
-      benchmark::RegisterBenchmark(name.c_str(), BM_Fit, m, noise)->Unit(benchmark::kMicrosecond);
+      const std::string name = "Fit/" + FitMethodName(m) + suffix;
+      benchmark::RegisterBenchmark(name.c_str(), BM_Fit, Options(m), noise)->Unit(benchmark::kMicrosecond);
     }
+    benchmark::RegisterBenchmark(("Fit/refined_gesture_prior" + suffix).c_str(), BM_Fit, GesturePriorOptions(noise), noise)
+        ->Unit(benchmark::kMicrosecond);
   }
 }
 
