@@ -238,6 +238,13 @@ std::string NoiseReadingText(NoiseDistribution distribution, double level_mm) {
   return "";
 }
 
+// The share of `values` below `bound` (0 for none).
+double Share(const std::vector<double>& values, double bound) {
+  if (values.empty()) return 0.0;
+  const auto n = std::count_if(values.begin(), values.end(), [bound](double x) { return x < bound; });
+  return static_cast<double>(n) / static_cast<double>(values.size());
+}
+
 // Refined against the two oracle fits of the same trials (TrialRecord::fingers_given_errors,
 // wrist_given_errors): trials, median / p95 / max of each, and the shares of trials under the
 // paper's maxima; recorded under `base` in `metrics`. Empty when the oracles did not run.
@@ -251,13 +258,9 @@ std::vector<std::string> GivenHalfCells(const LevelRun& refined_run, Json& metri
     little_oracle.push_back(r.wrist_given_errors.LittleMaxDeg());
   }
   if (wrist.empty()) return {};
-  auto share = [](const std::vector<double>& v, double bound) {
-    const auto n = std::count_if(v.begin(), v.end(), [bound](double x) { return x < bound; });
-    return static_cast<double>(n) / static_cast<double>(v.size());
-  };
   auto percent = [](double a, double b) { return FormatNumber(100 * a, 1) + " / " + FormatNumber(100 * b, 1) + " %"; };
-  const std::array<double, 4> shares = {share(wrist, 12.0), share(wrist_oracle, 12.0), share(little, 18.0),
-                                        share(little_oracle, 18.0)};
+  const std::array<double, 4> shares = {Share(wrist, 12.0), Share(wrist_oracle, 12.0), Share(little, 18.0),
+                                        Share(little_oracle, 18.0)};
   metrics[Json::json_pointer(base + "/trials")] = wrist.size();
   metrics[Json::json_pointer(base + "/share_wrist_under_12/refined")] = shares[0];
   metrics[Json::json_pointer(base + "/share_wrist_under_12/fingers_given")] = shares[1];
@@ -290,34 +293,6 @@ HtmlTable GivenHalfTable(const std::array<LevelRun, 3>& refined_runs, Json& metr
         GivenHalfCells(refined_runs[li], metrics, "/given_half/" + LevelKey(kPaperLevelsMm[li]));
     if (cells.empty()) continue;
     cells.insert(cells.begin(), FormatNumber(kPaperLevelsMm[li], 1));
-    t.rows.push_back(cells);
-  }
-  return t;
-}
-
-// The paper's "within the ranges of 7.5 mm" read each way of NoiseDistribution: refined and the
-// oracles on the mixed protocol's 7.5 mm poses (/readings/<reading>/L7.5mm/...). `current` is the
-// headline's run (the report's own reading), not repeated.
-HtmlTable ReadingsTable(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& refined,
-                        const std::vector<HandPose>& gestures, int trials, const LevelRun& current, Json& metrics) {
-  HtmlTable t;
-  t.caption = "The paper's noise 'within the ranges of 7.5 mm' read four ways, refined and the oracles (as above) on "
-              "the mixed protocol's 7.5 mm poses: median / p95 / max, deg, and the share of trials under the "
-              "paper's maxima";
-  t.header = {"reading", "per-axis sigma (mm)"};
-  t.header.insert(t.header.end(), kGivenHalfHeader.begin(), kGivenHalfHeader.end());
-  for (size_t d = 0; d < kAllNoiseDistributions.size(); ++d) {
-    const NoiseDistribution reading = kAllNoiseDistributions[d];
-    ExperimentContext reading_ctx{ctx.model, ctx.options, ctx.log};
-    reading_ctx.options.marker_noise = reading;
-    const LevelRun run = reading == ctx.options.marker_noise
-                             ? current
-                             : RunLevel(reading_ctx, fitter, refined, 7.5, trials, 102, gestures, ExtraFits{false, true});
-    std::vector<std::string> cells =
-        GivenHalfCells(run, metrics, "/readings/" + NoiseDistributionName(reading) + "/L7.5mm");
-    if (cells.empty()) continue;
-    const std::string mark = reading == ctx.options.marker_noise ? " (this report's)" : "";
-    cells.insert(cells.begin(), {NoiseReadingText(reading, 7.5) + mark, FormatNumber(NoiseSigmaMm(reading, 7.5), 2)});
     t.rows.push_back(cells);
   }
   return t;
@@ -394,6 +369,47 @@ FitOptions OptionsAt(const Variant& v, NoiseDistribution distribution, double le
                                         level_mm);
   }
   return options;
+}
+
+// The paper's "within the ranges of 7.5 mm" read each way of NoiseDistribution: refined, the oracles
+// and the finger-prior variant on the mixed protocol's 7.5 mm poses (/readings/<reading>/L7.5mm/...).
+// The `current_*` runs are the headline's (the report's own reading), not repeated.
+HtmlTable ReadingsTable(const ExperimentContext& ctx, const HandFitter& fitter, const Variant& refined,
+                        const Variant& with_prior, const std::vector<HandPose>& gestures, int trials,
+                        const LevelRun& current_refined, const LevelRun& current_prior, Json& metrics) {
+  HtmlTable t;
+  t.caption = "The paper's noise 'within the ranges of 7.5 mm' read four ways: refined, the oracles (as above) and "
+              "refined with the gesture prior, on the mixed protocol's 7.5 mm poses: median / p95 / max, deg, and "
+              "the share of trials under the paper's maxima";
+  t.header = {"reading", "per-axis sigma (mm)"};
+  t.header.insert(t.header.end(), kGivenHalfHeader.begin(), kGivenHalfHeader.end());
+  t.header.insert(t.header.end(), {"wrist: gesture prior", "little: gesture prior", "< 12 / < 18: gesture prior"});
+  for (const NoiseDistribution reading : kAllNoiseDistributions) {
+    ExperimentContext reading_ctx{ctx.model, ctx.options, ctx.log};
+    reading_ctx.options.marker_noise = reading;
+    const bool current = reading == ctx.options.marker_noise;
+    // Stream 102: the headline's 7.5 mm poses (RunLevel's 100 + level index).
+    const LevelRun run = current ? current_refined
+                                 : RunLevel(reading_ctx, fitter, refined.options, 7.5, trials, 102, gestures,
+                                            ExtraFits{false, true});
+    const LevelRun prior_run =
+        current ? current_prior : RunLevel(reading_ctx, fitter, OptionsAt(with_prior, reading, 7.5), 7.5, trials, 102, gestures);
+    const std::string base = "/readings/" + NoiseDistributionName(reading) + "/L7.5mm";
+    std::vector<std::string> cells = GivenHalfCells(run, metrics, base);
+    if (cells.empty()) continue;
+    cells.insert(cells.begin(), {NoiseReadingText(reading, 7.5) + (current ? " (this report's)" : ""),
+                                 FormatNumber(NoiseSigmaMm(reading, 7.5), 2)});
+    const std::vector<double> wrist = Column(prior_run, [](const PoseErrors& e) { return e.WristMaxDeg(); });
+    const std::vector<double> little = Column(prior_run, [](const PoseErrors& e) { return e.LittleMaxDeg(); });
+    cells.push_back(RecordStats(metrics, base + "/wrist_max_deg/gesture_prior", wrist));
+    cells.push_back(RecordStats(metrics, base + "/little_max_deg/gesture_prior", little));
+    const double under12 = Share(wrist, 12.0), under18 = Share(little, 18.0);
+    metrics[Json::json_pointer(base + "/share_wrist_under_12/gesture_prior")] = under12;
+    metrics[Json::json_pointer(base + "/share_little_under_18/gesture_prior")] = under18;
+    cells.push_back(FormatNumber(100 * under12, 1) + " / " + FormatNumber(100 * under18, 1) + " %");
+    t.rows.push_back(cells);
+  }
+  return t;
 }
 
 // The trials of one gesture (g < 0: all) of a run, summarised.
@@ -1055,13 +1071,15 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         "the frames of a moving hand).";
   }
   s.tables.push_back(headline);
-  for (size_t vi = 0; vi < variants.size(); ++vi) {
-    if (!variants[vi].PlainRefined()) continue;
-    s.tables.push_back(GivenHalfTable(mixed_runs[vi], s.metrics));
-    ctx.log.Line("noise: refined at 7.5 mm under each reading of the paper's noise");
-    s.tables.push_back(
-        ReadingsTable(ctx, fitter, variants[vi].options, gestures, trials, mixed_runs[vi][2], s.metrics));
-  }
+  const auto find_variant = [&variants](const std::function<bool(const Variant&)>& is) {
+    return static_cast<size_t>(std::find_if(variants.begin(), variants.end(), is) - variants.begin());
+  };
+  const size_t refined_vi = find_variant([](const Variant& v) { return v.PlainRefined(); });
+  const size_t prior_vi = find_variant([](const Variant& v) { return v.name == kGesturePriorVariant; });
+  s.tables.push_back(GivenHalfTable(mixed_runs[refined_vi], s.metrics));
+  ctx.log.Line("noise: refined, with and without the gesture prior, at 7.5 mm under each reading of the paper's noise");
+  s.tables.push_back(ReadingsTable(ctx, fitter, variants[refined_vi], variants[prior_vi], gestures, trials,
+                                   mixed_runs[refined_vi][2], mixed_runs[prior_vi][2], s.metrics));
   for (const auto& row : fixed_cost_rows) cost_split.rows.push_back(row);
   s.tables.push_back(cost_split);
   for (const HtmlTable& t : per_method_tables) s.tables.push_back(t);
