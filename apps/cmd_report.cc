@@ -68,7 +68,9 @@ void RegisterReportCommand(CLI::App& app) {
       options.command += " --fixed-gesture-trials " + std::to_string(args->fixed_gesture_trials);
     }
     if (args->e2e_frames > 0) options.command += " --e2e-frames " + std::to_string(args->e2e_frames);
-    if (options.marker_noise != NoiseDistribution::kUniformCube) options.command += " --marker-noise " + args->marker_noise;
+    if (options.marker_noise != NoiseDistribution::kUniformCube) {
+      options.command += " --marker-noise " + args->marker_noise;
+    }
     if (!args->only.empty()) {
       options.command += " --only ";
       for (size_t i = 0; i < args->only.size(); ++i) {

@@ -87,7 +87,8 @@ inline FitOptions FitOptionsFromCli(const std::string& command, const std::strin
   if (!prior.source.empty()) {
     options.finger_prior = FingerPriorFromCli(command, prior);
   } else {
-    HANDFIT_CHECK(!prior.marker_noise_mm.has_value(), command << ": --marker-noise-mm is only used with --finger-prior");
+    HANDFIT_CHECK(!prior.marker_noise_mm.has_value(),
+                  command << ": --marker-noise-mm is only used with --finger-prior");
   }
   options.Check();
   return options;

@@ -31,19 +31,6 @@ constexpr int kTipMarker(Finger f) { return kThumbTip + FingerIndex(f); }
 // Below this distance of the middle tip from the a-b line the exact wrist's roll is undefined.
 constexpr double kMinMiddleOffAxisMm = 1.0;
 
-// Reduced indices of each finger's (abduction, MP flexion, PIP/IP) parameters (-1: none).
-struct FingerParams {
-  int abd, flex, pip;
-};
-constexpr FingerParams ParamsOf(Finger f) {
-  switch (f) {
-    case Finger::kThumb: return {kRThumbCmcRot, kRThumbMcpFlex, kRThumbIp};
-    case Finger::kIndex: return {kRIndexMcpAbd, kRIndexMcpFlex, kRIndexPip};
-    case Finger::kMiddle: return {-1, kRMiddleMcpFlex, kRMiddlePip};
-    case Finger::kRing: return {kRRingMcpAbd, kRRingMcpFlex, kRRingPip};
-    default: return {kRLittleMcpAbd, kRLittleMcpFlex, kRLittlePip};
-  }
-}
 
 void SetWrist(const Eigen::Matrix3d& world_from_wrist_rot, const Eigen::Vector3d& t, ReducedPose* pose) {
   const Eigen::Vector3d phi = EulerXyzFromRotation(world_from_wrist_rot);
@@ -205,12 +192,12 @@ struct HandFitter::Impl {
       neutral[i] = std::clamp(0.0, limits[i].lower, limits[i].upper);
     }
     for (Finger f : {Finger::kIndex, Finger::kMiddle, Finger::kRing}) {
-      initial[ParamsOf(f).flex] = DegToRad(30);
-      initial[ParamsOf(f).pip] = DegToRad(45);
+      initial[ReducedParamsOf(f).flex] = DegToRad(30);
+      initial[ReducedParamsOf(f).pip] = DegToRad(45);
     }
     for (Finger f : kAllFingers) {
-      neutral[ParamsOf(f).flex] = DegToRad(10);
-      neutral[ParamsOf(f).pip] = DegToRad(10);
+      neutral[ReducedParamsOf(f).flex] = DegToRad(10);
+      neutral[ReducedParamsOf(f).pip] = DegToRad(10);
     }
     neutral[kRThumbCmcRot] = std::clamp(DegToRad(20), limits[kRThumbCmcRot].lower, limits[kRThumbCmcRot].upper);
     ReducedPose at_origin = initial;
@@ -436,7 +423,7 @@ struct HandFitter::Impl {
   // Fits finger f (II-V) to the measured tip `tip_w` (in W). Returns the residual, mm.
   double FitFinger(Finger f, const Eigen::Vector3d& tip_w, bool exact_ik, ReducedPose* pose, bool* clamped,
                    bool abduction_only, ReducedPose* before_adjust = nullptr) const {
-    const FingerParams fp = ParamsOf(f);
+    const FingerReducedParams fp = ReducedParamsOf(f);
     const int i = FingerIndex(f);
     const Eigen::Vector3d p1 = wrist_from_frame1[i].inverse() * tip_w;
     double abd = 0.0;
@@ -461,8 +448,8 @@ struct HandFitter::Impl {
 
   // (r, eta) -> (theta2, theta3) by the exact solver, or by the regression with the paper's
   // forward-kinematics fine adjustment. Returns the 3-D residual to `p_mp`, mm.
-  double SolvePlanar(Finger f, const Eigen::Vector3d& p_mp, bool exact_ik, const FingerParams& fp, ReducedPose* pose,
-                     bool* clamped, ReducedPose* before_adjust = nullptr) const {
+  double SolvePlanar(Finger f, const Eigen::Vector3d& p_mp, bool exact_ik, const FingerReducedParams& fp,
+                     ReducedPose* pose, bool* clamped, ReducedPose* before_adjust = nullptr) const {
     PlanarIkResult ik;
     if (exact_ik) {
       ik = ExactPlanarIk(model, f, p_mp.x(), p_mp.y());
@@ -489,7 +476,7 @@ struct HandFitter::Impl {
   // §3.2.2.4 (2): forward kinematics relocates the finger so that its tip comes as close as
   // possible to the measured one: three Gauss-Newton steps on the planar chain (analytic 2x2
   // Jacobian), within the joint ranges.
-  void FineAdjust(Finger f, const Eigen::Vector3d& p_mp, const FingerParams& fp, PlanarIkResult* ik) const {
+  void FineAdjust(Finger f, const Eigen::Vector3d& p_mp, const FingerReducedParams& fp, PlanarIkResult* ik) const {
     const JointLimit& l2 = limits[fp.flex];
     const JointLimit& l3 = limits[fp.pip];
     const std::array<double, 3> len = model.MarkerChainLengthsMm(f);
@@ -605,7 +592,7 @@ struct HandFitter::Impl {
       *clamped = true;
     }
     // Several roots: keep the one whose planar IK reaches the tip best.
-    const FingerParams fp = ParamsOf(Finger::kThumb);
+    const FingerReducedParams fp = ReducedParamsOf(Finger::kThumb);
     double best_res = std::numeric_limits<double>::infinity();
     ReducedPose best_pose = *pose;
     bool best_clamped = false;
@@ -660,7 +647,7 @@ struct HandFitter::Impl {
     const Eigen::Vector3d t(pose[kRWristTx], pose[kRWristTy], pose[kRWristTz]);
     std::array<Eigen::Vector3d, kNumFingers> out;
     for (Finger f : kAllFingers) {
-      const FingerParams fp = ParamsOf(f);
+      const FingerReducedParams fp = ReducedParamsOf(f);
       const int i = FingerIndex(f);
       if (!(c.valid && same(fp.abd) && same(fp.flex) && same(fp.pip))) {
         const Eigen::Vector3d planar = TipMarkerInMpFrame(model, f, Flex(f, pose[fp.flex], pose[fp.pip]));
@@ -889,14 +876,14 @@ PriorFit FitWithFingerPrior(const HandModel& model, const std::array<Eigen::Vect
   const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
   const double sigma = DegToRad(prior.sigma_deg);
   const double noise_var = marker_noise * marker_noise;
-  constexpr int kFingerParams = kNumReduced - kRThumbCmcRot;
+  constexpr int kNumFingerParams = kNumReduced - kRThumbCmcRot;
   double log_volume = 0;
   for (int i = kRThumbCmcRot; i < kNumReduced; ++i) log_volume += std::log(limits[i].upper - limits[i].lower);
   const double template_weight = (1.0 - prior.uniform_weight) / static_cast<double>(prior.templates.size());
-  const double gaussian_const = 0.5 * kFingerParams * std::log(2 * kPi * sigma * sigma) - std::log(template_weight);
+  const double gaussian_const = 0.5 * kNumFingerParams * std::log(2 * kPi * sigma * sigma) - std::log(template_weight);
   PriorFit best{plain, -1, 0};
-  double best_cost = prior.uniform_weight > 0 ? plain.final_cost / noise_var + log_volume - std::log(prior.uniform_weight)
-                                              : std::numeric_limits<double>::infinity();
+  double best_cost = std::numeric_limits<double>::infinity();
+  if (prior.uniform_weight > 0) best_cost = plain.final_cost / noise_var + log_volume - std::log(prior.uniform_weight);
   ParameterPrior gaussian;
   gaussian.weight.fill(marker_noise / sigma);
   for (size_t k = 0; k < prior.templates.size(); ++k) {
@@ -1146,7 +1133,7 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
   if (options.method == FitMethod::kRefined || options.method == FitMethod::kGeneric) {
     // Clamped: a finger that misses its tip by > 1 mm with a parameter at a joint limit.
     for (Finger f : kAllFingers) {
-      const FingerParams fp = ParamsOf(f);
+      const FingerReducedParams fp = ReducedParamsOf(f);
       if (result.tip_distance_mm[FingerIndex(f)] <= 1.0) continue;
       for (int idx : {fp.abd, fp.flex, fp.pip}) {
         if (idx >= 0 && (pose[idx] <= im.limits[idx].lower + 1e-9 || pose[idx] >= im.limits[idx].upper - 1e-9)) {

@@ -54,13 +54,10 @@ std::vector<Eigen::Vector3d> SphereDirections(int n) {
   return out;
 }
 
-struct FingerParams {
-  int abd, flex, pip;
-};
-constexpr std::array<FingerParams, 4> kFingerParams = {{{kRIndexMcpAbd, kRIndexMcpFlex, kRIndexPip},
-                                                        {-1, kRMiddleMcpFlex, kRMiddlePip},
-                                                        {kRRingMcpAbd, kRRingMcpFlex, kRRingPip},
-                                                        {kRLittleMcpAbd, kRLittleMcpFlex, kRLittlePip}}};
+// Fingers II-V's reduced parameters, k = 0..3.
+constexpr std::array<FingerReducedParams, 4> kFingerParams = {
+    ReducedParamsOf(Finger::kIndex), ReducedParamsOf(Finger::kMiddle), ReducedParamsOf(Finger::kRing),
+    ReducedParamsOf(Finger::kLittle)};
 
 // Sets fingers II-V with no information (no point, no ray for the tip) to the default.
 void ApplyHiddenDefault(const HandModel& model, HiddenFingerDefault mode, const std::array<bool, kNumFingers>& informed,
@@ -77,7 +74,7 @@ void ApplyHiddenDefault(const HandModel& model, HiddenFingerDefault mode, const 
   }
   for (int k = 0; k < 4; ++k) {
     if (informed[k + 1]) continue;
-    const FingerParams& fp = kFingerParams[k];
+    const FingerReducedParams& fp = kFingerParams[k];
     if (mode == HiddenFingerDefault::kMidRange) {
       for (int idx : {fp.abd, fp.flex, fp.pip}) {
         if (idx >= 0) (*pose)[idx] = 0.5 * (limits[idx].lower + limits[idx].upper);

@@ -72,21 +72,14 @@ void MarkerSitesAndJacobian(const HandModel& model, const ReducedPose& reduced, 
     j.block<3, 1>(row, kRThumbMcpFlex) = RevoluteColumn(kin.WorldFromFrame(f, 3), p);
     j.block<3, 1>(row, kRThumbIp) = RevoluteColumn(kin.WorldFromFrame(f, 4), p);
   }
-  struct FingerColumns {
-    Finger f;
-    int abd, flex, pip;  // reduced indices (abd -1: none)
-  };
-  constexpr std::array<FingerColumns, 4> kFingers = {{{Finger::kIndex, kRIndexMcpAbd, kRIndexMcpFlex, kRIndexPip},
-                                                      {Finger::kMiddle, -1, kRMiddleMcpFlex, kRMiddlePip},
-                                                      {Finger::kRing, kRRingMcpAbd, kRRingMcpFlex, kRRingPip},
-                                                      {Finger::kLittle, kRLittleMcpAbd, kRLittleMcpFlex, kRLittlePip}}};
-  for (const FingerColumns& fc : kFingers) {
-    const int m = kThumbTip + FingerIndex(fc.f);
+  for (const Finger f : {Finger::kIndex, Finger::kMiddle, Finger::kRing, Finger::kLittle}) {
+    const FingerReducedParams fc = ReducedParamsOf(f);
+    const int m = kThumbTip + FingerIndex(f);
     const Eigen::Vector3d& p = kin.markers[m];
-    if (fc.abd >= 0) j.block<3, 1>(3 * m, fc.abd) = RevoluteColumn(kin.WorldFromFrame(fc.f, 1), p);
-    j.block<3, 1>(3 * m, fc.flex) = RevoluteColumn(kin.WorldFromFrame(fc.f, 2), p);
-    j.block<3, 1>(3 * m, fc.pip) = RevoluteColumn(kin.WorldFromFrame(fc.f, 3), p) +
-                                   c.dip_from_pip * RevoluteColumn(kin.WorldFromFrame(fc.f, 4), p);
+    if (fc.abd >= 0) j.block<3, 1>(3 * m, fc.abd) = RevoluteColumn(kin.WorldFromFrame(f, 1), p);
+    j.block<3, 1>(3 * m, fc.flex) = RevoluteColumn(kin.WorldFromFrame(f, 2), p);
+    j.block<3, 1>(3 * m, fc.pip) = RevoluteColumn(kin.WorldFromFrame(f, 3), p) +
+                                   c.dip_from_pip * RevoluteColumn(kin.WorldFromFrame(f, 4), p);
   }
 }
 

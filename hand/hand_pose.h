@@ -54,6 +54,27 @@ struct ReducedPose {
   double operator[](int i) const { return p[i]; }
 };
 
+// One finger's reduced parameters: (MP abduction, MP flexion, PIP) for II-V, where the middle
+// finger has no abduction (abd = -1, constraint 3), and (CMC rotation theta0, MP flexion, IP) for
+// the thumb.
+struct FingerReducedParams {
+  int abd, flex, pip;
+  // The same in that order without a missing abduction, padded with -1: {flex, pip, -1} (middle).
+  constexpr std::array<int, 3> Present() const {
+    return abd < 0 ? std::array<int, 3>{flex, pip, -1} : std::array<int, 3>{abd, flex, pip};
+  }
+};
+constexpr FingerReducedParams ReducedParamsOf(Finger f) {
+  switch (f) {
+    case Finger::kThumb: return {kRThumbCmcRot, kRThumbMcpFlex, kRThumbIp};
+    case Finger::kIndex: return {kRIndexMcpAbd, kRIndexMcpFlex, kRIndexPip};
+    case Finger::kMiddle: return {-1, kRMiddleMcpFlex, kRMiddlePip};
+    case Finger::kRing: return {kRRingMcpAbd, kRRingMcpFlex, kRRingPip};
+    case Finger::kLittle: return {kRLittleMcpAbd, kRLittleMcpFlex, kRLittlePip};
+  }
+  return {-1, -1, -1};
+}
+
 // The full DOF that each reduced parameter sets (identity part of the mapping).
 const std::array<int, kNumReduced>& ReducedToDof();
 // Full DOF fixed by a constraint (not in the reduced set).

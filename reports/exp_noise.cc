@@ -393,7 +393,8 @@ HtmlTable ReadingsTable(const ExperimentContext& ctx, const HandFitter& fitter, 
                                  : RunLevel(reading_ctx, fitter, refined.options, 7.5, trials, 102, gestures,
                                             ExtraFits{false, true});
     const LevelRun prior_run =
-        current ? current_prior : RunLevel(reading_ctx, fitter, OptionsAt(with_prior, reading, 7.5), 7.5, trials, 102, gestures);
+        current ? current_prior
+                : RunLevel(reading_ctx, fitter, OptionsAt(with_prior, reading, 7.5), 7.5, trials, 102, gestures);
     const std::string base = "/readings/" + NoiseDistributionName(reading) + "/L7.5mm";
     std::vector<std::string> cells = GivenHalfCells(run, metrics, base);
     if (cells.empty()) continue;

@@ -154,13 +154,6 @@ std::vector<PreparedView> PrepareViews(const std::vector<SilhouetteView>& views,
   return out;
 }
 
-constexpr std::array<std::array<int, 3>, kNumFingers> kFingerParams = {{
-    {kRThumbCmcRot, kRThumbMcpFlex, kRThumbIp},
-    {kRIndexMcpAbd, kRIndexMcpFlex, kRIndexPip},
-    {kRMiddleMcpFlex, kRMiddlePip, -1},
-    {kRRingMcpAbd, kRRingMcpFlex, kRRingPip},
-    {kRLittleMcpAbd, kRLittleMcpFlex, kRLittlePip},
-}};
 
 // The radical inverse of `index` in `base`: the Halton sequence's coordinate, in [0, 1).
 double RadicalInverse(int index, int base) {
@@ -353,7 +346,7 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
   for (Finger f : kAllFingers) {
     if (!hidden[FingerIndex(f)] || options.hidden_prior_samples == 0) continue;
     if (f == Finger::kThumb && !options.refine_thumb) continue;
-    const std::array<int, 3>& params = kFingerParams[FingerIndex(f)];
+    const std::array<int, 3> params = ReducedParamsOf(f).Present();
     const int n = params[2] < 0 ? 2 : 3;
     constexpr std::array<int, 3> kBases = {2, 3, 5};
     std::vector<std::pair<double, std::array<double, 3>>> samples;  // (J, the finger's parameters)
@@ -394,7 +387,7 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
     const bool ray_only = !observations.points.position_mm[tip] && observations.rays[tip].has_value();
     if (!ray_only || options.ray_prior_samples == 0 || f == Finger::kMiddle) continue;
     if (f == Finger::kThumb && !options.refine_thumb) continue;
-    const std::array<int, 3>& params = kFingerParams[FingerIndex(f)];
+    const std::array<int, 3> params = ReducedParamsOf(f).Present();
     const JointLimit& l = impl_->limits[params[1]];
     std::vector<std::pair<double, std::array<double, 1>>> samples;  // (J, MCP flexion)
     for (int k = 0; k < options.ray_prior_samples; ++k) {
@@ -415,7 +408,7 @@ SilhouetteFit SilhouetteRefiner::Refine(const FitResult& start, const MarkerObse
       const bool is_hidden = hidden[FingerIndex(f)];
       if (sweep >= (is_hidden ? options.hidden_sweeps : options.sweeps)) continue;
       const std::vector<double>& steps = is_hidden ? options.hidden_steps_deg : options.steps_deg;
-      const std::array<int, 3>& params = kFingerParams[FingerIndex(f)];
+      const std::array<int, 3> params = ReducedParamsOf(f).Present();
       const int n = params[2] < 0 ? 2 : 3;
       MarkerJacobianMatrix jac;
       Eigen::Matrix<double, kNumResiduals, 1> res;

@@ -156,7 +156,8 @@ void RegisterAll() {
       const std::string name = "Fit/" + FitMethodName(m) + suffix;
       benchmark::RegisterBenchmark(name.c_str(), BM_Fit, Options(m), noise)->Unit(benchmark::kMicrosecond);
     }
-    benchmark::RegisterBenchmark(("Fit/refined_gesture_prior" + suffix).c_str(), BM_Fit, GesturePriorOptions(noise), noise)
+    const std::string prior_name = "Fit/refined_gesture_prior" + suffix;
+    benchmark::RegisterBenchmark(prior_name.c_str(), BM_Fit, GesturePriorOptions(noise), noise)
         ->Unit(benchmark::kMicrosecond);
   }
 }

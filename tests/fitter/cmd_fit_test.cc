@@ -225,7 +225,8 @@ TEST(CmdFit, FingerPriorFromGesturesOrAFolderNamesItsTemplateAndBadUseFailsClear
   const std::vector<std::pair<std::string, std::string>> bad = {
       {"--method exact --finger-prior gestures --marker-noise-mm 2", "needs method 'refined', not 'exact'"},
       {"--method refined --finger-prior gestures", "needs --marker-noise-mm"},
-      {"--method refined --finger-prior " + (dir / "nope").string() + " --marker-noise-mm 2", "neither 'gestures' nor a folder"},
+      {"--method refined --finger-prior " + (dir / "nope").string() + " --marker-noise-mm 2",
+       "neither 'gestures' nor a folder"},
       {"--method refined --marker-noise-mm 2", "only used with --finger-prior"},
       {"--method refined --finger-prior gestures --marker-noise-mm -1", "marker noise -1 mm"},
       {"--method refined --finger-prior gestures --marker-noise-mm 2 --prior-sigma-deg 0", "sigma 0 deg"}};
