@@ -31,7 +31,6 @@ constexpr int kTipMarker(Finger f) { return kThumbTip + FingerIndex(f); }
 // Below this distance of the middle tip from the a-b line the exact wrist's roll is undefined.
 constexpr double kMinMiddleOffAxisMm = 1.0;
 
-
 void SetWrist(const Eigen::Matrix3d& world_from_wrist_rot, const Eigen::Vector3d& t, ReducedPose* pose) {
   const Eigen::Vector3d phi = EulerXyzFromRotation(world_from_wrist_rot);
   (*pose)[kRWristTx] = t.x();
@@ -880,7 +879,8 @@ PriorFit FitWithFingerPrior(const HandModel& model, const std::array<Eigen::Vect
   double log_volume = 0;
   for (int i = kRThumbCmcRot; i < kNumReduced; ++i) log_volume += std::log(limits[i].upper - limits[i].lower);
   const double template_weight = (1.0 - prior.uniform_weight) / static_cast<double>(prior.templates.size());
-  const double gaussian_const = 0.5 * kNumFingerParams * std::log(2 * kPi * sigma * sigma) - std::log(template_weight);
+  const double gaussian_const =
+      0.5 * kNumFingerParams * std::log(2 * kPi * sigma * sigma) - std::log(template_weight);
   PriorFit best{plain, -1, 0};
   double best_cost = std::numeric_limits<double>::infinity();
   if (prior.uniform_weight > 0) best_cost = plain.final_cost / noise_var + log_volume - std::log(prior.uniform_weight);

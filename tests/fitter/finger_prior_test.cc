@@ -151,6 +151,8 @@ TEST(FingerPrior, TheResultJsonNamesTheComponent) {
   ASSERT_TRUE(j.contains("finger_prior")) << j.dump();
   EXPECT_EQ(j.at("finger_prior").at("template"), 7);  // GestureNames() order
   EXPECT_NE(r.message.find("finger prior: template victory"), std::string::npos) << r.message;
+  ASSERT_FALSE(r.step_names.empty());
+  EXPECT_EQ(r.step_names.back(), "prior");  // E(j) after the MAP step too
   EXPECT_FALSE(FitResultToJson(fitter.Fit(testing::MarkersOf(model, truth), Refined())).contains("finger_prior"));
 }
 
