@@ -329,8 +329,7 @@ std::string GivenHalfParagraph(const Json& metrics) {
          " What a better fitter "
          "can still win is the distance from refined to the oracles in the median and p95 (wrist median " +
          stat("wrist_max_deg", "refined", "median") + " against " + stat("wrist_max_deg", "fingers_given", "median") +
-         " deg): the room a prior on the finger angles has (refined_gesture_prior in the tables above). The oracles "
-         "are least squares; "
+         " deg): the room a prior on the finger angles has. The oracles are least squares; "
          "for bounded (uniform) noise an estimator of the centre of the set of poses consistent with the noise "
          "bound could have a lower maximum (not tried).";
 }
@@ -1066,10 +1065,10 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         "coordinates, and the only redundancy is the a-b distance. Each fingertip's 3 coordinates are matched "
         "exactly by that finger's 3 angles and the middle tip's by the roll and the middle finger's 2 flexions, so "
         "the noise goes straight into the angles; only the joint limits bound it. What would close it: a prior on "
-        "the pose (a weak prior on the finger angles, stated with the marker noise, so the fit trades a little "
-        "residual for plausibility), more markers (a second palm marker off the a-b line, or a longer a-b "
-        "baseline, fixes the roll independently of the fingers), or temporal tracking (smoothing the wrist over "
-        "the frames of a moving hand).";
+        "the pose (refined_gesture_prior: a MAP fit with the nine gestures as finger prior, stated with the "
+        "marker noise; the oracles below bound what any finger prior can do), more markers (a second palm marker "
+        "off the a-b line, or a longer a-b baseline, fixes the roll independently of the fingers), or temporal "
+        "tracking (smoothing the wrist over the frames of a moving hand).";
   }
   s.tables.push_back(headline);
   const auto find_variant = [&variants](const std::function<bool(const Variant&)>& is) {
