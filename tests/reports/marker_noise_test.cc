@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "reports/experiment.h"
+#include "tests/test_util.h"
 
 namespace handfit {
 namespace {
@@ -105,6 +106,15 @@ TEST(MarkerNoise, NamesRoundTripAndUnknownNamesAreRejectedWithTheAllowedOnes) {
   EXPECT_THROW(PerturbMarkers(OriginMarkers(), -1.0, NoiseDistribution::kUniformCube, rng), std::invalid_argument);
   EXPECT_THROW(PerturbMarkers(OriginMarkers(), std::nan(""), NoiseDistribution::kUniformBall, rng),
                std::invalid_argument);
+}
+
+TEST(MarkerNoise, TheReportRefusesAnUnknownReadingBeforeRunningAnything) {
+  const auto dir = testing::CreateTestDir();
+  const auto r = testing::RunCli("report --quick --marker-noise sphere --out " + (dir / "r").string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("unknown marker noise 'sphere' (known: cube, half-cube, ball, gaussian)"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "r" / "index.html"));
 }
 
 }  // namespace
