@@ -34,7 +34,7 @@ struct LeastSquaresFit {
   ReducedPose pose;
   int iterations = 0;
   bool converged = false;
-  double final_cost = 0.0;  // 0.5 * sum of squared residuals, mm^2
+  double final_cost = 0.0;  // 0.5 * sum of squared residuals (+ a ParameterPrior's term), mm^2
 };
 
 // 21 residuals of a pose (mm) and, when `jacobian` is not null, their derivative with
