@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 
 #include <Eigen/Geometry>
 
@@ -887,7 +888,13 @@ PriorFit FitWithFingerPrior(const HandModel& model, const std::array<Eigen::Vect
   ParameterPrior gaussian;
   gaussian.weight.fill(marker_noise / sigma);
   for (size_t k = 0; k < prior.templates.size(); ++k) {
-    gaussian.mean = ToReduced(model, prior.templates[k], 1e-6);
+    try {
+      gaussian.mean = ToReduced(model, prior.templates[k], 1e-6);
+    } catch (const std::invalid_argument& e) {  // a bad option: tier 1, named
+      throw std::invalid_argument("finger prior: template " +
+                                  (prior.names.empty() ? std::to_string(k) : "'" + prior.names[k] + "'") + ": " +
+                                  e.what());
+    }
     RefineTerms terms;
     terms.prior = &gaussian;
     const LeastSquaresFit ls = RefineLeastSquares(model, measured, present, plain.pose, max_iterations, terms);

@@ -142,6 +142,46 @@ TEST(FingerPrior, BadPriorsAndMethodsAreRefusedNamingTheValue) {
   EXPECT_NE(message(Refined(p)).find("no template poses"), std::string::npos) << message(Refined(p));
 }
 
+TEST(FingerPrior, ATemplateThatBreaksAConstraintIsRefusedByName) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  FingerPrior prior = GesturePrior(model, 1.0);
+  prior.templates[3][kRingDip] += DegToRad(20);  // DIP = 2/3 PIP no longer holds
+  try {
+    fitter.Fit(testing::MarkersOf(model, LoadGesture(model, "fist")), Refined(prior));
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("finger prior: template '" + prior.names[3] + "': ring_dip"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(FingerPrior, AScaledHandIsTheUnitHandScaledWithItsStatedNoise) {
+  // The same noisy markers and noise, once for the unit hand and once scaled by 1.2 about the
+  // origin with --hand-scale 1.2: the angles and the component must be the same.
+  const HandModel model;
+  const HandFitter fitter(model);
+  constexpr double kScale = 1.2, kLevelMm = 5.0;
+  int templates_chosen = 0;
+  for (int trial = 0; trial < 9; ++trial) {
+    Rng rng = RngForItem(47, static_cast<uint64_t>(trial));
+    HandPose truth = LoadGesture(model, GestureNames()[static_cast<size_t>(trial)]);
+    truth.SetWorldFromWrist(testing::RandomWorldFromWrist(rng));
+    const MarkerSet unit = testing::AddUniformNoise(testing::MarkersOf(model, truth), kLevelMm, rng);
+    MarkerSet scaled = unit;
+    for (auto& p : scaled.position_mm) *p *= kScale;
+    const FitResult a = fitter.Fit(unit, Refined(GesturePrior(model, kLevelMm / std::sqrt(3.0))));
+    FitOptions o = Refined(GesturePrior(model, kScale * kLevelMm / std::sqrt(3.0)));
+    o.hand_scale = kScale;
+    const FitResult b = fitter.Fit(scaled, o);
+    EXPECT_EQ(a.prior_template, b.prior_template) << trial;
+    templates_chosen += a.prior_template >= 0 ? 1 : 0;
+    for (int dof = kWristRx; dof < kNumDofs; ++dof) EXPECT_NEAR(a.pose[dof], b.pose[dof], 1e-9) << trial << " " << dof;
+  }
+  EXPECT_EQ(templates_chosen, 9);
+}
+
 TEST(FingerPrior, TheResultJsonNamesTheComponent) {
   const HandModel model;
   const HandFitter fitter(model);
