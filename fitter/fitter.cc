@@ -1031,6 +1031,7 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
 
   StepLog log;
   ReducedPose pose;
+  std::optional<ReducedPose> before_prior;  // refined's fit before a finger prior
   std::array<bool, kNumFingers> clamped{};
   const bool paper = options.method == FitMethod::kPaper;
   if (options.method == FitMethod::kGeneric) {
@@ -1105,6 +1106,7 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
       }
       log.Add("refine", ls.pose);
       if (options.finger_prior.has_value()) {
+        before_prior = ls.pose;
         const PriorFit map = FitWithFingerPrior(im.model, m.p, m.present, *options.finger_prior,
                                                 options.finger_prior->marker_noise_mm / s, ls,
                                                 options.max_solver_iterations);
@@ -1138,12 +1140,17 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
     result.step_names.assign(log.names.begin(), log.names.end());
   }
   if (options.method == FitMethod::kRefined || options.method == FitMethod::kGeneric) {
-    // Clamped: a finger that misses its tip by > 1 mm with a parameter at a joint limit.
+    // Clamped: a finger that misses its tip by > 1 mm with a parameter at a joint limit. With a
+    // finger prior, judged on the fit before it: the prior moves tips off their markers on purpose,
+    // and whether a tip is reachable is the markers' property.
+    const ReducedPose& judged = before_prior ? *before_prior : pose;
+    std::array<double, kNumFingers> judged_distance = result.tip_distance_mm;
+    if (before_prior) ErrorRate(im.model, im.TipMarkers(*before_prior), m, &judged_distance);
     for (Finger f : kAllFingers) {
       const FingerReducedParams fp = ReducedParamsOf(f);
-      if (result.tip_distance_mm[FingerIndex(f)] <= 1.0) continue;
+      if (judged_distance[FingerIndex(f)] <= 1.0) continue;
       for (int idx : {fp.abd, fp.flex, fp.pip}) {
-        if (idx >= 0 && (pose[idx] <= im.limits[idx].lower + 1e-9 || pose[idx] >= im.limits[idx].upper - 1e-9)) {
+        if (idx >= 0 && (judged[idx] <= im.limits[idx].lower + 1e-9 || judged[idx] >= im.limits[idx].upper - 1e-9)) {
           clamped[FingerIndex(f)] = true;
         }
       }

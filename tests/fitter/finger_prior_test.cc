@@ -110,6 +110,35 @@ TEST(FingerPrior, NoisyMarkersOfAGestureAreFittedWithItsTemplateAndFarSmallerErr
   EXPECT_LT(Median(map_wrist), 0.75 * Median(plain_wrist));
 }
 
+// "clamped: index ring" out of a fit message, or "".
+std::string ClampedPart(const std::string& message) {
+  const size_t at = message.find("clamped:");
+  if (at == std::string::npos) return "";
+  return message.substr(at, message.find(';', at) - at);
+}
+
+TEST(FingerPrior, ClampedIsJudgedOnTheMarkersNotOnThePriorsPull) {
+  // The prior moves tips off their markers on purpose; "clamped" (a tip outside the reachable
+  // region) must be the same as refined's on the same markers.
+  const HandModel model;
+  const HandFitter fitter(model);
+  constexpr double kLevelMm = 7.5;
+  const FingerPrior prior = GesturePrior(model, kLevelMm / std::sqrt(3.0));
+  int clamped = 0;
+  for (int trial = 0; trial < 45; ++trial) {
+    Rng rng = RngForItem(53, static_cast<uint64_t>(trial));
+    HandPose truth = prior.templates[static_cast<size_t>(trial) % prior.templates.size()];
+    truth.SetWorldFromWrist(testing::RandomWorldFromWrist(rng));
+    const MarkerSet noisy = testing::AddUniformNoise(testing::MarkersOf(model, truth), kLevelMm, rng);
+    const FitResult plain = fitter.Fit(noisy, Refined());
+    const FitResult map = fitter.Fit(noisy, Refined(prior));
+    EXPECT_EQ(map.status, plain.status) << trial << ": " << map.message << " / " << plain.message;
+    EXPECT_EQ(ClampedPart(map.message), ClampedPart(plain.message)) << trial;
+    clamped += plain.status == FitStatus::kClamped ? 1 : 0;
+  }
+  EXPECT_GT(clamped, 0);  // the check had something to compare
+}
+
 TEST(FingerPrior, BadPriorsAndMethodsAreRefusedNamingTheValue) {
   const HandModel model;
   const HandFitter fitter(model);
