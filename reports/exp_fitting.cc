@@ -191,33 +191,19 @@ ReportSection RunGestureRecognition(const ExperimentContext& ctx, const HandFitt
   acc.header = {"method"};
   for (double l : levels) acc.header.push_back(FormatNumber(l, 1) + " mm");
   std::vector<HtmlTable> matrices;
-  // The four methods, then refined with the nine templates as its finger prior (docs/fitter.md,
-  // "Finger prior"): here the instances are jittered and the "none" poses are far from every
-  // template, so this is where a prior that snaps to the templates would show its cost.
-  std::vector<std::pair<std::string, FitOptions>> variants;
-  for (FitMethod m : kAllFitMethods) {
-    FitOptions options;
-    options.method = m;
-    options.record_error_steps = false;
-    variants.emplace_back(FitMethodName(m), options);
-  }
-  FitOptions with_prior;
-  with_prior.method = FitMethod::kRefined;
-  with_prior.record_error_steps = false;
-  with_prior.finger_prior = GesturePrior(templates, names, NoiseDistribution::kUniformCube, 1.0);  // noise: below
-  variants.emplace_back(kGesturePriorVariant, with_prior);
+  // The four methods and the finger-prior variant: here the instances are jittered and the "none"
+  // poses are far from every template, so this is where a prior that snaps to the templates would
+  // show its cost.
+  const std::vector<MethodVariant> variants = MethodVariants(templates, names);
   DataBlock plot{"accuracy (%) per noise level", {"noise_mm"}, {}};
-  for (const auto& v : variants) plot.columns.push_back(v.first);
+  for (const MethodVariant& v : variants) plot.columns.push_back(v.name);
   std::vector<std::vector<double>> plot_rows(levels.size(), std::vector<double>(variants.size() + 1, 0.0));
   for (size_t li = 0; li < levels.size(); ++li) plot_rows[li][0] = levels[li];
   for (size_t mi = 0; mi < variants.size(); ++mi) {
-    const std::string& method_name = variants[mi].first;
+    const std::string& method_name = variants[mi].name;
     std::vector<std::string> row = {method_name};
     for (size_t li = 0; li < levels.size(); ++li) {
-      FitOptions options = variants[mi].second;
-      if (options.finger_prior) {
-        options.finger_prior = GesturePrior(templates, names, ctx.options.marker_noise, levels[li]);
-      }
+      const FitOptions options = variants[mi].At(ctx.options.marker_noise, levels[li]);
       ConfusionMatrix cm(names);
       std::vector<double> none_distances;
       for (int g = -1; g < static_cast<int>(names.size()); ++g) {
@@ -258,7 +244,7 @@ ReportSection RunGestureRecognition(const ExperimentContext& ctx, const HandFitt
     << "set ylabel 'accuracy (%)'\nset yrange [*:100.5]\nset key bottom left\nplot";
   for (size_t m = 0; m < variants.size(); ++m) {
     p << (m ? "," : "") << " 'data/gesture_accuracy.dat' using 1:" << m + 2 << " with linespoints pt 7 title "
-      << GnuplotQuote(variants[m].first);
+      << GnuplotQuote(variants[m].name);
   }
   p << ", 99 with lines dt 2 lc rgb '#555555' title 'target 99 %'\n";
   s.figures.push_back({RenderGnuplotFigure(ctx.Dir(), {"gesture_accuracy", p.str(), 800, 480}),

@@ -334,47 +334,11 @@ std::string GivenHalfParagraph(const Json& metrics) {
          "bound could have a lower maximum (not tried).";
 }
 
-// A method row of the noise section: its metrics key / label and its fit options.
-struct Variant {
-  std::string name;
-  FitOptions options;
-  // refined without a prior: the method the oracles, readings and maxima analyses are run beside.
-  bool PlainRefined() const { return options.method == FitMethod::kRefined && !options.finger_prior; }
-};
-
-// The four methods, then refined with the nine gestures as its finger prior ("refined_gesture_prior":
-// the protocol's own poses, so an upper bound on what such a prior gives; beyond the paper).
-std::vector<Variant> NoiseVariants(const std::vector<HandPose>& gestures, const std::vector<std::string>& names) {
-  std::vector<Variant> out;
-  for (FitMethod method : kAllFitMethods) {
-    FitOptions options;
-    options.method = method;
-    options.record_error_steps = false;
-    out.push_back({FitMethodName(method), options});
-  }
-  FitOptions map;
-  map.method = FitMethod::kRefined;
-  map.record_error_steps = false;
-  map.finger_prior = GesturePrior(gestures, names, NoiseDistribution::kUniformCube, 1.0);  // noise: OptionsAt
-  out.push_back({kGesturePriorVariant, map});
-  return out;
-}
-
-// A variant's options for one noise level: its prior states the level's per-axis sigma.
-FitOptions OptionsAt(const Variant& v, NoiseDistribution distribution, double level_mm) {
-  FitOptions options = v.options;
-  if (options.finger_prior) {
-    options.finger_prior = GesturePrior(options.finger_prior->templates, options.finger_prior->names, distribution,
-                                        level_mm);
-  }
-  return options;
-}
-
 // The paper's "within the ranges of 7.5 mm" read each way of NoiseDistribution: refined, the oracles
 // and the finger-prior variant on the mixed protocol's 7.5 mm poses (/readings/<reading>/L7.5mm/...).
 // The `current_*` runs are the headline's (the report's own reading), not repeated.
-HtmlTable ReadingsTable(const ExperimentContext& ctx, const HandFitter& fitter, const Variant& refined,
-                        const Variant& with_prior, const std::vector<HandPose>& gestures, int trials,
+HtmlTable ReadingsTable(const ExperimentContext& ctx, const HandFitter& fitter, const MethodVariant& refined,
+                        const MethodVariant& with_prior, const std::vector<HandPose>& gestures, int trials,
                         const LevelRun& current_refined, const LevelRun& current_prior, Json& metrics) {
   HtmlTable t;
   t.caption = "The paper's noise 'within the ranges of 7.5 mm' read four ways: refined, the oracles (as above) and "
@@ -393,7 +357,7 @@ HtmlTable ReadingsTable(const ExperimentContext& ctx, const HandFitter& fitter, 
                                             ExtraFits{false, true});
     const LevelRun prior_run =
         current ? current_prior
-                : RunLevel(reading_ctx, fitter, OptionsAt(with_prior, reading, 7.5), 7.5, trials, 102, gestures);
+                : RunLevel(reading_ctx, fitter, with_prior.At(reading, 7.5), 7.5, trials, 102, gestures);
     const std::string base = "/readings/" + NoiseDistributionName(reading) + "/L7.5mm";
     std::vector<std::string> cells = GivenHalfCells(run, metrics, base);
     if (cells.empty()) continue;
@@ -548,15 +512,27 @@ std::vector<std::string> CostSplitRow(const std::string& protocol, const std::st
 
 }  // namespace
 
-FingerPrior GesturePrior(const std::vector<HandPose>& templates, const std::vector<std::string>& names,
-                         NoiseDistribution distribution, double level_mm) {
-  FingerPrior prior;
-  prior.templates = templates;
-  prior.names = names;
-  prior.sigma_deg = 10.0;
-  prior.uniform_weight = 0.5;
-  prior.marker_noise_mm = std::max(NoiseSigmaMm(distribution, level_mm), 0.1);
-  return prior;
+FitOptions MethodVariant::At(NoiseDistribution distribution, double level_mm) const {
+  FitOptions at = options;
+  if (at.finger_prior) at.finger_prior->marker_noise_mm = std::max(NoiseSigmaMm(distribution, level_mm), 0.1);
+  return at;
+}
+
+std::vector<MethodVariant> MethodVariants(const std::vector<HandPose>& templates,
+                                          const std::vector<std::string>& names) {
+  std::vector<MethodVariant> out;
+  for (FitMethod method : kAllFitMethods) {
+    FitOptions options;
+    options.method = method;
+    options.record_error_steps = false;
+    out.push_back({FitMethodName(method), options});
+  }
+  FitOptions map;
+  map.method = FitMethod::kRefined;
+  map.record_error_steps = false;
+  map.finger_prior = FingerPrior{templates, names, 10.0, 1.0, 0.5};  // the marker noise: At
+  out.push_back({kGesturePriorVariant, map});
+  return out;
 }
 
 ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitter& fitter) {
@@ -635,12 +611,12 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         RadToDeg(p[kWristRx]), RadToDeg(p[kWristRy]), RadToDeg(p[kWristRz])};
   }
   const int fixed_trials = ctx.options.FixedGestureTrials();
-  const std::vector<Variant> variants = NoiseVariants(gestures, gesture_names);
+  const std::vector<MethodVariant> variants = MethodVariants(gestures, gesture_names);
   // [variant][level]: the mixed protocol's runs; [variant][level][gesture]: the literal protocol's.
   std::vector<std::array<LevelRun, 3>> mixed_runs(variants.size());
   std::vector<std::array<std::vector<LevelRun>, 3>> fixed_runs(variants.size());
   for (size_t vi = 0; vi < variants.size(); ++vi) {
-    const Variant& variant = variants[vi];
+    const MethodVariant& variant = variants[vi];
     // The cost split diagnoses the four methods' own costs (a MAP fit's cost is neither the residual
     // nor E); the truth's basin is for the marker-residual methods.
     const bool diagnosed = !variant.options.finger_prior;
@@ -655,7 +631,7 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
                 "failed", "mean fit time (us)"};
     for (int li = 0; li < 3; ++li) {
       const double level = kPaperLevelsMm[li];
-      const FitOptions options = OptionsAt(variant, ctx.options.marker_noise, level);
+      const FitOptions options = variant.At(ctx.options.marker_noise, level);
       // The oracles depend on the trials only (the same for every method): computed once, with refined.
       const ExtraFits extra{li == 2 && truth_basin, variant.PlainRefined()};
       const LevelRun run = RunLevel(ctx, fitter, options, level, trials, 100 + li, gestures, extra);
@@ -712,7 +688,7 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
       for (int g = 0; g < num_gestures; ++g) {
         const HandPose& pose = fixed_poses[static_cast<size_t>(g)];
         fixed_runs[vi][static_cast<size_t>(li)].push_back(
-            RunTrials(ctx, fitter, OptionsAt(variant, ctx.options.marker_noise, level), level, fixed_trials,
+            RunTrials(ctx, fitter, variant.At(ctx.options.marker_noise, level), level, fixed_trials,
                       300 + 16 * static_cast<uint64_t>(g) + li, [&pose, g](int, Rng&) { return TrialPose{pose, g}; },
                       kAllMarkersNoisy, ExtraFits{li == 2 && truth_basin, false}));
       }
@@ -735,7 +711,7 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
                                        "little_p95", "little_max"}, {}};
     for (double level : sweep_levels) {
       const LevelRun run =
-          RunLevel(ctx, fitter, OptionsAt(variant, ctx.options.marker_noise, level), level, sweep_trials,
+          RunLevel(ctx, fitter, variant.At(ctx.options.marker_noise, level), level, sweep_trials,
                    200 + static_cast<uint64_t>(level), gestures);
       const SummaryStats w = Summarize(Column(run, [](const PoseErrors& e) { return e.WristMaxDeg(); }));
       const SummaryStats l = Summarize(Column(run, [](const PoseErrors& e) { return e.LittleMaxDeg(); }));
@@ -836,7 +812,7 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
   low_levels.caption = "Per gesture at 2.5 and 5 mm: max wrist error / max little-finger error (deg); literal "
                        "protocol (" + std::to_string(fixed_trials) + " trials per gesture) and mixed protocol";
   low_levels.header = {"protocol", "noise (mm)", "gesture"};
-  for (const Variant& v : variants) low_levels.header.push_back(v.name);
+  for (const MethodVariant& v : variants) low_levels.header.push_back(v.name);
   for (int fixed = 1; fixed >= 0; --fixed) {
     for (int li = 0; li < 2; ++li) {
       for (int g = 0; g < num_gestures; ++g) {
@@ -1071,11 +1047,11 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         "tracking (smoothing the wrist over the frames of a moving hand).";
   }
   s.tables.push_back(headline);
-  const auto find_variant = [&variants](const std::function<bool(const Variant&)>& is) {
+  const auto find_variant = [&variants](const std::function<bool(const MethodVariant&)>& is) {
     return static_cast<size_t>(std::find_if(variants.begin(), variants.end(), is) - variants.begin());
   };
-  const size_t refined_vi = find_variant([](const Variant& v) { return v.PlainRefined(); });
-  const size_t prior_vi = find_variant([](const Variant& v) { return v.name == kGesturePriorVariant; });
+  const size_t refined_vi = find_variant([](const MethodVariant& v) { return v.PlainRefined(); });
+  const size_t prior_vi = find_variant([](const MethodVariant& v) { return v.name == kGesturePriorVariant; });
   s.tables.push_back(GivenHalfTable(mixed_runs[refined_vi], s.metrics));
   ctx.log.Line("noise: refined, with and without the gesture prior, at 7.5 mm under each reading of the paper's noise");
   s.tables.push_back(ReadingsTable(ctx, fitter, variants[refined_vi], variants[prior_vi], gestures, trials,

@@ -8,14 +8,25 @@
 
 namespace handfit {
 
-// The finger prior of the "refined_gesture_prior" variant of the noise and gestures sections
-// (docs/fitter.md, "Finger prior"; beyond the paper): the given templates, sigma 10 deg (a round
-// number chosen before the report ran with it; docs/reports.md has the sensitivity), uniform weight
-// 0.5, and as marker noise the per-axis sigma of `distribution` at `level_mm`, at least 0.1 mm (a
-// sigma must be > 0; level 0 is the sweep's noise-free level).
-FingerPrior GesturePrior(const std::vector<HandPose>& templates, const std::vector<std::string>& names,
-                         NoiseDistribution distribution, double level_mm);
+// A method row of the marker-noise sections (noise, gestures): its name (metrics key and label) and
+// its fit options.
+struct MethodVariant {
+  std::string name;
+  FitOptions options;
+  // refined without a prior: the method the noise section's oracles and analyses run beside.
+  bool PlainRefined() const { return options.method == FitMethod::kRefined && !options.finger_prior; }
+  // The options for one noise level: a finger prior states the level's per-axis sigma
+  // (NoiseSigmaMm), at least 0.1 mm (a sigma must be > 0; level 0 is the sweep's noise-free one).
+  FitOptions At(NoiseDistribution distribution, double level_mm) const;
+};
+
+// The four methods, then kGesturePriorVariant: refined with `templates` as its finger prior
+// (docs/fitter.md, "Finger prior"; beyond the paper), sigma 10 deg (a round number chosen before the
+// report ran with it; docs/reports.md has the sensitivity), uniform weight 0.5. Its trials are the
+// templates in the noise section, so an upper bound on what such a prior gives.
 inline const std::string kGesturePriorVariant = "refined_gesture_prior";
+std::vector<MethodVariant> MethodVariants(const std::vector<HandPose>& templates,
+                                          const std::vector<std::string>& names);
 
 // Fig. 3 (solution functions against their samples), Fig. 12 (reachable (r, eta) region and its
 // polynomial bounds), Fig. 13 (closed-form IK error per finger over the §4.2 grid, Eq. 19,
