@@ -11,6 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include "core/check.h"
@@ -827,6 +828,22 @@ void FingerPrior::Check() const {
                 "finger prior: uniform weight " << uniform_weight << " outside [0, 1)");
 }
 
+void PosePrior::Check() const {
+  HANDFIT_CHECK(mean.AllFinite(), "pose prior: the mean pose has a non-finite value");
+  HANDFIT_CHECK(information.allFinite(), "pose prior: the information matrix has a non-finite entry");
+  HANDFIT_CHECK(information.isApprox(information.transpose(), 1e-9) || information.isZero(),
+                "pose prior: the information matrix is not symmetric");
+  const double smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kNumReduced, kNumReduced>>(
+                              information, Eigen::EigenvaluesOnly)
+                              .eigenvalues()
+                              .minCoeff();
+  HANDFIT_CHECK(smallest >= -1e-9 * std::max(1.0, information.cwiseAbs().maxCoeff()),
+                "pose prior: the information matrix is not positive semi-definite (eigenvalue " << smallest << ")");
+  HANDFIT_CHECK(std::isfinite(marker_noise_mm) && marker_noise_mm > 0,
+                "pose prior: marker noise " << marker_noise_mm << " mm must be > 0 and finite");
+  HANDFIT_CHECK(std::isfinite(gate_chi2) && gate_chi2 > 0, "pose prior: gate " << gate_chi2 << " must be > 0");
+}
+
 void FitOptions::Check() const {
   if (hand_scale.has_value()) {
     HANDFIT_CHECK(std::isfinite(*hand_scale) && *hand_scale >= 0.5 && *hand_scale <= 2.0,
@@ -843,6 +860,12 @@ void FitOptions::Check() const {
     HANDFIT_CHECK(method == FitMethod::kRefined,
                   "a finger prior needs method 'refined', not '" << FitMethodName(method) << "'");
     finger_prior->Check();
+  }
+  if (pose_prior.has_value()) {
+    HANDFIT_CHECK(method == FitMethod::kRefined,
+                  "a pose prior needs method 'refined', not '" << FitMethodName(method) << "'");
+    HANDFIT_CHECK(!finger_prior.has_value(), "a pose prior and a finger prior cannot be combined");
+    pose_prior->Check();
   }
 }
 
@@ -886,7 +909,7 @@ PriorFit FitWithFingerPrior(const HandModel& model, const std::array<Eigen::Vect
   double best_cost = std::numeric_limits<double>::infinity();
   if (prior.uniform_weight > 0) best_cost = plain.final_cost / noise_var + log_volume - std::log(prior.uniform_weight);
   ParameterPrior gaussian;
-  gaussian.weight.fill(marker_noise / sigma);
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) gaussian.weight(i, i) = marker_noise / sigma;
   for (size_t k = 0; k < prior.templates.size(); ++k) {
     try {
       gaussian.mean = ToReduced(model, prior.templates[k], 1e-6);
@@ -907,6 +930,60 @@ PriorFit FitWithFingerPrior(const HandModel& model, const std::array<Eigen::Vect
     }
   }
   return best;
+}
+
+// `prior` as the least squares' ParameterPrior in the model's units (markers / s): the mean's
+// translation / s, its information s^2 x (the error scales by s), the noise / s; W = sqrt(D) V^T of
+// the eigen-decomposition of noise^2 x information.
+ParameterPrior ToParameterPrior(const HandModel& model, const PosePrior& prior, double s) {
+  HandPose mean = prior.mean;
+  for (int dof : {kWristTx, kWristTy, kWristTz}) mean[dof] /= s;
+  ParameterPrior out;
+  try {
+    out.mean = ToReduced(model, mean, 1e-6);
+  } catch (const std::invalid_argument& e) {  // a bad option: tier 1
+    throw std::invalid_argument(std::string("pose prior: the mean pose: ") + e.what());
+  }
+  ReducedMatrix information = prior.information;
+  information.topRows<3>() *= s;
+  information.leftCols<3>() *= s;
+  const double noise = prior.marker_noise_mm / s;
+  const Eigen::SelfAdjointEigenSolver<ReducedMatrix> eigen(noise * noise * information);
+  const ReducedVector root = eigen.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  out.weight = root.asDiagonal() * eigen.eigenvectors().transpose();
+  return out;
+}
+
+struct PosePriorFit {
+  LeastSquaresFit ls;
+  bool rejected = false;
+  double chi2 = 0.0;
+  int iterations = 0;
+};
+
+// The MAP under a pose prior, from `plain` (refined's fit) and from the prior's mean (within the
+// limits); the lower posterior cost wins. Gate: chi2 = 2 (the MAP's marker cost - plain's) / noise^2.
+PosePriorFit FitWithPosePrior(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
+                              const std::array<bool, kNumMarkers>& present, const ParameterPrior& prior,
+                              double marker_noise, double gate_chi2, const LeastSquaresFit& plain,
+                              int max_iterations) {
+  RefineTerms terms;
+  terms.prior = &prior;
+  PosePriorFit out;
+  out.ls = RefineLeastSquares(model, measured, present, plain.pose, max_iterations, terms);
+  out.iterations = out.ls.iterations;
+  ReducedPose from_mean = prior.mean;
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+    from_mean[i] = std::clamp(from_mean[i], limits[i].lower, limits[i].upper);
+  }
+  const LeastSquaresFit alt = RefineLeastSquares(model, measured, present, from_mean, max_iterations, terms);
+  out.iterations += alt.iterations;
+  if (alt.final_cost < out.ls.final_cost) out.ls = alt;
+  const double marker_cost = out.ls.final_cost - prior.Cost(out.ls.pose);
+  out.chi2 = std::max(0.0, 2.0 * (marker_cost - plain.final_cost) / (marker_noise * marker_noise));
+  out.rejected = !(out.chi2 <= gate_chi2);
+  return out;
 }
 
 }  // namespace
@@ -1116,6 +1193,19 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
         result.prior_template = map.component;
         log.Add("prior", ls.pose);
       }
+      if (options.pose_prior.has_value()) {
+        before_prior = ls.pose;
+        const PosePrior& given = *options.pose_prior;
+        const PosePriorFit map = FitWithPosePrior(im.model, m.p, m.present, ToParameterPrior(im.model, given, s),
+                                                  given.marker_noise_mm / s, given.gate_chi2, ls,
+                                                  options.max_solver_iterations);
+        iterations += map.iterations;
+        result.pose_prior_used = true;
+        result.pose_prior_rejected = map.rejected;
+        result.pose_prior_chi2 = map.chi2;
+        if (!map.rejected) ls = map.ls;
+        log.Add("pose_prior", ls.pose);
+      }
       pose = ls.pose;
       result.iterations = iterations;
       result.converged = ls.converged;
@@ -1194,6 +1284,15 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
     msg << "finger prior: "
         << (k < 0 ? std::string("none of the templates (uniform)")
                   : "template " + (prior.names.empty() ? std::to_string(k) : prior.names[static_cast<size_t>(k)]));
+  }
+  if (result.pose_prior_used) {
+    if (msg.tellp() > 0) msg << "; ";
+    if (result.pose_prior_rejected) {
+      msg << "pose prior rejected: the markers contradict it (chi2 " << result.pose_prior_chi2 << " > "
+          << options.pose_prior->gate_chi2 << ")";
+    } else {
+      msg << "pose prior: chi2 " << result.pose_prior_chi2;
+    }
   }
   if ((options.method == FitMethod::kRefined || options.method == FitMethod::kGeneric) && !result.converged) {
     if (msg.tellp() > 0) msg << "; ";

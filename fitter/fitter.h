@@ -55,6 +55,23 @@ struct FingerPrior {
   void Check() const;               // throws std::invalid_argument naming the value
 };
 
+// A Gaussian prior on the whole pose for `refined`: the wrist and the 14 finger parameters (beyond
+// the paper). The tracker (fitter/tracker.h) states its prediction from the previous frames this way.
+// Its error is (t - t_mean, log(R_mean^T R), finger parameters - their means): translation in input
+// units (mm), the rotation as a body-frame rotation vector (rad), fingers (rad), in the reduced order
+// (hand/hand_pose.h). The fit is the MAP under this prior and marker noise of marker_noise_mm per
+// axis, unless the markers contradict the prior: when the MAP's marker cost exceeds the plain fit's
+// by more than gate_chi2 / 2 noise variances, the prior is dropped and the fit is refined's
+// (FitResult::pose_prior_rejected).
+struct PosePrior {
+  HandPose mean;  // finite; must satisfy the model's constraints
+  Eigen::Matrix<double, kNumReduced, kNumReduced> information =
+      Eigen::Matrix<double, kNumReduced, kNumReduced>::Zero();  // inverse covariance; symmetric, PSD
+  double marker_noise_mm = 1.0;  // > 0, finite, input units
+  double gate_chi2 = 45.3;       // > 0; the chi-square's 99.9 % point for 20 degrees of freedom
+  void Check() const;            // throws std::invalid_argument naming the value
+};
+
 struct FitOptions {
   FitMethod method = FitMethod::kExact;
   // Uniform hand scale applied to the fitter's model (HandScale::uniform). nullopt: use the
@@ -77,6 +94,8 @@ struct FitOptions {
   bool record_error_steps = true;
   // refined only: the MAP fit under a prior on the finger angles (FingerPrior). nullopt: none.
   std::optional<FingerPrior> finger_prior;
+  // refined only, not with finger_prior: the MAP fit under a prior on the whole pose. nullopt: none.
+  std::optional<PosePrior> pose_prior;
   // Throws std::invalid_argument naming the value when an option is out of range.
   void Check() const;
 };
@@ -105,6 +124,9 @@ struct FitResult {
   int iterations = 0;                                          // exact rounds or solver iterations
   bool prior_used = false;    // FitOptions::finger_prior was applied
   int prior_template = -1;    // the MAP component: index into FingerPrior::templates; -1 uniform
+  bool pose_prior_used = false;      // FitOptions::pose_prior was given...
+  bool pose_prior_rejected = false;  // ...and dropped: the markers contradict it (PosePrior::gate_chi2)
+  double pose_prior_chi2 = 0.0;      // the gate's statistic: 2 (marker cost increase) / noise variance
   bool converged = true;                                       // refined/generic: solver converged
   struct PhaseTimes {
     double wrist_us = 0, fingers_us = 0, thumb_us = 0, refine_us = 0, total_us = 0;

@@ -35,6 +35,36 @@ void ZeroMissingRows(const std::array<bool, kNumMarkers>& present, MarkerJacobia
   }
 }
 
+// A diagonal W without rotation terms (the finger prior): e is then pose - mean and the prior's
+// normal-equation rows are diagonal, the cheap case.
+bool IsDiagonalWithoutRotation(const ReducedMatrix& w) {
+  for (int c = 0; c < kNumReduced; ++c) {
+    for (int r = 0; r < kNumReduced; ++r) {
+      if (r != c && w(r, c) != 0.0) return false;
+    }
+  }
+  return w(kRWristRx, kRWristRx) == 0.0 && w(kRWristRy, kRWristRy) == 0.0 && w(kRWristRz, kRWristRz) == 0.0;
+}
+
+// The prior's Gauss-Newton terms in the solver's parameters (rotation as body-frame increments):
+// h += (W J)^T (W J), g += (W J)^T W e, with J = de/d(increment).
+void AddPriorTerms(const ParameterPrior& prior, bool diagonal, const ReducedPose& pose, Mat20* h, Vec20* g) {
+  if (diagonal) {
+    for (int i = 0; i < kNumReduced; ++i) {
+      const double w2 = prior.weight(i, i) * prior.weight(i, i);
+      (*h)(i, i) += w2;
+      (*g)[i] += w2 * (pose[i] - prior.mean[i]);
+    }
+    return;
+  }
+  const Vec20 e = prior.Error(pose);
+  Mat20 de = Mat20::Identity();
+  de.block<3, 3>(kRWristRx, kRWristRx) = InverseRightJacobianSo3(e.segment<3>(kRWristRx));
+  const Mat20 wj = prior.weight * de;
+  *h += wj.transpose() * wj;
+  *g += wj.transpose() * (prior.weight * e);
+}
+
 }  // namespace
 
 void MarkerSitesAndJacobian(const HandModel& model, const ReducedPose& reduced, RotationParam rotation,
@@ -92,6 +122,7 @@ LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerRe
   Vec21 res;
   evaluate(out.pose, &res, &jac);
   const auto prior_cost = [prior](const ReducedPose& p) { return prior != nullptr ? prior->Cost(p) : 0.0; };
+  const bool diagonal_prior = prior != nullptr && IsDiagonalWithoutRotation(prior->weight);
   double cost = 0.5 * res.squaredNorm() + prior_cost(out.pose);
   double lambda = 1e-4;
   Eigen::Matrix3d rot = RotationFromEulerXyz({out.pose[kRWristRx], out.pose[kRWristRy], out.pose[kRWristRz]});
@@ -105,13 +136,7 @@ LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerRe
     out.iterations = it + 1;
     Mat20 h = jac.transpose() * jac;
     Vec20 g = jac.transpose() * res;
-    if (prior != nullptr) {  // finger parameters are additive, so the prior's rows are diagonal
-      for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
-        const double w2 = prior->weight[static_cast<size_t>(i)] * prior->weight[static_cast<size_t>(i)];
-        h(i, i) += w2;
-        g[i] += w2 * (out.pose[i] - prior->mean[i]);
-      }
-    }
+    if (prior != nullptr) AddPriorTerms(*prior, diagonal_prior, out.pose, &h, &g);
     // Active set: a parameter at a bound whose descent direction points outwards stays fixed.
     std::array<bool, kNumReduced> active{};
     for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
@@ -172,13 +197,36 @@ LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerRe
   return out;
 }
 
+Eigen::Matrix3d InverseRightJacobianSo3(const Eigen::Vector3d& phi) {
+  const double theta = phi.norm();
+  Eigen::Matrix3d hat;
+  hat << 0, -phi.z(), phi.y(), phi.z(), 0, -phi.x(), -phi.y(), phi.x(), 0;
+  // 1/theta^2 - (1 + cos theta) / (2 theta sin theta), which tends to 1/12 (series below 1e-4).
+  const double c = theta < 1e-4 ? 1.0 / 12.0 + theta * theta / 720.0
+                                : 1.0 / (theta * theta) - (1.0 + std::cos(theta)) / (2.0 * theta * std::sin(theta));
+  return Eigen::Matrix3d::Identity() + 0.5 * hat + c * hat * hat;
+}
+
+ReducedVector ParameterPrior::Error(const ReducedPose& pose) const {
+  ReducedVector e;
+  for (int i = 0; i < kNumReduced; ++i) e[i] = pose[i] - mean[i];
+  const Eigen::Matrix3d r_mean = RotationFromEulerXyz({mean[kRWristRx], mean[kRWristRy], mean[kRWristRz]});
+  const Eigen::Matrix3d r = RotationFromEulerXyz({pose[kRWristRx], pose[kRWristRy], pose[kRWristRz]});
+  const Eigen::AngleAxisd relative(r_mean.transpose() * r);
+  e.segment<3>(kRWristRx) = relative.angle() * relative.axis();
+  return e;
+}
+
 double ParameterPrior::Cost(const ReducedPose& pose) const {
-  double cost = 0;
-  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
-    const double r = weight[static_cast<size_t>(i)] * (pose[i] - mean[i]);
-    cost += 0.5 * r * r;
+  if (IsDiagonalWithoutRotation(weight)) {
+    double cost = 0;
+    for (int i = 0; i < kNumReduced; ++i) {
+      const double r = weight(i, i) * (pose[i] - mean[i]);
+      cost += 0.5 * r * r;
+    }
+    return cost;
   }
-  return cost;
+  return 0.5 * (weight * Error(pose)).squaredNorm();
 }
 
 LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
@@ -198,7 +246,7 @@ LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eige
   if (terms.prior == nullptr) return BoundedLevenbergMarquardt(model, evaluate, start, max_iterations);
   ParameterPrior prior = *terms.prior;  // a frozen parameter has no prior term either
   for (int i = 0; i < kNumReduced; ++i) {
-    if (terms.frozen[static_cast<size_t>(i)]) prior.weight[static_cast<size_t>(i)] = 0.0;
+    if (terms.frozen[static_cast<size_t>(i)]) prior.weight.col(i).setZero();
   }
   return BoundedLevenbergMarquardt(model, evaluate, start, max_iterations, &prior);
 }

@@ -55,21 +55,32 @@ LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerRe
 //   frozen: the parameters i where frozen[i] stay at their values in `start` (their Jacobian columns
 //     are zero, so the solver never moves them; the wrist's Euler angles up to round-off). The
 //     noise section's oracle fits: the wrist alone given the true finger angles, and the reverse.
-//   prior: a Gaussian prior on the finger parameters (ParameterPrior), for MAP fits.
+//   prior: a Gaussian prior on the reduced parameters (ParameterPrior), for MAP fits.
 using ReducedMask = std::array<bool, kNumReduced>;
 struct RefineTerms {
   ReducedMask frozen{};
   const ParameterPrior* prior = nullptr;
 };
 
-// A Gaussian prior on finger parameters added to the least squares: the cost gets
-// 0.5 * sum_i (weight_i (p_i - mean_i))^2, in mm^2 like the marker term, so weight_i = (marker
-// noise sigma, mm) / (prior sigma of parameter i, rad). The wrist's six weights are ignored.
+using ReducedVector = Eigen::Matrix<double, kNumReduced, 1>;
+using ReducedMatrix = Eigen::Matrix<double, kNumReduced, kNumReduced>;
+
+// A Gaussian prior added to the least squares: the cost gets 0.5 |W e(pose)|^2, in mm^2 like the
+// marker term, where e = (t - t_mean, log(R_mean^T R), finger parameters - their means): translation
+// in mm, the rotation as a body-frame rotation vector in rad, fingers in rad. W is the square root
+// of the prior's information times the marker noise variance (W^T W = sigma_marker^2 Sigma^-1), so
+// a diagonal W_ii = (marker noise sigma, mm) / (prior sigma of parameter i) is independent priors.
+// The finger prior's W is diagonal on the fingers; the tracker's (fitter/tracker.h) is full.
 struct ParameterPrior {
   ReducedPose mean;
-  std::array<double, kNumReduced> weight{};
+  ReducedMatrix weight = ReducedMatrix::Zero();
+  ReducedVector Error(const ReducedPose& pose) const;
   double Cost(const ReducedPose& pose) const;
 };
+
+// d log(exp(phi) exp(delta)) / d delta at delta = 0: the inverse right Jacobian of SO(3), which
+// maps the solver's body-frame rotation increments onto the prior's rotation error.
+Eigen::Matrix3d InverseRightJacobianSo3(const Eigen::Vector3d& phi);
 
 // BoundedLevenbergMarquardt on the measured marker positions. `present[i]` says whether marker
 // i is used. final_cost includes the prior's term.

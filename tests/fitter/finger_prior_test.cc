@@ -47,7 +47,7 @@ TEST(ParameterPrior, AStrongPriorHoldsTheFingersAtItsMeanAndItsTermIsInTheCost) 
   for (int i = 0; i < kNumMarkers; ++i) measured[i] = *markers.position_mm[i], present[i] = true;
   ParameterPrior prior;
   prior.mean = ToReduced(model, testing::RandomPose(model, rng));
-  prior.weight.fill(1e6);  // mm per rad: the markers cannot move the fingers
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) prior.weight(i, i) = 1e6;  // mm/rad: the markers cannot move them
   RefineTerms terms;
   terms.prior = &prior;
   const ReducedPose start = ToReduced(model, truth);
