@@ -1,0 +1,375 @@
+// Tracking over frames (fitter/tracker.h) and what it is built on: the wrist terms of the least
+// squares' ParameterPrior and the fitter's pose prior (FitOptions::pose_prior).
+
+#include "fitter/tracker.h"
+
+#include <algorithm>
+#include <numeric>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/units.h"
+#include "fitter/refine.h"
+#include "tests/fitter/fit_test_util.h"
+
+namespace handfit {
+namespace {
+
+constexpr double kLevelMm = 7.5;  // uniform per axis, the paper's worst level
+const double kSigmaMm = kLevelMm / std::sqrt(3.0);
+
+std::array<Eigen::Vector3d, kNumMarkers> Positions(const MarkerSet& m) {
+  std::array<Eigen::Vector3d, kNumMarkers> out;
+  for (int i = 0; i < kNumMarkers; ++i) out[i] = *m.position_mm[i];
+  return out;
+}
+
+ReducedPose Rotated(const ReducedPose& p, const Eigen::Vector3d& body_increment) {
+  const Eigen::Matrix3d r = RotationFromEulerXyz({p[kRWristRx], p[kRWristRy], p[kRWristRz]}) *
+                            Eigen::AngleAxisd(body_increment.norm(), body_increment.normalized()).toRotationMatrix();
+  const Eigen::Vector3d phi = EulerXyzFromRotation(r);
+  ReducedPose q = p;
+  q[kRWristRx] = phi.x(), q[kRWristRy] = phi.y(), q[kRWristRz] = phi.z();
+  return q;
+}
+
+// A random symmetric positive definite 20x20 weight, W^T W with W = diag + small random entries.
+ReducedMatrix RandomWeight(Rng& rng, double scale) {
+  ReducedMatrix w = ReducedMatrix::Zero();
+  for (int r = 0; r < kNumReduced; ++r) {
+    for (int c = 0; c < kNumReduced; ++c) w(r, c) = (r == c ? 1.0 : 0.2 * UniformReal(rng, -1, 1)) * scale;
+  }
+  return w;
+}
+
+TEST(InverseRightJacobianSo3, MatchesFiniteDifferencesOfTheLogarithm) {
+  Rng rng(3);
+  for (double angle : {0.0, 1e-6, 0.3, 1.5, 3.0}) {
+    Eigen::Vector3d axis(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng));
+    const Eigen::Vector3d phi = angle * axis.normalized();
+    const Eigen::Matrix3d r = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+    const Eigen::Matrix3d j = InverseRightJacobianSo3(phi);
+    for (int k = 0; k < 3; ++k) {
+      const double h = 1e-6;
+      const auto log_at = [&](double d) {
+        const Eigen::AngleAxisd a(r * Eigen::AngleAxisd(d, Eigen::Vector3d::Unit(k)).toRotationMatrix());
+        return Eigen::Vector3d(a.angle() * a.axis());
+      };
+      const Eigen::Vector3d fd = (log_at(h) - log_at(-h)) / (2 * h);
+      EXPECT_LT((fd - j.col(k)).norm(), 1e-6) << "angle " << angle << " column " << k;
+    }
+  }
+}
+
+TEST(ParameterPrior, WithNoMarkersTheFitIsThePriorMeanWristIncluded) {
+  const HandModel model;
+  Rng rng(11);
+  ParameterPrior prior;
+  prior.mean = ToReduced(model, testing::RandomPose(model, rng));
+  prior.weight = RandomWeight(rng, 1.0);
+  std::array<Eigen::Vector3d, kNumMarkers> measured{};
+  const std::array<bool, kNumMarkers> none{};
+  const ReducedPose start = ToReduced(model, testing::RandomPose(model, rng));
+  RefineTerms terms;
+  terms.prior = &prior;
+  const LeastSquaresFit fit = RefineLeastSquares(model, measured, none, start, 200, terms);
+  EXPECT_LT(prior.Error(fit.pose).norm(), 1e-6);
+  EXPECT_LT(fit.final_cost, 1e-10);
+}
+
+// With markers and a full prior the solver must stop at a minimum of the true cost: no small move
+// of any parameter (the rotation on the manifold) may lower it. A wrong rotation Jacobian of the
+// prior's error fails this.
+TEST(ParameterPrior, TheSolverStopsAtAMinimumOfMarkersPlusAFullPrior) {
+  const HandModel model;
+  for (int trial = 0; trial < 5; ++trial) {
+    Rng rng = RngForItem(19, static_cast<uint64_t>(trial));
+    HandPose truth = SampleFingerPose(model, rng);
+    truth.SetWorldFromWrist(testing::RandomWorldFromWrist(rng));
+    const auto measured = Positions(testing::AddUniformNoise(testing::MarkersOf(model, truth), 5.0, rng));
+    std::array<bool, kNumMarkers> present;
+    present.fill(true);
+    ParameterPrior prior;
+    prior.mean = Rotated(ToReduced(model, truth), {0.4, -0.3, 0.2});  // 30 deg away: the rotation terms matter
+    prior.weight = RandomWeight(rng, 20.0);
+    RefineTerms terms;
+    terms.prior = &prior;
+    const LeastSquaresFit fit = RefineLeastSquares(model, measured, present, ToReduced(model, truth), 500, terms);
+    const auto cost = [&](const ReducedPose& p) {
+      std::array<Eigen::Vector3d, kNumMarkers> sites;
+      MarkerSitesAndJacobian(model, p, RotationParam::kLocal, &sites, nullptr);
+      double c = 0;
+      for (int i = 0; i < kNumMarkers; ++i) c += 0.5 * (sites[i] - measured[i]).squaredNorm();
+      return c + prior.Cost(p);
+    };
+    EXPECT_NEAR(cost(fit.pose), fit.final_cost, 1e-9 * (1 + fit.final_cost));
+    const auto limits = ReducedLimits(model);
+    for (int k = 0; k < kNumReduced; ++k) {
+      for (double h : {-1e-4, 1e-4}) {
+        ReducedPose moved = fit.pose;
+        if (k >= kRWristRx && k <= kRWristRz) {
+          moved = Rotated(fit.pose, h * Eigen::Vector3d::Unit(k - kRWristRx));
+        } else {
+          moved[k] += h;
+          if (k >= kRThumbCmcRot && (moved[k] < limits[k].lower || moved[k] > limits[k].upper)) continue;
+        }
+        EXPECT_GE(cost(moved), fit.final_cost - 1e-7) << "trial " << trial << " parameter " << k << " step " << h;
+      }
+    }
+  }
+}
+
+FitOptions Refined() {
+  FitOptions o;
+  o.method = FitMethod::kRefined;
+  o.record_error_steps = false;
+  return o;
+}
+
+PosePrior PriorAt(const HandPose& mean, double translation_sd_mm, double rotation_sd_deg, double finger_sd_deg) {
+  ReducedVector sd;
+  sd.head<3>().setConstant(translation_sd_mm);
+  sd.segment<3>(kRWristRx).setConstant(DegToRad(rotation_sd_deg));
+  sd.tail<kNumReduced - kRThumbCmcRot>().setConstant(DegToRad(finger_sd_deg));
+  PosePrior prior;
+  prior.mean = mean;
+  prior.information = sd.cwiseInverse().cwiseAbs2().asDiagonal();
+  prior.marker_noise_mm = kSigmaMm;
+  return prior;
+}
+
+struct Errors {
+  double wrist_deg, finger_deg;
+};
+Errors ErrorsOf(const HandModel& model, const HandPose& truth, const HandPose& fit) {
+  const Eigen::AngleAxisd d(truth.WorldFromWrist().linear().transpose() * fit.WorldFromWrist().linear());
+  const ReducedPose a = ToReduced(model, truth, 1e-6), b = ToReduced(model, fit, 1e-6);
+  double finger = 0;
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) finger += std::abs(a[i] - b[i]);
+  return {RadToDeg(d.angle()), RadToDeg(finger / (kNumReduced - kRThumbCmcRot))};
+}
+
+TEST(PosePrior, AnInformedPriorLowersTheErrorAndAContradictedOneIsRejected) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  double plain_sum = 0, map_sum = 0;
+  int rejected_far = 0;
+  constexpr int kTrials = 30;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    Rng rng = RngForItem(23, static_cast<uint64_t>(trial));
+    const HandPose truth = testing::RandomPose(model, rng);
+    const MarkerSet markers = testing::AddUniformNoise(testing::MarkersOf(model, truth), kLevelMm, rng);
+    const FitResult plain = fitter.Fit(markers, Refined());
+    FitOptions with = Refined();
+    with.pose_prior = PriorAt(truth, 5, 3, 5);  // the truth, as a well-tracked previous frame would give
+    const FitResult map = fitter.Fit(markers, with);
+    ASSERT_TRUE(map.pose_prior_used);
+    EXPECT_FALSE(map.pose_prior_rejected) << "trial " << trial << " chi2 " << map.pose_prior_chi2;
+    plain_sum += ErrorsOf(model, truth, plain.pose).finger_deg;
+    map_sum += ErrorsOf(model, truth, map.pose).finger_deg;
+    // A prior at another random pose, held tightly, contradicts the markers: dropped, refined's fit.
+    with.pose_prior = PriorAt(testing::RandomPose(model, rng), 1, 1, 1);
+    const FitResult far = fitter.Fit(markers, with);
+    if (far.pose_prior_rejected) {
+      ++rejected_far;
+      EXPECT_EQ(far.pose.q, plain.pose.q);
+      EXPECT_NE(far.message.find("pose prior rejected"), std::string::npos) << far.message;
+    }
+  }
+  EXPECT_LT(map_sum, 0.6 * plain_sum) << "mean finger error " << plain_sum / kTrials << " -> " << map_sum / kTrials;
+  EXPECT_EQ(rejected_far, kTrials);
+}
+
+TEST(PosePrior, TheTranslationIsScaledWithTheHand) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  HandScale big;
+  big.uniform = 1.25;
+  const HandModel scaled(big);
+  Rng rng(29);
+  HandPose truth = SampleFingerPose(model, rng);
+  truth.SetWorldFromWrist(Eigen::Isometry3d(Eigen::Translation3d(200, -100, 600)));
+  const MarkerSet markers = testing::MarkersOf(scaled, truth);
+  FitOptions options = Refined();
+  options.hand_scale = 1.25;
+  options.pose_prior = PriorAt(truth, 1, 1, 1);  // tight: a translation off by the scale would be rejected
+  const FitResult fit = fitter.Fit(markers, options);
+  EXPECT_FALSE(fit.pose_prior_rejected) << fit.message;
+  EXPECT_LT(fit.pose_prior_chi2, 1e-6);
+  EXPECT_LT((fit.pose.WorldFromWrist().translation() - truth.WorldFromWrist().translation()).norm(), 1e-4);
+}
+
+TEST(PosePrior, BadPriorsAreRefusedNamingTheProblem) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  Rng rng(31);
+  const HandPose pose = testing::RandomPose(model, rng);
+  const MarkerSet markers = testing::MarkersOf(model, pose);
+  const auto refused = [&](FitOptions o, const std::string& says) {
+    try {
+      fitter.Fit(markers, o);
+      ADD_FAILURE() << "accepted; expected: " << says;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  };
+  FitOptions o = Refined();
+  o.pose_prior = PriorAt(pose, 5, 3, 5);
+  FitOptions exact = o;
+  exact.method = FitMethod::kExact;
+  refused(exact, "needs method 'refined'");
+  FitOptions negative = o;
+  negative.pose_prior->information(4, 4) = -1;
+  refused(negative, "not positive semi-definite");
+  FitOptions nan = o;
+  nan.pose_prior->information(0, 1) = std::nan("");
+  refused(nan, "non-finite");
+  FitOptions asymmetric = o;
+  asymmetric.pose_prior->information(0, 1) = 1;
+  refused(asymmetric, "not symmetric");
+  FitOptions noise = o;
+  noise.pose_prior->marker_noise_mm = 0;
+  refused(noise, "marker noise");
+  FitOptions broken = o;
+  broken.pose_prior->mean[kIndexDip] += 0.5;
+  refused(broken, "pose prior: the mean pose");
+  FitOptions both = o;
+  both.finger_prior = FingerPrior{{pose}, {}, 10, 1, 0.5};
+  refused(both, "cannot be combined");
+}
+
+// A smooth motion: the reduced parameters eased from one random pose to another over `frames`.
+std::vector<HandPose> Motion(const HandModel& model, Rng& rng, int frames) {
+  const ReducedPose a = ToReduced(model, testing::RandomPose(model, rng));
+  ReducedPose b = ToReduced(model, SampleFingerPose(model, rng));
+  for (int i = 0; i < 3; ++i) b[i] = a[i] + UniformReal(rng, -60, 60);
+  const Eigen::Quaterniond qa(RotationFromEulerXyz({a[3], a[4], a[5]}));
+  const Eigen::Quaterniond qb = qa * Eigen::Quaterniond(Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 2, -1).normalized()));
+  std::vector<HandPose> out;
+  for (int f = 0; f < frames; ++f) {
+    const double w = 0.5 * (1 - std::cos(kPi * f / (frames - 1)));
+    ReducedPose p;
+    for (int i = 0; i < kNumReduced; ++i) p[i] = (1 - w) * a[i] + w * b[i];
+    const Eigen::Vector3d phi = EulerXyzFromRotation(qa.slerp(w, qb).toRotationMatrix());
+    p[3] = phi.x(), p[4] = phi.y(), p[5] = phi.z();
+    out.push_back(ToFull(model, p));
+  }
+  return out;
+}
+
+TrackerOptions Tracking() {
+  TrackerOptions o;
+  o.fit = Refined();
+  o.marker_noise_mm = kSigmaMm;
+  return o;
+}
+
+TEST(HandTracker, HalvesTheErrorsOfPerFrameFitsOnSmoothMotionAndIsDeterministic) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  std::vector<double> plain_wrist, tracked_wrist, plain_finger, tracked_finger;
+  std::vector<double> first_run;
+  for (int seq = 0; seq < 6; ++seq) {
+    Rng rng = RngForItem(37, static_cast<uint64_t>(seq));
+    const std::vector<HandPose> truth = Motion(model, rng, 40);
+    HandTracker tracker(fitter, Tracking());
+    for (size_t f = 0; f < truth.size(); ++f) {
+      const MarkerSet markers = testing::AddUniformNoise(testing::MarkersOf(model, truth[f]), kLevelMm, rng);
+      const FitResult plain = fitter.Fit(markers, Refined());
+      const FitResult tracked = tracker.Track(markers);
+      EXPECT_EQ(tracked.pose_prior_used, f > 0);
+      EXPECT_FALSE(tracked.pose_prior_rejected) << "sequence " << seq << " frame " << f << ": " << tracked.message;
+      if (seq == 0) first_run.insert(first_run.end(), tracked.pose.q.begin(), tracked.pose.q.end());
+      if (f < 5) continue;  // the track settles
+      const Errors p = ErrorsOf(model, truth[f], plain.pose), t = ErrorsOf(model, truth[f], tracked.pose);
+      plain_wrist.push_back(p.wrist_deg), tracked_wrist.push_back(t.wrist_deg);
+      plain_finger.push_back(p.finger_deg), tracked_finger.push_back(t.finger_deg);
+    }
+  }
+  const auto mean = [](const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); };
+  EXPECT_LT(mean(tracked_wrist), 0.6 * mean(plain_wrist)) << mean(plain_wrist) << " -> " << mean(tracked_wrist);
+  EXPECT_LT(mean(tracked_finger), 0.6 * mean(plain_finger)) << mean(plain_finger) << " -> " << mean(tracked_finger);
+  // Same markers, same output bytes.
+  Rng rng = RngForItem(37, 0);
+  const std::vector<HandPose> truth = Motion(model, rng, 40);
+  HandTracker again(fitter, Tracking());
+  std::vector<double> second_run;
+  for (const HandPose& t : truth) {
+    const FitResult r = again.Track(testing::AddUniformNoise(testing::MarkersOf(model, t), kLevelMm, rng));
+    second_run.insert(second_run.end(), r.pose.q.begin(), r.pose.q.end());
+  }
+  EXPECT_EQ(first_run, second_run);
+}
+
+TEST(HandTracker, AJumpIsRejectedAndTheTrackRestartsFromThatFramesFit) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  Rng rng(41);
+  HandTracker tracker(fitter, Tracking());
+  const std::vector<HandPose> before = Motion(model, rng, 10);
+  for (const HandPose& p : before) tracker.Track(testing::AddUniformNoise(testing::MarkersOf(model, p), kLevelMm, rng));
+  const HandPose elsewhere = testing::RandomPose(model, rng);  // another hand, a metre away
+  const MarkerSet markers = testing::AddUniformNoise(testing::MarkersOf(model, elsewhere), kLevelMm, rng);
+  const FitResult jump = tracker.Track(markers);
+  EXPECT_TRUE(jump.pose_prior_rejected) << jump.message;
+  EXPECT_EQ(jump.pose.q, fitter.Fit(markers, Refined()).pose.q);
+  const FitResult next = tracker.Track(markers);  // the track goes on from the new place
+  EXPECT_TRUE(next.pose_prior_used);
+  EXPECT_FALSE(next.pose_prior_rejected) << next.message;
+}
+
+TEST(HandTracker, AHiddenFingertipKeepsItsTrackedAnglesAndAFailedFrameResets) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  Rng rng(43);
+  HandTracker tracker(fitter, Tracking());
+  const std::vector<HandPose> truth = Motion(model, rng, 30);
+  double plain_index = 0, tracked_index = 0;
+  for (size_t f = 0; f < truth.size(); ++f) {
+    MarkerSet markers = testing::AddUniformNoise(testing::MarkersOf(model, truth[f]), 2.5, rng);
+    if (f >= 20) markers.position_mm[kIndexTip].reset();  // hidden for the last ten frames
+    const FitResult tracked = tracker.Track(markers);
+    if (f < 20) continue;
+    EXPECT_EQ(tracked.status, FitStatus::kPartial);
+    const FitResult plain = fitter.Fit(markers, Refined());
+    for (int dof : {kIndexMcpFlex, kIndexPip}) {
+      plain_index = std::max(plain_index, RadToDeg(std::abs(plain.pose[dof] - truth[f][dof])));
+      tracked_index = std::max(tracked_index, RadToDeg(std::abs(tracked.pose[dof] - truth[f][dof])));
+    }
+  }
+  EXPECT_LT(tracked_index, 0.5 * plain_index) << plain_index << " -> " << tracked_index;
+  MarkerSet no_wrist = testing::MarkersOf(model, truth.back());
+  no_wrist.position_mm[kWristMarker].reset();
+  EXPECT_EQ(tracker.Track(no_wrist).status, FitStatus::kFailed);
+  EXPECT_FALSE(tracker.tracking());
+  EXPECT_FALSE(tracker.Track(testing::MarkersOf(model, truth.back())).pose_prior_used);
+}
+
+TEST(HandTracker, BadOptionsAreRefused) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  const auto refused = [&](TrackerOptions o, const std::string& says) {
+    try {
+      HandTracker t(fitter, o);
+      ADD_FAILURE() << "accepted; expected: " << says;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  };
+  TrackerOptions o = Tracking();
+  o.fit.method = FitMethod::kPaper;
+  refused(o, "needs method 'refined'");
+  o = Tracking();
+  o.marker_noise_mm = -1;
+  refused(o, "marker noise");
+  o = Tracking();
+  o.motion.finger_deg = 0;
+  refused(o, "motion noise (finger)");
+  o = Tracking();
+  o.gate_chi2 = std::nan("");
+  refused(o, "gate");
+}
+
+}  // namespace
+}  // namespace handfit
