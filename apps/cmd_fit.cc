@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -15,6 +16,7 @@
 #include "core/json_io.h"
 #include "core/marker_set.h"
 #include "fitter/fitter.h"
+#include "fitter/tracker.h"
 #include "fitter/solution_functions.h"
 #include "hand/hand_model.h"
 
@@ -28,17 +30,37 @@ struct FitArgs {
   std::string out_file;
   bool batch = false;
   FingerPriorArgs prior;
+  bool track = false;  // JSON Lines as consecutive frames, fitted by the tracker (fitter/tracker.h)
+  MotionNoise motion;
 };
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
+// --track: the tracker's options; --marker-noise-mm is its marker noise (required), not a finger prior's.
+std::optional<TrackerOptions> TrackerOptionsFromCli(const FitArgs& args, bool batch) {
+  if (!args.track) return std::nullopt;
+  HANDFIT_CHECK(batch, "fit: --track needs JSON Lines input (one frame per line: .jsonl/.ndjson or --batch)");
+  HANDFIT_CHECK(args.prior.source.empty(), "fit: --track and --finger-prior cannot be combined");
+  HANDFIT_CHECK(args.prior.marker_noise_mm.has_value(),
+                "fit: --track needs --marker-noise-mm (the markers' per-axis sigma, the prior's weight against them)");
+  TrackerOptions tracker;
+  tracker.fit = FitOptionsFromCli("fit", args.method, args.hand_scale);
+  tracker.marker_noise_mm = *args.prior.marker_noise_mm;
+  tracker.motion = args.motion;
+  tracker.Check();
+  return tracker;
+}
+
 void RunFit(const FitArgs& args) {
-  const FitOptions options = FitOptionsFromCli("fit", args.method, args.hand_scale, args.prior);
+  const bool batch = args.batch || EndsWith(args.markers_file, ".jsonl") || EndsWith(args.markers_file, ".ndjson");
+  const std::optional<TrackerOptions> tracking = TrackerOptionsFromCli(args, batch);
+  const FitOptions options = tracking ? tracking->fit : FitOptionsFromCli("fit", args.method, args.hand_scale, args.prior);
   HANDFIT_CHECK(!args.out_file.empty(), "fit: give --out FILE");
   const HandFitter fitter{HandModel()};
-  const bool batch = args.batch || EndsWith(args.markers_file, ".jsonl") || EndsWith(args.markers_file, ".ndjson");
+  std::optional<HandTracker> tracker;
+  if (tracking) tracker.emplace(fitter, *tracking);
   if (!batch) {
     const Json json = ReadJsonFile(args.markers_file);
     const MarkerSet markers = MarkerSetFromJson(json, args.markers_file);
@@ -67,13 +89,15 @@ void RunFit(const FitArgs& args) {
       } catch (const Json::parse_error& e) {
         throw std::invalid_argument(context + ": malformed JSON (" + e.what() + ")");
       }
-      const FitResult result = fitter.Fit(MarkerSetFromJson(json, context), options);
+      const MarkerSet markers = MarkerSetFromJson(json, context);
+      const FitResult result = tracker ? tracker->Track(markers) : fitter.Fit(markers, options);
       record = FitResultToJson(result);
       ++by_status[static_cast<int>(result.status)];
       ++fitted;
     } catch (const std::exception& e) {
       record = {{"status", "error"}, {"message", e.what()}};
       ++errors;
+      if (tracker) tracker->Reset();  // a lost frame: the track starts again at the next good one
     }
     record["line"] = line_no;
     out << record.dump() << "\n";
@@ -130,6 +154,19 @@ void RegisterFitCommand(CLI::App& app) {
       ->required();
   cmd->add_flag("--batch", args->batch, "read --markers as JSON Lines whatever its extension");
   AddFingerPriorOptions(cmd, &args->prior);
+  CLI::Option* track = cmd->add_flag("--track", args->track,
+                "refined, JSON Lines: the lines are consecutive frames, each fitted under the previous frames' "
+                "estimate as a prior (docs/fitter.md, Tracking); needs --marker-noise-mm");
+  cmd->add_option("--motion-mm", args->motion.translation_mm, "with --track: wrist translation per frame, 1 sigma")
+      ->capture_default_str()
+      ->needs(track);
+  cmd->add_option("--motion-rotation-deg", args->motion.rotation_deg,
+                  "with --track: wrist rotation per frame, 1 sigma")
+      ->capture_default_str()
+      ->needs(track);
+  cmd->add_option("--motion-finger-deg", args->motion.finger_deg, "with --track: finger angle per frame, 1 sigma")
+      ->capture_default_str()
+      ->needs(track);
   cmd->callback([args] { RunFit(*args); });
 
   auto sargs = std::make_shared<SolutionFunctionArgs>();

@@ -9,7 +9,9 @@
 #include <gtest/gtest.h>
 
 #include "core/json_io.h"
+#include "core/units.h"
 #include "fitter/fitter.h"
+#include "fitter/tracker.h"
 #include "tests/fitter/fit_test_util.h"
 #include "tests/test_util.h"
 
@@ -235,6 +237,63 @@ TEST(CmdFit, FingerPriorFromGesturesOrAFolderNamesItsTemplateAndBadUseFailsClear
     EXPECT_NE(r.exit_code, 0) << args;
     EXPECT_NE(r.output.find(message), std::string::npos) << args << ": " << r.output;
   }
+}
+
+// --track: the lines are frames; each gets the previous frames' prior (JSON "pose_prior"), the same
+// fit as the library's HandTracker; a bad line restarts the track; bad uses fail clearly.
+TEST(CmdFit, TrackFitsJsonLinesAsFramesAndABadLineRestartsTheTrack) {
+  const auto dir = CreateTestDir();
+  const HandModel model;
+  Rng rng(5);
+  const ReducedPose a = ToReduced(model, testing::RandomPose(model, rng));
+  ReducedPose b = a;
+  b[kRIndexMcpFlex] = 0.2, b[kRIndexPip] = 1.2, b[kRWristTx] += 40;
+  std::vector<MarkerSet> frames;
+  for (int f = 0; f < 20; ++f) {
+    ReducedPose p;
+    for (int i = 0; i < kNumReduced; ++i) p[i] = a[i] + (b[i] - a[i]) * f / 19.0;
+    frames.push_back(testing::AddUniformNoise(testing::MarkersOf(model, ToFull(model, p)), 5.0, rng));
+  }
+  {
+    std::ofstream in(dir / "frames.jsonl");
+    for (int f = 0; f < 20; ++f) in << (f == 10 ? std::string("{\"units\": ") : MarkerSetToJson(frames[f]).dump()) << "\n";
+  }
+  const std::string in = (dir / "frames.jsonl").string(), out = (dir / "track.jsonl").string();
+  auto r = RunCli("fit --markers " + in + " --method refined --track --marker-noise-mm 2.9 --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  TrackerOptions options;
+  options.fit.method = FitMethod::kRefined;
+  options.marker_noise_mm = 2.9;
+  const HandFitter fitter(model);
+  HandTracker tracker(fitter, options);
+  std::istringstream lines(ReadText(out));
+  std::string line;
+  for (int f = 0; f < 20 && std::getline(lines, line); ++f) {
+    const Json j = Json::parse(line);
+    if (f == 10) {
+      EXPECT_EQ(j["status"], "error");
+      tracker.Reset();
+      continue;
+    }
+    const bool has_prior = f != 0 && f != 11;
+    EXPECT_EQ(j.contains("pose_prior"), has_prior) << "frame " << f << ": " << line.substr(0, 200);
+    if (has_prior) EXPECT_EQ(j["pose_prior"]["rejected"], false) << "frame " << f;
+    const FitResult expected = tracker.Track(frames[f]);
+    EXPECT_NEAR(j["angles_deg"]["index_pip"].get<double>(), RadToDeg(expected.pose[kIndexPip]), 1e-9) << "frame " << f;
+  }
+  for (const std::string bad : {"--method refined --track --out " + out,
+                                "--method exact --track --marker-noise-mm 2 --out " + out,
+                                "--method refined --track --marker-noise-mm 2 --finger-prior gestures --out " + out,
+                                "--method refined --motion-mm 3 --out " + out,
+                                "--method refined --track --marker-noise-mm 2 --motion-finger-deg 0 --out " + out}) {
+    r = RunCli("fit --markers " + in + " " + bad);
+    EXPECT_NE(r.exit_code, 0) << bad;
+    EXPECT_FALSE(r.output.empty()) << bad;
+  }
+  ASSERT_EQ(RunCli("pose --gesture fist --markers-out " + (dir / "one.json").string()).exit_code, 0);
+  r = RunCli("fit --markers " + (dir / "one.json").string() + " --method refined --track --marker-noise-mm 2 --out " + out);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("--track needs JSON Lines"), std::string::npos) << r.output;
 }
 
 TEST(CmdSolutionFunctions, RegeneratesTheShippedCoefficients) {
