@@ -7,7 +7,7 @@ set(public_libs handfit::hand)
 set(private_libs handfit_version_header)
 set(defs)
 if(TARGET handfit_fitter)
-  list(APPEND srcs exp_model.cc exp_noise.cc exp_fitting.cc)
+  list(APPEND srcs exp_model.cc exp_noise.cc exp_fitting.cc exp_tracking.cc)
   list(APPEND public_libs handfit::fitter)
   list(APPEND defs HANDFIT_REPORTS_HAVE_FITTER)
   if(TARGET handfit_renderer AND TARGET handfit_vision AND TARGET handfit_scenes AND TARGET handfit_silhouette

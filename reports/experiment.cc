@@ -173,6 +173,42 @@ HandPose JitterPose(const HandModel& model, const HandPose& base, double jitter_
   return ToFull(model, reduced);
 }
 
+std::vector<HandPose> SampleMotionSequence(const HandModel& model, const MotionSequenceSpec& spec, Rng& rng) {
+  HANDFIT_CHECK(spec.frames >= 1 && spec.frames_per_key >= 1, "motion sequence: " << spec.frames << " frames, "
+                                                                 << spec.frames_per_key << " per key");
+  const auto key = [&]() {
+    HandPose pose = SampleTestPose(model, rng, spec.max_wrist_rotation_rad);
+    for (int dof : {kWristTx, kWristTy, kWristTz}) {
+      pose[dof] = UniformReal(rng, -spec.max_translation_mm, spec.max_translation_mm);
+    }
+    return ToReduced(model, pose, 1e-6);
+  };
+  const auto rotation = [](const ReducedPose& p) {
+    return Eigen::Quaterniond(RotationFromEulerXyz({p[kRWristRx], p[kRWristRy], p[kRWristRz]}));
+  };
+  std::vector<HandPose> out;
+  out.reserve(static_cast<size_t>(spec.frames));
+  ReducedPose from = key();
+  ReducedPose to = key();
+  for (int frame = 0; frame < spec.frames; ++frame) {
+    const int phase = frame % spec.frames_per_key;
+    if (frame > 0 && phase == 0) {
+      from = to;
+      to = key();
+    }
+    const double u = static_cast<double>(phase) / spec.frames_per_key;
+    const double w = 0.5 * (1.0 - std::cos(kPi * u));
+    ReducedPose p;
+    for (int i = 0; i < kNumReduced; ++i) p[i] = (1.0 - w) * from[i] + w * to[i];
+    const Eigen::Vector3d phi = EulerXyzFromRotation(rotation(from).slerp(w, rotation(to)).toRotationMatrix());
+    p[kRWristRx] = phi.x();
+    p[kRWristRy] = phi.y();
+    p[kRWristRz] = phi.z();
+    out.push_back(ToFull(model, p));
+  }
+  return out;
+}
+
 std::string LevelKey(double level_mm) {
   // Appended piecewise: GCC 12 warns (-Wrestrict, a false positive) on "L" + std::string.
   std::string key = "L";

@@ -67,7 +67,7 @@ struct ReportOptions {
 
 // Every experiment section id, in page order (the "targets" section is always written).
 inline const std::vector<std::string> kReportSectionIds = {"fig3",   "fig12",  "fig13",        "noise",
-                                                           "fig15",  "timing", "gestures",     "fig14",
+                                                           "fig15",  "timing", "gestures",     "tracking", "fig14",
                                                            "e2e_accuracy", "e2e_gestures", "e2e_speed"};
 
 // Progress lines on stderr: "[report   12.3 s] fig13: ...".
@@ -132,6 +132,18 @@ PoseErrors ComparePoses(const HandPose& truth, const HandPose& fit,
 // phi_z each uniform in [-max_wrist_rotation, +max_wrist_rotation]. Seeded.
 HandPose JitterPose(const HandModel& model, const HandPose& base, double jitter_rad, double max_wrist_rotation_rad,
                     Rng& rng);
+
+// A smooth motion of `frames` frames (the tracking section): key poses every `frames_per_key` frames,
+// each a SampleTestPose (wrist rotation within +-max_wrist_rotation per Euler angle) moved to a
+// translation uniform in the cube +-max_translation_mm, and between keys the 14 finger parameters
+// and the translation eased by (1 - cos(pi u)) / 2, the rotation slerped with the same easing. Seeded.
+struct MotionSequenceSpec {
+  int frames = 60;
+  int frames_per_key = 30;
+  double max_wrist_rotation_rad = 0.5236;  // 30 deg, as the noise protocol
+  double max_translation_mm = 50.0;
+};
+std::vector<HandPose> SampleMotionSequence(const HandModel& model, const MotionSequenceSpec& spec, Rng& rng);
 
 // Short noise-level key for metrics.json ("L7.5mm"; a bare number would become an array index).
 std::string LevelKey(double level_mm);

@@ -2,6 +2,7 @@
 // The report's experiments (docs/reports.md lists what each one reproduces and how).
 
 #include "fitter/fitter.h"
+#include "fitter/tracker.h"
 #include "reports/experiment.h"
 #include "reports/gesture_classifier.h"
 #include "reports/targets.h"
@@ -49,5 +50,11 @@ ReportSection RunTimingTable(const ExperimentContext& ctx, const HandFitter& fit
 // plus random "none" poses, fitted and classified; a confusion matrix per noise level and method.
 ReportSection RunGestureRecognition(const ExperimentContext& ctx, const HandFitter& fitter,
                                     const GestureClassifier& classifier);
+
+// Tracking over frames (beyond the paper): smooth motion sequences (SampleMotionSequence) with fresh
+// marker noise per frame at 2.5 / 5 / 7.5 mm, refined per frame against the tracker (fitter/tracker.h).
+ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitter& fitter);
+// The tracker's options there: refined, the reading's per-axis sigma at `level_mm`, MotionNoise's defaults.
+TrackerOptions ReportTrackerOptions(NoiseDistribution distribution, double level_mm);
 
 }  // namespace handfit

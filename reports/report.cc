@@ -91,6 +91,7 @@ ReportSummary RunReport(const ReportOptions& options) {
   run("fig15", "Fig. 15", [&] { return RunErrorRateFigure(ctx, fitter); });
   run("timing", "Timing", [&] { return RunTimingTable(ctx, fitter); });
   run("gestures", "Gesture recognition", [&] { return RunGestureRecognition(ctx, fitter, classifier); });
+  run("tracking", "Tracking", [&] { return RunTrackingExperiment(ctx, fitter); });
 #ifdef HANDFIT_REPORTS_HAVE_E2E
   for (ReportSection& s : RunEndToEndSections(ctx, fitter, classifier, summary.failed_sections)) {
     sections.push_back(std::move(s));

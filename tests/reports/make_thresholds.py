@@ -53,6 +53,11 @@ def pointers():
             out.append((f"/sections/noise/{v}/L7.5mm/{q}/{stat}", "max", False))
     for level in ["L0.0mm", "L5.0mm", "L7.5mm"]:
         out.append((f"/sections/gestures/{v}/{level}/accuracy_percent", "min", False))
+    # The tracker (docs/fitter.md, "Tracking") on the tracking section's sequences.
+    for level in ["L2.5mm", "L5.0mm", "L7.5mm"]:
+        for q in ["wrist_max_deg", "little_max_deg", "finger_mean_deg"]:
+            for stat in (["median", "p95"] if level == "L7.5mm" else ["p95"]):
+                out.append((f"/sections/tracking/tracked/{level}/{q}/{stat}", "max", False))
     # The silhouette refinement (docs/silhouette.md): run on the report's rig only.
     for q in ["E/mean", "finger_mean_deg/mean"]:
         out.append((f"/sections/e2e_accuracy/report_rig_noise_free/refined_silhouette/{q}", "max", True))

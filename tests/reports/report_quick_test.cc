@@ -98,7 +98,7 @@ void CheckEveryTargetAndSectionPresent() {
   EXPECT_EQ(metrics.at("format"), "handfit.report_metrics/1");
   EXPECT_GE(metrics.at("targets").size(), 10u);
   const std::string html = ReadText(s.index_html);
-  for (const char* id : {"targets", "fig3", "fig12", "fig13", "noise", "fig15", "timing", "gestures"}) {
+  for (const char* id : {"targets", "fig3", "fig12", "fig13", "noise", "fig15", "timing", "gestures", "tracking"}) {
     if (!ReportHasFitter() && std::string(id) != "targets") continue;
     EXPECT_NE(html.find(std::string("<section id=\"") + id + "\">"), std::string::npos) << id;
   }
@@ -132,6 +132,25 @@ void CheckOraclesBeatTheFitOnTheSameTrials() {
     // ... and they fit what they are not given: a swapped mask would give zero errors.
     EXPECT_GT(wrist.at("fingers_given").at("median").get<double>(), 0.1) << run->dump().substr(0, 300);
     EXPECT_GT(little.at("wrist_given").at("median").get<double>(), 0.1) << run->dump().substr(0, 300);
+  }
+}
+
+// The tracking section fits the same frames per frame and with the tracker: at every level the
+// tracker's medians must be below refined's, and its prior must hold on smooth motion (almost no
+// rejections). A prior that is never applied, or one that drags the fit away, fails here.
+void CheckTheTrackerBeatsPerFrameFitsOnTheSameFrames() {
+  if (!ReportHasFitter()) return;
+  const Json metrics = ReadJsonFile(QuickReport().metrics_json);
+  const Json& tracking = metrics.at("sections").at("tracking");
+  for (const char* level : {"L2.5mm", "L5.0mm", "L7.5mm"}) {
+    const Json& refined = tracking.at("refined").at(level);
+    const Json& tracked = tracking.at("tracked").at(level);
+    EXPECT_EQ(refined.at("frames"), tracked.at("frames"));
+    for (const char* error : {"wrist_max_deg", "little_max_deg", "finger_mean_deg"}) {
+      EXPECT_LT(tracked.at(error).at("median").get<double>(), 0.8 * refined.at(error).at("median").get<double>())
+          << level << " " << error;
+    }
+    EXPECT_LE(tracked.at("prior_rejected").get<double>(), 0.01 * tracked.at("frames").get<double>()) << level;
   }
 }
 
@@ -205,6 +224,10 @@ TEST(QuickReport, MeetsThresholdsAndEveryImageLoadsInChromium) {
   {
     SCOPED_TRACE("the noise section's oracles beat refined on the same trials");
     CheckOraclesBeatTheFitOnTheSameTrials();
+  }
+  {
+    SCOPED_TRACE("the tracker beats per-frame fits on the same frames");
+    CheckTheTrackerBeatsPerFrameFitsOnTheSameFrames();
   }
   {
     SCOPED_TRACE("headless Chromium: every image loads");

@@ -1,0 +1,177 @@
+// Tracking over frames (beyond the paper): smooth motion sequences with fresh marker noise in every
+// frame, fitted frame by frame by `refined` and by the tracker (fitter/tracker.h), on markers.
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "core/units.h"
+#include "fitter/tracker.h"
+#include "reports/experiments.h"
+#include "reports/gnuplot.h"
+#include "reports/stats.h"
+
+namespace handfit {
+namespace {
+
+constexpr int kWarmUpFrames = 10;  // the frames after which "from frame 10" counts
+
+// The errors of one method over every frame of every sequence, in frame order per sequence.
+struct FrameErrors {
+  std::vector<PoseErrors> errors;
+  std::vector<int> frame;  // index within its sequence
+  int rejected = 0;        // tracker only: frames whose prior the markers contradicted
+  double total_us = 0;
+};
+
+std::vector<double> Column(const FrameErrors& run, int first_frame, double (*get)(const PoseErrors&)) {
+  std::vector<double> out;
+  for (size_t i = 0; i < run.errors.size(); ++i) {
+    if (run.frame[i] >= first_frame) out.push_back(get(run.errors[i]));
+  }
+  return out;
+}
+
+double WristMax(const PoseErrors& e) { return e.WristMaxDeg(); }
+double LittleMax(const PoseErrors& e) { return e.LittleMaxDeg(); }
+double FingerMean(const PoseErrors& e) { return e.finger_mean_deg; }
+
+std::string Triple(Json& metrics, const std::string& key, const std::vector<double>& values) {
+  const SummaryStats st = Summarize(values);
+  metrics[Json::json_pointer(key)] = SummaryToJson(st);
+  return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
+}
+
+// The largest per-frame changes of the sequences' truth: any finger parameter (deg), the wrist's
+// rotation (geodesic, deg) and translation (mm).
+struct MotionSpeeds {
+  double finger_deg = 0, rotation_deg = 0, translation_mm = 0;
+  void Add(const HandModel& model, const HandPose& a, const HandPose& b) {
+    const ReducedPose ra = ToReduced(model, a, 1e-6), rb = ToReduced(model, b, 1e-6);
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) finger_deg = std::max(finger_deg, RadToDeg(std::abs(rb[i] - ra[i])));
+    const Eigen::AngleAxisd step(a.WorldFromWrist().linear().transpose() * b.WorldFromWrist().linear());
+    rotation_deg = std::max(rotation_deg, RadToDeg(step.angle()));
+    translation_mm = std::max(translation_mm, (b.WorldFromWrist().translation() - a.WorldFromWrist().translation()).norm());
+  }
+};
+
+}  // namespace
+
+TrackerOptions ReportTrackerOptions(NoiseDistribution distribution, double level_mm) {
+  TrackerOptions options;
+  options.fit.method = FitMethod::kRefined;
+  options.fit.record_error_steps = false;
+  options.marker_noise_mm = NoiseSigmaMm(distribution, level_mm);
+  return options;
+}
+
+ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitter& fitter) {
+  ReportSection s;
+  s.id = "tracking";
+  s.title = "Tracking - the previous frames as a prior (beyond the paper; markers)";
+  const int sequences = ctx.options.quick ? 6 : 40;
+  MotionSequenceSpec spec;
+  spec.frames = ctx.options.quick ? 30 : 60;
+  const std::array<double, 3> levels = {2.5, 5.0, 7.5};
+  HtmlTable t;
+  t.caption = "Per-frame errors over " + std::to_string(sequences) + " sequences of " + std::to_string(spec.frames) +
+              " frames, median / p95 / max (deg); the paper's per-frame maxima at 7.5 mm: wrist about 12 deg, little "
+              "finger about 18 deg";
+  t.header = {"noise (mm)", "method", "frames", "wrist max-axis error", "little-finger max-joint error",
+              "finger mean error", "prior rejected", "mean time (us)"};
+  DataBlock series{"one sequence at 7.5 mm: per-frame errors (deg)",
+                   {"frame", "refined_wrist", "tracked_wrist", "refined_little", "tracked_little"}, {}};
+  MotionSpeeds speeds;  // the same sequences at every level
+  for (double level : levels) {
+    const TrackerOptions tracker_options = ReportTrackerOptions(ctx.options.marker_noise, level);
+    FrameErrors refined, tracked;
+    for (int q = 0; q < sequences; ++q) {
+      Rng rng = RngForItem(ctx.options.seed ^ 0x7ac4, static_cast<uint64_t>(q));
+      const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
+      for (size_t f = 1; f < truth.size(); ++f) speeds.Add(ctx.model, truth[f - 1], truth[f]);
+      HandTracker tracker(fitter, tracker_options);
+      for (size_t f = 0; f < truth.size(); ++f) {
+        const MarkerSet markers = PerturbMarkers(MarkersOf(ctx.model, truth[f]), level, ctx.options.marker_noise, rng);
+        const FitResult plain = fitter.Fit(markers, tracker_options.fit);
+        const FitResult track = tracker.Track(markers);
+        for (auto [run, fit] : {std::pair{&refined, &plain}, std::pair{&tracked, &track}}) {
+          run->errors.push_back(ComparePoses(truth[f], fit->pose));
+          run->frame.push_back(static_cast<int>(f));
+          run->total_us += fit->time.total_us;
+          run->rejected += fit->pose_prior_rejected ? 1 : 0;
+        }
+        if (level == 7.5 && q == 0) {
+          series.rows.push_back({static_cast<double>(f), refined.errors.back().WristMaxDeg(),
+                                 tracked.errors.back().WristMaxDeg(), refined.errors.back().LittleMaxDeg(),
+                                 tracked.errors.back().LittleMaxDeg()});
+        }
+      }
+    }
+    struct Row {
+      std::string name;
+      const FrameErrors* run;
+      int first_frame;
+    };
+    for (const Row& row : {Row{"refined", &refined, 0}, Row{"tracked", &tracked, 0},
+                           Row{"tracked_from_frame_10", &tracked, kWarmUpFrames}}) {
+      const std::string key = "/" + row.name + "/" + LevelKey(level);
+      const std::vector<double> wrist = Column(*row.run, row.first_frame, WristMax);
+      s.metrics[Json::json_pointer(key + "/frames")] = wrist.size();
+      const double n = static_cast<double>(row.run->errors.size());
+      t.rows.push_back({FormatNumber(level, 1), row.name, std::to_string(wrist.size()),
+                        Triple(s.metrics, key + "/wrist_max_deg", wrist),
+                        Triple(s.metrics, key + "/little_max_deg", Column(*row.run, row.first_frame, LittleMax)),
+                        Triple(s.metrics, key + "/finger_mean_deg", Column(*row.run, row.first_frame, FingerMean)),
+                        row.name == "refined" ? "-" : Record(s.metrics, key + "/prior_rejected", row.run->rejected, 0),
+                        Record(s.metrics, key + "/mean_total_us", row.run->total_us / n, 1)});
+    }
+  }
+  t.rows.push_back({"7.5", "paper (per frame)", "-", "- / - / 12", "- / - / 18", "-", "-", "-"});
+  t.row_classes.assign(t.rows.size() - 1, "");
+  t.row_classes.push_back("note");
+  s.tables.push_back(t);
+
+  WriteDataFile(ctx.DataPath("tracking_series.dat"), {series});
+  std::ostringstream p;
+  p << "set title 'One sequence at 7.5 mm: refined per frame against the tracker'\nset xlabel 'frame'\n"
+    << "set ylabel 'error (deg)'\nset key top right\nplot"
+    << " 'data/tracking_series.dat' using 1:2 with lines lw 1.5 lc rgb '#d95f02' title 'refined wrist',"
+    << " '' using 1:3 with lines lw 2 lc rgb '#1b9e77' title 'tracked wrist',"
+    << " '' using 1:4 with lines dt 2 lc rgb '#d95f02' title 'refined little finger',"
+    << " '' using 1:5 with lines dt 2 lw 2 lc rgb '#1b9e77' title 'tracked little finger'\n";
+  s.figures.push_back({RenderGnuplotFigure(ctx.Dir(), {"tracking_series", p.str(), 900, 480}),
+                       "Wrist (max-axis) and little-finger (max-joint) errors per frame of the first sequence, 7.5 mm"});
+
+  const MotionNoise motion = ReportTrackerOptions(ctx.options.marker_noise, 7.5).motion;
+  s.metrics["sequences"] = sequences;
+  s.metrics["frames_per_sequence"] = spec.frames;
+  s.metrics["frames_per_key"] = spec.frames_per_key;
+  s.metrics["motion_noise"] = {{"translation_mm", motion.translation_mm},
+                               {"rotation_deg", motion.rotation_deg},
+                               {"finger_deg", motion.finger_deg}};
+  s.metrics["max_step"] = {{"finger_deg", speeds.finger_deg},
+                           {"rotation_deg", speeds.rotation_deg},
+                           {"translation_mm", speeds.translation_mm}};
+  s.paragraphs.push_back(
+      "Sequences (reports/experiment.h SampleMotionSequence): a key pose every " +
+      std::to_string(spec.frames_per_key) +
+      " frames, each a noise-protocol pose (every finger parameter uniform within its limits, the wrist rotated by "
+      "up to +-30 deg per Euler angle) moved by up to +-" + FormatNumber(spec.max_translation_mm, 0) +
+      " mm per axis, eased between keys. The largest change between two frames (measured): " +
+      FormatNumber(speeds.finger_deg, 1) + " deg for a finger parameter, " + FormatNumber(speeds.rotation_deg, 1) +
+      " deg of wrist rotation, " + FormatNumber(speeds.translation_mm, 1) +
+      " mm of wrist translation; at 30 frames/s a finger joint turns by up to " +
+      FormatNumber(30 * speeds.finger_deg, 0) + " deg/s. Every frame gets fresh marker noise of the report's reading (" +
+      NoiseDistributionName(ctx.options.marker_noise) +
+      "). refined fits each frame alone; the tracker (fitter/tracker.h, docs/fitter.md \"Tracking\") fits it under "
+      "the previous frames' estimate as a Gaussian prior, an information filter with a random walk of 5 mm, 3 deg "
+      "and 5 deg per frame (the defaults of MotionNoise, set once from the sequences' speeds before the first run) "
+      "and the reading's per-axis sigma as the marker noise. The first frame of a sequence has no prior, so the "
+      "tracked rows are given over all frames and from frame " + std::to_string(kWarmUpFrames) + ".");
+  s.paragraphs.push_back(
+      "This is not the paper's protocol, whose fits are per frame: it shows what the title's 'tracking' adds to "
+      "seven markers. The paper's per-frame maxima are shown for scale.");
+  return s;
+}
+
+}  // namespace handfit
