@@ -31,7 +31,10 @@ struct FitArgs {
   bool batch = false;
   FingerPriorArgs prior;
   bool track = false;  // JSON Lines as consecutive frames, fitted by the tracker (fitter/tracker.h)
-  MotionNoise motion;
+  std::string motion_model = "random-walk";
+  // The chosen model's noise per frame (random walk: the pose's change; constant velocity: the
+  // velocity's change); unset: TrackerOptions' defaults for that model.
+  std::optional<double> motion_mm, motion_rotation_deg, motion_finger_deg;
 };
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
@@ -48,7 +51,11 @@ std::optional<TrackerOptions> TrackerOptionsFromCli(const FitArgs& args, bool ba
   TrackerOptions tracker;
   tracker.fit = FitOptionsFromCli("fit", args.method, args.hand_scale);
   tracker.marker_noise_mm = *args.prior.marker_noise_mm;
-  tracker.motion = args.motion;
+  tracker.model = MotionModelFromName(args.motion_model);
+  MotionNoise& noise = tracker.model == MotionModel::kRandomWalk ? tracker.motion : tracker.acceleration;
+  noise.translation_mm = args.motion_mm.value_or(noise.translation_mm);
+  noise.rotation_deg = args.motion_rotation_deg.value_or(noise.rotation_deg);
+  noise.finger_deg = args.motion_finger_deg.value_or(noise.finger_deg);
   tracker.Check();
   return tracker;
 }
@@ -157,15 +164,20 @@ void RegisterFitCommand(CLI::App& app) {
   CLI::Option* track = cmd->add_flag("--track", args->track,
                 "refined, JSON Lines: the lines are consecutive frames, each fitted under the previous frames' "
                 "estimate as a prior (docs/fitter.md, Tracking); needs --marker-noise-mm");
-  cmd->add_option("--motion-mm", args->motion.translation_mm, "with --track: wrist translation per frame, 1 sigma")
+  cmd->add_option("--motion-model", args->motion_model,
+                  "with --track: random-walk (the pose changes by a Gaussian step per frame) or constant-velocity "
+                  "(the velocity does)")
       ->capture_default_str()
       ->needs(track);
-  cmd->add_option("--motion-rotation-deg", args->motion.rotation_deg,
-                  "with --track: wrist rotation per frame, 1 sigma")
-      ->capture_default_str()
+  cmd->add_option("--motion-mm", args->motion_mm,
+                  "with --track: sd per frame of the wrist translation's change (random walk, default 5) or of its "
+                  "velocity's change (constant velocity, default 0.5)")
       ->needs(track);
-  cmd->add_option("--motion-finger-deg", args->motion.finger_deg, "with --track: finger angle per frame, 1 sigma")
-      ->capture_default_str()
+  cmd->add_option("--motion-rotation-deg", args->motion_rotation_deg,
+                  "with --track: the same for the wrist rotation about each body axis (defaults 3 / 0.3)")
+      ->needs(track);
+  cmd->add_option("--motion-finger-deg", args->motion_finger_deg,
+                  "with --track: the same for each finger angle (defaults 5 / 0.5)")
       ->needs(track);
   cmd->callback([args] { RunFit(*args); });
 

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 
 #include "core/check.h"
 #include "core/units.h"
@@ -10,6 +11,22 @@
 
 namespace handfit {
 namespace {
+
+// Per-parameter standard deviations from a MotionNoise.
+ReducedVector Sd(const MotionNoise& m) {
+  ReducedVector sd;
+  sd.head<3>().setConstant(m.translation_mm);
+  sd.segment<3>(kRWristRx).setConstant(DegToRad(m.rotation_deg));
+  sd.tail<kNumReduced - kRThumbCmcRot>().setConstant(DegToRad(m.finger_deg));
+  return sd;
+}
+
+ReducedMatrix Diagonal(const ReducedVector& v) { return v.asDiagonal(); }
+
+ReducedMatrix Inverse(const ReducedMatrix& m) {
+  const ReducedMatrix inv = m.ldlt().solve(ReducedMatrix::Identity());
+  return 0.5 * (inv + inv.transpose());
+}
 
 // The information of a frame without a prior, so that the state stays positive definite where the
 // markers say nothing (a missing tip, a weakly observable abduction): a finger parameter uniform
@@ -20,10 +37,45 @@ ReducedMatrix InitialInformation(const HandModel& model) {
   sd.head<3>().setConstant(1000.0);
   sd.segment<3>(kRWristRx).setConstant(1.0);
   for (int i = kRThumbCmcRot; i < kNumReduced; ++i) sd[i] = (limits[i].upper - limits[i].lower) / std::sqrt(12.0);
-  return sd.cwiseInverse().cwiseAbs2().asDiagonal();
+  return Diagonal(sd.cwiseInverse().cwiseAbs2());
+}
+
+// b - a in the state's coordinates: translation and fingers subtracted, the rotation as the
+// body-frame rotation vector log(R_a^T R_b).
+ReducedVector Difference(const HandModel& model, const HandPose& a, const HandPose& b) {
+  const ReducedPose ra = ToReduced(model, a, 1e-6), rb = ToReduced(model, b, 1e-6);
+  ReducedVector d;
+  for (int i = 0; i < kNumReduced; ++i) d[i] = rb[i] - ra[i];
+  const Eigen::AngleAxisd r(a.WorldFromWrist().linear().transpose() * b.WorldFromWrist().linear());
+  d.segment<3>(kRWristRx) = r.angle() * r.axis();
+  return d;
+}
+
+// `pose` moved by `step` (state coordinates; the rotation by R exp(step)).
+HandPose Moved(const HandModel& model, const HandPose& pose, const ReducedVector& step) {
+  ReducedPose r = ToReduced(model, pose, 1e-6);
+  for (int i = 0; i < kNumReduced; ++i) r[i] += step[i];
+  const Eigen::Vector3d w = step.segment<3>(kRWristRx);
+  Eigen::Matrix3d rot = pose.WorldFromWrist().linear();
+  if (w.norm() > 0) rot = rot * Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+  const Eigen::Vector3d phi = EulerXyzFromRotation(rot);
+  r[kRWristRx] = phi.x();
+  r[kRWristRy] = phi.y();
+  r[kRWristRz] = phi.z();
+  return ToFull(model, r);
 }
 
 }  // namespace
+
+std::string MotionModelName(MotionModel model) {
+  return model == MotionModel::kRandomWalk ? "random-walk" : "constant-velocity";
+}
+
+MotionModel MotionModelFromName(const std::string& name) {
+  if (name == "random-walk") return MotionModel::kRandomWalk;
+  if (name == "constant-velocity") return MotionModel::kConstantVelocity;
+  throw std::invalid_argument("unknown motion model '" + name + "' (random-walk, constant-velocity)");
+}
 
 void TrackerOptions::Check() const {
   HANDFIT_CHECK(fit.method == FitMethod::kRefined,
@@ -33,33 +85,45 @@ void TrackerOptions::Check() const {
   fit.Check();
   HANDFIT_CHECK(std::isfinite(marker_noise_mm) && marker_noise_mm > 0,
                 "tracker: marker noise " << marker_noise_mm << " mm must be > 0 and finite");
-  for (const auto& [name, v] : {std::pair<const char*, double>{"translation", motion.translation_mm},
-                                {"rotation", motion.rotation_deg},
-                                {"finger", motion.finger_deg}}) {
-    HANDFIT_CHECK(std::isfinite(v) && v > 0, "tracker: motion noise (" << name << ") " << v << " must be > 0");
+  for (const auto& [what, m] : {std::pair<const char*, const MotionNoise*>{"motion noise", &motion},
+                                {"acceleration noise", &acceleration}}) {
+    for (const auto& [name, v] : {std::pair<const char*, double>{"translation", m->translation_mm},
+                                  {"rotation", m->rotation_deg},
+                                  {"finger", m->finger_deg}}) {
+      HANDFIT_CHECK(std::isfinite(v) && v > 0, "tracker: " << what << " (" << name << ") " << v << " must be > 0");
+    }
   }
   HANDFIT_CHECK(std::isfinite(gate_chi2) && gate_chi2 > 0, "tracker: gate " << gate_chi2 << " must be > 0");
 }
 
 HandTracker::HandTracker(const HandFitter& fitter, const TrackerOptions& options)
-    : fitter_(&fitter), options_(options), covariance_(ReducedMatrix::Zero()) {
+    : fitter_(&fitter), options_(options) {
   options_.Check();
 }
 
 void HandTracker::Reset() { estimate_.reset(); }
 
+// The prediction for the next frame and its pose covariance. Random walk: the same pose, P + Q.
+// Constant velocity (F = [I I; 0 I], Q = a^2 [1/4 1/2; 1/2 1] per parameter): the pose moved by the
+// velocity, P_xx + P_xv + P_vx + P_vv + a^2/4; the velocity blocks are advanced in Update.
+void HandTracker::Predict(HandPose* pose, Matrix* covariance) const {
+  if (options_.model == MotionModel::kRandomWalk) {
+    *pose = *estimate_;
+    *covariance = pose_cov_ + Diagonal(Sd(options_.motion).cwiseAbs2());
+    return;
+  }
+  *pose = Moved(fitter_->model(), *estimate_, velocity_);
+  const Vector a2 = Sd(options_.acceleration).cwiseAbs2();
+  *covariance = pose_cov_ + cross_cov_ + cross_cov_.transpose() + velocity_cov_ + Diagonal(0.25 * a2);
+}
+
 FitResult HandTracker::Track(const MarkerSet& markers) {
   FitOptions options = options_.fit;
-  ReducedMatrix prior_information;
+  HandPose predicted;
+  Matrix predicted_cov;
   if (estimate_) {
-    ReducedVector q;
-    q.head<3>().setConstant(options_.motion.translation_mm);
-    q.segment<3>(kRWristRx).setConstant(DegToRad(options_.motion.rotation_deg));
-    q.tail<kNumReduced - kRThumbCmcRot>().setConstant(DegToRad(options_.motion.finger_deg));
-    const ReducedMatrix predicted = covariance_ + ReducedMatrix(q.cwiseAbs2().asDiagonal());
-    prior_information = predicted.ldlt().solve(ReducedMatrix::Identity());
-    prior_information = 0.5 * (prior_information + prior_information.transpose());
-    options.pose_prior = PosePrior{*estimate_, prior_information, options_.marker_noise_mm, options_.gate_chi2};
+    Predict(&predicted, &predicted_cov);
+    options.pose_prior = PosePrior{predicted, Inverse(predicted_cov), options_.marker_noise_mm, options_.gate_chi2};
   }
   const FitResult fit = fitter_->Fit(markers, options);
   if (fit.status == FitStatus::kFailed) {
@@ -67,13 +131,13 @@ FitResult HandTracker::Track(const MarkerSet& markers) {
     return fit;
   }
   const bool prior_kept = fit.pose_prior_used && !fit.pose_prior_rejected;
-  Update(fit, prior_kept ? &prior_information : nullptr);
+  Update(fit, predicted, prior_kept ? &predicted_cov : nullptr);
   return fit;
 }
 
-// The posterior at the fit: the prior's information (or the initial one) plus the markers'
-// J^T J / sigma^2, with J in input units (the fitter's model scaled to the fit's hand scale).
-void HandTracker::Update(const FitResult& fit, const ReducedMatrix* prior_information) {
+// J^T J / sigma^2 of the fit's present markers, J in input units (the fitter's model scaled to the
+// fit's hand scale).
+HandTracker::Matrix HandTracker::MarkerInformation(const FitResult& fit) const {
   const HandModel& model = fitter_->model();
   const double s = fit.hand_scale / model.scale().uniform;
   HandPose in_model = fit.pose;
@@ -83,16 +147,40 @@ void HandTracker::Update(const FitResult& fit, const ReducedMatrix* prior_inform
   MarkerSitesAndJacobian(model, ToReduced(model, in_model, 1e-6), RotationParam::kLocal, &sites, &jacobian);
   jacobian *= s;
   jacobian.leftCols<3>() /= s;
-  for (int i = 0; i < kNumMarkers; ++i) {
-    const int finger_tip = i - kThumbTip;
-    const bool present = finger_tip < 0 ? true : fit.tip_measured[static_cast<size_t>(finger_tip)];
-    if (!present) jacobian.middleRows<3>(3 * i).setZero();
+  for (Finger f : kAllFingers) {
+    if (!fit.tip_measured[FingerIndex(f)]) jacobian.middleRows<3>(3 * (kThumbTip + FingerIndex(f))).setZero();
   }
   const double noise_var = options_.marker_noise_mm * options_.marker_noise_mm;
-  ReducedMatrix information = jacobian.transpose() * jacobian / noise_var;
-  information += prior_information != nullptr ? *prior_information : InitialInformation(model);
-  covariance_ = information.ldlt().solve(ReducedMatrix::Identity());
-  covariance_ = 0.5 * (covariance_ + covariance_.transpose());
+  return jacobian.transpose() * jacobian / noise_var;
+}
+
+// The posterior at the fit. Its pose covariance: (prior information + the markers') ^ -1, the prior
+// being the prediction's or, when there is none, the initial one. The velocity (constant velocity
+// only) is conditioned on the pose, which alone the markers see: v += A d, A = P_vx P_xx^-1, with d the
+// fit minus the prediction; P_vv -= A P_xv - A S A^T, P_vx = A S, S the new pose covariance.
+void HandTracker::Update(const FitResult& fit, const HandPose& predicted, const Matrix* predicted_cov) {
+  const HandModel& model = fitter_->model();
+  const Matrix markers = MarkerInformation(fit);
+  const bool restart = predicted_cov == nullptr;
+  const Matrix pose_cov = Inverse(markers + (restart ? InitialInformation(model) : Inverse(*predicted_cov)));
+  if (options_.model == MotionModel::kConstantVelocity) {
+    if (restart) {
+      velocity_.setZero();
+      velocity_cov_ = Diagonal(Sd(options_.motion).cwiseAbs2());  // a velocity of the random walk's size
+      cross_cov_.setZero();
+    } else {
+      // The predicted velocity blocks: P_vx + P_vv + a^2/2 and P_vv + a^2.
+      const Vector a2 = Sd(options_.acceleration).cwiseAbs2();
+      const Matrix vx = cross_cov_ + velocity_cov_ + Diagonal(0.5 * a2);
+      const Matrix vv = velocity_cov_ + Diagonal(a2);
+      const Matrix gain = vx * Inverse(*predicted_cov);
+      velocity_ += gain * Difference(model, predicted, fit.pose);
+      velocity_cov_ = vv - gain * vx.transpose() + gain * pose_cov * gain.transpose();
+      velocity_cov_ = 0.5 * (velocity_cov_ + velocity_cov_.transpose());
+      cross_cov_ = gain * pose_cov;
+    }
+  }
+  pose_cov_ = pose_cov;
   estimate_ = fit.pose;
 }
 

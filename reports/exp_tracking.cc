@@ -84,17 +84,21 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
   MotionSpeeds speeds;  // the same sequences at every level
   for (double level : levels) {
     const TrackerOptions tracker_options = ReportTrackerOptions(ctx.options.marker_noise, level);
-    FrameErrors refined, tracked;
+    TrackerOptions cv_options = tracker_options;
+    cv_options.model = MotionModel::kConstantVelocity;
+    FrameErrors refined, tracked, tracked_cv;
     for (int q = 0; q < sequences; ++q) {
       Rng rng = RngForItem(ctx.options.seed ^ 0x7ac4, static_cast<uint64_t>(q));
       const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
       for (size_t f = 1; f < truth.size(); ++f) speeds.Add(ctx.model, truth[f - 1], truth[f]);
-      HandTracker tracker(fitter, tracker_options);
+      HandTracker tracker(fitter, tracker_options), tracker_cv(fitter, cv_options);
       for (size_t f = 0; f < truth.size(); ++f) {
         const MarkerSet markers = PerturbMarkers(MarkersOf(ctx.model, truth[f]), level, ctx.options.marker_noise, rng);
         const FitResult plain = fitter.Fit(markers, tracker_options.fit);
         const FitResult track = tracker.Track(markers);
-        for (auto [run, fit] : {std::pair{&refined, &plain}, std::pair{&tracked, &track}}) {
+        const FitResult track_cv = tracker_cv.Track(markers);
+        for (auto [run, fit] :
+             {std::pair{&refined, &plain}, std::pair{&tracked, &track}, std::pair{&tracked_cv, &track_cv}}) {
           run->errors.push_back(ComparePoses(truth[f], fit->pose));
           run->frame.push_back(static_cast<int>(f));
           run->total_us += fit->time.total_us;
@@ -113,7 +117,9 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
       int first_frame;
     };
     for (const Row& row : {Row{"refined", &refined, 0}, Row{"tracked", &tracked, 0},
-                           Row{"tracked_from_frame_10", &tracked, kWarmUpFrames}}) {
+                           Row{"tracked_from_frame_10", &tracked, kWarmUpFrames},
+                           Row{"tracked_constant_velocity", &tracked_cv, 0},
+                           Row{"tracked_constant_velocity_from_frame_10", &tracked_cv, kWarmUpFrames}}) {
       const std::string key = "/" + row.name + "/" + LevelKey(level);
       const std::vector<double> wrist = Column(*row.run, row.first_frame, WristMax);
       s.metrics[Json::json_pointer(key + "/frames")] = wrist.size();
@@ -142,13 +148,18 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
   s.figures.push_back({RenderGnuplotFigure(ctx.Dir(), {"tracking_series", p.str(), 900, 480}),
                        "Wrist (max-axis) and little-finger (max-joint) errors per frame of the first sequence, 7.5 mm"});
 
-  const MotionNoise motion = ReportTrackerOptions(ctx.options.marker_noise, 7.5).motion;
+  const TrackerOptions defaults = ReportTrackerOptions(ctx.options.marker_noise, 7.5);
+  const MotionNoise& motion = defaults.motion;
+  const MotionNoise& acceleration = defaults.acceleration;
   s.metrics["sequences"] = sequences;
   s.metrics["frames_per_sequence"] = spec.frames;
   s.metrics["frames_per_key"] = spec.frames_per_key;
   s.metrics["motion_noise"] = {{"translation_mm", motion.translation_mm},
                                {"rotation_deg", motion.rotation_deg},
                                {"finger_deg", motion.finger_deg}};
+  s.metrics["acceleration_noise"] = {{"translation_mm", acceleration.translation_mm},
+                                     {"rotation_deg", acceleration.rotation_deg},
+                                     {"finger_deg", acceleration.finger_deg}};
   s.metrics["max_step"] = {{"finger_deg", speeds.finger_deg},
                            {"rotation_deg", speeds.rotation_deg},
                            {"translation_mm", speeds.translation_mm}};
@@ -164,9 +175,11 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
       FormatNumber(30 * speeds.finger_deg, 0) + " deg/s. Every frame gets fresh marker noise of the report's reading (" +
       NoiseDistributionName(ctx.options.marker_noise) +
       "). refined fits each frame alone; the tracker (fitter/tracker.h, docs/fitter.md \"Tracking\") fits it under "
-      "the previous frames' estimate as a Gaussian prior, an information filter with a random walk of 5 mm, 3 deg "
-      "and 5 deg per frame (the defaults of MotionNoise, set once from the sequences' speeds before the first run) "
-      "and the reading's per-axis sigma as the marker noise. The first frame of a sequence has no prior, so the "
+      "the previous frames' estimate as a Gaussian prior, an information filter with the reading's per-axis "
+      "sigma as the marker noise and one of two motion models: a random walk of 5 mm, 3 deg and 5 deg per frame "
+      "(tracked), or a constant velocity whose change per frame has sd 0.5 mm, 0.3 deg and 0.5 deg "
+      "(tracked_constant_velocity; a white-noise acceleration). Both are TrackerOptions' defaults, set once "
+      "from the sequences' speeds before the first run. The first frame of a sequence has no prior, so the "
       "tracked rows are given over all frames and from frame " + std::to_string(kWarmUpFrames) + ".");
   s.paragraphs.push_back(
       "This is not the paper's protocol, whose fits are per frame: it shows what the title's 'tracking' adds to "

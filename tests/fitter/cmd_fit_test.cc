@@ -277,18 +277,34 @@ TEST(CmdFit, TrackFitsJsonLinesAsFramesAndABadLineRestartsTheTrack) {
     }
     const bool has_prior = f != 0 && f != 11;
     EXPECT_EQ(j.contains("pose_prior"), has_prior) << "frame " << f << ": " << line.substr(0, 200);
-    if (has_prior) EXPECT_EQ(j["pose_prior"]["rejected"], false) << "frame " << f;
+    if (has_prior) {
+      EXPECT_EQ(j["pose_prior"]["rejected"], false) << "frame " << f;
+    }
     const FitResult expected = tracker.Track(frames[f]);
     EXPECT_NEAR(j["angles_deg"]["index_pip"].get<double>(), RadToDeg(expected.pose[kIndexPip]), 1e-9) << "frame " << f;
   }
-  for (const std::string bad : {"--method refined --track --out " + out,
+  for (const std::string& bad : {"--method refined --track --out " + out,
                                 "--method exact --track --marker-noise-mm 2 --out " + out,
                                 "--method refined --track --marker-noise-mm 2 --finger-prior gestures --out " + out,
                                 "--method refined --motion-mm 3 --out " + out,
-                                "--method refined --track --marker-noise-mm 2 --motion-finger-deg 0 --out " + out}) {
+                                "--method refined --track --marker-noise-mm 2 --motion-finger-deg 0 --out " + out,
+                                "--method refined --track --marker-noise-mm 2 --motion-model jerk --out " + out}) {
     r = RunCli("fit --markers " + in + " " + bad);
     EXPECT_NE(r.exit_code, 0) << bad;
     EXPECT_FALSE(r.output.empty()) << bad;
+  }
+  // --motion-model constant-velocity with its noise options: the library's tracker with those options.
+  r = RunCli("fit --markers " + in + " --method refined --track --marker-noise-mm 2.9 --motion-model constant-velocity "
+             "--motion-finger-deg 0.7 --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  options.model = MotionModel::kConstantVelocity;
+  options.acceleration.finger_deg = 0.7;
+  HandTracker cv(fitter, options);
+  std::istringstream cv_lines(ReadText(out));
+  for (int f = 0; f < 10 && std::getline(cv_lines, line); ++f) {
+    const FitResult expected = cv.Track(frames[f]);
+    EXPECT_NEAR(Json::parse(line)["angles_deg"]["index_pip"].get<double>(), RadToDeg(expected.pose[kIndexPip]), 1e-9)
+        << "constant velocity, frame " << f;
   }
   ASSERT_EQ(RunCli("pose --gesture fist --markers-out " + (dir / "one.json").string()).exit_code, 0);
   r = RunCli("fit --markers " + (dir / "one.json").string() + " --method refined --track --marker-noise-mm 2 --out " + out);
