@@ -9,6 +9,7 @@
 
 #include "core/palette.h"
 #include "core/units.h"
+#include "fitter/tracker.h"
 #include "hand/pose_io.h"
 #include "reports/e2e_experiments.h"
 #include "reports/gnuplot.h"
@@ -836,11 +837,111 @@ ReportSection Failed(const std::string& id, const std::string& title, const std:
 
 }  // namespace
 
+// Tracking end to end (beyond the paper): motion sequences rendered frame by frame from the report's
+// rig, detected and triangulated; refined per frame against the tracker (fitter/tracker.h) on the
+// same triangulated markers. A fingertip hidden in both views leaves its finger at the initial pose
+// in a per-frame fit; the tracker carries it from the frames where it was seen.
+ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fitter, Renderer& renderer,
+                             const MarkerDetector& detector) {
+  ReportSection s;
+  s.id = "e2e_tracking";
+  s.title = "End to end - tracking over rendered frames (beyond the paper)";
+  const int sequences = ctx.options.quick ? 2 : 10;
+  MotionSequenceSpec spec;
+  spec.frames = ctx.options.quick ? 12 : 40;
+  spec.max_wrist_rotation_rad = DegToRad(15);  // as e2e_accuracy
+  spec.max_translation_mm = 30;
+  // Rendering is noise-free, so the stated marker noise is the triangulation's: 0.14 mm mean 3-D
+  // error in e2e_accuracy, a per-axis sigma of about 0.09 mm, stated as 0.15. (The first run stated
+  // 0.5 mm, "rounded up": the prior then outweighed the markers and the wrist error rose from 0.17
+  // to 0.26 deg; docs/fitter.md, "Tracking".)
+  constexpr double kStatedNoiseMm = 0.15;
+  TrackerOptions tracker_options;
+  tracker_options.fit.method = FitMethod::kRefined;
+  tracker_options.fit.record_error_steps = false;
+  tracker_options.marker_noise_mm = kStatedNoiseMm;
+  struct Run {
+    std::vector<double> finger_mean, wrist, hidden_finger, seen_finger;
+    int rejected = 0;
+  };
+  TrackerOptions cv_options = tracker_options;
+  cv_options.model = MotionModel::kConstantVelocity;
+  Run refined, tracked, tracked_cv;
+  int frames = 0, frames_with_hidden_tip = 0, failed = 0;
+  for (int q = 0; q < sequences; ++q) {
+    ctx.log.Line("e2e tracking: sequence " + std::to_string(q + 1) + " / " + std::to_string(sequences));
+    Rng rng = RngForItem(ctx.options.seed ^ 0xe2e7, static_cast<uint64_t>(q));
+    const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
+    HandTracker tracker(fitter, tracker_options), tracker_cv(fitter, cv_options);
+    for (size_t f = 0; f < truth.size(); ++f) {
+      const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(truth[f], ctx.options.seed + q));
+      const MarkerSet& measured = r.markers.markers_in_cam1;
+      const FitResult plain = fitter.Fit(measured, tracker_options.fit);
+      const FitResult track = tracker.Track(measured);
+      const FitResult track_cv = tracker_cv.Track(measured);
+      ++frames;
+      if (plain.status == FitStatus::kFailed || track.status == FitStatus::kFailed ||
+          track_cv.status == FitStatus::kFailed) {
+        ++failed;
+        continue;
+      }
+      const FingerMask seen = MeasuredFingers(measured);
+      if (std::count(seen.begin(), seen.end(), false) > 0) ++frames_with_hidden_tip;
+      for (auto [run, fit] :
+           {std::pair{&refined, &plain}, std::pair{&tracked, &track}, std::pair{&tracked_cv, &track_cv}}) {
+        const FrameErrors e = Score(r.scene.truth, *fit, measured);
+        run->finger_mean.push_back(e.pose.finger_mean_deg);
+        run->wrist.push_back(e.pose.wrist_geodesic_deg);
+        const std::array<double, kNumFingers> pf = PerFingerErrorDeg(r.scene.truth.pose, fit->pose);
+        for (int k = 0; k < kNumFingers; ++k) (seen[k] ? run->seen_finger : run->hidden_finger).push_back(pf[k]);
+        run->rejected += fit->pose_prior_rejected ? 1 : 0;
+      }
+    }
+  }
+  HtmlTable t;
+  t.caption = "Noise-free rendering, report's rig, " + std::to_string(sequences) + " sequences of " +
+              std::to_string(spec.frames) + " frames: mean / p95 / max (deg) over the frames both fits produced; "
+              "target for a single frame (e2e_accuracy): mean finger joint error <= 0.5 deg";
+  t.header = {"method", "finger mean error", "wrist rotation error", "finger with its tip seen",
+              "finger with its tip hidden in both views", "prior rejected"};
+  for (auto [name, run] : {std::pair<std::string, const Run*>{"refined", &refined},
+                           {"tracked", &tracked},
+                           {"tracked_constant_velocity", &tracked_cv}}) {
+    const std::string k = "/" + name;
+    t.rows.push_back({name, RecordSummary(s.metrics, k + "/finger_mean_deg", run->finger_mean, 3),
+                      RecordSummary(s.metrics, k + "/wrist_deg", run->wrist, 3),
+                      RecordSummary(s.metrics, k + "/tip_seen_finger_deg", run->seen_finger, 3),
+                      run->hidden_finger.empty() ? "n/a"
+                                                 : RecordSummary(s.metrics, k + "/tip_hidden_finger_deg",
+                                                                 run->hidden_finger, 3),
+                      name == "refined" ? "-" : Record(s.metrics, k + "/prior_rejected", run->rejected, 0)});
+  }
+  s.tables.push_back(t);
+  s.metrics["sequences"] = sequences;
+  s.metrics["frames"] = frames;
+  s.metrics["frames_failed"] = failed;
+  s.metrics["frames_with_a_hidden_tip"] = frames_with_hidden_tip;
+  s.metrics["hidden_fingers"] = refined.hidden_finger.size();
+  s.metrics["stated_marker_noise_mm"] = kStatedNoiseMm;
+  s.paragraphs.push_back(
+      "Sequences as in the tracking section (SampleMotionSequence, a key every " + std::to_string(spec.frames_per_key) +
+      " frames) with the wrist within +-15 deg and +-30 mm, rendered from the report's rig (noise-free, 4x MSAA), "
+      "detected and triangulated; " + std::to_string(frames_with_hidden_tip) + " of " + std::to_string(frames) +
+      " frames have a fingertip hidden in both views (" + std::to_string(refined.hidden_finger.size()) +
+      " fingers), " + std::to_string(failed) + " frames gave no fit. refined fits each frame's triangulated markers "
+      "alone (without the one-view rays of e2e_accuracy); the tracker fits them under the previous frames' estimate "
+      "(random walk or constant velocity, TrackerOptions' defaults) with the marker noise stated as " + FormatNumber(kStatedNoiseMm, 1) +
+      " mm, about the triangulation's error (e2e_accuracy). A tip hidden from the start of its sequence gives the tracker "
+      "nothing to carry; one hidden after being seen keeps its tracked angles, which lag the motion by more each "
+      "frame.");
+  return s;
+}
+
 std::vector<ReportSection> RunEndToEndSections(const ExperimentContext& ctx, const HandFitter& fitter,
                                                const GestureClassifier& classifier, std::vector<std::string>& failed) {
   std::vector<ReportSection> out;
   if (!OsMesaAvailable()) {
-    for (const char* id : {"fig14", "e2e_accuracy", "e2e_gestures", "e2e_speed"}) {
+    for (const char* id : {"fig14", "e2e_accuracy", "e2e_gestures", "e2e_tracking", "e2e_speed"}) {
       out.push_back(Failed(id, std::string("End to end: ") + id, "OSMesa is not available on this machine"));
     }
     return out;
@@ -866,6 +967,7 @@ std::vector<ReportSection> RunEndToEndSections(const ExperimentContext& ctx, con
   guarded("e2e_accuracy", "End to end - accuracy", [&] { return RunAccuracy(ctx, fitter, renderer, detector); });
   guarded("e2e_gestures", "End to end - gesture recognition",
           [&] { return RunE2eGestures(ctx, fitter, classifier, renderer, detector); });
+  guarded("e2e_tracking", "End to end - tracking", [&] { return RunE2eTracking(ctx, fitter, renderer, detector); });
   guarded("e2e_speed", "End to end - frames per second", [&] { return RunSpeed(ctx, fitter); });
   return out;
 }

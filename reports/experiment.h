@@ -68,7 +68,7 @@ struct ReportOptions {
 // Every experiment section id, in page order (the "targets" section is always written).
 inline const std::vector<std::string> kReportSectionIds = {"fig3",   "fig12",  "fig13",        "noise",
                                                            "fig15",  "timing", "gestures",     "tracking", "fig14",
-                                                           "e2e_accuracy", "e2e_gestures", "e2e_speed"};
+                                                           "e2e_accuracy", "e2e_gestures", "e2e_tracking", "e2e_speed"};
 
 // Progress lines on stderr: "[report   12.3 s] fig13: ...".
 class ProgressLog {

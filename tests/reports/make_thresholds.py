@@ -58,6 +58,10 @@ def pointers():
         for q in ["wrist_max_deg", "little_max_deg", "finger_mean_deg"]:
             for stat in (["median", "p95"] if level == "L7.5mm" else ["p95"]):
                 out.append((f"/sections/tracking/tracked/{level}/{q}/{stat}", "max", False))
+    # ... and end to end on rendered sequences (the quick run's tips are hidden from the first frame,
+    # so only the seen fingers and the overall mean are guarded).
+    for q in ["finger_mean_deg/mean", "tip_seen_finger_deg/mean", "wrist_deg/mean"]:
+        out.append((f"/sections/e2e_tracking/tracked/{q}", "max", True))
     # The silhouette refinement (docs/silhouette.md): run on the report's rig only.
     for q in ["E/mean", "finger_mean_deg/mean"]:
         out.append((f"/sections/e2e_accuracy/report_rig_noise_free/refined_silhouette/{q}", "max", True))

@@ -102,7 +102,7 @@ void CheckEveryTargetAndSectionPresent() {
     if (!ReportHasFitter() && std::string(id) != "targets") continue;
     EXPECT_NE(html.find(std::string("<section id=\"") + id + "\">"), std::string::npos) << id;
   }
-  for (const char* id : {"fig14", "e2e_accuracy", "e2e_gestures", "e2e_speed"}) {
+  for (const char* id : {"fig14", "e2e_accuracy", "e2e_gestures", "e2e_tracking", "e2e_speed"}) {
     if (!ReportHasEndToEnd()) continue;
     EXPECT_NE(html.find(std::string("<section id=\"") + id + "\">"), std::string::npos) << id;
   }
