@@ -81,7 +81,7 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
               "finger mean error", "prior rejected", "mean time (us)"};
   DataBlock series{"one sequence at 7.5 mm: per-frame errors (deg)",
                    {"frame", "refined_wrist", "tracked_wrist", "refined_little", "tracked_little"}, {}};
-  MotionSpeeds speeds;  // the same sequences at every level
+  MotionSpeeds speeds;  // the same sequences at every level: measured at the first
   for (double level : levels) {
     const TrackerOptions tracker_options = ReportTrackerOptions(ctx.options.marker_noise, level);
     TrackerOptions cv_options = tracker_options;
@@ -90,7 +90,7 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
     for (int q = 0; q < sequences; ++q) {
       Rng rng = RngForItem(ctx.options.seed ^ 0x7ac4, static_cast<uint64_t>(q));
       const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
-      for (size_t f = 1; f < truth.size(); ++f) speeds.Add(ctx.model, truth[f - 1], truth[f]);
+      for (size_t f = 1; level == levels[0] && f < truth.size(); ++f) speeds.Add(ctx.model, truth[f - 1], truth[f]);
       HandTracker tracker(fitter, tracker_options), tracker_cv(fitter, cv_options);
       for (size_t f = 0; f < truth.size(); ++f) {
         const MarkerSet markers = PerturbMarkers(MarkersOf(ctx.model, truth[f]), level, ctx.options.marker_noise, rng);

@@ -1,5 +1,6 @@
 // µs per fit for each method on the same seeded marker sets, with accuracy beside speed and
-// the speed ratio to `generic` (measured in the same run).
+// the speed ratio to `generic` (measured in the same run); µs per frame of the tracker on a smooth
+// sequence, beside refined per frame on the same frames.
 //   build-x/bin/fitter_bench [--benchmark_filter=...]   (read the CPU column / cpu_us_per_fit)
 // Marker sets: 256 random valid poses (SampleFingerPose + a uniformly random wrist rotation
 // and translation), seed 2024, either noise-free or with uniform +-5 mm noise per axis
@@ -19,6 +20,7 @@
 #include "core/rng.h"
 #include "core/units.h"
 #include "fitter/fitter.h"
+#include "fitter/tracker.h"
 #include "hand/kinematics.h"
 #include "hand/pose_io.h"
 
@@ -149,6 +151,79 @@ void BM_Fit(benchmark::State& state, const FitOptions& options, double noise_mm)
   state.counters["failed_pct"] = 100.0 * failures / kNumSets;
 }
 
+// A smooth motion of kNumSets frames for the tracker: the reduced parameters eased between two of
+// the random poses above (fingers and translation linearly, the rotation by slerp), +-5 mm noise.
+const Dataset& Sequence() {
+  static const Dataset* sequence = [] {
+    auto* d = new Dataset;
+    const HandModel& model = Fitter().model();
+    const Dataset& poses = Sets(0.0);
+    const ReducedPose a = ToReduced(model, poses.truth[0]), b = ToReduced(model, poses.truth[1]);
+    const Eigen::Quaterniond qa(poses.truth[0].WorldFromWrist().linear());
+    const Eigen::Quaterniond qb(poses.truth[1].WorldFromWrist().linear());
+    Rng rng(kSeed + 1);
+    for (int i = 0; i < kNumSets; ++i) {
+      const double w = 0.5 * (1 - std::cos(kPi * i / (kNumSets - 1)));
+      ReducedPose p;
+      for (int k = 0; k < kNumReduced; ++k) p[k] = (1 - w) * a[k] + w * b[k];
+      HandPose pose = ToFull(model, p);
+      Eigen::Isometry3d x = pose.WorldFromWrist();
+      x.linear() = qa.slerp(w, qb).toRotationMatrix();
+      pose.SetWorldFromWrist(x);
+      const HandKinematics kin = ForwardKinematics(model, pose);
+      MarkerSet m;
+      for (int k = 0; k < kNumMarkers; ++k) {
+        Eigen::Vector3d q = kin.markers[k];
+        for (int c = 0; c < 3; ++c) q[c] += UniformReal(rng, -5.0, 5.0);
+        m.position_mm[k] = q;
+      }
+      d->truth.push_back(pose);
+      d->markers.push_back(m);
+    }
+    return d;
+  }();
+  return *sequence;
+}
+
+// µs per frame of HandTracker (fitter/tracker.h) on Sequence(), against refined per frame on the
+// same frames timed in the same run; mean wrist and finger errors of both.
+void BM_Track(benchmark::State& state, MotionModel model) {
+  const Dataset& d = Sequence();
+  TrackerOptions options;
+  options.fit = Options(FitMethod::kRefined);
+  options.marker_noise_mm = 5.0 / std::sqrt(3.0);
+  options.model = model;
+  const auto errors = [&](const FitResult& r, const HandPose& t, double* wrist, double* finger) {
+    *wrist += RadToDeg(Eigen::AngleAxisd(r.pose.WorldFromWrist().linear().transpose() * t.WorldFromWrist().linear()).angle());
+    for (int dof = kThumbCmcRot; dof < kNumDofs; ++dof) *finger += std::abs(RadToDeg(r.pose[dof] - t[dof])) / 21.0;
+  };
+  double wrist = 0, finger = 0, plain_wrist = 0, plain_finger = 0;
+  const double plain_start = CpuMicros();
+  std::vector<FitResult> plain;
+  for (const MarkerSet& m : d.markers) plain.push_back(Fitter().Fit(m, options.fit));
+  const double plain_us = (CpuMicros() - plain_start) / kNumSets;
+  double us = 0;
+  int64_t frames = 0;
+  for (auto _ : state) {
+    HandTracker tracker(Fitter(), options);
+    wrist = finger = plain_wrist = plain_finger = 0;
+    for (size_t i = 0; i < d.markers.size(); ++i) {
+      const double start = CpuMicros();
+      const FitResult r = tracker.Track(d.markers[i]);
+      us += CpuMicros() - start;
+      ++frames;
+      errors(r, d.truth[i], &wrist, &finger);
+      errors(plain[i], d.truth[i], &plain_wrist, &plain_finger);
+    }
+  }
+  state.counters["cpu_us_per_frame"] = us / static_cast<double>(frames);
+  state.counters["refined_cpu_us_per_frame"] = plain_us;
+  state.counters["wrist_err_mean_deg"] = wrist / kNumSets;
+  state.counters["refined_wrist_err_mean_deg"] = plain_wrist / kNumSets;
+  state.counters["finger_err_mean_deg"] = finger / kNumSets;
+  state.counters["refined_finger_err_mean_deg"] = plain_finger / kNumSets;
+}
+
 void RegisterAll() {
   for (double noise : {0.0, 5.0}) {
     const std::string suffix = noise == 0.0 ? "/noise_free" : "/noise_5mm";
@@ -159,6 +234,10 @@ void RegisterAll() {
     const std::string prior_name = "Fit/refined_gesture_prior" + suffix;
     benchmark::RegisterBenchmark(prior_name.c_str(), BM_Fit, GesturePriorOptions(noise), noise)
         ->Unit(benchmark::kMicrosecond);
+  }
+  for (MotionModel m : {MotionModel::kRandomWalk, MotionModel::kConstantVelocity}) {
+    const std::string name = "Track/" + MotionModelName(m) + "/noise_5mm";
+    benchmark::RegisterBenchmark(name.c_str(), BM_Track, m)->Unit(benchmark::kMillisecond);
   }
 }
 
