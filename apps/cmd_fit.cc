@@ -63,7 +63,8 @@ std::optional<TrackerOptions> TrackerOptionsFromCli(const FitArgs& args, bool ba
 void RunFit(const FitArgs& args) {
   const bool batch = args.batch || EndsWith(args.markers_file, ".jsonl") || EndsWith(args.markers_file, ".ndjson");
   const std::optional<TrackerOptions> tracking = TrackerOptionsFromCli(args, batch);
-  const FitOptions options = tracking ? tracking->fit : FitOptionsFromCli("fit", args.method, args.hand_scale, args.prior);
+  const FitOptions options =
+      tracking ? tracking->fit : FitOptionsFromCli("fit", args.method, args.hand_scale, args.prior);
   HANDFIT_CHECK(!args.out_file.empty(), "fit: give --out FILE");
   const HandFitter fitter{HandModel()};
   std::optional<HandTracker> tracker;

@@ -31,7 +31,8 @@ inline void AddFingerPriorOptions(CLI::App* cmd, FingerPriorArgs* args) {
   cmd->add_option("--prior-sigma-deg", args->sigma_deg, "the prior's sigma per finger angle, deg")
       ->capture_default_str();
   cmd->add_option("--marker-noise-mm", args->marker_noise_mm,
-                  "with --finger-prior (fit: or --track): the markers' noise, per-axis standard deviation in mm (required)");
+                  "with --finger-prior (fit: or --track): the markers' noise, per-axis standard deviation in mm "
+                  "(required)");
 }
 
 // The templates of --finger-prior: the gestures, or every *.json of a folder (sorted by name).

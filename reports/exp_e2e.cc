@@ -930,10 +930,11 @@ ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fit
       " frames have a fingertip hidden in both views (" + std::to_string(refined.hidden_finger.size()) +
       " fingers), " + std::to_string(failed) + " frames gave no fit. refined fits each frame's triangulated markers "
       "alone (without the one-view rays of e2e_accuracy); the tracker fits them under the previous frames' estimate "
-      "(random walk or constant velocity, TrackerOptions' defaults) with the marker noise stated as " + FormatNumber(kStatedNoiseMm, 2) +
-      " mm, about the triangulation's error (e2e_accuracy). A tip hidden from the start of its sequence gives the tracker "
-      "nothing to carry; one hidden after being seen keeps its tracked angles, which lag the motion by more each "
-      "frame.");
+      "(random walk or constant velocity, TrackerOptions' defaults) with the marker noise stated as " +
+      FormatNumber(kStatedNoiseMm, 2) +
+      " mm, about the triangulation's error (e2e_accuracy). A tip hidden from the start of its sequence gives the "
+      "tracker nothing to carry; one hidden after being seen keeps its tracked angles, which lag the motion by "
+      "more each frame.");
   return s;
 }
 

@@ -48,10 +48,13 @@ struct MotionSpeeds {
   double finger_deg = 0, rotation_deg = 0, translation_mm = 0;
   void Add(const HandModel& model, const HandPose& a, const HandPose& b) {
     const ReducedPose ra = ToReduced(model, a, 1e-6), rb = ToReduced(model, b, 1e-6);
-    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) finger_deg = std::max(finger_deg, RadToDeg(std::abs(rb[i] - ra[i])));
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+      finger_deg = std::max(finger_deg, RadToDeg(std::abs(rb[i] - ra[i])));
+    }
     const Eigen::AngleAxisd step(a.WorldFromWrist().linear().transpose() * b.WorldFromWrist().linear());
     rotation_deg = std::max(rotation_deg, RadToDeg(step.angle()));
-    translation_mm = std::max(translation_mm, (b.WorldFromWrist().translation() - a.WorldFromWrist().translation()).norm());
+    const Eigen::Vector3d move = b.WorldFromWrist().translation() - a.WorldFromWrist().translation();
+    translation_mm = std::max(translation_mm, move.norm());
   }
 };
 
@@ -146,7 +149,8 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
     << " '' using 1:4 with lines dt 2 lc rgb '#d95f02' title 'refined little finger',"
     << " '' using 1:5 with lines dt 2 lw 2 lc rgb '#1b9e77' title 'tracked little finger'\n";
   s.figures.push_back({RenderGnuplotFigure(ctx.Dir(), {"tracking_series", p.str(), 900, 480}),
-                       "Wrist (max-axis) and little-finger (max-joint) errors per frame of the first sequence, 7.5 mm"});
+                       "Wrist (max-axis) and little-finger (max-joint) errors per frame of the first sequence, "
+                       "7.5 mm"});
 
   const TrackerOptions defaults = ReportTrackerOptions(ctx.options.marker_noise, 7.5);
   const MotionNoise& motion = defaults.motion;
@@ -172,7 +176,8 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
       FormatNumber(speeds.finger_deg, 1) + " deg for a finger parameter, " + FormatNumber(speeds.rotation_deg, 1) +
       " deg of wrist rotation, " + FormatNumber(speeds.translation_mm, 1) +
       " mm of wrist translation; at 30 frames/s a finger joint turns by up to " +
-      FormatNumber(30 * speeds.finger_deg, 0) + " deg/s. Every frame gets fresh marker noise of the report's reading (" +
+      FormatNumber(30 * speeds.finger_deg, 0) +
+      " deg/s. Every frame gets fresh marker noise of the report's reading (" +
       NoiseDistributionName(ctx.options.marker_noise) +
       "). refined fits each frame alone; the tracker (fitter/tracker.h, docs/fitter.md \"Tracking\") fits it under "
       "the previous frames' estimate as a Gaussian prior, an information filter with the reading's per-axis "

@@ -256,7 +256,9 @@ TEST(CmdFit, TrackFitsJsonLinesAsFramesAndABadLineRestartsTheTrack) {
   }
   {
     std::ofstream in(dir / "frames.jsonl");
-    for (int f = 0; f < 20; ++f) in << (f == 10 ? std::string("{\"units\": ") : MarkerSetToJson(frames[f]).dump()) << "\n";
+    for (int f = 0; f < 20; ++f) {
+      in << (f == 10 ? std::string("{\"units\": ") : MarkerSetToJson(frames[f]).dump()) << "\n";  // 10: malformed
+    }
   }
   const std::string in = (dir / "frames.jsonl").string(), out = (dir / "track.jsonl").string();
   auto r = RunCli("fit --markers " + in + " --method refined --track --marker-noise-mm 2.9 --out " + out);
@@ -307,7 +309,8 @@ TEST(CmdFit, TrackFitsJsonLinesAsFramesAndABadLineRestartsTheTrack) {
         << "constant velocity, frame " << f;
   }
   ASSERT_EQ(RunCli("pose --gesture fist --markers-out " + (dir / "one.json").string()).exit_code, 0);
-  r = RunCli("fit --markers " + (dir / "one.json").string() + " --method refined --track --marker-noise-mm 2 --out " + out);
+  r = RunCli("fit --markers " + (dir / "one.json").string() +
+             " --method refined --track --marker-noise-mm 2 --out " + out);
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("--track needs JSON Lines"), std::string::npos) << r.output;
 }
