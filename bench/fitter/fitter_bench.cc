@@ -194,8 +194,8 @@ void BM_Track(benchmark::State& state, MotionModel model) {
   options.marker_noise_mm = 5.0 / std::sqrt(3.0);
   options.model = model;
   const auto errors = [&](const FitResult& r, const HandPose& t, double* wrist, double* finger) {
-    const Eigen::AngleAxisd d(r.pose.WorldFromWrist().linear().transpose() * t.WorldFromWrist().linear());
-    *wrist += RadToDeg(d.angle());
+    const Eigen::AngleAxisd relative(r.pose.WorldFromWrist().linear().transpose() * t.WorldFromWrist().linear());
+    *wrist += RadToDeg(relative.angle());
     for (int dof = kThumbCmcRot; dof < kNumDofs; ++dof) *finger += std::abs(RadToDeg(r.pose[dof] - t[dof])) / 21.0;
   };
   double wrist = 0, finger = 0, plain_wrist = 0, plain_finger = 0;
