@@ -52,10 +52,12 @@ std::optional<TrackerOptions> TrackerOptionsFromCli(const FitArgs& args, bool ba
   tracker.fit = FitOptionsFromCli("fit", args.method, args.hand_scale);
   tracker.marker_noise_mm = *args.prior.marker_noise_mm;
   tracker.model = MotionModelFromName(args.motion_model);
-  MotionNoise& noise = tracker.model == MotionModel::kRandomWalk ? tracker.motion : tracker.acceleration;
-  noise.translation_mm = args.motion_mm.value_or(noise.translation_mm);
-  noise.rotation_deg = args.motion_rotation_deg.value_or(noise.rotation_deg);
-  noise.finger_deg = args.motion_finger_deg.value_or(noise.finger_deg);
+  // Each option sets the noise of its parameters' motion: the velocity's change where they have one.
+  MotionNoise& wrist = tracker.model == MotionModel::kRandomWalk ? tracker.motion : tracker.acceleration;
+  MotionNoise& fingers = tracker.model == MotionModel::kConstantVelocity ? tracker.acceleration : tracker.motion;
+  wrist.translation_mm = args.motion_mm.value_or(wrist.translation_mm);
+  wrist.rotation_deg = args.motion_rotation_deg.value_or(wrist.rotation_deg);
+  fingers.finger_deg = args.motion_finger_deg.value_or(fingers.finger_deg);
   tracker.Check();
   return tracker;
 }
@@ -166,13 +168,13 @@ void RegisterFitCommand(CLI::App& app) {
                 "refined, JSON Lines: the lines are consecutive frames, each fitted under the previous frames' "
                 "estimate as a prior (docs/fitter.md, Tracking); needs --marker-noise-mm");
   cmd->add_option("--motion-model", args->motion_model,
-                  "with --track: random-walk (the pose changes by a Gaussian step per frame) or constant-velocity "
-                  "(the velocity does)")
+                  "with --track: random-walk (the pose changes by a Gaussian step per frame), constant-velocity "
+                  "(the velocity does), or constant-velocity-wrist (the wrist's velocity does, the fingers walk)")
       ->capture_default_str()
       ->needs(track);
   cmd->add_option("--motion-mm", args->motion_mm,
                   "with --track: sd per frame of the wrist translation's change (random walk, default 5) or of its "
-                  "velocity's change (constant velocity, default 0.5)")
+                  "velocity's change (with a velocity, default 0.5)")
       ->needs(track);
   cmd->add_option("--motion-rotation-deg", args->motion_rotation_deg,
                   "with --track: the same for the wrist rotation about each body axis (defaults 3 / 0.3)")

@@ -68,13 +68,21 @@ HandPose Moved(const HandModel& model, const HandPose& pose, const ReducedVector
 }  // namespace
 
 std::string MotionModelName(MotionModel model) {
-  return model == MotionModel::kRandomWalk ? "random-walk" : "constant-velocity";
+  switch (model) {
+    case MotionModel::kRandomWalk: return "random-walk";
+    case MotionModel::kConstantVelocity: return "constant-velocity";
+    case MotionModel::kConstantVelocityWrist: return "constant-velocity-wrist";
+  }
+  return "?";
 }
 
 MotionModel MotionModelFromName(const std::string& name) {
-  if (name == "random-walk") return MotionModel::kRandomWalk;
-  if (name == "constant-velocity") return MotionModel::kConstantVelocity;
-  throw std::invalid_argument("unknown motion model '" + name + "' (random-walk, constant-velocity)");
+  for (MotionModel m :
+       {MotionModel::kRandomWalk, MotionModel::kConstantVelocity, MotionModel::kConstantVelocityWrist}) {
+    if (name == MotionModelName(m)) return m;
+  }
+  throw std::invalid_argument("unknown motion model '" + name +
+                              "' (random-walk, constant-velocity, constant-velocity-wrist)");
 }
 
 void TrackerOptions::Check() const {
@@ -103,18 +111,24 @@ HandTracker::HandTracker(const HandFitter& fitter, const TrackerOptions& options
 
 void HandTracker::Reset() { estimate_.reset(); }
 
-// The prediction for the next frame and its pose covariance. Random walk: the same pose, P + Q.
-// Constant velocity (F = [I I; 0 I], Q = a^2 [1/4 1/2; 1/2 1] per parameter): the pose moved by the
-// velocity, P_xx + P_xv + P_vx + P_vv + a^2/4; the velocity blocks are advanced in Update.
+// The prediction for the next frame and its pose covariance. A parameter on a random walk keeps its
+// value and adds motion^2; one with a velocity (F = [I I; 0 I], Q = a^2 [1/4 1/2; 1/2 1]) moves by it
+// and adds a^2/4: P_xx + P_xv + P_vx + P_vv + Q_x (the velocity blocks are zero for the former). The
+// velocity blocks are advanced in Update.
 void HandTracker::Predict(HandPose* pose, Matrix* covariance) const {
-  if (options_.model == MotionModel::kRandomWalk) {
-    *pose = *estimate_;
-    *covariance = pose_cov_ + Diagonal(Sd(options_.motion).cwiseAbs2());
-    return;
-  }
-  *pose = Moved(fitter_->model(), *estimate_, velocity_);
-  const Vector a2 = Sd(options_.acceleration).cwiseAbs2();
-  *covariance = pose_cov_ + cross_cov_ + cross_cov_.transpose() + velocity_cov_ + Diagonal(0.25 * a2);
+  *pose = velocity_.isZero() ? *estimate_ : Moved(fitter_->model(), *estimate_, velocity_);
+  const Vector moving = Moving();
+  const Vector q = moving.cwiseProduct(0.25 * Sd(options_.acceleration).cwiseAbs2()) +
+                   (Vector::Ones() - moving).cwiseProduct(Sd(options_.motion).cwiseAbs2());
+  *covariance = pose_cov_ + cross_cov_ + cross_cov_.transpose() + velocity_cov_ + Diagonal(q);
+}
+
+// 1 for the parameters with a velocity in the state (MotionModel), 0 for those on a random walk.
+HandTracker::Vector HandTracker::Moving() const {
+  Vector moving = Vector::Zero();
+  if (options_.model == MotionModel::kConstantVelocity) moving.setOnes();
+  if (options_.model == MotionModel::kConstantVelocityWrist) moving.head<6>().setOnes();
+  return moving;
 }
 
 FitResult HandTracker::Track(const MarkerSet& markers) {
@@ -155,22 +169,24 @@ HandTracker::Matrix HandTracker::MarkerInformation(const FitResult& fit) const {
 }
 
 // The posterior at the fit. Its pose covariance: (prior information + the markers') ^ -1, the prior
-// being the prediction's or, when there is none, the initial one. The velocity (constant velocity
-// only) is conditioned on the pose, which alone the markers see: v += A d, A = P_vx P_xx^-1, with d the
-// fit minus the prediction; P_vv -= A P_xv - A S A^T, P_vx = A S, S the new pose covariance.
+// being the prediction's or, when there is none, the initial one. The velocity is conditioned on the
+// pose, which alone the markers see: v += A d, A = P_vx P_xx^-1, with d the fit minus the prediction;
+// P_vv -= A P_xv - A S A^T, P_vx = A S, S the new pose covariance. The rows of parameters without a
+// velocity stay zero throughout (their a^2 terms are masked out), so the random walk needs no branch.
 void HandTracker::Update(const FitResult& fit, const HandPose& predicted, const Matrix* predicted_cov) {
   const HandModel& model = fitter_->model();
   const Matrix markers = MarkerInformation(fit);
   const bool restart = predicted_cov == nullptr;
   const Matrix pose_cov = Inverse(markers + (restart ? InitialInformation(model) : Inverse(*predicted_cov)));
-  if (options_.model == MotionModel::kConstantVelocity) {
+  const Vector moving = Moving();
+  if (!moving.isZero()) {
     if (restart) {
       velocity_.setZero();
-      velocity_cov_ = Diagonal(Sd(options_.motion).cwiseAbs2());  // a velocity of the random walk's size
+      velocity_cov_ = Diagonal(moving.cwiseProduct(Sd(options_.motion).cwiseAbs2()));  // the random walk's size
       cross_cov_.setZero();
     } else {
       // The predicted velocity blocks: P_vx + P_vv + a^2/2 and P_vv + a^2.
-      const Vector a2 = Sd(options_.acceleration).cwiseAbs2();
+      const Vector a2 = moving.cwiseProduct(Sd(options_.acceleration).cwiseAbs2());
       const Matrix vx = cross_cov_ + velocity_cov_ + Diagonal(0.5 * a2);
       const Matrix vv = velocity_cov_ + Diagonal(a2);
       const Matrix gain = vx * Inverse(*predicted_cov);

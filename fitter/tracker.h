@@ -21,9 +21,11 @@ namespace handfit {
 //   kRandomWalk: the pose's change per frame is Gaussian, sd MotionNoise per parameter;
 //   kConstantVelocity: the state holds a velocity too (per frame; the rotation's in body axes), the
 //     pose moves by it, and the velocity's change per frame is Gaussian, sd `acceleration` (a
-//     discrete white-noise acceleration model).
-enum class MotionModel { kRandomWalk, kConstantVelocity };
-std::string MotionModelName(MotionModel model);           // "random-walk", "constant-velocity"
+//     discrete white-noise acceleration model);
+//   kConstantVelocityWrist: the wrist's six parameters so, the fingers on the random walk.
+enum class MotionModel { kRandomWalk, kConstantVelocity, kConstantVelocityWrist };
+// "random-walk", "constant-velocity", "constant-velocity-wrist"
+std::string MotionModelName(MotionModel model);
 MotionModel MotionModelFromName(const std::string& name);  // throws std::invalid_argument naming it
 
 // One standard deviation per frame (random walk: of the pose's change; constant velocity: of the
@@ -39,8 +41,8 @@ struct TrackerOptions {
   FitOptions fit;                // method refined, no finger or pose prior (the tracker sets the latter)
   double marker_noise_mm = 1.0;  // per-axis sigma of the measured markers, input units
   MotionModel model = MotionModel::kRandomWalk;
-  MotionNoise motion;                      // kRandomWalk
-  MotionNoise acceleration{0.5, 0.3, 0.5};  // kConstantVelocity
+  MotionNoise motion;                      // the parameters on a random walk
+  MotionNoise acceleration{0.5, 0.3, 0.5};  // those with a velocity
   double gate_chi2 = 45.3;                 // PosePrior::gate_chi2
   void Check() const;                      // throws std::invalid_argument naming the value
 };
@@ -60,6 +62,7 @@ class HandTracker {
  private:
   using Vector = Eigen::Matrix<double, kNumReduced, 1>;
   using Matrix = Eigen::Matrix<double, kNumReduced, kNumReduced>;
+  Vector Moving() const;
   Matrix MarkerInformation(const FitResult& fit) const;
   void Predict(HandPose* pose, Matrix* covariance) const;
   void Update(const FitResult& fit, const HandPose& predicted, const Matrix* predicted_covariance);

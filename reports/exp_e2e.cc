@@ -864,31 +864,33 @@ ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fit
     std::vector<double> finger_mean, wrist, hidden_finger, seen_finger;
     int rejected = 0;
   };
-  TrackerOptions cv_options = tracker_options;
+  TrackerOptions cv_options = tracker_options, cvw_options = tracker_options;
   cv_options.model = MotionModel::kConstantVelocity;
-  Run refined, tracked, tracked_cv;
+  cvw_options.model = MotionModel::kConstantVelocityWrist;
+  Run refined, tracked, tracked_cv, tracked_cvw;
   int frames = 0, frames_with_hidden_tip = 0, failed = 0;
   for (int q = 0; q < sequences; ++q) {
     ctx.log.Line("e2e tracking: sequence " + std::to_string(q + 1) + " / " + std::to_string(sequences));
     Rng rng = RngForItem(ctx.options.seed ^ 0xe2e7, static_cast<uint64_t>(q));
     const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
-    HandTracker tracker(fitter, tracker_options), tracker_cv(fitter, cv_options);
+    HandTracker tracker(fitter, tracker_options), tracker_cv(fitter, cv_options), tracker_cvw(fitter, cvw_options);
     for (size_t f = 0; f < truth.size(); ++f) {
       const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(truth[f], ctx.options.seed + q));
       const MarkerSet& measured = r.markers.markers_in_cam1;
       const FitResult plain = fitter.Fit(measured, tracker_options.fit);
       const FitResult track = tracker.Track(measured);
       const FitResult track_cv = tracker_cv.Track(measured);
+      const FitResult track_cvw = tracker_cvw.Track(measured);
       ++frames;
       if (plain.status == FitStatus::kFailed || track.status == FitStatus::kFailed ||
-          track_cv.status == FitStatus::kFailed) {
+          track_cv.status == FitStatus::kFailed || track_cvw.status == FitStatus::kFailed) {
         ++failed;
         continue;
       }
       const FingerMask seen = MeasuredFingers(measured);
       if (std::count(seen.begin(), seen.end(), false) > 0) ++frames_with_hidden_tip;
-      for (auto [run, fit] :
-           {std::pair{&refined, &plain}, std::pair{&tracked, &track}, std::pair{&tracked_cv, &track_cv}}) {
+      for (auto [run, fit] : {std::pair{&refined, &plain}, std::pair{&tracked, &track},
+                              std::pair{&tracked_cv, &track_cv}, std::pair{&tracked_cvw, &track_cvw}}) {
         const FrameErrors e = Score(r.scene.truth, *fit, measured);
         run->finger_mean.push_back(e.pose.finger_mean_deg);
         run->wrist.push_back(e.pose.wrist_geodesic_deg);
@@ -906,7 +908,8 @@ ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fit
               "finger with its tip hidden in both views", "prior rejected"};
   for (auto [name, run] : {std::pair<std::string, const Run*>{"refined", &refined},
                            {"tracked", &tracked},
-                           {"tracked_constant_velocity", &tracked_cv}}) {
+                           {"tracked_constant_velocity", &tracked_cv},
+                           {"tracked_constant_velocity_wrist", &tracked_cvw}}) {
     const std::string k = "/" + name;
     t.rows.push_back({name, RecordSummary(s.metrics, k + "/finger_mean_deg", run->finger_mean, 3),
                       RecordSummary(s.metrics, k + "/wrist_deg", run->wrist, 3),
@@ -930,7 +933,8 @@ ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fit
       " frames have a fingertip hidden in both views (" + std::to_string(refined.hidden_finger.size()) +
       " fingers), " + std::to_string(failed) + " frames gave no fit. refined fits each frame's triangulated markers "
       "alone (without the one-view rays of e2e_accuracy); the tracker fits them under the previous frames' estimate "
-      "(random walk or constant velocity, TrackerOptions' defaults) with the marker noise stated as " +
+      "(random walk, constant velocity, or the wrist with a constant velocity and the fingers on the random walk; "
+      "TrackerOptions' defaults) with the marker noise stated as " +
       FormatNumber(kStatedNoiseMm, 2) +
       " mm, about the triangulation's error (e2e_accuracy). A tip hidden from the start of its sequence gives the "
       "tracker nothing to carry; one hidden after being seen keeps its tracked angles, which lag the motion by "

@@ -87,21 +87,23 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
   MotionSpeeds speeds;  // the same sequences at every level: measured at the first
   for (double level : levels) {
     const TrackerOptions tracker_options = ReportTrackerOptions(ctx.options.marker_noise, level);
-    TrackerOptions cv_options = tracker_options;
+    TrackerOptions cv_options = tracker_options, cvw_options = tracker_options;
     cv_options.model = MotionModel::kConstantVelocity;
-    FrameErrors refined, tracked, tracked_cv;
+    cvw_options.model = MotionModel::kConstantVelocityWrist;
+    FrameErrors refined, tracked, tracked_cv, tracked_cvw;
     for (int q = 0; q < sequences; ++q) {
       Rng rng = RngForItem(ctx.options.seed ^ 0x7ac4, static_cast<uint64_t>(q));
       const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
       for (size_t f = 1; level == levels[0] && f < truth.size(); ++f) speeds.Add(ctx.model, truth[f - 1], truth[f]);
-      HandTracker tracker(fitter, tracker_options), tracker_cv(fitter, cv_options);
+      HandTracker tracker(fitter, tracker_options), tracker_cv(fitter, cv_options), tracker_cvw(fitter, cvw_options);
       for (size_t f = 0; f < truth.size(); ++f) {
         const MarkerSet markers = PerturbMarkers(MarkersOf(ctx.model, truth[f]), level, ctx.options.marker_noise, rng);
         const FitResult plain = fitter.Fit(markers, tracker_options.fit);
         const FitResult track = tracker.Track(markers);
         const FitResult track_cv = tracker_cv.Track(markers);
-        for (auto [run, fit] :
-             {std::pair{&refined, &plain}, std::pair{&tracked, &track}, std::pair{&tracked_cv, &track_cv}}) {
+        const FitResult track_cvw = tracker_cvw.Track(markers);
+        for (auto [run, fit] : {std::pair{&refined, &plain}, std::pair{&tracked, &track},
+                                std::pair{&tracked_cv, &track_cv}, std::pair{&tracked_cvw, &track_cvw}}) {
           run->errors.push_back(ComparePoses(truth[f], fit->pose));
           run->frame.push_back(static_cast<int>(f));
           run->total_us += fit->time.total_us;
@@ -122,7 +124,9 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
     for (const Row& row : {Row{"refined", &refined, 0}, Row{"tracked", &tracked, 0},
                            Row{"tracked_from_frame_10", &tracked, kWarmUpFrames},
                            Row{"tracked_constant_velocity", &tracked_cv, 0},
-                           Row{"tracked_constant_velocity_from_frame_10", &tracked_cv, kWarmUpFrames}}) {
+                           Row{"tracked_constant_velocity_from_frame_10", &tracked_cv, kWarmUpFrames},
+                           Row{"tracked_constant_velocity_wrist", &tracked_cvw, 0},
+                           Row{"tracked_constant_velocity_wrist_from_frame_10", &tracked_cvw, kWarmUpFrames}}) {
       const std::string key = "/" + row.name + "/" + LevelKey(level);
       const std::vector<double> wrist = Column(*row.run, row.first_frame, WristMax);
       s.metrics[Json::json_pointer(key + "/frames")] = wrist.size();
@@ -183,8 +187,9 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
       "the previous frames' estimate as a Gaussian prior, an information filter with the reading's per-axis "
       "sigma as the marker noise and one of two motion models: a random walk of 5 mm, 3 deg and 5 deg per frame "
       "(tracked), or a constant velocity whose change per frame has sd 0.5 mm, 0.3 deg and 0.5 deg "
-      "(tracked_constant_velocity; a white-noise acceleration). Both are TrackerOptions' defaults, set once "
-      "from the sequences' speeds before the first run. The first frame of a sequence has no prior, so the "
+      "(tracked_constant_velocity; a white-noise acceleration), or the wrist so and the fingers on the random walk "
+      "(tracked_constant_velocity_wrist). The noises are TrackerOptions' defaults, set once from the sequences' "
+      "speeds before the first run. The first frame of a sequence has no prior, so the "
       "tracked rows are given over all frames and from frame " + std::to_string(kWarmUpFrames) + ".");
   s.paragraphs.push_back(
       "This is not the paper's protocol, whose fits are per frame: it shows what the title's 'tracking' adds to "

@@ -236,7 +236,8 @@ void RegisterAll() {
     benchmark::RegisterBenchmark(prior_name.c_str(), BM_Fit, GesturePriorOptions(noise), noise)
         ->Unit(benchmark::kMicrosecond);
   }
-  for (MotionModel m : {MotionModel::kRandomWalk, MotionModel::kConstantVelocity}) {
+  for (MotionModel m :
+       {MotionModel::kRandomWalk, MotionModel::kConstantVelocity, MotionModel::kConstantVelocityWrist}) {
     const std::string name = "Track/" + MotionModelName(m) + "/noise_5mm";
     benchmark::RegisterBenchmark(name.c_str(), BM_Track, m)->Unit(benchmark::kMillisecond);
   }

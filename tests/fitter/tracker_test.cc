@@ -302,31 +302,35 @@ TEST(HandTracker, HalvesTheErrorsOfPerFrameFitsOnSmoothMotionAndIsDeterministic)
   EXPECT_EQ(first_run, second_run);
 }
 
-// The constant-velocity model on the same kind of motion: it too must beat per-frame fits clearly,
-// and it must differ from the random walk (a velocity that is never used would not).
-TEST(HandTracker, ConstantVelocityAlsoBeatsPerFrameFitsAndDiffersFromTheRandomWalk) {
+// The models with a velocity on the same kind of smooth motion: the wrist is what a velocity is for,
+// so each must track it better than the random walk on the same frames (which itself beats per-frame
+// fits, above), and differ from it (a velocity that is never used would not).
+TEST(HandTracker, ConstantVelocityModelsAlsoBeatPerFrameFitsAndDifferFromTheRandomWalk) {
   const HandModel model;
   const HandFitter fitter(model);
-  TrackerOptions cv = Tracking();
-  cv.model = MotionModel::kConstantVelocity;
-  double plain_sum = 0, cv_sum = 0, max_difference = 0;
-  for (int seq = 0; seq < 4; ++seq) {
-    Rng rng = RngForItem(47, static_cast<uint64_t>(seq));
-    const std::vector<HandPose> truth = Motion(model, rng, 40);
-    HandTracker walk(fitter, Tracking()), velocity(fitter, cv);
-    for (size_t f = 0; f < truth.size(); ++f) {
-      const MarkerSet markers = testing::AddUniformNoise(testing::MarkersOf(model, truth[f]), kLevelMm, rng);
-      const FitResult a = walk.Track(markers), b = velocity.Track(markers);
-      EXPECT_FALSE(b.pose_prior_rejected) << "sequence " << seq << " frame " << f << ": " << b.message;
-      for (int d = 0; d < kNumDofs; ++d) max_difference = std::max(max_difference, std::abs(a.pose[d] - b.pose[d]));
-      if (f < 5) continue;
-      plain_sum += ErrorsOf(model, truth[f], fitter.Fit(markers, Refined()).pose).wrist_deg;
-      cv_sum += ErrorsOf(model, truth[f], b.pose).wrist_deg;
+  for (MotionModel m : {MotionModel::kConstantVelocity, MotionModel::kConstantVelocityWrist}) {
+    SCOPED_TRACE(MotionModelName(m));
+    TrackerOptions cv = Tracking();
+    cv.model = m;
+    double walk_sum = 0, cv_sum = 0, max_difference = 0;
+    for (int seq = 0; seq < 4; ++seq) {
+      Rng rng = RngForItem(47, static_cast<uint64_t>(seq));
+      const std::vector<HandPose> truth = Motion(model, rng, 40);
+      HandTracker walk(fitter, Tracking()), velocity(fitter, cv);
+      for (size_t f = 0; f < truth.size(); ++f) {
+        const MarkerSet markers = testing::AddUniformNoise(testing::MarkersOf(model, truth[f]), kLevelMm, rng);
+        const FitResult a = walk.Track(markers), b = velocity.Track(markers);
+        EXPECT_FALSE(b.pose_prior_rejected) << "sequence " << seq << " frame " << f << ": " << b.message;
+        for (int d = 0; d < kNumDofs; ++d) max_difference = std::max(max_difference, std::abs(a.pose[d] - b.pose[d]));
+        if (f < 5) continue;
+        walk_sum += ErrorsOf(model, truth[f], a.pose).wrist_deg;
+        cv_sum += ErrorsOf(model, truth[f], b.pose).wrist_deg;
+      }
     }
+    EXPECT_LT(cv_sum, walk_sum);
+    EXPECT_GT(max_difference, 1e-3);
+    EXPECT_EQ(MotionModelFromName(MotionModelName(m)), m);
   }
-  EXPECT_LT(cv_sum, 0.6 * plain_sum);
-  EXPECT_GT(max_difference, 1e-3);
-  EXPECT_EQ(MotionModelFromName(MotionModelName(MotionModel::kConstantVelocity)), MotionModel::kConstantVelocity);
   EXPECT_THROW(MotionModelFromName("jerk"), std::invalid_argument);
 }
 

@@ -58,6 +58,8 @@ def pointers():
         for q in ["wrist_max_deg", "little_max_deg", "finger_mean_deg"]:
             for stat in (["median", "p95"] if level == "L7.5mm" else ["p95"]):
                 out.append((f"/sections/tracking/tracked/{level}/{q}/{stat}", "max", False))
+    for q in ["wrist_max_deg", "finger_mean_deg"]:  # the wrist with a velocity, the fingers walking
+        out.append((f"/sections/tracking/tracked_constant_velocity_wrist/L7.5mm/{q}/p95", "max", False))
     # ... and end to end on rendered sequences (the quick run's tips are hidden from the first frame,
     # so only the seen fingers and the overall mean are guarded).
     for q in ["finger_mean_deg/mean", "tip_seen_finger_deg/mean", "wrist_deg/mean"]:
