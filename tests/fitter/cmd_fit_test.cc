@@ -308,6 +308,23 @@ TEST(CmdFit, TrackFitsJsonLinesAsFramesAndABadLineRestartsTheTrack) {
     EXPECT_NEAR(Json::parse(line)["angles_deg"]["index_pip"].get<double>(), RadToDeg(expected.pose[kIndexPip]), 1e-9)
         << "constant velocity, frame " << f;
   }
+  // constant-velocity-wrist: --motion-mm sets the wrist's acceleration, --motion-finger-deg the
+  // fingers' random walk.
+  r = RunCli("fit --markers " + in + " --method refined --track --marker-noise-mm 2.9 --motion-model "
+             "constant-velocity-wrist --motion-mm 0.7 --motion-finger-deg 4 --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  TrackerOptions hybrid = options;
+  hybrid.model = MotionModel::kConstantVelocityWrist;
+  hybrid.acceleration = TrackerOptions().acceleration;
+  hybrid.acceleration.translation_mm = 0.7;
+  hybrid.motion.finger_deg = 4;
+  HandTracker cvw(fitter, hybrid);
+  std::istringstream cvw_lines(ReadText(out));
+  for (int f = 0; f < 10 && std::getline(cvw_lines, line); ++f) {
+    const FitResult expected = cvw.Track(frames[f]);
+    EXPECT_NEAR(Json::parse(line)["angles_deg"]["index_pip"].get<double>(), RadToDeg(expected.pose[kIndexPip]), 1e-9)
+        << "constant velocity for the wrist, frame " << f;
+  }
   ASSERT_EQ(RunCli("pose --gesture fist --markers-out " + (dir / "one.json").string()).exit_code, 0);
   r = RunCli("fit --markers " + (dir / "one.json").string() +
              " --method refined --track --marker-noise-mm 2 --out " + out);
