@@ -11,6 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
@@ -833,12 +834,12 @@ void PosePrior::Check() const {
   HANDFIT_CHECK(information.allFinite(), "pose prior: the information matrix has a non-finite entry");
   HANDFIT_CHECK(information.isApprox(information.transpose(), 1e-9) || information.isZero(),
                 "pose prior: the information matrix is not symmetric");
-  const double smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kNumReduced, kNumReduced>>(
-                              information, Eigen::EigenvaluesOnly)
-                              .eigenvalues()
-                              .minCoeff();
+  // The pivoted LDL^T keeps the inertia (Sylvester): D has a negative entry iff the matrix has a
+  // negative eigenvalue. Cheaper than the eigen-decomposition ToParameterPrior does anyway.
+  using Matrix = Eigen::Matrix<double, kNumReduced, kNumReduced>;
+  const double smallest = Eigen::LDLT<Matrix>(information).vectorD().minCoeff();
   HANDFIT_CHECK(smallest >= -1e-9 * std::max(1.0, information.cwiseAbs().maxCoeff()),
-                "pose prior: the information matrix is not positive semi-definite (eigenvalue " << smallest << ")");
+                "pose prior: the information matrix is not positive semi-definite (pivot " << smallest << ")");
   HANDFIT_CHECK(std::isfinite(marker_noise_mm) && marker_noise_mm > 0,
                 "pose prior: marker noise " << marker_noise_mm << " mm must be > 0 and finite");
   HANDFIT_CHECK(std::isfinite(gate_chi2) && gate_chi2 > 0, "pose prior: gate " << gate_chi2 << " must be > 0");

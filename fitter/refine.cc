@@ -207,12 +207,12 @@ Eigen::Matrix3d InverseRightJacobianSo3(const Eigen::Vector3d& phi) {
   return Eigen::Matrix3d::Identity() + 0.5 * hat + c * hat * hat;
 }
 
-ReducedVector ParameterPrior::Error(const ReducedPose& pose) const {
+ReducedVector ReducedDifference(const ReducedPose& from, const ReducedPose& pose) {
   ReducedVector e;
-  for (int i = 0; i < kNumReduced; ++i) e[i] = pose[i] - mean[i];
-  const Eigen::Matrix3d r_mean = RotationFromEulerXyz({mean[kRWristRx], mean[kRWristRy], mean[kRWristRz]});
+  for (int i = 0; i < kNumReduced; ++i) e[i] = pose[i] - from[i];
+  const Eigen::Matrix3d r_from = RotationFromEulerXyz({from[kRWristRx], from[kRWristRy], from[kRWristRz]});
   const Eigen::Matrix3d r = RotationFromEulerXyz({pose[kRWristRx], pose[kRWristRy], pose[kRWristRz]});
-  const Eigen::AngleAxisd relative(r_mean.transpose() * r);
+  const Eigen::AngleAxisd relative(r_from.transpose() * r);
   e.segment<3>(kRWristRx) = relative.angle() * relative.axis();
   return e;
 }

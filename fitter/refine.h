@@ -71,10 +71,14 @@ using ReducedMatrix = Eigen::Matrix<double, kNumReduced, kNumReduced>;
 // of the prior's information times the marker noise variance (W^T W = sigma_marker^2 Sigma^-1), so
 // a diagonal W_ii = (marker noise sigma, mm) / (prior sigma of parameter i) is independent priors.
 // The finger prior's W is diagonal on the fingers; the tracker's (fitter/tracker.h) is full.
+// `pose` - `from` in the prior's error coordinates: translation and fingers subtracted, the rotation
+// as the body-frame rotation vector log(R_from^T R_pose).
+ReducedVector ReducedDifference(const ReducedPose& from, const ReducedPose& pose);
+
 struct ParameterPrior {
   ReducedPose mean;
   ReducedMatrix weight = ReducedMatrix::Zero();
-  ReducedVector Error(const ReducedPose& pose) const;
+  ReducedVector Error(const ReducedPose& pose) const { return ReducedDifference(mean, pose); }
   double Cost(const ReducedPose& pose) const;
 };
 

@@ -40,17 +40,6 @@ ReducedMatrix InitialInformation(const HandModel& model) {
   return Diagonal(sd.cwiseInverse().cwiseAbs2());
 }
 
-// b - a in the state's coordinates: translation and fingers subtracted, the rotation as the
-// body-frame rotation vector log(R_a^T R_b).
-ReducedVector Difference(const HandModel& model, const HandPose& a, const HandPose& b) {
-  const ReducedPose ra = ToReduced(model, a, 1e-6), rb = ToReduced(model, b, 1e-6);
-  ReducedVector d;
-  for (int i = 0; i < kNumReduced; ++i) d[i] = rb[i] - ra[i];
-  const Eigen::AngleAxisd r(a.WorldFromWrist().linear().transpose() * b.WorldFromWrist().linear());
-  d.segment<3>(kRWristRx) = r.angle() * r.axis();
-  return d;
-}
-
 // `pose` moved by `step` (state coordinates; the rotation by R exp(step)).
 HandPose Moved(const HandModel& model, const HandPose& pose, const ReducedVector& step) {
   ReducedPose r = ToReduced(model, pose, 1e-6);
@@ -115,12 +104,15 @@ void HandTracker::Reset() { estimate_.reset(); }
 // value and adds motion^2; one with a velocity (F = [I I; 0 I], Q = a^2 [1/4 1/2; 1/2 1]) moves by it
 // and adds a^2/4: P_xx + P_xv + P_vx + P_vv + Q_x (the velocity blocks are zero for the former). The
 // velocity blocks are advanced in Update.
-void HandTracker::Predict(HandPose* pose, Matrix* covariance) const {
-  *pose = velocity_.isZero() ? *estimate_ : Moved(fitter_->model(), *estimate_, velocity_);
+HandTracker::Prediction HandTracker::Predict() const {
+  Prediction p;
+  p.pose = velocity_.isZero() ? *estimate_ : Moved(fitter_->model(), *estimate_, velocity_);
   const Vector moving = Moving();
   const Vector q = moving.cwiseProduct(0.25 * Sd(options_.acceleration).cwiseAbs2()) +
                    (Vector::Ones() - moving).cwiseProduct(Sd(options_.motion).cwiseAbs2());
-  *covariance = pose_cov_ + cross_cov_ + cross_cov_.transpose() + velocity_cov_ + Diagonal(q);
+  p.covariance = pose_cov_ + cross_cov_ + cross_cov_.transpose() + velocity_cov_ + Diagonal(q);
+  p.information = Inverse(p.covariance);
+  return p;
 }
 
 // 1 for the parameters with a velocity in the state (MotionModel), 0 for those on a random walk.
@@ -133,11 +125,11 @@ HandTracker::Vector HandTracker::Moving() const {
 
 FitResult HandTracker::Track(const MarkerSet& markers) {
   FitOptions options = options_.fit;
-  HandPose predicted;
-  Matrix predicted_cov;
+  std::optional<Prediction> prediction;
   if (estimate_) {
-    Predict(&predicted, &predicted_cov);
-    options.pose_prior = PosePrior{predicted, Inverse(predicted_cov), options_.marker_noise_mm, options_.gate_chi2};
+    prediction = Predict();
+    options.pose_prior =
+        PosePrior{prediction->pose, prediction->information, options_.marker_noise_mm, options_.gate_chi2};
   }
   const FitResult fit = fitter_->Fit(markers, options);
   if (fit.status == FitStatus::kFailed) {
@@ -145,7 +137,7 @@ FitResult HandTracker::Track(const MarkerSet& markers) {
     return fit;
   }
   const bool prior_kept = fit.pose_prior_used && !fit.pose_prior_rejected;
-  Update(fit, predicted, prior_kept ? &predicted_cov : nullptr);
+  Update(fit, prior_kept ? &*prediction : nullptr);
   return fit;
 }
 
@@ -173,11 +165,11 @@ HandTracker::Matrix HandTracker::MarkerInformation(const FitResult& fit) const {
 // pose, which alone the markers see: v += A d, A = P_vx P_xx^-1, with d the fit minus the prediction;
 // P_vv -= A P_xv - A S A^T, P_vx = A S, S the new pose covariance. The rows of parameters without a
 // velocity stay zero throughout (their a^2 terms are masked out), so the random walk needs no branch.
-void HandTracker::Update(const FitResult& fit, const HandPose& predicted, const Matrix* predicted_cov) {
+void HandTracker::Update(const FitResult& fit, const Prediction* prediction) {
   const HandModel& model = fitter_->model();
   const Matrix markers = MarkerInformation(fit);
-  const bool restart = predicted_cov == nullptr;
-  const Matrix pose_cov = Inverse(markers + (restart ? InitialInformation(model) : Inverse(*predicted_cov)));
+  const bool restart = prediction == nullptr;
+  const Matrix pose_cov = Inverse(markers + (restart ? InitialInformation(model) : prediction->information));
   const Vector moving = Moving();
   if (!moving.isZero()) {
     if (restart) {
@@ -189,8 +181,9 @@ void HandTracker::Update(const FitResult& fit, const HandPose& predicted, const 
       const Vector a2 = moving.cwiseProduct(Sd(options_.acceleration).cwiseAbs2());
       const Matrix vx = cross_cov_ + velocity_cov_ + Diagonal(0.5 * a2);
       const Matrix vv = velocity_cov_ + Diagonal(a2);
-      const Matrix gain = vx * Inverse(*predicted_cov);
-      velocity_ += gain * Difference(model, predicted, fit.pose);
+      const Matrix gain = vx * prediction->information;
+      const ReducedPose predicted = ToReduced(model, prediction->pose, 1e-6);
+      velocity_ += gain * ReducedDifference(predicted, ToReduced(model, fit.pose, 1e-6));
       velocity_cov_ = vv - gain * vx.transpose() + gain * pose_cov * gain.transpose();
       velocity_cov_ = 0.5 * (velocity_cov_ + velocity_cov_.transpose());
       cross_cov_ = gain * pose_cov;

@@ -62,10 +62,16 @@ class HandTracker {
  private:
   using Vector = Eigen::Matrix<double, kNumReduced, 1>;
   using Matrix = Eigen::Matrix<double, kNumReduced, kNumReduced>;
+  struct Prediction {
+    HandPose pose;
+    Matrix covariance;   // of the pose
+    Matrix information;  // its inverse: the prior's
+  };
   Vector Moving() const;
   Matrix MarkerInformation(const FitResult& fit) const;
-  void Predict(HandPose* pose, Matrix* covariance) const;
-  void Update(const FitResult& fit, const HandPose& predicted, const Matrix* predicted_covariance);
+  Prediction Predict() const;
+  // `prediction`: the frame's prior, or null when the frame restarts the track.
+  void Update(const FitResult& fit, const Prediction* prediction);
 
   const HandFitter* fitter_;
   TrackerOptions options_;
