@@ -9,9 +9,9 @@
 
 #include "core/palette.h"
 #include "core/units.h"
-#include "fitter/tracker.h"
 #include "hand/pose_io.h"
 #include "reports/e2e_experiments.h"
+#include "reports/experiments.h"
 #include "reports/gnuplot.h"
 #include "reports/skeleton_overlay.h"
 #include "reports/stats.h"
@@ -856,81 +856,75 @@ ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fit
   // 0.5 mm, "rounded up": the prior then outweighed the markers and the wrist error rose from 0.17
   // to 0.26 deg; docs/fitter.md, "Tracking".)
   constexpr double kStatedNoiseMm = 0.15;
-  TrackerOptions tracker_options;
-  tracker_options.fit.method = FitMethod::kRefined;
-  tracker_options.fit.record_error_steps = false;
-  tracker_options.marker_noise_mm = kStatedNoiseMm;
+  const std::vector<TrackerVariant> trackers = ReportTrackers(kStatedNoiseMm);
   struct Run {
+    std::string name;
     std::vector<double> finger_mean, wrist, hidden_finger, seen_finger;
     int rejected = 0;
   };
-  TrackerOptions cv_options = tracker_options, cvw_options = tracker_options;
-  cv_options.model = MotionModel::kConstantVelocity;
-  cvw_options.model = MotionModel::kConstantVelocityWrist;
-  Run refined, tracked, tracked_cv, tracked_cvw;
+  std::vector<Run> runs(trackers.size() + 1);  // refined, then one per tracker, in order
+  runs[0].name = "refined";
+  for (size_t k = 0; k < trackers.size(); ++k) runs[k + 1].name = trackers[k].name;
   int frames = 0, frames_with_hidden_tip = 0, failed = 0;
   for (int q = 0; q < sequences; ++q) {
     ctx.log.Line("e2e tracking: sequence " + std::to_string(q + 1) + " / " + std::to_string(sequences));
     Rng rng = RngForItem(ctx.options.seed ^ 0xe2e7, static_cast<uint64_t>(q));
     const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
-    HandTracker tracker(fitter, tracker_options), tracker_cv(fitter, cv_options), tracker_cvw(fitter, cvw_options);
+    std::vector<HandTracker> running;
+    running.reserve(trackers.size());
+    for (const TrackerVariant& v : trackers) running.emplace_back(fitter, v.options);
     for (size_t f = 0; f < truth.size(); ++f) {
       const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(truth[f], ctx.options.seed + q));
       const MarkerSet& measured = r.markers.markers_in_cam1;
-      const FitResult plain = fitter.Fit(measured, tracker_options.fit);
-      const FitResult track = tracker.Track(measured);
-      const FitResult track_cv = tracker_cv.Track(measured);
-      const FitResult track_cvw = tracker_cvw.Track(measured);
+      std::vector<FitResult> fits = {fitter.Fit(measured, trackers[0].options.fit)};  // runs' order
+      for (HandTracker& tracker : running) fits.push_back(tracker.Track(measured));
       ++frames;
-      if (plain.status == FitStatus::kFailed || track.status == FitStatus::kFailed ||
-          track_cv.status == FitStatus::kFailed || track_cvw.status == FitStatus::kFailed) {
+      const auto failed_fit = [](const FitResult& fit) { return fit.status == FitStatus::kFailed; };
+      if (std::any_of(fits.begin(), fits.end(), failed_fit)) {
         ++failed;
         continue;
       }
       const FingerMask seen = MeasuredFingers(measured);
       if (std::count(seen.begin(), seen.end(), false) > 0) ++frames_with_hidden_tip;
-      for (auto [run, fit] : {std::pair{&refined, &plain}, std::pair{&tracked, &track},
-                              std::pair{&tracked_cv, &track_cv}, std::pair{&tracked_cvw, &track_cvw}}) {
-        const FrameErrors e = Score(r.scene.truth, *fit, measured);
-        run->finger_mean.push_back(e.pose.finger_mean_deg);
-        run->wrist.push_back(e.pose.wrist_geodesic_deg);
-        const std::array<double, kNumFingers> pf = PerFingerErrorDeg(r.scene.truth.pose, fit->pose);
-        for (int k = 0; k < kNumFingers; ++k) (seen[k] ? run->seen_finger : run->hidden_finger).push_back(pf[k]);
-        run->rejected += fit->pose_prior_rejected ? 1 : 0;
+      for (size_t i = 0; i < fits.size(); ++i) {
+        Run& run = runs[i];
+        const FrameErrors e = Score(r.scene.truth, fits[i], measured);
+        run.finger_mean.push_back(e.pose.finger_mean_deg);
+        run.wrist.push_back(e.pose.wrist_geodesic_deg);
+        const std::array<double, kNumFingers> pf = PerFingerErrorDeg(r.scene.truth.pose, fits[i].pose);
+        for (int k = 0; k < kNumFingers; ++k) (seen[k] ? run.seen_finger : run.hidden_finger).push_back(pf[k]);
+        run.rejected += fits[i].pose_prior_rejected ? 1 : 0;
       }
     }
   }
   HtmlTable t;
   t.caption = "Noise-free rendering, report's rig, " + std::to_string(sequences) + " sequences of " +
-              std::to_string(spec.frames) + " frames: mean / p95 / max (deg) over the frames both fits produced; "
+              std::to_string(spec.frames) + " frames: mean / p95 / max (deg) over the frames every fit produced; "
               "target for a single frame (e2e_accuracy): mean finger joint error <= 0.5 deg";
   t.header = {"method", "finger mean error", "wrist rotation error", "finger with its tip seen",
               "finger with its tip hidden in both views", "prior rejected"};
-  for (auto [name, run] : {std::pair<std::string, const Run*>{"refined", &refined},
-                           {"tracked", &tracked},
-                           {"tracked_constant_velocity", &tracked_cv},
-                           {"tracked_constant_velocity_wrist", &tracked_cvw}}) {
-    const std::string k = "/" + name;
-    t.rows.push_back({name, RecordSummary(s.metrics, k + "/finger_mean_deg", run->finger_mean, 3),
-                      RecordSummary(s.metrics, k + "/wrist_deg", run->wrist, 3),
-                      RecordSummary(s.metrics, k + "/tip_seen_finger_deg", run->seen_finger, 3),
-                      run->hidden_finger.empty() ? "n/a"
-                                                 : RecordSummary(s.metrics, k + "/tip_hidden_finger_deg",
-                                                                 run->hidden_finger, 3),
-                      name == "refined" ? "-" : Record(s.metrics, k + "/prior_rejected", run->rejected, 0)});
+  for (const Run& run : runs) {
+    const std::string k = "/" + run.name;
+    t.rows.push_back({run.name, RecordSummary(s.metrics, k + "/finger_mean_deg", run.finger_mean, 3),
+                      RecordSummary(s.metrics, k + "/wrist_deg", run.wrist, 3),
+                      RecordSummary(s.metrics, k + "/tip_seen_finger_deg", run.seen_finger, 3),
+                      run.hidden_finger.empty() ? "n/a"
+                                                : RecordSummary(s.metrics, k + "/tip_hidden_finger_deg",
+                                                                run.hidden_finger, 3),
+                      run.name == "refined" ? "-" : Record(s.metrics, k + "/prior_rejected", run.rejected, 0)});
   }
   s.tables.push_back(t);
   s.metrics["sequences"] = sequences;
   s.metrics["frames"] = frames;
   s.metrics["frames_failed"] = failed;
   s.metrics["frames_with_a_hidden_tip"] = frames_with_hidden_tip;
-  s.metrics["hidden_fingers"] = refined.hidden_finger.size();
+  s.metrics["hidden_fingers"] = runs[0].hidden_finger.size();
   s.metrics["stated_marker_noise_mm"] = kStatedNoiseMm;
   s.paragraphs.push_back(
       "Sequences as in the tracking section (SampleMotionSequence, a key every " + std::to_string(spec.frames_per_key) +
       " frames) with the wrist within +-15 deg and +-30 mm, rendered from the report's rig (noise-free, 4x MSAA), "
       "detected and triangulated; " + std::to_string(frames_with_hidden_tip) + " of " + std::to_string(frames) +
-      " frames have a fingertip hidden in both views (" + std::to_string(refined.hidden_finger.size()) +
+      " frames have a fingertip hidden in both views (" + std::to_string(runs[0].hidden_finger.size()) +
       " fingers), " + std::to_string(failed) + " frames gave no fit. refined fits each frame's triangulated markers "
       "alone (without the one-view rays of e2e_accuracy); the tracker fits them under the previous frames' estimate "
       "(random walk, constant velocity, or the wrist with a constant velocity and the fingers on the random walk; "

@@ -211,13 +211,6 @@ std::vector<double> Column(const LevelRun& run, const std::function<double(const
   return out;
 }
 
-// Records median, p95, max of a sample; returns "median / p95 / max".
-std::string RecordStats(Json& metrics, const std::string& key, const std::vector<double>& values) {
-  const SummaryStats st = Summarize(values);
-  metrics[Json::json_pointer(key)] = SummaryToJson(st);
-  return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
-}
-
 std::string Msm(const SummaryStats& st) {
   return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
 }

@@ -36,11 +36,6 @@ double WristMax(const PoseErrors& e) { return e.WristMaxDeg(); }
 double LittleMax(const PoseErrors& e) { return e.LittleMaxDeg(); }
 double FingerMean(const PoseErrors& e) { return e.finger_mean_deg; }
 
-std::string Triple(Json& metrics, const std::string& key, const std::vector<double>& values) {
-  const SummaryStats st = Summarize(values);
-  metrics[Json::json_pointer(key)] = SummaryToJson(st);
-  return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
-}
 
 // The largest per-frame changes of the sequences' truth: any finger parameter (deg), the wrist's
 // rotation (geodesic, deg) and translation (mm).
@@ -60,12 +55,19 @@ struct MotionSpeeds {
 
 }  // namespace
 
-TrackerOptions ReportTrackerOptions(NoiseDistribution distribution, double level_mm) {
+std::vector<TrackerVariant> ReportTrackers(double marker_noise_mm) {
   TrackerOptions options;
   options.fit.method = FitMethod::kRefined;
   options.fit.record_error_steps = false;
-  options.marker_noise_mm = NoiseSigmaMm(distribution, level_mm);
-  return options;
+  options.marker_noise_mm = marker_noise_mm;
+  std::vector<TrackerVariant> out;
+  for (const auto& [name, model] : {std::pair{"tracked", MotionModel::kRandomWalk},
+                                    {"tracked_constant_velocity", MotionModel::kConstantVelocity},
+                                    {"tracked_constant_velocity_wrist", MotionModel::kConstantVelocityWrist}}) {
+    options.model = model;
+    out.push_back({name, options});
+  }
+  return out;
 }
 
 ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitter& fitter) {
@@ -86,33 +88,31 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
                    {"frame", "refined_wrist", "tracked_wrist", "refined_little", "tracked_little"}, {}};
   MotionSpeeds speeds;  // the same sequences at every level: measured at the first
   for (double level : levels) {
-    const TrackerOptions tracker_options = ReportTrackerOptions(ctx.options.marker_noise, level);
-    TrackerOptions cv_options = tracker_options, cvw_options = tracker_options;
-    cv_options.model = MotionModel::kConstantVelocity;
-    cvw_options.model = MotionModel::kConstantVelocityWrist;
-    FrameErrors refined, tracked, tracked_cv, tracked_cvw;
+    const std::vector<TrackerVariant> trackers = ReportTrackers(NoiseSigmaMm(ctx.options.marker_noise, level));
+    const FitOptions& per_frame = trackers[0].options.fit;
+    FrameErrors refined;
+    std::vector<FrameErrors> tracked(trackers.size());
     for (int q = 0; q < sequences; ++q) {
       Rng rng = RngForItem(ctx.options.seed ^ 0x7ac4, static_cast<uint64_t>(q));
       const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
       for (size_t f = 1; level == levels[0] && f < truth.size(); ++f) speeds.Add(ctx.model, truth[f - 1], truth[f]);
-      HandTracker tracker(fitter, tracker_options), tracker_cv(fitter, cv_options), tracker_cvw(fitter, cvw_options);
+      std::vector<HandTracker> running;
+      running.reserve(trackers.size());
+      for (const TrackerVariant& v : trackers) running.emplace_back(fitter, v.options);
       for (size_t f = 0; f < truth.size(); ++f) {
         const MarkerSet markers = PerturbMarkers(MarkersOf(ctx.model, truth[f]), level, ctx.options.marker_noise, rng);
-        const FitResult plain = fitter.Fit(markers, tracker_options.fit);
-        const FitResult track = tracker.Track(markers);
-        const FitResult track_cv = tracker_cv.Track(markers);
-        const FitResult track_cvw = tracker_cvw.Track(markers);
-        for (auto [run, fit] : {std::pair{&refined, &plain}, std::pair{&tracked, &track},
-                                std::pair{&tracked_cv, &track_cv}, std::pair{&tracked_cvw, &track_cvw}}) {
-          run->errors.push_back(ComparePoses(truth[f], fit->pose));
+        const auto add = [&](const FitResult& fit, FrameErrors* run) {
+          run->errors.push_back(ComparePoses(truth[f], fit.pose));
           run->frame.push_back(static_cast<int>(f));
-          run->total_us += fit->time.total_us;
-          run->rejected += fit->pose_prior_rejected ? 1 : 0;
-        }
+          run->total_us += fit.time.total_us;
+          run->rejected += fit.pose_prior_rejected ? 1 : 0;
+        };
+        add(fitter.Fit(markers, per_frame), &refined);
+        for (size_t k = 0; k < running.size(); ++k) add(running[k].Track(markers), &tracked[k]);
         if (level == 7.5 && q == 0) {
           series.rows.push_back({static_cast<double>(f), refined.errors.back().WristMaxDeg(),
-                                 tracked.errors.back().WristMaxDeg(), refined.errors.back().LittleMaxDeg(),
-                                 tracked.errors.back().LittleMaxDeg()});
+                                 tracked[0].errors.back().WristMaxDeg(), refined.errors.back().LittleMaxDeg(),
+                                 tracked[0].errors.back().LittleMaxDeg()});
         }
       }
     }
@@ -121,20 +121,20 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
       const FrameErrors* run;
       int first_frame;
     };
-    for (const Row& row : {Row{"refined", &refined, 0}, Row{"tracked", &tracked, 0},
-                           Row{"tracked_from_frame_10", &tracked, kWarmUpFrames},
-                           Row{"tracked_constant_velocity", &tracked_cv, 0},
-                           Row{"tracked_constant_velocity_from_frame_10", &tracked_cv, kWarmUpFrames},
-                           Row{"tracked_constant_velocity_wrist", &tracked_cvw, 0},
-                           Row{"tracked_constant_velocity_wrist_from_frame_10", &tracked_cvw, kWarmUpFrames}}) {
+    std::vector<Row> rows = {{"refined", &refined, 0}};
+    for (size_t k = 0; k < trackers.size(); ++k) {
+      rows.push_back({trackers[k].name, &tracked[k], 0});
+      rows.push_back({trackers[k].name + "_from_frame_10", &tracked[k], kWarmUpFrames});
+    }
+    for (const Row& row : rows) {
       const std::string key = "/" + row.name + "/" + LevelKey(level);
       const std::vector<double> wrist = Column(*row.run, row.first_frame, WristMax);
       s.metrics[Json::json_pointer(key + "/frames")] = wrist.size();
       const double n = static_cast<double>(row.run->errors.size());
       t.rows.push_back({FormatNumber(level, 1), row.name, std::to_string(wrist.size()),
-                        Triple(s.metrics, key + "/wrist_max_deg", wrist),
-                        Triple(s.metrics, key + "/little_max_deg", Column(*row.run, row.first_frame, LittleMax)),
-                        Triple(s.metrics, key + "/finger_mean_deg", Column(*row.run, row.first_frame, FingerMean)),
+                        RecordStats(s.metrics, key + "/wrist_max_deg", wrist),
+                        RecordStats(s.metrics, key + "/little_max_deg", Column(*row.run, row.first_frame, LittleMax)),
+                        RecordStats(s.metrics, key + "/finger_mean_deg", Column(*row.run, row.first_frame, FingerMean)),
                         row.name == "refined" ? "-" : Record(s.metrics, key + "/prior_rejected", row.run->rejected, 0),
                         Record(s.metrics, key + "/mean_total_us", row.run->total_us / n, 1)});
     }
@@ -156,7 +156,7 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
                        "Wrist (max-axis) and little-finger (max-joint) errors per frame of the first sequence, "
                        "7.5 mm"});
 
-  const TrackerOptions defaults = ReportTrackerOptions(ctx.options.marker_noise, 7.5);
+  const TrackerOptions defaults;
   const MotionNoise& motion = defaults.motion;
   const MotionNoise& acceleration = defaults.acceleration;
   s.metrics["sequences"] = sequences;

@@ -8,6 +8,7 @@
 
 #include "core/check.h"
 #include "core/units.h"
+#include "reports/stats.h"
 
 namespace handfit {
 
@@ -215,6 +216,12 @@ std::string LevelKey(double level_mm) {
   key.append(FormatNumber(level_mm, 1));
   key.append("mm");
   return key;
+}
+
+std::string RecordStats(Json& metrics, const std::string& key, const std::vector<double>& values) {
+  const SummaryStats st = Summarize(values);
+  metrics[Json::json_pointer(key)] = SummaryToJson(st);
+  return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
 }
 
 std::string Record(Json& metrics, const std::string& key, double value, int digits) {

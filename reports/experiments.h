@@ -54,7 +54,13 @@ ReportSection RunGestureRecognition(const ExperimentContext& ctx, const HandFitt
 // Tracking over frames (beyond the paper): smooth motion sequences (SampleMotionSequence) with fresh
 // marker noise per frame at 2.5 / 5 / 7.5 mm, refined per frame against the tracker (fitter/tracker.h).
 ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitter& fitter);
-// The tracker's options there: refined, the reading's per-axis sigma at `level_mm`, MotionNoise's defaults.
-TrackerOptions ReportTrackerOptions(NoiseDistribution distribution, double level_mm);
+// The trackers of the tracking sections, each with its metrics name ("tracked", "tracked_constant_velocity",
+// "tracked_constant_velocity_wrist"): refined, the three motion models with TrackerOptions' defaults,
+// and `marker_noise_mm` as the stated marker noise.
+struct TrackerVariant {
+  std::string name;
+  TrackerOptions options;
+};
+std::vector<TrackerVariant> ReportTrackers(double marker_noise_mm);
 
 }  // namespace handfit
