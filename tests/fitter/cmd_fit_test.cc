@@ -299,15 +299,20 @@ TEST(CmdFit, TrackFitsJsonLinesAsFramesAndABadLineRestartsTheTrack) {
   r = RunCli("fit --markers " + in + " --method refined --track --marker-noise-mm 2.9 --motion-model constant-velocity "
              "--motion-finger-deg 0.7 --out " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
+  // The first ten output lines against the library's tracker with `expected` options.
+  const auto expect_library_fits = [&](const TrackerOptions& expected, const std::string& label) {
+    HandTracker library(fitter, expected);
+    std::istringstream out_lines(ReadText(out));
+    std::string out_line;
+    for (int f = 0; f < 10 && std::getline(out_lines, out_line); ++f) {
+      const FitResult fit = library.Track(frames[f]);
+      EXPECT_NEAR(Json::parse(out_line)["angles_deg"]["index_pip"].get<double>(), RadToDeg(fit.pose[kIndexPip]), 1e-9)
+          << label << ", frame " << f;
+    }
+  };
   options.model = MotionModel::kConstantVelocity;
   options.acceleration.finger_deg = 0.7;
-  HandTracker cv(fitter, options);
-  std::istringstream cv_lines(ReadText(out));
-  for (int f = 0; f < 10 && std::getline(cv_lines, line); ++f) {
-    const FitResult expected = cv.Track(frames[f]);
-    EXPECT_NEAR(Json::parse(line)["angles_deg"]["index_pip"].get<double>(), RadToDeg(expected.pose[kIndexPip]), 1e-9)
-        << "constant velocity, frame " << f;
-  }
+  expect_library_fits(options, "constant velocity");
   // constant-velocity-wrist: --motion-mm sets the wrist's acceleration, --motion-finger-deg the
   // fingers' random walk.
   r = RunCli("fit --markers " + in + " --method refined --track --marker-noise-mm 2.9 --motion-model "
@@ -318,13 +323,7 @@ TEST(CmdFit, TrackFitsJsonLinesAsFramesAndABadLineRestartsTheTrack) {
   hybrid.acceleration = TrackerOptions().acceleration;
   hybrid.acceleration.translation_mm = 0.7;
   hybrid.motion.finger_deg = 4;
-  HandTracker cvw(fitter, hybrid);
-  std::istringstream cvw_lines(ReadText(out));
-  for (int f = 0; f < 10 && std::getline(cvw_lines, line); ++f) {
-    const FitResult expected = cvw.Track(frames[f]);
-    EXPECT_NEAR(Json::parse(line)["angles_deg"]["index_pip"].get<double>(), RadToDeg(expected.pose[kIndexPip]), 1e-9)
-        << "constant velocity for the wrist, frame " << f;
-  }
+  expect_library_fits(hybrid, "constant velocity for the wrist");
   ASSERT_EQ(RunCli("pose --gesture fist --markers-out " + (dir / "one.json").string()).exit_code, 0);
   r = RunCli("fit --markers " + (dir / "one.json").string() +
              " --method refined --track --marker-noise-mm 2 --out " + out);
