@@ -46,6 +46,20 @@ bool IsDiagonalWithoutRotation(const ReducedMatrix& w) {
   return w(kRWristRx, kRWristRx) == 0.0 && w(kRWristRy, kRWristRy) == 0.0 && w(kRWristRz, kRWristRz) == 0.0;
 }
 
+// ParameterPrior::Cost with its weight's shape known (`diagonal`: IsDiagonalWithoutRotation), so the
+// solver tests the shape once per solve, not once per cost.
+double PriorCost(const ParameterPrior& prior, bool diagonal, const ReducedPose& pose) {
+  if (diagonal) {
+    double cost = 0;
+    for (int i = 0; i < kNumReduced; ++i) {
+      const double r = prior.weight(i, i) * (pose[i] - prior.mean[i]);
+      cost += 0.5 * r * r;
+    }
+    return cost;
+  }
+  return 0.5 * (prior.weight * prior.Error(pose)).squaredNorm();
+}
+
 // The prior's Gauss-Newton terms in the solver's parameters (rotation as body-frame increments):
 // h += (W J)^T (W J), g += (W J)^T W e, with J = de/d(increment).
 void AddPriorTerms(const ParameterPrior& prior, bool diagonal, const ReducedPose& pose, Mat20* h, Vec20* g) {
@@ -121,8 +135,10 @@ LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerRe
   MarkerJacobianMatrix jac;
   Vec21 res;
   evaluate(out.pose, &res, &jac);
-  const auto prior_cost = [prior](const ReducedPose& p) { return prior != nullptr ? prior->Cost(p) : 0.0; };
   const bool diagonal_prior = prior != nullptr && IsDiagonalWithoutRotation(prior->weight);
+  const auto prior_cost = [prior, diagonal_prior](const ReducedPose& p) {
+    return prior != nullptr ? PriorCost(*prior, diagonal_prior, p) : 0.0;
+  };
   double cost = 0.5 * res.squaredNorm() + prior_cost(out.pose);
   double lambda = 1e-4;
   Eigen::Matrix3d rot = RotationFromEulerXyz({out.pose[kRWristRx], out.pose[kRWristRy], out.pose[kRWristRz]});
@@ -218,15 +234,7 @@ ReducedVector ReducedDifference(const ReducedPose& from, const ReducedPose& pose
 }
 
 double ParameterPrior::Cost(const ReducedPose& pose) const {
-  if (IsDiagonalWithoutRotation(weight)) {
-    double cost = 0;
-    for (int i = 0; i < kNumReduced; ++i) {
-      const double r = weight(i, i) * (pose[i] - mean[i]);
-      cost += 0.5 * r * r;
-    }
-    return cost;
-  }
-  return 0.5 * (weight * Error(pose)).squaredNorm();
+  return PriorCost(*this, IsDiagonalWithoutRotation(weight), pose);
 }
 
 LeastSquaresFit RefineLeastSquares(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
