@@ -1,5 +1,6 @@
 #include "fitter/tracker.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Cholesky>
@@ -7,6 +8,7 @@
 
 #include "core/check.h"
 #include "core/units.h"
+#include "fitter/ray_refine.h"
 #include "fitter/refine.h"
 
 namespace handfit {
@@ -23,8 +25,9 @@ ReducedVector Sd(const MotionNoise& m) {
 
 ReducedMatrix Diagonal(const ReducedVector& v) { return v.asDiagonal(); }
 
-ReducedMatrix Inverse(const ReducedMatrix& m) {
-  const ReducedMatrix inv = m.ldlt().solve(ReducedMatrix::Identity());
+template <typename Matrix>
+Matrix Inverse(const Matrix& m) {
+  const Matrix inv = m.ldlt().solve(Matrix::Identity());
   return 0.5 * (inv + inv.transpose());
 }
 
@@ -40,10 +43,15 @@ ReducedMatrix InitialInformation(const HandModel& model) {
   return Diagonal(sd.cwiseInverse().cwiseAbs2());
 }
 
-// `pose` moved by `step` (state coordinates; the rotation by R exp(step)).
-HandPose Moved(const HandModel& model, const HandPose& pose, const ReducedVector& step) {
+// `pose` moved by `step` (state coordinates; the rotation by R exp(step)); with `clamp`, the finger
+// parameters are kept within their limits.
+HandPose Moved(const HandModel& model, const HandPose& pose, const ReducedVector& step, bool clamp = false) {
   ReducedPose r = ToReduced(model, pose, 1e-6);
   for (int i = 0; i < kNumReduced; ++i) r[i] += step[i];
+  if (clamp) {
+    const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) r[i] = std::clamp(r[i], limits[i].lower, limits[i].upper);
+  }
   const Eigen::Vector3d w = step.segment<3>(kRWristRx);
   Eigen::Matrix3d rot = pose.WorldFromWrist().linear();
   if (w.norm() > 0) rot = rot * Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
@@ -100,30 +108,42 @@ HandTracker::HandTracker(const HandFitter& fitter, const TrackerOptions& options
 
 void HandTracker::Reset() { estimate_.reset(); }
 
-// The prediction for the next frame and its pose covariance. A parameter on a random walk keeps its
-// value and adds motion^2; one with a velocity (F = [I I; 0 I], Q = a^2 [1/4 1/2; 1/2 1]) moves by it
-// and adds a^2/4: P_xx + P_xv + P_vx + P_vv + Q_x (the velocity blocks are zero for the former). The
-// velocity blocks are advanced in Update.
-HandTracker::Prediction HandTracker::Predict() const {
-  Prediction p;
-  p.pose = velocity_.isZero() ? *estimate_ : Moved(fitter_->model(), *estimate_, velocity_);
-  const Vector moving = Moving();
-  const Vector q = moving.cwiseProduct(0.25 * Sd(options_.acceleration).cwiseAbs2()) +
-                   (Vector::Ones() - moving).cwiseProduct(Sd(options_.motion).cwiseAbs2());
-  p.covariance = pose_cov_ + cross_cov_ + cross_cov_.transpose() + velocity_cov_ + Diagonal(q);
-  p.information = Inverse(p.covariance);
-  return p;
-}
-
 // 1 for the parameters with a velocity in the state (MotionModel), 0 for those on a random walk.
-HandTracker::Vector HandTracker::Moving() const {
-  Vector moving = Vector::Zero();
+ReducedVector HandTracker::Moving() const {
+  ReducedVector moving = ReducedVector::Zero();
   if (options_.model == MotionModel::kConstantVelocity) moving.setOnes();
   if (options_.model == MotionModel::kConstantVelocityWrist) moving.head<6>().setOnes();
   return moving;
 }
 
-FitResult HandTracker::Track(const MarkerSet& markers) {
+// F: the pose moves by its velocity where it has one.
+TrackStateMatrix HandTracker::Transition() const {
+  TrackStateMatrix f = TrackStateMatrix::Identity();
+  f.topRightCorner<kNumReduced, kNumReduced>() = Diagonal(Moving());
+  return f;
+}
+
+// The prediction for the next frame: F P F^T + Q, where a parameter on a random walk adds motion^2
+// to its pose and one with a velocity (Q = a^2 [1/4 1/2; 1/2 1]) the discrete white-noise
+// acceleration's terms. The velocity rows of the former stay zero.
+HandTracker::Prediction HandTracker::Predict() const {
+  Prediction p;
+  p.pose = velocity_.isZero() ? *estimate_ : Moved(fitter_->model(), *estimate_, velocity_);
+  const ReducedVector moving = Moving();
+  const ReducedVector a2 = moving.cwiseProduct(Sd(options_.acceleration).cwiseAbs2());
+  const ReducedVector q = 0.25 * a2 + (ReducedVector::Ones() - moving).cwiseProduct(Sd(options_.motion).cwiseAbs2());
+  TrackStateMatrix noise = TrackStateMatrix::Zero();
+  noise.topLeftCorner<kNumReduced, kNumReduced>() = Diagonal(q);
+  noise.bottomLeftCorner<kNumReduced, kNumReduced>() = Diagonal(0.5 * a2);
+  noise.topRightCorner<kNumReduced, kNumReduced>() = Diagonal(0.5 * a2);
+  noise.bottomRightCorner<kNumReduced, kNumReduced>() = Diagonal(a2);
+  const TrackStateMatrix f = Transition();
+  p.covariance = f * covariance_ * f.transpose() + noise;
+  p.information = Inverse(ReducedMatrix(p.covariance.topLeftCorner<kNumReduced, kNumReduced>()));
+  return p;
+}
+
+FitResult HandTracker::Track(const MarkerSet& markers, TrackedFrame* frame) {
   FitOptions options = options_.fit;
   std::optional<Prediction> prediction;
   if (estimate_) {
@@ -137,13 +157,30 @@ FitResult HandTracker::Track(const MarkerSet& markers) {
     return fit;
   }
   const bool prior_kept = fit.pose_prior_used && !fit.pose_prior_rejected;
+  if (frame != nullptr) {
+    *frame = TrackedFrame{};
+    frame->restarted = !prior_kept;
+    if (prior_kept) {  // the previous frame's covariance is still the filter's
+      // The predicted covariance has zero rows for the velocities the state does not hold; they
+      // are decoupled, so a unit diagonal there leaves the other rows of the inverse as they are.
+      TrackStateMatrix predicted = prediction->covariance;
+      predicted.bottomRightCorner<kNumReduced, kNumReduced>() += Diagonal(ReducedVector::Ones() - Moving());
+      frame->gain = covariance_ * Transition().transpose() * Inverse(predicted);
+      frame->predicted_pose = prediction->pose;
+      frame->predicted_velocity = velocity_;
+    }
+  }
   Update(fit, prior_kept ? &*prediction : nullptr);
+  if (frame != nullptr) {
+    frame->pose = fit.pose;
+    frame->velocity = velocity_;
+  }
   return fit;
 }
 
 // J^T J / sigma^2 of the fit's present markers, J in input units (the fitter's model scaled to the
 // fit's hand scale).
-HandTracker::Matrix HandTracker::MarkerInformation(const FitResult& fit) const {
+ReducedMatrix HandTracker::MarkerInformation(const FitResult& fit) const {
   const HandModel& model = fitter_->model();
   const double s = fit.hand_scale / model.scale().uniform;
   HandPose in_model = fit.pose;
@@ -160,37 +197,91 @@ HandTracker::Matrix HandTracker::MarkerInformation(const FitResult& fit) const {
   return jacobian.transpose() * jacobian / noise_var;
 }
 
-// The posterior at the fit. Its pose covariance: (prior information + the markers') ^ -1, the prior
+// The posterior at the fit. Its pose block S: (prior information + the markers') ^ -1, the prior
 // being the prediction's or, when there is none, the initial one. The velocity is conditioned on the
-// pose, which alone the markers see: v += A d, A = P_vx P_xx^-1, with d the fit minus the prediction;
-// P_vv -= A P_xv - A S A^T, P_vx = A S, S the new pose covariance. The rows of parameters without a
-// velocity stay zero throughout (their a^2 terms are masked out), so the random walk needs no branch.
+// pose, which alone the markers see: v += A d, A = P_vx P_xx^-1 (predicted blocks), d the fit minus
+// the prediction; P_vv -= A P_xv - A S A^T, P_vx = A S. The rows of parameters without a velocity
+// stay zero throughout (their a^2 terms are masked out), so the random walk needs no branch.
 void HandTracker::Update(const FitResult& fit, const Prediction* prediction) {
   const HandModel& model = fitter_->model();
-  const Matrix markers = MarkerInformation(fit);
+  const ReducedMatrix markers = MarkerInformation(fit);
   const bool restart = prediction == nullptr;
-  const Matrix pose_cov = Inverse(markers + (restart ? InitialInformation(model) : prediction->information));
-  const Vector moving = Moving();
-  if (!moving.isZero()) {
-    if (restart) {
-      velocity_.setZero();
-      velocity_cov_ = Diagonal(moving.cwiseProduct(Sd(options_.motion).cwiseAbs2()));  // the random walk's size
-      cross_cov_.setZero();
-    } else {
-      // The predicted velocity blocks: P_vx + P_vv + a^2/2 and P_vv + a^2.
-      const Vector a2 = moving.cwiseProduct(Sd(options_.acceleration).cwiseAbs2());
-      const Matrix vx = cross_cov_ + velocity_cov_ + Diagonal(0.5 * a2);
-      const Matrix vv = velocity_cov_ + Diagonal(a2);
-      const Matrix gain = vx * prediction->information;
-      const ReducedPose predicted = ToReduced(model, prediction->pose, 1e-6);
-      velocity_ += gain * ReducedDifference(predicted, ToReduced(model, fit.pose, 1e-6));
-      velocity_cov_ = vv - gain * vx.transpose() + gain * pose_cov * gain.transpose();
-      velocity_cov_ = 0.5 * (velocity_cov_ + velocity_cov_.transpose());
-      cross_cov_ = gain * pose_cov;
-    }
+  const ReducedMatrix prior = restart ? InitialInformation(model) : prediction->information;
+  const ReducedMatrix pose_cov = Inverse(ReducedMatrix(markers + prior));
+  const ReducedVector moving = Moving();
+  TrackStateMatrix cov = TrackStateMatrix::Zero();
+  cov.topLeftCorner<kNumReduced, kNumReduced>() = pose_cov;
+  if (restart) {
+    velocity_.setZero();
+    cov.bottomRightCorner<kNumReduced, kNumReduced>() =
+        Diagonal(moving.cwiseProduct(Sd(options_.motion).cwiseAbs2()));  // the random walk's size
+  } else if (!moving.isZero()) {
+    const ReducedMatrix vx = prediction->covariance.bottomLeftCorner<kNumReduced, kNumReduced>();
+    const ReducedMatrix vv = prediction->covariance.bottomRightCorner<kNumReduced, kNumReduced>();
+    const ReducedMatrix gain = vx * prediction->information;
+    const ReducedPose predicted = ToReduced(model, prediction->pose, 1e-6);
+    velocity_ += gain * ReducedDifference(predicted, ToReduced(model, fit.pose, 1e-6));
+    const ReducedMatrix velocity_cov = vv - gain * vx.transpose() + gain * pose_cov * gain.transpose();
+    cov.bottomRightCorner<kNumReduced, kNumReduced>() = 0.5 * (velocity_cov + velocity_cov.transpose());
+    cov.bottomLeftCorner<kNumReduced, kNumReduced>() = gain * pose_cov;
+    cov.topRightCorner<kNumReduced, kNumReduced>() = (gain * pose_cov).transpose();
   }
-  pose_cov_ = pose_cov;
+  covariance_ = cov;
   estimate_ = fit.pose;
+}
+
+// Rauch-Tung-Striebel, backwards: x_k^s = x_k + C (x_{k+1}^s - x_{k+1}^-), with the pose's
+// difference and step taken on the manifold like the filter's (ReducedDifference, Moved).
+std::vector<HandPose> SmoothTrack(const HandModel& model, const std::vector<TrackedFrame>& frames) {
+  HANDFIT_CHECK(!frames.empty(), "SmoothTrack: no frames");
+  for (size_t k = 1; k < frames.size(); ++k) {
+    HANDFIT_CHECK(!frames[k].restarted, "SmoothTrack: frame " << k << " restarts the track; smooth each segment alone");
+  }
+  std::vector<HandPose> poses(frames.size());
+  poses.back() = frames.back().pose;
+  ReducedVector velocity = frames.back().velocity;
+  for (size_t k = frames.size() - 1; k-- > 0;) {
+    const TrackedFrame& next = frames[k + 1];
+    TrackStateVector d;
+    d.head<kNumReduced>() =
+        ReducedDifference(ToReduced(model, next.predicted_pose, 1e-6), ToReduced(model, poses[k + 1], 1e-6));
+    d.tail<kNumReduced>() = velocity - next.predicted_velocity;
+    const TrackStateVector step = next.gain * d;
+    poses[k] = Moved(model, frames[k].pose, step.head<kNumReduced>(), /*clamp=*/true);
+    velocity = frames[k].velocity + step.tail<kNumReduced>();
+  }
+  return poses;
+}
+
+FixedLagSmoother::FixedLagSmoother(const HandModel& model, int lag) : model_(&model), lag_(lag) {
+  HANDFIT_CHECK(lag >= 1, "smoother: the lag " << lag << " must be at least one frame");
+}
+
+std::vector<HandPose> FixedLagSmoother::Add(const TrackedFrame& frame) {
+  std::vector<HandPose> released;
+  if (frame.restarted) released = Flush();
+  window_.push_back(frame);
+  if (static_cast<int>(window_.size()) > lag_) {
+    released.push_back(SmoothTrack(*model_, {window_.begin(), window_.end()}).front());
+    window_.pop_front();
+  }
+  return released;
+}
+
+std::vector<HandPose> FixedLagSmoother::Flush() {
+  if (window_.empty()) return {};
+  std::vector<HandPose> released = SmoothTrack(*model_, {window_.begin(), window_.end()});
+  window_.clear();
+  return released;
+}
+
+FitResult WithSmoothedPose(const HandModel& model, FitResult fit, const HandPose& pose, const MarkerSet& markers) {
+  const double s = fit.hand_scale / model.scale().uniform;
+  HandPose in_model = pose;
+  for (int dof : {kWristTx, kWristTy, kWristTz}) in_model[dof] /= s;
+  SetFittedPose(model, ToReduced(model, in_model, 1e-6), s, markers, &fit);
+  fit.message += fit.message.empty() ? "smoothed" : "; smoothed";
+  return fit;
 }
 
 }  // namespace handfit

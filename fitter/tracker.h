@@ -6,14 +6,18 @@
 // MAP is a Gauss-Newton solve); between frames a random walk or a constant velocity (MotionModel)
 // moves the estimate and grows its covariance.
 // When the markers contradict the prediction (PosePrior::gate_chi2) the frame's plain fit restarts
-// the track. docs/fitter.md, "Tracking", has the method and its limits.
+// the track. SmoothTrack and FixedLagSmoother carry the later frames' information back to earlier
+// ones (Rauch-Tung-Striebel). docs/fitter.md, "Tracking", has the method and its limits.
 
+#include <deque>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
 #include "fitter/fitter.h"
+#include "fitter/refine.h"
 
 namespace handfit {
 
@@ -47,6 +51,24 @@ struct TrackerOptions {
   void Check() const;                      // throws std::invalid_argument naming the value
 };
 
+// The filter's state: the pose's 20 reduced parameters (translation mm, body-frame rotation rad,
+// fingers rad), then their velocity per frame (zero rows for those on a random walk).
+inline constexpr int kNumTrackState = 2 * kNumReduced;
+using TrackStateVector = Eigen::Matrix<double, kNumTrackState, 1>;
+using TrackStateMatrix = Eigen::Matrix<double, kNumTrackState, kNumTrackState>;
+
+// What the smoother needs of one tracked frame (HandTracker::Track fills it when the fit did not fail).
+struct TrackedFrame {
+  bool restarted = true;  // no prior (first frame, after a failure or a rejected prior): a new segment
+  HandPose pose;          // the filter's estimate: the frame's fit
+  ReducedVector velocity = ReducedVector::Zero();
+  // Unless restarted: this frame's prediction from the previous one, and the gain that carries
+  // a correction of this frame's state back to the previous frame's, C = P F^T (F P F^T + Q)^-1.
+  HandPose predicted_pose;
+  ReducedVector predicted_velocity = ReducedVector::Zero();
+  TrackStateMatrix gain = TrackStateMatrix::Zero();
+};
+
 class HandTracker {
  public:
   // `fitter` must outlive the tracker. Throws std::invalid_argument for bad options.
@@ -54,21 +76,21 @@ class HandTracker {
 
   // Fits the next frame. The first frame after construction or Reset(), after a failed fit and
   // after a rejected prior is fitted without a prior (FitResult::pose_prior_used false or
-  // pose_prior_rejected true) and starts the track again.
-  FitResult Track(const MarkerSet& markers);
+  // pose_prior_rejected true) and starts the track again. When `frame` is not null and the fit
+  // did not fail, it receives what the smoother needs of this frame.
+  FitResult Track(const MarkerSet& markers, TrackedFrame* frame = nullptr);
   void Reset();
   bool tracking() const { return estimate_.has_value(); }
 
  private:
-  using Vector = Eigen::Matrix<double, kNumReduced, 1>;
-  using Matrix = Eigen::Matrix<double, kNumReduced, kNumReduced>;
   struct Prediction {
     HandPose pose;
-    Matrix covariance;   // of the pose
-    Matrix information;  // its inverse: the prior's
+    TrackStateMatrix covariance;  // of the whole state
+    ReducedMatrix information;    // the inverse of its pose block: the frame's prior
   };
-  Vector Moving() const;
-  Matrix MarkerInformation(const FitResult& fit) const;
+  ReducedVector Moving() const;
+  TrackStateMatrix Transition() const;
+  ReducedMatrix MarkerInformation(const FitResult& fit) const;
   Prediction Predict() const;
   // `prediction`: the frame's prior, or null when the frame restarts the track.
   void Update(const FitResult& fit, const Prediction* prediction);
@@ -76,10 +98,36 @@ class HandTracker {
   const HandFitter* fitter_;
   TrackerOptions options_;
   std::optional<HandPose> estimate_;
-  // The state's covariance in blocks: pose (translation mm, body-frame rotation rad, fingers rad),
-  // velocity (the same per frame; kConstantVelocity only) and their cross term.
-  Vector velocity_ = Vector::Zero();
-  Matrix pose_cov_ = Matrix::Zero(), velocity_cov_ = Matrix::Zero(), cross_cov_ = Matrix::Zero();  // cross: v x pose
+  ReducedVector velocity_ = ReducedVector::Zero();
+  TrackStateMatrix covariance_ = TrackStateMatrix::Zero();
 };
+
+// Fixed-interval smoothing of one track segment (frames[0] may restart it, no later one does):
+// each frame's pose given every frame of the segment, before and after it. The poses are the
+// filter's, corrected backwards by each frame's gain; finger parameters are kept within their
+// limits. Throws std::invalid_argument for an empty list or a restart after the first frame.
+std::vector<HandPose> SmoothTrack(const HandModel& model, const std::vector<TrackedFrame>& frames);
+
+// Fixed-lag smoothing of a stream of tracked frames: a frame's pose is given the `lag` frames
+// after it (and every frame before), so it comes out `lag` frames late; a restart or Flush()
+// releases the pending frames of the segment that ended, smoothed over what it has.
+class FixedLagSmoother {
+ public:
+  FixedLagSmoother(const HandModel& model, int lag);  // lag >= 1; the model must outlive it
+
+  // The released frames' smoothed poses, oldest first, in the order their frames were added.
+  std::vector<HandPose> Add(const TrackedFrame& frame);
+  std::vector<HandPose> Flush();  // at the end of the stream, or before a frame without a fit
+  int pending() const { return static_cast<int>(window_.size()); }
+
+ private:
+  const HandModel* model_;
+  int lag_;
+  std::deque<TrackedFrame> window_;
+};
+
+// `fit` with its pose replaced by the smoothed `pose` and what follows from the pose recomputed
+// against the frame's `markers`: fitted markers, keypoints, tip distances, E. The message says so.
+FitResult WithSmoothedPose(const HandModel& model, FitResult fit, const HandPose& pose, const MarkerSet& markers);
 
 }  // namespace handfit

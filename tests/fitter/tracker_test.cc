@@ -11,6 +11,7 @@
 
 #include "core/units.h"
 #include "fitter/refine.h"
+#include "hand/kinematics.h"
 #include "tests/fitter/fit_test_util.h"
 
 namespace handfit {
@@ -376,6 +377,158 @@ TEST(HandTracker, AHiddenFingertipKeepsItsTrackedAnglesAndAFailedFrameResets) {
   EXPECT_EQ(tracker.Track(no_wrist).status, FitStatus::kFailed);
   EXPECT_FALSE(tracker.tracking());
   EXPECT_FALSE(tracker.Track(testing::MarkersOf(model, truth.back())).pose_prior_used);
+}
+
+// The batch cost a smoother minimises for the random walk (up to the weak restart prior): each
+// frame's markers against the marker noise, each frame-to-frame change against the motion noise.
+double BatchCost(const HandModel& model, const std::vector<HandPose>& poses, const std::vector<MarkerSet>& markers,
+                 const TrackerOptions& o) {
+  ReducedVector sd;
+  sd.head<3>().setConstant(o.motion.translation_mm);
+  sd.segment<3>(kRWristRx).setConstant(DegToRad(o.motion.rotation_deg));
+  sd.tail<kNumReduced - kRThumbCmcRot>().setConstant(DegToRad(o.motion.finger_deg));
+  const double noise_var = o.marker_noise_mm * o.marker_noise_mm;
+  double cost = 0;
+  for (size_t f = 0; f < poses.size(); ++f) {
+    const HandKinematics kin = ForwardKinematics(model, poses[f]);
+    for (int i = 0; i < kNumMarkers; ++i) {
+      cost += 0.5 * (kin.markers[i] - *markers[f].position_mm[i]).squaredNorm() / noise_var;
+    }
+    if (f == 0) continue;
+    const ReducedPose before = ToReduced(model, poses[f - 1], 1e-6), now = ToReduced(model, poses[f], 1e-6);
+    const ReducedVector step = ReducedDifference(before, now);
+    cost += 0.5 * step.cwiseQuotient(sd).squaredNorm();
+  }
+  return cost;
+}
+
+// Smoothing uses the frames after each one too: lower errors than the filter's on the same frames
+// for every motion model, and (the random walk, whose batch cost is simple to write) a lower batch
+// cost than the filtered trajectory's in every sequence. Poses stay valid: within the joint limits.
+TEST(TrackSmoothing, LowersTheFiltersErrorsAndTheBatchCostAndKeepsPosesValid) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+  for (MotionModel m :
+       {MotionModel::kRandomWalk, MotionModel::kConstantVelocity, MotionModel::kConstantVelocityWrist}) {
+    SCOPED_TRACE(MotionModelName(m));
+    TrackerOptions o = Tracking();
+    o.model = m;
+    double filtered_wrist = 0, smoothed_wrist = 0, filtered_finger = 0, smoothed_finger = 0;
+    for (int seq = 0; seq < 4; ++seq) {
+      Rng rng = RngForItem(53, static_cast<uint64_t>(seq));
+      const std::vector<HandPose> truth = Motion(model, rng, 40);
+      HandTracker tracker(fitter, o);
+      std::vector<TrackedFrame> frames(truth.size());
+      std::vector<MarkerSet> markers;
+      std::vector<HandPose> filtered;
+      for (size_t f = 0; f < truth.size(); ++f) {
+        markers.push_back(testing::AddUniformNoise(testing::MarkersOf(model, truth[f]), kLevelMm, rng));
+        filtered.push_back(tracker.Track(markers.back(), &frames[f]).pose);
+        ASSERT_EQ(frames[f].restarted, f == 0) << "frame " << f;
+        EXPECT_EQ(frames[f].pose.q, filtered.back().q);
+      }
+      const std::vector<HandPose> smoothed = SmoothTrack(model, frames);
+      ASSERT_EQ(smoothed.size(), truth.size());
+      EXPECT_EQ(smoothed.back().q, filtered.back().q);  // the last frame has nothing after it
+      for (size_t f = 0; f < truth.size(); ++f) {
+        const ReducedPose r = ToReduced(model, smoothed[f], 1e-9);
+        for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+          EXPECT_GE(r[i], limits[i].lower - 1e-12) << "frame " << f << " parameter " << i;
+          EXPECT_LE(r[i], limits[i].upper + 1e-12) << "frame " << f << " parameter " << i;
+        }
+        const Errors a = ErrorsOf(model, truth[f], filtered[f]), b = ErrorsOf(model, truth[f], smoothed[f]);
+        filtered_wrist += a.wrist_deg, smoothed_wrist += b.wrist_deg;
+        filtered_finger += a.finger_deg, smoothed_finger += b.finger_deg;
+      }
+      if (m == MotionModel::kRandomWalk) {
+        EXPECT_LT(BatchCost(model, smoothed, markers, o), BatchCost(model, filtered, markers, o)) << "sequence " << seq;
+      }
+    }
+    EXPECT_LT(smoothed_wrist, 0.9 * filtered_wrist) << filtered_wrist << " -> " << smoothed_wrist;
+    EXPECT_LT(smoothed_finger, 0.9 * filtered_finger) << filtered_finger << " -> " << smoothed_finger;
+  }
+}
+
+// FixedLagSmoother releases each frame once `lag` frames follow it, as SmoothTrack over that window
+// (bit for bit); a restart (a jump the gate rejects) ends the segment: its pending frames come out
+// smoothed over the segment alone, never pulled towards the jump. Every frame comes out once, in order.
+TEST(TrackSmoothing, TheFixedLagSmootherIsSmoothTrackOverEachFramesWindowAndStopsAtARestart) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  Rng rng(59);
+  std::vector<HandPose> truth = Motion(model, rng, 12);
+  const std::vector<HandPose> after = Motion(model, rng, 8);  // another random place: the gate rejects it
+  truth.insert(truth.end(), after.begin(), after.end());
+  HandTracker tracker(fitter, Tracking());
+  constexpr int kLag = 3;
+  FixedLagSmoother smoother(model, kLag);
+  std::vector<TrackedFrame> frames(truth.size());
+  std::vector<HandPose> released;
+  std::vector<size_t> released_after;  // how many frames had been added when each came out
+  for (size_t f = 0; f < truth.size(); ++f) {
+    tracker.Track(testing::AddUniformNoise(testing::MarkersOf(model, truth[f]), kLevelMm, rng), &frames[f]);
+    for (const HandPose& p : smoother.Add(frames[f])) released.push_back(p), released_after.push_back(f + 1);
+    EXPECT_LE(smoother.pending(), kLag + 1);
+  }
+  ASSERT_TRUE(frames[12].restarted);
+  for (size_t f = 1; f < truth.size(); ++f) EXPECT_EQ(frames[f].restarted, f == 12) << "frame " << f;
+  for (const HandPose& p : smoother.Flush()) released.push_back(p), released_after.push_back(truth.size());
+  ASSERT_EQ(released.size(), truth.size());
+  EXPECT_EQ(smoother.pending(), 0);
+  for (size_t k = 0; k < truth.size(); ++k) {
+    const size_t segment_start = k < 12 ? 0 : 12, segment_end = k < 12 ? 12 : truth.size();
+    const size_t window_end = std::min(k + kLag + 1, segment_end);
+    const std::vector<TrackedFrame> window(frames.begin() + static_cast<long>(segment_start),
+                                           frames.begin() + static_cast<long>(window_end));
+    EXPECT_EQ(released[k].q, SmoothTrack(model, window)[k - segment_start].q) << "frame " << k;
+    // Out when its lag-th successor is added, else at the restart's Add or at the Flush.
+    const size_t expected_after =
+        k + kLag < segment_end ? k + kLag + 1 : (segment_end < truth.size() ? segment_end + 1 : truth.size());
+    EXPECT_EQ(released_after[k], expected_after) << "frame " << k;
+  }
+}
+
+TEST(TrackSmoothing, BadInputIsRefused) {
+  const HandModel model;
+  EXPECT_THROW(SmoothTrack(model, {}), std::invalid_argument);
+  TrackedFrame restarted;
+  try {
+    SmoothTrack(model, {restarted, restarted});
+    ADD_FAILURE() << "a restart inside the list was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("frame 1 restarts the track"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(FixedLagSmoother(model, 0), std::invalid_argument);
+}
+
+// A smoothed pose's markers, keypoints, tip distances and E are the pose's own, at the fit's hand
+// scale: WithSmoothedPose of the fit's own pose reproduces the fit.
+TEST(TrackSmoothing, WithSmoothedPoseRecomputesWhatFollowsFromThePoseAtTheFitsScale) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  HandScale big;
+  big.uniform = 1.25;
+  Rng rng(61);
+  HandPose truth = SampleFingerPose(model, rng);
+  truth.SetWorldFromWrist(Eigen::Isometry3d(Eigen::Translation3d(100, 50, 500)));
+  MarkerSet markers = testing::AddUniformNoise(testing::MarkersOf(HandModel(big), truth), 2.0, rng);
+  markers.position_mm[kRingTip].reset();
+  FitOptions options = Refined();
+  options.hand_scale = 1.25;
+  const FitResult fit = fitter.Fit(markers, options);
+  const FitResult same = WithSmoothedPose(model, fit, fit.pose, markers);
+  for (int i = 0; i < kNumMarkers; ++i) EXPECT_LT((same.fitted_markers[i] - fit.fitted_markers[i]).norm(), 1e-9) << i;
+  for (int k = 0; k < kNumKeypoints; ++k) EXPECT_LT((same.keypoints[k] - fit.keypoints[k]).norm(), 1e-9) << k;
+  for (int f = 0; f < kNumFingers; ++f) EXPECT_NEAR(same.tip_distance_mm[f], fit.tip_distance_mm[f], 1e-9) << f;
+  EXPECT_NEAR(same.error_rate, fit.error_rate, 1e-12);
+  EXPECT_GT(fit.error_rate, 0);
+  EXPECT_NE(same.message.find("smoothed"), std::string::npos);
+  HandPose moved = fit.pose;
+  moved[kIndexPip] += 0.2;
+  moved[kIndexDip] += 0.2 * 2.0 / 3.0;
+  EXPECT_GT(WithSmoothedPose(model, fit, moved, markers).tip_distance_mm[FingerIndex(Finger::kIndex)],
+            fit.tip_distance_mm[FingerIndex(Finger::kIndex)] + 1.0);
 }
 
 TEST(HandTracker, BadOptionsAreRefused) {
