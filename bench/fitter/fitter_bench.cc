@@ -8,9 +8,11 @@
 
 #include <time.h>
 
-#include <cmath>
 #include <algorithm>
+#include <climits>
+#include <cmath>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -186,17 +188,19 @@ const Dataset& Sequence() {
 }
 
 // µs per frame of HandTracker (fitter/tracker.h) on Sequence(), against refined per frame on the
-// same frames timed in the same run; mean wrist and finger errors of both.
-void BM_Track(benchmark::State& state, MotionModel model) {
+// same frames timed in the same run; mean wrist and finger errors of both. `lag`: none (kNoSmoothing),
+// or each frame smoothed over that many later frames (FixedLagSmoother, its time included).
+constexpr int kNoSmoothing = -1;
+void BM_Track(benchmark::State& state, MotionModel model, int lag) {
   const Dataset& d = Sequence();
   TrackerOptions options;
   options.fit = Options(FitMethod::kRefined);
   options.marker_noise_mm = 5.0 / std::sqrt(3.0);
   options.model = model;
-  const auto errors = [&](const FitResult& r, const HandPose& t, double* wrist, double* finger) {
-    const Eigen::AngleAxisd relative(r.pose.WorldFromWrist().linear().transpose() * t.WorldFromWrist().linear());
+  const auto errors = [&](const HandPose& p, const HandPose& t, double* wrist, double* finger) {
+    const Eigen::AngleAxisd relative(p.WorldFromWrist().linear().transpose() * t.WorldFromWrist().linear());
     *wrist += RadToDeg(relative.angle());
-    for (int dof = kThumbCmcRot; dof < kNumDofs; ++dof) *finger += std::abs(RadToDeg(r.pose[dof] - t[dof])) / 21.0;
+    for (int dof = kThumbCmcRot; dof < kNumDofs; ++dof) *finger += std::abs(RadToDeg(p[dof] - t[dof])) / 21.0;
   };
   double wrist = 0, finger = 0, plain_wrist = 0, plain_finger = 0;
   const double plain_start = CpuMicros();
@@ -207,14 +211,31 @@ void BM_Track(benchmark::State& state, MotionModel model) {
   int64_t frames = 0;
   for (auto _ : state) {
     HandTracker tracker(Fitter(), options);
+    std::optional<FixedLagSmoother> smoother;
+    if (lag != kNoSmoothing) smoother.emplace(Fitter().model(), lag);
+    std::vector<HandPose> poses;
+    const double start = CpuMicros();
+    for (const MarkerSet& m : d.markers) {
+      TrackedFrame frame;
+      const FitResult r = tracker.Track(m, smoother ? &frame : nullptr);
+      if (!smoother) {
+        poses.push_back(r.pose);
+      } else if (r.status == FitStatus::kFailed) {
+        for (const HandPose& p : smoother->Flush()) poses.push_back(p);
+        poses.push_back(r.pose);
+      } else {
+        for (const HandPose& p : smoother->Add(frame)) poses.push_back(p);
+      }
+    }
+    if (smoother) {
+      for (const HandPose& p : smoother->Flush()) poses.push_back(p);
+    }
+    us += CpuMicros() - start;
+    frames += kNumSets;
     wrist = finger = plain_wrist = plain_finger = 0;
     for (size_t i = 0; i < d.markers.size(); ++i) {
-      const double start = CpuMicros();
-      const FitResult r = tracker.Track(d.markers[i]);
-      us += CpuMicros() - start;
-      ++frames;
-      errors(r, d.truth[i], &wrist, &finger);
-      errors(plain[i], d.truth[i], &plain_wrist, &plain_finger);
+      errors(poses[i], d.truth[i], &wrist, &finger);
+      errors(plain[i].pose, d.truth[i], &plain_wrist, &plain_finger);
     }
   }
   state.counters["cpu_us_per_frame"] = us / static_cast<double>(frames);
@@ -238,8 +259,10 @@ void RegisterAll() {
   }
   for (MotionModel m :
        {MotionModel::kRandomWalk, MotionModel::kConstantVelocity, MotionModel::kConstantVelocityWrist}) {
-    const std::string name = "Track/" + MotionModelName(m) + "/noise_5mm";
-    benchmark::RegisterBenchmark(name.c_str(), BM_Track, m)->Unit(benchmark::kMillisecond);
+    for (const auto& [suffix, lag] : {std::pair{"", kNoSmoothing}, {"/lag_5", 5}, {"/smoothed", INT_MAX}}) {
+      const std::string name = "Track/" + MotionModelName(m) + "/noise_5mm" + suffix;
+      benchmark::RegisterBenchmark(name.c_str(), BM_Track, m, lag)->Unit(benchmark::kMillisecond);
+    }
   }
 }
 
