@@ -862,9 +862,11 @@ ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fit
     std::vector<double> finger_mean, wrist, hidden_finger, seen_finger;
     int rejected = 0;
   };
-  std::vector<Run> runs(trackers.size() + 1);  // refined, then one per tracker, in order
+  const std::vector<SmoothedVariant>& smoothers = ReportSmoothers();
+  std::vector<Run> runs(1 + trackers.size() + smoothers.size());  // refined, the trackers, the smoothed
   runs[0].name = "refined";
-  for (size_t k = 0; k < trackers.size(); ++k) runs[k + 1].name = trackers[k].name;
+  for (size_t k = 0; k < trackers.size(); ++k) runs[1 + k].name = trackers[k].name;
+  for (size_t v = 0; v < smoothers.size(); ++v) runs[1 + trackers.size() + v].name = smoothers[v].name;
   int frames = 0, frames_with_hidden_tip = 0, failed = 0;
   for (int q = 0; q < sequences; ++q) {
     ctx.log.Line("e2e tracking: sequence " + std::to_string(q + 1) + " / " + std::to_string(sequences));
@@ -873,27 +875,46 @@ ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fit
     std::vector<HandTracker> running;
     running.reserve(trackers.size());
     for (const TrackerVariant& v : trackers) running.emplace_back(fitter, v.options);
+    std::vector<TrackedRun> tracked(trackers.size());
+    std::vector<SceneTruth> truths;
+    std::vector<MarkerSet> measured;
+    std::vector<std::vector<FitResult>> fits;  // per frame, in runs' order
     for (size_t f = 0; f < truth.size(); ++f) {
       const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(truth[f], ctx.options.seed + q));
-      const MarkerSet& measured = r.markers.markers_in_cam1;
-      std::vector<FitResult> fits = {fitter.Fit(measured, trackers[0].options.fit)};  // runs' order
-      for (HandTracker& tracker : running) fits.push_back(tracker.Track(measured));
+      truths.push_back(r.scene.truth);
+      measured.push_back(r.markers.markers_in_cam1);
+      fits.push_back({fitter.Fit(measured.back(), trackers[0].options.fit)});
+      for (size_t k = 0; k < running.size(); ++k) {
+        TrackedFrame frame;
+        fits.back().push_back(running[k].Track(measured.back(), &frame));
+        tracked[k].Add(fits.back().back(), frame, fits.back().back().time.total_us);
+      }
+    }
+    for (const SmoothedVariant& v : smoothers) {
+      const std::vector<HandPose> poses = Smooth(fitter.model(), tracked[v.tracker], v.lag);
+      for (size_t f = 0; f < truth.size(); ++f) {
+        const FitResult& fit = fits[f][1 + v.tracker];
+        const bool smoothable = fit.status != FitStatus::kFailed;
+        fits[f].push_back(smoothable ? WithSmoothedPose(fitter.model(), fit, poses[f], measured[f]) : fit);
+      }
+    }
+    for (size_t f = 0; f < truth.size(); ++f) {
       ++frames;
       const auto failed_fit = [](const FitResult& fit) { return fit.status == FitStatus::kFailed; };
-      if (std::any_of(fits.begin(), fits.end(), failed_fit)) {
+      if (std::any_of(fits[f].begin(), fits[f].end(), failed_fit)) {
         ++failed;
         continue;
       }
-      const FingerMask seen = MeasuredFingers(measured);
+      const FingerMask seen = MeasuredFingers(measured[f]);
       if (std::count(seen.begin(), seen.end(), false) > 0) ++frames_with_hidden_tip;
-      for (size_t i = 0; i < fits.size(); ++i) {
+      for (size_t i = 0; i < fits[f].size(); ++i) {
         Run& run = runs[i];
-        const FrameErrors e = Score(r.scene.truth, fits[i], measured);
+        const FrameErrors e = Score(truths[f], fits[f][i], measured[f]);
         run.finger_mean.push_back(e.pose.finger_mean_deg);
         run.wrist.push_back(e.pose.wrist_geodesic_deg);
-        const std::array<double, kNumFingers> pf = PerFingerErrorDeg(r.scene.truth.pose, fits[i].pose);
+        const std::array<double, kNumFingers> pf = PerFingerErrorDeg(truths[f].pose, fits[f][i].pose);
         for (int k = 0; k < kNumFingers; ++k) (seen[k] ? run.seen_finger : run.hidden_finger).push_back(pf[k]);
-        run.rejected += fits[i].pose_prior_rejected ? 1 : 0;
+        run.rejected += fits[f][i].pose_prior_rejected ? 1 : 0;
       }
     }
   }
@@ -932,7 +953,8 @@ ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fit
       FormatNumber(kStatedNoiseMm, 2) +
       " mm, about the triangulation's error (e2e_accuracy). A tip hidden from the start of its sequence gives the "
       "tracker nothing to carry; one hidden after being seen keeps its tracked angles, which lag the motion by "
-      "more each frame.");
+      "more each frame. The smoothed rows (as in the tracking section: 5 frames of lag, or the whole sequence) "
+      "also carry a finger back from the frames after its tip reappears.");
   return s;
 }
 

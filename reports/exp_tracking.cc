@@ -2,7 +2,9 @@
 // frame, fitted frame by frame by `refined` and by the tracker (fitter/tracker.h), on markers.
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include "core/units.h"
@@ -21,7 +23,12 @@ struct FrameErrors {
   std::vector<PoseErrors> errors;
   std::vector<int> frame;  // index within its sequence
   int rejected = 0;        // tracker only: frames whose prior the markers contradicted
-  double total_us = 0;
+  double total_us = 0;     // wall time of everything the row needs
+  void Add(const HandPose& truth, const HandPose& pose, int f, double us) {
+    errors.push_back(ComparePoses(truth, pose));
+    frame.push_back(f);
+    total_us += us;
+  }
 };
 
 std::vector<double> Column(const FrameErrors& run, int first_frame, double (*get)(const PoseErrors&)) {
@@ -36,6 +43,80 @@ double WristMax(const PoseErrors& e) { return e.WristMaxDeg(); }
 double LittleMax(const PoseErrors& e) { return e.LittleMaxDeg(); }
 double FingerMean(const PoseErrors& e) { return e.finger_mean_deg; }
 
+double MicrosSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+}
+
+// One noise level's runs: refined per frame, each tracker, each smoothed variant.
+struct LevelRuns {
+  FrameErrors refined;
+  std::vector<FrameErrors> tracked, smoothed;
+};
+
+// Fits one sequence at one level and appends every method's errors to `runs`; the first sequence
+// at 7.5 mm also fills `series`.
+void RunSequence(const HandFitter& fitter, const std::vector<TrackerVariant>& trackers,
+                 const std::vector<HandPose>& truth, double level, NoiseDistribution noise, Rng& rng,
+                 LevelRuns* runs, DataBlock* series) {
+  const HandModel& model = fitter.model();
+  std::vector<HandTracker> running;
+  running.reserve(trackers.size());
+  for (const TrackerVariant& v : trackers) running.emplace_back(fitter, v.options);
+  std::vector<TrackedRun> tracked(trackers.size());
+  for (size_t f = 0; f < truth.size(); ++f) {
+    const MarkerSet markers = PerturbMarkers(MarkersOf(model, truth[f]), level, noise, rng);
+    const FitResult plain = fitter.Fit(markers, trackers[0].options.fit);
+    runs->refined.Add(truth[f], plain.pose, static_cast<int>(f), plain.time.total_us);
+    for (size_t k = 0; k < running.size(); ++k) {
+      TrackedFrame frame;
+      const auto start = std::chrono::steady_clock::now();
+      const FitResult fit = running[k].Track(markers, &frame);
+      const double us = MicrosSince(start);
+      runs->tracked[k].Add(truth[f], fit.pose, static_cast<int>(f), us);
+      runs->tracked[k].rejected += fit.pose_prior_rejected ? 1 : 0;
+      tracked[k].Add(fit, frame, us);
+    }
+    if (series != nullptr) {
+      const PoseErrors& r = runs->refined.errors.back();
+      const PoseErrors& t = runs->tracked[0].errors.back();
+      series->rows.push_back(
+          {static_cast<double>(f), r.WristMaxDeg(), t.WristMaxDeg(), r.LittleMaxDeg(), t.LittleMaxDeg()});
+    }
+  }
+  for (size_t v = 0; v < ReportSmoothers().size(); ++v) {
+    const TrackedRun& run = tracked[ReportSmoothers()[v].tracker];
+    const auto start = std::chrono::steady_clock::now();
+    const std::vector<HandPose> poses = Smooth(model, run, ReportSmoothers()[v].lag);
+    const double smoother_us = MicrosSince(start) / static_cast<double>(truth.size());
+    for (size_t f = 0; f < truth.size(); ++f) {
+      runs->smoothed[v].Add(truth[f], poses[f], static_cast<int>(f), run.us[f] + smoother_us);
+    }
+  }
+}
+
+// A table row per method (errors from `first_frame` on), its numbers recorded at /name/level/.
+struct Row {
+  std::string name;
+  const FrameErrors* run;
+  int first_frame;
+};
+void AddRows(double level, const std::vector<Row>& rows, Json& metrics, HtmlTable* table) {
+  for (const Row& row : rows) {
+    const std::string key = "/" + row.name + "/" + LevelKey(level);
+    const std::vector<double> wrist = Column(*row.run, row.first_frame, WristMax);
+    metrics[Json::json_pointer(key + "/frames")] = wrist.size();
+    const double n = static_cast<double>(row.run->errors.size());
+    const bool tracked = row.name != "refined";
+    const std::vector<double> little = Column(*row.run, row.first_frame, LittleMax);
+    const std::vector<double> finger = Column(*row.run, row.first_frame, FingerMean);
+    table->rows.push_back({FormatNumber(level, 1), row.name, std::to_string(wrist.size()),
+                           RecordStats(metrics, key + "/wrist_max_deg", wrist),
+                           RecordStats(metrics, key + "/little_max_deg", little),
+                           RecordStats(metrics, key + "/finger_mean_deg", finger),
+                           tracked ? Record(metrics, key + "/prior_rejected", row.run->rejected, 0) : "-",
+                           Record(metrics, key + "/mean_total_us", row.run->total_us / n, 1)});
+  }
+}
 
 // The largest per-frame changes of the sequences' truth: any finger parameter (deg), the wrist's
 // rotation (geodesic, deg) and translation (mm).
@@ -54,6 +135,37 @@ struct MotionSpeeds {
 };
 
 }  // namespace
+
+const std::vector<SmoothedVariant>& ReportSmoothers() {
+  static const std::vector<SmoothedVariant> variants = {
+      {"tracked_lag_5", 0, 5},
+      {"tracked_smoothed", 0, kWholeSequence},
+      {"tracked_constant_velocity_smoothed", 1, kWholeSequence},
+      {"tracked_constant_velocity_wrist_smoothed", 2, kWholeSequence}};
+  return variants;
+}
+
+void TrackedRun::Add(const FitResult& fit, const TrackedFrame& frame, double track_us) {
+  frames.push_back(fit.status == FitStatus::kFailed ? std::nullopt : std::optional(frame));
+  fitted.push_back(fit.pose);
+  us.push_back(track_us);
+}
+
+std::vector<HandPose> Smooth(const HandModel& model, const TrackedRun& run, int lag) {
+  FixedLagSmoother smoother(model, lag);
+  std::vector<HandPose> out;
+  const auto append = [&out](const std::vector<HandPose>& poses) { out.insert(out.end(), poses.begin(), poses.end()); };
+  for (size_t f = 0; f < run.frames.size(); ++f) {
+    if (run.frames[f]) {
+      append(smoother.Add(*run.frames[f]));
+    } else {
+      append(smoother.Flush());
+      out.push_back(run.fitted[f]);
+    }
+  }
+  append(smoother.Flush());
+  return out;
+}
 
 std::vector<TrackerVariant> ReportTrackers(double marker_noise_mm) {
   TrackerOptions options;
@@ -78,71 +190,48 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
   MotionSequenceSpec spec;
   spec.frames = ctx.options.quick ? 30 : 60;
   const std::array<double, 3> levels = {2.5, 5.0, 7.5};
-  HtmlTable t;
+  const std::vector<std::string> header = {"noise (mm)", "method", "frames", "wrist max-axis error",
+                                           "little-finger max-joint error", "finger mean error", "prior rejected",
+                                           "mean time (us)"};
+  HtmlTable t, smoothing;
   t.caption = "Per-frame errors over " + std::to_string(sequences) + " sequences of " + std::to_string(spec.frames) +
               " frames, median / p95 / max (deg); the paper's per-frame maxima at 7.5 mm: wrist about 12 deg, little "
-              "finger about 18 deg";
-  t.header = {"noise (mm)", "method", "frames", "wrist max-axis error", "little-finger max-joint error",
-              "finger mean error", "prior rejected", "mean time (us)"};
+              "finger about 18 deg; time: the fit (refined) or Track (the filter with the smoother's record)";
+  smoothing.caption = "Smoothed: each frame given the frames after it too, 5 of them (fixed lag) or the whole "
+                      "sequence; the same frames as above, errors over all of them; time: Track and the smoother";
+  t.header = smoothing.header = header;
   DataBlock series{"one sequence at 7.5 mm: per-frame errors (deg)",
                    {"frame", "refined_wrist", "tracked_wrist", "refined_little", "tracked_little"}, {}};
   MotionSpeeds speeds;  // the same sequences at every level: measured at the first
   for (double level : levels) {
     const std::vector<TrackerVariant> trackers = ReportTrackers(NoiseSigmaMm(ctx.options.marker_noise, level));
-    const FitOptions& per_frame = trackers[0].options.fit;
-    FrameErrors refined;
-    std::vector<FrameErrors> tracked(trackers.size());
+    LevelRuns runs;
+    runs.tracked.resize(trackers.size());
+    runs.smoothed.resize(ReportSmoothers().size());
     for (int q = 0; q < sequences; ++q) {
       Rng rng = RngForItem(ctx.options.seed ^ 0x7ac4, static_cast<uint64_t>(q));
       const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
       for (size_t f = 1; level == levels[0] && f < truth.size(); ++f) speeds.Add(ctx.model, truth[f - 1], truth[f]);
-      std::vector<HandTracker> running;
-      running.reserve(trackers.size());
-      for (const TrackerVariant& v : trackers) running.emplace_back(fitter, v.options);
-      for (size_t f = 0; f < truth.size(); ++f) {
-        const MarkerSet markers = PerturbMarkers(MarkersOf(ctx.model, truth[f]), level, ctx.options.marker_noise, rng);
-        const auto add = [&](const FitResult& fit, FrameErrors* run) {
-          run->errors.push_back(ComparePoses(truth[f], fit.pose));
-          run->frame.push_back(static_cast<int>(f));
-          run->total_us += fit.time.total_us;
-          run->rejected += fit.pose_prior_rejected ? 1 : 0;
-        };
-        add(fitter.Fit(markers, per_frame), &refined);
-        for (size_t k = 0; k < running.size(); ++k) add(running[k].Track(markers), &tracked[k]);
-        if (level == 7.5 && q == 0) {
-          series.rows.push_back({static_cast<double>(f), refined.errors.back().WristMaxDeg(),
-                                 tracked[0].errors.back().WristMaxDeg(), refined.errors.back().LittleMaxDeg(),
-                                 tracked[0].errors.back().LittleMaxDeg()});
-        }
-      }
+      RunSequence(fitter, trackers, truth, level, ctx.options.marker_noise, rng, &runs,
+                  level == 7.5 && q == 0 ? &series : nullptr);
     }
-    struct Row {
-      std::string name;
-      const FrameErrors* run;
-      int first_frame;
-    };
-    std::vector<Row> rows = {{"refined", &refined, 0}};
+    std::vector<Row> rows = {{"refined", &runs.refined, 0}}, smoothed_rows;
     for (size_t k = 0; k < trackers.size(); ++k) {
-      rows.push_back({trackers[k].name, &tracked[k], 0});
-      rows.push_back({trackers[k].name + "_from_frame_10", &tracked[k], kWarmUpFrames});
+      rows.push_back({trackers[k].name, &runs.tracked[k], 0});
+      rows.push_back({trackers[k].name + "_from_frame_10", &runs.tracked[k], kWarmUpFrames});
     }
-    for (const Row& row : rows) {
-      const std::string key = "/" + row.name + "/" + LevelKey(level);
-      const std::vector<double> wrist = Column(*row.run, row.first_frame, WristMax);
-      s.metrics[Json::json_pointer(key + "/frames")] = wrist.size();
-      const double n = static_cast<double>(row.run->errors.size());
-      t.rows.push_back({FormatNumber(level, 1), row.name, std::to_string(wrist.size()),
-                        RecordStats(s.metrics, key + "/wrist_max_deg", wrist),
-                        RecordStats(s.metrics, key + "/little_max_deg", Column(*row.run, row.first_frame, LittleMax)),
-                        RecordStats(s.metrics, key + "/finger_mean_deg", Column(*row.run, row.first_frame, FingerMean)),
-                        row.name == "refined" ? "-" : Record(s.metrics, key + "/prior_rejected", row.run->rejected, 0),
-                        Record(s.metrics, key + "/mean_total_us", row.run->total_us / n, 1)});
+    for (size_t v = 0; v < ReportSmoothers().size(); ++v) {
+      smoothed_rows.push_back({ReportSmoothers()[v].name, &runs.smoothed[v], 0});
     }
+    AddRows(level, rows, s.metrics, &t);
+    AddRows(level, smoothed_rows, s.metrics, &smoothing);
   }
-  t.rows.push_back({"7.5", "paper (per frame)", "-", "- / - / 12", "- / - / 18", "-", "-", "-"});
-  t.row_classes.assign(t.rows.size() - 1, "");
-  t.row_classes.push_back("note");
-  s.tables.push_back(t);
+  for (HtmlTable* table : {&t, &smoothing}) {
+    table->rows.push_back({"7.5", "paper (per frame)", "-", "- / - / 12", "- / - / 18", "-", "-", "-"});
+    table->row_classes.assign(table->rows.size() - 1, "");
+    table->row_classes.push_back("note");
+    s.tables.push_back(*table);
+  }
 
   WriteDataFile(ctx.DataPath("tracking_series.dat"), {series});
   std::ostringstream p;
@@ -191,6 +280,12 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
       "(tracked_constant_velocity_wrist). The noises are TrackerOptions' defaults, set once from the sequences' "
       "speeds before the first run. The first frame of a sequence has no prior, so the "
       "tracked rows are given over all frames and from frame " + std::to_string(kWarmUpFrames) + ".");
+  s.paragraphs.push_back(
+      "Smoothed (second table): the filter's frames corrected backwards by a Rauch-Tung-Striebel pass "
+      "(fitter/tracker.h SmoothTrack, FixedLagSmoother), so each frame also uses the frames after it: 5 of them "
+      "(tracked_lag_5, a frame comes out 5 frames late: 1/6 s at 30 frames/s) or all of its sequence (offline, "
+      "the *_smoothed rows). Its own cost is the gain each frame records and one matrix-vector product per frame "
+      "and lag step.");
   s.paragraphs.push_back(
       "This is not the paper's protocol, whose fits are per frame: it shows what the title's 'tracking' adds to "
       "seven markers. The paper's per-frame maxima are shown for scale.");

@@ -1,6 +1,11 @@
 #pragma once
 // The report's experiments (docs/reports.md lists what each one reproduces and how).
 
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "fitter/fitter.h"
 #include "fitter/tracker.h"
 #include "reports/experiment.h"
@@ -62,5 +67,26 @@ struct TrackerVariant {
   TrackerOptions options;
 };
 std::vector<TrackerVariant> ReportTrackers(double marker_noise_mm);
+
+// The smoothed rows of the tracking sections: a tracker of ReportTrackers (its index) whose frames
+// are smoothed (FixedLagSmoother) over `lag` later frames, or kWholeSequence.
+inline constexpr int kWholeSequence = std::numeric_limits<int>::max();
+struct SmoothedVariant {
+  std::string name;  // "tracked_lag_5", "tracked_smoothed", "<tracker>_smoothed"
+  size_t tracker;
+  int lag;
+};
+const std::vector<SmoothedVariant>& ReportSmoothers();
+
+// One tracker's run over a sequence, as the smoother needs it: per frame the smoother's record (none
+// when the fit failed), the fitted pose and the time of Track.
+struct TrackedRun {
+  std::vector<std::optional<TrackedFrame>> frames;
+  std::vector<HandPose> fitted;
+  std::vector<double> us;
+  void Add(const FitResult& fit, const TrackedFrame& frame, double track_us);
+};
+// The run's frames smoothed over `lag` later frames, one pose per frame (a failed fit keeps its pose).
+std::vector<HandPose> Smooth(const HandModel& model, const TrackedRun& run, int lag);
 
 }  // namespace handfit

@@ -60,10 +60,17 @@ def pointers():
                 out.append((f"/sections/tracking/tracked/{level}/{q}/{stat}", "max", False))
     for q in ["wrist_max_deg", "finger_mean_deg"]:  # the wrist with a velocity, the fingers walking
         out.append((f"/sections/tracking/tracked_constant_velocity_wrist/L7.5mm/{q}/p95", "max", False))
+    # The smoothed tracks (fitter/tracker.h SmoothTrack, FixedLagSmoother) on the same frames.
+    for q in ["wrist_max_deg", "little_max_deg", "finger_mean_deg"]:
+        for stat in ["median", "p95"]:
+            out.append((f"/sections/tracking/tracked_smoothed/L7.5mm/{q}/{stat}", "max", False))
+        for v in ["tracked_lag_5", "tracked_constant_velocity_smoothed"]:
+            out.append((f"/sections/tracking/{v}/L7.5mm/{q}/p95", "max", False))
     # ... and end to end on rendered sequences (the quick run's tips are hidden from the first frame,
     # so only the seen fingers and the overall mean are guarded).
-    for q in ["finger_mean_deg/mean", "tip_seen_finger_deg/mean", "wrist_deg/mean"]:
-        out.append((f"/sections/e2e_tracking/tracked/{q}", "max", True))
+    for v in ["tracked", "tracked_smoothed"]:
+        for q in ["finger_mean_deg/mean", "tip_seen_finger_deg/mean", "wrist_deg/mean"]:
+            out.append((f"/sections/e2e_tracking/{v}/{q}", "max", True))
     # The silhouette refinement (docs/silhouette.md): run on the report's rig only.
     for q in ["E/mean", "finger_mean_deg/mean"]:
         out.append((f"/sections/e2e_accuracy/report_rig_noise_free/refined_silhouette/{q}", "max", True))

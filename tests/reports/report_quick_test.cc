@@ -137,7 +137,8 @@ void CheckOraclesBeatTheFitOnTheSameTrials() {
 
 // The tracking section fits the same frames per frame and with the tracker: at every level the
 // tracker's medians must be below refined's, and its prior must hold on smooth motion (almost no
-// rejections). A prior that is never applied, or one that drags the fit away, fails here.
+// rejections). A prior that is never applied, or one that drags the fit away, fails here; so does a
+// smoother that does not use the later frames.
 void CheckTheTrackerBeatsPerFrameFitsOnTheSameFrames() {
   if (!ReportHasFitter()) return;
   const Json metrics = ReadJsonFile(QuickReport().metrics_json);
@@ -151,6 +152,23 @@ void CheckTheTrackerBeatsPerFrameFitsOnTheSameFrames() {
           << level << " " << error;
     }
     EXPECT_LE(tracked.at("prior_rejected").get<double>(), 0.01 * tracked.at("frames").get<double>()) << level;
+    // Smoothing adds the frames after each one: on the same frames its medians must be below the
+    // filter's, for the random walk and both velocity models; the wrist's and the finger mean's by 10 %
+    // (the little finger gains least, 0.84-0.89 of the filter's in the quick run: its abduction is
+    // what the markers fix worst, before or after).
+    for (const auto& [filter, smoothed] : {std::pair{"tracked", "tracked_smoothed"},
+                                           {"tracked_constant_velocity", "tracked_constant_velocity_smoothed"},
+                                           {"tracked_constant_velocity_wrist",
+                                            "tracked_constant_velocity_wrist_smoothed"}}) {
+      const Json& f = tracking.at(filter).at(level);
+      const Json& sm = tracking.at(smoothed).at(level);
+      EXPECT_EQ(f.at("frames"), sm.at("frames"));
+      for (const auto& [error, factor] : {std::pair{"wrist_max_deg", 0.9}, {"finger_mean_deg", 0.9},
+                                          {"little_max_deg", 1.0}}) {
+        EXPECT_LT(sm.at(error).at("median").get<double>(), factor * f.at(error).at("median").get<double>())
+            << level << " " << smoothed << " " << error;
+      }
+    }
   }
 }
 
