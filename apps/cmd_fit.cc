@@ -2,6 +2,7 @@
 // handfit solution-functions: regenerate the solution-function coefficients (assets/).
 
 #include <chrono>
+#include <deque>
 #include <cmath>
 #include <fstream>
 #include <iostream>
@@ -35,6 +36,7 @@ struct FitArgs {
   // The chosen model's noise per frame (random walk: the pose's change; constant velocity: the
   // velocity's change); unset: TrackerOptions' defaults for that model.
   std::optional<double> motion_mm, motion_rotation_deg, motion_finger_deg;
+  std::optional<int> smooth_lag;  // --track: each frame smoothed over this many later frames
 };
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
@@ -62,12 +64,63 @@ std::optional<TrackerOptions> TrackerOptionsFromCli(const FitArgs& args, bool ba
   return tracker;
 }
 
+// The batch's output lines, in input order. With a smoother, a fitted frame's line waits until the
+// smoother releases it; any other line (a failed fit, a bad line) first releases the waiting ones.
+class BatchOutput {
+ public:
+  BatchOutput(const HandModel& model, std::optional<int> lag) : model_(&model) {
+    if (lag) smoother_.emplace(model, *lag);
+  }
+  // `frame`: the tracker's record of a fit that did not fail; null without tracking.
+  void Fitted(long line, const FitResult& fit, const MarkerSet& markers, const TrackedFrame* frame) {
+    if (!smoother_ || frame == nullptr) {
+      Other(line, FitResultToJson(fit));
+      return;
+    }
+    waiting_.push_back({line, fit, markers});
+    Write(smoother_->Add(*frame));
+  }
+  void Other(long line, Json record) {
+    if (smoother_) Write(smoother_->Flush());
+    record["line"] = line;
+    out_ << record.dump() << "\n";
+  }
+  std::string Finish() {
+    if (smoother_) Write(smoother_->Flush());
+    return out_.str();
+  }
+
+ private:
+  struct Waiting {
+    long line;
+    FitResult fit;
+    MarkerSet markers;
+  };
+  void Write(const std::vector<FixedLagSmoother::Released>& released) {
+    for (const FixedLagSmoother::Released& r : released) {
+      const Waiting w = std::move(waiting_.front());
+      waiting_.pop_front();
+      Json record = FitResultToJson(WithSmoothedPose(*model_, w.fit, r.pose, w.markers));
+      record["smoothed"] = {{"later_frames", r.later_frames}};
+      record["line"] = w.line;
+      out_ << record.dump() << "\n";
+    }
+  }
+
+  const HandModel* model_;
+  std::optional<FixedLagSmoother> smoother_;
+  std::deque<Waiting> waiting_;
+  std::ostringstream out_;
+};
+
 void RunFit(const FitArgs& args) {
   const bool batch = args.batch || EndsWith(args.markers_file, ".jsonl") || EndsWith(args.markers_file, ".ndjson");
   const std::optional<TrackerOptions> tracking = TrackerOptionsFromCli(args, batch);
   const FitOptions options =
       tracking ? tracking->fit : FitOptionsFromCli("fit", args.method, args.hand_scale, args.prior);
   HANDFIT_CHECK(!args.out_file.empty(), "fit: give --out FILE");
+  HANDFIT_CHECK(!args.smooth_lag || *args.smooth_lag >= 1,
+                "fit: --smooth-lag " << *args.smooth_lag << " must be at least 1 (later frames per frame)");
   const HandFitter fitter{HandModel()};
   std::optional<HandTracker> tracker;
   if (tracking) tracker.emplace(fitter, *tracking);
@@ -82,7 +135,7 @@ void RunFit(const FitArgs& args) {
   }
   std::ifstream in(args.markers_file);
   HANDFIT_CHECK(in.good(), "fit: cannot read '" << args.markers_file << "'");
-  std::ostringstream out;
+  BatchOutput out(fitter.model(), args.smooth_lag);
   std::string line;
   long line_no = 0, fitted = 0, errors = 0;
   std::array<long, 4> by_status{};
@@ -90,7 +143,9 @@ void RunFit(const FitArgs& args) {
   while (std::getline(in, line)) {
     ++line_no;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // blank lines are skipped
-    Json record;
+    std::optional<MarkerSet> markers;
+    std::optional<FitResult> result;
+    TrackedFrame frame;
     try {
       const std::string context = args.markers_file + " line " + std::to_string(line_no);
       Json json;
@@ -99,24 +154,26 @@ void RunFit(const FitArgs& args) {
       } catch (const Json::parse_error& e) {
         throw std::invalid_argument(context + ": malformed JSON (" + e.what() + ")");
       }
-      const MarkerSet markers = MarkerSetFromJson(json, context);
-      const FitResult result = tracker ? tracker->Track(markers) : fitter.Fit(markers, options);
-      record = FitResultToJson(result);
-      ++by_status[static_cast<int>(result.status)];
-      ++fitted;
+      markers = MarkerSetFromJson(json, context);
+      result = tracker ? tracker->Track(*markers, &frame) : fitter.Fit(*markers, options);
     } catch (const std::exception& e) {
-      record = {{"status", "error"}, {"message", e.what()}};
+      out.Other(line_no, {{"status", "error"}, {"message", e.what()}});
       ++errors;
       if (tracker) tracker->Reset();  // a lost frame: the track starts again at the next good one
+      continue;
     }
-    record["line"] = line_no;
-    out << record.dump() << "\n";
+    const bool has_frame = tracker && result->status != FitStatus::kFailed;
+    out.Fitted(line_no, *result, *markers, has_frame ? &frame : nullptr);
+    ++by_status[static_cast<int>(result->status)];
+    ++fitted;
   }
-  WriteTextFile(args.out_file, out.str());
+  WriteTextFile(args.out_file, out.Finish());
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::cout << "fitted " << fitted << " marker sets (ok " << by_status[0] << ", clamped " << by_status[1]
             << ", partial " << by_status[2] << ", failed " << by_status[3] << "), " << errors
-            << " bad lines, in " << seconds << " s\nwrote " << args.out_file << "\n";
+            << " bad lines, in " << seconds << " s";
+  if (args.smooth_lag) std::cout << ", smoothed over up to " << *args.smooth_lag << " later frames";
+  std::cout << "\nwrote " << args.out_file << "\n";
 }
 
 struct SolutionFunctionArgs {
@@ -181,6 +238,11 @@ void RegisterFitCommand(CLI::App& app) {
       ->needs(track);
   cmd->add_option("--motion-finger-deg", args->motion_finger_deg,
                   "with --track: the same for each finger angle (defaults 5 / 0.5)")
+      ->needs(track);
+  cmd->add_option("--smooth-lag", args->smooth_lag,
+                  "with --track: write each frame smoothed over N later frames (fixed-lag Rauch-Tung-Striebel; "
+                  "a frame's line comes N frames late, fewer at the end of a track; a lag at least the input's "
+                  "length smooths each track whole)")
       ->needs(track);
   cmd->callback([args] { RunFit(*args); });
 

@@ -257,20 +257,22 @@ FixedLagSmoother::FixedLagSmoother(const HandModel& model, int lag) : model_(&mo
   HANDFIT_CHECK(lag >= 1, "smoother: the lag " << lag << " must be at least one frame");
 }
 
-std::vector<HandPose> FixedLagSmoother::Add(const TrackedFrame& frame) {
-  std::vector<HandPose> released;
+std::vector<FixedLagSmoother::Released> FixedLagSmoother::Add(const TrackedFrame& frame) {
+  std::vector<Released> released;
   if (frame.restarted) released = Flush();
   window_.push_back(frame);
   if (static_cast<int>(window_.size()) > lag_) {
-    released.push_back(SmoothTrack(*model_, {window_.begin(), window_.end()}).front());
+    released.push_back({SmoothTrack(*model_, {window_.begin(), window_.end()}).front(), lag_});
     window_.pop_front();
   }
   return released;
 }
 
-std::vector<HandPose> FixedLagSmoother::Flush() {
+std::vector<FixedLagSmoother::Released> FixedLagSmoother::Flush() {
   if (window_.empty()) return {};
-  std::vector<HandPose> released = SmoothTrack(*model_, {window_.begin(), window_.end()});
+  const std::vector<HandPose> poses = SmoothTrack(*model_, {window_.begin(), window_.end()});
+  std::vector<Released> released;
+  for (size_t k = 0; k < poses.size(); ++k) released.push_back({poses[k], static_cast<int>(poses.size() - 1 - k)});
   window_.clear();
   return released;
 }

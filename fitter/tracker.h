@@ -115,9 +115,13 @@ class FixedLagSmoother {
  public:
   FixedLagSmoother(const HandModel& model, int lag);  // lag >= 1; the model must outlive it
 
-  // The released frames' smoothed poses, oldest first, in the order their frames were added.
-  std::vector<HandPose> Add(const TrackedFrame& frame);
-  std::vector<HandPose> Flush();  // at the end of the stream, or before a frame without a fit
+  struct Released {
+    HandPose pose;     // smoothed
+    int later_frames;  // how many frames after it the smoothing used: `lag`, fewer at a segment's end
+  };
+  // The released frames, oldest first, in the order their frames were added.
+  std::vector<Released> Add(const TrackedFrame& frame);
+  std::vector<Released> Flush();  // at the end of the stream, or before a frame without a fit
   int pending() const { return static_cast<int>(window_.size()); }
 
  private:

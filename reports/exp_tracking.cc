@@ -154,7 +154,9 @@ void TrackedRun::Add(const FitResult& fit, const TrackedFrame& frame, double tra
 std::vector<HandPose> Smooth(const HandModel& model, const TrackedRun& run, int lag) {
   FixedLagSmoother smoother(model, lag);
   std::vector<HandPose> out;
-  const auto append = [&out](const std::vector<HandPose>& poses) { out.insert(out.end(), poses.begin(), poses.end()); };
+  const auto append = [&out](const std::vector<FixedLagSmoother::Released>& released) {
+    for (const FixedLagSmoother::Released& r : released) out.push_back(r.pose);
+  };
   for (size_t f = 0; f < run.frames.size(); ++f) {
     if (run.frames[f]) {
       append(smoother.Add(*run.frames[f]));

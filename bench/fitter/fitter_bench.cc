@@ -221,14 +221,14 @@ void BM_Track(benchmark::State& state, MotionModel model, int lag) {
       if (!smoother) {
         poses.push_back(r.pose);
       } else if (r.status == FitStatus::kFailed) {
-        for (const HandPose& p : smoother->Flush()) poses.push_back(p);
+        for (const FixedLagSmoother::Released& p : smoother->Flush()) poses.push_back(p.pose);
         poses.push_back(r.pose);
       } else {
-        for (const HandPose& p : smoother->Add(frame)) poses.push_back(p);
+        for (const FixedLagSmoother::Released& p : smoother->Add(frame)) poses.push_back(p.pose);
       }
     }
     if (smoother) {
-      for (const HandPose& p : smoother->Flush()) poses.push_back(p);
+      for (const FixedLagSmoother::Released& p : smoother->Flush()) poses.push_back(p.pose);
     }
     us += CpuMicros() - start;
     frames += kNumSets;

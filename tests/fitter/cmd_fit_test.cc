@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <vector>
 #include <sstream>
@@ -241,25 +242,31 @@ TEST(CmdFit, FingerPriorFromGesturesOrAFolderNamesItsTemplateAndBadUseFailsClear
 
 // --track: the lines are frames; each gets the previous frames' prior (JSON "pose_prior"), the same
 // fit as the library's HandTracker; a bad line restarts the track; bad uses fail clearly.
-TEST(CmdFit, TrackFitsJsonLinesAsFramesAndABadLineRestartsTheTrack) {
-  const auto dir = CreateTestDir();
-  const HandModel model;
+// 20 frames of a smooth motion with 5 mm noise, written to DIR/frames.jsonl with line 11 (frame 10)
+// malformed.
+constexpr int kTrackFrames = 20, kBadFrame = 10;
+std::vector<MarkerSet> WriteTrackFrames(const HandModel& model, const std::filesystem::path& dir) {
   Rng rng(5);
   const ReducedPose a = ToReduced(model, testing::RandomPose(model, rng));
   ReducedPose b = a;
   b[kRIndexMcpFlex] = 0.2, b[kRIndexPip] = 1.2, b[kRWristTx] += 40;
   std::vector<MarkerSet> frames;
-  for (int f = 0; f < 20; ++f) {
+  for (int f = 0; f < kTrackFrames; ++f) {
     ReducedPose p;
-    for (int i = 0; i < kNumReduced; ++i) p[i] = a[i] + (b[i] - a[i]) * f / 19.0;
+    for (int i = 0; i < kNumReduced; ++i) p[i] = a[i] + (b[i] - a[i]) * f / (kTrackFrames - 1.0);
     frames.push_back(testing::AddUniformNoise(testing::MarkersOf(model, ToFull(model, p)), 5.0, rng));
   }
-  {
-    std::ofstream in(dir / "frames.jsonl");
-    for (int f = 0; f < 20; ++f) {
-      in << (f == 10 ? std::string("{\"units\": ") : MarkerSetToJson(frames[f]).dump()) << "\n";  // 10: malformed
-    }
+  std::ofstream in(dir / "frames.jsonl");
+  for (int f = 0; f < kTrackFrames; ++f) {
+    in << (f == kBadFrame ? std::string("{\"units\": ") : MarkerSetToJson(frames[f]).dump()) << "\n";
   }
+  return frames;
+}
+
+TEST(CmdFit, TrackFitsJsonLinesAsFramesAndABadLineRestartsTheTrack) {
+  const auto dir = CreateTestDir();
+  const HandModel model;
+  const std::vector<MarkerSet> frames = WriteTrackFrames(model, dir);
   const std::string in = (dir / "frames.jsonl").string(), out = (dir / "track.jsonl").string();
   auto r = RunCli("fit --markers " + in + " --method refined --track --marker-noise-mm 2.9 --out " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -329,6 +336,72 @@ TEST(CmdFit, TrackFitsJsonLinesAsFramesAndABadLineRestartsTheTrack) {
              " --method refined --track --marker-noise-mm 2 --out " + out);
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("--track needs JSON Lines"), std::string::npos) << r.output;
+}
+
+// --smooth-lag: every line in input order, each fitted frame the library's FixedLagSmoother over the
+// library tracker's frames (the bad line ends the first track, so its last frames get fewer later
+// frames), with the pose's markers and E recomputed; bad uses fail clearly.
+TEST(CmdFit, SmoothLagWritesEachFrameSmoothedInInputOrder) {
+  const auto dir = CreateTestDir();
+  const HandModel model;
+  const std::vector<MarkerSet> frames = WriteTrackFrames(model, dir);
+  const std::string in = (dir / "frames.jsonl").string(), out = (dir / "smoothed.jsonl").string();
+  auto r =
+      RunCli("fit --markers " + in + " --method refined --track --marker-noise-mm 2.9 --smooth-lag 3 --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("smoothed over up to 3 later frames"), std::string::npos) << r.output;
+  TrackerOptions options;
+  options.fit.method = FitMethod::kRefined;
+  options.marker_noise_mm = 2.9;
+  const HandFitter fitter(model);
+  HandTracker tracker(fitter, options);
+  FixedLagSmoother smoother(model, 3);
+  std::vector<FitResult> expected(kTrackFrames);
+  std::vector<int> later(kTrackFrames, -1);
+  std::vector<int> waiting;
+  const auto take = [&](const std::vector<FixedLagSmoother::Released>& released) {
+    for (const FixedLagSmoother::Released& x : released) {
+      expected[waiting.front()] = WithSmoothedPose(model, expected[waiting.front()], x.pose, frames[waiting.front()]);
+      later[waiting.front()] = x.later_frames;
+      waiting.erase(waiting.begin());
+    }
+  };
+  for (int f = 0; f < kTrackFrames; ++f) {
+    if (f == kBadFrame) {
+      take(smoother.Flush());
+      tracker.Reset();
+      continue;
+    }
+    TrackedFrame frame;
+    expected[f] = tracker.Track(frames[f], &frame);
+    waiting.push_back(f);
+    take(smoother.Add(frame));
+  }
+  take(smoother.Flush());
+  std::istringstream lines(ReadText(out));
+  std::string line;
+  int f = 0;
+  for (; std::getline(lines, line); ++f) {
+    const Json j = Json::parse(line);
+    ASSERT_EQ(j["line"], f + 1) << "the lines are out of order";
+    if (f == kBadFrame) {
+      EXPECT_EQ(j["status"], "error");
+      EXPECT_FALSE(j.contains("smoothed"));
+      continue;
+    }
+    EXPECT_EQ(j["smoothed"]["later_frames"], later[f]) << "frame " << f;
+    EXPECT_NEAR(j["angles_deg"]["index_pip"].get<double>(), RadToDeg(expected[f].pose[kIndexPip]), 1e-9) << f;
+    EXPECT_NEAR(j["error_rate"].get<double>(), expected[f].error_rate, 1e-12) << "frame " << f;
+  }
+  EXPECT_EQ(f, kTrackFrames);
+  EXPECT_EQ(later[kBadFrame - 1], 0);  // the last frame before the bad line: nothing after it in its track
+  EXPECT_EQ(later[0], 3);
+  for (const std::string& bad : {"--method refined --track --marker-noise-mm 2 --smooth-lag 0 --out " + out,
+                                "--method refined --smooth-lag 3 --out " + out}) {
+    r = RunCli("fit --markers " + in + " " + bad);
+    EXPECT_NE(r.exit_code, 0) << bad;
+    EXPECT_NE(r.output.find("smooth-lag"), std::string::npos) << bad << ": " << r.output;
+  }
 }
 
 TEST(CmdSolutionFunctions, RegeneratesTheShippedCoefficients) {

@@ -464,16 +464,16 @@ TEST(TrackSmoothing, TheFixedLagSmootherIsSmoothTrackOverEachFramesWindowAndStop
   constexpr int kLag = 3;
   FixedLagSmoother smoother(model, kLag);
   std::vector<TrackedFrame> frames(truth.size());
-  std::vector<HandPose> released;
+  std::vector<FixedLagSmoother::Released> released;
   std::vector<size_t> released_after;  // how many frames had been added when each came out
   for (size_t f = 0; f < truth.size(); ++f) {
     tracker.Track(testing::AddUniformNoise(testing::MarkersOf(model, truth[f]), kLevelMm, rng), &frames[f]);
-    for (const HandPose& p : smoother.Add(frames[f])) released.push_back(p), released_after.push_back(f + 1);
+    for (const auto& r : smoother.Add(frames[f])) released.push_back(r), released_after.push_back(f + 1);
     EXPECT_LE(smoother.pending(), kLag + 1);
   }
   ASSERT_TRUE(frames[12].restarted);
   for (size_t f = 1; f < truth.size(); ++f) EXPECT_EQ(frames[f].restarted, f == 12) << "frame " << f;
-  for (const HandPose& p : smoother.Flush()) released.push_back(p), released_after.push_back(truth.size());
+  for (const auto& r : smoother.Flush()) released.push_back(r), released_after.push_back(truth.size());
   ASSERT_EQ(released.size(), truth.size());
   EXPECT_EQ(smoother.pending(), 0);
   for (size_t k = 0; k < truth.size(); ++k) {
@@ -481,7 +481,8 @@ TEST(TrackSmoothing, TheFixedLagSmootherIsSmoothTrackOverEachFramesWindowAndStop
     const size_t window_end = std::min(k + kLag + 1, segment_end);
     const std::vector<TrackedFrame> window(frames.begin() + static_cast<long>(segment_start),
                                            frames.begin() + static_cast<long>(window_end));
-    EXPECT_EQ(released[k].q, SmoothTrack(model, window)[k - segment_start].q) << "frame " << k;
+    EXPECT_EQ(released[k].pose.q, SmoothTrack(model, window)[k - segment_start].q) << "frame " << k;
+    EXPECT_EQ(released[k].later_frames, static_cast<int>(window_end - k - 1)) << "frame " << k;
     // Out when its lag-th successor is added, else at the restart's Add or at the Flush.
     const size_t expected_after =
         k + kLag < segment_end ? k + kLag + 1 : (segment_end < truth.size() ? segment_end + 1 : truth.size());
