@@ -65,7 +65,7 @@ class SolutionFunctions {
   // Fits every finger of `model` on a (theta2, theta3) grid with `grid_step_deg` spacing over
   // the §4.2 ranges. Deterministic. Throws std::invalid_argument for a step outside (0, 10].
   // The coefficients are chosen for the recovered angles (docs/fitter.md): least squares on
-  // r and eta first, then refined to minimise an L_p norm (p = 32, near minimax) of the
+  // r and eta first, then refined to minimise an L_p norm (p = 128, near minimax) of the
   // theta2 / theta3 errors of Solve over the grid. Takes a few hundred ms.
   static SolutionFunctions Fit(const HandModel& model, double grid_step_deg = 1.0);
   // The shipped coefficients (DefaultSolutionFunctionsPath()) when they were fitted for

@@ -13,14 +13,14 @@ namespace {
 
 constexpr double kExactTolRad = 1e-9;
 // Paper §4.2: mean absolute error about 1.5 deg, max about 3 deg. With the coefficients
-// refined for the recovered angles (L_32, near minimax) our grid gives mean 1.43 deg and max
-// 4.07 deg for the tip marker chain (printed; least squares gave 1.13 / 6.76; the paper's
-// polynomial forms cannot reach 3 deg on the closed grid, docs/fitter.md). Bounds = measured
-// x 1.1, rounded up: they catch a regression of the fit.
+// refined for the recovered angles (L_128, near minimax) our grid gives mean 1.45 deg and max
+// 3.93 deg for the tip marker chain (printed; least squares gave 1.13 / 6.76, L_32 1.43 / 4.07;
+// the paper's polynomial forms cannot reach 3 deg on the closed grid, docs/fitter.md). Bounds =
+// measured x 1.1, rounded up: they catch a regression of the fit.
 constexpr double kRegressionMeanBoundDeg = 1.6;
-constexpr double kRegressionMaxBoundDeg = 4.5;
-// Every finger's max error; the thumb's range is half the others' (measured 3.05 deg).
-constexpr double kRegressionThumbMaxBoundDeg = 3.4;
+constexpr double kRegressionMaxBoundDeg = 4.4;
+// Every finger's max error; the thumb's range is half the others' (measured 2.94 deg).
+constexpr double kRegressionThumbMaxBoundDeg = 3.3;
 
 std::array<double, 3> Flex(const HandModel& model, Finger f, double t2, double t3) {
   return {t2, t3, f == Finger::kThumb ? 0.0 : model.constraints().dip_from_pip * t3};
