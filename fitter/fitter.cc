@@ -17,6 +17,7 @@
 
 #include "core/check.h"
 #include "core/units.h"
+#include "fitter/pose_prior.h"
 #include "fitter/refine.h"
 #include "fitter/solution_functions.h"
 #include "hand/kinematics.h"
@@ -933,60 +934,6 @@ PriorFit FitWithFingerPrior(const HandModel& model, const std::array<Eigen::Vect
   return best;
 }
 
-// `prior` as the least squares' ParameterPrior in the model's units (markers / s): the mean's
-// translation / s, its information s^2 x (the error scales by s), the noise / s; W = sqrt(D) V^T of
-// the eigen-decomposition of noise^2 x information.
-ParameterPrior ToParameterPrior(const HandModel& model, const PosePrior& prior, double s) {
-  HandPose mean = prior.mean;
-  for (int dof : {kWristTx, kWristTy, kWristTz}) mean[dof] /= s;
-  ParameterPrior out;
-  try {
-    out.mean = ToReduced(model, mean, 1e-6);
-  } catch (const std::invalid_argument& e) {  // a bad option: tier 1
-    throw std::invalid_argument(std::string("pose prior: the mean pose: ") + e.what());
-  }
-  ReducedMatrix information = prior.information;
-  information.topRows<3>() *= s;
-  information.leftCols<3>() *= s;
-  const double noise = prior.marker_noise_mm / s;
-  const Eigen::SelfAdjointEigenSolver<ReducedMatrix> eigen(noise * noise * information);
-  const ReducedVector root = eigen.eigenvalues().cwiseMax(0.0).cwiseSqrt();
-  out.weight = root.asDiagonal() * eigen.eigenvectors().transpose();
-  return out;
-}
-
-struct PosePriorFit {
-  LeastSquaresFit ls;
-  bool rejected = false;
-  double chi2 = 0.0;
-  int iterations = 0;
-};
-
-// The MAP under a pose prior, from `plain` (refined's fit) and from the prior's mean (within the
-// limits); the lower posterior cost wins. Gate: chi2 = 2 (the MAP's marker cost - plain's) / noise^2.
-PosePriorFit FitWithPosePrior(const HandModel& model, const std::array<Eigen::Vector3d, kNumMarkers>& measured,
-                              const std::array<bool, kNumMarkers>& present, const ParameterPrior& prior,
-                              double marker_noise, double gate_chi2, const LeastSquaresFit& plain,
-                              int max_iterations) {
-  RefineTerms terms;
-  terms.prior = &prior;
-  PosePriorFit out;
-  out.ls = RefineLeastSquares(model, measured, present, plain.pose, max_iterations, terms);
-  out.iterations = out.ls.iterations;
-  ReducedPose from_mean = prior.mean;
-  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
-  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
-    from_mean[i] = std::clamp(from_mean[i], limits[i].lower, limits[i].upper);
-  }
-  const LeastSquaresFit alt = RefineLeastSquares(model, measured, present, from_mean, max_iterations, terms);
-  out.iterations += alt.iterations;
-  if (alt.final_cost < out.ls.final_cost) out.ls = alt;
-  const double marker_cost = out.ls.final_cost - prior.Cost(out.ls.pose);
-  out.chi2 = std::max(0.0, 2.0 * (marker_cost - plain.final_cost) / (marker_noise * marker_noise));
-  out.rejected = !(out.chi2 <= gate_chi2);
-  return out;
-}
-
 }  // namespace
 
 // ---- HandFitter ----------------------------------------------------------------------------
@@ -1197,9 +1144,13 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
       if (options.pose_prior.has_value()) {
         before_prior = ls.pose;
         const PosePrior& given = *options.pose_prior;
-        const PosePriorFit map = FitWithPosePrior(im.model, m.p, m.present, ToParameterPrior(im.model, given, s),
-                                                  given.marker_noise_mm / s, given.gate_chi2, ls,
-                                                  options.max_solver_iterations);
+        const auto solve = [&](const ReducedPose& start, const ParameterPrior& prior) {
+          RefineTerms terms;
+          terms.prior = &prior;
+          return RefineLeastSquares(im.model, m.p, m.present, start, options.max_solver_iterations, terms);
+        };
+        const PosePriorFit map = MapUnderPosePrior(im.model, solve, ToParameterPrior(im.model, given, s),
+                                                   given.marker_noise_mm / s, given.gate_chi2, ls);
         iterations += map.iterations;
         result.pose_prior_used = true;
         result.pose_prior_rejected = map.rejected;

@@ -11,6 +11,7 @@
 
 #include "core/check.h"
 #include "core/units.h"
+#include "fitter/pose_prior.h"
 #include "hand/kinematics.h"
 
 namespace handfit {
@@ -101,6 +102,8 @@ int MarkerObservations::NumRays() const {
 
 void RayFitOptions::Check() const {
   fit.Check();
+  HANDFIT_CHECK(!fit.finger_prior.has_value(),
+                "ray fit: a finger prior is not supported with rays (HandFitter::Fit applies it to the points)");
   HANDFIT_CHECK(std::isfinite(max_ray_distance_mm) && max_ray_distance_mm > 0,
                 "ray fit: max_ray_distance_mm " << max_ray_distance_mm << " must be positive");
 }
@@ -133,11 +136,11 @@ void RayResidualsAndJacobian(const HandModel& model, const ReducedPose& pose, co
 }
 
 LeastSquaresFit RefineWithRays(const HandModel& model, const MarkerTargets& targets, const ReducedPose& start,
-                               int max_iterations) {
+                               int max_iterations, const ParameterPrior* prior) {
   const auto evaluate = [&](const ReducedPose& pose, Vec21* residuals, MarkerJacobianMatrix* jacobian) {
     RayResidualsAndJacobian(model, pose, targets, residuals, jacobian);
   };
-  return BoundedLevenbergMarquardt(model, evaluate, start, max_iterations);
+  return BoundedLevenbergMarquardt(model, evaluate, start, max_iterations, prior);
 }
 
 void SetFittedPose(const HandModel& model, const ReducedPose& pose, double scale, const MarkerSet& points,
@@ -174,8 +177,9 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
   if (!critical_missing && num_rays == 0 && options.hidden_finger == HiddenFingerDefault::kInitialPose) {
     return fitter.Fit(pts, fo);
   }
-  FitOptions exact = fo;
+  FitOptions exact = fo;  // the starts: the exact phases, without the prior (applied to the least squares below)
   exact.method = FitMethod::kExact;
+  exact.pose_prior.reset();
 
   // Starts, in the fitter's (unscaled) frame: markers / s.
   std::vector<ReducedPose> starts;
@@ -271,12 +275,28 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
     total_iterations += ls.iterations;
     best = ls;
   }
-  std::array<bool, kNumFingers> informed{};
-  for (Finger f : kAllFingers) informed[FingerIndex(f)] = !targets.weight[TipOf(f)].isZero();
-  ApplyHiddenDefault(model, options.hidden_finger, informed, &best.pose);
-
   // The result, in the input frame (x s).
   FitResult result;
+  // A pose prior (the tracker's prediction): the MAP of points, rays and prior, gated like Fit's.
+  // A kept prior also holds the fingers no marker informs, so the hidden-finger default is not applied.
+  bool prior_kept = false;
+  if (fo.pose_prior.has_value()) {
+    const PosePrior& given = *fo.pose_prior;
+    const auto solve = [&](const ReducedPose& start, const ParameterPrior& prior) {
+      return RefineWithRays(model, targets, start, fo.max_solver_iterations, &prior);
+    };
+    const PosePriorFit map = MapUnderPosePrior(model, solve, ToParameterPrior(model, given, s),
+                                               given.marker_noise_mm / s, given.gate_chi2, best);
+    total_iterations += map.iterations;
+    result.pose_prior_used = true;
+    result.pose_prior_rejected = map.rejected;
+    result.pose_prior_chi2 = map.chi2;
+    prior_kept = !map.rejected;
+    if (prior_kept) best = map.ls;
+  }
+  std::array<bool, kNumFingers> informed{};
+  for (Finger f : kAllFingers) informed[FingerIndex(f)] = !targets.weight[TipOf(f)].isZero();
+  if (!prior_kept) ApplyHiddenDefault(model, options.hidden_finger, informed, &best.pose);
   result.method = FitMethod::kRefined;
   result.hand_scale = model.scale().uniform * s;
   SetFittedPose(model, best.pose, s, pts, &result);
@@ -309,6 +329,12 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
     for (const std::string& n : dropped) msg << " " << n;
   }
   if (critical_missing) msg << "; wrist from the best of " << starts.size() << " starts (" << tried << " tried)";
+  if (result.pose_prior_rejected) {
+    msg << "; pose prior rejected: the markers contradict it (chi2 " << result.pose_prior_chi2 << " > "
+        << fo.pose_prior->gate_chi2 << ")";
+  } else if (result.pose_prior_used) {
+    msg << "; pose prior: chi2 " << result.pose_prior_chi2;
+  }
   if (!best.converged) msg << "; solver stopped at the iteration limit";
   if (!result.pose.AllFinite()) {
     FitResult fail;

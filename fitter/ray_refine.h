@@ -72,9 +72,10 @@ void RayResidualsAndJacobian(const HandModel& model, const ReducedPose& pose, co
                              Eigen::Matrix<double, kNumResiduals, 1>* residuals, MarkerJacobianMatrix* jacobian);
 
 // BoundedLevenbergMarquardt (fitter/refine.h, the solver of RefineLeastSquares) on the weighted
-// residuals. With only points and unused markers it is RefineLeastSquares.
+// residuals, with `prior`'s term when given. With only points and unused markers it is
+// RefineLeastSquares.
 LeastSquaresFit RefineWithRays(const HandModel& model, const MarkerTargets& targets, const ReducedPose& start,
-                               int max_iterations);
+                               int max_iterations, const ParameterPrior* prior = nullptr);
 
 // Sets `result`'s pose (the model's reduced `pose`, wrist translation x `scale`), fitted markers,
 // keypoints, and per-tip distances and E (Eq. 20) against the 3-D points of `points` (input
@@ -83,9 +84,12 @@ void SetFittedPose(const HandModel& model, const ReducedPose& pose, double scale
                    FitResult* result);
 
 // Fits the observations (input frame = the frame of the points and rays, mm). Throws only for
-// invalid options. See RayFitOptions for what it does; without rays, with all of wrist, palm
-// and middle present and kInitialPose, it returns exactly fitter.Fit(points, options.fit).
-// The message names the markers fitted to rays and the starts tried.
+// invalid options (a finger prior is refused). See RayFitOptions for what it does; without rays,
+// with all of wrist, palm and middle present and kInitialPose, it returns exactly
+// fitter.Fit(points, options.fit). A pose prior (options.fit.pose_prior) is applied to points and
+// rays together, with Fit's two starts and gate (fitter/pose_prior.h); kept, it holds the fingers no
+// marker informs in place of `hidden_finger`. The message names the markers fitted to rays, the
+// starts tried and the prior's outcome.
 FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observations, const RayFitOptions& options);
 
 }  // namespace handfit

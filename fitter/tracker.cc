@@ -144,6 +144,24 @@ HandTracker::Prediction HandTracker::Predict() const {
 }
 
 FitResult HandTracker::Track(const MarkerSet& markers, TrackedFrame* frame) {
+  MarkerObservations points;
+  points.points = markers;
+  return Step([&](const FitOptions& o) { return fitter_->Fit(markers, o); }, TargetsOf(points), frame);
+}
+
+FitResult HandTracker::Track(const MarkerObservations& observations, TrackedFrame* frame) {
+  RayFitOptions ray_options;
+  ray_options.hidden_finger = options_.hidden_finger;
+  const auto fit = [&](const FitOptions& o) {
+    ray_options.fit = o;
+    return FitWithRays(*fitter_, observations, ray_options);
+  };
+  return Step(fit, TargetsOf(observations), frame);
+}
+
+// One frame: the fit under the prediction (none when the track restarts), then the update. A ray the
+// fit dropped (farther than RayFitOptions::max_ray_distance_mm from its fitted site) informs nothing.
+FitResult HandTracker::Step(const FitUnderPrior& fit_under, MarkerTargets targets, TrackedFrame* frame) {
   FitOptions options = options_.fit;
   std::optional<Prediction> prediction;
   if (estimate_) {
@@ -151,7 +169,7 @@ FitResult HandTracker::Track(const MarkerSet& markers, TrackedFrame* frame) {
     options.pose_prior =
         PosePrior{prediction->pose, prediction->information, options_.marker_noise_mm, options_.gate_chi2};
   }
-  const FitResult fit = fitter_->Fit(markers, options);
+  const FitResult fit = fit_under(options);
   if (fit.status == FitStatus::kFailed) {
     Reset();
     return fit;
@@ -170,7 +188,13 @@ FitResult HandTracker::Track(const MarkerSet& markers, TrackedFrame* frame) {
       frame->predicted_velocity = velocity_;
     }
   }
-  Update(fit, prior_kept ? &*prediction : nullptr);
+  const double max_ray_mm = RayFitOptions().max_ray_distance_mm;
+  for (int i = 0; i < kNumMarkers; ++i) {
+    Eigen::Matrix3d& w = targets.weight[i];
+    const bool ray = !w.isZero() && !w.isIdentity();
+    if (ray && (w * (fit.fitted_markers[i] - targets.target[i])).norm() > max_ray_mm) w.setZero();
+  }
+  Update(fit, targets, prior_kept ? &*prediction : nullptr);
   if (frame != nullptr) {
     frame->pose = fit.pose;
     frame->velocity = velocity_;
@@ -178,9 +202,9 @@ FitResult HandTracker::Track(const MarkerSet& markers, TrackedFrame* frame) {
   return fit;
 }
 
-// J^T J / sigma^2 of the fit's present markers, J in input units (the fitter's model scaled to the
-// fit's hand scale).
-ReducedMatrix HandTracker::MarkerInformation(const FitResult& fit) const {
+// J^T W^T W J / sigma^2 of the markers as the fit weighed them, J in input units (the fitter's model
+// scaled to the fit's hand scale).
+ReducedMatrix HandTracker::MarkerInformation(const FitResult& fit, const MarkerTargets& targets) const {
   const HandModel& model = fitter_->model();
   const double s = fit.hand_scale / model.scale().uniform;
   HandPose in_model = fit.pose;
@@ -190,8 +214,9 @@ ReducedMatrix HandTracker::MarkerInformation(const FitResult& fit) const {
   MarkerSitesAndJacobian(model, ToReduced(model, in_model, 1e-6), RotationParam::kLocal, &sites, &jacobian);
   jacobian *= s;
   jacobian.leftCols<3>() /= s;
-  for (Finger f : kAllFingers) {
-    if (!fit.tip_measured[FingerIndex(f)]) jacobian.middleRows<3>(3 * (kThumbTip + FingerIndex(f))).setZero();
+  for (int i = 0; i < kNumMarkers; ++i) {
+    if (targets.weight[i].isIdentity()) continue;  // a point: as it is
+    jacobian.middleRows<3>(3 * i) = (targets.weight[i] * jacobian.middleRows<3>(3 * i)).eval();
   }
   const double noise_var = options_.marker_noise_mm * options_.marker_noise_mm;
   return jacobian.transpose() * jacobian / noise_var;
@@ -202,9 +227,9 @@ ReducedMatrix HandTracker::MarkerInformation(const FitResult& fit) const {
 // pose, which alone the markers see: v += A d, A = P_vx P_xx^-1 (predicted blocks), d the fit minus
 // the prediction; P_vv -= A P_xv - A S A^T, P_vx = A S. The rows of parameters without a velocity
 // stay zero throughout (their a^2 terms are masked out), so the random walk needs no branch.
-void HandTracker::Update(const FitResult& fit, const Prediction* prediction) {
+void HandTracker::Update(const FitResult& fit, const MarkerTargets& targets, const Prediction* prediction) {
   const HandModel& model = fitter_->model();
-  const ReducedMatrix markers = MarkerInformation(fit);
+  const ReducedMatrix markers = MarkerInformation(fit, targets);
   const bool restart = prediction == nullptr;
   const ReducedMatrix prior = restart ? InitialInformation(model) : prediction->information;
   const ReducedMatrix pose_cov = Inverse(ReducedMatrix(markers + prior));

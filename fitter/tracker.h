@@ -10,6 +10,7 @@
 // ones (Rauch-Tung-Striebel). docs/fitter.md, "Tracking", has the method and its limits.
 
 #include <deque>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -17,6 +18,7 @@
 #include <Eigen/Core>
 
 #include "fitter/fitter.h"
+#include "fitter/ray_refine.h"
 #include "fitter/refine.h"
 
 namespace handfit {
@@ -48,6 +50,9 @@ struct TrackerOptions {
   MotionNoise motion;                      // the parameters on a random walk
   MotionNoise acceleration{0.5, 0.3, 0.5};  // those with a velocity
   double gate_chi2 = 45.3;                 // PosePrior::gate_chi2
+  // Observations only (FitWithRays): where a finger no marker informs is left on a frame without a
+  // prior; with one, the prior holds it.
+  HiddenFingerDefault hidden_finger = HiddenFingerDefault::kInitialPose;
   void Check() const;                      // throws std::invalid_argument naming the value
 };
 
@@ -79,6 +84,9 @@ class HandTracker {
   // pose_prior_rejected true) and starts the track again. When `frame` is not null and the fit
   // did not fail, it receives what the smoother needs of this frame.
   FitResult Track(const MarkerSet& markers, TrackedFrame* frame = nullptr);
+  // The same for a stereo frame's observations: triangulated points and the camera rays of markers
+  // seen in one view (fitter/ray_refine.h FitWithRays). A ray informs the two directions across it.
+  FitResult Track(const MarkerObservations& observations, TrackedFrame* frame = nullptr);
   void Reset();
   bool tracking() const { return estimate_.has_value(); }
 
@@ -88,12 +96,15 @@ class HandTracker {
     TrackStateMatrix covariance;  // of the whole state
     ReducedMatrix information;    // the inverse of its pose block: the frame's prior
   };
+  // `targets`: how the fit weighs each marker (fitter/ray_refine.h): a point, a ray, or unused.
+  using FitUnderPrior = std::function<FitResult(const FitOptions& options)>;
+  FitResult Step(const FitUnderPrior& fit, MarkerTargets targets, TrackedFrame* frame);
   ReducedVector Moving() const;
   TrackStateMatrix Transition() const;
-  ReducedMatrix MarkerInformation(const FitResult& fit) const;
+  ReducedMatrix MarkerInformation(const FitResult& fit, const MarkerTargets& targets) const;
   Prediction Predict() const;
   // `prediction`: the frame's prior, or null when the frame restarts the track.
-  void Update(const FitResult& fit, const Prediction* prediction);
+  void Update(const FitResult& fit, const MarkerTargets& targets, const Prediction* prediction);
 
   const HandFitter* fitter_;
   TrackerOptions options_;

@@ -224,11 +224,70 @@ TEST(FitWithRays, AWrongRayIsDropped) {
   EXPECT_LT(RadToDeg(testing::WristRotationErrorRad(truth, fit.pose)), kAngleTolDeg);
 }
 
+// A pose prior with sd `translation_mm` / `angle_deg` per reduced parameter about `mean`.
+PosePrior PriorAbout(const HandPose& mean, double translation_mm, double angle_deg) {
+  ReducedVector sd = ReducedVector::Constant(DegToRad(angle_deg));
+  sd.head<3>().setConstant(translation_mm);
+  return PosePrior{mean, sd.cwiseInverse().cwiseAbs2().asDiagonal(), 1.0, 45.3};
+}
+
+// The tracker's use: an index tip seen in one view (a ray) and a little tip in neither leave the
+// fit short of information that a prior (here about the truth) supplies; a kept prior also holds
+// the hidden finger in place of the neighbour mean. A prior the markers contradict is dropped and
+// the fit is the plain one, bit for bit.
+TEST(FitWithRays, APosePriorHoldsWhatTheRaysLeaveFreeAndAContradictedOneIsRejected) {
+  const HandModel model;
+  constexpr int kTrials = 30;
+  double plain_index = 0, prior_index = 0, plain_little = 0, prior_little = 0;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    Rng rng = RngForItem(71, static_cast<uint64_t>(trial));
+    const HandPose truth = testing::RandomPose(model, rng);
+    MarkerObservations o;
+    o.points = testing::AddUniformNoise(testing::MarkersOf(model, truth), 1.0, rng);
+    o.rays[kIndexTip] = RayThrough(*o.points.position_mm[kIndexTip], rng);
+    o.points.position_mm[kIndexTip].reset();
+    o.points.position_mm[kLittleTip].reset();
+    RayFitOptions ro;
+    ro.fit.method = FitMethod::kRefined;
+    ro.hidden_finger = HiddenFingerDefault::kNeighbourMean;
+    const FitResult plain = FitWithRays(DefaultFitter(), o, ro);
+    ro.fit.pose_prior = PriorAbout(truth, 2.0, 3.0);
+    const FitResult map = FitWithRays(DefaultFitter(), o, ro);
+    ASSERT_TRUE(map.pose_prior_used);
+    EXPECT_FALSE(map.pose_prior_rejected) << map.message;
+    EXPECT_NE(map.message.find("pose prior: chi2"), std::string::npos) << map.message;
+    for (int dof : {kIndexMcpFlex, kIndexPip}) {
+      plain_index += std::abs(plain.pose[dof] - truth[dof]), prior_index += std::abs(map.pose[dof] - truth[dof]);
+    }
+    for (int dof : {kLittleMcpAbd, kLittleMcpFlex, kLittlePip}) {
+      plain_little += std::abs(plain.pose[dof] - truth[dof]), prior_little += std::abs(map.pose[dof] - truth[dof]);
+    }
+    HandPose elsewhere = truth;
+    elsewhere[kWristTx] += 200;
+    ro.fit.pose_prior = PriorAbout(elsewhere, 1.0, 1.0);
+    const FitResult rejected = FitWithRays(DefaultFitter(), o, ro);
+    EXPECT_TRUE(rejected.pose_prior_rejected) << rejected.message;
+    EXPECT_NE(rejected.message.find("pose prior rejected"), std::string::npos) << rejected.message;
+    EXPECT_EQ(rejected.pose.q, plain.pose.q);
+  }
+  EXPECT_LT(prior_index, 0.5 * plain_index) << RadToDeg(plain_index) << " -> " << RadToDeg(prior_index);
+  EXPECT_LT(prior_little, 0.5 * plain_little) << RadToDeg(plain_little) << " -> " << RadToDeg(prior_little);
+}
+
 TEST(FitWithRays, RejectsBadOptions) {
   MarkerObservations o;
   RayFitOptions ro;
   ro.max_ray_distance_mm = 0;
   EXPECT_THROW(FitWithRays(DefaultFitter(), o, ro), std::invalid_argument);
+  RayFitOptions with_finger_prior;
+  with_finger_prior.fit.method = FitMethod::kRefined;
+  with_finger_prior.fit.finger_prior = FingerPrior{{HandPose()}, {}, 10, 1, 0.5};
+  try {
+    FitWithRays(DefaultFitter(), o, with_finger_prior);
+    ADD_FAILURE() << "a finger prior was accepted (the ray fit would ignore it)";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("finger prior is not supported"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

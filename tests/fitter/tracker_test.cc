@@ -532,6 +532,50 @@ TEST(TrackSmoothing, WithSmoothedPoseRecomputesWhatFollowsFromThePoseAtTheFitsSc
             fit.tip_distance_mm[FingerIndex(Finger::kIndex)] + 1.0);
 }
 
+// Stereo observations: an index tip seen by one camera only (its ray, from a fixed camera) still
+// informs the track across the ray, where the same frames without it leave the finger to the
+// prediction (16.5 -> 7.6 deg mean); and the track beats the per-frame ray fit, which leaves the
+// finger one degree of freedom short. Without rays the observations overload is the markers' one, bit for bit.
+TEST(HandTracker, ARayInformsTheTrackWhereATipIsSeenInOneViewOnly) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  double with_ray = 0, without = 0, per_frame = 0;
+  RayFitOptions per_frame_options;
+  per_frame_options.fit = Refined();
+  for (int seq = 0; seq < 3; ++seq) {
+    Rng rng = RngForItem(67, static_cast<uint64_t>(seq));
+    const std::vector<HandPose> truth = Motion(model, rng, 30);
+    const Eigen::Vector3d camera = truth[0].WorldFromWrist().translation() + Eigen::Vector3d(0, 0, -500);
+    TrackerOptions o = Tracking();
+    o.marker_noise_mm = 2.5 / std::sqrt(3.0);  // the noise below, stated as it is
+    HandTracker rays(fitter, o), points(fitter, o), same(fitter, o);
+    for (size_t f = 0; f < truth.size(); ++f) {
+      MarkerObservations o;
+      o.points = testing::AddUniformNoise(testing::MarkersOf(model, truth[f]), 2.5, rng);
+      if (f < 10) {
+        const FitResult a = same.Track(o), b = points.Track(o.points);
+        rays.Track(o);
+        EXPECT_EQ(a.pose.q, b.pose.q) << "frame " << f;
+        continue;
+      }
+      const Eigen::Vector3d tip = *o.points.position_mm[kIndexTip];
+      o.rays[kIndexTip] = MarkerRay{camera, (tip - camera).normalized()};
+      o.points.position_mm[kIndexTip].reset();
+      const FitResult r = rays.Track(o), p = points.Track(o.points);
+      EXPECT_FALSE(r.pose_prior_rejected) << "frame " << f << ": " << r.message;
+      const FitResult alone = FitWithRays(fitter, o, per_frame_options);
+      for (int dof : {kIndexMcpFlex, kIndexPip}) {
+        with_ray += std::abs(r.pose[dof] - truth[f][dof]);
+        without += std::abs(p.pose[dof] - truth[f][dof]);
+        per_frame += std::abs(alone.pose[dof] - truth[f][dof]);
+      }
+    }
+  }
+  EXPECT_LT(with_ray, 0.7 * without) << RadToDeg(without) << " -> " << RadToDeg(with_ray);
+  // Only a little (measured 8.2 -> 7.6 deg mean): the direction along the ray is seen by neither.
+  EXPECT_LT(with_ray, per_frame) << RadToDeg(per_frame) << " -> " << RadToDeg(with_ray);
+}
+
 TEST(HandTracker, BadOptionsAreRefused) {
   const HandModel model;
   const HandFitter fitter(model);
