@@ -837,10 +837,120 @@ ReportSection Failed(const std::string& id, const std::string& title, const std:
 
 }  // namespace
 
+// How a frame saw each fingertip: triangulated (both views), one view only (a ray), or neither.
+enum class TipView { kPoint, kRay, kHidden };
+std::array<TipView, kNumFingers> TipViews(const MarkerObservations& o) {
+  std::array<TipView, kNumFingers> out{};
+  for (Finger f : kAllFingers) {
+    const int m = kThumbTip + FingerIndex(f);
+    out[FingerIndex(f)] = o.points.position_mm[m] ? TipView::kPoint : o.rays[m] ? TipView::kRay : TipView::kHidden;
+  }
+  return out;
+}
+
+// One row of the e2e_tracking table: a method's errors over the frames every method fitted.
+struct E2eTrackingRun {
+  std::string name;
+  std::vector<double> finger_mean, wrist;
+  std::array<std::vector<double>, 3> finger_by_view;  // TipView order
+  int rejected = 0;
+  void Add(const SceneTruth& truth, const FitResult& fit, const MarkerSet& measured,
+           const std::array<TipView, kNumFingers>& views) {
+    const FrameErrors e = Score(truth, fit, measured);
+    finger_mean.push_back(e.pose.finger_mean_deg);
+    wrist.push_back(e.pose.wrist_geodesic_deg);
+    const std::array<double, kNumFingers> pf = PerFingerErrorDeg(truth.pose, fit.pose);
+    for (int k = 0; k < kNumFingers; ++k) finger_by_view[static_cast<int>(views[k])].push_back(pf[k]);
+    rejected += fit.pose_prior_rejected ? 1 : 0;
+  }
+};
+
+// The e2e_tracking methods, in the order of the fits of each frame: refined per frame, the report's
+// trackers, their smoothed rows (ReportSmoothers), then with the one-view rays: refined per frame
+// (FitWithRays, as e2e_accuracy), the random walk on the observations, and it smoothed.
+struct E2eTrackingMethods {
+  std::vector<TrackerVariant> trackers;
+  TrackerVariant ray_tracker;
+  RayFitOptions ray_fit;
+  std::vector<std::string> Names() const {
+    std::vector<std::string> names = {"refined"};
+    for (const TrackerVariant& t : trackers) names.push_back(t.name);
+    for (const SmoothedVariant& v : ReportSmoothers()) names.push_back(v.name);
+    for (const char* n : {"refined_rays", "tracked_rays", "tracked_rays_smoothed"}) names.push_back(n);
+    return names;
+  }
+};
+
+E2eTrackingMethods MakeE2eTrackingMethods(double stated_noise_mm) {
+  E2eTrackingMethods m;
+  m.trackers = ReportTrackers(stated_noise_mm);
+  m.ray_tracker = {"tracked_rays", m.trackers[0].options};
+  m.ray_tracker.options.hidden_finger = HiddenFingerDefault::kNeighbourMean;  // as refined_rays on a restart
+  m.ray_fit.fit = m.trackers[0].options.fit;
+  m.ray_fit.hidden_finger = HiddenFingerDefault::kNeighbourMean;
+  return m;
+}
+
+// One rendered sequence: per frame, its truth, its observations and every method's fit (Names' order).
+struct RenderedSequence {
+  std::vector<SceneTruth> truth;
+  std::vector<MarkerObservations> observations;
+  std::vector<std::vector<FitResult>> fits;
+};
+
+RenderedSequence TrackRenderedSequence(const HandFitter& fitter, Renderer& renderer, const MarkerDetector& detector,
+                                       const E2eTrackingMethods& methods, const std::vector<HandPose>& poses,
+                                       uint64_t scene_seed) {
+  std::vector<HandTracker> running;
+  running.reserve(methods.trackers.size());
+  for (const TrackerVariant& v : methods.trackers) running.emplace_back(fitter, v.options);
+  HandTracker ray_tracker(fitter, methods.ray_tracker.options);
+  std::vector<TrackedRun> tracked(methods.trackers.size());
+  TrackedRun ray_run;
+  RenderedSequence out;
+  for (const HandPose& pose : poses) {
+    const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(pose, scene_seed));
+    out.truth.push_back(r.scene.truth);
+    out.observations.push_back(ObservationsFromStereo(r.markers, r.scene.calibration));
+    const MarkerObservations& obs = out.observations.back();
+    std::vector<FitResult>& fits = out.fits.emplace_back();
+    fits.push_back(fitter.Fit(obs.points, methods.trackers[0].options.fit));
+    for (size_t k = 0; k < running.size(); ++k) {
+      TrackedFrame frame;
+      fits.push_back(running[k].Track(obs.points, &frame));
+      tracked[k].Add(fits.back(), frame, fits.back().time.total_us);
+    }
+    TrackedFrame frame;
+    fits.push_back(FitWithRays(fitter, obs, methods.ray_fit));
+    fits.push_back(ray_tracker.Track(obs, &frame));
+    ray_run.Add(fits.back(), frame, fits.back().time.total_us);
+  }
+  // The smoothed rows: a tracker's fit of frame f with its smoothed pose (a failed fit as it is).
+  const auto smoothed = [&](size_t f, size_t fit_index, const std::vector<HandPose>& smoothed_poses) {
+    const FitResult& fit = out.fits[f][fit_index];
+    if (fit.status == FitStatus::kFailed) return fit;
+    return WithSmoothedPose(fitter.model(), fit, smoothed_poses[f], out.observations[f].points);
+  };
+  // ReportSmoothers' rows go after the trackers' (before refined_rays), the ray tracker's last.
+  const size_t first_ray_row = 1 + methods.trackers.size();
+  std::vector<std::vector<FitResult>> smoothed_rows(poses.size());
+  for (const SmoothedVariant& v : ReportSmoothers()) {
+    const std::vector<HandPose> p = Smooth(fitter.model(), tracked[v.tracker], v.lag);
+    for (size_t f = 0; f < poses.size(); ++f) smoothed_rows[f].push_back(smoothed(f, 1 + v.tracker, p));
+  }
+  const std::vector<HandPose> ray_smoothed = Smooth(fitter.model(), ray_run, kWholeSequence);
+  for (size_t f = 0; f < poses.size(); ++f) {
+    std::vector<FitResult>& fits = out.fits[f];
+    fits.push_back(smoothed(f, fits.size() - 1, ray_smoothed));
+    fits.insert(fits.begin() + static_cast<long>(first_ray_row), smoothed_rows[f].begin(), smoothed_rows[f].end());
+  }
+  return out;
+}
+
 // Tracking end to end (beyond the paper): motion sequences rendered frame by frame from the report's
-// rig, detected and triangulated; refined per frame against the tracker (fitter/tracker.h) on the
-// same triangulated markers. A fingertip hidden in both views leaves its finger at the initial pose
-// in a per-frame fit; the tracker carries it from the frames where it was seen.
+// rig, detected and triangulated; refined per frame against the trackers (fitter/tracker.h) on the
+// same triangulated markers, and with the one-view rays. A fingertip hidden in both views leaves its
+// finger at the initial pose in a per-frame fit; the tracker carries it from the frames where it was seen.
 ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fitter, Renderer& renderer,
                              const MarkerDetector& detector) {
   ReportSection s;
@@ -856,65 +966,29 @@ ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fit
   // 0.5 mm, "rounded up": the prior then outweighed the markers and the wrist error rose from 0.17
   // to 0.26 deg; docs/fitter.md, "Tracking".)
   constexpr double kStatedNoiseMm = 0.15;
-  const std::vector<TrackerVariant> trackers = ReportTrackers(kStatedNoiseMm);
-  struct Run {
-    std::string name;
-    std::vector<double> finger_mean, wrist, hidden_finger, seen_finger;
-    int rejected = 0;
-  };
-  const std::vector<SmoothedVariant>& smoothers = ReportSmoothers();
-  std::vector<Run> runs(1 + trackers.size() + smoothers.size());  // refined, the trackers, the smoothed
-  runs[0].name = "refined";
-  for (size_t k = 0; k < trackers.size(); ++k) runs[1 + k].name = trackers[k].name;
-  for (size_t v = 0; v < smoothers.size(); ++v) runs[1 + trackers.size() + v].name = smoothers[v].name;
+  const E2eTrackingMethods methods = MakeE2eTrackingMethods(kStatedNoiseMm);
+  std::vector<E2eTrackingRun> runs;
+  for (const std::string& name : methods.Names()) runs.push_back({name, {}, {}, {}, 0});
   int frames = 0, frames_with_hidden_tip = 0, failed = 0;
+  std::array<int, 3> tips_by_view{};
   for (int q = 0; q < sequences; ++q) {
     ctx.log.Line("e2e tracking: sequence " + std::to_string(q + 1) + " / " + std::to_string(sequences));
     Rng rng = RngForItem(ctx.options.seed ^ 0xe2e7, static_cast<uint64_t>(q));
     const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
-    std::vector<HandTracker> running;
-    running.reserve(trackers.size());
-    for (const TrackerVariant& v : trackers) running.emplace_back(fitter, v.options);
-    std::vector<TrackedRun> tracked(trackers.size());
-    std::vector<SceneTruth> truths;
-    std::vector<MarkerSet> measured;
-    std::vector<std::vector<FitResult>> fits;  // per frame, in runs' order
-    for (size_t f = 0; f < truth.size(); ++f) {
-      const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(truth[f], ctx.options.seed + q));
-      truths.push_back(r.scene.truth);
-      measured.push_back(r.markers.markers_in_cam1);
-      fits.push_back({fitter.Fit(measured.back(), trackers[0].options.fit)});
-      for (size_t k = 0; k < running.size(); ++k) {
-        TrackedFrame frame;
-        fits.back().push_back(running[k].Track(measured.back(), &frame));
-        tracked[k].Add(fits.back().back(), frame, fits.back().back().time.total_us);
-      }
-    }
-    for (const SmoothedVariant& v : smoothers) {
-      const std::vector<HandPose> poses = Smooth(fitter.model(), tracked[v.tracker], v.lag);
-      for (size_t f = 0; f < truth.size(); ++f) {
-        const FitResult& fit = fits[f][1 + v.tracker];
-        const bool smoothable = fit.status != FitStatus::kFailed;
-        fits[f].push_back(smoothable ? WithSmoothedPose(fitter.model(), fit, poses[f], measured[f]) : fit);
-      }
-    }
+    const RenderedSequence seq =
+        TrackRenderedSequence(fitter, renderer, detector, methods, truth, ctx.options.seed + q);
     for (size_t f = 0; f < truth.size(); ++f) {
       ++frames;
       const auto failed_fit = [](const FitResult& fit) { return fit.status == FitStatus::kFailed; };
-      if (std::any_of(fits[f].begin(), fits[f].end(), failed_fit)) {
+      if (std::any_of(seq.fits[f].begin(), seq.fits[f].end(), failed_fit)) {
         ++failed;
         continue;
       }
-      const FingerMask seen = MeasuredFingers(measured[f]);
-      if (std::count(seen.begin(), seen.end(), false) > 0) ++frames_with_hidden_tip;
-      for (size_t i = 0; i < fits[f].size(); ++i) {
-        Run& run = runs[i];
-        const FrameErrors e = Score(truths[f], fits[f][i], measured[f]);
-        run.finger_mean.push_back(e.pose.finger_mean_deg);
-        run.wrist.push_back(e.pose.wrist_geodesic_deg);
-        const std::array<double, kNumFingers> pf = PerFingerErrorDeg(truths[f].pose, fits[f][i].pose);
-        for (int k = 0; k < kNumFingers; ++k) (seen[k] ? run.seen_finger : run.hidden_finger).push_back(pf[k]);
-        run.rejected += fits[f][i].pose_prior_rejected ? 1 : 0;
+      const std::array<TipView, kNumFingers> views = TipViews(seq.observations[f]);
+      for (TipView v : views) ++tips_by_view[static_cast<int>(v)];
+      if (std::count(views.begin(), views.end(), TipView::kPoint) < kNumFingers) ++frames_with_hidden_tip;
+      for (size_t i = 0; i < runs.size(); ++i) {
+        runs[i].Add(seq.truth[f], seq.fits[f][i], seq.observations[f].points, views);
       }
     }
   }
@@ -922,39 +996,46 @@ ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fit
   t.caption = "Noise-free rendering, report's rig, " + std::to_string(sequences) + " sequences of " +
               std::to_string(spec.frames) + " frames: mean / p95 / max (deg) over the frames every fit produced; "
               "target for a single frame (e2e_accuracy): mean finger joint error <= 0.5 deg";
-  t.header = {"method", "finger mean error", "wrist rotation error", "finger with its tip seen",
-              "finger with its tip hidden in both views", "prior rejected"};
-  for (const Run& run : runs) {
+  t.header = {"method", "finger mean error", "wrist rotation error", "finger, tip triangulated",
+              "finger, tip in one view", "finger, tip in neither view", "prior rejected"};
+  const auto summary = [&](const std::string& key, const std::vector<double>& v) {
+    return v.empty() ? std::string("n/a") : RecordSummary(s.metrics, key, v, 3);
+  };
+  for (const E2eTrackingRun& run : runs) {
     const std::string k = "/" + run.name;
+    const bool per_frame = run.name == "refined" || run.name == "refined_rays";
     t.rows.push_back({run.name, RecordSummary(s.metrics, k + "/finger_mean_deg", run.finger_mean, 3),
                       RecordSummary(s.metrics, k + "/wrist_deg", run.wrist, 3),
-                      RecordSummary(s.metrics, k + "/tip_seen_finger_deg", run.seen_finger, 3),
-                      run.hidden_finger.empty() ? "n/a"
-                                                : RecordSummary(s.metrics, k + "/tip_hidden_finger_deg",
-                                                                run.hidden_finger, 3),
-                      run.name == "refined" ? "-" : Record(s.metrics, k + "/prior_rejected", run.rejected, 0)});
+                      summary(k + "/tip_seen_finger_deg", run.finger_by_view[0]),
+                      summary(k + "/tip_one_view_finger_deg", run.finger_by_view[1]),
+                      summary(k + "/tip_hidden_finger_deg", run.finger_by_view[2]),
+                      per_frame ? "-" : Record(s.metrics, k + "/prior_rejected", run.rejected, 0)});
   }
   s.tables.push_back(t);
   s.metrics["sequences"] = sequences;
   s.metrics["frames"] = frames;
   s.metrics["frames_failed"] = failed;
-  s.metrics["frames_with_a_hidden_tip"] = frames_with_hidden_tip;
-  s.metrics["hidden_fingers"] = runs[0].hidden_finger.size();
+  s.metrics["frames_with_a_tip_not_triangulated"] = frames_with_hidden_tip;
+  s.metrics["fingers_tip_one_view"] = tips_by_view[1];
+  s.metrics["fingers_tip_hidden"] = tips_by_view[2];
   s.metrics["stated_marker_noise_mm"] = kStatedNoiseMm;
   s.paragraphs.push_back(
       "Sequences as in the tracking section (SampleMotionSequence, a key every " + std::to_string(spec.frames_per_key) +
       " frames) with the wrist within +-15 deg and +-30 mm, rendered from the report's rig (noise-free, 4x MSAA), "
       "detected and triangulated; " + std::to_string(frames_with_hidden_tip) + " of " + std::to_string(frames) +
-      " frames have a fingertip hidden in both views (" + std::to_string(runs[0].hidden_finger.size()) +
-      " fingers), " + std::to_string(failed) + " frames gave no fit. refined fits each frame's triangulated markers "
-      "alone (without the one-view rays of e2e_accuracy); the tracker fits them under the previous frames' estimate "
-      "(random walk, constant velocity, or the wrist with a constant velocity and the fingers on the random walk; "
-      "TrackerOptions' defaults) with the marker noise stated as " +
-      FormatNumber(kStatedNoiseMm, 2) +
+      " frames have a fingertip that was not triangulated (" + std::to_string(tips_by_view[1]) +
+      " fingers with their tip in one view, " + std::to_string(tips_by_view[2]) + " in neither), " +
+      std::to_string(failed) + " frames gave no fit. refined fits each frame's triangulated markers alone; the "
+      "trackers fit them under the previous frames' estimate (random walk, constant velocity, or the wrist with a "
+      "constant velocity and the fingers on the random walk; TrackerOptions' defaults) with the marker noise "
+      "stated as " + FormatNumber(kStatedNoiseMm, 2) +
       " mm, about the triangulation's error (e2e_accuracy). A tip hidden from the start of its sequence gives the "
       "tracker nothing to carry; one hidden after being seen keeps its tracked angles, which lag the motion by "
       "more each frame. The smoothed rows (as in the tracking section: 5 frames of lag, or the whole sequence) "
-      "also carry a finger back from the frames after its tip reappears.");
+      "also carry a finger back from the frames after its tip reappears. The *_rays rows add the camera ray of "
+      "each marker seen in one view only (fitter/ray_refine.h): refined_rays per frame as in e2e_accuracy (a "
+      "finger with neither takes its neighbours' mean flexion), tracked_rays the random walk on those "
+      "observations (a ray informs the two directions across it), and it smoothed over the whole sequence.");
   return s;
 }
 

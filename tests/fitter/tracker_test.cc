@@ -546,9 +546,9 @@ TEST(HandTracker, ARayInformsTheTrackWhereATipIsSeenInOneViewOnly) {
     Rng rng = RngForItem(67, static_cast<uint64_t>(seq));
     const std::vector<HandPose> truth = Motion(model, rng, 30);
     const Eigen::Vector3d camera = truth[0].WorldFromWrist().translation() + Eigen::Vector3d(0, 0, -500);
-    TrackerOptions o = Tracking();
-    o.marker_noise_mm = 2.5 / std::sqrt(3.0);  // the noise below, stated as it is
-    HandTracker rays(fitter, o), points(fitter, o), same(fitter, o);
+    TrackerOptions options = Tracking();
+    options.marker_noise_mm = 2.5 / std::sqrt(3.0);  // the noise below, stated as it is
+    HandTracker rays(fitter, options), points(fitter, options), same(fitter, options);
     for (size_t f = 0; f < truth.size(); ++f) {
       MarkerObservations o;
       o.points = testing::AddUniformNoise(testing::MarkersOf(model, truth[f]), 2.5, rng);

@@ -68,9 +68,11 @@ def pointers():
             out.append((f"/sections/tracking/{v}/L7.5mm/{q}/p95", "max", False))
     # ... and end to end on rendered sequences (the quick run's tips are hidden from the first frame,
     # so only the seen fingers and the overall mean are guarded).
-    for v in ["tracked", "tracked_smoothed"]:
+    for v in ["tracked", "tracked_smoothed", "refined_rays", "tracked_rays", "tracked_rays_smoothed"]:
         for q in ["finger_mean_deg/mean", "tip_seen_finger_deg/mean", "wrist_deg/mean"]:
             out.append((f"/sections/e2e_tracking/{v}/{q}", "max", True))
+    for v in ["refined_rays", "tracked_rays_smoothed"]:  # the one-view tips (12 in the quick run)
+        out.append((f"/sections/e2e_tracking/{v}/tip_one_view_finger_deg/mean", "max", True))
     # The silhouette refinement (docs/silhouette.md): run on the report's rig only.
     for q in ["E/mean", "finger_mean_deg/mean"]:
         out.append((f"/sections/e2e_accuracy/report_rig_noise_free/refined_silhouette/{q}", "max", True))

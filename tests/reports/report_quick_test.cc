@@ -172,6 +172,21 @@ void CheckTheTrackerBeatsPerFrameFitsOnTheSameFrames() {
   }
 }
 
+// End to end, a fingertip seen in one view gives its camera ray: per frame it must take that finger's
+// error far below the triangulated markers' fit (which leaves it at the initial pose), and over frames
+// the ray tracker's finger mean must be below the points-only tracker's on the same frames.
+void CheckRaysInformTheEndToEndTrack() {
+  if (!ReportHasEndToEnd()) return;
+  const Json metrics = ReadJsonFile(QuickReport().metrics_json);
+  const Json& e2e = metrics.at("sections").at("e2e_tracking");
+  ASSERT_GT(e2e.at("fingers_tip_one_view").get<int>(), 0);
+  const auto mean = [&](const char* run, const char* what) { return e2e.at(run).at(what).at("mean").get<double>(); };
+  EXPECT_LT(mean("refined_rays", "tip_one_view_finger_deg"), 0.5 * mean("refined", "tip_one_view_finger_deg"));
+  EXPECT_LT(mean("tracked_rays", "finger_mean_deg"), mean("tracked", "finger_mean_deg"));
+  EXPECT_EQ(e2e.at("tracked_rays").at("finger_mean_deg").at("count"),
+            e2e.at("tracked").at("finger_mean_deg").at("count"));
+}
+
 // Runs `command`, returns its stdout and exit code.
 int RunCapture(const std::string& command, std::string& output) {
   FILE* pipe = popen(command.c_str(), "r");
@@ -246,6 +261,10 @@ TEST(QuickReport, MeetsThresholdsAndEveryImageLoadsInChromium) {
   {
     SCOPED_TRACE("the tracker beats per-frame fits on the same frames");
     CheckTheTrackerBeatsPerFrameFitsOnTheSameFrames();
+  }
+  {
+    SCOPED_TRACE("end to end, one-view rays inform the fit and the track");
+    CheckRaysInformTheEndToEndTrack();
   }
   {
     SCOPED_TRACE("headless Chromium: every image loads");
