@@ -159,8 +159,7 @@ FitResult HandTracker::Track(const MarkerObservations& observations, TrackedFram
   return Step(fit, TargetsOf(observations), frame);
 }
 
-// One frame: the fit under the prediction (none when the track restarts), then the update. A ray the
-// fit dropped (farther than RayFitOptions::max_ray_distance_mm from its fitted site) informs nothing.
+// One frame: the fit under the prediction (none when the track restarts), then the update.
 FitResult HandTracker::Step(const FitUnderPrior& fit_under, MarkerTargets targets, TrackedFrame* frame) {
   FitOptions options = options_.fit;
   std::optional<Prediction> prediction;
@@ -175,31 +174,40 @@ FitResult HandTracker::Step(const FitUnderPrior& fit_under, MarkerTargets target
     return fit;
   }
   const bool prior_kept = fit.pose_prior_used && !fit.pose_prior_rejected;
-  if (frame != nullptr) {
-    *frame = TrackedFrame{};
-    frame->restarted = !prior_kept;
-    if (prior_kept) {  // the previous frame's covariance is still the filter's
-      // The predicted covariance has zero rows for the velocities the state does not hold; they
-      // are decoupled, so a unit diagonal there leaves the other rows of the inverse as they are.
-      TrackStateMatrix predicted = prediction->covariance;
-      predicted.bottomRightCorner<kNumReduced, kNumReduced>() += Diagonal(ReducedVector::Ones() - Moving());
-      frame->gain = covariance_ * Transition().transpose() * Inverse(predicted);
-      frame->predicted_pose = prediction->pose;
-      frame->predicted_velocity = velocity_;
-    }
-  }
-  const double max_ray_mm = RayFitOptions().max_ray_distance_mm;
-  for (int i = 0; i < kNumMarkers; ++i) {
-    Eigen::Matrix3d& w = targets.weight[i];
-    const bool ray = !w.isZero() && !w.isIdentity();
-    if (ray && (w * (fit.fitted_markers[i] - targets.target[i])).norm() > max_ray_mm) w.setZero();
-  }
+  if (frame != nullptr) *frame = prior_kept ? SmootherRecord(*prediction) : TrackedFrame{};
+  DropRaysTheFitDropped(fit, &targets);
   Update(fit, targets, prior_kept ? &*prediction : nullptr);
   if (frame != nullptr) {
     frame->pose = fit.pose;
     frame->velocity = velocity_;
   }
   return fit;
+}
+
+// Before the update: the prediction the frame was fitted under and the gain from the previous
+// frame's covariance (still the filter's). The predicted covariance has zero rows for the
+// velocities the state does not hold; they are decoupled, so a unit diagonal there leaves the other
+// rows of the inverse as they are.
+TrackedFrame HandTracker::SmootherRecord(const Prediction& prediction) const {
+  TrackedFrame frame;
+  frame.restarted = false;
+  TrackStateMatrix predicted = prediction.covariance;
+  predicted.bottomRightCorner<kNumReduced, kNumReduced>() += Diagonal(ReducedVector::Ones() - Moving());
+  frame.gain = covariance_ * Transition().transpose() * Inverse(predicted);
+  frame.predicted_pose = prediction.pose;
+  frame.predicted_velocity = velocity_;
+  return frame;
+}
+
+// A ray the fit dropped (farther than RayFitOptions::max_ray_distance_mm from its fitted site, as
+// FitWithRays judges it) informs nothing.
+void HandTracker::DropRaysTheFitDropped(const FitResult& fit, MarkerTargets* targets) {
+  const double max_ray_mm = RayFitOptions().max_ray_distance_mm;
+  for (int i = 0; i < kNumMarkers; ++i) {
+    Eigen::Matrix3d& w = targets->weight[i];
+    const bool ray = !w.isZero() && !w.isIdentity();
+    if (ray && (w * (fit.fitted_markers[i] - targets->target[i])).norm() > max_ray_mm) w.setZero();
+  }
 }
 
 // J^T W^T W J / sigma^2 of the markers as the fit weighed them, J in input units (the fitter's model

@@ -99,6 +99,8 @@ class HandTracker {
   // `targets`: how the fit weighs each marker (fitter/ray_refine.h): a point, a ray, or unused.
   using FitUnderPrior = std::function<FitResult(const FitOptions& options)>;
   FitResult Step(const FitUnderPrior& fit, MarkerTargets targets, TrackedFrame* frame);
+  TrackedFrame SmootherRecord(const Prediction& prediction) const;
+  static void DropRaysTheFitDropped(const FitResult& fit, MarkerTargets* targets);
   ReducedVector Moving() const;
   TrackStateMatrix Transition() const;
   ReducedMatrix MarkerInformation(const FitResult& fit, const MarkerTargets& targets) const;
