@@ -118,6 +118,7 @@ struct FitResult {
   std::array<Eigen::Vector3d, kNumKeypoints> keypoints{};     // input frame, mm
   std::array<double, kNumFingers> tip_distance_mm{};           // |fitted tip - measured tip|, 0 if missing
   std::array<bool, kNumFingers> tip_measured{};                // false: that tip marker was missing
+  std::array<bool, kNumMarkers> fitted_to_ray{};  // FitWithRays: the marker was fitted to its camera ray
   double error_rate = 0.0;                                     // E of Eq. (20) over present tips
   std::vector<double> error_rate_per_step;                     // E(j) after each adjustment step
   std::vector<std::string> step_names;                         // same length: "wrist_coarse", ...

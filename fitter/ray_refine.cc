@@ -106,6 +106,8 @@ void RayFitOptions::Check() const {
                 "ray fit: a finger prior is not supported with rays (HandFitter::Fit applies it to the points)");
   HANDFIT_CHECK(std::isfinite(max_ray_distance_mm) && max_ray_distance_mm > 0,
                 "ray fit: max_ray_distance_mm " << max_ray_distance_mm << " must be positive");
+  HANDFIT_CHECK(!max_point_residual_mm || (std::isfinite(*max_point_residual_mm) && *max_point_residual_mm > 0),
+                "ray fit: max_point_residual_mm " << *max_point_residual_mm << " must be positive");
 }
 
 MarkerTargets TargetsOf(const MarkerObservations& o) {
@@ -163,6 +165,49 @@ void SetFittedPose(const HandModel& model, const ReducedPose& pose, double scale
   }
   result->error_rate = den > 0 ? num / den : 0.0;
 }
+
+namespace {
+
+// The largest distance of a triangulated marker's fitted site from its point (the targets' units).
+double MaxPointResidual(const HandModel& model, const MarkerObservations& o, const ReducedPose& pose) {
+  std::array<Eigen::Vector3d, kNumMarkers> sites;
+  MarkerSitesAndJacobian(model, pose, RotationParam::kLocal, &sites, nullptr);
+  double worst = 0;
+  for (int i = 0; i < kNumMarkers; ++i) {
+    if (HasPoint(o.points, i)) worst = std::max(worst, (sites[i] - *o.points.position_mm[i]).norm());
+  }
+  return worst;
+}
+
+// A wrong blob whose ray the fit can bend to within max_ray_distance_mm pulls the points off theirs.
+// When the points' largest residual exceeds `max_point_mm`, each ray in turn is left out; the one
+// whose removal brings that residual under the bound and under half of what it was is dropped (the
+// best such), its solve kept. Returns the dropped marker, or -1. Units: the targets' (markers / s).
+int DropTheRayThePointsContradict(const HandModel& model, const MarkerObservations& o, double max_point_mm,
+                                  int max_iterations, MarkerTargets* targets, LeastSquaresFit* best,
+                                  int* iterations) {
+  const double before = MaxPointResidual(model, o, best->pose);
+  if (before <= max_point_mm) return -1;
+  int dropped = -1;
+  double lowest = std::min(max_point_mm, 0.5 * before);
+  LeastSquaresFit kept;
+  for (int i = 0; i < kNumMarkers; ++i) {
+    if (!HasRay(o, i) || targets->weight[i].isZero()) continue;
+    MarkerTargets without = *targets;
+    without.weight[i].setZero();
+    const LeastSquaresFit ls = RefineWithRays(model, without, best->pose, max_iterations);
+    *iterations += ls.iterations;
+    const double after = MaxPointResidual(model, o, ls.pose);
+    if (after < lowest) lowest = after, dropped = i, kept = ls;
+  }
+  if (dropped >= 0) {
+    targets->weight[dropped].setZero();
+    *best = kept;
+  }
+  return dropped;
+}
+
+}  // namespace
 
 FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observations, const RayFitOptions& options) {
   options.Check();
@@ -275,6 +320,11 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
     total_iterations += ls.iterations;
     best = ls;
   }
+  const int contradicted =
+      options.max_point_residual_mm
+          ? DropTheRayThePointsContradict(model, scaled, *options.max_point_residual_mm / s, fo.max_solver_iterations,
+                                          &targets, &best, &total_iterations)
+          : -1;
   // The result, in the input frame (x s).
   FitResult result;
   // A pose prior (the tracker's prediction): the MAP of points, rays and prior, gated like Fit's.
@@ -294,6 +344,7 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
     prior_kept = !map.rejected;
     if (prior_kept) best = map.ls;
   }
+  for (int i = 0; i < kNumMarkers; ++i) result.fitted_to_ray[i] = HasRay(scaled, i) && !targets.weight[i].isZero();
   std::array<bool, kNumFingers> informed{};
   for (Finger f : kAllFingers) informed[FingerIndex(f)] = !targets.weight[TipOf(f)].isZero();
   if (!prior_kept) ApplyHiddenDefault(model, options.hidden_finger, informed, &best.pose);
@@ -327,6 +378,10 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
   if (!dropped.empty()) {
     msg << "; ray(s) dropped, farther than " << options.max_ray_distance_mm << " mm from the fit:";
     for (const std::string& n : dropped) msg << " " << n;
+  }
+  if (contradicted >= 0) {
+    msg << "; ray dropped, the points contradict it (a point over " << *options.max_point_residual_mm
+        << " mm off with it): " << MarkerNames()[contradicted];
   }
   if (critical_missing) msg << "; wrist from the best of " << starts.size() << " starts (" << tried << " tried)";
   if (result.pose_prior_rejected) {

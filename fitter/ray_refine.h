@@ -49,6 +49,12 @@ struct RayFitOptions {
   // After the solve, a ray farther than this from its fitted site (a wrong blob picked in that
   // view) is dropped and the solve repeated, mm.
   double max_ray_distance_mm = 12.0;
+  // Set: then, when a triangulated marker's fitted site is farther than this from its point, a ray
+  // that pulls it there (a wrong blob the fit can still bend to) is dropped: the one whose removal
+  // brings every point back within this distance and halves the largest residual. mm. Unset by
+  // default: per frame the dropped ray's finger falls back to `hidden_finger`, a guess; the tracker,
+  // whose prior holds that finger, sets it (TrackerOptions::max_point_residual_mm).
+  std::optional<double> max_point_residual_mm;
   // Wrist, palm or middle marker without a point (the fitter cannot orient the wrist): try
   // wrist starts built from the wrist marker, the palm's ray (or, hidden in both views, a
   // sphere of palm positions around the wrist marker) and the middle tip's ray, fit each with

@@ -99,6 +99,8 @@ void TrackerOptions::Check() const {
     }
   }
   HANDFIT_CHECK(std::isfinite(gate_chi2) && gate_chi2 > 0, "tracker: gate " << gate_chi2 << " must be > 0");
+  HANDFIT_CHECK(!max_point_residual_mm || (std::isfinite(*max_point_residual_mm) && *max_point_residual_mm > 0),
+                "tracker: max_point_residual_mm " << *max_point_residual_mm << " must be > 0");
 }
 
 HandTracker::HandTracker(const HandFitter& fitter, const TrackerOptions& options)
@@ -152,6 +154,7 @@ FitResult HandTracker::Track(const MarkerSet& markers, TrackedFrame* frame) {
 FitResult HandTracker::Track(const MarkerObservations& observations, TrackedFrame* frame) {
   RayFitOptions ray_options;
   ray_options.hidden_finger = options_.hidden_finger;
+  ray_options.max_point_residual_mm = options_.max_point_residual_mm;
   const auto fit = [&](const FitOptions& o) {
     ray_options.fit = o;
     return FitWithRays(*fitter_, observations, ray_options);
@@ -199,14 +202,11 @@ TrackedFrame HandTracker::SmootherRecord(const Prediction& prediction) const {
   return frame;
 }
 
-// A ray the fit dropped (farther than RayFitOptions::max_ray_distance_mm from its fitted site, as
-// FitWithRays judges it) informs nothing.
+// A ray the fit dropped (too far from its site, or contradicted by the points) informs nothing.
 void HandTracker::DropRaysTheFitDropped(const FitResult& fit, MarkerTargets* targets) {
-  const double max_ray_mm = RayFitOptions().max_ray_distance_mm;
   for (int i = 0; i < kNumMarkers; ++i) {
-    Eigen::Matrix3d& w = targets->weight[i];
-    const bool ray = !w.isZero() && !w.isIdentity();
-    if (ray && (w * (fit.fitted_markers[i] - targets->target[i])).norm() > max_ray_mm) w.setZero();
+    const bool ray = !targets->weight[i].isZero() && !targets->weight[i].isIdentity();
+    if (ray && !fit.fitted_to_ray[i]) targets->weight[i].setZero();
   }
 }
 

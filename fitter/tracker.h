@@ -53,6 +53,9 @@ struct TrackerOptions {
   // Observations only (FitWithRays): where a finger no marker informs is left on a frame without a
   // prior; with one, the prior holds it.
   HiddenFingerDefault hidden_finger = HiddenFingerDefault::kInitialPose;
+  // Observations only: RayFitOptions::max_point_residual_mm, a ray the points contradict is dropped
+  // (the prior holds its finger); unset: kept as FitWithRays' default does.
+  std::optional<double> max_point_residual_mm = 1.0;
   void Check() const;                      // throws std::invalid_argument naming the value
 };
 

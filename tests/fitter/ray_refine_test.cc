@@ -274,10 +274,59 @@ TEST(FitWithRays, APosePriorHoldsWhatTheRaysLeaveFreeAndAContradictedOneIsReject
   EXPECT_LT(prior_little, 0.5 * plain_little) << RadToDeg(plain_little) << " -> " << RadToDeg(prior_little);
 }
 
+double MaxPointResidualMm(const FitResult& fit, const MarkerSet& points) {
+  double worst = 0;
+  for (int m = 0; m < kNumMarkers; ++m) {
+    if (points.position_mm[m]) worst = std::max(worst, (fit.fitted_markers[m] - *points.position_mm[m]).norm());
+  }
+  return worst;
+}
+
+// A wrong one-view index blob 9 mm off the marker: where the finger cannot reach its ray, the fit
+// bends the wrist and pulls the exact points off theirs. With max_point_residual_mm the ray is
+// dropped there (the points back on theirs, the wrist exact, the fit says so); where the finger can
+// reach it, nothing changes, bit for bit.
+TEST(FitWithRays, ARayThePointsContradictIsDroppedWhenAsked) {
+  const HandModel model;
+  constexpr int kTrials = 60;
+  int bent = 0;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    Rng rng = RngForItem(73, static_cast<uint64_t>(trial));
+    const HandPose truth = testing::RandomPose(model, rng);
+    MarkerObservations o;
+    o.points = testing::MarkersOf(model, truth);
+    const Eigen::Vector3d off =
+        Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng)).normalized() * 9.0;
+    o.rays[kIndexTip] = RayThrough(*o.points.position_mm[kIndexTip] + off, rng);
+    o.points.position_mm[kIndexTip].reset();
+    RayFitOptions ro;
+    ro.fit.method = FitMethod::kRefined;
+    const FitResult kept = FitWithRays(DefaultFitter(), o, ro);
+    ro.max_point_residual_mm = 1.0;
+    const FitResult checked = FitWithRays(DefaultFitter(), o, ro);
+    if (MaxPointResidualMm(kept, o.points) <= 1.0) {
+      EXPECT_EQ(checked.pose.q, kept.pose.q) << "trial " << trial;
+      EXPECT_TRUE(checked.fitted_to_ray[kIndexTip]) << "trial " << trial;
+      continue;
+    }
+    ++bent;
+    EXPECT_TRUE(kept.fitted_to_ray[kIndexTip]);
+    EXPECT_FALSE(checked.fitted_to_ray[kIndexTip]) << "trial " << trial << ": " << checked.message;
+    EXPECT_NE(checked.message.find("the points contradict it"), std::string::npos) << checked.message;
+    EXPECT_LT(MaxPointResidualMm(checked, o.points), 0.01) << "trial " << trial;
+    EXPECT_LT(RadToDeg(testing::WristRotationErrorRad(truth, checked.pose)), kAngleTolDeg) << "trial " << trial;
+  }
+  std::printf("a wrong index ray 9 mm off: the wrist bent in %d / %d trials\n", bent, kTrials);
+  EXPECT_GE(bent, 3);  // the premise: such rays exist
+}
+
 TEST(FitWithRays, RejectsBadOptions) {
   MarkerObservations o;
   RayFitOptions ro;
   ro.max_ray_distance_mm = 0;
+  EXPECT_THROW(FitWithRays(DefaultFitter(), o, ro), std::invalid_argument);
+  ro.max_ray_distance_mm = 12;
+  ro.max_point_residual_mm = -1;
   EXPECT_THROW(FitWithRays(DefaultFitter(), o, ro), std::invalid_argument);
   RayFitOptions with_finger_prior;
   with_finger_prior.fit.method = FitMethod::kRefined;
