@@ -155,14 +155,14 @@ void RunFit(const FitArgs& args) {
         throw std::invalid_argument(context + ": malformed JSON (" + e.what() + ")");
       }
       markers = MarkerSetFromJson(json, context);
-      result = tracker ? tracker->Track(*markers, &frame) : fitter.Fit(*markers, options);
+      result = tracker ? tracker->Track(*markers, args.smooth_lag ? &frame : nullptr) : fitter.Fit(*markers, options);
     } catch (const std::exception& e) {
       out.Other(line_no, {{"status", "error"}, {"message", e.what()}});
       ++errors;
       if (tracker) tracker->Reset();  // a lost frame: the track starts again at the next good one
       continue;
     }
-    const bool has_frame = tracker && result->status != FitStatus::kFailed;
+    const bool has_frame = args.smooth_lag && result->status != FitStatus::kFailed;
     out.Fitted(line_no, *result, *markers, has_frame ? &frame : nullptr);
     ++by_status[static_cast<int>(result->status)];
     ++fitted;

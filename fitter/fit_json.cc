@@ -64,11 +64,11 @@ Json FitResultToJson(const FitResult& result) {
   // Only with a finger prior: the MAP component (its template index, or null for the uniform one).
   if (result.prior_used) {
     out["finger_prior"] = {{"template", result.prior_template >= 0 ? Json(result.prior_template) : Json(nullptr)}};
-  }  // Only with a pose prior: whether the markers contradicted it, and the gate's statistic.
+  }
+  // Only with a pose prior: whether the markers contradicted it, and the gate's statistic.
   if (result.pose_prior_used) {
     out["pose_prior"] = {{"rejected", result.pose_prior_rejected}, {"chi2", Number(result.pose_prior_chi2)}};
   }
-
   out["time_us"] = {{"wrist", Number(result.time.wrist_us)},     {"fingers", Number(result.time.fingers_us)},
                     {"thumb", Number(result.time.thumb_us)},     {"refine", Number(result.time.refine_us)},
                     {"total", Number(result.time.total_us)}};

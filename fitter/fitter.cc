@@ -12,7 +12,6 @@
 #include <stdexcept>
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include "core/check.h"
@@ -1237,15 +1236,7 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
         << (k < 0 ? std::string("none of the templates (uniform)")
                   : "template " + (prior.names.empty() ? std::to_string(k) : prior.names[static_cast<size_t>(k)]));
   }
-  if (result.pose_prior_used) {
-    if (msg.tellp() > 0) msg << "; ";
-    if (result.pose_prior_rejected) {
-      msg << "pose prior rejected: the markers contradict it (chi2 " << result.pose_prior_chi2 << " > "
-          << options.pose_prior->gate_chi2 << ")";
-    } else {
-      msg << "pose prior: chi2 " << result.pose_prior_chi2;
-    }
-  }
+  if (options.pose_prior) AppendPosePriorOutcome(result, options.pose_prior->gate_chi2, &msg);
   if ((options.method == FitMethod::kRefined || options.method == FitMethod::kGeneric) && !result.converged) {
     if (msg.tellp() > 0) msg << "; ";
     msg << "solver stopped at the iteration limit";

@@ -46,4 +46,15 @@ PosePriorFit MapUnderPosePrior(const HandModel& model, const PriorSolve& solve, 
   return out;
 }
 
+void AppendPosePriorOutcome(const FitResult& result, double gate_chi2, std::ostringstream* msg) {
+  if (!result.pose_prior_used) return;
+  if (msg->tellp() > 0) *msg << "; ";
+  if (result.pose_prior_rejected) {
+    *msg << "pose prior rejected: the markers contradict it (chi2 " << result.pose_prior_chi2 << " > " << gate_chi2
+         << ")";
+  } else {
+    *msg << "pose prior: chi2 " << result.pose_prior_chi2;
+  }
+}
+
 }  // namespace handfit

@@ -4,6 +4,7 @@
 // starts, and the gate that drops a prior the markers contradict.
 
 #include <functional>
+#include <sstream>
 
 #include "fitter/fitter.h"
 #include "fitter/refine.h"
@@ -32,5 +33,9 @@ using PriorSolve = std::function<LeastSquaresFit(const ReducedPose& start, const
 // plain's) / noise^2, rejected above gate_chi2 (or when not finite). Noise in the model's units.
 PosePriorFit MapUnderPosePrior(const HandModel& model, const PriorSolve& solve, const ParameterPrior& prior,
                                double marker_noise, double gate_chi2, const LeastSquaresFit& plain);
+
+// Appends the prior's outcome to a fit's message ("pose prior: chi2 X", or "pose prior rejected: ...";
+// after "; " when the message already has something).
+void AppendPosePriorOutcome(const FitResult& result, double gate_chi2, std::ostringstream* msg);
 
 }  // namespace handfit

@@ -384,12 +384,7 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
         << " mm off with it): " << MarkerNames()[contradicted];
   }
   if (critical_missing) msg << "; wrist from the best of " << starts.size() << " starts (" << tried << " tried)";
-  if (result.pose_prior_rejected) {
-    msg << "; pose prior rejected: the markers contradict it (chi2 " << result.pose_prior_chi2 << " > "
-        << fo.pose_prior->gate_chi2 << ")";
-  } else if (result.pose_prior_used) {
-    msg << "; pose prior: chi2 " << result.pose_prior_chi2;
-  }
+  if (fo.pose_prior) AppendPosePriorOutcome(result, fo.pose_prior->gate_chi2, &msg);
   if (!best.converged) msg << "; solver stopped at the iteration limit";
   if (!result.pose.AllFinite()) {
     FitResult fail;

@@ -62,6 +62,37 @@ HandPose Moved(const HandModel& model, const HandPose& pose, const ReducedVector
   return ToFull(model, r);
 }
 
+// A fit's pose (input units, hand scale s relative to the model's) as the model's reduced pose.
+ReducedPose InModelUnits(const HandModel& model, HandPose pose, double s) {
+  for (int dof : {kWristTx, kWristTy, kWristTz}) pose[dof] /= s;
+  return ToReduced(model, pose, 1e-6);
+}
+
+// SmoothTrack over [first, last): one segment, frames in order (any random-access range, so the
+// fixed-lag smoother can pass its window without a copy).
+template <typename It>
+std::vector<HandPose> SmoothRange(const HandModel& model, It first, It last) {
+  const size_t n = static_cast<size_t>(last - first);
+  HANDFIT_CHECK(n > 0, "SmoothTrack: no frames");
+  for (size_t k = 1; k < n; ++k) {
+    HANDFIT_CHECK(!first[k].restarted, "SmoothTrack: frame " << k << " restarts the track; smooth each segment alone");
+  }
+  std::vector<HandPose> poses(n);
+  poses.back() = first[n - 1].pose;
+  ReducedVector velocity = first[n - 1].velocity;
+  for (size_t k = n - 1; k-- > 0;) {
+    const TrackedFrame& next = first[k + 1];
+    TrackStateVector d;
+    d.head<kNumReduced>() =
+        ReducedDifference(ToReduced(model, next.predicted_pose, 1e-6), ToReduced(model, poses[k + 1], 1e-6));
+    d.tail<kNumReduced>() = velocity - next.predicted_velocity;
+    const TrackStateVector step = next.gain * d;
+    poses[k] = Moved(model, first[k].pose, step.head<kNumReduced>(), /*clamp=*/true);
+    velocity = first[k].velocity + step.tail<kNumReduced>();
+  }
+  return poses;
+}
+
 }  // namespace
 
 std::string MotionModelName(MotionModel model) {
@@ -215,11 +246,9 @@ void HandTracker::DropRaysTheFitDropped(const FitResult& fit, MarkerTargets* tar
 ReducedMatrix HandTracker::MarkerInformation(const FitResult& fit, const MarkerTargets& targets) const {
   const HandModel& model = fitter_->model();
   const double s = fit.hand_scale / model.scale().uniform;
-  HandPose in_model = fit.pose;
-  for (int dof : {kWristTx, kWristTy, kWristTz}) in_model[dof] /= s;
   std::array<Eigen::Vector3d, kNumMarkers> sites;
   MarkerJacobianMatrix jacobian;
-  MarkerSitesAndJacobian(model, ToReduced(model, in_model, 1e-6), RotationParam::kLocal, &sites, &jacobian);
+  MarkerSitesAndJacobian(model, InModelUnits(model, fit.pose, s), RotationParam::kLocal, &sites, &jacobian);
   jacobian *= s;
   jacobian.leftCols<3>() /= s;
   for (int i = 0; i < kNumMarkers; ++i) {
@@ -266,24 +295,7 @@ void HandTracker::Update(const FitResult& fit, const MarkerTargets& targets, con
 // Rauch-Tung-Striebel, backwards: x_k^s = x_k + C (x_{k+1}^s - x_{k+1}^-), with the pose's
 // difference and step taken on the manifold like the filter's (ReducedDifference, Moved).
 std::vector<HandPose> SmoothTrack(const HandModel& model, const std::vector<TrackedFrame>& frames) {
-  HANDFIT_CHECK(!frames.empty(), "SmoothTrack: no frames");
-  for (size_t k = 1; k < frames.size(); ++k) {
-    HANDFIT_CHECK(!frames[k].restarted, "SmoothTrack: frame " << k << " restarts the track; smooth each segment alone");
-  }
-  std::vector<HandPose> poses(frames.size());
-  poses.back() = frames.back().pose;
-  ReducedVector velocity = frames.back().velocity;
-  for (size_t k = frames.size() - 1; k-- > 0;) {
-    const TrackedFrame& next = frames[k + 1];
-    TrackStateVector d;
-    d.head<kNumReduced>() =
-        ReducedDifference(ToReduced(model, next.predicted_pose, 1e-6), ToReduced(model, poses[k + 1], 1e-6));
-    d.tail<kNumReduced>() = velocity - next.predicted_velocity;
-    const TrackStateVector step = next.gain * d;
-    poses[k] = Moved(model, frames[k].pose, step.head<kNumReduced>(), /*clamp=*/true);
-    velocity = frames[k].velocity + step.tail<kNumReduced>();
-  }
-  return poses;
+  return SmoothRange(model, frames.begin(), frames.end());
 }
 
 FixedLagSmoother::FixedLagSmoother(const HandModel& model, int lag) : model_(&model), lag_(lag) {
@@ -295,7 +307,7 @@ std::vector<FixedLagSmoother::Released> FixedLagSmoother::Add(const TrackedFrame
   if (frame.restarted) released = Flush();
   window_.push_back(frame);
   if (static_cast<int>(window_.size()) > lag_) {
-    released.push_back({SmoothTrack(*model_, {window_.begin(), window_.end()}).front(), lag_});
+    released.push_back({SmoothRange(*model_, window_.begin(), window_.end()).front(), lag_});
     window_.pop_front();
   }
   return released;
@@ -303,7 +315,7 @@ std::vector<FixedLagSmoother::Released> FixedLagSmoother::Add(const TrackedFrame
 
 std::vector<FixedLagSmoother::Released> FixedLagSmoother::Flush() {
   if (window_.empty()) return {};
-  const std::vector<HandPose> poses = SmoothTrack(*model_, {window_.begin(), window_.end()});
+  const std::vector<HandPose> poses = SmoothRange(*model_, window_.begin(), window_.end());
   std::vector<Released> released;
   for (size_t k = 0; k < poses.size(); ++k) released.push_back({poses[k], static_cast<int>(poses.size() - 1 - k)});
   window_.clear();
@@ -312,9 +324,7 @@ std::vector<FixedLagSmoother::Released> FixedLagSmoother::Flush() {
 
 FitResult WithSmoothedPose(const HandModel& model, FitResult fit, const HandPose& pose, const MarkerSet& markers) {
   const double s = fit.hand_scale / model.scale().uniform;
-  HandPose in_model = pose;
-  for (int dof : {kWristTx, kWristTy, kWristTz}) in_model[dof] /= s;
-  SetFittedPose(model, ToReduced(model, in_model, 1e-6), s, markers, &fit);
+  SetFittedPose(model, InModelUnits(model, pose, s), s, markers, &fit);
   fit.message += fit.message.empty() ? "smoothed" : "; smoothed";
   return fit;
 }

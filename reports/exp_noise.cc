@@ -211,10 +211,6 @@ std::vector<double> Column(const LevelRun& run, const std::function<double(const
   return out;
 }
 
-std::string Msm(const SummaryStats& st) {
-  return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
-}
-
 // "uniform, +-7.5 mm per axis" and the like, for captions.
 std::string NoiseReadingText(NoiseDistribution distribution, double level_mm) {
   const auto mm = [](double v) {
@@ -785,7 +781,8 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         const bool wrist_ok = st.wrist_max.max < 12.0;
         const bool little_ok = st.little_max.max < 18.0;
         t.rows.push_back({gesture_names[static_cast<size_t>(g)], variants[vi].name, std::to_string(st.trials),
-                          Msm(st.phi[0]), Msm(st.phi[1]), Msm(st.phi[2]), Msm(st.little_max),
+                          MedianP95Max(st.phi[0]), MedianP95Max(st.phi[1]), MedianP95Max(st.phi[2]),
+                          MedianP95Max(st.little_max),
                           wrist_ok ? "met" : "MISSED", little_ok ? "met" : "MISSED"});
         t.row_classes.push_back(wrist_ok && little_ok ? "met" : "missed");
       }
@@ -869,7 +866,8 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
       const GestureSummary st = SummarizeGesture(run, -1);
       s.metrics[Json::json_pointer(std::string("/maxima/refined/L7.5mm/noisy_markers/") + mask_keys[k])] =
           GestureSummaryToJson(st);
-      attribution.rows.push_back({masks[k].first, Msm(st.roll), Msm(st.tilt), Msm(st.wrist_max), Msm(st.little_max)});
+      attribution.rows.push_back({masks[k].first, MedianP95Max(st.roll), MedianP95Max(st.tilt),
+                                  MedianP95Max(st.wrist_max), MedianP95Max(st.little_max)});
     }
     attribution_table = attribution;
     const std::array<double, 7> edges = {0, 10, 20, 40, 60, 80, 1e9};
@@ -908,7 +906,8 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
       s.metrics[Json::json_pointer(key + "/lever_mm")] = {edges[b], b + 2 < edges.size() ? edges[b + 1] : -1.0};
       if (in.empty()) continue;
       lever_table.rows.push_back({label, std::to_string(st.trials), FormatNumber(Summarize(flex).median, 0),
-                                  Msm(st.roll), Msm(st.tilt), Msm(st.wrist_max), Msm(st.little_max)});
+                                  MedianP95Max(st.roll), MedianP95Max(st.tilt), MedianP95Max(st.wrist_max),
+                                  MedianP95Max(st.little_max)});
     }
     // The gestures' two lever arms, for the same table.
     for (const bool bent : {false, true}) {
@@ -928,8 +927,9 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
       s.metrics[Json::json_pointer(key + "/lever_mm")] = Summarize(lever).median;
       lever_table.rows.push_back({"gestures, middle " + std::string(bent ? "curled" : "straight") + ": " +
                                       FormatNumber(Summarize(lever).median, 1),
-                                  std::to_string(st.trials), FormatNumber(Summarize(flex).median, 0), Msm(st.roll),
-                                  Msm(st.tilt), Msm(st.wrist_max), Msm(st.little_max)});
+                                  std::to_string(st.trials), FormatNumber(Summarize(flex).median, 0),
+                                  MedianP95Max(st.roll), MedianP95Max(st.tilt), MedianP95Max(st.wrist_max),
+                                  MedianP95Max(st.little_max)});
     }
     WriteDataFile(ctx.DataPath("noise_maxima.dat"), {random_block, gesture_block});
     std::ostringstream mx;
@@ -1019,7 +1019,8 @@ ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitt
         "in the least-squares fit), all seven " + roll_of("all") + ". a and b are only " + FormatNumber(ab_mm, 0) +
         " mm apart, so their noise turns the a-b line itself, and the middle tip's noise turns the plane by about "
         "atan(noise / distance of the tip from the line) (the curve in the figure). On random poses the roll error "
-        "depends only weakly on that distance (" + Msm(near_st.roll) + " deg within 20 mm, " + Msm(far_st.roll) +
+        "depends only weakly on that distance (" + MedianP95Max(near_st.roll) + " deg within 20 mm, " +
+        MedianP95Max(far_st.roll) +
         " deg at 40 mm or more: a's and b's share does not shrink with it). The nine gestures sit at the short end: "
         "their middle finger is either straight (open, four, three, victory: the tip almost on the extension of the "
         "a-b line) or curled back towards the palm (fist, ok, point, thumbs_up, y), both within about 20 mm of the "

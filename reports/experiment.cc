@@ -218,10 +218,14 @@ std::string LevelKey(double level_mm) {
   return key;
 }
 
+std::string MedianP95Max(const SummaryStats& st) {
+  return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
+}
+
 std::string RecordStats(Json& metrics, const std::string& key, const std::vector<double>& values) {
   const SummaryStats st = Summarize(values);
   metrics[Json::json_pointer(key)] = SummaryToJson(st);
-  return FormatNumber(st.median, 2) + " / " + FormatNumber(st.p95, 2) + " / " + FormatNumber(st.max, 2);
+  return MedianP95Max(st);
 }
 
 std::string Record(Json& metrics, const std::string& key, double value, int digits) {

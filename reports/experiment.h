@@ -151,8 +151,11 @@ std::string LevelKey(double level_mm);
 // A number formatted for a table and recorded in `metrics` at the JSON pointer `key`
 // ("/noise/exact/7.5/wrist_max_deg"): the table and metrics.json cannot disagree.
 std::string Record(Json& metrics, const std::string& key, double value, int digits);
-// The summary statistics of `values` recorded at `key` (reports/stats.h SummaryToJson), and the
-// table's cell "median / p95 / max" with two decimals.
+// A table cell "median / p95 / max" with two decimals.
+struct SummaryStats;  // reports/stats.h
+std::string MedianP95Max(const SummaryStats& st);
+// The summary statistics of `values` recorded at `key` (reports/stats.h SummaryToJson), and their
+// MedianP95Max cell.
 std::string RecordStats(Json& metrics, const std::string& key, const std::vector<double>& values);
 
 }  // namespace handfit
