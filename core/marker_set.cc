@@ -1,6 +1,7 @@
 #include "core/marker_set.h"
 
 #include <cmath>
+#include <string>
 
 #include "core/check.h"
 
@@ -14,30 +15,51 @@ int MarkerSet::NumPresent() const {
 
 Json Vector3ToJson(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
 
+namespace {
+
+// The factor from the file's "units" (mm by default) to millimetres.
+double ToMillimetres(const Json& json, const std::string& context) {
+  if (!json.contains("units")) return 1.0;
+  HANDFIT_CHECK(json["units"].is_string(), context << ": 'units' must be a string");
+  const std::string units = json["units"].get<std::string>();
+  if (units == "mm") return 1.0;
+  if (units == "cm") return 10.0;
+  if (units == "m") return 1000.0;
+  HANDFIT_CHECK(false, context << ": unsupported units '" << units << "' (use \"mm\", \"cm\" or \"m\")");
+  return 1.0;
+}
+
+// Three finite numbers, times `scale`; `what` names the value in messages.
+Eigen::Vector3d Vector3FromJson(const Json& v, const std::string& context, const std::string& what, double scale) {
+  HANDFIT_CHECK(v.is_array() && v.size() == 3, context << ": " << what << " must be [x, y, z]");
+  Eigen::Vector3d p;
+  for (int c = 0; c < 3; ++c) {
+    HANDFIT_CHECK(v[c].is_number(), context << ": " << what << " coordinate " << c << " is not a number ("
+                                            << v[c].dump() << ")");
+    p[c] = v[c].get<double>() * scale;
+    HANDFIT_CHECK(std::isfinite(p[c]), context << ": " << what << " coordinate " << c << " is not finite");
+  }
+  return p;
+}
+
+int MarkerIndex(const std::string& name, const std::string& context) {
+  const auto& names = MarkerNames();
+  for (int i = 0; i < kNumMarkers; ++i) {
+    if (names[i] == name) return i;
+  }
+  HANDFIT_CHECK(false, context << ": unknown marker '" << name
+                               << "' (expected wrist, palm, thumb, index, middle, ring, little)");
+  return -1;
+}
+
+}  // namespace
+
 MarkerSet MarkerSetFromJson(const Json& json, const std::string& context) {
   HANDFIT_CHECK(json.is_object(), context << ": expected a JSON object, got " << json.type_name());
-  double to_mm = 1.0;
-  if (json.contains("units")) {
-    HANDFIT_CHECK(json["units"].is_string(), context << ": 'units' must be a string");
-    const std::string units = json["units"].get<std::string>();
-    if (units == "mm") {
-      to_mm = 1.0;
-    } else if (units == "cm") {
-      to_mm = 10.0;
-    } else if (units == "m") {
-      to_mm = 1000.0;
-    } else {
-      HANDFIT_CHECK(false, context << ": unsupported units '" << units << "' (use \"mm\", \"cm\" or \"m\")");
-    }
-  }
+  const double to_mm = ToMillimetres(json, context);
   HANDFIT_CHECK(json.contains("markers") && json["markers"].is_object(), context << ": missing object 'markers'");
   const Json& markers = json["markers"];
-  for (const auto& [key, value] : markers.items()) {
-    bool known = false;
-    for (const auto& name : MarkerNames()) known = known || key == name;
-    HANDFIT_CHECK(known, context << ": unknown marker '" << key
-                                 << "' (expected wrist, palm, thumb, index, middle, ring, little)");
-  }
+  for (const auto& item : markers.items()) MarkerIndex(item.key(), context);
   MarkerSet set;
   for (int i = 0; i < kNumMarkers; ++i) {
     const std::string& name = MarkerNames()[i];
@@ -45,14 +67,7 @@ MarkerSet MarkerSetFromJson(const Json& json, const std::string& context) {
     const Json& v = markers[name];
     if (v.is_null()) continue;
     HANDFIT_CHECK(v.is_array() && v.size() == 3, context << ": marker '" << name << "' must be [x, y, z] or null");
-    Eigen::Vector3d p;
-    for (int c = 0; c < 3; ++c) {
-      HANDFIT_CHECK(v[c].is_number(), context << ": marker '" << name << "' coordinate " << c
-                                              << " is not a number (" << v[c].dump() << ")");
-      p[c] = v[c].get<double>() * to_mm;
-      HANDFIT_CHECK(std::isfinite(p[c]), context << ": marker '" << name << "' coordinate " << c << " is not finite");
-    }
-    set.position_mm[i] = p;
+    set.position_mm[i] = Vector3FromJson(v, context, "marker '" + name + "'", to_mm);
   }
   return set;
 }
@@ -63,6 +78,53 @@ Json MarkerSetToJson(const MarkerSet& markers) {
     m[MarkerNames()[i]] = markers.position_mm[i] ? Vector3ToJson(*markers.position_mm[i]) : Json(nullptr);
   }
   return {{"units", "mm"}, {"markers", m}};
+}
+
+bool MarkerObservations::HasRay(int marker) const {
+  return !points.position_mm[marker] && rays[marker].has_value() && rays[marker]->origin_mm.allFinite() &&
+         rays[marker]->direction.allFinite() && rays[marker]->direction.norm() > 1e-12;
+}
+
+int MarkerObservations::NumRays() const {
+  int n = 0;
+  for (int i = 0; i < kNumMarkers; ++i) n += HasRay(i) ? 1 : 0;
+  return n;
+}
+
+MarkerObservations MarkerObservationsFromJson(const Json& json, const std::string& context) {
+  MarkerObservations o;
+  o.points = MarkerSetFromJson(json, context);
+  if (!json.contains("rays") || json["rays"].is_null()) return o;
+  HANDFIT_CHECK(json["rays"].is_object(), context << ": 'rays' must be an object of marker names");
+  const double to_mm = ToMillimetres(json, context);
+  for (const auto& [name, value] : json["rays"].items()) {
+    const int i = MarkerIndex(name, context);
+    const std::string what = "ray of '" + name + "'";
+    HANDFIT_CHECK(!o.points.position_mm[i], context << ": marker '" << name
+                                                    << "' has both a point and a ray (a ray is for a marker seen "
+                                                       "in one view only: set its point to null)");
+    HANDFIT_CHECK(value.is_object() && value.contains("origin") && value.contains("direction"),
+                  context << ": " << what << " must be {\"origin\": [x, y, z], \"direction\": [x, y, z]}");
+    MarkerRay ray;
+    ray.origin_mm = Vector3FromJson(value["origin"], context, what + " origin", to_mm);
+    const Eigen::Vector3d d = Vector3FromJson(value["direction"], context, what + " direction", 1.0);
+    HANDFIT_CHECK(d.norm() > 1e-9, context << ": " << what << " has a zero direction");
+    ray.direction = d.normalized();
+    o.rays[i] = ray;
+  }
+  return o;
+}
+
+Json MarkerObservationsToJson(const MarkerObservations& observations) {
+  Json json = MarkerSetToJson(observations.points);
+  Json rays = Json::object();
+  for (int i = 0; i < kNumMarkers; ++i) {
+    if (!observations.HasRay(i)) continue;
+    rays[MarkerNames()[i]] = {{"origin", Vector3ToJson(observations.rays[i]->origin_mm)},
+                              {"direction", Vector3ToJson(observations.rays[i]->direction)}};
+  }
+  json["rays"] = rays;
+  return json;
 }
 
 }  // namespace handfit

@@ -1,8 +1,11 @@
 #pragma once
-// The seven measured 3-D markers, the fitter's input. JSON form (docs/formats.md):
+// The seven measured 3-D markers, the fitter's input, and the camera rays of markers seen in one
+// view only. JSON form (docs/conventions.md, "Marker files"):
 //   {"units": "mm", "markers": {"wrist": [x, y, z], "palm": [...], "thumb": [...],
-//    "index": [...], "middle": [...], "ring": [...], "little": [...]}}
-// A marker may be null (missing). Any rigid frame may be used; results come back in it.
+//    "index": [...], "middle": [...], "ring": [...], "little": [...]},
+//    "rays": {"ring": {"origin": [x, y, z], "direction": [dx, dy, dz]}}}
+// A marker may be null (missing); "rays" is optional. Any rigid frame may be used; results come
+// back in it.
 
 #include <array>
 #include <optional>
@@ -29,5 +32,30 @@ struct MarkerSet {
 MarkerSet MarkerSetFromJson(const Json& json, const std::string& context);
 Json MarkerSetToJson(const MarkerSet& markers);
 Json Vector3ToJson(const Eigen::Vector3d& v);
+
+// A camera ray in the markers' frame: the marker centre is origin_mm + t * direction, t > 0.
+struct MarkerRay {
+  Eigen::Vector3d origin_mm = Eigen::Vector3d::Zero();  // camera centre
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();  // unit length
+};
+
+// What a stereo frame measured: the triangulated markers and, for markers without a 3-D point,
+// the ray of their one detection (nullopt: not seen in either view, or not given). A ray of a
+// marker that also has a point is ignored.
+struct MarkerObservations {
+  MarkerSet points;
+  std::array<std::optional<MarkerRay>, kNumMarkers> rays;
+  // A usable ray: the marker has no point, and the ray is finite with a non-zero direction.
+  bool HasRay(int marker) const;
+  int NumRays() const;
+};
+
+// The marker form plus the optional "rays" object: each key a marker whose point is null (a ray
+// beside a point is refused, as ambiguous), origin in the file's units, direction any finite
+// non-zero vector (normalised here). Throws std::invalid_argument naming `context`, as
+// MarkerSetFromJson.
+MarkerObservations MarkerObservationsFromJson(const Json& json, const std::string& context);
+// MarkerSetToJson plus "rays" (an object, empty when no marker has one).
+Json MarkerObservationsToJson(const MarkerObservations& observations);
 
 }  // namespace handfit

@@ -24,10 +24,7 @@ constexpr int TipOf(Finger f) { return kThumbTip + FingerIndex(f); }
 
 bool HasPoint(const MarkerSet& m, int i) { return m.position_mm[i].has_value() && m.position_mm[i]->allFinite(); }
 
-bool HasRay(const MarkerObservations& o, int i) {
-  return !HasPoint(o.points, i) && o.rays[i].has_value() && o.rays[i]->origin_mm.allFinite() &&
-         o.rays[i]->direction.allFinite() && o.rays[i]->direction.norm() > 1e-12;
-}
+bool HasRay(const MarkerObservations& o, int i) { return !HasPoint(o.points, i) && o.HasRay(i); }
 
 // Points on the ray at distance `radius` from `centre` (0, 1 or 2 of them, t > 0).
 std::vector<Eigen::Vector3d> RaySphere(const MarkerRay& ray, const Eigen::Vector3d& centre, double radius) {
@@ -93,12 +90,6 @@ double MicrosSince(Clock::time_point t0) {
 }
 
 }  // namespace
-
-int MarkerObservations::NumRays() const {
-  int n = 0;
-  for (int i = 0; i < kNumMarkers; ++i) n += HasRay(*this, i) ? 1 : 0;
-  return n;
-}
 
 void RayFitOptions::Check() const {
   fit.Check();

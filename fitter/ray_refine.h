@@ -20,21 +20,6 @@
 
 namespace handfit {
 
-// A camera ray in the markers' frame: the marker centre is origin_mm + t * direction, t > 0.
-struct MarkerRay {
-  Eigen::Vector3d origin_mm = Eigen::Vector3d::Zero();  // camera centre
-  Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();  // unit length
-};
-
-// What a stereo frame measured: the triangulated markers and, for markers without a 3-D point,
-// the ray of their one detection (nullopt: not seen in either view, or not given). A ray of a
-// marker that also has a point is ignored.
-struct MarkerObservations {
-  MarkerSet points;
-  std::array<std::optional<MarkerRay>, kNumMarkers> rays;
-  int NumRays() const;  // rays of markers without a point
-};
-
 // Where a finger with neither a point nor a ray for its tip is left.
 enum class HiddenFingerDefault {
   kInitialPose,      // the fitter's initial pose (fingers II-V flexed 30/45 deg), as HandFitter::Fit

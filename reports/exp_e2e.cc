@@ -168,7 +168,7 @@ ReportSection RunFig14(const ExperimentContext& ctx, const HandFitter& fitter, c
     const Rendered r = RenderAndMeasure(renderer, detector, spec);
     std::vector<std::string> row = {gestures[g], std::to_string(r.markers.markers_in_cam1.NumPresent()) + " / 7"};
     FitResult shown;
-    const MarkerObservations obs = ObservationsFromStereo(r.markers, r.scene.calibration);
+    const MarkerObservations obs = r.markers.Observations();
     for (const Variant& v : MethodVariants(false)) {
       const FitMethod m = v.method;
       const FitResult fit = FitVariant(fitter, v, obs, FitOptions());
@@ -332,7 +332,7 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
       if (measured.Complete()) ++complete;
       MarkerObservations true_markers;
       for (int m = 0; m < kNumMarkers; ++m) true_markers.points.position_mm[m] = truth.markers_in_cam1[m];
-      const MarkerObservations obs = ObservationsFromStereo(r.markers, r.scene.calibration);
+      const MarkerObservations obs = r.markers.Observations();
       const MarkerObservations true_masked = TrueObservations(obs, truth.markers_in_cam1);
       const MarkerObservations true_masked_points{true_masked.points, {}};
       std::vector<SilhouetteView> views;
@@ -556,7 +556,7 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
             renderer, detector, MakeReportScene(truth, ctx.options.seed + 31 * g + i, /*default_rig=*/true));
         if (d.markers.markers_in_cam1.Complete()) ++default_rig_complete;
         default_rig_causes.Add(d.markers);
-        const MarkerObservations dobs = ObservationsFromStereo(d.markers, d.scene.calibration);
+        const MarkerObservations dobs = d.markers.Observations();
         for (size_t mi = 0; mi < num_methods; ++mi) {
           FitOptions o;
           o.record_error_steps = false;
@@ -568,7 +568,7 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
       const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(truth, ctx.options.seed + 31 * g + i));
       const MarkerSet& measured = r.markers.markers_in_cam1;
       causes.Add(r.markers);
-      const MarkerObservations obs = ObservationsFromStereo(r.markers, r.scene.calibration);
+      const MarkerObservations obs = r.markers.Observations();
       {
         FitOptions o;
         o.method = FitMethod::kRefined;
@@ -911,7 +911,7 @@ RenderedSequence TrackRenderedSequence(const HandFitter& fitter, Renderer& rende
   for (const HandPose& pose : poses) {
     const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(pose, scene_seed));
     out.truth.push_back(r.scene.truth);
-    out.observations.push_back(ObservationsFromStereo(r.markers, r.scene.calibration));
+    out.observations.push_back(r.markers.Observations());
     const MarkerObservations& obs = out.observations.back();
     std::vector<FitResult>& fits = out.fits.emplace_back();
     fits.push_back(fitter.Fit(obs.points, methods.trackers[0].options.fit));

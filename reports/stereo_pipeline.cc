@@ -139,7 +139,7 @@ StereoFrame StereoPipeline::Run(const SceneSpec& spec, const HandFitter& fitter,
     RayFitOptions ro;
     ro.fit = fit_options;
     ro.hidden_finger = HiddenFingerDefault::kNeighbourMean;
-    frame.fit = FitWithRays(fitter, ObservationsFromStereo(frame.markers, frame.calibration), ro);
+    frame.fit = FitWithRays(fitter, frame.markers.Observations(), ro);
   } else {
     frame.fit = fitter.Fit(frame.markers.markers_in_cam1, fit_options);
   }
@@ -149,36 +149,6 @@ StereoFrame StereoPipeline::Run(const SceneSpec& spec, const HandFitter& fitter,
   frame.times.fit_s = Seconds(t3, t4);
   frame.times.total_s = Seconds(t0, t4);
   return frame;
-}
-
-namespace {
-
-// Unit ray direction of pixel `px` in the camera's own frame.
-Eigen::Vector3d PixelRay(const CameraIntrinsics& camera, const Eigen::Vector2d& px) {
-  const Eigen::Vector2d xy_distorted((px.x() - camera.cx_px) / camera.fx_px, (px.y() - camera.cy_px) / camera.fy_px);
-  const Eigen::Vector2d xy = UndistortNormalized(camera, xy_distorted);
-  return Eigen::Vector3d(xy.x(), xy.y(), 1.0).normalized();
-}
-
-}  // namespace
-
-MarkerObservations ObservationsFromStereo(const StereoMarkers& markers, const StereoCalibration& calibration) {
-  MarkerObservations o;
-  o.points = markers.markers_in_cam1;
-  const Eigen::Isometry3d cam1_from_cam2 = calibration.Cam2FromCam1().inverse();
-  for (int m = 0; m < kNumMarkers; ++m) {
-    const MarkerStatus st = markers.diagnostics[m].status;
-    if (o.points.position_mm[m]) continue;
-    if (st == MarkerStatus::kMissingRight && markers.left.markers[m].Found()) {
-      o.rays[m] = MarkerRay{Eigen::Vector3d::Zero(),
-                            PixelRay(calibration.camera1, markers.left.markers[m].candidates.front().centroid_px)};
-    } else if (st == MarkerStatus::kMissingLeft && markers.right.markers[m].Found()) {
-      o.rays[m] = MarkerRay{cam1_from_cam2.translation(),
-                            cam1_from_cam2.linear() *
-                                PixelRay(calibration.camera2, markers.right.markers[m].candidates.front().centroid_px)};
-    }
-  }
-  return o;
 }
 
 MarkerObservations TrueObservations(const MarkerObservations& measured,

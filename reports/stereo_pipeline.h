@@ -101,10 +101,6 @@ class StereoPipeline {
   bool stop_ = false;
 };
 
-// The triangulated markers and, for each marker detected in one view only (status missing_left
-// or missing_right), the camera ray through its best candidate, camera-1 frame.
-MarkerObservations ObservationsFromStereo(const StereoMarkers& markers, const StereoCalibration& calibration);
-
 // The same observations made by a perfect detector: true centres for the triangulated markers,
 // rays through the true centres for the one-view markers (the error attribution's "true markers").
 MarkerObservations TrueObservations(const MarkerObservations& measured,

@@ -96,6 +96,38 @@ std::string MarkerStatusName(MarkerStatus status) {
   return "unknown";
 }
 
+namespace {
+
+// Unit ray direction of pixel `px` in the camera's own frame.
+Eigen::Vector3d PixelRay(const CameraIntrinsics& camera, const Eigen::Vector2d& px) {
+  const Eigen::Vector2d xy_distorted((px.x() - camera.cx_px) / camera.fx_px, (px.y() - camera.cy_px) / camera.fy_px);
+  const Eigen::Vector2d xy = UndistortNormalized(camera, xy_distorted);
+  return Eigen::Vector3d(xy.x(), xy.y(), 1.0).normalized();
+}
+
+// The camera-1 ray of each marker found in one view only, through its best candidate's centre.
+std::array<std::optional<MarkerRay>, kNumMarkers> OneViewRays(const StereoMarkers& markers,
+                                                              const StereoCalibration& calibration) {
+  const Eigen::Isometry3d cam1_from_cam2 = calibration.Cam2FromCam1().inverse();
+  std::array<std::optional<MarkerRay>, kNumMarkers> rays;
+  for (int m = 0; m < kNumMarkers; ++m) {
+    const MarkerStatus status = markers.diagnostics[m].status;
+    if (status == MarkerStatus::kMissingRight && markers.left.markers[m].Found()) {
+      rays[m] = MarkerRay{Eigen::Vector3d::Zero(),
+                          PixelRay(calibration.camera1, markers.left.markers[m].candidates.front().centroid_px)};
+    } else if (status == MarkerStatus::kMissingLeft && markers.right.markers[m].Found()) {
+      rays[m] = MarkerRay{cam1_from_cam2.translation(),
+                          cam1_from_cam2.linear() *
+                              PixelRay(calibration.camera2, markers.right.markers[m].candidates.front().centroid_px)};
+    }
+  }
+  return rays;
+}
+
+}  // namespace
+
+MarkerObservations StereoMarkers::Observations() const { return {markers_in_cam1, rays_in_cam1}; }
+
 StereoMarkers MatchAndTriangulate(const ViewDetections& left,
                                   const ViewDetections& right,
                                   const StereoCalibration& calibration,
@@ -273,6 +305,7 @@ StereoMarkers MatchAndTriangulate(const ViewDetections& left,
     out.markers_in_cam1.position_mm[m] = pick->p_in_cam1;
     if (choices[m].size() > 1) AddRejected(d, StrCat(choices[m].size() - 1, " other consistent pair(s) scored worse"));
   }
+  out.rays_in_cam1 = OneViewRays(out, calibration);
   return out;
 }
 
@@ -287,7 +320,7 @@ StereoMarkers DetectStereoMarkers(const ImageRgb8& left,
 }
 
 Json StereoMarkersToJson(const StereoMarkers& result) {
-  Json json = MarkerSetToJson(result.markers_in_cam1);
+  Json json = MarkerObservationsToJson(result.Observations());
   json["frame"] = "camera1";
   Json diagnostics = Json::object();
   const auto& names = MarkerNames();

@@ -72,9 +72,14 @@ struct MarkerDiagnostics {
 
 struct StereoMarkers {
   MarkerSet markers_in_cam1;
+  // Markers detected in one view only (missing_left / missing_right): the camera-1 ray through
+  // that view's best candidate (its area or circle centre; no sphere refit, the depth is unknown).
+  std::array<std::optional<MarkerRay>, kNumMarkers> rays_in_cam1;
   std::array<MarkerDiagnostics, kNumMarkers> diagnostics;
   ViewDetections left;
   ViewDetections right;
+
+  MarkerObservations Observations() const;  // the points and the one-view rays (FitWithRays' input)
 };
 
 // Pairs and triangulates given per-view detections (the detection step may come from anywhere).
@@ -91,8 +96,8 @@ StereoMarkers DetectStereoMarkers(const ImageRgb8& left,
                                   const MarkerDetector& detector,
                                   const StereoMatchOptions& options = StereoMatchOptions());
 
-// The fitter's marker JSON (core/marker_set.h) in the camera-1 frame plus
-//   "frame": "camera1", "diagnostics": {"wrist": {...}, ...}
+// The fitter's marker JSON with the one-view rays (MarkerObservationsToJson, core/marker_set.h) in
+// the camera-1 frame, plus "frame": "camera1", "diagnostics": {"wrist": {...}, ...}
 Json StereoMarkersToJson(const StereoMarkers& result);
 
 }  // namespace handfit

@@ -52,5 +52,60 @@ TEST(MarkerSetFromJson, RejectsBadMarkers) {
   EXPECT_THAT(ErrorOf(j), HasSubstr("unknown marker 'pinky'"));
 }
 
+Json WithRay() {
+  Json j = Valid();
+  j["rays"] = Json::parse(R"({"little": {"origin": [-12, 0, 0], "direction": [0, 3, 4]}})");
+  return j;
+}
+
+std::string ObservationsErrorOf(const Json& j) {
+  try {
+    MarkerObservationsFromJson(j, "m");
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(MarkerObservationsFromJson, ParsesRaysAndRoundTrips) {
+  Json j = WithRay();
+  j["units"] = "cm";
+  const MarkerObservations o = MarkerObservationsFromJson(j, "m");
+  EXPECT_EQ(o.points.NumPresent(), 6);
+  ASSERT_TRUE(o.HasRay(kLittleTip));
+  EXPECT_EQ(o.NumRays(), 1);
+  EXPECT_DOUBLE_EQ(o.rays[kLittleTip]->origin_mm.x(), -120.0);  // the units apply to the origin
+  EXPECT_DOUBLE_EQ(o.rays[kLittleTip]->direction.y(), 0.6);     // normalised, unitless
+  const MarkerObservations back = MarkerObservationsFromJson(MarkerObservationsToJson(o), "back");
+  EXPECT_EQ(back.rays[kLittleTip]->origin_mm, o.rays[kLittleTip]->origin_mm);
+  EXPECT_EQ(back.rays[kLittleTip]->direction, o.rays[kLittleTip]->direction);
+  EXPECT_EQ(back.points.position_mm, o.points.position_mm);
+  // Without "rays" it is the marker set; the writer always writes the object.
+  const MarkerObservations plain = MarkerObservationsFromJson(Valid(), "m");
+  EXPECT_EQ(plain.NumRays(), 0);
+  EXPECT_TRUE(MarkerObservationsToJson(plain)["rays"].empty());
+}
+
+TEST(MarkerObservationsFromJson, RejectsBadRays) {
+  Json j = WithRay();
+  j["rays"]["ring"] = j["rays"]["little"];
+  EXPECT_THAT(ObservationsErrorOf(j), HasSubstr("marker 'ring' has both a point and a ray"));
+  j = WithRay();
+  j["rays"]["little"]["direction"] = Json::array({0, 0, 0});
+  EXPECT_THAT(ObservationsErrorOf(j), HasSubstr("ray of 'little' has a zero direction"));
+  j = WithRay();
+  j["rays"]["little"]["origin"] = Json::array({0, "nan", 0});
+  EXPECT_THAT(ObservationsErrorOf(j), HasSubstr("ray of 'little' origin coordinate 1 is not a number"));
+  j = WithRay();
+  j["rays"]["little"].erase("direction");
+  EXPECT_THAT(ObservationsErrorOf(j), HasSubstr("\"direction\""));
+  j = WithRay();
+  j["rays"]["pinky"] = j["rays"]["little"];
+  EXPECT_THAT(ObservationsErrorOf(j), HasSubstr("unknown marker 'pinky'"));
+  j = WithRay();
+  j["rays"] = Json::array();
+  EXPECT_THAT(ObservationsErrorOf(j), HasSubstr("'rays' must be an object"));
+}
+
 }  // namespace
 }  // namespace handfit

@@ -18,6 +18,11 @@ using testing::RandomMarkers;
 using testing::RenderSyntheticStereo;
 using testing::SyntheticMarker;
 
+double RayDistanceMm(const MarkerRay& r, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d v = p - r.origin_mm;
+  return (v - v.dot(r.direction) * r.direction).norm();
+}
+
 StereoCalibration MakeStereoRig(bool distortion) {
   StereoCalibration calib;
   calib.R = Eigen::AngleAxisd(-0.08, Eigen::Vector3d::UnitY()).toRotationMatrix();
@@ -126,9 +131,49 @@ TEST(DetectStereoMarkers, MissingInOneViewIsReportedMissing) {
   EXPECT_TRUE(json["markers"]["thumb"].is_null());
   EXPECT_EQ(json["diagnostics"]["thumb"]["status"], "missing_right");
   EXPECT_EQ(json["diagnostics"]["index"]["status"], "ok");
-  // The JSON is the fitter's input format.
+  // The JSON is the fitter's input format, with the thumb's ray through the left view's blob.
   const MarkerSet back = MarkerSetFromJson(json, "test");
   EXPECT_EQ(back.NumPresent(), kNumMarkers - 1);
+  ASSERT_EQ(json["rays"].size(), 1u) << json["rays"].dump();
+  const MarkerObservations rays = MarkerObservationsFromJson(json, "test");
+  ASSERT_TRUE(rays.HasRay(kThumbTip));
+  EXPECT_EQ(rays.NumRays(), 1);
+  EXPECT_LT(RayDistanceMm(*rays.rays[kThumbTip], markers[kThumbTip].centre_in_cam1), 0.5);
+}
+
+// Detections built by hand: one marker in both views, one in each view alone, one in neither.
+TEST(MatchAndTriangulate, OneViewMarkersBecomeRaysThroughTheMarker) {
+  StereoCalibration cal = MakeStereoRig(true);
+  const Eigen::Vector3d p_both(0, 0, 500), p_left_only(30, -20, 480), p_right_only(-40, 10, 520);
+  const auto blob = [](const std::optional<Eigen::Vector2d>& px, double radius_px) {
+    BlobCandidate b;
+    b.centroid_px = px.value();
+    b.radius_px = radius_px;
+    b.confidence = 1;
+    return b;
+  };
+  ViewDetections left, right;
+  const double r_px = cal.camera1.fx_px * 5.0 / 500.0;  // a 5 mm marker at 500 mm
+  left.markers[kWristMarker].candidates.push_back(blob(ProjectToPixel(cal.camera1, p_both), r_px));
+  right.markers[kWristMarker].candidates.push_back(blob(ProjectToPixel(cal.camera2, cal.Cam2FromCam1() * p_both), r_px));
+  left.markers[kIndexTip].candidates.push_back(blob(ProjectToPixel(cal.camera1, p_left_only), r_px));
+  right.markers[kRingTip].candidates.push_back(
+      blob(ProjectToPixel(cal.camera2, cal.Cam2FromCam1() * p_right_only), r_px));
+  StereoMatchOptions options;
+  options.max_hand_extent_mm = 0;
+  const StereoMarkers sm = MatchAndTriangulate(left, right, cal, options);
+  ASSERT_EQ(sm.diagnostics[kWristMarker].status, MarkerStatus::kOk) << sm.diagnostics[kWristMarker].message;
+  EXPECT_EQ(sm.diagnostics[kIndexTip].status, MarkerStatus::kMissingRight);
+  EXPECT_EQ(sm.diagnostics[kRingTip].status, MarkerStatus::kMissingLeft);
+  EXPECT_EQ(sm.diagnostics[kLittleTip].status, MarkerStatus::kMissingBoth);
+  const MarkerObservations o = sm.Observations();
+  EXPECT_FALSE(o.rays[kWristMarker].has_value());  // it has a point
+  EXPECT_FALSE(o.rays[kLittleTip].has_value());
+  EXPECT_EQ(o.NumRays(), 2);
+  constexpr double kOnRayTolMm = 1e-6;  // through the lens model and back
+  EXPECT_LT(RayDistanceMm(*o.rays[kIndexTip], p_left_only), kOnRayTolMm);
+  EXPECT_LT(RayDistanceMm(*o.rays[kRingTip], p_right_only), kOnRayTolMm);
+  EXPECT_NEAR(o.rays[kRingTip]->direction.norm(), 1.0, 1e-12);
 }
 
 TEST(MatchAndTriangulate, EpipolarInconsistentPairIsRejected) {
