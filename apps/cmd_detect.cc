@@ -32,6 +32,7 @@ struct DetectArgs {
   std::string method = "exact";
   std::string hand_scale;
   FingerPriorArgs prior;
+  bool ignore_rays = false;
 };
 
 void AddDetectOptions(CLI::App* cmd, DetectArgs* args) {
@@ -89,7 +90,7 @@ void RunTrack(const DetectArgs& args) {
   const StereoMarkers markers = Measure(args);
   PrintSummary(markers);
   const HandFitter fitter{HandModel()};
-  const FitResult fit = fitter.Fit(markers.markers_in_cam1, options);
+  const FitResult fit = FitObservations(fitter, markers.Observations(), options, !args.ignore_rays);
   Json json = FitResultToJson(fit);
   json["frame"] = "camera1";
   json["detection"] = StereoMarkersToJson(markers);
@@ -116,6 +117,7 @@ void RegisterDetectCommands(CLI::App& app) {
   track->add_option("--method", track_args->method, "paper | exact | refined | generic")->capture_default_str();
   track->add_option("--hand-scale", track_args->hand_scale, "uniform hand scale in [0.5, 2], or 'auto'");
   AddFingerPriorOptions(track, &track_args->prior);
+  AddIgnoreRaysFlag(track, &track_args->ignore_rays);
   track->add_option("--out", track_args->out_file, "fit JSON (as handfit fit writes, plus the detection)")->required();
   track->callback([track_args] { RunTrack(*track_args); });
 }

@@ -17,8 +17,8 @@
 #include "core/json_io.h"
 #include "core/marker_set.h"
 #include "fitter/fitter.h"
-#include "fitter/tracker.h"
 #include "fitter/solution_functions.h"
+#include "fitter/tracker.h"
 #include "hand/hand_model.h"
 
 namespace handfit::cli {
@@ -37,6 +37,7 @@ struct FitArgs {
   // velocity's change); unset: TrackerOptions' defaults for that model.
   std::optional<double> motion_mm, motion_rotation_deg, motion_finger_deg;
   std::optional<int> smooth_lag;  // --track: each frame smoothed over this many later frames
+  bool ignore_rays = false;       // fit the points only, leaving the input's one-view rays out
 };
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
@@ -62,6 +63,13 @@ std::optional<TrackerOptions> TrackerOptionsFromCli(const FitArgs& args, bool ba
   fingers.finger_deg = args.motion_finger_deg.value_or(fingers.finger_deg);
   tracker.Check();
   return tracker;
+}
+
+// The tracker's step: on the points and the one-view rays when there are rays to use.
+FitResult TrackObservations(HandTracker& tracker, const MarkerObservations& observations, bool use_rays,
+                            TrackedFrame* frame) {
+  if (!use_rays || observations.NumRays() == 0) return tracker.Track(observations.points, frame);
+  return tracker.Track(observations, frame);
 }
 
 // The batch's output lines, in input order. With a smoother, a fitted frame's line waits until the
@@ -126,8 +134,8 @@ void RunFit(const FitArgs& args) {
   if (tracking) tracker.emplace(fitter, *tracking);
   if (!batch) {
     const Json json = ReadJsonFile(args.markers_file);
-    const MarkerSet markers = MarkerSetFromJson(json, args.markers_file);
-    const FitResult result = fitter.Fit(markers, options);
+    const MarkerObservations observations = MarkerObservationsFromJson(json, args.markers_file);
+    const FitResult result = FitObservations(fitter, observations, options, !args.ignore_rays);
     WriteJsonFile(args.out_file, FitResultToJson(result));
     std::cout << result.Summary() << "\nwrote " << args.out_file << "\n";
     HANDFIT_CHECK(result.status != FitStatus::kFailed, "fit failed: " << result.message);
@@ -143,7 +151,7 @@ void RunFit(const FitArgs& args) {
   while (std::getline(in, line)) {
     ++line_no;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // blank lines are skipped
-    std::optional<MarkerSet> markers;
+    std::optional<MarkerObservations> observations;
     std::optional<FitResult> result;
     TrackedFrame frame;
     try {
@@ -154,8 +162,9 @@ void RunFit(const FitArgs& args) {
       } catch (const Json::parse_error& e) {
         throw std::invalid_argument(context + ": malformed JSON (" + e.what() + ")");
       }
-      markers = MarkerSetFromJson(json, context);
-      result = tracker ? tracker->Track(*markers, args.smooth_lag ? &frame : nullptr) : fitter.Fit(*markers, options);
+      observations = MarkerObservationsFromJson(json, context);
+      result = tracker ? TrackObservations(*tracker, *observations, !args.ignore_rays, args.smooth_lag ? &frame : nullptr)
+                       : FitObservations(fitter, *observations, options, !args.ignore_rays);
     } catch (const std::exception& e) {
       out.Other(line_no, {{"status", "error"}, {"message", e.what()}});
       ++errors;
@@ -163,7 +172,7 @@ void RunFit(const FitArgs& args) {
       continue;
     }
     const bool has_frame = args.smooth_lag && result->status != FitStatus::kFailed;
-    out.Fitted(line_no, *result, *markers, has_frame ? &frame : nullptr);
+    out.Fitted(line_no, *result, observations->points, has_frame ? &frame : nullptr);
     ++by_status[static_cast<int>(result->status)];
     ++fitted;
   }
@@ -212,14 +221,15 @@ void RegisterFitCommand(CLI::App& app) {
   auto args = std::make_shared<FitArgs>();
   CLI::App* cmd = app.add_subcommand("fit", "Fit the 27-DOF hand model to seven measured 3-D markers");
   cmd->add_option("--markers", args->markers_file,
-                  "marker file: one {\"units\":\"mm\",\"markers\":{...}} object, or JSON Lines (.jsonl/.ndjson or "
-                  "--batch) with one object per line")
+                  "marker file: one {\"units\":\"mm\",\"markers\":{...}[,\"rays\":{...}]} object (handfit detect "
+                  "writes one), or JSON Lines (.jsonl/.ndjson or --batch) with one object per line")
       ->required();
   cmd->add_option("--method", args->method, "paper | exact | refined | generic")->capture_default_str();
   cmd->add_option("--hand-scale", args->hand_scale, "uniform hand scale S in [0.5, 2], or 'auto' (from the markers)");
   cmd->add_option("--out", args->out_file, "output JSON (single) or JSON Lines (batch, one result per input line)")
       ->required();
   cmd->add_flag("--batch", args->batch, "read --markers as JSON Lines whatever its extension");
+  AddIgnoreRaysFlag(cmd, &args->ignore_rays);
   AddFingerPriorOptions(cmd, &args->prior);
   CLI::Option* track = cmd->add_flag("--track", args->track,
                 "refined, JSON Lines: the lines are consecutive frames, each fitted under the previous frames' "

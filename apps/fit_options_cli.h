@@ -1,6 +1,7 @@
 #pragma once
-// The fitter options shared by `handfit fit` and `handfit track`: --method, --hand-scale and the
-// finger prior (--finger-prior, --prior-sigma-deg, --marker-noise-mm).
+// What `handfit fit` and `handfit track` share: the fitter options (--method, --hand-scale and the
+// finger prior: --finger-prior, --prior-sigma-deg, --marker-noise-mm) and the fit of one frame's
+// observations, with the one-view rays or without (--ignore-rays).
 
 #include <algorithm>
 #include <cmath>
@@ -14,6 +15,7 @@
 
 #include "core/check.h"
 #include "fitter/fitter.h"
+#include "fitter/ray_refine.h"
 #include "hand/pose_io.h"
 
 namespace handfit::cli {
@@ -93,6 +95,35 @@ inline FitOptions FitOptionsFromCli(const std::string& command, const std::strin
   }
   options.Check();
   return options;
+}
+
+inline void AddIgnoreRaysFlag(CLI::App* cmd, bool* ignore_rays) {
+  cmd->add_flag("--ignore-rays", *ignore_rays,
+                "fit the triangulated markers only, as the paper does: leave out the camera rays of markers seen "
+                "in one view (the input's \"rays\"; docs/fitter.md, Markers seen in one view)");
+}
+
+// One frame: FitWithRays when the observations carry one-view rays and `use_rays`, else
+// HandFitter::Fit on the points (then bit for bit what it was before rays were read). Only
+// `refined` without a finger prior fits rays; the others fit the points and say so in the message.
+inline FitResult FitObservations(const HandFitter& fitter, const MarkerObservations& observations,
+                                 const FitOptions& options, bool use_rays) {
+  if (!use_rays || observations.NumRays() == 0) return fitter.Fit(observations.points, options);
+  if (options.method == FitMethod::kRefined && !options.finger_prior) {
+    RayFitOptions ray_options;
+    ray_options.fit = options;
+    return FitWithRays(fitter, observations, ray_options);
+  }
+  FitResult fit = fitter.Fit(observations.points, options);
+  std::string unused;
+  for (int m = 0; m < kNumMarkers; ++m) {
+    if (observations.HasRay(m)) unused += (unused.empty() ? "" : ", ") + MarkerNames()[m];
+  }
+  const std::string why = options.finger_prior ? "the finger prior fits the triangulated markers only"
+                                              : "--method " + FitMethodName(options.method) +
+                                                    " fits the triangulated markers only; refined fits the rays too";
+  fit.message += "; the one-view rays of " + unused + " are not used (" + why + ")";
+  return fit;
 }
 
 }  // namespace handfit::cli

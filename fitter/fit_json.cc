@@ -69,6 +69,12 @@ Json FitResultToJson(const FitResult& result) {
   if (result.pose_prior_used) {
     out["pose_prior"] = {{"rejected", result.pose_prior_rejected}, {"chi2", Number(result.pose_prior_chi2)}};
   }
+  // Only when FitWithRays fitted markers to their one-view camera rays: their names.
+  Json on_rays = Json::array();
+  for (int i = 0; i < kNumMarkers; ++i) {
+    if (result.fitted_to_ray[i]) on_rays.push_back(MarkerNames()[i]);
+  }
+  if (!on_rays.empty()) out["fitted_to_ray"] = on_rays;
   out["time_us"] = {{"wrist", Number(result.time.wrist_us)},     {"fingers", Number(result.time.fingers_us)},
                     {"thumb", Number(result.time.thumb_us)},     {"refine", Number(result.time.refine_us)},
                     {"total", Number(result.time.total_us)}};

@@ -12,7 +12,9 @@
 #include "core/json_io.h"
 #include "core/units.h"
 #include "fitter/fitter.h"
+#include "fitter/ray_refine.h"
 #include "fitter/tracker.h"
+#include "hand/pose_io.h"
 #include "tests/fitter/fit_test_util.h"
 #include "tests/test_util.h"
 
@@ -402,6 +404,103 @@ TEST(CmdFit, SmoothLagWritesEachFrameSmoothedInInputOrder) {
     EXPECT_NE(r.exit_code, 0) << bad;
     EXPECT_NE(r.output.find("smooth-lag"), std::string::npos) << bad << ": " << r.output;
   }
+}
+
+// A marker seen in one view only arrives as a camera ray ("rays"); refined fits it, --ignore-rays
+// and the other methods fit the points alone (and say so), tracking uses it too.
+MarkerObservations RingTipAsRay(const MarkerSet& markers) {
+  MarkerObservations o;
+  o.points = markers;
+  o.points.position_mm[kRingTip].reset();
+  const Eigen::Vector3d d = Eigen::Vector3d(0.1, -0.2, 1.0).normalized();
+  o.rays[kRingTip] = MarkerRay{*markers.position_mm[kRingTip] - 480.0 * d, d};
+  return o;
+}
+
+double RingErrorDeg(const Json& fit, const HandPose& truth) {
+  double worst = 0;
+  for (int dof : {kRingMcpFlex, kRingMcpAbd, kRingPip}) {
+    worst = std::max(worst, std::fabs(fit["angles_deg"][DofNames()[dof]].get<double>() - RadToDeg(truth[dof])));
+  }
+  return worst;
+}
+
+TEST(CmdFit, OneViewRaysAreFittedByRefinedAndLeftOutOnRequest) {
+  const auto dir = CreateTestDir();
+  const HandModel model;
+  const HandFitter fitter(model);
+  HandPose truth = LoadGesture(model, "open");
+  truth[kRingMcpFlex] = DegToRad(55), truth[kRingPip] = DegToRad(70), truth[kRingDip] = DegToRad(70 * 2.0 / 3.0);
+  const MarkerObservations obs = RingTipAsRay(testing::MarkersOf(model, truth));
+  const std::string in = (dir / "rays.json").string(), out = (dir / "fit.json").string();
+  WriteJsonFile(in, MarkerObservationsToJson(obs));
+
+  auto r = RunCli("fit --markers " + in + " --method refined --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json with_ray = ReadJsonFile(out);
+  EXPECT_EQ(with_ray["fitted_to_ray"], Json::array({"ring"}));
+  RayFitOptions ray_options;
+  ray_options.fit.method = FitMethod::kRefined;
+  const FitResult expected = FitWithRays(fitter, obs, ray_options);
+  EXPECT_NEAR(with_ray["angles_deg"]["ring_pip"].get<double>(), RadToDeg(expected.pose[kRingPip]), 1e-9);
+  // The fitted ring marker lies on its ray; the ray leaves one direction free (along it), here
+  // mostly the abduction (8.2 deg off when measured), so the finger is near the truth, not on it.
+  const Json& site = with_ray["fitted_markers_mm"]["ring"];
+  const Eigen::Vector3d v = Eigen::Vector3d(site[0], site[1], site[2]) - obs.rays[kRingTip]->origin_mm;
+  const Eigen::Vector3d d = obs.rays[kRingTip]->direction;
+  EXPECT_LT((v - v.dot(d) * d).norm(), 0.01);
+  EXPECT_LT(RingErrorDeg(with_ray, truth), 10.0) << with_ray["angles_deg"].dump();
+
+  r = RunCli("fit --markers " + in + " --method refined --ignore-rays --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json points_only = ReadJsonFile(out);
+  EXPECT_FALSE(points_only.contains("fitted_to_ray"));
+  const FitResult plain = fitter.Fit(obs.points, ray_options.fit);
+  EXPECT_NEAR(points_only["angles_deg"]["ring_pip"].get<double>(), RadToDeg(plain.pose[kRingPip]), 1e-9);
+  EXPECT_GT(RingErrorDeg(points_only, truth), 20.0);  // the ring finger keeps the initial pose
+
+  r = RunCli("fit --markers " + in + " --method exact --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(ReadJsonFile(out)["message"].get<std::string>().find("the one-view rays of ring are not used"),
+            std::string::npos);
+
+  // Frames: the tracker takes the rays (the library's Track(MarkerObservations), line for line).
+  const std::string frames = (dir / "rays.jsonl").string(), tracked = (dir / "tracked.jsonl").string();
+  std::vector<MarkerObservations> sequence;
+  Rng rng(9);
+  for (int f = 0; f < 6; ++f) {
+    HandPose p = truth;
+    p[kWristTx] += 2.0 * f;
+    sequence.push_back(RingTipAsRay(testing::AddUniformNoise(testing::MarkersOf(model, p), 2.0, rng)));
+  }
+  {
+    std::ofstream lines(frames);
+    for (const MarkerObservations& o : sequence) lines << MarkerObservationsToJson(o).dump() << "\n";
+  }
+  r = RunCli("fit --markers " + frames + " --method refined --track --marker-noise-mm 1.2 --out " + tracked);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  TrackerOptions options;
+  options.fit.method = FitMethod::kRefined;
+  options.marker_noise_mm = 1.2;
+  HandTracker tracker(fitter, options);
+  std::istringstream lines(ReadText(tracked));
+  std::string line;
+  int f = 0;
+  for (; std::getline(lines, line); ++f) {
+    const Json j = Json::parse(line);
+    const FitResult track = tracker.Track(sequence[f]);
+    EXPECT_EQ(j["fitted_to_ray"], Json::array({"ring"})) << "frame " << f;
+    EXPECT_NEAR(j["angles_deg"]["ring_pip"].get<double>(), RadToDeg(track.pose[kRingPip]), 1e-9) << "frame " << f;
+  }
+  EXPECT_EQ(f, 6);
+
+  // A ray beside a point is ambiguous: refused, naming the marker.
+  Json both = MarkerObservationsToJson(obs);
+  both["rays"]["index"] = both["rays"]["ring"];
+  WriteJsonFile(in, both);
+  r = RunCli("fit --markers " + in + " --method refined --out " + out);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("marker 'index' has both a point and a ray"), std::string::npos) << r.output;
 }
 
 TEST(CmdSolutionFunctions, RegeneratesTheShippedCoefficients) {

@@ -2,6 +2,7 @@
 // triangulation through calib.yml with plain OpenCV, output files. Skipped without OSMesa.
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -649,6 +650,52 @@ TEST_F(SceneGl, CliRendersSceneAndExtraView) {
   const testing::CliResult bad_view = testing::RunCli("render --out " + (dir / "out3").string() + " --view sideways");
   EXPECT_NE(bad_view.exit_code, 0);
   EXPECT_THAT(bad_view.output, ::testing::HasSubstr("three-quarter"));
+}
+
+// `handfit track` on a rendered pair whose ring marker the right view does not show (painted over
+// in grey): refined fits the left view's ray and finds the ring finger; --ignore-rays, the paper's
+// input, leaves it at the initial pose.
+TEST_F(SceneGl, CliTrackFitsAMarkerSeenInOneView) {
+  const std::filesystem::path dir = testing::CreateTestDir();
+  const std::string out = (dir / "pair").string();
+  ASSERT_EQ(testing::RunCli("render --scene " + std::string(HANDFIT_SCENES_DIR) + "/default.json --out " + out)
+                .exit_code,
+            0);
+  const Json truth = ReadJsonFile(out + "/truth.json");
+  const Json& ring = truth["markers"][kRingTip];
+  ASSERT_EQ(ring["name"], "ring");
+  ImageRgb8 right = ReadImageRgb(out + "/right.png");
+  const double cx = ring["right"]["px"][0], cy = ring["right"]["px"][1];
+  const double radius_px = std::sqrt(ring["right"]["pixels"].get<double>() / M_PI) + 4.0;
+  for (int y = 0; y < right.height; ++y) {
+    for (int x = 0; x < right.width; ++x) {
+      if (std::hypot(x + 0.5 - cx, y + 0.5 - cy) <= radius_px) std::fill_n(right.Pixel(x, y), 3, uint8_t{128});
+    }
+  }
+  WriteImageRgb(out + "/right_hidden.png", right);
+  const std::string track = "track --method refined --left " + out + "/left.png --right " + out +
+                            "/right_hidden.png --calib " + out + "/calib.yml --out ";
+  const auto ring_error_deg = [&](const Json& fit) {
+    double worst = 0;
+    for (const char* dof : {"ring_mcp_flex", "ring_mcp_abd", "ring_pip"}) {
+      worst = std::max(worst, std::fabs(fit["angles_deg"][dof].get<double>() - truth["dofs"][dof].get<double>()));
+    }
+    return worst;
+  };
+  auto r = testing::RunCli(track + (dir / "rays.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json with_ray = ReadJsonFile((dir / "rays.json").string());
+  EXPECT_EQ(with_ray["detection"]["diagnostics"]["ring"]["status"], "missing_right");
+  ASSERT_TRUE(with_ray["detection"]["rays"].contains("ring")) << with_ray["detection"]["rays"].dump();
+  EXPECT_EQ(with_ray["fitted_to_ray"], Json::array({"ring"}));
+  r = testing::RunCli(track + (dir / "points.json").string() + " --ignore-rays");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json points_only = ReadJsonFile((dir / "points.json").string());
+  EXPECT_FALSE(points_only.contains("fitted_to_ray"));
+  std::printf("ring finger max angle error: %.2f deg with its ray, %.2f deg without\n", ring_error_deg(with_ray),
+              ring_error_deg(points_only));
+  EXPECT_LT(ring_error_deg(with_ray), 5.0);
+  EXPECT_GT(ring_error_deg(points_only), 20.0);
 }
 
 }  // namespace
