@@ -4,7 +4,9 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <sstream>
+#include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -198,6 +200,204 @@ int DropTheRayThePointsContradict(const HandModel& model, const MarkerObservatio
   return dropped;
 }
 
+// Where the least squares starts, in the fitter's unscaled frame (markers / scale).
+struct RayFitStarts {
+  std::vector<ReducedPose> poses;
+  FitResult base;      // the exact fit of the points, whose E steps the result extends
+  double scale = 1.0;  // the markers' size relative to the model's
+  int tried = 0;       // wrist starts tried when wrist, palm or middle has no point
+  std::optional<FitResult> failure;  // no start: the result to return
+};
+
+bool CriticalMarkerMissing(const MarkerSet& pts) {
+  return !HasPoint(pts, kWristMarker) || !HasPoint(pts, kPalmMarker) || !HasPoint(pts, kMiddleTip);
+}
+
+ReducedPose UnscaledReduced(const HandModel& model, const FitResult& r, double scale) {
+  HandPose p = r.pose;
+  for (int i : {kWristTx, kWristTy, kWristTz}) p[i] /= scale;
+  return ToReduced(model, p, 1e-6);
+}
+
+// Wrist, palm and middle have points: one start, the exact phases' fit.
+RayFitStarts StartFromThePoints(const HandFitter& fitter, const MarkerSet& pts, const FitOptions& exact,
+                                const FitOptions& given) {
+  RayFitStarts starts;
+  starts.base = fitter.Fit(pts, exact);
+  if (starts.base.status == FitStatus::kFailed) {
+    starts.failure = fitter.Fit(pts, given);
+    return starts;
+  }
+  starts.scale = starts.base.hand_scale / fitter.model().scale().uniform;
+  starts.poses.push_back(UnscaledReduced(fitter.model(), starts.base, starts.scale));
+  return starts;
+}
+
+// Palm or middle without a point: the exact phases from every completion of the marker set with
+// palm positions (its ray's, or a sphere's around the wrist marker) and middle tips on its ray.
+RayFitStarts StartsFromTheWristMarker(const HandFitter& fitter, const MarkerObservations& observations,
+                                      const FitOptions& exact, const RayFitOptions& options) {
+  const HandModel& model = fitter.model();
+  const MarkerSet& pts = observations.points;
+  const FitOptions& given = options.fit;
+  RayFitStarts starts;
+  if (!options.multi_start_wrist || !HasPoint(pts, kWristMarker)) {
+    starts.failure = fitter.Fit(pts, given);
+    return starts;
+  }
+  double& s = starts.scale;
+  if (given.hand_scale.has_value() && !given.auto_hand_scale) s = *given.hand_scale / model.scale().uniform;
+  const Eigen::Vector3d a = *pts.position_mm[kWristMarker];
+  const HandKinematics rest = ForwardKinematics(model, HandPose());
+  const double ab_mm = s * (rest.markers[kPalmMarker] - rest.markers[kWristMarker]).norm();
+  const double reach_mm = s * (rest.markers[kMiddleTip] - rest.markers[kWristMarker]).norm();
+  std::vector<Eigen::Vector3d> palms, middles;
+  if (HasPoint(pts, kPalmMarker)) {
+    palms.push_back(*pts.position_mm[kPalmMarker]);
+  } else if (HasRay(observations, kPalmMarker)) {
+    palms = RaySphere(*observations.rays[kPalmMarker], a, ab_mm);
+  } else {
+    for (const Eigen::Vector3d& d : SphereDirections(HasPoint(pts, kMiddleTip) ? 64 : 24)) palms.push_back(a + ab_mm * d);
+  }
+  if (HasPoint(pts, kMiddleTip)) {
+    middles.push_back(*pts.position_mm[kMiddleTip]);
+  } else if (HasRay(observations, kMiddleTip)) {
+    for (double f : {0.5, 0.6, 0.7, 0.8, 0.9, 1.0}) {
+      for (const Eigen::Vector3d& p : RaySphere(*observations.rays[kMiddleTip], a, f * reach_mm)) middles.push_back(p);
+    }
+  }
+  FitOptions start_options = exact;
+  start_options.record_error_steps = false;
+  start_options.auto_hand_scale = false;
+  start_options.hand_scale = model.scale().uniform * s;
+  for (const Eigen::Vector3d& b : palms) {
+    for (const Eigen::Vector3d& c : middles) {
+      MarkerSet filled = pts;
+      filled.position_mm[kPalmMarker] = b;
+      filled.position_mm[kMiddleTip] = c;
+      const FitResult r = fitter.Fit(filled, start_options);
+      ++starts.tried;
+      if (r.status != FitStatus::kFailed) starts.poses.push_back(UnscaledReduced(model, r, s));
+    }
+  }
+  if (starts.poses.empty()) {
+    starts.failure = fitter.Fit(pts, given);
+    starts.failure->message +=
+        "; no usable wrist start from the rays / palm sphere (" + std::to_string(starts.tried) + " tried)";
+  }
+  starts.base.status = FitStatus::kPartial;
+  return starts;
+}
+
+// The observations in the fitter's unscaled frame.
+MarkerObservations Unscaled(const MarkerObservations& observations, double scale) {
+  MarkerObservations scaled = observations;
+  for (auto& p : scaled.points.position_mm) {
+    if (p) *p /= scale;
+  }
+  for (auto& r : scaled.rays) {
+    if (r) r->origin_mm /= scale;
+  }
+  return scaled;
+}
+
+// The lowest-cost least squares over the starts.
+LeastSquaresFit SolveFromStarts(const HandModel& model, const MarkerTargets& targets,
+                                const std::vector<ReducedPose>& starts, int max_iterations, int* iterations) {
+  LeastSquaresFit best;
+  best.final_cost = std::numeric_limits<double>::infinity();
+  for (const ReducedPose& start : starts) {
+    const LeastSquaresFit ls = RefineWithRays(model, targets, start, max_iterations);
+    *iterations += ls.iterations;
+    if (ls.final_cost < best.final_cost) best = ls;
+  }
+  return best;
+}
+
+// A ray farther than `max_distance` from its fitted site is a wrong blob in that view: dropped and
+// the solve repeated (two rounds). Returns the dropped markers' names. Units: the targets'.
+std::vector<std::string> DropFarRays(const HandModel& model, const MarkerObservations& scaled, double scale,
+                                     double max_distance_mm, int max_iterations, MarkerTargets* targets,
+                                     LeastSquaresFit* best, int* iterations) {
+  std::vector<std::string> dropped;
+  for (int round = 0; round < 2; ++round) {
+    std::array<Eigen::Vector3d, kNumMarkers> sites;
+    MarkerSitesAndJacobian(model, best->pose, RotationParam::kLocal, &sites, nullptr);
+    bool any = false;
+    for (int i = 0; i < kNumMarkers; ++i) {
+      if (!HasRay(scaled, i) || targets->weight[i].isZero()) continue;
+      if ((targets->weight[i] * (sites[i] - targets->target[i])).norm() * scale > max_distance_mm) {
+        targets->weight[i].setZero();
+        dropped.push_back(MarkerNames()[i]);
+        any = true;
+      }
+    }
+    if (!any) break;
+    *best = RefineWithRays(model, *targets, best->pose, max_iterations);
+    *iterations += best->iterations;
+  }
+  return dropped;
+}
+
+// The pose prior (the tracker's prediction): the MAP of points, rays and prior, gated like Fit's
+// (fitter/pose_prior.h). Records the outcome in `result`; returns whether the prior was kept (then
+// `best` is the MAP).
+bool ApplyPosePrior(const HandModel& model, const MarkerTargets& targets, const FitOptions& fo, double scale,
+                    LeastSquaresFit* best, FitResult* result, int* iterations) {
+  const PosePrior& given = *fo.pose_prior;
+  const auto solve = [&](const ReducedPose& start, const ParameterPrior& prior) {
+    return RefineWithRays(model, targets, start, fo.max_solver_iterations, &prior);
+  };
+  const PosePriorFit map = MapUnderPosePrior(model, solve, ToParameterPrior(model, given, scale),
+                                             given.marker_noise_mm / scale, given.gate_chi2, *best);
+  *iterations += map.iterations;
+  result->pose_prior_used = true;
+  result->pose_prior_rejected = map.rejected;
+  result->pose_prior_chi2 = map.chi2;
+  if (!map.rejected) *best = map.ls;
+  return !map.rejected;
+}
+
+// What the fit did beyond Fit's phases, for the message.
+struct RayFitLog {
+  std::vector<std::string> dropped_far;  // rays farther than max_ray_distance_mm
+  int contradicted = -1;                 // the ray the points contradicted, or -1
+  bool critical_missing = false;
+  size_t starts = 0;
+  int tried = 0;
+};
+
+std::string RayFitMessage(const MarkerSet& pts, const MarkerTargets& targets, const RayFitOptions& options,
+                          const RayFitLog& log, const FitResult& result, bool converged) {
+  std::ostringstream msg;
+  std::vector<std::string> no_point, on_ray;
+  for (int i = 0; i < kNumMarkers; ++i) {
+    if (HasPoint(pts, i)) continue;
+    no_point.push_back(MarkerNames()[i]);
+    if (!targets.weight[i].isZero()) on_ray.push_back(MarkerNames()[i]);
+  }
+  if (!no_point.empty()) {
+    msg << "no 3-D point for marker(s)";
+    for (const std::string& n : no_point) msg << " " << n;
+    if (!on_ray.empty()) {
+      msg << "; fitted to the camera ray of";
+      for (const std::string& n : on_ray) msg << " " << n;
+    }
+  }
+  if (!log.dropped_far.empty()) {
+    msg << "; ray(s) dropped, farther than " << options.max_ray_distance_mm << " mm from the fit:";
+    for (const std::string& n : log.dropped_far) msg << " " << n;
+  }
+  if (log.contradicted >= 0) {
+    msg << "; ray dropped, the points contradict it (a point over " << *options.max_point_residual_mm
+        << " mm off with it): " << MarkerNames()[log.contradicted];
+  }
+  if (log.critical_missing) msg << "; wrist from the best of " << log.starts << " starts (" << log.tried << " tried)";
+  if (options.fit.pose_prior) AppendPosePriorOutcome(result, options.fit.pose_prior->gate_chi2, &msg);
+  if (!converged) msg << "; solver stopped at the iteration limit";
+  return msg.str();
+}
+
 }  // namespace
 
 FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observations, const RayFitOptions& options) {
@@ -207,134 +407,36 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
   if (fo.method != FitMethod::kRefined) return fitter.Fit(observations.points, fo);
   const HandModel& model = fitter.model();
   const MarkerSet& pts = observations.points;
-  const bool critical_missing =
-      !HasPoint(pts, kWristMarker) || !HasPoint(pts, kPalmMarker) || !HasPoint(pts, kMiddleTip);
-  const int num_rays = observations.NumRays();
-  if (!critical_missing && num_rays == 0 && options.hidden_finger == HiddenFingerDefault::kInitialPose) {
+  RayFitLog log;
+  log.critical_missing = CriticalMarkerMissing(pts);
+  if (!log.critical_missing && observations.NumRays() == 0 &&
+      options.hidden_finger == HiddenFingerDefault::kInitialPose) {
     return fitter.Fit(pts, fo);
   }
   FitOptions exact = fo;  // the starts: the exact phases, without the prior (applied to the least squares below)
   exact.method = FitMethod::kExact;
   exact.pose_prior.reset();
+  const RayFitStarts starts = log.critical_missing ? StartsFromTheWristMarker(fitter, observations, exact, options)
+                                                   : StartFromThePoints(fitter, pts, exact, fo);
+  if (starts.failure) return *starts.failure;
+  const double s = starts.scale;
+  log.starts = starts.poses.size();
+  log.tried = starts.tried;
 
-  // Starts, in the fitter's (unscaled) frame: markers / s.
-  std::vector<ReducedPose> starts;
-  FitResult base;
-  double s = 1.0;
-  int tried = 0;
-  const auto to_reduced = [&](const FitResult& r) {
-    HandPose p = r.pose;
-    for (int i : {kWristTx, kWristTy, kWristTz}) p[i] /= s;
-    return ToReduced(model, p, 1e-6);
-  };
-  if (!critical_missing) {
-    base = fitter.Fit(pts, exact);
-    if (base.status == FitStatus::kFailed) return fitter.Fit(pts, fo);
-    s = base.hand_scale / model.scale().uniform;
-    starts.push_back(to_reduced(base));
-  } else {
-    if (!options.multi_start_wrist || !HasPoint(pts, kWristMarker)) return fitter.Fit(pts, fo);
-    if (fo.hand_scale.has_value() && !fo.auto_hand_scale) s = *fo.hand_scale / model.scale().uniform;
-    const Eigen::Vector3d a = *pts.position_mm[kWristMarker];
-    const HandKinematics rest = ForwardKinematics(model, HandPose());
-    const double ab_mm = s * (rest.markers[kPalmMarker] - rest.markers[kWristMarker]).norm();
-    const double reach_mm = s * (rest.markers[kMiddleTip] - rest.markers[kWristMarker]).norm();
-    std::vector<Eigen::Vector3d> palms, middles;
-    if (HasPoint(pts, kPalmMarker)) {
-      palms.push_back(*pts.position_mm[kPalmMarker]);
-    } else if (HasRay(observations, kPalmMarker)) {
-      palms = RaySphere(*observations.rays[kPalmMarker], a, ab_mm);
-    } else {
-      for (const Eigen::Vector3d& d : SphereDirections(HasPoint(pts, kMiddleTip) ? 64 : 24)) palms.push_back(a + ab_mm * d);
-    }
-    if (HasPoint(pts, kMiddleTip)) {
-      middles.push_back(*pts.position_mm[kMiddleTip]);
-    } else if (HasRay(observations, kMiddleTip)) {
-      for (double f : {0.5, 0.6, 0.7, 0.8, 0.9, 1.0}) {
-        for (const Eigen::Vector3d& p : RaySphere(*observations.rays[kMiddleTip], a, f * reach_mm)) middles.push_back(p);
-      }
-    }
-    FitOptions start_options = exact;
-    start_options.record_error_steps = false;
-    start_options.auto_hand_scale = false;
-    start_options.hand_scale = model.scale().uniform * s;
-    for (const Eigen::Vector3d& b : palms) {
-      for (const Eigen::Vector3d& c : middles) {
-        MarkerSet filled = pts;
-        filled.position_mm[kPalmMarker] = b;
-        filled.position_mm[kMiddleTip] = c;
-        const FitResult r = fitter.Fit(filled, start_options);
-        ++tried;
-        if (r.status != FitStatus::kFailed) starts.push_back(to_reduced(r));
-      }
-    }
-    if (starts.empty()) {
-      FitResult fail = fitter.Fit(pts, fo);
-      fail.message += "; no usable wrist start from the rays / palm sphere (" + std::to_string(tried) + " tried)";
-      return fail;
-    }
-    base.status = FitStatus::kPartial;
-  }
-
-  MarkerObservations scaled = observations;
-  for (auto& p : scaled.points.position_mm) {
-    if (p) *p /= s;
-  }
-  for (auto& r : scaled.rays) {
-    if (r) r->origin_mm /= s;
-  }
+  const MarkerObservations scaled = Unscaled(observations, s);
   MarkerTargets targets = TargetsOf(scaled);
-  LeastSquaresFit best;
-  best.final_cost = std::numeric_limits<double>::infinity();
   int total_iterations = 0;
-  for (const ReducedPose& start : starts) {
-    const LeastSquaresFit ls = RefineWithRays(model, targets, start, fo.max_solver_iterations);
-    total_iterations += ls.iterations;
-    if (ls.final_cost < best.final_cost) best = ls;
+  LeastSquaresFit best = SolveFromStarts(model, targets, starts.poses, fo.max_solver_iterations, &total_iterations);
+  log.dropped_far = DropFarRays(model, scaled, s, options.max_ray_distance_mm, fo.max_solver_iterations, &targets,
+                                &best, &total_iterations);
+  if (options.max_point_residual_mm) {
+    log.contradicted = DropTheRayThePointsContradict(model, scaled, *options.max_point_residual_mm / s,
+                                                     fo.max_solver_iterations, &targets, &best, &total_iterations);
   }
-  // A ray far from its fitted site: a wrong blob in that view. Drop it and solve again.
-  std::vector<std::string> dropped;
-  for (int round = 0; round < 2; ++round) {
-    std::array<Eigen::Vector3d, kNumMarkers> sites;
-    MarkerSitesAndJacobian(model, best.pose, RotationParam::kLocal, &sites, nullptr);
-    bool any = false;
-    for (int i = 0; i < kNumMarkers; ++i) {
-      if (!HasRay(scaled, i) || targets.weight[i].isZero()) continue;
-      if ((targets.weight[i] * (sites[i] - targets.target[i])).norm() * s > options.max_ray_distance_mm) {
-        targets.weight[i].setZero();
-        dropped.push_back(MarkerNames()[i]);
-        any = true;
-      }
-    }
-    if (!any) break;
-    const LeastSquaresFit ls = RefineWithRays(model, targets, best.pose, fo.max_solver_iterations);
-    total_iterations += ls.iterations;
-    best = ls;
-  }
-  const int contradicted =
-      options.max_point_residual_mm
-          ? DropTheRayThePointsContradict(model, scaled, *options.max_point_residual_mm / s, fo.max_solver_iterations,
-                                          &targets, &best, &total_iterations)
-          : -1;
-  // The result, in the input frame (x s).
+  // The result, in the input frame (x s). A kept pose prior also holds the fingers no marker
+  // informs, so the hidden-finger default is not applied then.
   FitResult result;
-  // A pose prior (the tracker's prediction): the MAP of points, rays and prior, gated like Fit's.
-  // A kept prior also holds the fingers no marker informs, so the hidden-finger default is not applied.
-  bool prior_kept = false;
-  if (fo.pose_prior.has_value()) {
-    const PosePrior& given = *fo.pose_prior;
-    const auto solve = [&](const ReducedPose& start, const ParameterPrior& prior) {
-      return RefineWithRays(model, targets, start, fo.max_solver_iterations, &prior);
-    };
-    const PosePriorFit map = MapUnderPosePrior(model, solve, ToParameterPrior(model, given, s),
-                                               given.marker_noise_mm / s, given.gate_chi2, best);
-    total_iterations += map.iterations;
-    result.pose_prior_used = true;
-    result.pose_prior_rejected = map.rejected;
-    result.pose_prior_chi2 = map.chi2;
-    prior_kept = !map.rejected;
-    if (prior_kept) best = map.ls;
-  }
+  const bool prior_kept = fo.pose_prior && ApplyPosePrior(model, targets, fo, s, &best, &result, &total_iterations);
   for (int i = 0; i < kNumMarkers; ++i) result.fitted_to_ray[i] = HasRay(scaled, i) && !targets.weight[i].isZero();
   std::array<bool, kNumFingers> informed{};
   for (Finger f : kAllFingers) informed[FingerIndex(f)] = !targets.weight[TipOf(f)].isZero();
@@ -343,40 +445,16 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
   result.hand_scale = model.scale().uniform * s;
   SetFittedPose(model, best.pose, s, pts, &result);
   if (fo.record_error_steps) {
-    result.error_rate_per_step = base.error_rate_per_step;
-    result.step_names = base.step_names;
+    result.error_rate_per_step = starts.base.error_rate_per_step;
+    result.step_names = starts.base.step_names;
     result.error_rate_per_step.push_back(result.error_rate);
     result.step_names.push_back("refine_rays");
   }
   result.iterations = total_iterations;
   result.converged = best.converged;
-  std::ostringstream msg;
-  std::vector<std::string> no_point, on_ray;
-  for (int i = 0; i < kNumMarkers; ++i) {
-    if (HasPoint(pts, i)) continue;
-    no_point.push_back(MarkerNames()[i]);
-    if (!targets.weight[i].isZero()) on_ray.push_back(MarkerNames()[i]);
-  }
-  result.status = no_point.empty() ? FitStatus::kOk : FitStatus::kPartial;
-  if (!no_point.empty()) {
-    msg << "no 3-D point for marker(s)";
-    for (const std::string& n : no_point) msg << " " << n;
-    if (!on_ray.empty()) {
-      msg << "; fitted to the camera ray of";
-      for (const std::string& n : on_ray) msg << " " << n;
-    }
-  }
-  if (!dropped.empty()) {
-    msg << "; ray(s) dropped, farther than " << options.max_ray_distance_mm << " mm from the fit:";
-    for (const std::string& n : dropped) msg << " " << n;
-  }
-  if (contradicted >= 0) {
-    msg << "; ray dropped, the points contradict it (a point over " << *options.max_point_residual_mm
-        << " mm off with it): " << MarkerNames()[contradicted];
-  }
-  if (critical_missing) msg << "; wrist from the best of " << starts.size() << " starts (" << tried << " tried)";
-  if (fo.pose_prior) AppendPosePriorOutcome(result, fo.pose_prior->gate_chi2, &msg);
-  if (!best.converged) msg << "; solver stopped at the iteration limit";
+  bool all_points = true;
+  for (int i = 0; i < kNumMarkers; ++i) all_points = all_points && HasPoint(pts, i);
+  result.status = all_points ? FitStatus::kOk : FitStatus::kPartial;
   if (!result.pose.AllFinite()) {
     FitResult fail;
     fail.status = FitStatus::kFailed;
@@ -384,7 +462,7 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
     fail.message = "internal error: non-finite pose in the ray fit";
     return fail;
   }
-  result.message = msg.str();
+  result.message = RayFitMessage(pts, targets, options, log, result, best.converged);
   result.time.refine_us = MicrosSince(t_start);
   result.time.total_us = result.time.refine_us;
   return result;
