@@ -163,7 +163,8 @@ void RunFit(const FitArgs& args) {
         throw std::invalid_argument(context + ": malformed JSON (" + e.what() + ")");
       }
       observations = MarkerObservationsFromJson(json, context);
-      result = tracker ? TrackObservations(*tracker, *observations, !args.ignore_rays, args.smooth_lag ? &frame : nullptr)
+      TrackedFrame* record = args.smooth_lag ? &frame : nullptr;
+      result = tracker ? TrackObservations(*tracker, *observations, !args.ignore_rays, record)
                        : FitObservations(fitter, *observations, options, !args.ignore_rays);
     } catch (const std::exception& e) {
       out.Other(line_no, {{"status", "error"}, {"message", e.what()}});

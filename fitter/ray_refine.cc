@@ -257,7 +257,8 @@ RayFitStarts StartsFromTheWristMarker(const HandFitter& fitter, const MarkerObse
   } else if (HasRay(observations, kPalmMarker)) {
     palms = RaySphere(*observations.rays[kPalmMarker], a, ab_mm);
   } else {
-    for (const Eigen::Vector3d& d : SphereDirections(HasPoint(pts, kMiddleTip) ? 64 : 24)) palms.push_back(a + ab_mm * d);
+    const int directions = HasPoint(pts, kMiddleTip) ? 64 : 24;
+    for (const Eigen::Vector3d& d : SphereDirections(directions)) palms.push_back(a + ab_mm * d);
   }
   if (HasPoint(pts, kMiddleTip)) {
     middles.push_back(*pts.position_mm[kMiddleTip]);

@@ -155,7 +155,8 @@ TEST(MatchAndTriangulate, OneViewMarkersBecomeRaysThroughTheMarker) {
   ViewDetections left, right;
   const double r_px = cal.camera1.fx_px * 5.0 / 500.0;  // a 5 mm marker at 500 mm
   left.markers[kWristMarker].candidates.push_back(blob(ProjectToPixel(cal.camera1, p_both), r_px));
-  right.markers[kWristMarker].candidates.push_back(blob(ProjectToPixel(cal.camera2, cal.Cam2FromCam1() * p_both), r_px));
+  right.markers[kWristMarker].candidates.push_back(
+      blob(ProjectToPixel(cal.camera2, cal.Cam2FromCam1() * p_both), r_px));
   left.markers[kIndexTip].candidates.push_back(blob(ProjectToPixel(cal.camera1, p_left_only), r_px));
   right.markers[kRingTip].candidates.push_back(
       blob(ProjectToPixel(cal.camera2, cal.Cam2FromCam1() * p_right_only), r_px));
