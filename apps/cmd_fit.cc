@@ -77,12 +77,16 @@ FitResult TrackObservations(HandTracker& tracker, const MarkerObservations& obse
 class BatchOutput {
  public:
   BatchOutput(const HandModel& model, std::optional<int> lag) : model_(&model) {
-    if (lag) smoother_.emplace(model, *lag);
+    if (lag) smoother_.emplace(model, *lag, /*with_covariance=*/true);
   }
-  // `frame`: the tracker's record of a fit that did not fail; null without tracking.
-  void Fitted(long line, const FitResult& fit, const MarkerSet& markers, const TrackedFrame* frame) {
+  // `frame`: the tracker's record of a fit that did not fail (with a smoother); `covariance`: the
+  // tracker's pose covariance after it. Both null without tracking.
+  void Fitted(long line, const FitResult& fit, const MarkerSet& markers, const TrackedFrame* frame,
+              const ReducedMatrix* covariance) {
     if (!smoother_ || frame == nullptr) {
-      Other(line, FitResultToJson(fit));
+      Json record = FitResultToJson(fit);
+      if (covariance != nullptr) record["sd"] = PoseSdToJson(*covariance);
+      Other(line, record);
       return;
     }
     waiting_.push_back({line, fit, markers});
@@ -110,6 +114,7 @@ class BatchOutput {
       waiting_.pop_front();
       Json record = FitResultToJson(WithSmoothedPose(*model_, w.fit, r.pose, w.markers));
       record["smoothed"] = {{"later_frames", r.later_frames}};
+      record["sd"] = PoseSdToJson(r.pose_covariance);
       record["line"] = w.line;
       out_ << record.dump() << "\n";
     }
@@ -172,8 +177,10 @@ void RunFit(const FitArgs& args) {
       if (tracker) tracker->Reset();  // a lost frame: the track starts again at the next good one
       continue;
     }
-    const bool has_frame = args.smooth_lag && result->status != FitStatus::kFailed;
-    out.Fitted(line_no, *result, observations->points, has_frame ? &frame : nullptr);
+    const bool tracked = tracker && result->status != FitStatus::kFailed;
+    const ReducedMatrix covariance = tracked ? tracker->PoseCovariance() : ReducedMatrix::Zero();
+    out.Fitted(line_no, *result, observations->points, tracked && args.smooth_lag ? &frame : nullptr,
+               tracked ? &covariance : nullptr);
     ++by_status[static_cast<int>(result->status)];
     ++fitted;
   }

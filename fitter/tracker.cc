@@ -10,6 +10,7 @@
 #include "core/units.h"
 #include "fitter/ray_refine.h"
 #include "fitter/refine.h"
+#include "hand/joints.h"
 
 namespace handfit {
 namespace {
@@ -69,9 +70,11 @@ ReducedPose InModelUnits(const HandModel& model, HandPose pose, double s) {
 }
 
 // SmoothTrack over [first, last): one segment, frames in order (any random-access range, so the
-// fixed-lag smoother can pass its window without a copy).
+// fixed-lag smoother can pass its window without a copy). With `pose_covariances`, the smoothed
+// covariances too (the state's, backwards; their pose blocks are returned).
 template <typename It>
-std::vector<HandPose> SmoothRange(const HandModel& model, It first, It last) {
+std::vector<HandPose> SmoothRange(const HandModel& model, It first, It last,
+                                  std::vector<ReducedMatrix>* pose_covariances = nullptr) {
   const size_t n = static_cast<size_t>(last - first);
   HANDFIT_CHECK(n > 0, "SmoothTrack: no frames");
   for (size_t k = 1; k < n; ++k) {
@@ -80,6 +83,11 @@ std::vector<HandPose> SmoothRange(const HandModel& model, It first, It last) {
   std::vector<HandPose> poses(n);
   poses.back() = first[n - 1].pose;
   ReducedVector velocity = first[n - 1].velocity;
+  TrackStateMatrix covariance = first[n - 1].covariance;
+  if (pose_covariances != nullptr) {
+    pose_covariances->assign(n, ReducedMatrix::Zero());
+    pose_covariances->back() = covariance.topLeftCorner<kNumReduced, kNumReduced>();
+  }
   for (size_t k = n - 1; k-- > 0;) {
     const TrackedFrame& next = first[k + 1];
     TrackStateVector d;
@@ -89,6 +97,16 @@ std::vector<HandPose> SmoothRange(const HandModel& model, It first, It last) {
     const TrackStateVector step = next.gain * d;
     poses[k] = Moved(model, first[k].pose, step.head<kNumReduced>(), /*clamp=*/true);
     velocity = first[k].velocity + step.tail<kNumReduced>();
+    if (pose_covariances != nullptr) {
+      // P + C (P_next^s - P_next^-) C^T, where C P_next^- C^T = C F P (C's definition; the unit
+      // diagonal of the velocities the state does not hold meets zero rows of F P).
+      const TrackStateMatrix& p = first[k].covariance;
+      TrackStateMatrix fp = p;
+      fp.topRows(kNumReduced) += next.moving.asDiagonal() * p.bottomRows(kNumReduced);
+      const TrackStateMatrix c = p - next.gain * fp + next.gain * covariance * next.gain.transpose();
+      covariance = 0.5 * (c + c.transpose());
+      (*pose_covariances)[k] = covariance.topLeftCorner<kNumReduced, kNumReduced>();
+    }
   }
   return poses;
 }
@@ -208,29 +226,39 @@ FitResult HandTracker::Step(const FitUnderPrior& fit_under, MarkerTargets target
     return fit;
   }
   const bool prior_kept = fit.pose_prior_used && !fit.pose_prior_rejected;
-  if (frame != nullptr) *frame = prior_kept ? SmootherRecord(*prediction) : TrackedFrame{};
+  if (frame != nullptr) {
+    if (prior_kept) {
+      RecordPrediction(*prediction, frame);  // in place: a TrackedFrame is four 40 x 40 matrices
+    } else {
+      *frame = TrackedFrame{};
+    }
+  }
   DropRaysTheFitDropped(fit, &targets);
   Update(fit, targets, prior_kept ? &*prediction : nullptr);
   if (frame != nullptr) {
     frame->pose = fit.pose;
     frame->velocity = velocity_;
+    frame->covariance = covariance_;
   }
   return fit;
+}
+
+ReducedMatrix HandTracker::PoseCovariance() const {
+  return estimate_ ? ReducedMatrix(covariance_.topLeftCorner<kNumReduced, kNumReduced>()) : ReducedMatrix::Zero();
 }
 
 // Before the update: the prediction the frame was fitted under and the gain from the previous
 // frame's covariance (still the filter's). The predicted covariance has zero rows for the
 // velocities the state does not hold; they are decoupled, so a unit diagonal there leaves the other
 // rows of the inverse as they are.
-TrackedFrame HandTracker::SmootherRecord(const Prediction& prediction) const {
-  TrackedFrame frame;
-  frame.restarted = false;
+void HandTracker::RecordPrediction(const Prediction& prediction, TrackedFrame* frame) const {
+  frame->restarted = false;
   TrackStateMatrix predicted = prediction.covariance;
   predicted.bottomRightCorner<kNumReduced, kNumReduced>() += Diagonal(ReducedVector::Ones() - Moving());
-  frame.gain = covariance_ * Transition().transpose() * Inverse(predicted);
-  frame.predicted_pose = prediction.pose;
-  frame.predicted_velocity = velocity_;
-  return frame;
+  frame->gain = covariance_ * Transition().transpose() * Inverse(predicted);
+  frame->moving = Moving();
+  frame->predicted_pose = prediction.pose;
+  frame->predicted_velocity = velocity_;
 }
 
 // A ray the fit dropped (too far from its site, or contradicted by the points) informs nothing.
@@ -294,11 +322,13 @@ void HandTracker::Update(const FitResult& fit, const MarkerTargets& targets, con
 
 // Rauch-Tung-Striebel, backwards: x_k^s = x_k + C (x_{k+1}^s - x_{k+1}^-), with the pose's
 // difference and step taken on the manifold like the filter's (ReducedDifference, Moved).
-std::vector<HandPose> SmoothTrack(const HandModel& model, const std::vector<TrackedFrame>& frames) {
-  return SmoothRange(model, frames.begin(), frames.end());
+std::vector<HandPose> SmoothTrack(const HandModel& model, const std::vector<TrackedFrame>& frames,
+                                  std::vector<ReducedMatrix>* pose_covariances) {
+  return SmoothRange(model, frames.begin(), frames.end(), pose_covariances);
 }
 
-FixedLagSmoother::FixedLagSmoother(const HandModel& model, int lag) : model_(&model), lag_(lag) {
+FixedLagSmoother::FixedLagSmoother(const HandModel& model, int lag, bool with_covariance)
+    : model_(&model), lag_(lag), with_covariance_(with_covariance) {
   HANDFIT_CHECK(lag >= 1, "smoother: the lag " << lag << " must be at least one frame");
 }
 
@@ -307,7 +337,10 @@ std::vector<FixedLagSmoother::Released> FixedLagSmoother::Add(const TrackedFrame
   if (frame.restarted) released = Flush();
   window_.push_back(frame);
   if (static_cast<int>(window_.size()) > lag_) {
-    released.push_back({SmoothRange(*model_, window_.begin(), window_.end()).front(), lag_});
+    std::vector<ReducedMatrix> covariances;
+    const std::vector<HandPose> poses =
+        SmoothRange(*model_, window_.begin(), window_.end(), with_covariance_ ? &covariances : nullptr);
+    released.push_back({poses.front(), lag_, with_covariance_ ? covariances.front() : ReducedMatrix::Zero()});
     window_.pop_front();
   }
   return released;
@@ -315,9 +348,14 @@ std::vector<FixedLagSmoother::Released> FixedLagSmoother::Add(const TrackedFrame
 
 std::vector<FixedLagSmoother::Released> FixedLagSmoother::Flush() {
   if (window_.empty()) return {};
-  const std::vector<HandPose> poses = SmoothRange(*model_, window_.begin(), window_.end());
+  std::vector<ReducedMatrix> covariances;
+  const std::vector<HandPose> poses =
+      SmoothRange(*model_, window_.begin(), window_.end(), with_covariance_ ? &covariances : nullptr);
   std::vector<Released> released;
-  for (size_t k = 0; k < poses.size(); ++k) released.push_back({poses[k], static_cast<int>(poses.size() - 1 - k)});
+  for (size_t k = 0; k < poses.size(); ++k) {
+    released.push_back({poses[k], static_cast<int>(poses.size() - 1 - k),
+                        with_covariance_ ? covariances[k] : ReducedMatrix::Zero()});
+  }
   window_.clear();
   return released;
 }
@@ -327,6 +365,15 @@ FitResult WithSmoothedPose(const HandModel& model, FitResult fit, const HandPose
   SetFittedPose(model, InModelUnits(model, pose, s), s, markers, &fit);
   fit.message += fit.message.empty() ? "smoothed" : "; smoothed";
   return fit;
+}
+
+Json PoseSdToJson(const ReducedMatrix& pose_covariance) {
+  const ReducedVector sd = pose_covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+  Json angles = Json::object();
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) angles[DofNames()[ReducedToDof()[i]]] = RadToDeg(sd[i]);
+  return {{"wrist_translation_mm", {sd[kRWristTx], sd[kRWristTy], sd[kRWristTz]}},
+          {"wrist_rotation_deg", {RadToDeg(sd[kRWristRx]), RadToDeg(sd[kRWristRy]), RadToDeg(sd[kRWristRz])}},
+          {"angles_deg", angles}};
 }
 
 }  // namespace handfit

@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 
+#include "core/json_io.h"
 #include "fitter/fitter.h"
 #include "fitter/ray_refine.h"
 #include "fitter/refine.h"
@@ -70,11 +71,14 @@ struct TrackedFrame {
   bool restarted = true;  // no prior (first frame, after a failure or a rejected prior): a new segment
   HandPose pose;          // the filter's estimate: the frame's fit
   ReducedVector velocity = ReducedVector::Zero();
-  // Unless restarted: this frame's prediction from the previous one, and the gain that carries
-  // a correction of this frame's state back to the previous frame's, C = P F^T (F P F^T + Q)^-1.
+  TrackStateMatrix covariance = TrackStateMatrix::Zero();  // the filter's, after this frame's markers
+  // Unless restarted: this frame's prediction from the previous one, the gain that carries a
+  // correction of this frame's state back to the previous frame's, C = P F^T (F P F^T + Q)^-1, and
+  // F's velocity coupling (1 for the parameters with a velocity; smoothing needs C F P).
   HandPose predicted_pose;
   ReducedVector predicted_velocity = ReducedVector::Zero();
   TrackStateMatrix gain = TrackStateMatrix::Zero();
+  ReducedVector moving = ReducedVector::Zero();
 };
 
 class HandTracker {
@@ -92,6 +96,10 @@ class HandTracker {
   FitResult Track(const MarkerObservations& observations, TrackedFrame* frame = nullptr);
   void Reset();
   bool tracking() const { return estimate_.has_value(); }
+  // The filter's covariance of the pose after the last frame, in the state's coordinates and input
+  // units (translation mm, the wrist's rotation about its own axes rad, fingers rad). Zero when
+  // not tracking.
+  ReducedMatrix PoseCovariance() const;
 
  private:
   struct Prediction {
@@ -102,7 +110,7 @@ class HandTracker {
   // `targets`: how the fit weighs each marker (fitter/ray_refine.h): a point, a ray, or unused.
   using FitUnderPrior = std::function<FitResult(const FitOptions& options)>;
   FitResult Step(const FitUnderPrior& fit, MarkerTargets targets, TrackedFrame* frame);
-  TrackedFrame SmootherRecord(const Prediction& prediction) const;
+  void RecordPrediction(const Prediction& prediction, TrackedFrame* frame) const;
   static void DropRaysTheFitDropped(const FitResult& fit, MarkerTargets* targets);
   ReducedVector Moving() const;
   TrackStateMatrix Transition() const;
@@ -121,19 +129,26 @@ class HandTracker {
 // Fixed-interval smoothing of one track segment (frames[0] may restart it, no later one does):
 // each frame's pose given every frame of the segment, before and after it. The poses are the
 // filter's, corrected backwards by each frame's gain; finger parameters are kept within their
-// limits. Throws std::invalid_argument for an empty list or a restart after the first frame.
-std::vector<HandPose> SmoothTrack(const HandModel& model, const std::vector<TrackedFrame>& frames);
+// limits. With `pose_covariances`, it also receives each frame's smoothed pose covariance,
+// P + C (P_next^s - P_next^-) C^T (PoseCovariance's coordinates; never above the filter's).
+// Throws std::invalid_argument for an empty list or a restart after the first frame.
+std::vector<HandPose> SmoothTrack(const HandModel& model, const std::vector<TrackedFrame>& frames,
+                                  std::vector<ReducedMatrix>* pose_covariances = nullptr);
 
 // Fixed-lag smoothing of a stream of tracked frames: a frame's pose is given the `lag` frames
 // after it (and every frame before), so it comes out `lag` frames late; a restart or Flush()
 // releases the pending frames of the segment that ended, smoothed over what it has.
 class FixedLagSmoother {
  public:
-  FixedLagSmoother(const HandModel& model, int lag);  // lag >= 1; the model must outlive it
+  // lag >= 1; the model must outlive it. `with_covariance`: each release also carries its smoothed
+  // pose covariance (three 40 x 40 products per frame of the window: lag 5 costs about 100 us more
+  // per release, fitter_bench Track/*/lag_5_sd).
+  FixedLagSmoother(const HandModel& model, int lag, bool with_covariance = false);
 
   struct Released {
     HandPose pose;     // smoothed
     int later_frames;  // how many frames after it the smoothing used: `lag`, fewer at a segment's end
+    ReducedMatrix pose_covariance = ReducedMatrix::Zero();  // with_covariance: as SmoothTrack's
   };
   // The released frames, oldest first, in the order their frames were added.
   std::vector<Released> Add(const TrackedFrame& frame);
@@ -143,11 +158,18 @@ class FixedLagSmoother {
  private:
   const HandModel* model_;
   int lag_;
+  bool with_covariance_;
   std::deque<TrackedFrame> window_;
 };
 
 // `fit` with its pose replaced by the smoothed `pose` and what follows from the pose recomputed
 // against the frame's `markers`: fitted markers, keypoints, tip distances, E. The message says so.
 FitResult WithSmoothedPose(const HandModel& model, FitResult fit, const HandPose& pose, const MarkerSet& markers);
+
+// The standard deviations of a pose covariance (PoseCovariance, SmoothTrack) as JSON:
+//   {"wrist_translation_mm": [x, y, z], "wrist_rotation_deg": [about the wrist's x, y, z axes],
+//    "angles_deg": {"thumb_cmc_rot": sd, ... the 14 free finger angles}}
+// The dependent DIP angles are 2/3 of their PIP's and not listed.
+Json PoseSdToJson(const ReducedMatrix& pose_covariance);
 
 }  // namespace handfit

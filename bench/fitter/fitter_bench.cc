@@ -189,9 +189,10 @@ const Dataset& Sequence() {
 
 // µs per frame of HandTracker (fitter/tracker.h) on Sequence(), against refined per frame on the
 // same frames timed in the same run; mean wrist and finger errors of both. `lag`: none (kNoSmoothing),
-// or each frame smoothed over that many later frames (FixedLagSmoother, its time included).
+// or each frame smoothed over that many later frames (FixedLagSmoother, its time included), with its
+// covariance when `sd` (what fit --track --smooth-lag writes).
 constexpr int kNoSmoothing = -1;
-void BM_Track(benchmark::State& state, MotionModel model, int lag) {
+void BM_Track(benchmark::State& state, MotionModel model, int lag, bool sd) {
   const Dataset& d = Sequence();
   TrackerOptions options;
   options.fit = Options(FitMethod::kRefined);
@@ -212,7 +213,7 @@ void BM_Track(benchmark::State& state, MotionModel model, int lag) {
   for (auto _ : state) {
     HandTracker tracker(Fitter(), options);
     std::optional<FixedLagSmoother> smoother;
-    if (lag != kNoSmoothing) smoother.emplace(Fitter().model(), lag);
+    if (lag != kNoSmoothing) smoother.emplace(Fitter().model(), lag, sd);
     std::vector<HandPose> poses;
     const double start = CpuMicros();
     for (const MarkerSet& m : d.markers) {
@@ -259,9 +260,15 @@ void RegisterAll() {
   }
   for (MotionModel m :
        {MotionModel::kRandomWalk, MotionModel::kConstantVelocity, MotionModel::kConstantVelocityWrist}) {
-    for (const auto& [suffix, lag] : {std::pair{"", kNoSmoothing}, {"/lag_5", 5}, {"/smoothed", INT_MAX}}) {
-      const std::string name = "Track/" + MotionModelName(m) + "/noise_5mm" + suffix;
-      benchmark::RegisterBenchmark(name.c_str(), BM_Track, m, lag)->Unit(benchmark::kMillisecond);
+    struct Variant {
+      const char* suffix;
+      int lag;
+      bool sd;
+    };
+    for (const Variant& v : {Variant{"", kNoSmoothing, false}, Variant{"/lag_5", 5, false},
+                             Variant{"/lag_5_sd", 5, true}, Variant{"/smoothed", INT_MAX, false}}) {
+      const std::string name = "Track/" + MotionModelName(m) + "/noise_5mm" + v.suffix;
+      benchmark::RegisterBenchmark(name.c_str(), BM_Track, m, v.lag, v.sd)->Unit(benchmark::kMillisecond);
     }
   }
 }

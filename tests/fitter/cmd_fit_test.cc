@@ -293,6 +293,11 @@ TEST(CmdFit, TrackFitsJsonLinesAsFramesAndABadLineRestartsTheTrack) {
     }
     const FitResult expected = tracker.Track(frames[f]);
     EXPECT_NEAR(j["angles_deg"]["index_pip"].get<double>(), RadToDeg(expected.pose[kIndexPip]), 1e-9) << "frame " << f;
+    // The filter's standard deviations (PoseSdToJson of its covariance).
+    const Json sd = PoseSdToJson(tracker.PoseCovariance());
+    EXPECT_NEAR(j["sd"]["angles_deg"]["index_pip"].get<double>(), sd["angles_deg"]["index_pip"].get<double>(), 1e-12);
+    EXPECT_NEAR(j["sd"]["wrist_translation_mm"][2].get<double>(), sd["wrist_translation_mm"][2].get<double>(), 1e-12);
+    EXPECT_GT(j["sd"]["angles_deg"]["index_pip"].get<double>(), 0.0);
   }
   for (const std::string& bad : {"--method refined --track --out " + out,
                                 "--method exact --track --marker-noise-mm 2 --out " + out,
@@ -357,14 +362,16 @@ TEST(CmdFit, SmoothLagWritesEachFrameSmoothedInInputOrder) {
   options.marker_noise_mm = 2.9;
   const HandFitter fitter(model);
   HandTracker tracker(fitter, options);
-  FixedLagSmoother smoother(model, 3);
+  FixedLagSmoother smoother(model, 3, /*with_covariance=*/true);
   std::vector<FitResult> expected(kTrackFrames);
   std::vector<int> later(kTrackFrames, -1);
+  std::vector<double> index_pip_sd(kTrackFrames, -1);
   std::vector<int> waiting;
   const auto take = [&](const std::vector<FixedLagSmoother::Released>& released) {
     for (const FixedLagSmoother::Released& x : released) {
       expected[waiting.front()] = WithSmoothedPose(model, expected[waiting.front()], x.pose, frames[waiting.front()]);
       later[waiting.front()] = x.later_frames;
+      index_pip_sd[waiting.front()] = PoseSdToJson(x.pose_covariance)["angles_deg"]["index_pip"].get<double>();
       waiting.erase(waiting.begin());
     }
   };
@@ -394,6 +401,7 @@ TEST(CmdFit, SmoothLagWritesEachFrameSmoothedInInputOrder) {
     EXPECT_EQ(j["smoothed"]["later_frames"], later[f]) << "frame " << f;
     EXPECT_NEAR(j["angles_deg"]["index_pip"].get<double>(), RadToDeg(expected[f].pose[kIndexPip]), 1e-9) << f;
     EXPECT_NEAR(j["error_rate"].get<double>(), expected[f].error_rate, 1e-12) << "frame " << f;
+    EXPECT_NEAR(j["sd"]["angles_deg"]["index_pip"].get<double>(), index_pip_sd[f], 1e-12) << "frame " << f;
   }
   EXPECT_EQ(f, kTrackFrames);
   EXPECT_EQ(later[kBadFrame - 1], 0);  // the last frame before the bad line: nothing after it in its track

@@ -4,6 +4,7 @@
 #include "fitter/tracker.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <numeric>
 #include <vector>
 
@@ -462,7 +463,7 @@ TEST(TrackSmoothing, TheFixedLagSmootherIsSmoothTrackOverEachFramesWindowAndStop
   truth.insert(truth.end(), after.begin(), after.end());
   HandTracker tracker(fitter, Tracking());
   constexpr int kLag = 3;
-  FixedLagSmoother smoother(model, kLag);
+  FixedLagSmoother smoother(model, kLag, /*with_covariance=*/true);
   std::vector<TrackedFrame> frames(truth.size());
   std::vector<FixedLagSmoother::Released> released;
   std::vector<size_t> released_after;  // how many frames had been added when each came out
@@ -481,13 +482,94 @@ TEST(TrackSmoothing, TheFixedLagSmootherIsSmoothTrackOverEachFramesWindowAndStop
     const size_t window_end = std::min(k + kLag + 1, segment_end);
     const std::vector<TrackedFrame> window(frames.begin() + static_cast<long>(segment_start),
                                            frames.begin() + static_cast<long>(window_end));
-    EXPECT_EQ(released[k].pose.q, SmoothTrack(model, window)[k - segment_start].q) << "frame " << k;
+    std::vector<ReducedMatrix> covariances;
+    EXPECT_EQ(released[k].pose.q, SmoothTrack(model, window, &covariances)[k - segment_start].q) << "frame " << k;
+    EXPECT_EQ(released[k].pose_covariance, covariances[k - segment_start]) << "frame " << k;
     EXPECT_EQ(released[k].later_frames, static_cast<int>(window_end - k - 1)) << "frame " << k;
     // Out when its lag-th successor is added, else at the restart's Add or at the Flush.
     const size_t expected_after =
         k + kLag < segment_end ? k + kLag + 1 : (segment_end < truth.size() ? segment_end + 1 : truth.size());
     EXPECT_EQ(released_after[k], expected_after) << "frame " << k;
   }
+}
+
+// A track whose truth is the tracker's own model: a random walk (body-frame rotation steps) from
+// mid-range fingers, markers with Gaussian noise of the stated sigma. Then the filter's and the
+// smoother's standard deviations describe their errors, up to the linearisation.
+std::vector<HandPose> RandomWalk(const HandModel& model, const MotionNoise& step, Rng& rng, int frames) {
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+  ReducedPose p = ToReduced(model, testing::RandomPose(model, rng));
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) p[i] = 0.5 * (limits[i].lower + limits[i].upper);
+  std::vector<HandPose> out;
+  for (int f = 0; f < frames; ++f) {
+    out.push_back(ToFull(model, p));
+    for (int i : {kRWristTx, kRWristTy, kRWristTz}) p[i] += step.translation_mm * StandardNormal(rng);
+    const double sd = DegToRad(step.rotation_deg);
+    p = Rotated(p, Eigen::Vector3d(sd * StandardNormal(rng), sd * StandardNormal(rng), sd * StandardNormal(rng)));
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) p[i] += DegToRad(step.finger_deg) * StandardNormal(rng);
+  }
+  return out;
+}
+
+MarkerSet WithGaussianNoise(const MarkerSet& clean, double sigma_mm, Rng& rng) {
+  MarkerSet m = clean;
+  for (auto& p : m.position_mm) {
+    *p += sigma_mm * Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng));
+  }
+  return m;
+}
+
+TEST(TrackSmoothing, TheStandardDeviationsDescribeTheErrorsAndTheSmoothersAreNeverLarger) {
+  const HandModel model;
+  const HandFitter fitter(model);
+  TrackerOptions options = Tracking();
+  options.marker_noise_mm = 1.0;
+  options.motion = MotionNoise{1.0, 0.5, 0.5};
+  Rng rng(83);
+  constexpr int kSequences = 4, kFrames = 60;
+  int filter_within = 0, smoother_within = 0, samples = 0;
+  double sd_ratio_sum = 0;
+  for (int q = 0; q < kSequences; ++q) {
+    const std::vector<HandPose> truth = RandomWalk(model, options.motion, rng, kFrames);
+    HandTracker tracker(fitter, options);
+    std::vector<TrackedFrame> frames(kFrames);
+    std::vector<ReducedMatrix> filtered(kFrames);
+    for (int f = 0; f < kFrames; ++f) {
+      tracker.Track(WithGaussianNoise(testing::MarkersOf(model, truth[f]), options.marker_noise_mm, rng), &frames[f]);
+      filtered[f] = tracker.PoseCovariance();
+      ASSERT_EQ(ReducedMatrix(frames[f].covariance.topLeftCorner<kNumReduced, kNumReduced>()), filtered[f]);
+      ASSERT_EQ(frames[f].restarted, f == 0) << "sequence " << q << " frame " << f;
+    }
+    std::vector<ReducedMatrix> smoothed;
+    const std::vector<HandPose> poses = SmoothTrack(model, frames, &smoothed);
+    ASSERT_EQ(smoothed.size(), frames.size());
+    EXPECT_EQ(smoothed.back(), filtered.back());  // the last frame has no later one
+    for (int f = 0; f < kFrames; ++f) {
+      const ReducedPose t = ToReduced(model, truth[f], 1e-6);
+      const ReducedVector filter_error = ReducedDifference(ToReduced(model, frames[f].pose, 1e-6), t);
+      const ReducedVector smoother_error = ReducedDifference(ToReduced(model, poses[f], 1e-6), t);
+      for (int i = 0; i < kNumReduced; ++i) {
+        const double filter_sd = std::sqrt(filtered[f](i, i)), smoother_sd = std::sqrt(smoothed[f](i, i));
+        EXPECT_LE(smoother_sd, filter_sd * (1 + 1e-9)) << "sequence " << q << " frame " << f << " parameter " << i;
+        filter_within += std::fabs(filter_error[i]) <= 2 * filter_sd;
+        smoother_within += std::fabs(smoother_error[i]) <= 2 * smoother_sd;
+        sd_ratio_sum += smoother_sd / filter_sd;
+        ++samples;
+      }
+    }
+  }
+  const double filter_coverage = static_cast<double>(filter_within) / samples;
+  const double smoother_coverage = static_cast<double>(smoother_within) / samples;
+  std::printf("within 2 sd: filter %.3f, smoother %.3f (Gaussian 0.954); smoother sd / filter sd %.3f on average\n",
+              filter_coverage, smoother_coverage, sd_ratio_sum / samples);
+  // A consistent Gaussian estimate has 95.4 % of its errors within 2 sd. Linearisation and the
+  // limits' clamps cost a little; a missing or doubled term (the markers' information, the gain's
+  // correction of the covariance) moves the coverage far outside this band.
+  EXPECT_GT(filter_coverage, 0.90);
+  EXPECT_LT(filter_coverage, 0.99);
+  EXPECT_GT(smoother_coverage, 0.90);
+  EXPECT_LT(smoother_coverage, 0.99);
+  EXPECT_LT(sd_ratio_sum / samples, 0.95);  // the later frames inform: smaller, not equal
 }
 
 TEST(TrackSmoothing, BadInputIsRefused) {
