@@ -32,7 +32,7 @@ struct FitArgs {
   bool batch = false;
   FingerPriorArgs prior;
   bool track = false;  // JSON Lines as consecutive frames, fitted by the tracker (fitter/tracker.h)
-  std::string motion_model = "random-walk";
+  std::string motion_model = MotionModelName(TrackerOptions().model);
   // The chosen model's noise per frame (random walk: the pose's change; constant velocity: the
   // velocity's change); unset: TrackerOptions' defaults for that model.
   std::optional<double> motion_mm, motion_rotation_deg, motion_finger_deg;

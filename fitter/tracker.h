@@ -47,7 +47,9 @@ struct MotionNoise {
 struct TrackerOptions {
   FitOptions fit;                // method refined, no finger or pose prior (the tracker sets the latter)
   double marker_noise_mm = 1.0;  // per-axis sigma of the measured markers, input units
-  MotionModel model = MotionModel::kRandomWalk;
+  // The default: measured at least as good as the random walk on the wrist and the finger mean on
+  // all three motion generators of the report's tracking section (docs/fitter.md, "Which motion model").
+  MotionModel model = MotionModel::kConstantVelocityWrist;
   MotionNoise motion;                      // the parameters on a random walk
   MotionNoise acceleration{0.5, 0.3, 0.5};  // those with a velocity
   double gate_chi2 = 45.3;                 // PosePrior::gate_chi2

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <sstream>
 
@@ -100,16 +101,18 @@ struct Row {
   const FrameErrors* run;
   int first_frame;
 };
-void AddRows(double level, const std::vector<Row>& rows, Json& metrics, HtmlTable* table) {
+// `prefix`: the rows' metrics key prefix; `label`: the first cell, the level when empty.
+void AddRows(double level, const std::vector<Row>& rows, Json& metrics, HtmlTable* table,
+             const std::string& prefix = "", const std::string& label = "") {
   for (const Row& row : rows) {
-    const std::string key = "/" + row.name + "/" + LevelKey(level);
+    const std::string key = prefix + "/" + row.name + "/" + LevelKey(level);
     const std::vector<double> wrist = Column(*row.run, row.first_frame, WristMax);
     metrics[Json::json_pointer(key + "/frames")] = wrist.size();
     const double n = static_cast<double>(row.run->errors.size());
     const bool tracked = row.name != "refined";
     const std::vector<double> little = Column(*row.run, row.first_frame, LittleMax);
     const std::vector<double> finger = Column(*row.run, row.first_frame, FingerMean);
-    table->rows.push_back({FormatNumber(level, 1), row.name, std::to_string(wrist.size()),
+    table->rows.push_back({label.empty() ? FormatNumber(level, 1) : label, row.name, std::to_string(wrist.size()),
                            RecordStats(metrics, key + "/wrist_max_deg", wrist),
                            RecordStats(metrics, key + "/little_max_deg", little),
                            RecordStats(metrics, key + "/finger_mean_deg", finger),
@@ -133,6 +136,80 @@ struct MotionSpeeds {
     translation_mm = std::max(translation_mm, move.norm());
   }
 };
+
+// The rows of one motion's runs: refined, each tracker over all frames, each smoothed variant.
+std::vector<Row> MotionRows(const std::vector<TrackerVariant>& trackers, const LevelRuns& runs) {
+  std::vector<Row> rows = {{"refined", &runs.refined, 0}};
+  for (size_t k = 0; k < trackers.size(); ++k) rows.push_back({trackers[k].name, &runs.tracked[k], 0});
+  for (size_t v = 0; v < ReportSmoothers().size(); ++v) {
+    rows.push_back({ReportSmoothers()[v].name, &runs.smoothed[v], 0});
+  }
+  return rows;
+}
+
+// The third table: every method at `level` on each motion generator. The eased keys' runs are the
+// first tables' (`eased`, their metrics already recorded); the others are run here and recorded at
+// /motion/<kind>/<method>/<level>/, with /motion/<kind>/max_step.
+HtmlTable CompareMotions(const ExperimentContext& ctx, const HandFitter& fitter, const MotionSequenceSpec& spec,
+                         int sequences, double level, LevelRuns eased, ReportSection* s) {
+  const std::vector<TrackerVariant> trackers = ReportTrackers(NoiseSigmaMm(ctx.options.marker_noise, level));
+  HtmlTable table;
+  table.caption = "Other motions at " + FormatNumber(level, 1) + " mm: " + std::to_string(sequences) +
+                  " sequences of each generator, every frame, median / p95 / max (deg); eased_keys is the "
+                  "tables' above";
+  table.header = {"motion", "method", "frames", "wrist max-axis error", "little-finger max-joint error",
+                  "finger mean error", "prior rejected", "mean time (us)"};
+  Json already_recorded;
+  AddRows(level, MotionRows(trackers, eased), already_recorded, &table, "", MotionKindName(MotionKind::kEasedKeys));
+  for (MotionKind kind : {MotionKind::kSplineKeys, MotionKind::kGestureHolds}) {
+    MotionSequenceSpec other = spec;
+    other.kind = kind;
+    const std::string name = MotionKindName(kind);
+    LevelRuns runs;
+    runs.tracked.resize(trackers.size());
+    runs.smoothed.resize(ReportSmoothers().size());
+    MotionSpeeds speeds;
+    for (int q = 0; q < sequences; ++q) {
+      Rng rng = RngForItem(ctx.options.seed ^ 0x7ac4 ^ (static_cast<uint64_t>(kind) << 20), static_cast<uint64_t>(q));
+      const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, other, rng);
+      for (size_t f = 1; f < truth.size(); ++f) speeds.Add(ctx.model, truth[f - 1], truth[f]);
+      RunSequence(fitter, trackers, truth, level, ctx.options.marker_noise, rng, &runs, nullptr);
+    }
+    s->metrics["motion"][name]["max_step"] = {{"finger_deg", speeds.finger_deg},
+                                              {"rotation_deg", speeds.rotation_deg},
+                                              {"translation_mm", speeds.translation_mm}};
+    AddRows(level, MotionRows(trackers, runs), s->metrics, &table, "/motion/" + name, name);
+  }
+  return table;
+}
+
+// "eased_keys: wrist X, little Y; ..." naming, per motion, the tracker and the smoothed row with the
+// lowest median wrist and little-finger errors at 7.5 mm (read back from the recorded metrics).
+std::string MotionWinners(const Json& metrics) {
+  std::ostringstream out;
+  const std::string level = LevelKey(7.5);
+  for (MotionKind kind : {MotionKind::kEasedKeys, MotionKind::kSplineKeys, MotionKind::kGestureHolds}) {
+    const std::string name = MotionKindName(kind);
+    const Json& rows = kind == MotionKind::kEasedKeys ? metrics : metrics["motion"][name];
+    const auto best = [&](const std::string& error, bool smoothed) {
+      std::string winner;
+      double lowest = std::numeric_limits<double>::infinity();
+      for (const auto& [method, by_level] : rows.items()) {
+        const bool is_smoothed =
+            method.find("smoothed") != std::string::npos || method.find("lag") != std::string::npos;
+        if (method.rfind("tracked", 0) != 0 || method.find("from_frame") != std::string::npos) continue;
+        if (is_smoothed != smoothed || !by_level.contains(level)) continue;
+        const double median = by_level[level][error]["median"].get<double>();
+        if (median < lowest) lowest = median, winner = method;
+      }
+      return winner + " " + FormatNumber(lowest, 2);
+    };
+    out << (kind == MotionKind::kEasedKeys ? "" : "; ") << name << ": filters, wrist " << best("wrist_max_deg", false)
+        << ", little " << best("little_max_deg", false) << "; smoothed, wrist " << best("wrist_max_deg", true)
+        << ", little " << best("little_max_deg", true);
+  }
+  return out.str();
+}
 
 }  // namespace
 
@@ -205,6 +282,7 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
   DataBlock series{"one sequence at 7.5 mm: per-frame errors (deg)",
                    {"frame", "refined_wrist", "tracked_wrist", "refined_little", "tracked_little"}, {}};
   MotionSpeeds speeds;  // the same sequences at every level: measured at the first
+  LevelRuns at_worst_level;  // kept for the motions' table
   for (double level : levels) {
     const std::vector<TrackerVariant> trackers = ReportTrackers(NoiseSigmaMm(ctx.options.marker_noise, level));
     LevelRuns runs;
@@ -227,8 +305,10 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
     }
     AddRows(level, rows, s.metrics, &t);
     AddRows(level, smoothed_rows, s.metrics, &smoothing);
+    if (level == levels.back()) at_worst_level = std::move(runs);
   }
-  for (HtmlTable* table : {&t, &smoothing}) {
+  HtmlTable motions = CompareMotions(ctx, fitter, spec, sequences, levels.back(), std::move(at_worst_level), &s);
+  for (HtmlTable* table : {&t, &smoothing, &motions}) {
     table->rows.push_back({"7.5", "paper (per frame)", "-", "- / - / 12", "- / - / 18", "-", "-", "-"});
     table->row_classes.assign(table->rows.size() - 1, "");
     table->row_classes.push_back("note");
@@ -288,6 +368,14 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
       "(tracked_lag_5, a frame comes out 5 frames late: 1/6 s at 30 frames/s) or all of its sequence (offline, "
       "the *_smoothed rows). Its own cost is the gain each frame records and one matrix-vector product per frame "
       "and lag step.");
+  s.paragraphs.push_back(
+      "Other motions (third table, " + FormatNumber(levels.back(), 1) + " mm only): the same methods on " +
+      std::to_string(sequences) + " sequences of each of two more generators, so that the choice of a default "
+      "motion model does not rest on the one above (eased_keys, which stops at every key): spline_keys passes "
+      "through its keys on a Catmull-Rom spline and never stops; gesture_holds holds one of the nine gestures "
+      "still for " + std::to_string(spec.hold_frames) + " frames, then eases to another (wrist as above). "
+      "Lowest median per motion (" + MotionWinners(s.metrics) + "). The tracker's default motion model, "
+      "constant-velocity-wrist, was chosen from this table (docs/fitter.md, \"Which motion model\").");
   s.paragraphs.push_back(
       "This is not the paper's protocol, whose fits are per frame: it shows what the title's 'tracking' adds to "
       "seven markers. The paper's per-frame maxima are shown for scale.");

@@ -260,10 +260,12 @@ std::vector<HandPose> Motion(const HandModel& model, Rng& rng, int frames) {
   return out;
 }
 
+// The random walk, which the tests below compare the velocity models with (not the default).
 TrackerOptions Tracking() {
   TrackerOptions o;
   o.fit = Refined();
   o.marker_noise_mm = kSigmaMm;
+  o.model = MotionModel::kRandomWalk;
   return o;
 }
 

@@ -66,6 +66,12 @@ def pointers():
             out.append((f"/sections/tracking/tracked_smoothed/L7.5mm/{q}/{stat}", "max", False))
         for v in ["tracked_lag_5", "tracked_constant_velocity_smoothed"]:
             out.append((f"/sections/tracking/{v}/L7.5mm/{q}/p95", "max", False))
+    # ... and on the other motion generators (7.5 mm), the filters and the smoothers compared there.
+    for motion in ["spline_keys", "gesture_holds"]:
+        for v in ["tracked", "tracked_constant_velocity_wrist", "tracked_smoothed",
+                  "tracked_constant_velocity_smoothed"]:
+            for q in ["wrist_max_deg", "finger_mean_deg"]:
+                out.append((f"/sections/tracking/motion/{motion}/{v}/L7.5mm/{q}/p95", "max", False))
     # ... and end to end on rendered sequences (the quick run's tips are hidden from the first frame,
     # so only the seen fingers and the overall mean are guarded).
     for v in ["tracked", "tracked_smoothed", "refined_rays", "tracked_rays", "tracked_rays_smoothed"]:

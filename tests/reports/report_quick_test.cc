@@ -170,6 +170,21 @@ void CheckTheTrackerBeatsPerFrameFitsOnTheSameFrames() {
       }
     }
   }
+  // The other motion generators (7.5 mm): every tracker and smoother beats refined there too, so the
+  // comparison of motion models is made between methods that work.
+  for (const char* motion : {"spline_keys", "gesture_holds"}) {
+    const Json& runs = tracking.at("motion").at(motion);
+    const Json& refined = runs.at("refined").at("L7.5mm");
+    for (const char* method : {"tracked", "tracked_constant_velocity", "tracked_constant_velocity_wrist",
+                               "tracked_smoothed", "tracked_constant_velocity_smoothed"}) {
+      const Json& m = runs.at(method).at("L7.5mm");
+      EXPECT_EQ(m.at("frames"), refined.at("frames")) << motion << " " << method;
+      for (const char* error : {"wrist_max_deg", "finger_mean_deg"}) {
+        EXPECT_LT(m.at(error).at("median").get<double>(), 0.8 * refined.at(error).at("median").get<double>())
+            << motion << " " << method << " " << error;
+      }
+    }
+  }
 }
 
 // End to end, a fingertip seen in one view gives its camera ray: per frame it must take that finger's
