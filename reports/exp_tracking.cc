@@ -183,14 +183,15 @@ HtmlTable CompareMotions(const ExperimentContext& ctx, const HandFitter& fitter,
   return table;
 }
 
-// "eased_keys: wrist X, little Y; ..." naming, per motion, the tracker and the smoothed row with the
-// lowest median wrist and little-finger errors at 7.5 mm (read back from the recorded metrics).
-std::string MotionWinners(const Json& metrics) {
+// "eased_keys: filters, wrist X m, little Y m; smoothed, ..." naming, per motion, the filter and the
+// smoothed row with the lowest median wrist and little-finger errors at `level_mm` (read back from
+// the recorded metrics).
+std::string MotionWinners(const Json& metrics, double level_mm) {
   std::ostringstream out;
-  const std::string level = LevelKey(7.5);
+  const std::string level = LevelKey(level_mm);
   for (MotionKind kind : {MotionKind::kEasedKeys, MotionKind::kSplineKeys, MotionKind::kGestureHolds}) {
     const std::string name = MotionKindName(kind);
-    const Json& rows = kind == MotionKind::kEasedKeys ? metrics : metrics["motion"][name];
+    const Json& rows = kind == MotionKind::kEasedKeys ? metrics : metrics.at("motion").at(name);
     const auto best = [&](const std::string& error, bool smoothed) {
       std::string winner;
       double lowest = std::numeric_limits<double>::infinity();
@@ -199,7 +200,7 @@ std::string MotionWinners(const Json& metrics) {
             method.find("smoothed") != std::string::npos || method.find("lag") != std::string::npos;
         if (method.rfind("tracked", 0) != 0 || method.find("from_frame") != std::string::npos) continue;
         if (is_smoothed != smoothed || !by_level.contains(level)) continue;
-        const double median = by_level[level][error]["median"].get<double>();
+        const double median = by_level.at(level).at(error).at("median").get<double>();
         if (median < lowest) lowest = median, winner = method;
       }
       return winner + " " + FormatNumber(lowest, 2);
@@ -374,7 +375,7 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
       "motion model does not rest on the one above (eased_keys, which stops at every key): spline_keys passes "
       "through its keys on a Catmull-Rom spline and never stops; gesture_holds holds one of the nine gestures "
       "still for " + std::to_string(spec.hold_frames) + " frames, then eases to another (wrist as above). "
-      "Lowest median per motion (" + MotionWinners(s.metrics) + "). The tracker's default motion model, "
+      "Lowest median per motion (" + MotionWinners(s.metrics, levels.back()) + "). The tracker's default motion model, "
       "constant-velocity-wrist, was chosen from this table (docs/fitter.md, \"Which motion model\").");
   s.paragraphs.push_back(
       "This is not the paper's protocol, whose fits are per frame: it shows what the title's 'tracking' adds to "
