@@ -1,10 +1,15 @@
-// handfit detect: find the seven coloured markers in a stereo pair and triangulate them.
+// handfit detect: find the seven coloured markers in a stereo pair (or a list of pairs) and
+// triangulate them.
 // handfit track: detect, triangulate and fit the hand model in one call.
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "apps/commands.h"
 #include "apps/fit_options_cli.h"
@@ -23,6 +28,7 @@ namespace {
 struct DetectArgs {
   std::string left_file;
   std::string right_file;
+  std::string pairs_file;  // detect only: a list of pairs instead of --left / --right
   std::string calib_file;
   std::string palette_file;
   std::string out_file;
@@ -35,9 +41,14 @@ struct DetectArgs {
   bool ignore_rays = false;
 };
 
-void AddDetectOptions(CLI::App* cmd, DetectArgs* args) {
-  cmd->add_option("--left", args->left_file, "left (camera 1) image: PNG, JPEG, ...")->required();
-  cmd->add_option("--right", args->right_file, "right (camera 2) image")->required();
+// `one_pair_required`: --left and --right are required (track); detect may take --pairs instead.
+void AddDetectOptions(CLI::App* cmd, DetectArgs* args, bool one_pair_required) {
+  CLI::Option* left = cmd->add_option("--left", args->left_file, "left (camera 1) image: PNG, JPEG, ...");
+  CLI::Option* right = cmd->add_option("--right", args->right_file, "right (camera 2) image");
+  if (one_pair_required) {
+    left->required();
+    right->required();
+  }
   cmd->add_option("--calib", args->calib_file,
                   "stereo calibration, OpenCV FileStorage YAML/JSON with cv::stereoCalibrate names (T in mm)")
       ->required();
@@ -49,18 +60,75 @@ void AddDetectOptions(CLI::App* cmd, DetectArgs* args) {
       ->capture_default_str();
 }
 
-StereoMarkers Measure(const DetectArgs& args) {
-  const StereoCalibration calibration = ReadStereoCalibration(args.calib_file);
-  const Palette palette = args.palette_file.empty() ? DefaultPalette() : LoadPalette(args.palette_file);
-  const ImageRgb8 left = ReadImageRgb(args.left_file);
-  const ImageRgb8 right = ReadImageRgb(args.right_file);
-  CheckImageSizesMatch(calibration, {left.width, left.height}, {right.width, right.height},
-                       StrCat("'", args.left_file, "' and '", args.right_file, "' with '", args.calib_file, "'"));
+// What every pair of a run shares: the calibration, the detector and the matching options.
+struct Measurer {
+  explicit Measurer(const DetectArgs& args)
+      : calib_file(args.calib_file),
+        calibration(ReadStereoCalibration(args.calib_file)),
+        detector(args.palette_file.empty() ? DefaultPalette() : LoadPalette(args.palette_file)) {
+    options.marker_radius_mm = args.marker_radius_mm;
+    options.max_epipolar_distance_px = args.max_epipolar_px;
+  }
+  StereoMarkers operator()(const std::string& left_file, const std::string& right_file) const {
+    const ImageRgb8 left = ReadImageRgb(left_file);
+    const ImageRgb8 right = ReadImageRgb(right_file);
+    CheckImageSizesMatch(calibration, {left.width, left.height}, {right.width, right.height},
+                         StrCat("'", left_file, "' and '", right_file, "' with '", calib_file, "'"));
+    return DetectStereoMarkers(left, right, calibration, detector, options);
+  }
+
+  std::string calib_file;
+  StereoCalibration calibration;
+  MarkerDetector detector;
   StereoMatchOptions options;
-  options.marker_radius_mm = args.marker_radius_mm;
-  options.max_epipolar_distance_px = args.max_epipolar_px;
-  const MarkerDetector detector(palette);
-  return DetectStereoMarkers(left, right, calibration, detector, options);
+};
+
+StereoMarkers Measure(const DetectArgs& args) { return Measurer(args)(args.left_file, args.right_file); }
+
+// A line of a --pairs list: two image paths, relative ones taken from the list's folder.
+std::pair<std::string, std::string> PairOfLine(const std::string& line, const std::filesystem::path& folder,
+                                               const std::string& context) {
+  std::istringstream words(line);
+  std::vector<std::string> paths;
+  for (std::string w; words >> w;) paths.push_back(w);
+  HANDFIT_CHECK(paths.size() == 2, context << ": expected two image paths (left right), got " << paths.size());
+  for (std::string& p : paths) {
+    if (std::filesystem::path(p).is_relative()) p = (folder / p).string();
+  }
+  return {paths[0], paths[1]};
+}
+
+// --pairs: one detection per pair, one JSON line each in the list's order ("line": n); a pair that
+// cannot be read or measured writes {"status": "error", "message": ..., "line": n} and the others
+// still run. Lines that are blank or start with '#' are skipped.
+void RunDetectPairs(const DetectArgs& args) {
+  const Measurer measure(args);
+  std::ifstream in(args.pairs_file);
+  HANDFIT_CHECK(in.good(), "detect: cannot read the pair list '" << args.pairs_file << "'");
+  const std::filesystem::path folder = std::filesystem::path(args.pairs_file).parent_path();
+  std::ostringstream out;
+  long line_no = 0, pairs = 0, errors = 0, markers = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++line_no;
+    const size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    Json record;
+    try {
+      const auto [left, right] = PairOfLine(line, folder, args.pairs_file + " line " + std::to_string(line_no));
+      const StereoMarkers result = measure(left, right);
+      record = StereoMarkersToJson(result);
+      markers += result.markers_in_cam1.NumPresent();
+      ++pairs;
+    } catch (const std::exception& e) {
+      record = {{"status", "error"}, {"message", e.what()}};
+      ++errors;
+    }
+    record["line"] = line_no;
+    out << record.dump() << "\n";
+  }
+  WriteTextFile(args.out_file, out.str());
+  std::cout << "detected " << pairs << " pairs (" << markers << " markers triangulated), " << errors
+            << " pairs failed\nwrote " << args.out_file << "\n";
 }
 
 void PrintSummary(const StereoMarkers& result) {
@@ -79,6 +147,14 @@ void PrintSummary(const StereoMarkers& result) {
 }
 
 void RunDetect(const DetectArgs& args) {
+  const bool one_pair = !args.left_file.empty() || !args.right_file.empty();
+  HANDFIT_CHECK(one_pair != !args.pairs_file.empty(),
+                "detect: give either --left and --right, or --pairs LIST, not both");
+  if (!args.pairs_file.empty()) {
+    RunDetectPairs(args);
+    return;
+  }
+  HANDFIT_CHECK(!args.left_file.empty() && !args.right_file.empty(), "detect: give both --left and --right");
   const StereoMarkers result = Measure(args);
   WriteJsonFile(args.out_file, StereoMarkersToJson(result));
   PrintSummary(result);
@@ -105,15 +181,19 @@ void RegisterDetectCommands(CLI::App& app) {
   auto detect_args = std::make_shared<DetectArgs>();
   CLI::App* detect = app.add_subcommand(
       "detect", "Detect the seven coloured markers in a stereo pair and triangulate them (camera-1 frame, mm)");
-  AddDetectOptions(detect, detect_args.get());
-  detect->add_option("--out", detect_args->out_file, "markers JSON (the fitter's input format plus diagnostics)")
+  AddDetectOptions(detect, detect_args.get(), /*one_pair_required=*/false);
+  detect->add_option("--pairs", detect_args->pairs_file,
+                     "instead of --left/--right: a text file of stereo pairs, one 'LEFT RIGHT' per line (relative "
+                     "paths from its folder); --out is then JSON Lines, one detection per pair, for fit --track");
+  detect->add_option("--out", detect_args->out_file,
+                     "markers JSON (the fitter's input format plus diagnostics), or JSON Lines with --pairs")
       ->required();
   detect->callback([detect_args] { RunDetect(*detect_args); });
 
   auto track_args = std::make_shared<DetectArgs>();
   CLI::App* track =
       app.add_subcommand("track", "Detect, triangulate and fit the hand model to a stereo pair in one call");
-  AddDetectOptions(track, track_args.get());
+  AddDetectOptions(track, track_args.get(), /*one_pair_required=*/true);
   track->add_option("--method", track_args->method, "paper | exact | refined | generic")->capture_default_str();
   track->add_option("--hand-scale", track_args->hand_scale, "uniform hand scale in [0.5, 2], or 'auto'");
   AddFingerPriorOptions(track, &track_args->prior);

@@ -3,6 +3,7 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -125,6 +126,49 @@ TEST(CmdDetect, ZeroBaseline) {
   const auto r = testing::RunCli(Args(f, f.left, f.right, WithMatrix(f, "T", "0., 0., 0.")));
   EXPECT_NE(r.exit_code, 0);
   EXPECT_THAT(r.output, HasSubstr("baseline"));
+}
+
+// --pairs: a list of pairs gives JSON Lines in the list's order, a bad pair an error line, and the
+// output is fit's batch input.
+TEST(CmdDetect, PairListWritesOneLinePerPairAndFitReadsIt) {
+  const Fixture f = MakeFixture();
+  const std::string list = (f.dir / "pairs.txt").string(), out = (f.dir / "frames.jsonl").string();
+  std::ofstream(list) << "left.png right.png\n# a comment\n\nmissing.png right.png\nleft.png\n"
+                      << f.left << " " << f.right << "\n";
+  const auto r = testing::RunCli("detect --pairs " + list + " --calib " + f.calib + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("detected 2 pairs"));
+  std::istringstream lines(ReadText(out));
+  std::vector<Json> records;
+  for (std::string line; std::getline(lines, line);) records.push_back(Json::parse(line));
+  ASSERT_EQ(records.size(), 4u);
+  EXPECT_EQ(records[0]["line"], 1);
+  EXPECT_TRUE(records[0]["markers"].is_object());
+  EXPECT_TRUE(records[0]["rays"].is_object());
+  EXPECT_EQ(records[1]["line"], 4);
+  EXPECT_EQ(records[1]["status"], "error");
+  EXPECT_THAT(records[1]["message"].get<std::string>(), HasSubstr("missing.png"));
+  EXPECT_EQ(records[2]["line"], 5);
+  EXPECT_THAT(records[2]["message"].get<std::string>(), HasSubstr("expected two image paths"));
+  EXPECT_EQ(records[3]["markers"], records[0]["markers"]);  // absolute paths, the same pair
+  // One pair alone gives the same detection.
+  ASSERT_EQ(testing::RunCli(Args(f, f.left, f.right, f.calib)).exit_code, 0);
+  EXPECT_EQ(ReadJsonFile((f.dir / "m.json").string())["markers"], records[0]["markers"]);
+  // fit reads it line by line: the error lines stay errors there.
+  const auto fit = testing::RunCli("fit --markers " + out + " --out " + (f.dir / "fits.jsonl").string());
+  ASSERT_EQ(fit.exit_code, 0) << fit.output;
+  EXPECT_THAT(fit.output, HasSubstr("2 bad lines"));
+  // Either one pair or a list.
+  for (const std::string& bad : {"detect --calib " + f.calib + " --out " + out,
+                                 "detect --pairs " + list + " --left " + f.left + " --calib " + f.calib +
+                                     " --out " + out,
+                                 "detect --left " + f.left + " --calib " + f.calib + " --out " + out,
+                                 "detect --pairs " + (f.dir / "none.txt").string() + " --calib " + f.calib +
+                                     " --out " + out}) {
+    const auto b = testing::RunCli(bad);
+    EXPECT_NE(b.exit_code, 0) << bad;
+    EXPECT_THAT(b.output, HasSubstr("detect: ")) << bad;
+  }
 }
 
 TEST(CmdTrack, DetectsAndFits) {
