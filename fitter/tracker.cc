@@ -228,7 +228,7 @@ FitResult HandTracker::Step(const FitUnderPrior& fit_under, MarkerTargets target
   const bool prior_kept = fit.pose_prior_used && !fit.pose_prior_rejected;
   if (frame != nullptr) {
     if (prior_kept) {
-      RecordPrediction(*prediction, frame);  // in place: a TrackedFrame is four 40 x 40 matrices
+      RecordPrediction(*prediction, frame);  // in place: a TrackedFrame holds two 40 x 40 matrices
     } else {
       *frame = TrackedFrame{};
     }
