@@ -7,6 +7,9 @@
 // the model's marker site to the ray (3 rows: the site minus its projection on the ray, mm),
 // so a ray weighs like a 3-D marker in the two directions across it and not at all along it.
 //
+// The observations (MarkerRay, MarkerObservations) and their JSON form are in core/marker_set.h; the
+// matcher fills them (vision/stereo_markers.h, StereoMarkers::Observations).
+//
 // Beyond the paper: the paper's fitter needs all seven 3-D markers.
 
 #include <array>
