@@ -183,31 +183,30 @@ HtmlTable CompareMotions(const ExperimentContext& ctx, const HandFitter& fitter,
   return table;
 }
 
-// "eased_keys: filters, wrist X m, little Y m; smoothed, ..." naming, per motion, the filter and the
-// smoothed row with the lowest median wrist and little-finger errors at `level_mm` (read back from
-// the recorded metrics).
+// "eased_keys: filters, wrist X m, little Y m; smoothed, ..." naming, per motion, the tracker
+// (ReportTrackers) and the smoothed variant (ReportSmoothers) with the lowest median wrist and
+// little-finger errors at `level_mm` (read back from the recorded metrics).
 std::string MotionWinners(const Json& metrics, double level_mm) {
-  std::ostringstream out;
+  std::vector<std::string> filters, smoothed;
+  for (const TrackerVariant& v : ReportTrackers(1.0)) filters.push_back(v.name);
+  for (const SmoothedVariant& v : ReportSmoothers()) smoothed.push_back(v.name);
   const std::string level = LevelKey(level_mm);
+  std::ostringstream out;
   for (MotionKind kind : {MotionKind::kEasedKeys, MotionKind::kSplineKeys, MotionKind::kGestureHolds}) {
     const std::string name = MotionKindName(kind);
     const Json& rows = kind == MotionKind::kEasedKeys ? metrics : metrics.at("motion").at(name);
-    const auto best = [&](const std::string& error, bool smoothed) {
+    const auto best = [&](const std::string& error, const std::vector<std::string>& methods) {
       std::string winner;
       double lowest = std::numeric_limits<double>::infinity();
-      for (const auto& [method, by_level] : rows.items()) {
-        const bool is_smoothed =
-            method.find("smoothed") != std::string::npos || method.find("lag") != std::string::npos;
-        if (method.rfind("tracked", 0) != 0 || method.find("from_frame") != std::string::npos) continue;
-        if (is_smoothed != smoothed || !by_level.contains(level)) continue;
-        const double median = by_level.at(level).at(error).at("median").get<double>();
+      for (const std::string& method : methods) {
+        const double median = rows.at(method).at(level).at(error).at("median").get<double>();
         if (median < lowest) lowest = median, winner = method;
       }
       return winner + " " + FormatNumber(lowest, 2);
     };
-    out << (kind == MotionKind::kEasedKeys ? "" : "; ") << name << ": filters, wrist " << best("wrist_max_deg", false)
-        << ", little " << best("little_max_deg", false) << "; smoothed, wrist " << best("wrist_max_deg", true)
-        << ", little " << best("little_max_deg", true);
+    out << (kind == MotionKind::kEasedKeys ? "" : "; ") << name << ": filters, wrist " << best("wrist_max_deg", filters)
+        << ", little " << best("little_max_deg", filters) << "; smoothed, wrist " << best("wrist_max_deg", smoothed)
+        << ", little " << best("little_max_deg", smoothed);
   }
   return out.str();
 }

@@ -98,27 +98,23 @@ std::string MarkerStatusName(MarkerStatus status) {
 
 namespace {
 
-// Unit ray direction of pixel `px` in the camera's own frame.
-Eigen::Vector3d PixelRay(const CameraIntrinsics& camera, const Eigen::Vector2d& px) {
-  const Eigen::Vector2d xy_distorted((px.x() - camera.cx_px) / camera.fx_px, (px.y() - camera.cy_px) / camera.fy_px);
-  const Eigen::Vector2d xy = UndistortNormalized(camera, xy_distorted);
-  return Eigen::Vector3d(xy.x(), xy.y(), 1.0).normalized();
-}
-
 // The camera-1 ray of each marker found in one view only, through its best candidate's centre.
 std::array<std::optional<MarkerRay>, kNumMarkers> OneViewRays(const StereoMarkers& markers,
                                                               const StereoCalibration& calibration) {
   const Eigen::Isometry3d cam1_from_cam2 = calibration.Cam2FromCam1().inverse();
+  const auto direction = [](const CameraIntrinsics& camera, const Eigen::Vector2d& px) -> Eigen::Vector3d {
+    return PixelToNormalized(camera, px).homogeneous().normalized();
+  };
   std::array<std::optional<MarkerRay>, kNumMarkers> rays;
   for (int m = 0; m < kNumMarkers; ++m) {
     const MarkerStatus status = markers.diagnostics[m].status;
     if (status == MarkerStatus::kMissingRight && markers.left.markers[m].Found()) {
       rays[m] = MarkerRay{Eigen::Vector3d::Zero(),
-                          PixelRay(calibration.camera1, markers.left.markers[m].candidates.front().centroid_px)};
+                          direction(calibration.camera1, markers.left.markers[m].candidates.front().centroid_px)};
     } else if (status == MarkerStatus::kMissingLeft && markers.right.markers[m].Found()) {
       rays[m] = MarkerRay{cam1_from_cam2.translation(),
                           cam1_from_cam2.linear() *
-                              PixelRay(calibration.camera2, markers.right.markers[m].candidates.front().centroid_px)};
+                              direction(calibration.camera2, markers.right.markers[m].candidates.front().centroid_px)};
     }
   }
   return rays;
