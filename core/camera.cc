@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/check.h"
+#include "core/image_limits.h"
 
 namespace handfit {
 
@@ -23,6 +24,7 @@ bool CameraIntrinsics::HasDistortion() const {
 void CameraIntrinsics::Check() const {
   HANDFIT_CHECK(width_px > 0 && height_px > 0,
                 "camera image size must be positive, got " << width_px << "x" << height_px);
+  CheckImageSize(width_px, height_px, "camera");
   HANDFIT_CHECK(std::isfinite(fx_px) && std::isfinite(fy_px) && fx_px > 0 && fy_px > 0,
                 "camera focal lengths must be positive, got fx=" << fx_px << " fy=" << fy_px);
   HANDFIT_CHECK(std::isfinite(cx_px) && std::isfinite(cy_px),
@@ -75,6 +77,12 @@ void StereoCalibration::Check() const {
   HANDFIT_CHECK(std::abs(R.determinant() - 1.0) < 1e-6,
                 "stereo R is not a rotation: det(R) = " << R.determinant());
   HANDFIT_CHECK(T.norm() > 1e-6, "stereo baseline is zero: |T| = " << T.norm() << " mm");
+  HANDFIT_CHECK(T.norm() >= kMinStereoBaselineMm,
+                "stereo baseline |T| = " << T.norm() << " mm is below " << kMinStereoBaselineMm
+                                         << " mm: is T in metres? (the calibration's T must be in millimetres)");
+  HANDFIT_CHECK(T.norm() <= kMaxStereoBaselineMm,
+                "stereo baseline |T| = " << T.norm() << " mm is over " << kMaxStereoBaselineMm / 1000
+                                         << " m: is T in micrometres? (the calibration's T must be in millimetres)");
 }
 
 }  // namespace handfit

@@ -27,7 +27,8 @@ struct CameraIntrinsics {
 
   Eigen::Matrix3d K() const;
   bool HasDistortion() const;
-  // Throws std::invalid_argument on non-positive size or focal length, or non-finite values.
+  // Throws std::invalid_argument on a non-positive size or one beyond the memory budget
+  // (core/image_limits.h), a non-positive focal length, or non-finite values.
   void Check() const;
 };
 
@@ -42,6 +43,10 @@ Eigen::Vector2d UndistortNormalized(const CameraIntrinsics& camera, const Eigen:
 // Projects a point given in the camera frame to pixels; nullopt when z <= 0 (behind the camera).
 std::optional<Eigen::Vector2d> ProjectToPixel(const CameraIntrinsics& camera, const Eigen::Vector3d& p_in_cam);
 
+// A stereo baseline outside [5 mm, 100 m] is a units mistake (T in metres: 0.12 "mm").
+inline constexpr double kMinStereoBaselineMm = 5.0;
+inline constexpr double kMaxStereoBaselineMm = 1e5;
+
 struct StereoCalibration {
   CameraIntrinsics camera1;
   CameraIntrinsics camera2;
@@ -51,7 +56,8 @@ struct StereoCalibration {
   Eigen::Isometry3d Cam2FromCam1() const;
   double BaselineMm() const { return T.norm(); }
   // Throws std::invalid_argument: bad intrinsics, R not orthonormal (tolerance 1e-6) or
-  // det(R) != 1, baseline below 1e-6 mm.
+  // det(R) != 1, a baseline of zero or outside [kMinStereoBaselineMm, kMaxStereoBaselineMm]
+  // (naming the units mistake).
   void Check() const;
 };
 

@@ -2,6 +2,7 @@
 // Error tier 1 (bad caller input, config or files): throw with the values in the message.
 // Tier 2 (expected numerical outcomes) uses results/std::optional; tier 3 uses assert.
 
+#include <charconv>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -24,6 +25,15 @@ std::string StrCat(const Args&... args) {
   std::ostringstream out;
   (out << ... << args);
   return out.str();
+}
+
+// The shortest decimal form that reads back as exactly `value` ("2.0000001", "1e+300", "inf"):
+// for messages about a value beside a bound, which the stream's default 6 digits would round onto
+// the bound ("hand scale 2 outside [0.5, 2]").
+inline std::string ExactNumber(double value) {
+  char buffer[32];
+  const std::to_chars_result r = std::to_chars(buffer, buffer + sizeof(buffer), value);
+  return std::string(buffer, r.ptr);
 }
 
 }  // namespace handfit

@@ -1,14 +1,16 @@
 #include "core/json_io.h"
 
-#include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "core/check.h"
+#include "core/input_file.h"
+#include "core/output_file.h"
 
 namespace handfit {
 
 Json ReadJsonFile(const std::string& path) {
+  CheckInputFile(path, "JSON file");
   std::ifstream in(path);
   if (!in) throw std::runtime_error(StrCat("cannot open '", path, "'"));
   std::stringstream buffer;
@@ -20,18 +22,7 @@ Json ReadJsonFile(const std::string& path) {
   }
 }
 
-void WriteTextFile(const std::string& path, const std::string& text) {
-  const std::filesystem::path target(path);
-  std::filesystem::path tmp = target;
-  tmp += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw std::runtime_error(StrCat("cannot write '", tmp.string(), "'"));
-    out << text;
-    if (!out) throw std::runtime_error(StrCat("write failed for '", tmp.string(), "'"));
-  }
-  std::filesystem::rename(tmp, target);
-}
+void WriteTextFile(const std::string& path, const std::string& text) { WriteOutputFile(path, text); }
 
 void WriteJsonFile(const std::string& path, const Json& value) { WriteTextFile(path, value.dump(2) + "\n"); }
 

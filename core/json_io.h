@@ -12,11 +12,12 @@ using Json = nlohmann::json;
 // Parses a JSON file. Throws std::runtime_error naming the file when it cannot be read or parsed.
 Json ReadJsonFile(const std::string& path);
 
-// Writes `value` (pretty-printed, trailing newline) to `path` atomically: a temporary file in
-// the same folder is renamed over the target. Throws std::runtime_error on failure.
+// Writes `value` (pretty-printed, trailing newline) to `path` as WriteOutputFile does
+// (core/output_file.h): a file is replaced atomically, a device, FIFO or "-" is written as a
+// stream. Throws std::runtime_error on failure.
 void WriteJsonFile(const std::string& path, const Json& value);
 
-// Writes text to `path` atomically (temporary file + rename).
+// Writes text to `path` as WriteOutputFile does.
 void WriteTextFile(const std::string& path, const std::string& text);
 
 // Throws std::invalid_argument "<context>: unknown key 'k' (allowed: ...)" for keys of `object`

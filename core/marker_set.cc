@@ -29,15 +29,20 @@ double ToMillimetres(const Json& json, const std::string& context) {
   return 1.0;
 }
 
-// Three finite numbers, times `scale`; `what` names the value in messages.
-Eigen::Vector3d Vector3FromJson(const Json& v, const std::string& context, const std::string& what, double scale) {
+// Three finite numbers, times `scale`; `what` names the value in messages. A position (`scale`
+// set: the factor to mm) is also kept within kMaxMarkerCoordinateMm; a direction has no scale.
+Eigen::Vector3d Vector3FromJson(const Json& v, const std::string& context, const std::string& what,
+                                std::optional<double> scale) {
   HANDFIT_CHECK(v.is_array() && v.size() == 3, context << ": " << what << " must be [x, y, z]");
   Eigen::Vector3d p;
   for (int c = 0; c < 3; ++c) {
     HANDFIT_CHECK(v[c].is_number(), context << ": " << what << " coordinate " << c << " is not a number ("
                                             << v[c].dump() << ")");
-    p[c] = v[c].get<double>() * scale;
+    p[c] = v[c].get<double>() * scale.value_or(1.0);
     HANDFIT_CHECK(std::isfinite(p[c]), context << ": " << what << " coordinate " << c << " is not finite");
+    HANDFIT_CHECK(!scale || std::abs(p[c]) <= kMaxMarkerCoordinateMm,
+                  context << ": " << what << " coordinate " << c << " is " << ExactNumber(p[c])
+                          << " mm, farther than 1 km from the frame's origin: not a hand measured in millimetres");
   }
   return p;
 }
@@ -107,7 +112,7 @@ MarkerObservations MarkerObservationsFromJson(const Json& json, const std::strin
                   context << ": " << what << " must be {\"origin\": [x, y, z], \"direction\": [x, y, z]}");
     MarkerRay ray;
     ray.origin_mm = Vector3FromJson(value["origin"], context, what + " origin", to_mm);
-    const Eigen::Vector3d d = Vector3FromJson(value["direction"], context, what + " direction", 1.0);
+    const Eigen::Vector3d d = Vector3FromJson(value["direction"], context, what + " direction", std::nullopt);
     HANDFIT_CHECK(d.norm() > 1e-9, context << ": " << what << " has a zero direction");
     ray.direction = d.normalized();
     o.rays[i] = ray;

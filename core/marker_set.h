@@ -18,6 +18,10 @@
 
 namespace handfit {
 
+// No marker of a hand seen by a camera lies farther than this from the frame's origin (1 km): a
+// larger coordinate is a units or overflow mistake (1e300 "mm" would fit with infinite distances).
+inline constexpr double kMaxMarkerCoordinateMm = 1e6;
+
 struct MarkerSet {
   std::array<std::optional<Eigen::Vector3d>, kNumMarkers> position_mm;
 
@@ -27,7 +31,8 @@ struct MarkerSet {
 
 // Parses the JSON form. Throws std::invalid_argument naming `context` for: units other than
 // "mm" (or "m"/"cm", which are converted), a missing "markers" object, an unknown or missing
-// marker name, a value that is neither null nor three finite numbers. A NaN written as a
+// marker name, a value that is neither null nor three finite numbers, a coordinate beyond
+// kMaxMarkerCoordinateMm (after the units' conversion). A NaN written as a
 // JSON string "nan"/"NaN" or a non-finite number is reported as such, never passed on.
 MarkerSet MarkerSetFromJson(const Json& json, const std::string& context);
 Json MarkerSetToJson(const MarkerSet& markers);
