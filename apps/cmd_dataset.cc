@@ -1,37 +1,39 @@
 // handfit dataset: generate synthetic stereo hand datasets (sharded, resumable), merge shards,
 // verify a dataset. docs/datasets.md.
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
+#include <unistd.h>
 #include <vector>
 
 #include "apps/commands.h"
-#include "handfit_version.h"  // generated at build time (cmake/WriteGitDescribe.cmake)
 #include "core/check.h"
+#include "core/parse_number.h"
 #include "dataset/dataset_config.h"
 #include "dataset/dataset_index.h"
 #include "dataset/generator.h"
 #include "dataset/verify.h"
+#include "handfit_version.h"  // generated at build time (cmake/WriteGitDescribe.cmake)
 
 namespace handfit::cli {
 namespace {
 
 struct DatasetArgs {
   std::string config = dataset::DefaultConfigPath();
-  uint64_t count = 0;
+  std::string count;  // parsed by ParseUnsigned: CLI11 would wrap "-5" to 2^64 - 5
   std::string out;
   std::string shard;
   std::string format = "folders";
-  uint64_t samples_per_tar = 0;  // 0: dataset::DefaultSamplesPerTar
+  std::string samples_per_tar;  // "": dataset::DefaultSamplesPerTar
   int jobs = 1;
   bool resume = false;
-  int64_t seed = -1;
+  std::string seed;  // "": the config's
   bool timing = false;
   double progress_interval_s = 5.0;
 };
@@ -39,6 +41,7 @@ struct DatasetArgs {
 struct MergeArgs {
   std::string out;
   std::vector<std::string> inputs;
+  int jobs = 1;
 };
 
 struct VerifyArgs {
@@ -73,18 +76,21 @@ void PrintTiming(const dataset::GenerateSummary& s, int jobs) {
 }
 
 void RunGenerate(const DatasetArgs& args) {
-  HANDFIT_CHECK(args.count >= 1, "dataset: --count must be at least 1");
+  HANDFIT_CHECK(!args.count.empty(), "dataset: --count is required");
+  const uint64_t count = ParseUnsigned(args.count, "dataset: --count", dataset::kMaxDatasetSamples);
   dataset::DatasetConfig config = dataset::LoadDatasetConfig(args.config);
-  if (args.seed >= 0) config.seed = static_cast<uint64_t>(args.seed);
+  if (!args.seed.empty()) config.seed = ParseUnsigned(args.seed, "dataset: --seed");
   dataset::GenerateOptions options;
   options.out_dir = args.out;
-  options.count = args.count;
+  options.count = count;
   if (!args.shard.empty()) options.shard = dataset::ParseShard(args.shard);
   options.layout.format = dataset::ParseOutputFormat(args.format);
   if (options.layout.webdataset()) {
-    options.layout.samples_per_tar = args.samples_per_tar > 0 ? args.samples_per_tar : dataset::DefaultSamplesPerTar(config);
+    options.layout.samples_per_tar = args.samples_per_tar.empty()
+                                         ? dataset::DefaultSamplesPerTar(config)
+                                         : ParseUnsigned(args.samples_per_tar, "dataset: --samples-per-tar");
   } else {
-    HANDFIT_CHECK(args.samples_per_tar == 0, "dataset: --samples-per-tar applies to --format webdataset only");
+    HANDFIT_CHECK(args.samples_per_tar.empty(), "dataset: --samples-per-tar applies to --format webdataset only");
   }
   options.jobs = args.jobs;
   options.resume = args.resume;
@@ -105,15 +111,36 @@ void RunGenerate(const DatasetArgs& args) {
   if (args.timing) PrintTiming(summary, args.jobs);
 }
 
-void RunVerify(const VerifyArgs& args) {
-  const dataset::VerifyReport report = dataset::VerifyDataset(args.dir, args.jobs);
+void PrintProblems(const dataset::VerifyReport& report) {
   for (const auto& p : report.problems)
     std::cout << "problem: " << (p.sample.empty() ? std::string("dataset") : "sample " + p.sample) << ": " << p.file << ": "
               << p.message << "\n";
+}
+
+void RunVerify(const VerifyArgs& args) {
+  const dataset::VerifyReport report = dataset::VerifyDataset(args.dir, args.jobs);
+  PrintProblems(report);
   std::cout << "verify: " << report.samples_checked << " samples, " << report.files_checked << " files, max re-projection error "
             << std::scientific << std::setprecision(2) << report.max_reprojection_error_px << " px: "
             << (report.ok() ? "OK" : std::to_string(report.problems.size()) + " problems") << "\n";
   if (!report.ok()) throw std::runtime_error("dataset verify: " + std::to_string(report.problems.size()) + " problems in " + args.dir);
+}
+
+// Merges, then verifies the merged dataset as `dataset verify` does: a shard with a corrupt file
+// must not become a dataset that looks whole. On problems the new manifest is removed again.
+void RunMerge(const MergeArgs& args) {
+  std::ostringstream log;
+  dataset::MergeShards(args.out, args.inputs, log);
+  const dataset::VerifyReport report = dataset::VerifyDataset(args.out, args.jobs);
+  if (!report.ok()) {
+    PrintProblems(report);
+    std::error_code error;
+    std::filesystem::remove(std::filesystem::path(args.out) / "manifest.json", error);
+    throw std::runtime_error("dataset merge: the merged dataset has " + std::to_string(report.problems.size()) +
+                             " problems (listed above); no manifest was written to " + args.out);
+  }
+  std::cout << log.str() << "verified " << report.samples_checked << " samples, " << report.files_checked
+            << " files: OK\n";
 }
 
 }  // namespace
@@ -134,7 +161,7 @@ void RegisterDatasetCommand(CLI::App& app) {
                   "webdataset: samples per tar file (default: ~1 GB at the config's largest resolution)");
   cmd->add_option("--jobs,-j", args->jobs, "worker threads, one OSMesa context each")->capture_default_str();
   cmd->add_flag("--resume", args->resume, "continue an interrupted run in --out (complete samples are kept)");
-  cmd->add_option("--seed", args->seed, "override the config's seed");
+  cmd->add_option("--seed", args->seed, "override the config's seed (an integer in [0, 2^64 - 1])");
   cmd->add_flag("--timing", args->timing, "print samples/s and the time split (sampling, mesh, rendering, encoding, writing)");
   cmd->add_option("--progress-interval", args->progress_interval_s,
                   "seconds between plain progress lines when stderr is not a terminal")
@@ -145,7 +172,8 @@ void RegisterDatasetCommand(CLI::App& app) {
   merge_cmd->add_option("--out", merge->out, "dataset folder to write (manifest, annotations; samples copied if needed)")
       ->required();
   merge_cmd->add_option("inputs", merge->inputs, "folders holding shards/*.json (default: --out itself)");
-  merge_cmd->callback([merge] { dataset::MergeShards(merge->out, merge->inputs, std::cout); });
+  merge_cmd->add_option("--jobs,-j", merge->jobs, "threads for verifying the merged dataset")->capture_default_str();
+  merge_cmd->callback([merge] { RunMerge(*merge); });
 
   auto verify = std::make_shared<VerifyArgs>();
   CLI::App* verify_cmd = cmd->add_subcommand("verify", "Check a dataset: files, checksums, re-projection, masks, annotations");

@@ -14,6 +14,7 @@
 #include "apps/commands.h"
 #include "apps/fit_options_cli.h"
 #include "core/check.h"
+#include "core/input_file.h"
 #include "core/json_io.h"
 #include "core/palette.h"
 #include "fitter/fitter.h"
@@ -102,11 +103,12 @@ std::pair<std::string, std::string> PairOfLine(const std::string& line, const st
 // cannot be read or measured writes {"status": "error", "message": ..., "line": n} and the others
 // still run. Lines that are blank or start with '#' are skipped.
 void RunDetectPairs(const DetectArgs& args) {
+  CheckInputFile(args.pairs_file, "detect: the pair list");
   const Measurer measure(args);
   std::ifstream in(args.pairs_file);
   HANDFIT_CHECK(in.good(), "detect: cannot read the pair list '" << args.pairs_file << "'");
   const std::filesystem::path folder = std::filesystem::path(args.pairs_file).parent_path();
-  std::ostringstream out;
+  LineOutput out(args.out_file);
   long line_no = 0, pairs = 0, errors = 0, markers = 0;
   for (std::string line; std::getline(in, line);) {
     ++line_no;
@@ -124,25 +126,25 @@ void RunDetectPairs(const DetectArgs& args) {
       ++errors;
     }
     record["line"] = line_no;
-    out << record.dump() << "\n";
+    out.Write(record.dump() + "\n");
   }
-  WriteTextFile(args.out_file, out.str());
-  std::cout << "detected " << pairs << " pairs (" << markers << " markers triangulated), " << errors
-            << " pairs failed\nwrote " << args.out_file << "\n";
+  out.Close();
+  MessageStream(args.out_file) << "detected " << pairs << " pairs (" << markers << " markers triangulated), " << errors
+                               << " pairs failed\nwrote " << args.out_file << "\n";
 }
 
-void PrintSummary(const StereoMarkers& result) {
+void PrintSummary(const StereoMarkers& result, std::ostream& out) {
   const auto& names = MarkerNames();
-  std::cout << "markers: " << result.markers_in_cam1.NumPresent() << "/" << kNumMarkers << " measured (camera-1 frame)\n";
+  out << "markers: " << result.markers_in_cam1.NumPresent() << "/" << kNumMarkers << " measured (camera-1 frame)\n";
   for (int m = 0; m < kNumMarkers; ++m) {
     const MarkerDiagnostics& d = result.diagnostics[m];
-    std::cout << "  " << names[m] << ": " << MarkerStatusName(d.status);
+    out << "  " << names[m] << ": " << MarkerStatusName(d.status);
     if (d.status == MarkerStatus::kOk) {
       const Eigen::Vector3d& p = *result.markers_in_cam1.position_mm[m];
-      std::cout << " (" << p.x() << ", " << p.y() << ", " << p.z() << ") mm, epipolar " << d.epipolar_distance_px
-                << " px, reprojection " << d.reprojection_error_px << " px";
+      out << " (" << p.x() << ", " << p.y() << ", " << p.z() << ") mm, epipolar " << d.epipolar_distance_px
+          << " px, reprojection " << d.reprojection_error_px << " px";
     }
-    std::cout << "\n";
+    out << "\n";
   }
 }
 
@@ -157,21 +159,21 @@ void RunDetect(const DetectArgs& args) {
   HANDFIT_CHECK(!args.left_file.empty() && !args.right_file.empty(), "detect: give both --left and --right");
   const StereoMarkers result = Measure(args);
   WriteJsonFile(args.out_file, StereoMarkersToJson(result));
-  PrintSummary(result);
-  std::cout << "wrote " << args.out_file << "\n";
+  PrintSummary(result, MessageStream(args.out_file));
+  MessageStream(args.out_file) << "wrote " << args.out_file << "\n";
 }
 
 void RunTrack(const DetectArgs& args) {
   const FitOptions options = FitOptionsFromCli("track", args.method, args.hand_scale, args.prior);
   const StereoMarkers markers = Measure(args);
-  PrintSummary(markers);
+  PrintSummary(markers, MessageStream(args.out_file));
   const HandFitter fitter{HandModel()};
   const FitResult fit = FitObservations(fitter, markers.Observations(), options, !args.ignore_rays);
   Json json = FitResultToJson(fit);
   json["frame"] = "camera1";
   json["detection"] = StereoMarkersToJson(markers);
   WriteJsonFile(args.out_file, json);
-  std::cout << fit.Summary() << "\nwrote " << args.out_file << "\n";
+  MessageStream(args.out_file) << fit.Summary() << "\nwrote " << args.out_file << "\n";
   HANDFIT_CHECK(fit.status != FitStatus::kFailed, "track: fit failed: " << fit.message);
 }
 

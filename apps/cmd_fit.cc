@@ -2,8 +2,8 @@
 // handfit solution-functions: regenerate the solution-function coefficients (assets/).
 
 #include <chrono>
-#include <deque>
 #include <cmath>
+#include <deque>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -14,8 +14,10 @@
 #include "apps/commands.h"
 #include "apps/fit_options_cli.h"
 #include "core/check.h"
+#include "core/input_file.h"
 #include "core/json_io.h"
 #include "core/marker_set.h"
+#include "core/output_file.h"
 #include "core/stopwatch.h"
 #include "fitter/fitter.h"
 #include "fitter/solution_functions.h"
@@ -68,11 +70,12 @@ FitResult TrackObservations(HandTracker& tracker, const MarkerObservations& obse
   return tracker.Track(observations, frame);
 }
 
-// The batch's output lines, in input order. With a smoother, a fitted frame's line waits until the
-// smoother releases it; any other line (a failed fit, a bad line) first releases the waiting ones.
+// The batch's output lines, in input order, written to the file as they are computed. With a
+// smoother, a fitted frame's line waits until the smoother releases it; any other line (a failed
+// fit, a bad line) first releases the waiting ones.
 class BatchOutput {
  public:
-  BatchOutput(const HandModel& model, std::optional<int> lag) : model_(&model) {
+  BatchOutput(const HandModel& model, std::optional<int> lag, const std::string& path) : model_(&model), out_(path) {
     if (lag) smoother_.emplace(model, *lag, /*with_covariance=*/true);
   }
   // `frame`: the tracker's record of a fit that did not fail (with a smoother); `covariance`: the
@@ -91,11 +94,11 @@ class BatchOutput {
   void Other(long line, Json record) {
     if (smoother_) Write(smoother_->Flush());
     record["line"] = line;
-    out_ << record.dump() << "\n";
+    out_.Write(record.dump() + "\n");
   }
-  std::string Finish() {
+  void Finish() {
     if (smoother_) Write(smoother_->Flush());
-    return out_.str();
+    out_.Close();
   }
 
  private:
@@ -112,14 +115,14 @@ class BatchOutput {
       record["smoothed"] = {{"later_frames", r.later_frames}};
       record["sd"] = PoseSdToJson(r.pose_covariance);
       record["line"] = w.line;
-      out_ << record.dump() << "\n";
+      out_.Write(record.dump() + "\n");
     }
   }
 
   const HandModel* model_;
   std::optional<FixedLagSmoother> smoother_;
   std::deque<Waiting> waiting_;
-  std::ostringstream out_;
+  LineOutput out_;
 };
 
 void RunFit(const FitArgs& args) {
@@ -138,13 +141,14 @@ void RunFit(const FitArgs& args) {
     const MarkerObservations observations = MarkerObservationsFromJson(json, args.markers_file);
     const FitResult result = FitObservations(fitter, observations, options, !args.ignore_rays);
     WriteJsonFile(args.out_file, FitResultToJson(result));
-    std::cout << result.Summary() << "\nwrote " << args.out_file << "\n";
+    MessageStream(args.out_file) << result.Summary() << "\nwrote " << args.out_file << "\n";
     HANDFIT_CHECK(result.status != FitStatus::kFailed, "fit failed: " << result.message);
     return;
   }
+  CheckInputFile(args.markers_file, "fit: --markers");
   std::ifstream in(args.markers_file);
   HANDFIT_CHECK(in.good(), "fit: cannot read '" << args.markers_file << "'");
-  BatchOutput out(fitter.model(), args.smooth_lag);
+  BatchOutput out(fitter.model(), args.smooth_lag, args.out_file);
   std::string line;
   long line_no = 0, fitted = 0, errors = 0;
   std::array<long, 4> by_status{};
@@ -180,13 +184,14 @@ void RunFit(const FitArgs& args) {
     ++by_status[static_cast<int>(result->status)];
     ++fitted;
   }
-  WriteTextFile(args.out_file, out.Finish());
+  out.Finish();
   const double seconds = start.ElapsedS();
-  std::cout << "fitted " << fitted << " marker sets (ok " << by_status[0] << ", clamped " << by_status[1]
-            << ", partial " << by_status[2] << ", failed " << by_status[3] << "), " << errors
-            << " bad lines, in " << seconds << " s";
-  if (args.smooth_lag) std::cout << ", smoothed over up to " << *args.smooth_lag << " later frames";
-  std::cout << "\nwrote " << args.out_file << "\n";
+  std::ostream& message = MessageStream(args.out_file);
+  message << "fitted " << fitted << " marker sets (ok " << by_status[0] << ", clamped " << by_status[1] << ", partial "
+          << by_status[2] << ", failed " << by_status[3] << "), " << errors << " bad lines, in " << seconds
+          << " s, peak memory " << static_cast<int>(PeakResidentMemoryMb()) << " MB";
+  if (args.smooth_lag) message << ", smoothed over up to " << *args.smooth_lag << " later frames";
+  message << "\nwrote " << args.out_file << "\n";
 }
 
 struct SolutionFunctionArgs {

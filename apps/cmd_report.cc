@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "core/parse_number.h"
 #include "reports/report.h"
 
 namespace handfit::cli {
@@ -14,7 +15,7 @@ namespace {
 struct ReportArgs {
   std::string out = "report";
   bool quick = false;
-  uint64_t seed = 1;
+  std::string seed = "1";  // parsed by ParseUnsigned: CLI11 would wrap "-5" to 2^64 - 5
   int noise_trials = 0;
   int sweep_trials = 0;
   int fixed_gesture_trials = 0;
@@ -32,7 +33,8 @@ void RegisterReportCommand(CLI::App& app) {
                 "DIR/index.html, DIR/metrics.json and the gnuplot PNG figures");
   cmd->add_option("--out", args->out, "output folder")->capture_default_str();
   cmd->add_flag("--quick", args->quick, "fewer trials, same code (CI)");
-  cmd->add_option("--seed", args->seed, "seed of every random draw")->capture_default_str();
+  cmd->add_option("--seed", args->seed, "seed of every random draw (an integer in [0, 2^64 - 1])")
+      ->capture_default_str();
   cmd->add_option("--noise-trials", args->noise_trials,
                   "trials per noise level of Figs. 10-11 (default: 1000, quick 100)");
   cmd->add_option("--sweep-trials", args->sweep_trials, "trials per level of the 0-10 mm sweep (default: 200, quick 30)");
@@ -52,7 +54,7 @@ void RegisterReportCommand(CLI::App& app) {
     ReportOptions options;
     options.out_dir = args->out;
     options.quick = args->quick;
-    options.seed = args->seed;
+    options.seed = ParseUnsigned(args->seed, "report: --seed");
     options.noise_trials = args->noise_trials;
     options.sweep_trials = args->sweep_trials;
     options.fixed_gesture_trials = args->fixed_gesture_trials;
@@ -60,7 +62,7 @@ void RegisterReportCommand(CLI::App& app) {
     options.only = args->only;
     options.marker_noise = NoiseDistributionFromName(args->marker_noise);
     options.command = "handfit report --out " + args->out + (args->quick ? " --quick" : "") + " --seed " +
-                      std::to_string(args->seed);
+                      std::to_string(options.seed);
     // Every option given, so the page's command line reproduces the run.
     if (args->noise_trials > 0) options.command += " --noise-trials " + std::to_string(args->noise_trials);
     if (args->sweep_trials > 0) options.command += " --sweep-trials " + std::to_string(args->sweep_trials);

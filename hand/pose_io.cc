@@ -55,6 +55,8 @@ HandPose PoseFromJson(const HandModel& model, const Json& json, const std::strin
   }
   HANDFIT_CHECK(json.contains("angles_deg") && json["angles_deg"].is_object(),
                 context << ": missing object 'angles_deg'");
+  HANDFIT_CHECK(!json.contains("constrained") || json["constrained"].is_boolean(),
+                context << ": 'constrained' must be true or false, got " << json["constrained"].dump());
   const bool constrained = json.value("constrained", true);
   const Json& angles = json["angles_deg"];
   for (const auto& [key, value] : angles.items()) {

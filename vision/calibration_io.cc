@@ -9,6 +9,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/check.h"
+#include "core/input_file.h"
 
 namespace handfit {
 namespace {
@@ -181,6 +182,7 @@ StereoCalibration ReadStereoCalibration(const std::string& path) {
   if (!std::filesystem::exists(path)) {
     throw std::runtime_error(StrCat("calibration file '", path, "' does not exist"));
   }
+  CheckInputFile(path, "calibration file");  // a directory would reach OpenCV as an assertion
   cv::FileStorage fs;
   OpenStorage(fs, path, 0, StrCat("calibration file '", path, "'"));
   return CalibrationFromStorage(fs, path);

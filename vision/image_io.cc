@@ -1,7 +1,8 @@
 #include "vision/image_io.h"
 
-#include <filesystem>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 #include <opencv2/core.hpp>
@@ -9,13 +10,27 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/check.h"
+#include "core/image_limits.h"
 
 namespace handfit {
+namespace {
+
+// A PNG's size from its header, checked against the memory budget before OpenCV inflates it.
+void CheckPngSizeBeforeDecoding(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string header(24, '\0');
+  in.read(header.data(), static_cast<std::streamsize>(header.size()));
+  header.resize(static_cast<size_t>(in.gcount()));
+  if (const auto size = PngSize(header)) CheckImageSize(size->first, size->second, StrCat("image file '", path, "'"));
+}
+
+}  // namespace
 
 ImageRgb8 ReadImageRgb(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
     throw std::runtime_error(StrCat("image file '", path, "' does not exist"));
   }
+  CheckPngSizeBeforeDecoding(path);
   cv::Mat raw;
   try {
     raw = cv::imread(path, cv::IMREAD_UNCHANGED);
@@ -23,6 +38,7 @@ ImageRgb8 ReadImageRgb(const std::string& path) {
     throw std::runtime_error(StrCat("image file '", path, "' cannot be decoded: ", e.what()));
   }
   if (raw.empty()) throw std::runtime_error(StrCat("image file '", path, "' cannot be decoded as an image"));
+  CheckImageSize(raw.cols, raw.rows, StrCat("image file '", path, "'"));
   cv::Mat bytes;
   if (raw.depth() == CV_16U) {
     raw.convertTo(bytes, CV_8U, 1.0 / 257.0);
