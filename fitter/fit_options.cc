@@ -58,7 +58,7 @@ void PosePrior::Check() const {
 void FitOptions::Check() const {
   if (hand_scale.has_value()) {
     HANDFIT_CHECK(std::isfinite(*hand_scale) && *hand_scale >= 0.5 && *hand_scale <= 2.0,
-                  "hand scale " << *hand_scale << " outside [0.5, 2]");
+                  "hand scale " << ExactNumber(*hand_scale) << " outside [0.5, 2]");
   }
   HANDFIT_CHECK(wrist_grid_steps >= 4 && wrist_grid_steps <= 720,
                 "wrist grid steps " << wrist_grid_steps << " outside [4, 720]");

@@ -14,6 +14,7 @@
 #include "fitter/finger_fit.h"
 #include "fitter/finger_prior.h"
 #include "fitter/fit_state.h"
+#include "fitter/marker_plausibility.h"
 #include "fitter/pose_prior.h"
 #include "fitter/refine.h"
 #include "fitter/solution_functions.h"
@@ -470,6 +471,7 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
   };
   FitInput in;
   if (const std::string why = ReadPresence(markers, &in); !why.empty()) return fail(why);
+  if (const std::string why = ImplausibleMarkers(im.model, markers); !why.empty()) return fail(why);
   in.s = ScaleRelativeToModel(im.model, markers, options);
   const double effective = im.model.scale().uniform * in.s;
   if (!(effective >= 0.5 && effective <= 2.0)) return fail(StrCat("hand scale ", effective, " outside [0.5, 2]"));

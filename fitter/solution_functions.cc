@@ -35,10 +35,20 @@ std::array<double, 3> FlexAngles(const HandModel& model, Finger f, double t2_rad
   return {t2_rad, t3_rad, model.constraints().dip_from_pip * t3_rad};
 }
 
+constexpr double kMaxGridPoints = 4e6;  // ~1 GB while fitting
+
 std::vector<Sample> GridSamples(const HandModel& model, Finger f, double step_deg) {
   const JointLimit l2 = Theta2Limit(model, f), l3 = Theta3Limit(model, f);
-  const int n2 = static_cast<int>(std::lround(RadToDeg(l2.upper - l2.lower) / step_deg));
-  const int n3 = static_cast<int>(std::lround(RadToDeg(l3.upper - l3.lower) / step_deg));
+  const double n2_real = std::round(RadToDeg(l2.upper - l2.lower) / step_deg);
+  const double n3_real = std::round(RadToDeg(l3.upper - l3.lower) / step_deg);
+  // The fit holds about 250 bytes per grid point (the sample, three design rows, the QR's copy).
+  HANDFIT_CHECK((n2_real + 1) * (n3_real + 1) <= kMaxGridPoints,
+                "solution functions: a grid step of " << step_deg << " deg makes " << (n2_real + 1) * (n3_real + 1)
+                                                      << " grid points for the " << FingerName(f)
+                                                      << " finger, over the budget of " << kMaxGridPoints
+                                                      << " (about 250 bytes each); use a step of at least 0.1 deg");
+  const int n2 = static_cast<int>(n2_real);
+  const int n3 = static_cast<int>(n3_real);
   std::vector<Sample> samples;
   samples.reserve(static_cast<size_t>((n2 + 1) * (n3 + 1)));
   for (int i = 0; i <= n2; ++i) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
@@ -146,14 +147,22 @@ void TrackerOptions::Check() const {
   HANDFIT_CHECK(!fit.finger_prior.has_value() && !fit.pose_prior.has_value(),
                 "the tracker's fit options must not hold a finger or pose prior");
   fit.Check();
-  HANDFIT_CHECK(std::isfinite(marker_noise_mm) && marker_noise_mm > 0,
-                "tracker: marker noise " << marker_noise_mm << " mm must be > 0 and finite");
+  // Outside these ranges the filter's information matrices span more than double precision holds
+  // (a marker sigma of 1e-6 mm against a motion sd of 1e6 mm): good frames would fail the prior's
+  // checks. No camera measures markers better than 0.01 mm, and no hand moves 1 m or 180 deg in
+  // one frame.
+  HANDFIT_CHECK(
+      std::isfinite(marker_noise_mm) && marker_noise_mm >= kMinMarkerNoiseMm && marker_noise_mm <= kMaxMarkerNoiseMm,
+      "tracker: marker noise " << ExactNumber(marker_noise_mm) << " mm outside [" << kMinMarkerNoiseMm << ", "
+                               << kMaxMarkerNoiseMm << "]");
   for (const auto& [what, m] : {std::pair<const char*, const MotionNoise*>{"motion noise", &motion},
                                 {"acceleration noise", &acceleration}}) {
-    for (const auto& [name, v] : {std::pair<const char*, double>{"translation", m->translation_mm},
-                                  {"rotation", m->rotation_deg},
-                                  {"finger", m->finger_deg}}) {
-      HANDFIT_CHECK(std::isfinite(v) && v > 0, "tracker: " << what << " (" << name << ") " << v << " must be > 0");
+    for (const auto& [name, v, hi] : {std::tuple<const char*, double, double>{"translation", m->translation_mm, 1000.0},
+                                      {"rotation", m->rotation_deg, 180.0},
+                                      {"finger", m->finger_deg, 180.0}}) {
+      HANDFIT_CHECK(std::isfinite(v) && v >= kMinMotionSd && v <= hi,
+                    "tracker: " << what << " (" << name << ") " << ExactNumber(v) << " outside [" << kMinMotionSd
+                                << ", " << hi << "] (mm or deg per frame)");
     }
   }
   HANDFIT_CHECK(std::isfinite(gate_chi2) && gate_chi2 > 0, "tracker: gate " << gate_chi2 << " must be > 0");

@@ -38,6 +38,12 @@ MotionModel MotionModelFromName(const std::string& name);  // throws std::invali
 // One standard deviation per frame (random walk: of the pose's change; constant velocity: of the
 // velocity's change) for the wrist translation, the wrist rotation about each body axis, and each
 // finger parameter.
+// The ranges TrackerOptions::Check accepts: translation up to 1000 mm, rotation and finger up to
+// 180 deg per frame; marker noise in [kMinMarkerNoiseMm, kMaxMarkerNoiseMm].
+inline constexpr double kMinMotionSd = 1e-3;
+inline constexpr double kMinMarkerNoiseMm = 0.01;
+inline constexpr double kMaxMarkerNoiseMm = 100.0;
+
 struct MotionNoise {
   double translation_mm = 5.0;
   double rotation_deg = 3.0;

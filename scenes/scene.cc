@@ -1,10 +1,12 @@
 #include "scenes/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <stdexcept>
 
 #include "core/check.h"
+#include "core/image_limits.h"
 #include "core/rng.h"
 #include "core/units.h"
 #include "hand/pose_io.h"
@@ -15,6 +17,9 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr double kMaxElevationRad = DegToRad(89.0);
+constexpr double kMinCameraDistanceMm = 50.0;  // the dataset configs' lower bound too
+constexpr double kMaxRadialDistortion = 10.0;
+constexpr double kMaxTangentialDistortion = 1.0;
 
 Eigen::Vector3d ReadVec3(const Json& object, const std::string& key, const std::string& context) {
   HANDFIT_CHECK(object.contains(key), context << ": missing key '" << key << "'");
@@ -77,6 +82,12 @@ void ReadDistortion(const Json& object, CameraIntrinsics& camera, const std::str
   for (size_t i = 0; i < d.size(); ++i) {
     HANDFIT_CHECK(d[i].is_number(), context << ": distortion[" << i << "] is not a number");
     camera.distortion[i] = d[i].get<double>();
+    // Radial terms (k1, k2, k3) beyond 10 and tangential ones beyond 1 fold the image over itself
+    // (no real lens); projected through they give NaN pixel positions.
+    const double bound = (i == 2 || i == 3) ? kMaxTangentialDistortion : kMaxRadialDistortion;
+    HANDFIT_CHECK(std::abs(camera.distortion[i]) <= bound,
+                  context << ": distortion[" << i << "] " << ExactNumber(camera.distortion[i]) << " outside [-" << bound
+                          << ", " << bound << "] (k1, k2, k3 within 10, p1, p2 within 1: no lens distorts more)");
   }
 }
 
@@ -99,7 +110,9 @@ std::string KnownGestures() {
 }  // namespace
 
 void CameraPlacement::Check() const {
-  HANDFIT_CHECK(std::isfinite(distance_mm) && distance_mm > 0, "placement: distance_mm " << distance_mm << " must be > 0");
+  HANDFIT_CHECK(std::isfinite(distance_mm) && distance_mm >= kMinCameraDistanceMm,
+                "placement: distance_mm " << distance_mm << " puts the cameras inside or against the hand (at least "
+                                          << kMinCameraDistanceMm << " mm from the look-at point)");
   HANDFIT_CHECK(std::isfinite(azimuth_rad), "placement: azimuth is not finite");
   HANDFIT_CHECK(std::isfinite(elevation_rad) && std::abs(elevation_rad) <= kMaxElevationRad,
                 "placement: elevation " << RadToDeg(elevation_rad) << " deg outside [-89, 89]");
@@ -148,9 +161,9 @@ void RigSpec::Check() const {
     throw std::invalid_argument("rig '" + name + "': " + e.what());
   }
   HANDFIT_CHECK(std::isfinite(baseline_mm) && baseline_mm > 0, "rig '" << name << "': baseline_mm " << baseline_mm << " must be > 0");
+  placement.Check();  // first: a camera inside the hand also shows as a vergence near 180 deg
   HANDFIT_CHECK(std::isfinite(vergence_rad) && std::abs(vergence_rad) < DegToRad(90),
                 "rig '" << name << "': vergence " << RadToDeg(vergence_rad) << " deg outside (-90, 90)");
-  placement.Check();
 }
 
 Eigen::Isometry3d Cam1FromWorld(const RigSpec& rig) { return WorldFromRigCamera(rig, 0).inverse(); }
@@ -182,9 +195,14 @@ RigSpec RigFromJson(const Json& json, const std::string& context) {
   RigSpec rig;
   rig.name = json.value("name", std::string("rig"));
   const Json& size = json["image_size"];
-  HANDFIT_CHECK(size.is_array() && size.size() == 2 && size[0].is_number_integer() && size[1].is_number_integer() &&
-                    size[0].get<int>() > 0 && size[1].get<int>() > 0,
+  HANDFIT_CHECK(size.is_array() && size.size() == 2 && size[0].is_number_integer() && size[1].is_number_integer(),
                 context << ": 'image_size' must be [width, height] in pixels (positive integers), got " << size.dump());
+  // Read wide, so that 4294967936 is refused as itself rather than wrapped into an int.
+  const auto side = [](const Json& v) {
+    return v.is_number_unsigned() ? static_cast<int64_t>(std::min<uint64_t>(v.get<uint64_t>(), 1ull << 62))
+                                  : v.get<int64_t>();
+  };
+  CheckImageSize(side(size[0]), side(size[1]), context + " image_size");
   const int width = size[0].get<int>();
   const int height = size[1].get<int>();
   rig.camera1 = IntrinsicsFromJson(json["intrinsics"], width, height, context + " intrinsics");
@@ -210,6 +228,11 @@ RigSpec RigFromJson(const Json& json, const std::string& context) {
   rig.placement.azimuth_rad = Degrees(OptNumber(p, "azimuth_deg", 0.0, pctx)).ToRad();
   rig.placement.elevation_rad = Degrees(OptNumber(p, "elevation_deg", 0.0, pctx)).ToRad();
   if (p.contains("look_at_mm")) rig.placement.look_at_in_world = ReadVec3(p, "look_at_mm", pctx);
+  try {
+    rig.placement.Check();  // before "converge" derives the vergence from the distance
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(pctx + ": " + e.what());
+  }
 
   if (json.contains("vergence_deg")) {
     const Json& v = json["vergence_deg"];

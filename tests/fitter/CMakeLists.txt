@@ -6,3 +6,4 @@ handfit_add_test(NAME fitter/cmd_fit_test SRCS cmd_fit_test.cc LIBS handfit::fit
 handfit_add_test(NAME fitter/ray_refine_test SRCS ray_refine_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/finger_prior_test SRCS finger_prior_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/tracker_test SRCS tracker_test.cc LIBS handfit::fitter)
+handfit_add_test(NAME fitter/marker_plausibility_test SRCS marker_plausibility_test.cc LIBS handfit::fitter)

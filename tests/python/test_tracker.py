@@ -90,7 +90,7 @@ def test_tracking_halves_the_error_of_single_fits(model):
 
 
 def test_bad_options_and_input(model):
-    with pytest.raises(ValueError, match=r"marker noise -1 mm must be > 0"):
+    with pytest.raises(ValueError, match=r"marker noise -1 mm outside \[0.01, 100\]"):
         handfit.Tracker(marker_noise_mm=-1.0)
     with pytest.raises(ValueError, match="random-jump"):
         handfit.Tracker(marker_noise_mm=1.0, motion_model="random-jump")
