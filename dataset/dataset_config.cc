@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "core/check.h"
+#include "core/image_limits.h"
 #include "core/units.h"
 #include "dataset/sha256.h"
 #include "hand/pose_io.h"
@@ -163,6 +164,7 @@ void ParseRig(const Json& j, const std::string& ctx, RigConfig* c) {
       const int64_t w = wh[0].get<int64_t>(), h = wh[1].get<int64_t>();
       HANDFIT_CHECK(w >= 16 && h >= 16 && w <= 8192 && h <= 8192,
                     name << ": resolution " << w << "x" << h << " outside 16..8192 pixels");
+      CheckImageSize(w, h, name);
       c->resolutions.push_back({static_cast<int>(w), static_cast<int>(h)});
     }
   }
@@ -256,6 +258,18 @@ Json RangeJson(const Range& r, double from_internal = 1.0) { return Json::array(
 
 }  // namespace
 
+// The 16-bit depth PNGs must hold the farthest hand pixel: the rig's largest distance plus the hand's
+// reach beyond its target (a hand of scale 2 is under 400 mm long), in depth units.
+void CheckDepthRange(const DatasetConfig& c, const std::string& context) {
+  constexpr double kHandReachMm = 400.0;
+  const double farthest_units = c.output.depth_units_per_mm * (c.rig.distance_mm.hi + kHandReachMm);
+  HANDFIT_CHECK(farthest_units <= 65535.0, Key(context, "output")
+                                               << ".depth_units_per_mm " << c.output.depth_units_per_mm
+                                               << " with rig.distance_mm up to " << c.rig.distance_mm.hi
+                                               << " mm would clamp hand depths at 65535 (16-bit PNG): at most "
+                                               << 65535.0 / (c.rig.distance_mm.hi + kHandReachMm) << " units per mm");
+}
+
 DatasetConfig DatasetConfigFromJson(const Json& json, const std::string& context, const std::string& base_dir) {
   CheckKnownKeys(json, {"format", "name", "seed", "pose", "hand_scale", "rig", "lights", "skin", "background", "markers",
                         "render", "output"},
@@ -283,6 +297,7 @@ DatasetConfig DatasetConfigFromJson(const Json& json, const std::string& context
   ParseMarkers(Section(json, "markers", context), Key(context, "markers"), &c.markers);
   ParseRender(Section(json, "render", context), Key(context, "render"), &c.render);
   ParseOutput(Section(json, "output", context), Key(context, "output"), &c.output);
+  CheckDepthRange(c, context);
   return c;
 }
 

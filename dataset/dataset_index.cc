@@ -306,6 +306,10 @@ std::map<uint64_t, const ShardPart*> CheckShardParts(const std::vector<ShardPart
 // Copies `rel` (a file or folder) from `input` into `out` when `out` lacks it, through a
 // temporary name so that `out` never holds a partial copy. Returns whether it copied.
 bool CopyIfMissing(const fs::path& input, const fs::path& out, const std::string& rel) {
+  // Paths come from shard files: only what lies inside the dataset folder is copied.
+  const fs::path normal = fs::path(rel).lexically_normal();
+  HANDFIT_CHECK(!rel.empty() && normal.is_relative() && *normal.begin() != "..",
+                "merge: path " << Json(rel).dump() << " in a shard index leaves the dataset folder");
   const fs::path target = out / rel;
   if (fs::exists(target)) return false;
   const fs::path source = input / rel;

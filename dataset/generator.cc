@@ -400,7 +400,9 @@ void RunMainLoop(const GenerateOptions& options, RunPlan* plan, Shared* shared, 
 
 void GenerateOptions::Check() const {
   HANDFIT_CHECK(!out_dir.empty(), "dataset: --out is required");
-  HANDFIT_CHECK(count >= 1, "dataset: --count must be at least 1, got " << count);
+  HANDFIT_CHECK(count >= 1 && count <= kMaxDatasetSamples,
+                "dataset: --count " << count << " outside [1, " << kMaxDatasetSamples
+                                    << "] (every sample's record is held in memory and indexed)");
   HANDFIT_CHECK(jobs >= 1 && jobs <= 256, "dataset: --jobs must be in 1..256, got " << jobs);
   layout.Check();
   if (shard) ShardSampleRange(count, *shard, layout);  // throws when K exceeds the samples or tar files

@@ -15,9 +15,14 @@
 
 namespace handfit::dataset {
 
+// The most samples a dataset may have: a run holds a record of every sample of its shard in memory
+// (about 1 KB each, with its files' checksums) and writes them into one index, so larger counts are
+// refused before any work rather than failing hours later.
+inline constexpr uint64_t kMaxDatasetSamples = 10'000'000;
+
 struct GenerateOptions {
   std::string out_dir;
-  uint64_t count = 0;
+  uint64_t count = 0;              // 1..kMaxDatasetSamples
   std::optional<ShardSpec> shard;  // none: the whole dataset, with manifest and annotations
   OutputLayout layout;             // folders (default) or webdataset (dataset/output_layout.h)
   int jobs = 1;

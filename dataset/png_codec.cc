@@ -1,10 +1,9 @@
 #include "dataset/png_codec.h"
 
-#include <libdeflate.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <libdeflate.h>
 #include <memory>
 #include <stdexcept>
 
@@ -13,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/check.h"
+#include "core/image_limits.h"
 
 namespace handfit::dataset {
 namespace {
@@ -93,6 +93,14 @@ std::string EncodePng(const uint8_t* rows, int width, int height, size_t row_byt
   return png;
 }
 
+// A PNG whose header's size fits the memory budget (core/image_limits.h): a corrupt or hostile
+// file of a few kilobytes must not inflate to gigabytes before it is refused.
+bool WithinBudget(const std::string& bytes) {
+  const auto size = PngSize(bytes);
+  return size && size->first >= 1 && size->second >= 1 && size->first <= kMaxImageSidePx &&
+         size->second <= kMaxImageSidePx && size->first * size->second <= kMaxImagePixels;
+}
+
 }  // namespace
 
 // Filters: "up" for RGB and depth (smooth vertically; within 10 % of the adaptive choice's
@@ -121,7 +129,7 @@ std::string EncodePngDepth16(const ImageDepth32f& depth_mm, double units_per_mm,
 }
 
 bool DecodePngRgb(const std::string& bytes, ImageRgb8* image) {
-  if (bytes.size() < 8 || bytes.compare(1, 3, "PNG") != 0) return false;
+  if (!WithinBudget(bytes)) return false;
   const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
   cv::Mat bgr = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
   if (bgr.empty() || bgr.type() != CV_8UC3) return false;
@@ -133,7 +141,7 @@ bool DecodePngRgb(const std::string& bytes, ImageRgb8* image) {
 }
 
 bool DecodePngGray8(const std::string& bytes, ImageGray8* image) {
-  if (bytes.size() < 8 || bytes.compare(1, 3, "PNG") != 0) return false;
+  if (!WithinBudget(bytes)) return false;
   const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
   cv::Mat gray = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
   if (gray.empty() || gray.type() != CV_8UC1) return false;
@@ -143,7 +151,7 @@ bool DecodePngGray8(const std::string& bytes, ImageGray8* image) {
 }
 
 bool DecodePng16(const std::string& bytes, int* width, int* height, std::vector<uint16_t>* values) {
-  if (bytes.size() < 8 || bytes.compare(1, 3, "PNG") != 0) return false;
+  if (!WithinBudget(bytes)) return false;
   const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
   cv::Mat depth = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
   if (depth.empty() || depth.type() != CV_16UC1) return false;

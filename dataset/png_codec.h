@@ -18,7 +18,8 @@ std::string EncodePngGray8(const ImageGray8& image, int compression);
 // value = round(depth_mm * units_per_mm), clamped to [0, 65535].
 std::string EncodePngDepth16(const ImageDepth32f& depth_mm, double units_per_mm, int compression);
 
-// Decoders return false when the bytes are not a PNG of the expected type.
+// Decoders return false when the bytes are not a PNG of the expected type, or when its header
+// gives a size beyond the memory budget (core/image_limits.h; checked before decoding).
 bool DecodePngRgb(const std::string& bytes, ImageRgb8* image);
 bool DecodePngGray8(const std::string& bytes, ImageGray8* image);
 bool DecodePng16(const std::string& bytes, int* width, int* height, std::vector<uint16_t>* values);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <stdexcept>
 
@@ -114,6 +115,12 @@ TarListing ListTarFile(const std::string& path) {
 std::string ReadFileRange(const std::string& path, uint64_t offset, uint64_t size) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error("cannot read '" + path + "'");
+  // Checked before allocating: a corrupt index may give any offset and size.
+  std::error_code error;
+  const uint64_t file_bytes = std::filesystem::file_size(path, error);
+  if (error || offset > file_bytes || size > file_bytes - offset) {
+    throw std::runtime_error(StrCat("'", path, "' is shorter than ", offset, " + ", size, " bytes"));
+  }
   in.seekg(static_cast<std::streamoff>(offset));
   std::string bytes(size, '\0');
   if (!in.read(bytes.data(), static_cast<std::streamsize>(size)))

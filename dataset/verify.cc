@@ -46,6 +46,12 @@ void ReadAnnotations(const Json& manifest, DatasetContext* ctx, VerifyReport* re
   try {
     for (const Json& a : manifest.at("annotations")) {
       const std::string path = a.at("path").get<std::string>();
+      if (path != "annotations/left.json" && path != "annotations/right.json") {
+        out->Add("", "manifest.json",
+                 StrCat("annotation path ", Json(path).dump(),
+                        " is not annotations/left.json or annotations/right.json (not read)"));
+        continue;
+      }
       std::string bytes;
       try {
         bytes = ReadFileBytes((ctx->root / path).string());
@@ -95,6 +101,22 @@ std::array<const Json*, 2> FindCoco(const DatasetContext& ctx, uint64_t index, c
   return found;
 }
 
+// A sample folder holds SampleFileNames() and the checksums of them.
+bool IsSampleFileName(const std::string& name) {
+  const std::vector<std::string>& names = SampleFileNames();
+  return name == "checksums.sha256" || std::find(names.begin(), names.end(), name) != names.end();
+}
+
+// Files in a sample folder that no sample has.
+void ReportExtraFiles(const fs::path& root, const std::string& rel_dir, const std::string& sample,
+                      VerifyCollector* out) {
+  std::error_code error;
+  for (fs::directory_iterator it(root / rel_dir, error), end; !error && it != end; it.increment(error)) {
+    const std::string name = it->path().filename().string();
+    if (!IsSampleFileName(name)) out->Add(sample, rel_dir + "/" + name, "extra file: not part of a sample");
+  }
+}
+
 // Size and SHA-256 of `bytes` against a manifest or index entry.
 void CheckBytes(const std::string& sample, const std::string& path, const std::string& bytes, const Json& entry,
                 const char* listed_in, VerifyCollector* out) {
@@ -117,9 +139,20 @@ uint64_t VerifyFolders(const Json& manifest, const DatasetContext& ctx, int jobs
     check.sample = SampleDirName(index, ctx.count);
     const std::string rel_dir = SampleRelDir(index, ctx.count);
     check.file_prefix = rel_dir + "/";
+    std::set<std::string> listed_names;
     try {
       for (const Json& f : entry.at("files")) {
         const std::string path = f.at("path").get<std::string>();
+        // Only the sample's own files are read: a path elsewhere ("../../etc/passwd") is a problem.
+        const std::string name = path.substr(0, check.file_prefix.size()) == check.file_prefix
+                                     ? path.substr(check.file_prefix.size())
+                                     : std::string();
+        if (!IsSampleFileName(name)) {
+          out->Add(check.sample, "manifest.json",
+                   StrCat("file path ", Json(path).dump(), " is not one of the files of ", rel_dir, " (not read)"));
+          continue;
+        }
+        listed_names.insert(name);
         std::string bytes;
         try {
           bytes = ReadFileBytes((ctx.root / path).string());
@@ -129,14 +162,18 @@ uint64_t VerifyFolders(const Json& manifest, const DatasetContext& ctx, int jobs
         }
         ++files_checked;
         CheckBytes(check.sample, path, bytes, f, "manifest", out);
-        check.files.emplace(path.substr(path.rfind('/') + 1), std::move(bytes));
+        check.files.emplace(name, std::move(bytes));
       }
     } catch (const std::exception& e) {
       out->Add(check.sample, "manifest.json", std::string("malformed sample entry: ") + e.what());
       return;
     }
-    for (const std::string& name : SampleFileNames())
-      if (!check.files.count(name) && !fs::exists(ctx.root / rel_dir / name)) out->Add(check.sample, rel_dir + "/" + name, "missing");
+    for (const std::string& name : SampleFileNames()) {
+      if (listed_names.count(name)) continue;  // reported above when missing
+      out->Add(check.sample, rel_dir + "/" + name,
+               fs::exists(ctx.root / rel_dir / name) ? "not listed in the manifest" : "missing");
+    }
+    ReportExtraFiles(ctx.root, rel_dir, check.sample, out);
     check.calib_path = (ctx.root / rel_dir / "calib.yml").string();
     check.coco = FindCoco(ctx, index, check.sample, out);
     check.count = ctx.count;
@@ -174,6 +211,11 @@ std::optional<TarIndex> VerifyTarFile(const Json& entry, const DatasetContext& c
     index = ParseTarIndex(Json::parse(index_text), index_rel);
   } catch (const std::exception& e) {
     out->Add("", index_rel, e.what());
+    return std::nullopt;
+  }
+  if (index->tar_path != tar_rel) {
+    out->Add("", index_rel,
+             StrCat("names its tar file ", Json(index->tar_path).dump(), ", expected ", tar_rel, " (not read)"));
     return std::nullopt;
   }
   const std::string tar_path = (ctx.root / tar_rel).string();
@@ -276,7 +318,14 @@ VerifyReport VerifyDataset(const std::string& dataset_dir, int jobs) {
   Json manifest;
   try {
     manifest = ReadJsonFile((ctx.root / "manifest.json").string());
-    HANDFIT_CHECK(manifest.value("format", "") == "handfit.dataset/1", "not a handfit.dataset/1 manifest");
+    HANDFIT_CHECK(manifest.is_object() && manifest.value("format", Json()) == "handfit.dataset/1",
+                  "not a handfit.dataset/1 manifest");
+    for (const char* key : {"count", "config", "config_hash"})
+      HANDFIT_CHECK(manifest.contains(key), "missing key '" << key << "'");
+    HANDFIT_CHECK(manifest["count"].is_number_unsigned(),
+                  "'count' must be a non-negative integer, got " << manifest["count"].dump());
+    HANDFIT_CHECK(manifest["config_hash"].is_string(),
+                  "'config_hash' must be a string, got " << manifest["config_hash"].dump());
     ctx.count = manifest.at("count").get<uint64_t>();
     ctx.layout = LayoutFromJson(manifest);
     const std::string hash = "sha256:" + Sha256Hex(manifest.at("config").dump());

@@ -25,6 +25,25 @@ namespace {
 
 Eigen::Vector3d Vec3(const Json& j) { return {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()}; }
 
+// A hand pixel whose depth is 65535 was clamped by the 16-bit encoding (depth_units_per_mm too
+// large for the distance): its depth is lost, though the file decodes.
+template <typename Problem>
+void CheckDepthNotSaturated(const ImageGray8& mask, const std::vector<uint16_t>& depth, const std::string& view,
+                            const Problem& problem) {
+  if (depth.size() != mask.data.size()) return;
+  size_t hand = 0, saturated = 0;
+  for (size_t i = 0; i < depth.size(); ++i) {
+    if (mask.data[i] == 0) continue;
+    ++hand;
+    saturated += depth[i] == 65535 ? 1 : 0;
+  }
+  if (saturated > 0) {
+    problem(view + "_depth.png", StrCat(saturated, " of ", hand,
+                                        " hand pixels clamped at 65535 (depth_units_per_mm "
+                                        "too large for the distance: their depth is lost)"));
+  }
+}
+
 }  // namespace
 
 void CheckSampleContents(const SampleToCheck& s, VerifyCollector* out) {
@@ -55,6 +74,7 @@ void CheckSampleContents(const SampleToCheck& s, VerifyCollector* out) {
   // Images.
   std::array<ImageGray8, 2> masks;
   std::array<bool, 2> mask_ok{};
+  std::array<std::vector<uint16_t>, 2> depths;  // empty unless decoded
   for (int view = 0; view < 2; ++view) {
     const std::string name = kViewNames[view];
     const CameraIntrinsics* cam = calib ? (view == 0 ? &calib->camera1 : &calib->camera2) : nullptr;
@@ -72,9 +92,9 @@ void CheckSampleContents(const SampleToCheck& s, VerifyCollector* out) {
     }
     if (const std::string* b = get(name + "_depth.png")) {
       int w = 0, h = 0;
-      std::vector<uint16_t> values;
-      if (!DecodePng16(*b, &w, &h, &values)) {
+      if (!DecodePng16(*b, &w, &h, &depths[view])) {
         problem(name + "_depth.png", "does not decode as a 16-bit grey PNG");
+        depths[view].clear();
       } else {
         check_size(name + "_depth.png", w, h);
       }
@@ -94,6 +114,9 @@ void CheckSampleContents(const SampleToCheck& s, VerifyCollector* out) {
         }
       }
     }
+  }
+  for (int view = 0; view < 2; ++view) {
+    if (mask_ok[view]) CheckDepthNotSaturated(masks[view], depths[view], kViewNames[view], problem);
   }
   if (!calib || truth.is_null()) return;
   try {

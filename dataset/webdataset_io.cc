@@ -180,6 +180,12 @@ TarIndex ParseTarIndex(const Json& j, const std::string& context) {
       for (const Json& m : s.at("members")) {
         sample.members.push_back({m.at("name").get<std::string>(), m.at("sha256").get<std::string>(),
                                   m.at("bytes").get<uint64_t>(), m.at("offset").get<uint64_t>()});
+        // A member is the sample's key, a dot and a file name (the WebDataset convention).
+        const std::string& name = sample.members.back().name;
+        HANDFIT_CHECK(name.size() > sample.key.size() + 1 && name.compare(0, sample.key.size(), sample.key) == 0 &&
+                          name[sample.key.size()] == '.',
+                      "member " << Json(name).dump() << " does not start with its sample's key "
+                                << Json(sample.key).dump() << " and a dot");
       }
       index.samples.push_back(std::move(sample));
     }
