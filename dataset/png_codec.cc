@@ -5,14 +5,11 @@
 #include <cstring>
 #include <libdeflate.h>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include "core/check.h"
-#include "core/image_limits.h"
+#include "vision/png_decode.h"
 
 namespace handfit::dataset {
 namespace {
@@ -93,14 +90,6 @@ std::string EncodePng(const uint8_t* rows, int width, int height, size_t row_byt
   return png;
 }
 
-// A PNG whose header's size fits the memory budget (core/image_limits.h): a corrupt or hostile
-// file of a few kilobytes must not inflate to gigabytes before it is refused.
-bool WithinBudget(const std::string& bytes) {
-  const auto size = PngSize(bytes);
-  return size && size->first >= 1 && size->second >= 1 && size->first <= kMaxImageSidePx &&
-         size->second <= kMaxImageSidePx && size->first * size->second <= kMaxImagePixels;
-}
-
 }  // namespace
 
 // Filters: "up" for RGB and depth (smooth vertically; within 10 % of the adaptive choice's
@@ -129,37 +118,31 @@ std::string EncodePngDepth16(const ImageDepth32f& depth_mm, double units_per_mm,
 }
 
 bool DecodePngRgb(const std::string& bytes, ImageRgb8* image) {
-  if (!WithinBudget(bytes)) return false;
-  const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
-  cv::Mat bgr = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
-  if (bgr.empty() || bgr.type() != CV_8UC3) return false;
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-  *image = ImageRgb8(rgb.cols, rgb.rows);
-  for (int y = 0; y < rgb.rows; ++y) std::copy(rgb.ptr<uint8_t>(y), rgb.ptr<uint8_t>(y) + 3 * rgb.cols, image->Pixel(0, y));
+  std::string error;
+  const std::optional<DecodedPng> png = DecodePngAs(bytes, PngPixels::kRgb8, &error);
+  if (!png) return false;
+  *image = ImageRgb8(png->width, png->height);
+  std::copy(png->data.begin(), png->data.end(), image->Pixel(0, 0));
   return true;
 }
 
 bool DecodePngGray8(const std::string& bytes, ImageGray8* image) {
-  if (!WithinBudget(bytes)) return false;
-  const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
-  cv::Mat gray = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
-  if (gray.empty() || gray.type() != CV_8UC1) return false;
-  *image = ImageGray8(gray.cols, gray.rows);
-  for (int y = 0; y < gray.rows; ++y) std::copy(gray.ptr<uint8_t>(y), gray.ptr<uint8_t>(y) + gray.cols, image->Pixel(0, y));
+  std::string error;
+  const std::optional<DecodedPng> png = DecodePngAs(bytes, PngPixels::kGray8, &error);
+  if (!png) return false;
+  *image = ImageGray8(png->width, png->height);
+  std::copy(png->data.begin(), png->data.end(), image->Pixel(0, 0));
   return true;
 }
 
 bool DecodePng16(const std::string& bytes, int* width, int* height, std::vector<uint16_t>* values) {
-  if (!WithinBudget(bytes)) return false;
-  const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
-  cv::Mat depth = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
-  if (depth.empty() || depth.type() != CV_16UC1) return false;
-  *width = depth.cols;
-  *height = depth.rows;
-  values->resize(static_cast<size_t>(depth.cols) * depth.rows);
-  for (int y = 0; y < depth.rows; ++y)
-    std::copy(depth.ptr<uint16_t>(y), depth.ptr<uint16_t>(y) + depth.cols, values->data() + static_cast<size_t>(y) * depth.cols);
+  std::string error;
+  const std::optional<DecodedPng> png = DecodePngAs(bytes, PngPixels::kGray16, &error);
+  if (!png) return false;
+  *width = png->width;
+  *height = png->height;
+  values->resize(png->data.size() / 2);
+  std::memcpy(values->data(), png->data.data(), png->data.size());
   return true;
 }
 

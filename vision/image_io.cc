@@ -3,6 +3,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <stdexcept>
 
 #include <opencv2/core.hpp>
@@ -11,17 +12,27 @@
 
 #include "core/check.h"
 #include "core/image_limits.h"
+#include "vision/png_decode.h"
 
 namespace handfit {
 namespace {
 
-// A PNG's size from its header, checked against the memory budget before OpenCV inflates it.
-void CheckPngSizeBeforeDecoding(const std::string& path) {
+std::string ReadFileBytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  std::string header(24, '\0');
-  in.read(header.data(), static_cast<std::streamsize>(header.size()));
-  header.resize(static_cast<size_t>(in.gcount()));
-  if (const auto size = PngSize(header)) CheckImageSize(size->first, size->second, StrCat("image file '", path, "'"));
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in.good() && !in.eof()) throw std::runtime_error(StrCat("image file '", path, "' cannot be read"));
+  return bytes;
+}
+
+// A PNG is checked by libpng first: its size against the memory budget before anything is
+// inflated, and a corrupt one refused with libpng's reason, which OpenCV would print on stderr.
+void CheckPngBeforeDecoding(const std::string& path, const std::string& bytes) {
+  const auto size = PngSize(bytes);
+  if (!size) return;
+  CheckImageSize(size->first, size->second, StrCat("image file '", path, "'"));
+  if (const std::string error = PngDecodeError(bytes); !error.empty()) {
+    throw std::runtime_error(StrCat("image file '", path, "' is not a valid PNG: ", error));
+  }
 }
 
 }  // namespace
@@ -30,10 +41,12 @@ ImageRgb8 ReadImageRgb(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
     throw std::runtime_error(StrCat("image file '", path, "' does not exist"));
   }
-  CheckPngSizeBeforeDecoding(path);
+  const std::string bytes_in_file = ReadFileBytes(path);
+  CheckPngBeforeDecoding(path, bytes_in_file);
   cv::Mat raw;
   try {
-    raw = cv::imread(path, cv::IMREAD_UNCHANGED);
+    const cv::Mat encoded(1, static_cast<int>(bytes_in_file.size()), CV_8UC1, const_cast<char*>(bytes_in_file.data()));
+    raw = cv::imdecode(encoded, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     throw std::runtime_error(StrCat("image file '", path, "' cannot be decoded: ", e.what()));
   }

@@ -25,7 +25,9 @@ END = "<!-- catalogue:end -->"
 TIMEOUT_S = 180
 # What a crash or a sanitizer prints; none of it may appear in any run.
 FORBIDDEN = ["AddressSanitizer", "LeakSanitizer", "runtime error:", "terminate called", "Segmentation fault",
-             "std::bad_alloc", "Assertion", "json.exception"]
+             "std::bad_alloc", "Assertion", "json.exception",
+             # the libraries' own chatter around the command's message
+             "libpng error", "libpng warning", "[ WARN:", "[ERROR:", "Logging before InitGoogleLogging"]
 
 
 def catalogue_rows(doc_path):
@@ -49,6 +51,15 @@ def catalogue_rows(doc_path):
 def write_json(path, value):
     with open(path, "w", encoding="utf-8") as f:
         json.dump(value, f)
+
+
+def small_png(width, height):
+    """A valid 8-bit RGB PNG of a gradient."""
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    raw = b"".join(b"\0" + bytes((x + y) % 256 for x in range(3 * width)) for y in range(height))
+    chunk = lambda kind, data: (struct.pack(">I", len(data)) + kind + data +
+                                struct.pack(">I", zlib.crc32(kind + data)))
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
 
 
 def png_header(width, height):
@@ -139,6 +150,10 @@ def make_image_fixtures(d):
         f.write(CALIB_YAML.replace("TX", "-0.12"))
     with open(os.path.join(d, "bomb.png"), "wb") as f:
         f.write(png_header(10000, 10000))
+    corrupt = bytearray(small_png(64, 48))
+    corrupt[60] ^= 0xFF  # inside the IDAT data
+    with open(os.path.join(d, "corrupt.png"), "wb") as f:
+        f.write(bytes(corrupt))
 
 
 def make_dataset_fixtures(cli, d):
