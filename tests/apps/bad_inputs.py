@@ -143,6 +143,12 @@ def make_scene_fixtures(d):
         write_json(os.path.join(d, name + ".json"), s)
 
 
+def make_config_fixtures(d):
+    config = json.load(open(os.path.join(SOURCE_DIR, "tests", "dataset", "data", "small.json")))
+    config["output"] = {"depth_units_per_mm": 1000}
+    write_json(os.path.join(d, "deep_depth.json"), config)
+
+
 def make_image_fixtures(d):
     with open(os.path.join(d, "calib.yml"), "w", encoding="utf-8") as f:
         f.write(CALIB_YAML.replace("TX", "-120."))
@@ -221,6 +227,7 @@ def main():
         make_marker_fixtures(cli, scratch)
         make_scene_fixtures(scratch)
         make_image_fixtures(scratch)
+        make_config_fixtures(scratch)
         if any(needs_dataset(r[0]) for r in rows):
             make_dataset_fixtures(cli, scratch)
         before = temporaries(scratch)
