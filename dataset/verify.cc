@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <exception>
 #include <filesystem>
+#include <functional>
 #include <map>
+#include <mutex>
 #include <set>
 #include <thread>
 
@@ -29,23 +32,58 @@ struct DatasetContext {
   std::array<std::map<uint64_t, Json>, 2> coco_by_index;  // {"image", "annotation"} per sample index
 };
 
-// Runs fn(i) for i in [0, n) on `jobs` threads.
+// Runs fn(i) for i in [0, n) on `jobs` threads. The first exception an item throws is rethrown
+// after every thread has joined (escaping a thread it would end the process).
 void ParallelFor(size_t n, int jobs, const std::function<void(size_t)>& fn) {
   std::atomic<size_t> next{0};
+  std::mutex mutex;
+  std::exception_ptr first_error;
   std::vector<std::thread> threads;
   for (int j = 0; j < jobs; ++j) {
     threads.emplace_back([&] {
-      for (size_t i = next++; i < n; i = next++) fn(i);
+      for (size_t i = next++; i < n; i = next++) {
+        try {
+          fn(i);
+        } catch (...) {
+          const std::lock_guard<std::mutex> lock(mutex);
+          if (!first_error) first_error = std::current_exception();
+        }
+      }
     });
   }
   for (std::thread& t : threads) t.join();
+  if (first_error) std::rethrow_exception(first_error);
+}
+
+// The manifest's fields by name and type, so that a malformed entry is reported with its key
+// rather than as a JSON library error.
+const Json& Field(const Json& object, const std::string& key, const std::string& where) {
+  HANDFIT_CHECK(object.is_object(), where << " must be an object, got " << object.dump());
+  HANDFIT_CHECK(object.contains(key), where << ": missing key '" << key << "'");
+  return object[key];
+}
+const Json& ArrayField(const Json& object, const std::string& key, const std::string& where) {
+  const Json& value = Field(object, key, where);
+  HANDFIT_CHECK(value.is_array(), where << ": '" << key << "' must be an array, got " << value.type_name());
+  return value;
+}
+std::string StringField(const Json& object, const std::string& key, const std::string& where) {
+  const Json& value = Field(object, key, where);
+  HANDFIT_CHECK(value.is_string(), where << ": '" << key << "' must be a string, got " << value.dump());
+  return value.get<std::string>();
+}
+uint64_t UnsignedField(const Json& object, const std::string& key, const std::string& where) {
+  const Json& value = Field(object, key, where);
+  HANDFIT_CHECK(value.is_number_unsigned(),
+                where << ": '" << key << "' must be a non-negative integer, got " << value.dump());
+  return value.get<uint64_t>();
 }
 
 // Reads the annotation files the manifest lists (checksums) and indexes their entries.
 void ReadAnnotations(const Json& manifest, DatasetContext* ctx, VerifyReport* report, VerifyCollector* out) {
   try {
-    for (const Json& a : manifest.at("annotations")) {
-      const std::string path = a.at("path").get<std::string>();
+    for (const Json& a : ArrayField(manifest, "annotations", "manifest")) {
+      const std::string path = StringField(a, "path", "annotation entry");
       if (path != "annotations/left.json" && path != "annotations/right.json") {
         out->Add("", "manifest.json",
                  StrCat("annotation path ", Json(path).dump(),
@@ -60,7 +98,7 @@ void ReadAnnotations(const Json& manifest, DatasetContext* ctx, VerifyReport* re
         continue;
       }
       ++report->files_checked;
-      if (Sha256Hex(bytes) != a.at("sha256").get<std::string>()) out->Add("", path, "SHA-256 does not match the manifest");
+      if (Sha256Hex(bytes) != StringField(a, "sha256", path)) out->Add("", path, "SHA-256 does not match the manifest");
       try {
         const Json j = Json::parse(bytes);
         for (int view = 0; view < 2; ++view)
@@ -120,29 +158,38 @@ void ReportExtraFiles(const fs::path& root, const std::string& rel_dir, const st
 // Size and SHA-256 of `bytes` against a manifest or index entry.
 void CheckBytes(const std::string& sample, const std::string& path, const std::string& bytes, const Json& entry,
                 const char* listed_in, VerifyCollector* out) {
-  if (bytes.size() != entry.at("bytes").get<uint64_t>())
-    out->Add(sample, path, StrCat("size ", bytes.size(), " bytes, ", listed_in, " says ", entry.at("bytes").get<uint64_t>()));
-  if (Sha256Hex(bytes) != entry.at("sha256").get<std::string>())
+  const uint64_t listed_bytes = UnsignedField(entry, "bytes", path);
+  if (bytes.size() != listed_bytes)
+    out->Add(sample, path, StrCat("size ", bytes.size(), " bytes, ", listed_in, " says ", listed_bytes));
+  if (Sha256Hex(bytes) != StringField(entry, "sha256", path))
     out->Add(sample, path, StrCat("SHA-256 does not match the ", listed_in));
 }
 
 // Folders layout: every sample folder the manifest lists, and none that it does not.
 uint64_t VerifyFolders(const Json& manifest, const DatasetContext& ctx, int jobs, VerifyCollector* out) {
-  const Json& samples = manifest.at("samples");
+  const Json& samples = ArrayField(manifest, "samples", "manifest");
   if (samples.size() != ctx.count)
     out->Add("", "manifest.json", StrCat("lists ", samples.size(), " samples but count is ", ctx.count));
   std::atomic<uint64_t> files_checked{0};
   ParallelFor(samples.size(), jobs, [&](size_t s) {
     const Json& entry = samples[s];
     SampleToCheck check;
-    const uint64_t index = entry.value("index", static_cast<uint64_t>(s));
+    uint64_t index = s;
+    try {
+      const std::string where = StrCat("sample entry ", s);
+      HANDFIT_CHECK(entry.is_object(), where << " must be an object, got " << entry.dump());
+      if (entry.contains("index")) index = UnsignedField(entry, "index", where);
+    } catch (const std::exception& e) {
+      out->Add(SampleDirName(s, ctx.count), "manifest.json", e.what());
+      return;
+    }
     check.sample = SampleDirName(index, ctx.count);
     const std::string rel_dir = SampleRelDir(index, ctx.count);
     check.file_prefix = rel_dir + "/";
     std::set<std::string> listed_names;
     try {
-      for (const Json& f : entry.at("files")) {
-        const std::string path = f.at("path").get<std::string>();
+      for (const Json& f : ArrayField(entry, "files", "sample entry " + check.sample)) {
+        const std::string path = StringField(f, "path", "file entry of sample " + check.sample);
         // Only the sample's own files are read: a path elsewhere ("../../etc/passwd") is a problem.
         const std::string name = path.substr(0, check.file_prefix.size()) == check.file_prefix
                                      ? path.substr(check.file_prefix.size())
@@ -181,7 +228,11 @@ uint64_t VerifyFolders(const Json& manifest, const DatasetContext& ctx, int jobs
     CheckSampleContents(check, out);
   });
   std::set<std::string> listed;
-  for (uint64_t i = 0; i < samples.size(); ++i) listed.insert(SampleDirName(samples[i].value("index", i), ctx.count));
+  for (uint64_t i = 0; i < samples.size(); ++i) {
+    const Json* index = samples[i].is_object() && samples[i].contains("index") ? &samples[i]["index"] : nullptr;
+    // An index of the wrong type was reported above; its folder is counted as listed.
+    listed.insert(SampleDirName(index && index->is_number_unsigned() ? index->get<uint64_t>() : i, ctx.count));
+  }
   if (fs::is_directory(ctx.root / "samples")) {
     for (const auto& e : fs::directory_iterator(ctx.root / "samples")) {
       const std::string name = e.path().filename().string();
@@ -196,7 +247,8 @@ uint64_t VerifyFolders(const Json& manifest, const DatasetContext& ctx, int jobs
 std::optional<TarIndex> VerifyTarFile(const Json& entry, const DatasetContext& ctx, uint64_t tar, VerifyCollector* out) {
   const std::string tar_rel = TarRelPath(tar, ctx.count, ctx.layout);
   const std::string index_rel = TarIndexRelPath(tar, ctx.count, ctx.layout);
-  if (entry.at("path").get<std::string>() != tar_rel)
+  const std::string where = StrCat("tar entry ", tar);
+  if (StringField(entry, "path", where) != tar_rel)
     out->Add("", "manifest.json", StrCat("tar file ", tar, " is listed as ", entry.at("path").dump(), ", expected ", tar_rel));
   std::string index_text;
   try {
@@ -205,7 +257,7 @@ std::optional<TarIndex> VerifyTarFile(const Json& entry, const DatasetContext& c
     out->Add("", index_rel, "missing");
     return std::nullopt;
   }
-  CheckBytes("", index_rel, index_text, entry.at("index"), "manifest", out);
+  CheckBytes("", index_rel, index_text, Field(entry, "index", where), "manifest", out);
   std::optional<TarIndex> index;
   try {
     index = ParseTarIndex(Json::parse(index_text), index_rel);
@@ -223,7 +275,8 @@ std::optional<TarIndex> VerifyTarFile(const Json& entry, const DatasetContext& c
     out->Add("", tar_rel, "missing");
     return std::nullopt;
   }
-  if (fs::file_size(tar_path) != entry.at("bytes").get<uint64_t>() || Sha256FileHex(tar_path) != entry.at("sha256").get<std::string>())
+  if (fs::file_size(tar_path) != UnsignedField(entry, "bytes", where) ||
+      Sha256FileHex(tar_path) != StringField(entry, "sha256", where))
     out->Add("", tar_rel, "size or SHA-256 does not match the manifest");
   try {
     const TarListing listing = ListTarFile(tar_path);
@@ -246,7 +299,7 @@ std::optional<TarIndex> VerifyTarFile(const Json& entry, const DatasetContext& c
 // Webdataset layout: every tar file the manifest lists, each sample's members, and no
 // unlisted tar file.
 uint64_t VerifyWebDataset(const Json& manifest, const DatasetContext& ctx, int jobs, VerifyCollector* out) {
-  const Json& tars = manifest.at("tars");
+  const Json& tars = ArrayField(manifest, "tars", "manifest");
   const uint64_t num_tars = TarCount(ctx.count, ctx.layout);
   if (tars.size() != num_tars) out->Add("", "manifest.json", StrCat("lists ", tars.size(), " tar files, expected ", num_tars));
   std::vector<std::optional<TarIndex>> indexes(tars.size());

@@ -198,6 +198,15 @@ def make_dataset_fixtures(cli, d):
     manifest = json.load(open(manifest_path))
     manifest["count"] = "two"
     write_json(manifest_path, manifest)
+    # Manifests whose entries have the wrong types: each is named by its key (two crashed verify).
+    for name, change in [("samples_text", lambda m: m.update(samples="x")),
+                         ("index_text", lambda m: m["samples"][0].update(index="a")),
+                         ("sha_number", lambda m: m["samples"][0]["files"][0].update(sha256=5))]:
+        shutil.copytree(os.path.join(d, "dataset"), os.path.join(d, name))
+        manifest_path = os.path.join(d, name, "manifest.json")
+        manifest = json.load(open(manifest_path))
+        change(manifest)
+        write_json(manifest_path, manifest)
 
 
 def temporaries(d):
