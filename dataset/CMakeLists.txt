@@ -1,14 +1,13 @@
 # Synthetic datasets: config, sampling, rendering through the OSMesa renderer, sample files
 # (folders or webdataset tar files), manifest/COCO annotations, shards and verify. libdeflate
-# (PNG encoding), OpenCV (PNG decoding in verify) and OpenSSL (SHA-256) stay PRIVATE.
+# (PNG encoding) and OpenSSL (SHA-256) stay PRIVATE; PNG decoding is vision's (libpng).
 find_package(OpenSSL REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 handfit_add_library(NAME handfit_dataset
   SRCS dataset_config.cc scene_sampler.cc sample_renderer.cc sample_io.cc png_codec.cc output_layout.cc tar_io.cc webdataset_io.cc
        dataset_index.cc generator.cc verify.cc verify_sample.cc sha256.cc
   PUBLIC handfit::renderer handfit::vision handfit::hand Threads::Threads
-  PRIVATE ${OpenCV_LIBS} OpenSSL::Crypto PkgConfig::LIBDEFLATE)
-target_include_directories(handfit_dataset SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  PRIVATE OpenSSL::Crypto PkgConfig::LIBDEFLATE)
 # The scene layer (rig geometry, ground truth) may land after this file.
 if(TARGET handfit_scenes)
   target_link_libraries(handfit_dataset PUBLIC handfit::scenes)
