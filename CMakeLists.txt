@@ -16,6 +16,7 @@ option(HANDFIT_WERROR "Treat warnings as errors" OFF)
 option(HANDFIT_ASAN "Build with AddressSanitizer" OFF)
 option(HANDFIT_UBSAN "Build with UndefinedBehaviorSanitizer" OFF)
 option(HANDFIT_NAN_INIT "Initialise Eigen matrices with NaN (test builds)" OFF)
+option(HANDFIT_FUZZ "Build the libFuzzer targets in tests/fuzz (clang)" OFF)
 option(HANDFIT_BUILD_PYTHON "Build the Python module (python/, pybind11 + numpy)" ON)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -9,6 +9,7 @@ PACKAGES=(
   build-essential cmake pkg-config git
   python3                # scripts/diff-metrics.py (tested), tests/reports/make_thresholds.py
   clang-format clang-tidy  # scripts/check-style.sh: format and lint of the lines a change touches
+  clang libclang-rt-14-dev # scripts/sanitize.sh: clang-14 with ASan, UBSan and libFuzzer
   libeigen3-dev          # linear algebra, fixed-size geometry
   libglm-dev             # GL-side matrices inside renderer/
   libosmesa6-dev         # headless software OpenGL

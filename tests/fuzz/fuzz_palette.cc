@@ -1,0 +1,17 @@
+// The marker palette reader (--palette, core/palette.h): an accepted palette names the markers in
+// their order.
+
+#include "core/palette.h"
+#include "tests/fuzz/fuzz_util.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  using namespace handfit;
+  const std::filesystem::path path = fuzz::FreshScratchDir() / "palette.json";
+  fuzz::WriteFile(path, fuzz::AsText(data, size));
+  try {
+    const Palette palette = LoadPalette(path.string());
+    for (int i = 0; i < kNumMarkers; ++i) FUZZ_EXPECT(palette[i].name == MarkerNames()[i]);
+  } catch (const std::exception&) {
+  }
+  return 0;
+}
