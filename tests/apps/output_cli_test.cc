@@ -86,6 +86,32 @@ ChildRun RunCliMeasured(const std::vector<std::string>& args) {
   return run;
 }
 
+// Starts `handfit fit --markers batch --out out` in the background (output to /dev/null).
+pid_t StartBatchFit(const fs::path& batch, const fs::path& out) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::freopen("/dev/null", "w", stdout);
+    std::freopen("/dev/null", "w", stderr);
+    const std::string cli = Cli();
+    execl(cli.c_str(), cli.c_str(), "fit", "--markers", batch.c_str(), "--out", out.c_str(), nullptr);
+    _exit(127);
+  }
+  return pid;
+}
+
+// Waits (up to 120 s) until `out` holds at least `min_bytes`.
+void WaitForOutput(const fs::path& out, uintmax_t min_bytes) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  const auto bytes = [&] {
+    std::error_code error;
+    const uintmax_t n = fs::file_size(out, error);
+    return error ? 0 : n;  // not created yet
+  };
+  while (std::chrono::steady_clock::now() < deadline && bytes() < min_bytes) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
 TEST(CliOutput, DevFullIsReportedAndNotReplaced) {
   const fs::path dir = CreateTestDir();
   const fs::path batch = WriteBatch(dir, 3);
@@ -157,19 +183,8 @@ TEST(CliOutput, AKilledBatchKeepsTheLinesItWrote) {
   const fs::path dir = CreateTestDir();
   const fs::path batch = WriteBatch(dir, 100000);
   const fs::path out = dir / "out.jsonl";
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::freopen("/dev/null", "w", stdout);
-    std::freopen("/dev/null", "w", stderr);
-    const std::string cli = Cli();
-    execl(cli.c_str(), cli.c_str(), "fit", "--markers", batch.c_str(), "--out", out.c_str(), nullptr);
-    _exit(127);
-  }
-  // Kill it once it has written some lines (the whole batch takes far longer).
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (std::chrono::steady_clock::now() < deadline && (!fs::exists(out) || fs::file_size(out) < 50000)) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  const pid_t pid = StartBatchFit(batch, out);
+  WaitForOutput(out, 50000);  // some lines written; the whole batch takes far longer
   ::kill(pid, SIGKILL);
   int status = 0;
   waitpid(pid, &status, 0);
@@ -186,18 +201,8 @@ TEST(CliOutput, TwoBatchesNeverWriteOneOutputAtOnce) {
   const fs::path dir = CreateTestDir();
   const fs::path batch = WriteBatch(dir, 100000);
   const fs::path out = dir / "out.jsonl";
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::freopen("/dev/null", "w", stdout);
-    std::freopen("/dev/null", "w", stderr);
-    const std::string cli = Cli();
-    execl(cli.c_str(), cli.c_str(), "fit", "--markers", batch.c_str(), "--out", out.c_str(), nullptr);
-    _exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (std::chrono::steady_clock::now() < deadline && (!fs::exists(out) || fs::file_size(out) == 0)) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  const pid_t pid = StartBatchFit(batch, out);
+  WaitForOutput(out, 1);
   const auto second = RunCli("fit --markers " + (dir / "open.json").string() + " --batch --out " + out.string());
   ::kill(pid, SIGKILL);
   int status = 0;
