@@ -2,12 +2,16 @@
 #   make report   install what is missing, build, and write the paper-reproduction report
 #   make test     install what is missing, build, and run every test
 #   make test-cluster  also install Slurm and munge, and run the one-node Slurm cluster test (root)
+#   make regress  the quick report (seed 1) against the regression bounds, every margin printed;
+#                 BASELINE=DIR also compares it with an earlier report
 BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release
 REPORT_DIR ?= report
+REGRESS_DIR ?= $(BUILD)/regress
+BASELINE ?=
 
-.PHONY: deps assets configure build test test-cluster report clean
+.PHONY: deps assets configure build test test-cluster report regress clean
 
 deps:
 	@./scripts/install-deps.sh
@@ -33,6 +37,12 @@ test-cluster: configure
 
 report: build
 	$(BUILD)/bin/handfit report --out $(REPORT_DIR)
+
+# Exit 1 when a bound in tests/reports/report_thresholds.json is crossed or a bounded metric is missing.
+regress: configure
+	cmake --build $(BUILD) -j $(JOBS) --target handfit
+	$(BUILD)/bin/handfit report --quick --seed 1 --out $(REGRESS_DIR)
+	$(BUILD)/bin/handfit compare --all $(BASELINE) $(REGRESS_DIR)
 
 clean:
 	rm -rf $(BUILD)

@@ -22,6 +22,8 @@ struct ReportArgs {
   int e2e_frames = 0;
   std::string marker_noise = "cube";
   std::vector<std::string> only;
+  std::string baseline;
+  std::string thresholds = DefaultThresholdsFile();
 };
 
 }  // namespace
@@ -50,6 +52,11 @@ void RegisterReportCommand(CLI::App& app) {
                   "run only these sections (comma-separated ids: fig3 fig12 fig13 noise fig15 timing gestures fig14 "
                   "e2e_accuracy e2e_gestures e2e_speed); the others are shown as not selected")
       ->delimiter(',');
+  cmd->add_option("--baseline", args->baseline,
+                  "an earlier report (folder or metrics.json): the page opens with the changes since it, every "
+                  "bounded metric is printed beside it, and a crossed regression bound makes the exit non-zero");
+  cmd->add_option("--thresholds", args->thresholds, "the regression bounds --baseline checks against")
+      ->capture_default_str();
   cmd->callback([args] {
     ReportOptions options;
     options.out_dir = args->out;
@@ -60,6 +67,8 @@ void RegisterReportCommand(CLI::App& app) {
     options.fixed_gesture_trials = args->fixed_gesture_trials;
     options.e2e_frames = args->e2e_frames;
     options.only = args->only;
+    options.baseline = args->baseline;
+    options.thresholds_file = args->thresholds;
     options.marker_noise = NoiseDistributionFromName(args->marker_noise);
     options.command = "handfit report --out " + args->out + (args->quick ? " --quick" : "") + " --seed " +
                       std::to_string(options.seed);
@@ -73,6 +82,7 @@ void RegisterReportCommand(CLI::App& app) {
     if (options.marker_noise != NoiseDistribution::kUniformCube) {
       options.command += " --marker-noise " + args->marker_noise;
     }
+    if (!args->baseline.empty()) options.command += " --baseline " + args->baseline;
     if (!args->only.empty()) {
       options.command += " --only ";
       for (size_t i = 0; i < args->only.size(); ++i) {
@@ -92,11 +102,19 @@ void RegisterReportCommand(CLI::App& app) {
               << summary.unavailable_sections << " unavailable) and " << summary.metrics_json << " in "
               << static_cast<int>(summary.run_time_s) << " s; targets: " << met << " met, " << missed << " missed, "
               << unmeasured << " not measured\n";
+    if (summary.changes) {
+      std::cout << "against the baseline " << args->baseline << ":\n" << FormatComparison(*summary.changes, false);
+    }
     if (!summary.failed_sections.empty()) {
       std::string list;
       for (const std::string& f : summary.failed_sections) list += "\n  " + f;
       throw std::runtime_error("report: " + std::to_string(summary.failed_sections.size()) +
                                " experiment(s) failed (the page shows which):" + list);
+    }
+    if (summary.changes && summary.changes->Failed()) {
+      throw std::runtime_error("report: " + std::to_string(summary.changes->crossed) + " regression bound(s) crossed, " +
+                               std::to_string(summary.changes->missing) + " bounded metric(s) missing (" +
+                               summary.changes->path + "; the page's first section lists them)");
     }
   });
 }

@@ -21,6 +21,7 @@ inline std::ostream& MessageStream(const std::string& out_path) {
 void RegisterPoseCommand(CLI::App& app);
 void RegisterFitCommand(CLI::App& app);
 void RegisterReportCommand(CLI::App& app);
+void RegisterCompareCommand(CLI::App& app);
 void RegisterRenderCommand(CLI::App& app);
 void RegisterDatasetCommand(CLI::App& app);
 void RegisterDetectCommands(CLI::App& app);  // detect, track

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   handfit::cli::RegisterPoseCommand(app);
   handfit::cli::RegisterFitCommand(app);
   handfit::cli::RegisterReportCommand(app);
+  handfit::cli::RegisterCompareCommand(app);
   handfit::cli::RegisterRenderCommand(app);
   handfit::cli::RegisterDatasetCommand(app);
   handfit::cli::RegisterDetectCommands(app);

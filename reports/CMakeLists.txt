@@ -1,7 +1,7 @@
 # handfit_reports: the paper-reproduction report (docs/reports.md): the experiments (registry.h),
 # their metrics, gnuplot figures and the HTML page.
 handfit_add_library(NAME handfit_reports
-  SRCS registry.cc report.cc report_options.cc metrics.cc pose_errors.cc stats.cc gnuplot.cc html_writer.cc
+  SRCS compare.cc registry.cc report.cc report_options.cc metrics.cc pose_errors.cc stats.cc gnuplot.cc html_writer.cc
        machine_info.cc targets.cc skeleton_overlay.cc exp_model.cc exp_noise.cc exp_fitting.cc exp_tracking.cc
        exp_e2e.cc
   PUBLIC handfit::scenes handfit::gestures handfit::silhouette handfit::fitter handfit::hand

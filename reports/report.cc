@@ -61,6 +61,12 @@ ReportSummary RunReport(const ReportOptions& options) {
     throw std::runtime_error(
         "report: gnuplot with the pngcairo terminal is not installed; run scripts/install-deps.sh (gnuplot-nox)");
   }
+  std::optional<Json> baseline;
+  std::optional<Thresholds> thresholds;
+  if (!options.baseline.empty()) {  // read first: a bad path should not cost a whole run
+    baseline = ReadReportMetrics(options.baseline);
+    thresholds = ReadThresholds(options.thresholds_file.empty() ? DefaultThresholdsFile() : options.thresholds_file);
+  }
   const ProgressLog log;
   std::filesystem::create_directories(options.out_dir / "data");
   log.Line("writing the report to " + options.out_dir.string() + (options.quick ? " (quick)" : " (full)") +
@@ -119,6 +125,10 @@ ReportSummary RunReport(const ReportOptions& options) {
   out["sections"] = metrics;
   summary.metrics_json = (options.out_dir / "metrics.json").string();
   WriteJsonFile(summary.metrics_json, out);
+  if (baseline) {
+    summary.changes = CompareMetrics(&*baseline, out, *thresholds);
+    sections.insert(sections.begin(), ChangesSection(*summary.changes, options.baseline));
+  }
   summary.index_html = (options.out_dir / "index.html").string();
   WriteTextFile(summary.index_html, RenderReportHtml(meta, sections));
   summary.sections = static_cast<int>(sections.size());

@@ -3,9 +3,11 @@
 // figures (gnuplot pngcairo), their data (DIR/data/*.dat) and scripts (DIR/plots/*.gp).
 // docs/reports.md describes the sections, the metrics and how to regenerate a figure.
 
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "reports/compare.h"
 #include "reports/report_options.h"
 #include "reports/targets.h"
 
@@ -19,9 +21,11 @@ struct ReportSummary {
   std::vector<std::string> failed_sections;  // an experiment threw: "fig13: <message>"
   std::vector<Target> targets;
   double run_time_s = 0.0;
+  std::optional<Comparison> changes;  // against options.baseline, when given
 };
 
-// Throws std::invalid_argument for bad options and std::runtime_error when the folder cannot be
+// With options.baseline, the baseline and the bounds are read (and refused with an error naming
+// them) before any experiment runs. Throws std::invalid_argument for bad options and std::runtime_error when the folder cannot be
 // written or gnuplot is missing. An experiment that fails is shown as such on the page and
 // listed in failed_sections; the others still run.
 ReportSummary RunReport(const ReportOptions& options);

@@ -33,6 +33,10 @@ struct ReportOptions {
   // Non-empty: run only these sections (ids of reports/registry.h ReportExperiments); the others are shown as
   // "not selected". For iterating on one experiment; a full report leaves it empty.
   std::vector<std::string> only;
+  // Non-empty: an earlier report (its folder or metrics.json); the page then opens with the changes
+  // since it against the regression bounds in `thresholds_file` (reports/compare.h).
+  std::string baseline;
+  std::string thresholds_file;
   void Check() const;   // throws std::invalid_argument naming the value
   bool Selected(const std::string& section_id) const;
   int NoiseTrials() const { return noise_trials > 0 ? noise_trials : (quick ? 100 : 1000); }

@@ -7,3 +7,4 @@ handfit_add_test(NAME reports/report_quick_test SRCS report_quick_test.cc LIBS h
 target_compile_definitions(reports_report_quick_test PRIVATE
   HANDFIT_THRESHOLDS_FILE="${CMAKE_CURRENT_SOURCE_DIR}/report_thresholds.json")
 handfit_add_test(NAME reports/diff_metrics_test SRCS diff_metrics_test.cc LIBS handfit::core)
+handfit_add_test(NAME reports/compare_test SRCS compare_test.cc LIBS handfit::reports)

@@ -4,6 +4,7 @@
 
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -17,6 +18,7 @@
 #include <gtest/gtest.h>
 
 #include "core/json_io.h"
+#include "reports/compare.h"
 #include "reports/report.h"
 
 #ifndef HANDFIT_THRESHOLDS_FILE
@@ -62,28 +64,16 @@ void CheckNoExperimentFails() {
 
 void CheckHeadlineNumbersWithinVersionedThresholds() {
   const ReportSummary& s = QuickReport();
-  const Json metrics = ReadJsonFile(s.metrics_json);
-  const Json thresholds = ReadJsonFile(HANDFIT_THRESHOLDS_FILE);
-  ASSERT_EQ(thresholds.at("format"), "handfit.report_thresholds/1");
-  ASSERT_EQ(thresholds.at("seed"), 1) << "thresholds were measured with --seed 1";
-  int checked = 0;
-  for (const Json& t : thresholds.at("thresholds")) {
-    const std::string pointer = t.at("pointer");
-    const Json::json_pointer p(pointer);
-    ASSERT_TRUE(metrics.contains(p)) << "metrics.json has no " << pointer;
-    ASSERT_TRUE(metrics.at(p).is_number()) << pointer << " is not a number: " << metrics.at(p);
-    const double value = metrics.at(p).get<double>();
-    if (t.contains("max")) {
-      EXPECT_LE(value, t.at("max").get<double>()) << pointer << " got worse (measured when set: " << t.at("measured")
-                                                   << ")";
-    }
-    if (t.contains("min")) {
-      EXPECT_GE(value, t.at("min").get<double>()) << pointer << " got worse (measured when set: " << t.at("measured")
-                                                   << ")";
-    }
-    ++checked;
+  const Thresholds thresholds = ReadThresholds(HANDFIT_THRESHOLDS_FILE);
+  ASSERT_EQ(thresholds.seed, 1) << "thresholds were measured with --seed 1";
+  for (const BoundCheck& check : CheckThresholds(ReadReportMetrics(s.metrics_json), thresholds)) {
+    const ThresholdRow& row = check.row;
+    const std::string bound = row.max ? "<= " + std::to_string(*row.max) : ">= " + std::to_string(*row.min);
+    EXPECT_EQ(check.status, BoundStatus::kWithin)
+        << row.pointer << ": " << (check.value ? std::to_string(*check.value) : "missing or not a number")
+        << ", bound " << bound << " (measured when set: " << row.measured.value_or(NAN) << ")";
   }
-  EXPECT_GT(checked, 10);
+  EXPECT_GT(thresholds.rows.size(), 10u);
 }
 
 void CheckEveryTargetAndSectionPresent() {
