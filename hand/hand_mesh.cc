@@ -144,17 +144,23 @@ class HandField {
  public:
   static constexpr int kNumPrimitives = 1 + 3 * kNumFingers;
 
+  // `model` must be a right hand (BuildHandMesh mirrors a left one afterwards).
   HandField(const HandModel& model, const HandKinematics& kin, const HandMeshOptions& options)
       : scale_(model.scale().uniform),
+        length_scale_(scale_ * (model.shape().palm_length_mm / kDefaultShape.palm_length_mm)),
         palm_blend_mm_(options.palm_blend_mm * scale_),
         joint_blend_mm_(options.joint_blend_mm * scale_) {
-    for (const Vector2d& v : PalmOutline()) palm_outline_.push_back(scale_ * v);
-    for (const Vector2d& v : WristOutline()) wrist_outline_.push_back(scale_ * v);
+    // The slab's outlines follow the shape's palm length (x) and width (z).
+    const Vector2d outline_scale(length_scale_, scale_ * (model.shape().palm_width_mm / kDefaultShape.palm_width_mm));
+    for (const Vector2d& v : PalmOutline()) palm_outline_.push_back(outline_scale.cwiseProduct(v));
+    for (const Vector2d& v : WristOutline()) wrist_outline_.push_back(outline_scale.cwiseProduct(v));
     volar_flat_mm_ = model.PalmMarkerInWrist().y();
     for (Finger f : kAllFingers) {
       const int i = FingerIndex(f);
-      // Thickness follows the uniform scale and, damped, the finger's own length scale.
-      const double s = scale_ * std::sqrt(model.scale().finger[i]);
+      // Thickness follows the uniform scale and, damped, the finger's own length against the
+      // default hand's (shape and per-finger scale).
+      const double length_ratio = model.shape().FingerLengthMm(f) / kDefaultShape.FingerLengthMm(f);
+      const double s = scale_ * std::sqrt(model.scale().finger[i] * length_ratio);
       std::array<Vector3d, 4> joints;
       std::array<int, 3> frames;
       if (f == Finger::kThumb) {
@@ -196,7 +202,7 @@ class HandField {
     const Vector2d xz(p.x(), p.z());
     const double d2 = SmoothMin(PolygonDistance(palm_outline_, xz), PolygonDistance(wrist_outline_, xz),
                                 kOutlineBlendMm * scale_);
-    const double x = p.x() / scale_;
+    const double x = p.x() / length_scale_;
     const double t_volar = std::clamp((x - kVolarFlatEndMm) / (kKnuckleXMm - kVolarFlatEndMm), 0.0, 1.0);
     const double t_dorsal = std::clamp(x / kKnuckleXMm, 0.0, 1.0);
     const double smooth_volar = t_volar * t_volar * (3.0 - 2.0 * t_volar);
@@ -254,7 +260,9 @@ class HandField {
   }
 
  private:
+  inline static const HandShape kDefaultShape = HandShape::Default();
   double scale_;
+  double length_scale_;  // uniform scale x the shape's palm length against the default's
   double palm_blend_mm_;
   double joint_blend_mm_;
   double volar_flat_mm_ = 14.0;
@@ -495,7 +503,25 @@ void BuildUnitIcosphere(int levels, std::vector<Eigen::Vector3f>* positions, std
   *triangles = std::move(f);
 }
 
+namespace {
+
+// The mirror image of a right hand's surface (hand/handedness.h): positions mirrored, triangles
+// turned over so that they stay counter-clockwise from outside, frames those of the left model.
+void MirrorToLeft(const HandModel& left, HandMeshModel* mesh) {
+  for (Eigen::Vector3f& p : mesh->rest_positions) p.z() = -p.z();
+  for (Eigen::Vector3i& t : mesh->triangles) std::swap(t[1], t[2]);
+  const HandKinematics mesh_kin = ForwardKinematics(left, MeshPose());
+  for (int i = 0; i < kNumFrames; ++i) mesh->frame_from_rest[i] = mesh_kin.world_from_frame[i].inverse();
+}
+
+}  // namespace
+
 HandMeshModel BuildHandMesh(const HandModel& model, const Palette& palette, const HandMeshOptions& options) {
+  if (model.side() == Side::kLeft) {
+    HandMeshModel mesh = BuildHandMesh(model.OnSide(Side::kRight), palette, options);
+    MirrorToLeft(model, &mesh);
+    return mesh;
+  }
   options.Check();
   const HandKinematics mesh_kin = ForwardKinematics(model, MeshPose());
   const HandField field(model, mesh_kin, options);

@@ -82,7 +82,8 @@ class HandMeshModel {
   size_t NumTriangles() const { return triangles.size() + kNumMarkers * unit_sphere_triangles.size(); }
 };
 
-// Builds the surface for `model` (any valid scale). Throws std::invalid_argument for bad options
+// Builds the surface for `model` (any valid shape and scale; a left hand gets the right hand's
+// surface mirrored, hand/handedness.h). Throws std::invalid_argument for bad options
 // and std::runtime_error if the meshed surface is not a closed 2-manifold (a bug, not an input).
 HandMeshModel BuildHandMesh(const HandModel& model, const Palette& palette, const HandMeshOptions& options = {});
 

@@ -11,10 +11,6 @@ namespace {
 
 constexpr double kHalfPi = kPi / 2;
 
-// Phalanx proportions along the straight finger (docs/conventions.md).
-constexpr std::array<double, 3> kFingerProportions = {0.50, 0.30, 0.20};
-constexpr std::array<double, 3> kThumbProportions = {0.55, 0.45, 0.0};
-
 // A frame at `origin` with x along `x_dir` and y as close to `y_hint` as orthogonality allows.
 Eigen::Isometry3d FrameFromAxes(const Eigen::Vector3d& origin, const Eigen::Vector3d& x_dir,
                                 const Eigen::Vector3d& y_hint) {
@@ -72,35 +68,37 @@ Eigen::Isometry3d DhTransform(const DhRow& row, double theta_rad) {
   return a;
 }
 
-HandModel::HandModel(const HandScale& scale, const HandDimensions& dims)
-    : scale_(scale), limits_(DefaultLimits()) {
+HandModel::HandModel(const HandScale& scale) : HandModel(HandShape::Default(), scale, Side::kRight) {}
+
+HandModel::HandModel(const HandShape& shape, const HandScale& scale, Side side)
+    : shape_(shape), scale_(scale), side_(side), limits_(DefaultLimits()) {
+  shape_.Check();
   scale_.Check();
   const double s = scale_.uniform;
   const Eigen::Vector3d volar = Eigen::Vector3d::UnitY();
   for (Finger f : kAllFingers) {
     const int i = FingerIndex(f);
     const double finger_s = s * scale_.finger[i];
-    const std::array<double, 3>& prop = f == Finger::kThumb ? kThumbProportions : kFingerProportions;
-    const double length = dims.mp_to_tip_mm[i] * finger_s;
+    const std::array<double, 3>& phalanx = shape_.phalanx_mm[i];
     const int d = FirstDof(f);
     std::array<DhRow, kRowsPerFinger>& rows = rows_[i];
     if (f == Finger::kThumb) {
-      const double yaw = dims.thumb_base_yaw_rad;
-      wrist_from_base_[i] = FrameFromAxes(s * dims.cmc_in_wrist[i], Eigen::Vector3d(std::cos(yaw), 0, std::sin(yaw)), volar);
+      const double yaw = DegToRad(shape_.thumb_base_yaw_deg);
+      wrist_from_base_[i] = FrameFromAxes(s * shape_.cmc_in_wrist[i], Eigen::Vector3d(std::cos(yaw), 0, std::sin(yaw)), volar);
       rows[0] = {0.0, kHalfPi, 0.0, 0.0, kThumbCmcRot};
-      rows[1] = {s * dims.thumb_metacarpal_mm, -kHalfPi, 0.0, 0.0, kThumbCmcFlex};
+      rows[1] = {s * phalanx[0], -kHalfPi, 0.0, 0.0, kThumbCmcFlex};
       rows[2] = {0.0, -kHalfPi, 0.0, 0.0, kThumbMcpAbd};
-      rows[3] = {length * prop[0], 0.0, 0.0, 0.0, kThumbMcpFlex};
-      rows[4] = {length * prop[1], 0.0, 0.0, 0.0, kThumbIp};
+      rows[3] = {phalanx[1] * finger_s, 0.0, 0.0, 0.0, kThumbMcpFlex};
+      rows[4] = {phalanx[2] * finger_s, 0.0, 0.0, 0.0, kThumbIp};
     } else {
-      const Eigen::Vector3d cmc = s * dims.cmc_in_wrist[i];
-      const Eigen::Vector3d mcp = s * dims.mcp_in_wrist[i];
+      const Eigen::Vector3d cmc = s * shape_.cmc_in_wrist[i];
+      const Eigen::Vector3d mcp = s * shape_.mcp_in_wrist[i];
       wrist_from_base_[i] = FrameFromAxes(cmc, mcp - cmc, volar);
       rows[0] = {(mcp - cmc).norm(), kHalfPi, 0.0, 0.0, -1};
       rows[1] = {0.0, -kHalfPi, 0.0, 0.0, d};
-      rows[2] = {length * prop[0], 0.0, 0.0, 0.0, d + 1};
-      rows[3] = {length * prop[1], 0.0, 0.0, 0.0, d + 2};
-      rows[4] = {length * prop[2], 0.0, 0.0, 0.0, d + 3};
+      rows[2] = {phalanx[0] * finger_s, 0.0, 0.0, 0.0, d + 1};
+      rows[3] = {phalanx[1] * finger_s, 0.0, 0.0, 0.0, d + 2};
+      rows[4] = {phalanx[2] * finger_s, 0.0, 0.0, 0.0, d + 3};
     }
   }
   parent_[0] = -1;
@@ -108,12 +106,30 @@ HandModel::HandModel(const HandScale& scale, const HandDimensions& dims)
     parent_[FrameIndex(f, 0)] = 0;
     for (int k = 1; k < kFramesPerFinger; ++k) parent_[FrameIndex(f, k)] = FrameIndex(f, k - 1);
   }
-  wrist_marker_in_wrist_ = s * dims.wrist_marker_in_wrist;
-  palm_marker_in_wrist_ = s * dims.palm_marker_in_wrist;
-  HANDFIT_CHECK(std::isfinite(dims.tip_marker_offset_mm) && dims.tip_marker_offset_mm >= 0.0 &&
-                    dims.tip_marker_offset_mm <= 50.0,
-                "tip marker offset " << dims.tip_marker_offset_mm << " mm outside [0, 50]");
-  tip_marker_offset_mm_ = s * dims.tip_marker_offset_mm;
+  wrist_marker_in_wrist_ = s * shape_.wrist_marker_in_wrist;
+  palm_marker_in_wrist_ = s * shape_.palm_marker_in_wrist;
+  tip_marker_offset_mm_ = s * shape_.tip_marker_offset_mm;
+  if (side_ == Side::kLeft) MirrorToLeft();
+}
+
+void HandModel::MirrorToLeft() {
+  // M A M for every fixed transform and D-H row (M = diag(1, 1, -1), hand/handedness.h):
+  // M Rz(theta) Tz(d) Tx(a) Rx(alpha) M = Rz(theta) Tz(-d) Tx(a) Rx(-alpha).
+  for (Finger f : kAllFingers) {
+    const int i = FingerIndex(f);
+    wrist_from_base_[i] = MirrorConjugate(wrist_from_base_[i]);
+    for (DhRow& row : rows_[i]) {
+      row.alpha_rad = -row.alpha_rad;
+      row.d_mm = -row.d_mm;
+    }
+  }
+  wrist_marker_in_wrist_ = MirrorPoint(wrist_marker_in_wrist_);
+  palm_marker_in_wrist_ = MirrorPoint(palm_marker_in_wrist_);
+}
+
+HandModel HandModel::OnSide(Side side) const {
+  if (side == side_) return *this;
+  return HandModel(shape_, scale_, side);
 }
 
 std::array<double, 3> HandModel::PhalanxLengthsMm(Finger f) const {

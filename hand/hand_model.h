@@ -16,6 +16,11 @@
 //                 ip (a = distal phalanx).
 // After each finger's MP abduction row the frame has x along the finger, y towards the palm
 // side of the finger and z the flexion axis: the finger flexes in its x-y plane.
+//
+// A left hand (Side::kLeft) is the right hand's mirror image through W's x-y plane
+// (hand/handedness.h): the same shape, pose vector and joint limits, every fixed transform and
+// D-H row conjugated by the mirror (alpha and d negated, base frames and marker sites mirrored), so
+// forward kinematics needs no special case and every frame stays a proper rigid transform.
 
 #include <array>
 #include <string>
@@ -23,43 +28,21 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "hand/hand_shape.h"
+#include "hand/handedness.h"
 #include "hand/joints.h"
 
 namespace handfit {
 
-// Hand size: the paper's main open problem (§5) is a first-class parameter. Palm geometry is
-// multiplied by `uniform`, each finger's phalanges by `uniform * finger[f]`.
+// Hand size on top of a shape (hand/hand_shape.h): the paper's main open problem (§5) is a
+// first-class parameter. Palm geometry and the marker sites are multiplied by `uniform`, each
+// finger's phalanges by `uniform * finger[f]`. The fitter estimates `uniform` from the markers
+// (fitter/fitter.h, FitOptions::auto_hand_scale); a subject's own shape is calibrated instead
+// (fitter/calibration.h).
 struct HandScale {
   double uniform = 1.0;
   std::array<double, kNumFingers> finger = {1, 1, 1, 1, 1};  // thumb, index, middle, ring, little
   void Check() const;  // throws std::invalid_argument unless every factor is in [0.5, 2]
-};
-
-// The default dimensions (mm). Straight-finger MP-to-tip lengths are the paper's Appendix A
-// (thumb 60, index 88, middle 103.9, ring 93, little 77); phalanx proportions are
-// proximal:middle:distal = 0.50:0.30:0.20 (fingers II-V) and proximal:distal = 0.55:0.45
-// (thumb). Palm points are in the wrist frame W. docs/conventions.md tabulates them.
-struct HandDimensions {
-  std::array<double, kNumFingers> mp_to_tip_mm = {60.0, 88.0, 103.9, 93.0, 77.0};
-  std::array<Eigen::Vector3d, kNumFingers> cmc_in_wrist = {
-      Eigen::Vector3d(24, 6, 20), Eigen::Vector3d(8, 0, 14), Eigen::Vector3d(8, 0, 0),
-      Eigen::Vector3d(8, 0, -12), Eigen::Vector3d(8, 0, -22)};
-  // MP joints of fingers II-V (thumb entry unused: its MP follows from the thumb chain).
-  std::array<Eigen::Vector3d, kNumFingers> mcp_in_wrist = {
-      Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(90, 0, 22), Eigen::Vector3d(94, 0, 0),
-      Eigen::Vector3d(89, 0, -19), Eigen::Vector3d(80, 0, -36)};
-  double thumb_metacarpal_mm = 46.0;
-  // Thumb base frame: x at -10 deg, z at +80 deg from W's x axis in the palm plane, y volar.
-  double thumb_base_yaw_rad = -0.17453292519943295;
-  // Surface marker sites in W: a on the volar wrist surface, b on the volar palm surface.
-  Eigen::Vector3d wrist_marker_in_wrist = Eigen::Vector3d(0, 14, 0);
-  Eigen::Vector3d palm_marker_in_wrist = Eigen::Vector3d(50, 14, -2);
-  // Fingertip marker sites c-g: the centre of a marker ball sitting on the end of the
-  // fingertip, `tip_marker_offset_mm` beyond the tip keypoint along the distal phalanx (the
-  // default is the default marker radius, 5 mm, so the 5 mm ball touches the fingertip).
-  // Scaled by HandScale::uniform like every other site (not by the per-finger factors);
-  // docs/conventions.md explains why.
-  double tip_marker_offset_mm = 5.0;
 };
 
 struct DhRow {
@@ -94,10 +77,17 @@ struct HandConstraints {
 
 class HandModel {
  public:
-  // The default adult right hand at the given scale.
-  explicit HandModel(const HandScale& scale = HandScale(), const HandDimensions& dims = HandDimensions());
+  // The default adult right hand (HandShape::Default()) at the given scale.
+  explicit HandModel(const HandScale& scale = HandScale());
+  // `shape` (checked: HandShape::Check) at `scale`, as a right hand or as its mirror image
+  // (hand/handedness.h). Throws std::invalid_argument naming the bad field.
+  explicit HandModel(const HandShape& shape, const HandScale& scale = HandScale(), Side side = Side::kRight);
 
+  const HandShape& shape() const { return shape_; }  // unscaled
   const HandScale& scale() const { return scale_; }
+  Side side() const { return side_; }
+  // The same hand (shape and scale) on `side`; `*this` when it is already that side.
+  HandModel OnSide(Side side) const;
   const HandConstraints& constraints() const { return constraints_; }
   const JointLimit& limit(int dof) const { return limits_[dof]; }
   const std::array<JointLimit, kNumDofs>& limits() const { return limits_; }
@@ -116,7 +106,7 @@ class HandModel {
   // lengthened by TipMarkerOffsetMm(), mm. The planar chain of a tip marker.
   std::array<double, 3> MarkerChainLengthsMm(Finger f) const;
   // Distance of the tip marker site c-g beyond the tip keypoint along the distal phalanx, mm
-  // (HandDimensions::tip_marker_offset_mm x scale().uniform).
+  // (HandShape::tip_marker_offset_mm x scale().uniform).
   double TipMarkerOffsetMm() const { return tip_marker_offset_mm_; }
   double MetacarpalLengthMm(Finger f) const;
 
@@ -124,7 +114,11 @@ class HandModel {
   const Eigen::Vector3d& PalmMarkerInWrist() const { return palm_marker_in_wrist_; }
 
  private:
+  void MirrorToLeft();  // conjugates every fixed transform and D-H row by the mirror
+
+  HandShape shape_;
   HandScale scale_;
+  Side side_ = Side::kRight;
   HandConstraints constraints_;
   std::array<JointLimit, kNumDofs> limits_{};
   std::array<Eigen::Isometry3d, kNumFingers> wrist_from_base_;

@@ -148,6 +148,15 @@ std::array<JointLimit, kNumReduced> ReducedLimits(const HandModel& model) {
   return limits;
 }
 
+HandPose MirrorWristPose(const HandPose& pose) {
+  // M Rx(a) Ry(b) Rz(c) M = Rx(-a) Ry(-b) Rz(c): exact sign flips, no trigonometry.
+  HandPose out = pose;
+  out[kWristTz] = -pose[kWristTz];
+  out[kWristRx] = -pose[kWristRx];
+  out[kWristRy] = -pose[kWristRy];
+  return out;
+}
+
 HandPose SampleFingerPose(const HandModel& model, Rng& rng) {
   const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
   ReducedPose reduced;

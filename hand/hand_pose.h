@@ -34,6 +34,11 @@ struct HandPose {
   bool AllFinite() const;
 };
 
+// The pose of the mirror image (hand/handedness.h): world_from_wrist (R, t) becomes (M R M, M t), the
+// finger angles stay. A left hand at `pose` is the right hand at MirrorWristPose(pose) in the
+// mirrored world, and back: the function is its own inverse.
+HandPose MirrorWristPose(const HandPose& pose);
+
 // Euler angles (phi_x, phi_y, phi_z) of R = Rx Ry Rz, with phi_y in [-pi/2, pi/2].
 Eigen::Vector3d EulerXyzFromRotation(const Eigen::Matrix3d& r);
 Eigen::Matrix3d RotationFromEulerXyz(const Eigen::Vector3d& phi);

@@ -13,6 +13,7 @@
 
 #include "core/rng.h"
 #include "core/units.h"
+#include "hand/hand_shape_sampler.h"
 #include "hand/pose_io.h"
 
 namespace handfit {
@@ -338,6 +339,28 @@ INSTANTIATE_TEST_SUITE_P(Scales, BuildHandMeshScale,
                                            ScaleCase{"short_fingers", HandScale{1.0, {0.5, 0.6, 0.7, 0.8, 0.5}}},
                                            ScaleCase{"long_fingers", HandScale{1.0, {1.5, 1.4, 1.3, 1.2, 1.6}}}),
                          [](const ::testing::TestParamInfo<ScaleCase>& param_info) { return param_info.param.name; });
+
+// Meshes of sampled hand shapes (hand/hand_shape_sampler.h), right and left: generated from the shape
+// itself, so closed, with marker sites a, b and the fingertips on the skin.
+class BuildHandMeshShape : public ::testing::TestWithParam<int> {};
+
+TEST_P(BuildHandMeshShape, ClosedAndMarkersOnSkinForBothSides) {
+  Rng rng(static_cast<uint64_t>(GetParam()));
+  const SampledHand hand = SampleHandShape(rng);
+  for (Side side : {Side::kRight, Side::kLeft}) {
+    const HandModel model(hand.shape, HandScale(), side);
+    const HandMeshModel mesh_model = BuildHandMesh(model, DefaultPalette());
+    const HandKinematics kin = ForwardKinematics(model, LoadGesture(model, "open"));
+    const Mesh mesh = PoseHandMesh(mesh_model, kin);
+    const std::string name = "draw " + std::to_string(GetParam()) + " " + SideName(side);
+    ExpectValidPosedMesh(mesh, model, kin, HandMeshOptions().marker_radius_mm, name);
+    for (int m = 0; m < kNumMarkers; ++m) {
+      EXPECT_LE(DistanceToSkin(mesh, SkinAnchor(kin, m)), kSurfaceTolMm) << name << " marker " << m;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(SampledShapes, BuildHandMeshShape, ::testing::Values(1, 2, 3, 4));
 
 }  // namespace
 }  // namespace handfit

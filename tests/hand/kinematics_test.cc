@@ -161,18 +161,18 @@ TEST(MarkerSites, TipMarkersSitOnTheFingertipAndSurfaceMarkersFollowTheWrist) {
 }
 
 TEST(MarkerSites, ZeroOffsetPutsTheTipMarkersOnTheTipKeypoints) {
-  HandDimensions dims;
+  HandShape dims = HandShape::Default();
   dims.tip_marker_offset_mm = 0.0;
-  const HandModel model(HandScale(), dims);
+  const HandModel model(dims);
   Rng rng(4);
   const HandKinematics kin = ForwardKinematics(model, RandomFullPose(model, rng));
   for (Finger f : kAllFingers) {
     EXPECT_THAT(kin.markers[kThumbTip + FingerIndex(f)], EigenNear(kin.keypoints[TipKeypoint(f)], kTolMm));
   }
   dims.tip_marker_offset_mm = -1.0;
-  EXPECT_THROW(HandModel(HandScale(), dims), std::invalid_argument);
+  EXPECT_THROW(HandModel{dims}, std::invalid_argument);
   dims.tip_marker_offset_mm = std::nan("");
-  EXPECT_THROW(HandModel(HandScale(), dims), std::invalid_argument);
+  EXPECT_THROW(HandModel{dims}, std::invalid_argument);
 }
 
 // The offset scales with HandScale::uniform (so a uniformly scaled hand is exactly the unit

@@ -1,0 +1,31 @@
+#pragma once
+// A range-of-motion sequence: the poses a subject goes through to calibrate their hand
+// (fitter/calibration.h, docs/hands.md "Range of motion"). From the open hand, in turn: fingers
+// II-V bend at the MP joints only, then at the PIP/DIP joints only, then both (a fist); they spread
+// and close; the thumb swings across the palm, bends at its MP and IP joints. Meanwhile the hand
+// turns slowly (up to about 40 deg about each wrist axis) and drifts a little, as a hand held in
+// front of a camera does. Each phase eases in and out; a small seeded jitter on every angle keeps
+// the frames from lying on one curve.
+
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "core/rng.h"
+#include "hand/hand_model.h"
+#include "hand/hand_pose.h"
+
+namespace handfit {
+
+struct RangeOfMotionOptions {
+  int frames = 200;                       // >= 10
+  double jitter_deg = 2.0;                // sd of the per-frame angle jitter, [0, 10]
+  double wrist_turn_deg = 40.0;           // amplitude of the turning, [0, 90]
+  Eigen::Isometry3d world_from_start = Eigen::Isometry3d::Identity();  // where the hand starts (wrist pose)
+  void Check() const;                     // throws std::invalid_argument naming the value
+};
+
+// `options.frames` poses of `model`, within its limits, seeded.
+std::vector<HandPose> RangeOfMotionSequence(const HandModel& model, const RangeOfMotionOptions& options, Rng& rng);
+
+}  // namespace handfit
