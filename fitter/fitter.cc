@@ -13,6 +13,7 @@
 #include "core/units.h"
 #include "fitter/finger_fit.h"
 #include "fitter/finger_prior.h"
+#include "fitter/hand_scale.h"
 #include "fitter/fit_state.h"
 #include "fitter/marker_plausibility.h"
 #include "fitter/pose_prior.h"
@@ -87,12 +88,38 @@ struct HandFitter::Impl : internal::FitterParts {
   using FitterParts::FitterParts;
 };
 
-HandFitter::HandFitter(const HandModel& model) : impl_(std::make_unique<Impl>(model)) {}
+HandFitter::HandFitter(const HandModel& model) {
+  if (model.side() == Side::kLeft) {
+    right_ = std::make_unique<HandFitter>(model.OnSide(Side::kRight));
+    left_model_ = std::make_unique<HandModel>(model);
+  } else {
+    impl_ = std::make_unique<Impl>(model);
+  }
+}
 HandFitter::~HandFitter() = default;
 HandFitter::HandFitter(HandFitter&&) noexcept = default;
 HandFitter& HandFitter::operator=(HandFitter&&) noexcept = default;
-const HandModel& HandFitter::model() const { return impl_->model; }
-const SolutionFunctions& HandFitter::solution_functions() const { return impl_->functions; }
+const HandModel& HandFitter::model() const { return left_model_ ? *left_model_ : impl_->model; }
+const SolutionFunctions& HandFitter::solution_functions() const { return RightHanded().impl_->functions; }
+const HandFitter& HandFitter::RightHanded() const { return right_ ? *right_ : *this; }
+
+FitResult MirrorFitResult(FitResult fit) {
+  fit.pose = MirrorWristPose(fit.pose);
+  for (Eigen::Vector3d& p : fit.fitted_markers) p = MirrorPoint(p);
+  for (Eigen::Vector3d& p : fit.keypoints) p = MirrorPoint(p);
+  return fit;
+}
+
+PosePrior MirrorPosePrior(const PosePrior& prior) {
+  // The prior's error coordinates (translation, body-frame rotation vector, fingers) mirror by
+  // D = diag(1, 1, -1, -1, -1, 1, 1, ...): t -> M t, and M exp(w) M = exp(-M w).
+  PosePrior out = prior;
+  out.mean = MirrorWristPose(prior.mean);
+  ReducedVector d = ReducedVector::Ones();
+  d[kRWristTz] = d[kRWristRx] = d[kRWristRy] = -1.0;
+  out.information = d.asDiagonal() * prior.information * d.asDiagonal();
+  return out;
+}
 
 std::optional<double> EstimateHandScale(const HandModel& model, const MarkerSet& markers) {
   const auto& a = markers.position_mm[kWristMarker];
@@ -143,9 +170,8 @@ std::string ReadPresence(const MarkerSet& markers, FitInput* in) {
   return "";
 }
 
-// The hand scale of the fit relative to the model's: estimated, given, or 1.
-double ScaleRelativeToModel(const HandModel& model, const MarkerSet& markers, const FitOptions& options) {
-  if (options.auto_hand_scale) return EstimateHandScale(model, markers).value_or(1.0);
+// The hand scale of the fit relative to the model's, given or 1 (auto: HandFitter::FittedScale).
+double ScaleRelativeToModel(const HandModel& model, const FitOptions& options) {
   if (options.hand_scale.has_value()) return *options.hand_scale / model.scale().uniform;
   return 1.0;
 }
@@ -456,6 +482,43 @@ void WriteStatus(const FitInput& in, const PhaseOutcome& out, const FitOptions& 
 
 FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) const {
   options.Check();
+  if (!right_) return FitRightHand(markers, options);
+  FitOptions mirrored = options;
+  if (options.pose_prior) mirrored.pose_prior = MirrorPosePrior(*options.pose_prior);
+  return MirrorFitResult(right_->FitRightHand(MirrorMarkers(markers), mirrored));
+}
+
+// The scale relative to the model's that fits the pose best (fitter/hand_scale.h), from the a-b
+// distance's estimate and a refined fit at it; 0 with *failure set when no fit is possible.
+double HandFitter::FittedScale(const MarkerSet& markers, const FitOptions& options, std::string* failure) const {
+  const Impl& im = *impl_;
+  const double start = EstimateHandScale(im.model, markers).value_or(1.0);
+  FitOptions at_start = options;
+  at_start.auto_hand_scale = false;
+  at_start.hand_scale = start * im.model.scale().uniform;
+  at_start.method = FitMethod::kRefined;
+  at_start.record_error_steps = false;
+  at_start.finger_prior.reset();
+  at_start.pose_prior.reset();
+  const FitResult first = FitRightHand(markers, at_start);
+  if (first.status == FitStatus::kFailed) {
+    *failure = first.message;
+    return 0.0;
+  }
+  std::array<Eigen::Vector3d, kNumMarkers> measured;
+  std::array<bool, kNumMarkers> present{};
+  for (int i = 0; i < kNumMarkers; ++i) {
+    present[i] = markers.position_mm[i].has_value() && markers.position_mm[i]->allFinite();
+    measured[i] = present[i] ? *markers.position_mm[i] : Eigen::Vector3d::Zero();
+  }
+  HandPose unit_pose = first.pose;
+  for (int d = kWristTx; d <= kWristTz; ++d) unit_pose[d] /= start;
+  const HandScaleFit fit = FitHandScale(im.model, measured, present, start, ToReduced(im.model, unit_pose, 1e-6),
+                                        options.max_solver_iterations);
+  return fit.scale;
+}
+
+FitResult HandFitter::FitRightHand(const MarkerSet& markers, const FitOptions& options) const {
   const Stopwatch t_start;
   const Impl& im = *impl_;
   FitResult result;
@@ -472,9 +535,22 @@ FitResult HandFitter::Fit(const MarkerSet& markers, const FitOptions& options) c
   FitInput in;
   if (const std::string why = ReadPresence(markers, &in); !why.empty()) return fail(why);
   if (const std::string why = ImplausibleMarkers(im.model, markers); !why.empty()) return fail(why);
-  in.s = ScaleRelativeToModel(im.model, markers, options);
+  if (options.auto_hand_scale) {
+    std::string why;
+    in.s = FittedScale(markers, options, &why);
+    if (!why.empty()) return fail(why);
+  } else {
+    in.s = ScaleRelativeToModel(im.model, options);
+  }
   const double effective = im.model.scale().uniform * in.s;
-  if (!(effective >= 0.5 && effective <= 2.0)) return fail(StrCat("hand scale ", effective, " outside [0.5, 2]"));
+  if (!(effective >= 0.5 && effective <= 2.0)) {
+    return fail(StrCat("hand scale ", effective, options.auto_hand_scale ? " fitted to the markers is" : " is",
+                       " outside [0.5, 2]",
+                       options.auto_hand_scale && (effective < 0.05 || effective > 20)
+                           ? ": are the markers in millimetres? (a hand 1000 times too small or large is one in "
+                             "metres labelled mm)"
+                           : ""));
+  }
   result.hand_scale = effective;
   for (int i = 0; i < kNumMarkers; ++i) {
     in.m.p[i] = in.m.present[i] ? Eigen::Vector3d(*markers.position_mm[i] / in.s) : Eigen::Vector3d::Zero();

@@ -79,7 +79,9 @@ struct FitOptions {
   // Uniform hand scale applied to the fitter's model (HandScale::uniform). nullopt: use the
   // model given to HandFitter as is. Ignored when auto_hand_scale is set.
   std::optional<double> hand_scale;
-  // Estimate a uniform scale from the markers (docs/fitter.md, "Hand size"), then fit with it.
+  // Fit a uniform scale with the pose over every present marker (fitter/hand_scale.h;
+  // docs/fitter.md, "Hand size"), then fit with it. A scale outside [0.5, 2] of the model's fails
+  // the fit, naming the likely mistake (markers in other units).
   bool auto_hand_scale = false;
   // Wrist coarse grid (§3.2.1): number of samples per axis over phi_x, phi_y in [-pi, pi).
   int wrist_grid_steps = 12;
@@ -143,7 +145,10 @@ class SolutionFunctions;  // fitter/solution_functions.h
 class HandFitter {
  public:
   // Builds the solution functions for `model` once (deterministic least squares fit over the
-  // §4.2 grid, a few ms). The fitter keeps its own copy of the model.
+  // §4.2 grid: a few ms for the default shape, whose coefficients are shipped, a few hundred ms for
+  // another shape). The fitter keeps its own copy of the model. A left hand is fitted as the mirror
+  // image of the right hand (hand/handedness.h): markers mirrored in, the right hand's fit
+  // mirrored out, exactly.
   explicit HandFitter(const HandModel& model);
   ~HandFitter();
   HandFitter(const HandFitter&) = delete;
@@ -154,13 +159,26 @@ class HandFitter {
   // Fits one marker set. Throws only for invalid options (options.Check()). Thread-safe (const).
   FitResult Fit(const MarkerSet& markers, const FitOptions& options) const;
 
-  const HandModel& model() const;
+  const HandModel& model() const;  // as given: a left hand for a left fitter
   const SolutionFunctions& solution_functions() const;
+  // The right-handed fitter that a left fitter mirrors to; *this for a right hand.
+  const HandFitter& RightHanded() const;
 
  private:
   struct Impl;
-  std::unique_ptr<Impl> impl_;
+  std::unique_ptr<Impl> impl_;             // a right hand's phases
+  std::unique_ptr<HandFitter> right_;      // a left hand: the mirrored right hand's fitter
+  std::unique_ptr<HandModel> left_model_;  // a left hand: the model as given
+  FitResult FitRightHand(const MarkerSet& markers, const FitOptions& options) const;
+  double FittedScale(const MarkerSet& markers, const FitOptions& options, std::string* failure) const;
 };
+
+// The mirror image of a fit (hand/handedness.h): the pose's wrist, the fitted markers and the
+// keypoints mirrored, the rest as it is. Maps a right hand's fit in the mirrored world to the left
+// hand's fit, and back.
+FitResult MirrorFitResult(FitResult fit);
+// A pose prior stated for a left hand, as the mirrored right hand's (and back).
+PosePrior MirrorPosePrior(const PosePrior& prior);
 
 // Estimates a uniform hand scale from the markers: the measured wrist-palm (a-b) distance over
 // the model's, clamped to [0.5, 2], the only rigid distance in the marker set (docs/fitter.md,

@@ -403,6 +403,11 @@ std::string RayFitMessage(const MarkerSet& pts, const MarkerTargets& targets, co
 
 FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observations, const RayFitOptions& options) {
   options.Check();
+  if (fitter.model().side() == Side::kLeft) {  // the mirrored right hand's fit, mirrored back
+    RayFitOptions mirrored = options;
+    if (options.fit.pose_prior) mirrored.fit.pose_prior = MirrorPosePrior(*options.fit.pose_prior);
+    return MirrorFitResult(FitWithRays(fitter.RightHanded(), MirrorObservations(observations), mirrored));
+  }
   const Clock::time_point t_start = Clock::now();
   const FitOptions& fo = options.fit;
   if (fo.method != FitMethod::kRefined) return fitter.Fit(observations.points, fo);

@@ -83,7 +83,8 @@ void SetFittedPose(const HandModel& model, const ReducedPose& pose, double scale
 // fitter.Fit(points, options.fit). A pose prior (options.fit.pose_prior) is applied to points and
 // rays together, with Fit's two starts and gate (fitter/pose_prior.h); kept, it holds the fingers no
 // marker informs in place of `hidden_finger`. The message names the markers fitted to rays, the
-// starts tried and the prior's outcome.
+// starts tried and the prior's outcome. A left hand's observations are fitted as the mirrored
+// right hand's (HandFitter::RightHanded).
 FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observations, const RayFitOptions& options);
 
 // One frame's observations with the default RayFitOptions: FitWithRays when they carry usable

@@ -1,0 +1,631 @@
+#include "fitter/calibration.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <numeric>
+#include <utility>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include "core/check.h"
+#include "core/units.h"
+#include "fitter/fitter.h"
+#include "fitter/shape_kinematics.h"
+#include "hand/hand_shape_sampler.h"
+#include "hand/kinematics.h"
+
+namespace handfit {
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// The calibrated dimensions, grouped in parameter blocks: one per finger and one for the palm sites.
+
+// ShapeVector indices (hand/hand_shape.h): phalanges 0-14, CMC 15-29, MP 30-38, yaw 39, palm size
+// 40-41, site a 42-44, site b 45-47, tip offset 48.
+constexpr int kCmc = 15, kMcp = 30, kYaw = 39, kSiteA = 42, kSiteB = 45;
+// The MP coordinates of each finger in the shape vector (index: x z; middle: x; ring, little: x y z).
+constexpr int kMcpIndex = kMcp, kMcpMiddle = kMcp + 2, kMcpRing = kMcp + 3, kMcpLittle = kMcp + 6;
+
+struct ShapeBlock {
+  std::vector<int> dims;  // ShapeVector indices, in block order
+};
+
+// Thumb: phalanges, CMC xyz, yaw. II-V: phalanges, CMC xyz, MP coordinates. Palm: a.y a.z, b xyz.
+std::array<ShapeBlock, kNumFingers + 1> MakeBlocks() {
+  std::array<ShapeBlock, kNumFingers + 1> b;
+  const std::array<std::vector<int>, kNumFingers> mcp = {
+      std::vector<int>{}, {kMcpIndex, kMcpIndex + 1}, {kMcpMiddle}, {kMcpRing, kMcpRing + 1, kMcpRing + 2},
+      {kMcpLittle, kMcpLittle + 1, kMcpLittle + 2}};
+  for (int f = 0; f < kNumFingers; ++f) {
+    for (int j = 0; j < 3; ++j) b[f].dims.push_back(3 * f + j);
+    for (int a = 0; a < 3; ++a) b[f].dims.push_back(kCmc + 3 * f + a);
+    if (f == 0) b[f].dims.push_back(kYaw);
+    for (int d : mcp[f]) b[f].dims.push_back(d);
+  }
+  b[kNumFingers].dims = {kSiteA + 1, kSiteA + 2, kSiteB, kSiteB + 1, kSiteB + 2};
+  return b;
+}
+const std::array<ShapeBlock, kNumFingers + 1>& Blocks() {
+  static const std::array<ShapeBlock, kNumFingers + 1> blocks = MakeBlocks();
+  return blocks;
+}
+constexpr int kPalmBlock = kNumFingers;
+constexpr int kThumbBlockSize = 7, kIndexBlockSize = 8, kMiddleBlockSize = 7, kOuterBlockSize = 9, kPalmBlockSize = 5;
+
+// Per-frame parameters: body-frame rotation increment (3) about the frame's initial rotation,
+// translation (3), the 14 finger parameters (reduced order from kRThumbCmcRot).
+constexpr int kFrameBlockSize = kNumReduced;
+
+template <typename T>
+Vec3<T> WorldPoint(const T* frame, const Eigen::Matrix3d& rotation0, const Vec3<T>& p_in_wrist) {
+  T rotated[3];
+  const T p[3] = {p_in_wrist.x(), p_in_wrist.y(), p_in_wrist.z()};
+  ceres::AngleAxisRotatePoint(frame, p, rotated);
+  // rotation0 stays double: a Jet matrix product would cost 27 Jet multiplications.
+  Vec3<T> world(frame[3], frame[4], frame[5]);
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) world[r] += rotated[c] * rotation0(r, c);
+  }
+  return world;
+}
+
+// Marker a: fixed in W (a.x = 0 defines the origin along x); its y and z come from the palm block.
+struct WristMarkerCost {
+  Eigen::Matrix3d rotation0;
+  Eigen::Vector3d measured;
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* frame, const T* palm, T* residual) const {
+    const Vec3<T> site = WorldPoint(frame, rotation0, Vec3<T>(T(0), palm[0], palm[1]));
+    for (int i = 0; i < 3; ++i) residual[i] = (site[i] - measured[i]) * inv_sigma;
+    return true;
+  }
+};
+
+struct PalmMarkerCost {
+  Eigen::Matrix3d rotation0;
+  Eigen::Vector3d measured;
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* frame, const T* palm, T* residual) const {
+    const Vec3<T> site = WorldPoint(frame, rotation0, Vec3<T>(palm[2], palm[3], palm[4]));
+    for (int i = 0; i < 3; ++i) residual[i] = (site[i] - measured[i]) * inv_sigma;
+    return true;
+  }
+};
+
+// A fingertip marker; `block` holds the finger's ShapeBlock values.
+struct TipMarkerCost {
+  Finger finger;
+  Eigen::Matrix3d rotation0;
+  Eigen::Vector3d measured;
+  double inv_sigma;
+  double tip_offset_mm;
+  HandConstraints constraints;
+  template <typename T>
+  bool operator()(const T* frame, const T* block, T* residual) const {
+    const FingerReducedParams rp = ReducedParamsOf(finger);
+    const Vec3<T> cmc(block[3], block[4], block[5]);
+    Vec3<T> tip;
+    if (finger == Finger::kThumb) {
+      tip = ThumbTipMarkerInWrist(block, cmc, block[6] * T(kPi / 180.0), frame[rp.abd], frame[rp.flex],
+                                  frame[rp.pip], tip_offset_mm, constraints);
+    } else {
+      Vec3<T> mcp(T(0), T(0), T(0));
+      const T abd = rp.abd >= 0 ? frame[rp.abd] : T(0);
+      switch (finger) {
+        case Finger::kIndex: mcp = Vec3<T>(block[6], T(0), block[7]); break;
+        case Finger::kMiddle: mcp = Vec3<T>(block[6], T(0), T(0)); break;
+        default: mcp = Vec3<T>(block[6], block[7], block[8]); break;
+      }
+      tip = FingerTipMarkerInWrist(block, cmc, mcp, abd, frame[rp.flex], frame[rp.pip], tip_offset_mm, constraints);
+    }
+    const Vec3<T> site = WorldPoint(frame, rotation0, tip);
+    for (int i = 0; i < 3; ++i) residual[i] = (site[i] - measured[i]) * inv_sigma;
+    return true;
+  }
+};
+
+// The joint limits of one frame's finger parameters as a stiff penalty, (q - clamp(q, lo, hi)) / e:
+// zero within the limits, growing linearly beyond. Hard bounds in the solver (projected steps) stall
+// on this problem, whose information about the shape comes largely from frames at the limits (a
+// straight finger, a fist); smooth hinges, which are not zero at the limit, bias those frames.
+class JointLimitCost final : public ceres::SizedCostFunction<kNumReduced - kRThumbCmcRot, kFrameBlockSize> {
+ public:
+  JointLimitCost(const std::array<JointLimit, kNumReduced>& limits, double scale_rad)
+      : limits_(limits), stiffness_(1.0 / scale_rad) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* x = parameters[0];
+    constexpr int kN = kNumReduced - kRThumbCmcRot;
+    double* jac = jacobians != nullptr ? jacobians[0] : nullptr;
+    if (jac != nullptr) std::fill(jac, jac + kN * kFrameBlockSize, 0.0);
+    for (int i = 0; i < kN; ++i) {
+      const int r = kRThumbCmcRot + i;
+      const double clamped = std::clamp(x[r], limits_[r].lower, limits_[r].upper);
+      residuals[i] = stiffness_ * (x[r] - clamped);
+      if (jac != nullptr && x[r] != clamped) jac[i * kFrameBlockSize + r] = stiffness_;
+    }
+    return true;
+  }
+
+ private:
+  std::array<JointLimit, kNumReduced> limits_;
+  double stiffness_;
+};
+// A limit crossed by 0.5 deg costs as much as a marker off by one noise sd (stiffer limits fit the
+// sampled hands less well, docs/hands.md).
+constexpr double kLimitScaleRad = 0.5 * kPi / 180.0;
+
+// The prior on every calibrated dimension at once: L (theta - mu), L^T L = Sigma^-1.
+class ShapePriorCost final : public ceres::CostFunction {
+ public:
+  ShapePriorCost(Eigen::MatrixXd sqrt_information, Eigen::VectorXd mean)
+      : l_(std::move(sqrt_information)), mean_(std::move(mean)) {
+    set_num_residuals(static_cast<int>(mean_.size()));
+    for (const ShapeBlock& b : Blocks()) mutable_parameter_block_sizes()->push_back(static_cast<int>(b.dims.size()));
+  }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const int n = static_cast<int>(mean_.size());
+    Eigen::VectorXd theta(n);
+    int k = 0;
+    for (size_t b = 0; b < Blocks().size(); ++b) {
+      for (size_t j = 0; j < Blocks()[b].dims.size(); ++j) theta[k++] = parameters[b][j];
+    }
+    Eigen::Map<Eigen::VectorXd>(residuals, n) = l_ * (theta - mean_);
+    if (jacobians == nullptr) return true;
+    int col = 0;
+    for (size_t b = 0; b < Blocks().size(); ++b) {
+      const int width = static_cast<int>(Blocks()[b].dims.size());
+      if (jacobians[b] != nullptr) {
+        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(jacobians[b], n, width) =
+            l_.middleCols(col, width);
+      }
+      col += width;
+    }
+    return true;
+  }
+
+ private:
+  Eigen::MatrixXd l_;
+  Eigen::VectorXd mean_;
+};
+
+// ---------------------------------------------------------------------------------------------
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+bool Usable(const MarkerSet& m) {
+  for (int id : {kWristMarker, kPalmMarker, kMiddleTip}) {
+    if (!m.position_mm[id] || !m.position_mm[id]->allFinite()) return false;
+  }
+  return true;
+}
+
+// The prior over the calibrated dimensions: the population's, with a floor of (1 mm)^2 (1 deg^2 for
+// the yaw) on the diagonal, since the sampler keeps some of them fixed and real hands do not.
+struct CalibrationPrior {
+  Eigen::VectorXd mean;
+  Eigen::MatrixXd covariance;  // calibrated dims
+  Eigen::MatrixXd sqrt_information;
+};
+constexpr double kPriorFloorSd = 1.0;
+
+CalibrationPrior MakePrior() {
+  const ShapePopulation& pop = SampledShapePopulation();
+  const std::vector<int>& dims = CalibratedShapeDims();
+  const int n = static_cast<int>(dims.size());
+  CalibrationPrior prior;
+  prior.mean.resize(n);
+  prior.covariance.resize(n, n);
+  for (int i = 0; i < n; ++i) {
+    prior.mean[i] = pop.mean[dims[i]];
+    for (int j = 0; j < n; ++j) prior.covariance(i, j) = pop.covariance(dims[i], dims[j]);
+    prior.covariance(i, i) += kPriorFloorSd * kPriorFloorSd;
+  }
+  const Eigen::MatrixXd information = prior.covariance.inverse();
+  prior.sqrt_information = Eigen::LLT<Eigen::MatrixXd>(information).matrixU();
+  return prior;
+}
+const CalibrationPrior& Prior() {
+  static const CalibrationPrior prior = MakePrior();
+  return prior;
+}
+
+// Conditional mean of the dimensions the markers do not see (palm width and length) given the
+// calibrated ones, from the population (a Gaussian regression).
+void ConditionUnseen(const Eigen::VectorXd& calibrated, ShapeVector* v) {
+  const ShapePopulation& pop = SampledShapePopulation();
+  const std::vector<int>& dims = CalibratedShapeDims();
+  const int n = static_cast<int>(dims.size());
+  Eigen::MatrixXd s_cc(n, n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) s_cc(i, j) = pop.covariance(dims[i], dims[j]);
+    s_cc(i, i) += kPriorFloorSd * kPriorFloorSd;
+  }
+  Eigen::VectorXd delta(n);
+  for (int i = 0; i < n; ++i) delta[i] = calibrated[i] - pop.mean[dims[i]];
+  const Eigen::VectorXd weights = s_cc.ldlt().solve(delta);
+  for (int unseen : {40, 41}) {  // palm width, palm length
+    double value = pop.mean[unseen];
+    for (int i = 0; i < n; ++i) value += pop.covariance(unseen, dims[i]) * weights[i];
+    (*v)[unseen] = value;
+  }
+}
+
+struct Frame {
+  int input_index = 0;
+  const MarkerSet* markers = nullptr;
+  Eigen::Matrix3d rotation0;
+  std::array<double, kFrameBlockSize> x{};
+};
+
+}  // namespace
+
+void CalibrationOptions::Check() const {
+  HANDFIT_CHECK(std::isfinite(marker_noise_mm) && marker_noise_mm > 0 && marker_noise_mm <= 100,
+                "calibration: marker noise " << marker_noise_mm << " mm outside (0, 100]");
+  HANDFIT_CHECK(min_frames >= 5, "calibration: min_frames " << min_frames << " < 5");
+  HANDFIT_CHECK(std::isfinite(min_flexion_range_deg) && min_flexion_range_deg >= 0 && min_flexion_range_deg <= 90,
+                "calibration: min_flexion_range_deg " << min_flexion_range_deg << " outside [0, 90]");
+  HANDFIT_CHECK(max_iterations >= 1 && max_iterations <= 10000,
+                "calibration: max_iterations " << max_iterations << " outside [1, 10000]");
+  HANDFIT_CHECK(num_threads >= 1 && num_threads <= 256, "calibration: num_threads " << num_threads << " outside [1, 256]");
+}
+
+const std::vector<int>& CalibratedShapeDims() {
+  static const std::vector<int> dims = [] {
+    std::vector<int> d;
+    for (const ShapeBlock& b : Blocks()) d.insert(d.end(), b.dims.begin(), b.dims.end());
+    return d;
+  }();
+  return dims;
+}
+
+std::array<Eigen::Vector3d, kNumMarkers> ShapeMarkerSites(const HandShape& shape, const ReducedPose& pose) {
+  const HandModel model(shape);
+  const HandPose full = ToFull(model, pose);
+  const Eigen::Isometry3d world_from_wrist = full.WorldFromWrist();
+  std::array<Eigen::Vector3d, kNumMarkers> sites;
+  sites[kWristMarker] = world_from_wrist * shape.wrist_marker_in_wrist;
+  sites[kPalmMarker] = world_from_wrist * shape.palm_marker_in_wrist;
+  const HandConstraints& c = model.constraints();
+  for (Finger f : kAllFingers) {
+    const int i = FingerIndex(f);
+    const FingerReducedParams rp = ReducedParamsOf(f);
+    Eigen::Vector3d tip;
+    if (f == Finger::kThumb) {
+      tip = ThumbTipMarkerInWrist<double>(shape.phalanx_mm[i].data(), shape.cmc_in_wrist[i],
+                                          DegToRad(shape.thumb_base_yaw_deg), pose[rp.abd], pose[rp.flex],
+                                          pose[rp.pip], shape.tip_marker_offset_mm, c);
+    } else {
+      tip = FingerTipMarkerInWrist<double>(shape.phalanx_mm[i].data(), shape.cmc_in_wrist[i], shape.mcp_in_wrist[i],
+                                           rp.abd >= 0 ? pose[rp.abd] : 0.0, pose[rp.flex], pose[rp.pip],
+                                           shape.tip_marker_offset_mm, c);
+    }
+    sites[kThumbTip + i] = world_from_wrist * tip;
+  }
+  return sites;
+}
+
+namespace {
+
+// Initial poses: `refined` at each usable frame's own estimated scale, then again at the median.
+struct InitialFits {
+  double hand_scale = 1.0;
+  std::vector<FitResult> fits;  // per usable frame
+};
+
+InitialFits FitFramesWithTheDefaultHand(const std::vector<const MarkerSet*>& frames,
+                                        const std::optional<HandShape>& initial_shape) {
+  InitialFits out;
+  const HandFitter unit(HandModel(initial_shape.value_or(HandShape::Default())));
+  FitOptions options;
+  options.method = FitMethod::kRefined;
+  options.auto_hand_scale = true;
+  options.record_error_steps = false;
+  std::vector<double> scales;
+  for (const MarkerSet* m : frames) {
+    const FitResult fit = unit.Fit(*m, options);
+    if (fit.status != FitStatus::kFailed) scales.push_back(fit.hand_scale);
+  }
+  HANDFIT_CHECK(!scales.empty(), "calibration: no frame could be fitted with the default hand");
+  out.hand_scale = Median(scales);
+  options.auto_hand_scale = false;
+  options.hand_scale = out.hand_scale;
+  for (const MarkerSet* m : frames) out.fits.push_back(unit.Fit(*m, options));
+  return out;
+}
+
+// The largest flexion range (MP or PIP / IP, deg) of each finger over the fits.
+std::array<double, kNumFingers> FlexionRanges(const std::vector<FitResult>& fits) {
+  std::array<double, kNumFingers> range{};
+  for (Finger f : kAllFingers) {
+    const int flex = f == Finger::kThumb ? kThumbMcpFlex : FirstDof(f) + 1;
+    const int pip = f == Finger::kThumb ? kThumbIp : FirstDof(f) + 2;
+    for (int dof : {flex, pip}) {
+      double lo = 1e9, hi = -1e9;
+      for (const FitResult& fit : fits) {
+        if (fit.status == FitStatus::kFailed) continue;
+        lo = std::min(lo, fit.pose[dof]);
+        hi = std::max(hi, fit.pose[dof]);
+      }
+      range[FingerIndex(f)] = std::max(range[FingerIndex(f)], RadToDeg(hi - lo));
+    }
+  }
+  return range;
+}
+
+std::string MissingSummary(const std::vector<MarkerSet>& frames) {
+  std::string text;
+  for (int id : {kWristMarker, kPalmMarker, kMiddleTip}) {
+    int missing = 0;
+    for (const MarkerSet& m : frames) missing += !m.position_mm[id] || !m.position_mm[id]->allFinite();
+    if (missing > 0) text += StrCat(text.empty() ? "" : ", ", MarkerNames()[id], " missing in ", missing);
+  }
+  return text;
+}
+
+// Posterior covariance of the calibrated dimensions: the Gauss-Newton Hessian of the whole problem
+// with every frame's block eliminated (its Schur complement), inverted.
+Eigen::MatrixXd PosteriorCovariance(const std::vector<std::vector<std::pair<ceres::CostFunction*, int>>>& costs,
+                                    const std::vector<ceres::CostFunction*>& limit_costs, std::vector<Frame>& frames, std::array<std::vector<double>, kNumFingers + 1>& blocks,
+                                    const Eigen::MatrixXd& prior_information) {
+  const int n = static_cast<int>(CalibratedShapeDims().size());
+  std::array<int, kNumFingers + 1> offset{};
+  for (int b = 1; b <= kNumFingers; ++b) offset[b] = offset[b - 1] + static_cast<int>(blocks[b - 1].size());
+  Eigen::MatrixXd schur = prior_information;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    Eigen::Matrix<double, kFrameBlockSize, kFrameBlockSize> h_pp = Eigen::Matrix<double, kFrameBlockSize, kFrameBlockSize>::Zero();
+    Eigen::MatrixXd h_ps = Eigen::MatrixXd::Zero(kFrameBlockSize, n);
+    for (const auto& [cost, block] : costs[k]) {
+      const int width = static_cast<int>(blocks[block].size());
+      Eigen::Matrix<double, 3, kFrameBlockSize, Eigen::RowMajor> j_p;
+      Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor> j_s(3, width);
+      double residual[3];
+      const double* params[2] = {frames[k].x.data(), blocks[block].data()};
+      double* jacobians[2] = {j_p.data(), j_s.data()};
+      cost->Evaluate(params, residual, jacobians);
+      h_pp += j_p.transpose() * j_p;
+      h_ps.middleCols(offset[block], width) += j_p.transpose() * j_s;
+      schur.block(offset[block], offset[block], width, width) += j_s.transpose() * j_s;
+    }
+    {  // the joint limits a frame presses against
+      constexpr int kN = kNumReduced - kRThumbCmcRot;
+      Eigen::Matrix<double, kN, kFrameBlockSize, Eigen::RowMajor> j;
+      double residual[kN];
+      const double* params[1] = {frames[k].x.data()};
+      double* jacobians[1] = {j.data()};
+      limit_costs[k]->Evaluate(params, residual, jacobians);
+      h_pp += j.transpose() * j;
+    }
+    // A frame block can be singular (a finger whose tip is missing): damp it slightly.
+    h_pp.diagonal().array() += 1e-9 * (1.0 + h_pp.diagonal().maxCoeff());
+    schur -= h_ps.transpose() * h_pp.ldlt().solve(h_ps);
+  }
+  return schur.ldlt().solve(Eigen::MatrixXd::Identity(n, n));
+}
+
+}  // namespace
+
+CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const CalibrationOptions& options) {
+  options.Check();
+  const auto t_start = std::chrono::steady_clock::now();
+  std::vector<MarkerSet> mirrored;
+  if (options.side == Side::kLeft) {
+    for (const MarkerSet& m : input) mirrored.push_back(MirrorMarkers(m));
+  }
+  const std::vector<MarkerSet>& all = options.side == Side::kLeft ? mirrored : input;
+
+  CalibrationResult result;
+  result.frame_used.assign(all.size(), false);
+  result.poses.assign(all.size(), HandPose());
+  std::vector<const MarkerSet*> usable;
+  std::vector<int> usable_index;
+  for (size_t i = 0; i < all.size(); ++i) {
+    if (Usable(all[i])) {
+      usable.push_back(&all[i]);
+      usable_index.push_back(static_cast<int>(i));
+    }
+  }
+  HANDFIT_CHECK(static_cast<int>(usable.size()) >= options.min_frames,
+                "calibration needs at least " << options.min_frames << " frames with the wrist, palm and middle markers; "
+                                              << usable.size() << " of " << all.size() << " have them"
+                                              << (all.empty() ? "" : " (" + MissingSummary(all) + ")"));
+  const InitialFits initial = FitFramesWithTheDefaultHand(usable, options.initial_shape);
+  result.initial_hand_scale = initial.hand_scale;
+  const std::array<double, kNumFingers> ranges = FlexionRanges(initial.fits);
+  const double best_range = *std::max_element(ranges.begin(), ranges.end());
+  HANDFIT_CHECK(best_range >= options.min_flexion_range_deg,
+                "calibration needs finger motion: no finger flexes by more than "
+                    << best_range << " deg over the sequence (at least " << options.min_flexion_range_deg
+                    << " deg needed); record a range of motion: each finger bending and straightening (docs/hands.md)");
+  for (Finger f : kAllFingers) {
+    if (ranges[FingerIndex(f)] < options.min_flexion_range_deg) {
+      result.notes.push_back(StrCat(FingerName(f), " flexes by only ", ranges[FingerIndex(f)],
+                                    " deg: its phalanges stay near the population's given the other fingers"));
+    }
+  }
+
+  // Parameter blocks: the shape at the initial scale (the tip marker offset is the marker's, not
+  // scaled), then one block per frame.
+  const double tip_offset_mm = HandShape::Default().tip_marker_offset_mm;
+  ShapeVector theta0 = ShapeToVector(options.initial_shape.value_or(HandShape::Default()));
+  for (int d = 0; d < kNumShapeDims; ++d) {
+    if (d != kYaw && d != kNumShapeDims - 1) theta0[d] *= initial.hand_scale;
+  }
+  std::array<std::vector<double>, kNumFingers + 1> blocks;
+  for (size_t b = 0; b < Blocks().size(); ++b) {
+    for (int d : Blocks()[b].dims) blocks[b].push_back(theta0[d]);
+  }
+  std::vector<Frame> frames;
+  for (size_t i = 0; i < usable.size(); ++i) {
+    const FitResult& fit = initial.fits[i];
+    if (fit.status == FitStatus::kFailed) continue;
+    Frame fr;
+    fr.input_index = usable_index[i];
+    fr.markers = usable[i];
+    const Eigen::Isometry3d world_from_wrist = fit.pose.WorldFromWrist();
+    fr.rotation0 = world_from_wrist.linear();
+    for (int a = 0; a < 3; ++a) fr.x[3 + a] = world_from_wrist.translation()[a];
+    const HandModel unit;
+    const ReducedPose reduced = ToReduced(unit, fit.pose, 1e-6);
+    for (int r = kRThumbCmcRot; r < kNumReduced; ++r) fr.x[r] = reduced[r];
+    frames.push_back(fr);
+  }
+
+  ceres::Problem problem;
+  const HandModel right;
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(right);
+  const double inv_sigma = 1.0 / options.marker_noise_mm;
+  std::vector<std::vector<std::pair<ceres::CostFunction*, int>>> costs(frames.size());
+  std::vector<ceres::CostFunction*> limit_costs(frames.size());
+  ceres::ParameterBlockOrdering* ordering = new ceres::ParameterBlockOrdering;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    Frame& fr = frames[k];
+    double* x = fr.x.data();
+    const auto add = [&](ceres::CostFunction* cost, int block) {
+      problem.AddResidualBlock(cost, nullptr, x, blocks[block].data());
+      costs[k].push_back({cost, block});
+    };
+    const auto& p = fr.markers->position_mm;
+    add(new ceres::AutoDiffCostFunction<WristMarkerCost, 3, kFrameBlockSize, kPalmBlockSize>(
+            new WristMarkerCost{fr.rotation0, *p[kWristMarker], inv_sigma}),
+        kPalmBlock);
+    add(new ceres::AutoDiffCostFunction<PalmMarkerCost, 3, kFrameBlockSize, kPalmBlockSize>(
+            new PalmMarkerCost{fr.rotation0, *p[kPalmMarker], inv_sigma}),
+        kPalmBlock);
+    for (Finger f : kAllFingers) {
+      const auto& tip = p[kThumbTip + FingerIndex(f)];
+      if (!tip || !tip->allFinite()) continue;
+      auto* functor = new TipMarkerCost{f, fr.rotation0, *tip, inv_sigma, tip_offset_mm, right.constraints()};
+      ceres::CostFunction* cost = nullptr;
+      switch (f) {
+        case Finger::kThumb:
+          cost = new ceres::AutoDiffCostFunction<TipMarkerCost, 3, kFrameBlockSize, kThumbBlockSize>(functor);
+          break;
+        case Finger::kIndex:
+          cost = new ceres::AutoDiffCostFunction<TipMarkerCost, 3, kFrameBlockSize, kIndexBlockSize>(functor);
+          break;
+        case Finger::kMiddle:
+          cost = new ceres::AutoDiffCostFunction<TipMarkerCost, 3, kFrameBlockSize, kMiddleBlockSize>(functor);
+          break;
+        default:
+          cost = new ceres::AutoDiffCostFunction<TipMarkerCost, 3, kFrameBlockSize, kOuterBlockSize>(functor);
+          break;
+      }
+      add(cost, FingerIndex(f));
+    }
+    limit_costs[k] = new JointLimitCost(limits, kLimitScaleRad);
+    problem.AddResidualBlock(limit_costs[k], nullptr, x);
+    ordering->AddElementToGroup(x, 0);
+  }
+  const CalibrationPrior& prior = Prior();
+  std::vector<double*> shape_blocks;
+  for (auto& b : blocks) {
+    shape_blocks.push_back(b.data());
+    ordering->AddElementToGroup(b.data(), 1);
+  }
+  problem.AddResidualBlock(new ShapePriorCost(prior.sqrt_information, prior.mean), nullptr, shape_blocks);
+
+  ceres::Solver::Options solver;
+  solver.linear_solver_type = ceres::DENSE_SCHUR;
+  solver.linear_solver_ordering.reset(ordering);
+  solver.max_num_iterations = options.max_iterations;
+  solver.num_threads = options.num_threads;
+  // Stop when the cost changes by less than 1e-9 of itself: well below what moves a dimension by
+  // 0.01 mm (the measured effect of tighter tolerances, docs/hands.md).
+  solver.function_tolerance = 1e-9;
+  solver.gradient_tolerance = 1e-10;
+  solver.parameter_tolerance = 1e-9;
+  solver.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, &problem, &summary);
+  result.iterations = static_cast<int>(summary.iterations.size());
+  result.converged = summary.termination_type == ceres::CONVERGENCE;
+
+  // The shape: calibrated dimensions, the unseen ones conditioned on them.
+  Eigen::VectorXd calibrated(static_cast<int>(CalibratedShapeDims().size()));
+  ShapeVector v = theta0;
+  {
+    int k = 0;
+    for (size_t b = 0; b < Blocks().size(); ++b) {
+      for (size_t j = 0; j < Blocks()[b].dims.size(); ++j) {
+        calibrated[k++] = blocks[b][j];
+        v[Blocks()[b].dims[j]] = blocks[b][j];
+      }
+    }
+  }
+  v[kNumShapeDims - 1] = tip_offset_mm;
+  ConditionUnseen(calibrated, &v);
+  result.shape = ShapeFromVector(v);
+  for (int d : {0, 1, 2}) result.shape.mcp_in_wrist[0][d] = 0.0;
+  HANDFIT_CHECK(std::isfinite(summary.final_cost), "calibration: the solver diverged (cost " << summary.final_cost << ")");
+  try {
+    result.shape.Check();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(StrCat("calibration: the sequence gives an implausible hand (", e.what(),
+                                       "); check the marker labels and units"));
+  }
+
+  // Posterior sds.
+  Eigen::MatrixXd information = prior.sqrt_information.transpose() * prior.sqrt_information;
+  const Eigen::MatrixXd covariance = PosteriorCovariance(costs, limit_costs, frames, blocks, information);
+  const std::vector<int>& dims = CalibratedShapeDims();
+  for (size_t i = 0; i < dims.size(); ++i) {
+    CalibratedDimension d;
+    d.index = dims[i];
+    d.name = ShapeDimNames()[dims[i]];
+    d.value = calibrated[static_cast<int>(i)];
+    d.prior_mean = prior.mean[static_cast<int>(i)];
+    d.prior_sd = std::sqrt(prior.covariance(i, i));
+    d.sd = std::sqrt(std::max(covariance(i, i), 0.0));
+    d.constrained = d.sd < 0.5 * d.prior_sd;
+    result.dimensions.push_back(d);
+  }
+
+  // Poses and residuals.
+  const HandModel fitted(result.shape);
+  double sum_sq = 0.0;
+  int coordinates = 0;
+  for (const Frame& fr : frames) {
+    double rotated[9];
+    ceres::AngleAxisToRotationMatrix(fr.x.data(), ceres::ColumnMajorAdapter3x3(rotated));
+    const Eigen::Matrix3d body = Eigen::Map<const Eigen::Matrix3d>(rotated);
+    Eigen::Isometry3d world_from_wrist = Eigen::Isometry3d::Identity();
+    world_from_wrist.linear() = fr.rotation0 * body;
+    world_from_wrist.translation() = Eigen::Vector3d(fr.x[3], fr.x[4], fr.x[5]);
+    ReducedPose reduced;
+    for (int r = kRThumbCmcRot; r < kNumReduced; ++r) reduced[r] = fr.x[r];
+    HandPose pose = ToFull(fitted, reduced);
+    pose.SetWorldFromWrist(world_from_wrist);
+    const HandKinematics kin = ForwardKinematics(fitted, pose);
+    for (int m = 0; m < kNumMarkers; ++m) {
+      const auto& p = fr.markers->position_mm[m];
+      if (!p || !p->allFinite()) continue;
+      sum_sq += (kin.markers[m] - *p).squaredNorm();
+      coordinates += 3;
+    }
+    result.poses[fr.input_index] = options.side == Side::kLeft ? MirrorWristPose(pose) : pose;
+    result.frame_used[fr.input_index] = true;
+  }
+  result.frames_used = static_cast<int>(frames.size());
+  result.rms_marker_residual_mm = coordinates > 0 ? std::sqrt(sum_sq / coordinates) : 0.0;
+  for (Finger f : kAllFingers) {
+    int seen = 0;
+    for (const Frame& fr : frames) seen += fr.markers->position_mm[kThumbTip + FingerIndex(f)].has_value();
+    if (seen == 0) result.notes.push_back(FingerName(f) + " tip missing in every frame: its dimensions are the population's");
+  }
+  result.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  return result;
+}
+
+}  // namespace handfit
