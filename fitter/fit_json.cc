@@ -21,6 +21,7 @@ Json FitResultToJson(const FitResult& result) {
   out["status"] = FitStatusName(result.status);
   out["message"] = result.message;
   out["method"] = FitMethodName(result.method);
+  out["hand"] = SideName(result.hand);
   out["hand_scale"] = Number(result.hand_scale);
   const bool have_pose = result.status != FitStatus::kFailed;
   if (have_pose) {

@@ -104,6 +104,7 @@ const SolutionFunctions& HandFitter::solution_functions() const { return RightHa
 const HandFitter& HandFitter::RightHanded() const { return right_ ? *right_ : *this; }
 
 FitResult MirrorFitResult(FitResult fit) {
+  fit.hand = fit.hand == Side::kLeft ? Side::kRight : Side::kLeft;
   fit.pose = MirrorWristPose(fit.pose);
   for (Eigen::Vector3d& p : fit.fitted_markers) p = MirrorPoint(p);
   for (Eigen::Vector3d& p : fit.keypoints) p = MirrorPoint(p);

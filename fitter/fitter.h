@@ -118,6 +118,7 @@ struct FitResult {
   FitMethod method = FitMethod::kExact;
   HandPose pose;            // world (input frame) from wrist + 27 angles; constraints hold exactly
   double hand_scale = 1.0;  // uniform scale used for the fit
+  Side hand = Side::kRight;  // the side of the fitter's model
   std::array<Eigen::Vector3d, kNumMarkers> fitted_markers{};  // model marker sites, input frame, mm
   std::array<Eigen::Vector3d, kNumKeypoints> keypoints{};     // input frame, mm
   std::array<double, kNumFingers> tip_distance_mm{};           // |fitted tip - measured tip|, 0 if missing
@@ -174,8 +175,8 @@ class HandFitter {
 };
 
 // The mirror image of a fit (hand/handedness.h): the pose's wrist, the fitted markers and the
-// keypoints mirrored, the rest as it is. Maps a right hand's fit in the mirrored world to the left
-// hand's fit, and back.
+// keypoints mirrored, its side swapped, the rest as it is. Maps a right hand's fit in the mirrored
+// world to the left hand's fit, and back.
 FitResult MirrorFitResult(FitResult fit);
 // A pose prior stated for a left hand, as the mirrored right hand's (and back).
 PosePrior MirrorPosePrior(const PosePrior& prior);
