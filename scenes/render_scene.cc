@@ -11,6 +11,7 @@
 
 #include "core/check.h"
 #include "core/json_io.h"
+#include "hand/hand_file.h"
 #include "core/marker_set.h"
 #include "core/rng.h"
 #include "core/units.h"
@@ -34,18 +35,24 @@ namespace fs = std::filesystem;
 // Building the procedural surface (surface nets + skinning weights) costs far more than posing
 // it; scenes with the same hand size and marker radius share one build. The cache is keyed by
 // value, guarded by a mutex, bounded, and never changes a result (a pure memo).
-std::shared_ptr<const HandMeshModel> CachedHandMesh(const HandModel& model, double hand_scale, double marker_radius_mm) {
+std::shared_ptr<const HandMeshModel> CachedHandMesh(const HandModel& model, double marker_radius_mm) {
   struct Entry {
-    double hand_scale;
+    HandShape shape;
+    HandScale scale;
+    Side side;
     double marker_radius_mm;
     std::shared_ptr<const HandMeshModel> mesh;
   };
   static std::mutex mutex;
   static std::vector<Entry> cache;
+  const auto same = [&](const Entry& e) {
+    return e.shape == model.shape() && e.scale.uniform == model.scale().uniform &&
+           e.scale.finger == model.scale().finger && e.side == model.side() && e.marker_radius_mm == marker_radius_mm;
+  };
   {
     std::lock_guard<std::mutex> lock(mutex);
     for (const Entry& e : cache) {
-      if (e.hand_scale == hand_scale && e.marker_radius_mm == marker_radius_mm) return e.mesh;
+      if (same(e)) return e.mesh;
     }
   }
   HandMeshOptions options;
@@ -54,7 +61,7 @@ std::shared_ptr<const HandMeshModel> CachedHandMesh(const HandModel& model, doub
   auto mesh = std::make_shared<const HandMeshModel>(BuildHandMesh(model, DefaultPalette(), options));
   std::lock_guard<std::mutex> lock(mutex);
   if (cache.size() >= 8) cache.erase(cache.begin());
-  cache.push_back({hand_scale, marker_radius_mm, mesh});
+  cache.push_back({model.shape(), model.scale(), model.side(), marker_radius_mm, mesh});
   return mesh;
 }
 
@@ -114,7 +121,7 @@ PosedScene PoseScene(const SceneSpec& spec) {
   out.markers_in_world = kin.markers;
   out.keypoints_in_world = kin.keypoints;
   if (spec.mesh == MeshKind::kProcedural) {
-    const std::shared_ptr<const HandMeshModel> mesh_model = CachedHandMesh(model, spec.hand_scale, spec.marker_radius_mm);
+    const std::shared_ptr<const HandMeshModel> mesh_model = CachedHandMesh(model, spec.marker_radius_mm);
     PoseHandMesh(*mesh_model, kin, &out.mesh);
   } else {
     HandMeshOptions options;
@@ -176,6 +183,8 @@ StereoScene Prepare(const SceneSpec& spec, PosedScene& posed) {
   SceneTruth& t = scene.truth;
   t.pose = spec.pose;
   t.hand_scale = spec.hand_scale;
+  t.hand_side = spec.hand_side;
+  t.hand_shape = spec.hand_shape;
   t.marker_radius_mm = spec.marker_radius_mm;
   t.cam1_from_world = Cam1FromWorld(spec.rig);
   t.markers_in_world = posed.markers_in_world;
@@ -269,6 +278,12 @@ Json SceneTruthToJson(const SceneTruth& t, const StereoCalibration& calibration)
             {"units", {{"length", "mm"}, {"angle", "deg"}, {"image", "px, pixel centres at integers"}}},
             {"hand_scale", t.hand_scale},
             {"marker_radius_mm", t.marker_radius_mm}};
+  HandFile hand;
+  hand.name = "truth";
+  hand.side = t.hand_side;
+  hand.shape = t.hand_shape;
+  j["hand"] = SideName(t.hand_side);
+  j["hand_shape"] = HandFileToJson(hand);
   j["pose"] = PoseToJson(t.pose);
   j["dofs"] = DofsToJson(t.pose);
   Json rad = Json::array();

@@ -44,6 +44,8 @@ struct ViewTruth {
 struct SceneTruth {
   HandPose pose;  // 27 DOF, mm / rad
   double hand_scale = 1.0;
+  Side hand_side = Side::kRight;
+  HandShape hand_shape = HandShape::Default();
   double marker_radius_mm = 5.0;
   Eigen::Isometry3d cam1_from_world = Eigen::Isometry3d::Identity();
   std::array<Eigen::Vector3d, kNumMarkers> markers_in_world{};   // sphere centres, mm

@@ -9,6 +9,7 @@
 #include "core/image_limits.h"
 #include "core/rng.h"
 #include "core/units.h"
+#include "hand/hand_file.h"
 #include "hand/pose_io.h"
 
 namespace handfit {
@@ -293,6 +294,9 @@ MeshKind ParseMeshKind(const std::string& name) {
 
 void SceneSpec::Check() const {
   HANDFIT_CHECK(hand_scale >= 0.5 && hand_scale <= 2.0, "scene '" << name << "': hand_scale " << hand_scale << " outside [0.5, 2]");
+  hand_shape.Check();
+  HANDFIT_CHECK(mesh != MeshKind::kWebXrRight || hand_side == Side::kRight,
+                "scene '" << name << "': the webxr-right mesh is a right hand; a left hand needs the procedural mesh");
   HANDFIT_CHECK(marker_radius_mm > 0 && marker_radius_mm <= 50,
                 "scene '" << name << "': marker_radius_mm " << marker_radius_mm << " outside (0, 50]");
   HANDFIT_CHECK(msaa_samples >= 0 && msaa_samples <= 16, "scene '" << name << "': msaa_samples " << msaa_samples << " outside [0, 16]");
@@ -309,13 +313,41 @@ void SceneSpec::Check() const {
 HandModel SceneHandModel(const SceneSpec& scene) {
   HandScale scale;
   scale.uniform = scene.hand_scale;
-  return HandModel(scale);
+  return HandModel(scene.hand_shape, scale, scene.hand_side);
 }
+
+namespace {
+
+// "hand": {"side": "right"|"left", "model": a hand file's path (relative to the scene) or its object}.
+void ReadHand(const Json& json, const std::string& context, const std::string& base_dir, SceneSpec* s) {
+  if (!json.contains("hand")) return;
+  const Json& hand = json["hand"];
+  const std::string hctx = context + " hand";
+  HANDFIT_CHECK(hand.is_object(), hctx << ": must be an object {\"side\": ..., \"model\": ...}");
+  CheckKnownKeys(hand, {"side", "model"}, hctx);
+  HandFile file;
+  if (hand.contains("model")) {
+    const Json& model = hand["model"];
+    if (model.is_string()) {
+      file = ReadHandFile(Resolve(model.get<std::string>(), base_dir));
+    } else {
+      file = HandFileFromJson(model, hctx + " model");
+    }
+    s->hand_shape = file.shape;
+    s->hand_side = file.side;
+  }
+  if (hand.contains("side")) {
+    HANDFIT_CHECK(hand["side"].is_string(), hctx << ": 'side' must be \"right\" or \"left\"");
+    s->hand_side = SideFromName(hand["side"].get<std::string>());
+  }
+}
+
+}  // namespace
 
 SceneSpec SceneFromJson(const Json& json, const std::string& context, const std::string& base_dir) {
   HANDFIT_CHECK(json.is_object(), context << ": a scene must be a JSON object");
   CheckKnownKeys(json,
-                 {"format", "name", "description", "pose", "wrist", "hand_scale", "rig", "lights", "ambient",
+                 {"format", "name", "description", "pose", "wrist", "hand_scale", "hand", "rig", "lights", "ambient",
                   "background", "seed", "mesh", "marker_radius_mm", "msaa_samples", "distortion", "image_noise_sigma"},
                  context);
   HANDFIT_CHECK(json.contains("format") && json["format"] == "handfit.scene/1",
@@ -330,6 +362,7 @@ SceneSpec SceneFromJson(const Json& json, const std::string& context, const std:
                   context << ": 'seed' must be a non-negative integer, got " << json["seed"].dump());
     s.seed = json["seed"].get<uint64_t>();
   }
+  ReadHand(json, context, base_dir, &s);
   const HandModel model = SceneHandModel(s);
 
   // Pose.
@@ -488,6 +521,18 @@ Json SceneToJson(const SceneSpec& s) {
             {"msaa_samples", s.msaa_samples},
             {"distortion", s.distortion},
             {"image_noise_sigma", s.image_noise_sigma}};
+  // The default right hand writes nothing, so scenes from before hand shapes read back unchanged.
+  if (s.hand_side != Side::kRight || !(s.hand_shape == HandShape::Default())) {
+    Json hand = {{"side", SideName(s.hand_side)}};
+    if (!(s.hand_shape == HandShape::Default())) {
+      HandFile file;
+      file.name = "scene";
+      file.side = s.hand_side;
+      file.shape = s.hand_shape;
+      hand["model"] = HandFileToJson(file);
+    }
+    j["hand"] = hand;
+  }
   Json lights = Json::array();
   for (const DirectionalLight& l : s.lighting.lights) {
     lights.push_back({{"direction",

@@ -77,6 +77,8 @@ struct SceneSpec {
   PoseSource pose_source;
   HandPose pose;            // resolved from pose_source (+ wrist override), 27 DOF
   double hand_scale = 1.0;  // HandScale::uniform
+  Side hand_side = Side::kRight;
+  HandShape hand_shape = HandShape::Default();  // the hand's dimensions (a hand file's shape)
   RigSpec rig;
   Lighting lighting;
   Background background;
@@ -113,7 +115,7 @@ SceneSpec DefaultScene();
 // The default scene with `pose` and a seed; what tests and dataset generators start from.
 SceneSpec MakeScene(const HandPose& pose, uint64_t seed);
 
-// The hand model the scene's pose is interpreted with.
+// The hand model the scene's pose is interpreted with: its shape, scale and side.
 HandModel SceneHandModel(const SceneSpec& scene);
 
 }  // namespace handfit
