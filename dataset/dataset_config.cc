@@ -136,6 +136,24 @@ void ParseScale(const Json& j, const std::string& ctx, HandScaleConfig* c) {
                     << c->uniform.hi * c->finger.hi << "]");
 }
 
+void ParseHandShape(const Json& j, const std::string& ctx, HandShapeConfig* c) {
+  CheckKnownKeys(j, {"sampler", "female_fraction", "individual_variation", "pool"}, ctx);
+  if (j.contains("sampler")) {
+    const Json& s = j.at("sampler");
+    HANDFIT_CHECK(s == "default" || s == "anthropometric",
+                  Key(ctx, "sampler") << ": expected \"default\" or \"anthropometric\", got " << s.dump());
+    c->sampler = s.get<std::string>();
+  }
+  OptNumber(j, ctx, "female_fraction", 0.0, 1.0, &c->female_fraction);
+  OptNumber(j, ctx, "individual_variation", 0.0, 2.0, &c->individual_variation);
+  OptInt(j, ctx, "pool", 1, 4096, &c->pool);
+}
+
+void ParseHandedness(const Json& j, const std::string& ctx, HandednessConfig* c) {
+  CheckKnownKeys(j, {"left_fraction"}, ctx);
+  OptNumber(j, ctx, "left_fraction", 0.0, 1.0, &c->left_fraction);
+}
+
 void ParseRig(const Json& j, const std::string& ctx, RigConfig* c) {
   CheckKnownKeys(j, {"distance_mm", "azimuth_deg", "elevation_deg", "roll_deg", "target_offset_mm", "baseline_mm", "verge",
                      "focal_length_px", "principal_offset_px", "resolutions", "distortion"},
@@ -271,8 +289,8 @@ void CheckDepthRange(const DatasetConfig& c, const std::string& context) {
 }
 
 DatasetConfig DatasetConfigFromJson(const Json& json, const std::string& context, const std::string& base_dir) {
-  CheckKnownKeys(json, {"format", "name", "seed", "pose", "hand_scale", "rig", "lights", "skin", "background", "markers",
-                        "render", "output"},
+  CheckKnownKeys(json, {"format", "name", "seed", "pose", "hand_scale", "hand_shape", "handedness", "rig", "lights",
+                        "skin", "background", "markers", "render", "output"},
                  context);
   HANDFIT_CHECK(json.contains("format") && json.at("format") == kFormat,
                 context << ": 'format' must be \"" << kFormat << "\", got "
@@ -290,6 +308,8 @@ DatasetConfig DatasetConfigFromJson(const Json& json, const std::string& context
   }
   ParsePose(Section(json, "pose", context), Key(context, "pose"), &c.pose);
   ParseScale(Section(json, "hand_scale", context), Key(context, "hand_scale"), &c.hand_scale);
+  ParseHandShape(Section(json, "hand_shape", context), Key(context, "hand_shape"), &c.hand_shape);
+  ParseHandedness(Section(json, "handedness", context), Key(context, "handedness"), &c.handedness);
   ParseRig(Section(json, "rig", context), Key(context, "rig"), &c.rig);
   ParseLights(Section(json, "lights", context), Key(context, "lights"), &c.lights);
   ParseSkin(Section(json, "skin", context), Key(context, "skin"), &c.skin);
@@ -321,6 +341,11 @@ Json ConfigToJson(const DatasetConfig& c) {
                {"gesture_jitter_deg", c.pose.gesture_jitter_rad * kToDeg},
                {"wrist_rotation_deg", wrist}};
   j["hand_scale"] = {{"uniform", RangeJson(c.hand_scale.uniform)}, {"finger", RangeJson(c.hand_scale.finger)}};
+  j["hand_shape"] = {{"sampler", c.hand_shape.sampler},
+                     {"female_fraction", c.hand_shape.female_fraction},
+                     {"individual_variation", c.hand_shape.individual_variation},
+                     {"pool", c.hand_shape.pool}};
+  j["handedness"] = {{"left_fraction", c.handedness.left_fraction}};
   Json resolutions = Json::array();
   for (const auto& wh : c.rig.resolutions) resolutions.push_back({wh[0], wh[1]});
   const char* dkeys[5] = {"k1", "k2", "p1", "p2", "k3"};

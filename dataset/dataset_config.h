@@ -39,6 +39,23 @@ struct HandScaleConfig {
   Range finger{0.95, 1.05};  // each HandScale::finger[f], drawn independently
 };
 
+// The hand's own dimensions (docs/hands.md): the default hand, or hands drawn from the
+// anthropometric sampler (hand/hand_shape_sampler.h). A pool of `pool` hands is drawn from the
+// dataset seed and each sample takes one of them, so every job meshes each hand once; the
+// hand_scale factors apply on top. The mesh is built from the shape itself.
+struct HandShapeConfig {
+  std::string sampler = "default";  // "default" or "anthropometric"
+  double female_fraction = 0.5;     // [0, 1]
+  double individual_variation = 1.0;  // [0, 2], HandShapeSamplerOptions
+  int pool = 64;                    // [1, 4096] distinct hands
+};
+
+// Left hands (the right hand's mirror image, hand/handedness.h): each sample is a left hand with
+// this probability.
+struct HandednessConfig {
+  double left_fraction = 0.0;  // [0, 1]
+};
+
 // The stereo rig around the hand. The rig centre sits at `distance_mm` from the target (the
 // palm centre plus a random offset), in the direction given by azimuth (about the wrist's x
 // axis, towards radial +z) and elevation (towards distal +x) from the palm normal (+y, volar).
@@ -108,6 +125,8 @@ struct DatasetConfig {
   uint64_t seed = 1;
   PoseSamplingConfig pose;
   HandScaleConfig hand_scale;
+  HandShapeConfig hand_shape;
+  HandednessConfig handedness;
   RigConfig rig;
   LightsConfig lights;
   SkinConfig skin;

@@ -16,6 +16,7 @@
 #include "core/marker_set.h"
 #include "core/units.h"
 #include "dataset/sha256.h"
+#include "hand/hand_file.h"
 #include "hand/pose_io.h"
 #include "vision/calibration_io.h"
 
@@ -80,6 +81,12 @@ Json SampleTruthToJson(const SampledScene& scene, const RenderedSample& rendered
   for (double v : scene.pose.q) q.push_back(v);
   j["pose"] = {{"dofs_deg_mm", DofsToJson(scene.pose)}, {"q_mm_rad", q}, {"source", scene.pose_source}};
   j["hand_scale"] = {{"uniform", scene.scale.uniform}, {"finger", scene.scale.finger}};
+  j["hand"] = SideName(scene.hand_side);
+  HandFile hand;
+  hand.name = scene.hand_shape_index < 0 ? "default" : "pool-" + std::to_string(scene.hand_shape_index);
+  hand.side = scene.hand_side;
+  hand.shape = scene.hand_shape;
+  j["hand_shape"] = HandFileToJson(hand);
   Json rotation = Json::array();
   for (int r = 0; r < 3; ++r)
     rotation.push_back({scene.cam1_from_world.linear()(r, 0), scene.cam1_from_world.linear()(r, 1),

@@ -226,7 +226,8 @@ const HandMeshModel& DefaultSampleMeshModel() {
 }
 
 SampleRenderer::SampleRenderer(const DatasetConfig& config, std::vector<std::string> background_images)
-    : config_(config), background_images_(std::move(background_images)), mesh_model_(DefaultSampleMeshModel()) {
+    : config_(config), background_images_(std::move(background_images)) {
+  DefaultSampleMeshModel();
   RendererOptions options;
   options.msaa_samples = config.render.msaa_samples;
   renderer_ = std::make_unique<Renderer>(options);
@@ -244,25 +245,40 @@ const ImageRgb8& SampleRenderer::BackgroundImage(size_t index) {
   return it->second;
 }
 
+const HandMeshModel& SampleRenderer::MeshModelFor(const SampledScene& scene) const {
+  if (scene.hand_shape_index < 0 && scene.hand_side == Side::kRight) return DefaultSampleMeshModel();
+  const std::pair<int, Side> key(scene.hand_shape_index, scene.hand_side);
+  auto it = pooled_meshes_.find(key);
+  if (it == pooled_meshes_.end()) {
+    if (pooled_meshes_.size() >= 256) pooled_meshes_.clear();  // bound the memory (a mesh is about 1 MB)
+    HandMeshOptions options;
+    options.exact_marker_spheres = true;
+    it = pooled_meshes_.emplace(key, BuildHandMesh(HandModel(scene.hand_shape, HandScale(), scene.hand_side),
+                                                   DefaultPalette(), options)).first;
+  }
+  return it->second;
+}
+
 Mesh SampleRenderer::BuildSampleMesh(const SampledScene& scene) const {
-  const HandModel model(scene.scale);
+  const HandMeshModel& mesh_model = MeshModelFor(scene);
+  const HandModel model = SampledHandModel(scene);
   const HandKinematics kin = ForwardKinematics(model, scene.pose);
-  Mesh mesh = PoseHandMesh(mesh_model_, kin);
-  const size_t num_skin = mesh_model_.NumSkinVertices();
+  Mesh mesh = PoseHandMesh(mesh_model, kin);
+  const size_t num_skin = mesh_model.NumSkinVertices();
   // Skin: linear-blend skinning of the default-size rest surface, each bone's local geometry
   // scaled by its factor, driven by the scaled model's frames.
   std::array<Eigen::Isometry3d, kNumFrames> world_from_rest_scaled;
   for (int b = 0; b < kNumFrames; ++b) {
     Eigen::Isometry3d scaling = Eigen::Isometry3d::Identity();
     scaling.linear() *= FrameScale(scene.scale, b);
-    world_from_rest_scaled[b] = kin.world_from_frame[b] * scaling * mesh_model_.frame_from_rest[b];
+    world_from_rest_scaled[b] = kin.world_from_frame[b] * scaling * mesh_model.frame_from_rest[b];
   }
   for (size_t v = 0; v < num_skin; ++v) {
-    const Eigen::Vector3d rest = mesh_model_.rest_positions[v].cast<double>();
+    const Eigen::Vector3d rest = mesh_model.rest_positions[v].cast<double>();
     Eigen::Vector3d p = Eigen::Vector3d::Zero();
     for (int i = 0; i < kMaxInfluences; ++i) {
-      const float w = mesh_model_.bone_weights[v][i];
-      if (w != 0.0f) p += static_cast<double>(w) * (world_from_rest_scaled[mesh_model_.bone_frames[v][i]] * rest);
+      const float w = mesh_model.bone_weights[v][i];
+      if (w != 0.0f) p += static_cast<double>(w) * (world_from_rest_scaled[mesh_model.bone_frames[v][i]] * rest);
     }
     mesh.positions[v] = p.cast<float>();
     mesh.colors[v] = scene.skin_srgb;
@@ -324,11 +340,13 @@ RenderedSample SampleRenderer::Render(const SampledScene& scene) {
   AddImageNoise(scene.image_noise_sigma, scene.image_noise_seed, &out.left.rgb);
   AddImageNoise(scene.image_noise_sigma, scene.image_noise_seed ^ 0x5bd1e995ull, &out.right.rgb);
 
-  const HandModel model(scene.scale);
+  const HandModel model = SampledHandModel(scene);
   const HandKinematics kin = ForwardKinematics(model, scene.pose);
   SceneTruth& truth = out.truth;
   truth.pose = scene.pose;
   truth.hand_scale = scene.scale.uniform;
+  truth.hand_side = scene.hand_side;
+  truth.hand_shape = scene.hand_shape;
   truth.marker_radius_mm = scene.marker_radius_mm;
   truth.cam1_from_world = scene.cam1_from_world;
   truth.markers_in_world = kin.markers;

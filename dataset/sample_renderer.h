@@ -7,6 +7,7 @@
 
 #include <array>
 #include <map>
+#include <utility>
 #include <memory>
 #include <string>
 #include <vector>
@@ -77,7 +78,10 @@ class SampleRenderer {
   DatasetConfig config_;
   std::vector<std::string> background_images_;
   std::map<size_t, ImageRgb8> background_cache_;
-  const HandMeshModel& mesh_model_;  // DefaultSampleMeshModel()
+  // The rest surface of a sample's hand: the default hand's (shared), or its pooled hand's, built
+  // once per job from the shape (and mirrored for a left hand).
+  const HandMeshModel& MeshModelFor(const SampledScene& scene) const;
+  mutable std::map<std::pair<int, Side>, HandMeshModel> pooled_meshes_;
   std::unique_ptr<Renderer> renderer_;
   Background previous_background_;  // see Render()
   SampleRenderTiming timing_;

@@ -5,6 +5,7 @@
 
 #include "core/check.h"
 #include "core/units.h"
+#include "hand/hand_shape_sampler.h"
 #include "hand/kinematics.h"
 #include "hand/pose_io.h"
 
@@ -13,7 +14,9 @@ namespace {
 
 // One generator per aspect of a sample: changing one config section leaves the other
 // sections' draws unchanged.
-enum class Section : uint64_t { kHand = 1, kRig, kLights, kSkin, kBackground, kMarkers, kRender };
+// The hand-shape sections came last so that the others' streams did not change when they were
+// added: kHandShape draws a sample's pick from the pool, kHandPool the pool's hands themselves.
+enum class Section : uint64_t { kHand = 1, kRig, kLights, kSkin, kBackground, kMarkers, kRender, kHandShape, kHandPool };
 
 uint64_t SplitMix64(uint64_t x) {
   x += 0x9e3779b97f4a7c15ull;
@@ -47,11 +50,20 @@ Eigen::Vector3d DirectionInCone(Rng& rng, const Eigen::Vector3d& axis, double co
   return (cos_theta * axis + sin_theta * (std::cos(phi) * u + std::sin(phi) * v)).normalized();
 }
 
+// The hand's shape and side, from their own stream (the pose's draws stay as they were).
+void SampleHandShapeAndSide(const DatasetConfig& config, Rng& rng, SampledScene* s) {
+  if (config.hand_shape.sampler == "anthropometric") {
+    s->hand_shape_index = static_cast<int>(UniformIndex(rng, static_cast<uint64_t>(config.hand_shape.pool)));
+    s->hand_shape = PooledHandShape(config, s->hand_shape_index);
+  }
+  if (config.handedness.left_fraction > 0 && Uniform01(rng) < config.handedness.left_fraction) s->hand_side = Side::kLeft;
+}
+
 void SampleHand(const DatasetConfig& config, const GestureLibrary& gestures, Rng& rng, SampledScene* s) {
   const PoseSamplingConfig& pc = config.pose;
   s->scale.uniform = Draw(rng, config.hand_scale.uniform);
   for (double& f : s->scale.finger) f = Draw(rng, config.hand_scale.finger);
-  const HandModel model(s->scale);
+  const HandModel model = SampledHandModel(*s);
   const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
   const double total = pc.uniform_weight + pc.gesture_weight;
   const bool use_gesture = !gestures.poses.empty() && Uniform01(rng) * total >= pc.uniform_weight;
@@ -94,7 +106,7 @@ void SampleRig(const DatasetConfig& config, Rng& rng, SampledScene* s) {
   rig.placement.elevation_rad = Draw(rng, rc.elevation_rad);
   s->roll_rad = Draw(rng, rc.roll_rad);
   // Look at the centroid of the 21 keypoints plus an offset in a uniformly random direction.
-  const HandKinematics kin = ForwardKinematics(HandModel(s->scale), s->pose);
+  const HandKinematics kin = ForwardKinematics(SampledHandModel(*s), s->pose);
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const auto& k : kin.keypoints) centroid += k;
   centroid /= kNumKeypoints;
@@ -159,7 +171,7 @@ void SampleMarkers(const DatasetConfig& config, Rng& rng, SampledScene* s) {
   for (bool& removed : s->marker_removed) removed = Uniform01(rng) < mc.remove_probability;
   s->occluders.clear();
   if (!(Uniform01(rng) < mc.occluder_probability)) return;
-  const HandKinematics kin = ForwardKinematics(HandModel(s->scale), s->pose);
+  const HandKinematics kin = ForwardKinematics(SampledHandModel(*s), s->pose);
   const Eigen::Vector3d cam1_center = s->cam1_from_world.inverse().translation();
   const int n = DrawInt(rng, mc.occluder_count);
   for (int k = 0; k < n; ++k) {
@@ -185,6 +197,16 @@ void SampleRender(const DatasetConfig& config, Rng& rng, SampledScene* s) {
 Json Vec(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
 
 }  // namespace
+
+HandModel SampledHandModel(const SampledScene& scene) { return HandModel(scene.hand_shape, scene.scale, scene.hand_side); }
+
+HandShape PooledHandShape(const DatasetConfig& config, int index) {
+  HandShapeSamplerOptions options;
+  options.female_fraction = config.hand_shape.female_fraction;
+  options.individual_variation = config.hand_shape.individual_variation;
+  Rng rng = SectionRng(config.seed, Section::kHandPool, static_cast<uint64_t>(index));
+  return SampleHandShape(rng, options).shape;
+}
 
 GestureLibrary LoadGestureLibrary(const PoseSamplingConfig& config) {
   GestureLibrary library;
@@ -213,6 +235,8 @@ SampledScene SampleScene(const DatasetConfig& config,
                          uint64_t index) {
   SampledScene s;
   s.index = index;
+  Rng shape_rng = SectionRng(config.seed, Section::kHandShape, index);
+  SampleHandShapeAndSide(config, shape_rng, &s);
   Rng hand_rng = SectionRng(config.seed, Section::kHand, index);
   SampleHand(config, gestures, hand_rng, &s);
   Rng rig_rng = SectionRng(config.seed, Section::kRig, index);
@@ -235,6 +259,8 @@ Json SampledSceneToJson(const SampledScene& s) {
   j["index"] = s.index;
   j["pose_source"] = s.pose_source;
   j["hand_scale"] = {{"uniform", s.scale.uniform}, {"finger", s.scale.finger}};
+  j["hand"] = SideName(s.hand_side);
+  j["hand_shape_index"] = s.hand_shape_index;
   j["rig"] = {{"distance_mm", s.rig.placement.distance_mm},
               {"azimuth_deg", RadToDeg(s.rig.placement.azimuth_rad)},
               {"elevation_deg", RadToDeg(s.rig.placement.elevation_rad)},

@@ -17,6 +17,7 @@
 #include "dataset/dataset_config.h"
 #include "hand/hand_model.h"
 #include "hand/hand_pose.h"
+#include "hand/hand_shape.h"
 #include "renderer/renderer.h"
 #include "scenes/scene.h"
 
@@ -52,7 +53,11 @@ struct Occluder {
 
 struct SampledScene {
   uint64_t index = 0;
-  // Hand.
+  // Hand: its shape (hand_shape_index into the config's pool of sampled hands, -1 for the default
+  // hand), side and scale.
+  int hand_shape_index = -1;
+  HandShape hand_shape = HandShape::Default();
+  Side hand_side = Side::kRight;
   HandScale scale;
   std::string pose_source = "uniform";  // "uniform" or "gesture:<name>"
   HandPose pose;                        // 27 DOF, wrist at the world origin
@@ -73,6 +78,13 @@ struct SampledScene {
   double image_noise_sigma = 0.0;
   uint64_t image_noise_seed = 0;
 };
+
+// The hand model of a sample: its shape, scale and side.
+HandModel SampledHandModel(const SampledScene& scene);
+
+// Hand `index` of the config's pool (hand_shape.sampler "anthropometric"): depends only on the
+// config's seed, hand_shape options and `index`.
+HandShape PooledHandShape(const DatasetConfig& config, int index);
 
 // Draws sample `index`. `gestures` is LoadGestureLibrary(config.pose); `num_background_images`
 // the number of images in background.image_dir (0 when unused). Pure: no I/O.
