@@ -13,6 +13,7 @@
 
 #include "apps/commands.h"
 #include "apps/fit_options_cli.h"
+#include "apps/hand_cli.h"
 #include "core/check.h"
 #include "core/input_file.h"
 #include "core/json_io.h"
@@ -38,6 +39,7 @@ struct DetectArgs {
   // track only
   std::string method = "exact";
   std::string hand_scale;
+  HandArgs hand;
   FingerPriorArgs prior;
   bool ignore_rays = false;
 };
@@ -167,7 +169,7 @@ void RunTrack(const DetectArgs& args) {
   const FitOptions options = FitOptionsFromCli("track", args.method, args.hand_scale, args.prior);
   const StereoMarkers markers = Measure(args);
   PrintSummary(markers, MessageStream(args.out_file));
-  const HandFitter fitter{HandModel()};
+  const HandFitter fitter(HandModelFromCli("track", args.hand));
   const FitResult fit = FitObservations(fitter, markers.Observations(), options, !args.ignore_rays);
   Json json = FitResultToJson(fit);
   json["frame"] = "camera1";
@@ -198,6 +200,7 @@ void RegisterDetectCommands(CLI::App& app) {
   AddDetectOptions(track, track_args.get(), /*one_pair_required=*/true);
   track->add_option("--method", track_args->method, "paper | exact | refined | generic")->capture_default_str();
   track->add_option("--hand-scale", track_args->hand_scale, "uniform hand scale in [0.5, 2], or 'auto'");
+  AddHandOptions(track, &track_args->hand);
   AddFingerPriorOptions(track, &track_args->prior);
   AddIgnoreRaysFlag(track, &track_args->ignore_rays);
   track->add_option("--out", track_args->out_file, "fit JSON (as handfit fit writes, plus the detection)")->required();

@@ -13,6 +13,7 @@
 
 #include "apps/commands.h"
 #include "apps/fit_options_cli.h"
+#include "apps/hand_cli.h"
 #include "core/check.h"
 #include "core/input_file.h"
 #include "core/json_io.h"
@@ -31,6 +32,7 @@ struct FitArgs {
   std::string markers_file;
   std::string method = "exact";
   std::string hand_scale;  // "" (model as is), a number, or "auto"
+  HandArgs hand;
   std::string out_file;
   bool batch = false;
   FingerPriorArgs prior;
@@ -133,7 +135,7 @@ void RunFit(const FitArgs& args) {
   HANDFIT_CHECK(!args.out_file.empty(), "fit: give --out FILE");
   HANDFIT_CHECK(!args.smooth_lag || *args.smooth_lag >= 1,
                 "fit: --smooth-lag " << *args.smooth_lag << " must be at least 1 (later frames per frame)");
-  const HandFitter fitter{HandModel()};
+  const HandFitter fitter(HandModelFromCli("fit", args.hand));
   std::optional<HandTracker> tracker;
   if (tracking) tracker.emplace(fitter, *tracking);
   if (!batch) {
@@ -234,7 +236,9 @@ void RegisterFitCommand(CLI::App& app) {
                   "writes one), or JSON Lines (.jsonl/.ndjson or --batch) with one object per line")
       ->required();
   cmd->add_option("--method", args->method, "paper | exact | refined | generic")->capture_default_str();
-  cmd->add_option("--hand-scale", args->hand_scale, "uniform hand scale S in [0.5, 2], or 'auto' (from the markers)");
+  cmd->add_option("--hand-scale", args->hand_scale,
+                  "uniform hand scale S in [0.5, 2] of the hand model, or 'auto' (fitted with the pose)");
+  AddHandOptions(cmd, &args->hand);
   cmd->add_option("--out", args->out_file, "output JSON (single) or JSON Lines (batch, one result per input line)")
       ->required();
   cmd->add_flag("--batch", args->batch, "read --markers as JSON Lines whatever its extension");

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "apps/commands.h"
+#include "apps/hand_cli.h"
 #include "core/check.h"
 #include "renderer/renderer.h"
 #include "scenes/render_scene.h"
@@ -19,12 +20,20 @@ struct RenderArgs {
   std::string out_dir;
   std::string view;
   std::string mesh;
+  HandArgs hand;
 };
 
 void RunRender(const RenderArgs& args) {
   HANDFIT_CHECK(!args.out_dir.empty(), "render: give --out DIR");
   SceneSpec spec = args.scene_file.empty() ? DefaultScene() : LoadSceneFile(args.scene_file);
   if (!args.mesh.empty()) spec.mesh = ParseMeshKind(args.mesh);
+  if (!args.hand.model_file.empty()) {
+    const HandFile file = ReadHandFile(args.hand.model_file);
+    spec.hand_shape = file.shape;
+    spec.hand_side = file.side;
+  }
+  if (!args.hand.side.empty()) spec.hand_side = SideFromName(args.hand.side);
+  spec.Check();
   std::optional<ExtraView> extra;
   if (!args.view.empty()) extra = ParseExtraView(args.view);
   RendererOptions options;
@@ -60,6 +69,7 @@ void RegisterRenderCommand(CLI::App& app) {
   cmd->add_option("--out", args->out_dir, "output folder (created)")->required();
   cmd->add_option("--view", args->view, "also render an illustrative camera: three-quarter");
   cmd->add_option("--mesh", args->mesh, "override the scene's mesh: procedural | webxr-right");
+  AddHandOptions(cmd, &args->hand);
   cmd->callback([args] { RunRender(*args); });
 }
 

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/hand_cli.h"
 #include "core/parse_number.h"
 #include "reports/report.h"
 
@@ -24,6 +25,7 @@ struct ReportArgs {
   std::vector<std::string> only;
   std::string baseline;
   std::string thresholds = DefaultThresholdsFile();
+  HandArgs hand;
 };
 
 }  // namespace
@@ -48,6 +50,7 @@ void RegisterReportCommand(CLI::App& app) {
                   "how marker noise 'within L mm' is drawn, in every marker-noise experiment: cube (uniform in "
                   "[-L, L] per axis), half-cube ([-L/2, L/2]), ball (uniform, radius L), gaussian (sigma L)")
       ->capture_default_str();
+  AddHandOptions(cmd, &args->hand);
   cmd->add_option("--only", args->only,
                   "run only these sections (comma-separated ids: fig3 fig12 fig13 noise fig15 timing gestures fig14 "
                   "e2e_accuracy e2e_gestures e2e_speed); the others are shown as not selected")
@@ -70,6 +73,9 @@ void RegisterReportCommand(CLI::App& app) {
     options.baseline = args->baseline;
     options.thresholds_file = args->thresholds;
     options.marker_noise = NoiseDistributionFromName(args->marker_noise);
+    const HandModel hand = HandModelFromCli("report", args->hand);
+    options.hand_shape = hand.shape();
+    options.hand_side = hand.side();
     options.command = "handfit report --out " + args->out + (args->quick ? " --quick" : "") + " --seed " +
                       std::to_string(options.seed);
     // Every option given, so the page's command line reproduces the run.
@@ -83,6 +89,8 @@ void RegisterReportCommand(CLI::App& app) {
       options.command += " --marker-noise " + args->marker_noise;
     }
     if (!args->baseline.empty()) options.command += " --baseline " + args->baseline;
+    if (!args->hand.model_file.empty()) options.command += " --hand-model " + args->hand.model_file;
+    if (!args->hand.side.empty()) options.command += " --hand " + args->hand.side;
     if (!args->only.empty()) {
       options.command += " --only ";
       for (size_t i = 0; i < args->only.size(); ++i) {

@@ -25,6 +25,7 @@ void RegisterCompareCommand(CLI::App& app);
 void RegisterRenderCommand(CLI::App& app);
 void RegisterDatasetCommand(CLI::App& app);
 void RegisterDetectCommands(CLI::App& app);  // detect, track
+void RegisterCalibrateCommands(CLI::App& app);  // calibrate, hand sample
 
 // The process's peak resident memory so far, MB (getrusage), for the commands' timing lines.
 inline double PeakResidentMemoryMb() {

@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   handfit::cli::RegisterRenderCommand(app);
   handfit::cli::RegisterDatasetCommand(app);
   handfit::cli::RegisterDetectCommands(app);
+  handfit::cli::RegisterCalibrateCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -9,3 +9,4 @@ handfit_add_test(NAME fitter/tracker_test SRCS tracker_test.cc LIBS handfit::fit
 handfit_add_test(NAME fitter/marker_plausibility_test SRCS marker_plausibility_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/calibration_test SRCS calibration_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/left_hand_test SRCS left_hand_test.cc LIBS handfit::fitter)
+handfit_add_test(NAME fitter/cmd_hands_test SRCS cmd_hands_test.cc LIBS handfit::fitter)
