@@ -3,7 +3,7 @@
 handfit_add_library(NAME handfit_reports
   SRCS compare.cc registry.cc report.cc report_options.cc metrics.cc pose_errors.cc stats.cc gnuplot.cc html_writer.cc
        machine_info.cc targets.cc skeleton_overlay.cc exp_model.cc exp_noise.cc exp_fitting.cc exp_tracking.cc
-       exp_e2e.cc
+       exp_e2e.cc exp_hands.cc
   PUBLIC handfit::scenes handfit::gestures handfit::silhouette handfit::fitter handfit::hand
   PRIVATE $<BUILD_INTERFACE:handfit_version_header> ${OpenCV_LIBS} Threads::Threads)
 # GCC 12 reports a false -Wrestrict on `"literal" + std::string` at -O2/-O3 (GCC bug 105329);

@@ -12,9 +12,15 @@
 #include "reports/report_options.h"
 #include "scenes/marker_noise.h"
 #include "scenes/pose_sampling.h"
+#include "scenes/scene.h"
 #include "gestures/gesture_classifier.h"
 
 namespace handfit {
+
+// A scene of the report's hand (`model`: its shape, side and scale) at `pose`, seen by the report's
+// rig: the default rig tilted by -20 deg of elevation (the camera on the palm side and a little
+// towards the wrist; exp_e2e.cc says why); `default_rig` keeps the default rig.
+SceneSpec MakeReportScene(const HandModel& model, const HandPose& pose, uint64_t seed, bool default_rig = false);
 
 // The end-to-end sections, each on the shared OSMesa renderer and marker detector:
 // Fig. 14 (gestures rendered, fitted, skeleton over the left image; with E(j) end to end);

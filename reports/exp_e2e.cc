@@ -56,11 +56,6 @@ Rendered RenderAndMeasure(Renderer& renderer, const MarkerDetector& detector, co
 // run the default rig for comparison.
 constexpr double kReportRigElevationDeg = -20.0;
 
-SceneSpec MakeReportScene(const HandPose& pose, uint64_t seed, bool default_rig = false) {
-  SceneSpec spec = MakeScene(pose, seed);
-  if (!default_rig) spec.rig.placement.elevation_rad = DegToRad(kReportRigElevationDeg);
-  return spec;
-}
 
 // The gesture of a fit of `measured`: a failed fit (no pose) is "none"; otherwise the classifier
 // on the fingers whose tip marker was found.
@@ -153,6 +148,15 @@ std::string RecordSummary(Json& metrics, const std::string& key, const std::vect
 
 }  // namespace
 
+SceneSpec MakeReportScene(const HandModel& model, const HandPose& pose, uint64_t seed, bool default_rig) {
+  SceneSpec spec = MakeScene(pose, seed);
+  spec.hand_shape = model.shape();
+  spec.hand_side = model.side();
+  spec.hand_scale = model.scale().uniform;
+  if (!default_rig) spec.rig.placement.elevation_rad = DegToRad(kReportRigElevationDeg);
+  return spec;
+}
+
 ReportSection RunFig14(const ExperimentContext& ctx, const HandFitter& fitter, const GestureClassifier& classifier,
                        Renderer& renderer, const MarkerDetector& detector) {
   ReportSection s;
@@ -167,7 +171,7 @@ ReportSection RunFig14(const ExperimentContext& ctx, const HandFitter& fitter, c
   std::vector<DataBlock> steps;
   std::filesystem::create_directories(ctx.Dir() / "fig14");
   for (size_t g = 0; g < gestures.size(); ++g) {
-    SceneSpec spec = MakeReportScene(PresentedGesture(ctx.model, gestures[g]), ctx.options.seed + g);
+    SceneSpec spec = MakeReportScene(ctx.model, PresentedGesture(ctx.model, gestures[g]), ctx.options.seed + g);
     const Rendered r = RenderAndMeasure(renderer, detector, spec);
     std::vector<std::string> row = {gestures[g], std::to_string(r.markers.markers_in_cam1.NumPresent()) + " / 7"};
     FitResult shown;
@@ -315,7 +319,7 @@ ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter
       if (i > 0 && i % 30 == 0) ctx.log.Line("e2e accuracy: " + std::to_string(i) + " / " + std::to_string(frames));
       Rng rng = RngForItem(ctx.options.seed ^ 0xe2e, static_cast<uint64_t>(i));
       SceneSpec spec =
-          MakeReportScene(SampleTestPose(ctx.model, rng, DegToRad(15)), ctx.options.seed + i, c.default_rig);
+          MakeReportScene(ctx.model, SampleTestPose(ctx.model, rng, DegToRad(15)), ctx.options.seed + i, c.default_rig);
       spec.image_noise_sigma = c.image_noise;
       spec.msaa_samples = c.msaa_samples;
       const Rendered r = RenderAndMeasure(renderer, detector, spec);
@@ -561,7 +565,7 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
       // The same instance from the default rig, for comparison (headline: the report's rig).
       {
         const Rendered d = RenderAndMeasure(
-            renderer, detector, MakeReportScene(truth, ctx.options.seed + 31 * g + i, /*default_rig=*/true));
+            renderer, detector, MakeReportScene(ctx.model, truth, ctx.options.seed + 31 * g + i, /*default_rig=*/true));
         if (d.markers.markers_in_cam1.Complete()) ++default_rig_complete;
         default_rig_causes.Add(d.markers);
         const MarkerObservations dobs = d.markers.Observations();
@@ -573,7 +577,7 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
           if (mi == refined) run_check(check_default_rig, d, dobs, fit, static_cast<int>(g));
         }
       }
-      const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(truth, ctx.options.seed + 31 * g + i));
+      const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(ctx.model, truth, ctx.options.seed + 31 * g + i));
       const MarkerSet& measured = r.markers.markers_in_cam1;
       causes.Add(r.markers);
       const MarkerObservations obs = r.markers.Observations();
@@ -793,7 +797,7 @@ ReportSection RunSpeed(const ExperimentContext& ctx, const HandFitter& fitter) {
     int complete = 0;
     const auto run_frame = [&](int i, bool record) {
       Rng rng = RngForItem(ctx.options.seed ^ 0x5eed, static_cast<uint64_t>(i));
-      SceneSpec spec = MakeReportScene(SampleTestPose(ctx.model, rng, DegToRad(15)), i);
+      SceneSpec spec = MakeReportScene(ctx.model, SampleTestPose(ctx.model, rng, DegToRad(15)), i);
       spec.msaa_samples = msaa;
       const StereoFrame f = pipeline.Run(spec, fitter, o);
       if (!record) return;
@@ -909,7 +913,7 @@ RenderedSequence TrackRenderedSequence(const HandFitter& fitter, Renderer& rende
   TrackedRun ray_run;
   RenderedSequence out;
   for (const HandPose& pose : poses) {
-    const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(pose, scene_seed));
+    const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(fitter.model(), pose, scene_seed));
     out.truth.push_back(r.scene.truth);
     out.observations.push_back(r.markers.Observations());
     const MarkerObservations& obs = out.observations.back();

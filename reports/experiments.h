@@ -55,6 +55,11 @@ ReportSection PresentIkAccuracy(const ExperimentInputs& in, const ExperimentData
 // 2.5 / 5 / 7.5 mm, plus a 0-10 mm sweep), every method, on markers (the paper's protocol).
 ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitter& fitter);
 
+// Hands that are not the model (beyond the paper): sampled hands, right and left, fitted with the
+// default hand, a fitted scale, a calibrated shape and the true shape; markers and end to end.
+ExperimentData ComputeHands(const ExperimentInputs& in);
+ReportSection PresentHands(const ExperimentInputs& in, const ExperimentData& data);
+
 // Fig. 15: E(j) per adjustment step for every gesture (markers), every phase-based method.
 ExperimentData ComputeErrorRate(const ExperimentInputs& in);
 ReportSection PresentErrorRate(const ExperimentInputs& in, const ExperimentData& data);

@@ -68,6 +68,7 @@ const std::vector<Experiment>& ReportExperiments() {
               [](const ExperimentInputs& in) {
                 return RunE2eTracking(in.ctx, in.fitter, in.RendererOrThrow(), *in.detector);
               }),
+      {"hands", "Hands that are not the model", ComputeHands, PresentHands},
       Unsplit("e2e_speed", "End to end - frames per second",
               [](const ExperimentInputs& in) {
                 in.RendererOrThrow();

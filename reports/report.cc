@@ -71,7 +71,7 @@ ReportSummary RunReport(const ReportOptions& options) {
   std::filesystem::create_directories(options.out_dir / "data");
   log.Line("writing the report to " + options.out_dir.string() + (options.quick ? " (quick)" : " (full)") +
            ", seed " + std::to_string(options.seed));
-  const HandModel model;
+  const HandModel model(options.hand_shape, HandScale(), options.hand_side);
   const ExperimentContext ctx{model, options, log};
   ReportSummary summary;
   const HandFitter fitter(model);

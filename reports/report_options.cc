@@ -17,6 +17,7 @@ void ReportOptions::Check() const {
   HANDFIT_CHECK(fixed_gesture_trials >= 0 && fixed_gesture_trials <= 1000000,
                 "report: fixed-gesture trials " << fixed_gesture_trials << " outside [0, 1e6]");
   HANDFIT_CHECK(e2e_frames >= 0 && e2e_frames <= 100000, "report: e2e frames " << e2e_frames << " outside [0, 1e5]");
+  hand_shape.Check();
   for (const std::string& id : only) {
     const std::vector<std::string> ids = ReportExperimentIds();
     std::string known;

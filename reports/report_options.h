@@ -29,6 +29,10 @@ struct ReportOptions {
   // The reading of the paper's marker noise used by every marker-noise draw of the report (the
   // noise, fig15 and gestures sections). The noise section also compares all four at 7.5 mm.
   NoiseDistribution marker_noise = NoiseDistribution::kUniformCube;
+  // The hand every section poses, renders and fits (the hands section draws its own): the default
+  // right hand, or a hand file's shape and a side.
+  HandShape hand_shape = HandShape::Default();
+  Side hand_side = Side::kRight;
   std::string command;  // the command line, for the page
   // Non-empty: run only these sections (ids of reports/registry.h ReportExperiments); the others are shown as
   // "not selected". For iterating on one experiment; a full report leaves it empty.

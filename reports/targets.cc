@@ -101,6 +101,31 @@ Target Make(const Json& metrics, const std::string& id, const std::string& descr
   return t;
 }
 
+// The hands section (reports/exp_hands.cc): sampled hands fitted with their calibrated shape.
+void AddHandsTargets(const Json& m, std::vector<Target>* t) {
+  const std::string no_hands = "the hands section did not run (see its section)";
+  t->push_back(Make(m, "hands_noise_free_calibrated_minus_oracle",
+                    "sampled hands, noise-free markers: calibrated shape's mean keypoint error minus the true shape's",
+                    "mm", TargetKind::kAtMost, 1.0, 0, "/hands/markers/L0.0mm/calibrated_minus_oracle_keypoints_mm", "-",
+                    no_hands));
+  t->push_back(Make(m, "hands_noise_free_calibrated", "sampled hands, noise-free markers: calibrated shape's mean keypoint error",
+                    "mm", TargetKind::kAtMost, 3.0, 0, "/hands/markers/L0.0mm/calibrated/keypoints_mm/mean", "-",
+                    no_hands));
+  t->push_back(Make(m, "hands_5mm_unmarked_ratio",
+                    "sampled hands, 5 mm marker noise: calibrated / default hand, mean error of the 14 unmarked joints", "",
+                    TargetKind::kAtMost, 0.5, 0, "/hands/markers/L5.0mm/calibrated_over_default_unmarked", "-", no_hands));
+  Target time = Make(m, "hands_calibration_time_200", "subject calibration from a 200-frame range of motion, median time",
+                     "s", TargetKind::kAtMost, 1.0, 0, "/hands/speed/calibration_median_s", "-", no_hands);
+  const std::optional<double> frames = Lookup(m, "/hands/speed/calibration_frames");
+  if (frames && *frames != 200) {
+    time.measured.reset();
+    time.note = "this mode calibrates from " + FormatNumber(*frames, 0) + " frames (the full report uses 200)";
+  }
+  t->push_back(time);
+  t->push_back(Make(m, "hands_fit_time_ratio", "fit time per frame, calibrated / default hand (refined)", "",
+                    TargetKind::kAtMost, 1.2, 0, "/hands/speed/fit_time_ratio_calibrated_to_default", "-", no_hands));
+}
+
 }  // namespace
 
 std::vector<Target> CollectTargets(const Json& m) {
@@ -148,6 +173,7 @@ std::vector<Target> CollectTargets(const Json& m) {
                    no_fitter));
   t.push_back(Make(m, "gestures_noise_free_e2e", "gesture recognition, end to end through rendering (refined, report's rig)", "%",
                    TargetKind::kAtLeast, 100.0, 0, "/e2e_gestures/refined/accuracy_percent", "not measured", no_e2e));
+  AddHandsTargets(m, &t);
   t.push_back(Make(m, "e2e_frames_per_s",
                    "whole stereo frames per second, 640x480, 2 render workers, 4x MSAA (as the accuracy runs render)",
                    "frames/s", TargetKind::kAtLeast, 60.0, 0, "/e2e_speed/msaa4/two_workers/frames_per_s", "-", no_e2e));

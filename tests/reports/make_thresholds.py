@@ -87,6 +87,12 @@ def pointers():
     gk = "/sections/e2e_gestures/silhouette_check/report_rig/refined_silhouette"
     out.append((f"{gk}/accuracy_percent", "min", True))
     out.append((f"{gk}/finger_mean_deg", "max", True))
+    # Sampled hands (docs/hands.md): the calibrated hand's joints, on markers and end to end.
+    for level in ["L0.0mm", "L5.0mm"]:
+        for q in ["unmarked_joints_mm/mean", "keypoints_mm/mean"]:
+            out.append((f"/sections/hands/markers/{level}/calibrated/{q}", "max", False))
+    out.append(("/sections/hands/markers/L0.0mm/calibration/dimension_error_mm/median", "max", False))
+    out.append(("/sections/hands/e2e/calibrated/unmarked_joints_mm/mean", "max", True))
     for cond in ["noise_free", "image_noise_5", "report_rig_noise_free"]:
         out.append((f"/sections/e2e_accuracy/{cond}/detection_px/mean", "max", True))
         out.append((f"/sections/e2e_accuracy/{cond}/triangulation_mm/mean", "max", True))
