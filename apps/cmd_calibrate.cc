@@ -71,11 +71,13 @@ void PrintSummary(const CalibrationResult& r, const CalibrateArgs& args, size_t 
   int constrained = 0;
   for (const CalibratedDimension& d : r.dimensions) {
     constrained += d.constrained;
-    std::printf("%-22s %9.2f %7.2f %9.2f  %s\n", d.name.c_str(), d.value, d.sd, d.prior_sd, d.constrained ? "yes" : "no");
+    std::printf("%-22s %9.2f %7.2f %9.2f  %s\n", d.name.c_str(), d.value, d.sd, d.prior_sd,
+                d.constrained ? "yes" : "no");
   }
-  std::printf("%d of %zu dimensions constrained (sd under half the prior's); the others stay near the population's "
-              "given them (docs/hands.md)\n",
-              constrained, r.dimensions.size());
+  std::printf(
+      "%d of %zu dimensions constrained (sd under half the prior's); the others stay near the population's "
+      "given them (docs/hands.md)\n",
+      constrained, r.dimensions.size());
   for (const std::string& note : r.notes) std::printf("note: %s\n", note.c_str());
 }
 
@@ -111,9 +113,9 @@ void RunSample(const SampleArgs& args) {
   const SampledHand hand = SampleHandShape(rng, options);
   HandFile file;
   file.name = "sampled-" + std::to_string(args.seed);
-  file.description = StrCat("Drawn by handfit hand sample --seed ", args.seed, ": a ",
-                            hand.sex == Sex::kFemale ? "female" : "male", " hand, length ", hand.hand_length_mm,
-                            " mm, breadth ", hand.hand_breadth_mm, " mm (docs/hands.md)");
+  file.description =
+      StrCat("Drawn by handfit hand sample --seed ", args.seed, ": a ", hand.sex == Sex::kFemale ? "female" : "male",
+             " hand, length ", hand.hand_length_mm, " mm, breadth ", hand.hand_breadth_mm, " mm (docs/hands.md)");
   file.side = SideFromName(args.side);
   file.shape = hand.shape;
   WriteHandFile(args.out_file, file);

@@ -50,8 +50,9 @@ void WriteRangeOfMotion(const PoseArgs& args, const HandModel& model) {
     const HandKinematics kin = ForwardKinematics(model, poses[k]);
     MarkerSet markers;
     for (int i = 0; i < kNumMarkers; ++i) {
-      markers.position_mm[i] = kin.markers[i] + args.marker_noise_mm * Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng),
-                                                                                       StandardNormal(rng));
+      markers.position_mm[i] =
+          kin.markers[i] +
+          args.marker_noise_mm * Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng));
     }
     Json line = MarkerSetToJson(markers);
     line["frame"] = k;

@@ -289,8 +289,9 @@ void CheckDepthRange(const DatasetConfig& c, const std::string& context) {
 }
 
 DatasetConfig DatasetConfigFromJson(const Json& json, const std::string& context, const std::string& base_dir) {
-  CheckKnownKeys(json, {"format", "name", "seed", "pose", "hand_scale", "hand_shape", "handedness", "rig", "lights",
-                        "skin", "background", "markers", "render", "output"},
+  CheckKnownKeys(json,
+                 {"format", "name", "seed", "pose", "hand_scale", "hand_shape", "handedness", "rig", "lights", "skin",
+                  "background", "markers", "render", "output"},
                  context);
   HANDFIT_CHECK(json.contains("format") && json.at("format") == kFormat,
                 context << ": 'format' must be \"" << kFormat << "\", got "

@@ -44,10 +44,10 @@ struct HandScaleConfig {
 // dataset seed and each sample takes one of them, so every job meshes each hand once; the
 // hand_scale factors apply on top. The mesh is built from the shape itself.
 struct HandShapeConfig {
-  std::string sampler = "default";  // "default" or "anthropometric"
-  double female_fraction = 0.5;     // [0, 1]
+  std::string sampler = "default";    // "default" or "anthropometric"
+  double female_fraction = 0.5;       // [0, 1]
   double individual_variation = 1.0;  // [0, 2], HandShapeSamplerOptions
-  int pool = 64;                    // [1, 4096] distinct hands
+  int pool = 64;                      // [1, 4096] distinct hands
 };
 
 // Left hands (the right hand's mirror image, hand/handedness.h): each sample is a left hand with

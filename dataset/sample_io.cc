@@ -1,7 +1,5 @@
 #include "dataset/sample_io.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,7 +8,7 @@
 #include <functional>
 #include <sstream>
 #include <thread>
-
+#include <unistd.h>
 
 #include "core/check.h"
 #include "core/marker_set.h"

@@ -253,8 +253,10 @@ const HandMeshModel& SampleRenderer::MeshModelFor(const SampledScene& scene) con
     if (pooled_meshes_.size() >= 256) pooled_meshes_.clear();  // bound the memory (a mesh is about 1 MB)
     HandMeshOptions options;
     options.exact_marker_spheres = true;
-    it = pooled_meshes_.emplace(key, BuildHandMesh(HandModel(scene.hand_shape, HandScale(), scene.hand_side),
-                                                   DefaultPalette(), options)).first;
+    it = pooled_meshes_
+             .emplace(key, BuildHandMesh(HandModel(scene.hand_shape, HandScale(), scene.hand_side), DefaultPalette(),
+                                         options))
+             .first;
   }
   return it->second;
 }

@@ -16,7 +16,17 @@ namespace {
 // sections' draws unchanged.
 // The hand-shape sections came last so that the others' streams did not change when they were
 // added: kHandShape draws a sample's pick from the pool, kHandPool the pool's hands themselves.
-enum class Section : uint64_t { kHand = 1, kRig, kLights, kSkin, kBackground, kMarkers, kRender, kHandShape, kHandPool };
+enum class Section : uint64_t {
+  kHand = 1,
+  kRig,
+  kLights,
+  kSkin,
+  kBackground,
+  kMarkers,
+  kRender,
+  kHandShape,
+  kHandPool
+};
 
 uint64_t SplitMix64(uint64_t x) {
   x += 0x9e3779b97f4a7c15ull;
@@ -56,7 +66,8 @@ void SampleHandShapeAndSide(const DatasetConfig& config, Rng& rng, SampledScene*
     s->hand_shape_index = static_cast<int>(UniformIndex(rng, static_cast<uint64_t>(config.hand_shape.pool)));
     s->hand_shape = PooledHandShape(config, s->hand_shape_index);
   }
-  if (config.handedness.left_fraction > 0 && Uniform01(rng) < config.handedness.left_fraction) s->hand_side = Side::kLeft;
+  if (config.handedness.left_fraction > 0 && Uniform01(rng) < config.handedness.left_fraction)
+    s->hand_side = Side::kLeft;
 }
 
 void SampleHand(const DatasetConfig& config, const GestureLibrary& gestures, Rng& rng, SampledScene* s) {
@@ -198,7 +209,9 @@ Json Vec(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); 
 
 }  // namespace
 
-HandModel SampledHandModel(const SampledScene& scene) { return HandModel(scene.hand_shape, scene.scale, scene.hand_side); }
+HandModel SampledHandModel(const SampledScene& scene) {
+  return HandModel(scene.hand_shape, scene.scale, scene.hand_side);
+}
 
 HandShape PooledHandShape(const DatasetConfig& config, int index) {
   HandShapeSamplerOptions options;

@@ -38,9 +38,11 @@ struct ShapeBlock {
 // Thumb: phalanges, CMC xyz, yaw. II-V: phalanges, CMC xyz, MP coordinates. Palm: a.y a.z, b xyz.
 std::array<ShapeBlock, kNumFingers + 1> MakeBlocks() {
   std::array<ShapeBlock, kNumFingers + 1> b;
-  const std::array<std::vector<int>, kNumFingers> mcp = {
-      std::vector<int>{}, {kMcpIndex, kMcpIndex + 1}, {kMcpMiddle}, {kMcpRing, kMcpRing + 1, kMcpRing + 2},
-      {kMcpLittle, kMcpLittle + 1, kMcpLittle + 2}};
+  const std::array<std::vector<int>, kNumFingers> mcp = {std::vector<int>{},
+                                                         {kMcpIndex, kMcpIndex + 1},
+                                                         {kMcpMiddle},
+                                                         {kMcpRing, kMcpRing + 1, kMcpRing + 2},
+                                                         {kMcpLittle, kMcpLittle + 1, kMcpLittle + 2}};
   for (int f = 0; f < kNumFingers; ++f) {
     for (int j = 0; j < 3; ++j) b[f].dims.push_back(3 * f + j);
     for (int a = 0; a < 3; ++a) b[f].dims.push_back(kCmc + 3 * f + a);
@@ -113,8 +115,8 @@ struct TipMarkerCost {
     const Vec3<T> cmc(block[3], block[4], block[5]);
     Vec3<T> tip;
     if (finger == Finger::kThumb) {
-      tip = ThumbTipMarkerInWrist(block, cmc, block[6] * T(kPi / 180.0), frame[rp.abd], frame[rp.flex],
-                                  frame[rp.pip], tip_offset_mm, constraints);
+      tip = ThumbTipMarkerInWrist(block, cmc, block[6] * T(kPi / 180.0), frame[rp.abd], frame[rp.flex], frame[rp.pip],
+                                  tip_offset_mm, constraints);
     } else {
       Vec3<T> mcp(T(0), T(0), T(0));
       const T abd = rp.abd >= 0 ? frame[rp.abd] : T(0);
@@ -278,7 +280,8 @@ void CalibrationOptions::Check() const {
                 "calibration: min_flexion_range_deg " << min_flexion_range_deg << " outside [0, 90]");
   HANDFIT_CHECK(max_iterations >= 1 && max_iterations <= 10000,
                 "calibration: max_iterations " << max_iterations << " outside [1, 10000]");
-  HANDFIT_CHECK(num_threads >= 1 && num_threads <= 256, "calibration: num_threads " << num_threads << " outside [1, 256]");
+  HANDFIT_CHECK(num_threads >= 1 && num_threads <= 256,
+                "calibration: num_threads " << num_threads << " outside [1, 256]");
 }
 
 const std::vector<int>& CalibratedShapeDims() {
@@ -304,8 +307,8 @@ std::array<Eigen::Vector3d, kNumMarkers> ShapeMarkerSites(const HandShape& shape
     Eigen::Vector3d tip;
     if (f == Finger::kThumb) {
       tip = ThumbTipMarkerInWrist<double>(shape.phalanx_mm[i].data(), shape.cmc_in_wrist[i],
-                                          DegToRad(shape.thumb_base_yaw_deg), pose[rp.abd], pose[rp.flex],
-                                          pose[rp.pip], shape.tip_marker_offset_mm, c);
+                                          DegToRad(shape.thumb_base_yaw_deg), pose[rp.abd], pose[rp.flex], pose[rp.pip],
+                                          shape.tip_marker_offset_mm, c);
     } else {
       tip = FingerTipMarkerInWrist<double>(shape.phalanx_mm[i].data(), shape.cmc_in_wrist[i], shape.mcp_in_wrist[i],
                                            rp.abd >= 0 ? pose[rp.abd] : 0.0, pose[rp.flex], pose[rp.pip],
@@ -377,14 +380,16 @@ std::string MissingSummary(const std::vector<MarkerSet>& frames) {
 // Posterior covariance of the calibrated dimensions: the Gauss-Newton Hessian of the whole problem
 // with every frame's block eliminated (its Schur complement), inverted.
 Eigen::MatrixXd PosteriorCovariance(const std::vector<std::vector<std::pair<ceres::CostFunction*, int>>>& costs,
-                                    const std::vector<ceres::CostFunction*>& limit_costs, std::vector<Frame>& frames, std::array<std::vector<double>, kNumFingers + 1>& blocks,
+                                    const std::vector<ceres::CostFunction*>& limit_costs, std::vector<Frame>& frames,
+                                    std::array<std::vector<double>, kNumFingers + 1>& blocks,
                                     const Eigen::MatrixXd& prior_information) {
   const int n = static_cast<int>(CalibratedShapeDims().size());
   std::array<int, kNumFingers + 1> offset{};
   for (int b = 1; b <= kNumFingers; ++b) offset[b] = offset[b - 1] + static_cast<int>(blocks[b - 1].size());
   Eigen::MatrixXd schur = prior_information;
   for (size_t k = 0; k < frames.size(); ++k) {
-    Eigen::Matrix<double, kFrameBlockSize, kFrameBlockSize> h_pp = Eigen::Matrix<double, kFrameBlockSize, kFrameBlockSize>::Zero();
+    Eigen::Matrix<double, kFrameBlockSize, kFrameBlockSize> h_pp =
+        Eigen::Matrix<double, kFrameBlockSize, kFrameBlockSize>::Zero();
     Eigen::MatrixXd h_ps = Eigen::MatrixXd::Zero(kFrameBlockSize, n);
     for (const auto& [cost, block] : costs[k]) {
       const int width = static_cast<int>(blocks[block].size());
@@ -437,9 +442,9 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
     }
   }
   HANDFIT_CHECK(static_cast<int>(usable.size()) >= options.min_frames,
-                "calibration needs at least " << options.min_frames << " frames with the wrist, palm and middle markers; "
-                                              << usable.size() << " of " << all.size() << " have them"
-                                              << (all.empty() ? "" : " (" + MissingSummary(all) + ")"));
+                "calibration needs at least "
+                    << options.min_frames << " frames with the wrist, palm and middle markers; " << usable.size()
+                    << " of " << all.size() << " have them" << (all.empty() ? "" : " (" + MissingSummary(all) + ")"));
   const InitialFits initial = FitFramesWithTheDefaultHand(usable, options.initial_shape);
   result.initial_hand_scale = initial.hand_scale;
   const std::array<double, kNumFingers> ranges = FlexionRanges(initial.fits);
@@ -568,7 +573,8 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
   ConditionUnseen(calibrated, &v);
   result.shape = ShapeFromVector(v);
   for (int d : {0, 1, 2}) result.shape.mcp_in_wrist[0][d] = 0.0;
-  HANDFIT_CHECK(std::isfinite(summary.final_cost), "calibration: the solver diverged (cost " << summary.final_cost << ")");
+  HANDFIT_CHECK(std::isfinite(summary.final_cost),
+                "calibration: the solver diverged (cost " << summary.final_cost << ")");
   try {
     result.shape.Check();
   } catch (const std::invalid_argument& e) {
@@ -622,7 +628,8 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
   for (Finger f : kAllFingers) {
     int seen = 0;
     for (const Frame& fr : frames) seen += fr.markers->position_mm[kThumbTip + FingerIndex(f)].has_value();
-    if (seen == 0) result.notes.push_back(FingerName(f) + " tip missing in every frame: its dimensions are the population's");
+    if (seen == 0)
+      result.notes.push_back(FingerName(f) + " tip missing in every frame: its dimensions are the population's");
   }
   result.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return result;

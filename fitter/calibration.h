@@ -39,22 +39,22 @@ struct CalibrationOptions {
   Side side = Side::kRight;
   // Per-axis sd of the markers, mm (> 0): weighs them against the prior and scales the reported sds.
   double marker_noise_mm = 1.0;
-  int min_frames = 20;           // usable frames (wrist, palm and middle markers present), >= 5
+  int min_frames = 20;  // usable frames (wrist, palm and middle markers present), >= 5
   // At least one finger must flex over at least this range (its MP or PIP angle, deg) in the
   // initial fits, or the sequence cannot calibrate the fingers: refused.
   double min_flexion_range_deg = 30.0;
   int max_iterations = 100;
-  int num_threads = 1;           // Ceres' residual evaluation; the result does not depend on it
+  int num_threads = 1;  // Ceres' residual evaluation; the result does not depend on it
   // Start from this shape (a previous calibration) instead of the default hand at the frames'
   // fitted scale; the initial poses are then fitted with it.
   std::optional<HandShape> initial_shape;
-  void Check() const;            // throws std::invalid_argument naming the value
+  void Check() const;  // throws std::invalid_argument naming the value
 };
 
 struct CalibratedDimension {
-  int index = -1;            // into ShapeVector (hand/hand_shape.h)
-  std::string name;          // ShapeDimNames()[index]
-  double value = 0.0;        // calibrated (mm or deg)
+  int index = -1;      // into ShapeVector (hand/hand_shape.h)
+  std::string name;    // ShapeDimNames()[index]
+  double value = 0.0;  // calibrated (mm or deg)
   double prior_mean = 0.0;
   double prior_sd = 0.0;
   double sd = 0.0;           // posterior
@@ -72,7 +72,7 @@ struct CalibrationResult {
   int iterations = 0;
   bool converged = false;
   double time_s = 0;
-  std::vector<std::string> notes;     // fingers whose dimensions the sequence left to the prior, ...
+  std::vector<std::string> notes;  // fingers whose dimensions the sequence left to the prior, ...
 };
 
 // Throws std::invalid_argument naming the reason when the sequence cannot calibrate: fewer than

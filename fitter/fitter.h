@@ -118,7 +118,7 @@ struct FitResult {
   FitMethod method = FitMethod::kExact;
   HandPose pose;            // world (input frame) from wrist + 27 angles; constraints hold exactly
   double hand_scale = 1.0;  // uniform scale used for the fit
-  Side hand = Side::kRight;  // the side of the fitter's model
+  Side hand = Side::kRight;                                   // the side of the fitter's model
   std::array<Eigen::Vector3d, kNumMarkers> fitted_markers{};  // model marker sites, input frame, mm
   std::array<Eigen::Vector3d, kNumKeypoints> keypoints{};     // input frame, mm
   std::array<double, kNumFingers> tip_distance_mm{};           // |fitted tip - measured tip|, 0 if missing

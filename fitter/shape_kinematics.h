@@ -29,9 +29,13 @@ Vec3<T> RotZ(const T& theta, const Vec3<T>& v) {
 }
 // Rx(+90 deg) v and Rx(-90 deg) v.
 template <typename T>
-Vec3<T> RotXPlus90(const Vec3<T>& v) { return Vec3<T>(v.x(), -v.z(), v.y()); }
+Vec3<T> RotXPlus90(const Vec3<T>& v) {
+  return Vec3<T>(v.x(), -v.z(), v.y());
+}
 template <typename T>
-Vec3<T> RotXMinus90(const Vec3<T>& v) { return Vec3<T>(v.x(), v.z(), -v.y()); }
+Vec3<T> RotXMinus90(const Vec3<T>& v) {
+  return Vec3<T>(v.x(), v.z(), -v.y());
+}
 
 // The tip of a planar chain of three links (x-y plane), angles cumulative.
 template <typename T>
@@ -48,8 +52,8 @@ Vec3<T> PlanarTip(const T& l0, const T& l1, const T& l2, const T& q0, const T& q
 // finger's carpometacarpal point and MP joint in W; `abd`, `flex`, `pip`: its reduced angles (the
 // middle finger's abd is 0, constraint 3); the DIP is constraints.dip_from_pip * pip.
 template <typename T>
-Vec3<T> FingerTipMarkerInWrist(const T* phalanx_mm, const Vec3<T>& cmc, const Vec3<T>& mcp, const T& abd,
-                               const T& flex, const T& pip, double tip_offset_mm, const HandConstraints& constraints) {
+Vec3<T> FingerTipMarkerInWrist(const T* phalanx_mm, const Vec3<T>& cmc, const Vec3<T>& mcp, const T& abd, const T& flex,
+                               const T& pip, double tip_offset_mm, const HandConstraints& constraints) {
   using namespace shape_kinematics_internal;
   const Vec3<T> metacarpal = mcp - cmc;
   const T length = metacarpal.norm();
@@ -72,7 +76,8 @@ Vec3<T> FingerTipMarkerInWrist(const T* phalanx_mm, const Vec3<T>& cmc, const Ve
 // angles (cmc_flex and mcp_abd follow from cmc_rot by the constraints).
 template <typename T>
 Vec3<T> ThumbTipMarkerInWrist(const T* phalanx_mm, const Vec3<T>& cmc, const T& yaw_rad, const T& cmc_rot,
-                              const T& mcp_flex, const T& ip, double tip_offset_mm, const HandConstraints& constraints) {
+                              const T& mcp_flex, const T& ip, double tip_offset_mm,
+                              const HandConstraints& constraints) {
   using namespace shape_kinematics_internal;
   using std::cos;
   using std::sin;
@@ -83,7 +88,7 @@ Vec3<T> ThumbTipMarkerInWrist(const T* phalanx_mm, const Vec3<T>& cmc, const T& 
   p = RotXMinus90(p);                              // cmc_flex row: Rx(-90), then Tx(metacarpal), then Rz
   p.x() += phalanx_mm[0];
   p = RotZ(cmc_flex, p);
-  p = RotZ(cmc_rot, RotXPlus90(p));                // cmc_rot row (alpha +90 deg)
+  p = RotZ(cmc_rot, RotXPlus90(p));  // cmc_rot row (alpha +90 deg)
   // Base frame: x at `yaw` in the palm plane, y volar, z = x cross y.
   const Vec3<T> x(cos(yaw_rad), T(0), sin(yaw_rad));
   const Vec3<T> z(-sin(yaw_rad), T(0), cos(yaw_rad));

@@ -89,11 +89,11 @@ Json HandFileToJson(const HandFile& file) {
 
 HandFile HandFileFromJson(const Json& json, const std::string& context) {
   HANDFIT_CHECK(json.is_object(), context << ": a hand file is a JSON object, got " << json.type_name());
-  CheckKnownKeys(json,
-                 {"format", "name", "description", "side", "units", "phalanges_mm", "cmc_in_wrist_mm",
-                  "mcp_in_wrist_mm", "thumb_base_yaw_deg", "palm_width_mm", "palm_length_mm", "marker_sites_mm",
-                  "calibration"},
-                 context);
+  CheckKnownKeys(
+      json,
+      {"format", "name", "description", "side", "units", "phalanges_mm", "cmc_in_wrist_mm", "mcp_in_wrist_mm",
+       "thumb_base_yaw_deg", "palm_width_mm", "palm_length_mm", "marker_sites_mm", "calibration"},
+      context);
   HANDFIT_CHECK(Require(json, "format", context) == kFormat,
                 context << ": unsupported format " << json["format"].dump() << " (expected \"" << kFormat << "\")");
   const Json& units = Require(json, "units", context);
@@ -160,14 +160,13 @@ std::string HandFileText(const HandFile& file) {
     return text + "}";
   };
   std::string text = "{\n";
-  for (const char* key : {"format", "name", "description", "side", "units", "phalanges_mm", "cmc_in_wrist_mm",
-                          "mcp_in_wrist_mm", "thumb_base_yaw_deg", "palm_width_mm", "palm_length_mm",
-                          "marker_sites_mm", "calibration"}) {
+  for (const char* key :
+       {"format", "name", "description", "side", "units", "phalanges_mm", "cmc_in_wrist_mm", "mcp_in_wrist_mm",
+        "thumb_base_yaw_deg", "palm_width_mm", "palm_length_mm", "marker_sites_mm", "calibration"}) {
     if (!json.contains(key)) continue;
-    const std::string value = std::string(key).find("in_wrist") != std::string::npos ||
-                                      std::string(key) == "phalanges_mm"
-                                  ? per_finger(key)
-                                  : json[key].dump();
+    const std::string value =
+        std::string(key).find("in_wrist") != std::string::npos || std::string(key) == "phalanges_mm" ? per_finger(key)
+                                                                                                     : json[key].dump();
     text += std::string(text.size() > 2 ? ",\n" : "") + "  \"" + key + "\": " + value;
   }
   return text + "\n}\n";

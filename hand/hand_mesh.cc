@@ -148,8 +148,7 @@ class HandField {
   HandField(const HandModel& model, const HandKinematics& kin, const HandMeshOptions& options)
       : scale_(model.scale().uniform),
         length_scale_(scale_ * (model.shape().palm_length_mm / kDefaultShape.palm_length_mm)),
-        palm_blend_mm_(options.palm_blend_mm * scale_),
-        joint_blend_mm_(options.joint_blend_mm * scale_) {
+        palm_blend_mm_(options.palm_blend_mm * scale_), joint_blend_mm_(options.joint_blend_mm * scale_) {
     // The slab's outlines follow the shape's palm length (x) and width (z).
     const Vector2d outline_scale(length_scale_, scale_ * (model.shape().palm_width_mm / kDefaultShape.palm_width_mm));
     for (const Vector2d& v : PalmOutline()) palm_outline_.push_back(outline_scale.cwiseProduct(v));

@@ -84,7 +84,8 @@ HandModel::HandModel(const HandShape& shape, const HandScale& scale, Side side)
     std::array<DhRow, kRowsPerFinger>& rows = rows_[i];
     if (f == Finger::kThumb) {
       const double yaw = DegToRad(shape_.thumb_base_yaw_deg);
-      wrist_from_base_[i] = FrameFromAxes(s * shape_.cmc_in_wrist[i], Eigen::Vector3d(std::cos(yaw), 0, std::sin(yaw)), volar);
+      wrist_from_base_[i] =
+          FrameFromAxes(s * shape_.cmc_in_wrist[i], Eigen::Vector3d(std::cos(yaw), 0, std::sin(yaw)), volar);
       rows[0] = {0.0, kHalfPi, 0.0, 0.0, kThumbCmcRot};
       rows[1] = {s * phalanx[0], -kHalfPi, 0.0, 0.0, kThumbCmcFlex};
       rows[2] = {0.0, -kHalfPi, 0.0, 0.0, kThumbMcpAbd};

@@ -31,9 +31,12 @@ void CheckIn(double value, Range range, const Name& field, const char* unit) {
 
 template <typename Name>
 void CheckPoint(const Eigen::Vector3d& p, Range x, Range y, Range z, const Name& field) {
-  CheckIn(p.x(), x, [&] { return field() + "[0] (x)"; }, "mm");
-  CheckIn(p.y(), y, [&] { return field() + "[1] (y)"; }, "mm");
-  CheckIn(p.z(), z, [&] { return field() + "[2] (z)"; }, "mm");
+  CheckIn(
+      p.x(), x, [&] { return field() + "[0] (x)"; }, "mm");
+  CheckIn(
+      p.y(), y, [&] { return field() + "[1] (y)"; }, "mm");
+  CheckIn(
+      p.z(), z, [&] { return field() + "[2] (z)"; }, "mm");
 }
 
 // Admissible phalanx lengths (mm), docs/conventions.md "Hand shape".
@@ -48,8 +51,7 @@ constexpr std::array<const char*, 3> kFingerPhalanxNames = {"proximal", "middle"
 
 HandShape HandShape::Default() {
   HandShape s;
-  s.phalanx_mm[0] = {kThumbMetacarpalMm, kMpToTipMm[0] * kThumbProportions[0],
-                     kMpToTipMm[0] * kThumbProportions[1]};
+  s.phalanx_mm[0] = {kThumbMetacarpalMm, kMpToTipMm[0] * kThumbProportions[0], kMpToTipMm[0] * kThumbProportions[1]};
   for (int f = 1; f < kNumFingers; ++f) {
     for (int j = 0; j < 3; ++j) s.phalanx_mm[f][j] = kMpToTipMm[f] * kFingerProportions[j];
   }
@@ -76,12 +78,13 @@ void HandShape::Check() const {
     const int i = FingerIndex(f);
     const bool thumb = f == Finger::kThumb;
     for (int j = 0; j < 3; ++j) {
-      CheckIn(phalanx_mm[i][j], kPhalanxRanges[thumb ? 0 : 1][j],
-              [&] {
-                return "phalanges_mm." + FingerName(f) + "[" + std::to_string(j) + "] (" +
-                       (thumb ? kThumbPhalanxNames : kFingerPhalanxNames)[j] + ")";
-              },
-              "mm");
+      CheckIn(
+          phalanx_mm[i][j], kPhalanxRanges[thumb ? 0 : 1][j],
+          [&] {
+            return "phalanges_mm." + FingerName(f) + "[" + std::to_string(j) + "] (" +
+                   (thumb ? kThumbPhalanxNames : kFingerPhalanxNames)[j] + ")";
+          },
+          "mm");
     }
   }
   CheckPoint(cmc_in_wrist[0], {0, 60}, {-10, 30}, {0, 50}, [] { return std::string("cmc_in_wrist_mm.thumb"); });
@@ -95,23 +98,28 @@ void HandShape::Check() const {
                                      << " mm along x (mcp_in_wrist_mm." << name << " x minus cmc_in_wrist_mm." << name
                                      << " x); it must be at least 20 mm");
   }
-  HANDFIT_CHECK(mcp_in_wrist[0].isZero(0.0),
-                "hand shape: mcp_in_wrist_mm.thumb must be absent or [0, 0, 0] (the thumb's MP joint follows from its chain)");
+  HANDFIT_CHECK(
+      mcp_in_wrist[0].isZero(0.0),
+      "hand shape: mcp_in_wrist_mm.thumb must be absent or [0, 0, 0] (the thumb's MP joint follows from its chain)");
   const Eigen::Vector3d& middle = mcp_in_wrist[FingerIndex(Finger::kMiddle)];
   HANDFIT_CHECK(middle.y() == 0.0 && middle.z() == 0.0,
                 "hand shape: mcp_in_wrist_mm.middle = [" << middle.x() << ", " << middle.y() << ", " << middle.z()
-                                             << "] must be [x, 0, 0]: it defines the wrist frame's x axis");
-  HANDFIT_CHECK(mcp_in_wrist[FingerIndex(Finger::kIndex)].y() == 0.0,
-                "hand shape: mcp_in_wrist_mm.index y = " << mcp_in_wrist[FingerIndex(Finger::kIndex)].y()
-                                             << " must be 0: the index MP joint fixes the wrist frame's roll");
+                                                         << "] must be [x, 0, 0]: it defines the wrist frame's x axis");
+  HANDFIT_CHECK(
+      mcp_in_wrist[FingerIndex(Finger::kIndex)].y() == 0.0,
+      "hand shape: mcp_in_wrist_mm.index y = " << mcp_in_wrist[FingerIndex(Finger::kIndex)].y()
+                                               << " must be 0: the index MP joint fixes the wrist frame's roll");
   const double zi = mcp_in_wrist[1].z(), zr = mcp_in_wrist[3].z(), zl = mcp_in_wrist[4].z();
   HANDFIT_CHECK(zi >= 5.0 && zr <= -5.0 && zl <= zr - 5.0,
                 "hand shape: MP joints out of order across the palm (z of mcp_in_wrist_mm.index = "
                     << zi << ", ring = " << zr << ", little = " << zl
                     << " mm): a right hand has index > 0 > ring > little along z, at least 5 mm apart");
-  CheckIn(thumb_base_yaw_deg, {-60, 40}, [] { return std::string("thumb_base_yaw_deg"); }, "deg");
-  CheckIn(palm_width_mm, {50, 120}, [] { return std::string("palm_width_mm"); }, "mm");
-  CheckIn(palm_length_mm, {60, 160}, [] { return std::string("palm_length_mm"); }, "mm");
+  CheckIn(
+      thumb_base_yaw_deg, {-60, 40}, [] { return std::string("thumb_base_yaw_deg"); }, "deg");
+  CheckIn(
+      palm_width_mm, {50, 120}, [] { return std::string("palm_width_mm"); }, "mm");
+  CheckIn(
+      palm_length_mm, {60, 160}, [] { return std::string("palm_length_mm"); }, "mm");
   HANDFIT_CHECK(palm_width_mm >= zi - zl + 10.0,
                 "hand shape: palm_width_mm = " << palm_width_mm << " is narrower than the MP joints' spread ("
                                                << zi - zl << " mm) plus 10 mm");
@@ -123,7 +131,8 @@ void HandShape::Check() const {
   HANDFIT_CHECK(palm_marker_in_wrist.x() - wrist_marker_in_wrist.x() >= 20.0,
                 "hand shape: marker_sites_mm.palm must lie at least 20 mm distal of marker_sites_mm.wrist (x: "
                     << wrist_marker_in_wrist.x() << " -> " << palm_marker_in_wrist.x() << " mm)");
-  CheckIn(tip_marker_offset_mm, {0, 50}, [] { return std::string("marker_sites_mm.tip_offset"); }, "mm");
+  CheckIn(
+      tip_marker_offset_mm, {0, 50}, [] { return std::string("marker_sites_mm.tip_offset"); }, "mm");
 }
 
 namespace {

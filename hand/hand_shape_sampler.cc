@@ -121,9 +121,9 @@ SampledHand SampleHandShape(Rng& rng, const HandShapeSamplerOptions& options) {
     // The palm's thickness (the volar sites' height) follows the palm's geometric mean scale.
     const double thickness = std::sqrt(palm * breadth);
     s.wrist_marker_in_wrist = Eigen::Vector3d(0.0, base.wrist_marker_in_wrist.y() * thickness, 0.0);
-    s.palm_marker_in_wrist = Eigen::Vector3d(base.palm_marker_in_wrist.x() * palm,
-                                             base.palm_marker_in_wrist.y() * thickness,
-                                             base.palm_marker_in_wrist.z() * breadth);
+    s.palm_marker_in_wrist =
+        Eigen::Vector3d(base.palm_marker_in_wrist.x() * palm, base.palm_marker_in_wrist.y() * thickness,
+                        base.palm_marker_in_wrist.z() * breadth);
     if (out.hand_length_mm < MinSampledHandLengthMm() || out.hand_length_mm > MaxSampledHandLengthMm()) continue;
     try {
       s.Check();

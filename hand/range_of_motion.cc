@@ -22,8 +22,8 @@ constexpr KeyAngles kFist = {0, 5, 5, 0, 90, 90, 90, 90, 0, 90, 90, 0, 90, 90};
 constexpr KeyAngles kSpread = {0, 0, 0, 20, 0, 0, 0, 0, -20, 0, 0, -20, 0, 0};
 constexpr KeyAngles kThumbAcross = {50, 10, 10, 0, 20, 20, 20, 20, 0, 20, 20, 0, 20, 20};
 constexpr KeyAngles kThumbBent = {25, 40, 80, 0, 20, 20, 20, 20, 0, 20, 20, 0, 20, 20};
-constexpr std::array<const KeyAngles*, 11> kKeys = {&kOpen, &kMpOnly, &kOpen, &kPipOnly, &kOpen, &kFist, &kOpen,
-                                                     &kSpread, &kThumbAcross, &kThumbBent, &kOpen};
+constexpr std::array<const KeyAngles*, 11> kKeys = {&kOpen, &kMpOnly, &kOpen,        &kPipOnly,   &kOpen, &kFist,
+                                                    &kOpen, &kSpread, &kThumbAcross, &kThumbBent, &kOpen};
 
 double Ease(double t) { return 0.5 - 0.5 * std::cos(kPi * t); }
 
@@ -57,10 +57,11 @@ std::vector<HandPose> RangeOfMotionSequence(const HandModel& model, const RangeO
     }
     // The hand turns about all three wrist axes at different rates and drifts by a few cm.
     const double turn = DegToRad(options.wrist_turn_deg);
-    const Eigen::Matrix3d turning = (Eigen::AngleAxisd(turn * std::sin(2 * kPi * u), Eigen::Vector3d::UnitX()) *
-                                     Eigen::AngleAxisd(0.75 * turn * std::sin(4 * kPi * u + 1.0), Eigen::Vector3d::UnitY()) *
-                                     Eigen::AngleAxisd(0.5 * turn * std::sin(6 * kPi * u + 2.0), Eigen::Vector3d::UnitZ()))
-                                        .toRotationMatrix();
+    const Eigen::Matrix3d turning =
+        (Eigen::AngleAxisd(turn * std::sin(2 * kPi * u), Eigen::Vector3d::UnitX()) *
+         Eigen::AngleAxisd(0.75 * turn * std::sin(4 * kPi * u + 1.0), Eigen::Vector3d::UnitY()) *
+         Eigen::AngleAxisd(0.5 * turn * std::sin(6 * kPi * u + 2.0), Eigen::Vector3d::UnitZ()))
+            .toRotationMatrix();
     Eigen::Isometry3d world_from_wrist = options.world_from_start;
     world_from_wrist.linear() = world_from_wrist.linear() * turning;
     world_from_wrist.translation() += Eigen::Vector3d(30 * std::sin(2 * kPi * u), 20 * std::sin(4 * kPi * u), 0);

@@ -18,11 +18,11 @@
 namespace handfit {
 
 struct RangeOfMotionOptions {
-  int frames = 200;                       // >= 10
-  double jitter_deg = 2.0;                // sd of the per-frame angle jitter, [0, 10]
-  double wrist_turn_deg = 40.0;           // amplitude of the turning, [0, 90]
+  int frames = 200;                                                    // >= 10
+  double jitter_deg = 2.0;                                             // sd of the per-frame angle jitter, [0, 10]
+  double wrist_turn_deg = 40.0;                                        // amplitude of the turning, [0, 90]
   Eigen::Isometry3d world_from_start = Eigen::Isometry3d::Identity();  // where the hand starts (wrist pose)
-  void Check() const;                     // throws std::invalid_argument naming the value
+  void Check() const;                                                  // throws std::invalid_argument naming the value
 };
 
 // `options.frames` poses of `model`, within its limits, seeded.

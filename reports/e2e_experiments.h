@@ -5,15 +5,15 @@
 #include <vector>
 
 #include "fitter/fitter.h"
+#include "gestures/gesture_classifier.h"
 #include "renderer/renderer.h"
-#include "vision/marker_detection.h"
 #include "reports/metrics.h"
 #include "reports/pose_errors.h"
 #include "reports/report_options.h"
 #include "scenes/marker_noise.h"
 #include "scenes/pose_sampling.h"
 #include "scenes/scene.h"
-#include "gestures/gesture_classifier.h"
+#include "vision/marker_detection.h"
 
 namespace handfit {
 

@@ -56,7 +56,6 @@ Rendered RenderAndMeasure(Renderer& renderer, const MarkerDetector& detector, co
 // run the default rig for comparison.
 constexpr double kReportRigElevationDeg = -20.0;
 
-
 // The gesture of a fit of `measured`: a failed fit (no pose) is "none"; otherwise the classifier
 // on the fingers whose tip marker was found.
 GestureMatch ClassifyFit(const GestureClassifier& classifier, const FitResult& fit, const MarkerSet& measured) {
@@ -577,7 +576,8 @@ ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fit
           if (mi == refined) run_check(check_default_rig, d, dobs, fit, static_cast<int>(g));
         }
       }
-      const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(ctx.model, truth, ctx.options.seed + 31 * g + i));
+      const Rendered r =
+          RenderAndMeasure(renderer, detector, MakeReportScene(ctx.model, truth, ctx.options.seed + 31 * g + i));
       const MarkerSet& measured = r.markers.markers_in_cam1;
       causes.Add(r.markers);
       const MarkerObservations obs = r.markers.Observations();

@@ -124,7 +124,8 @@ CalibrationRun CalibrateOnMarkers(const ExperimentContext& ctx, const TestHand& 
   CalibrationRun run;
   run.result = CalibrateHandShape(sequence, options);
   const ShapeVector want = ShapeToVector(hand.shape);
-  for (const CalibratedDimension& d : run.result.dimensions) run.dimension_error_mm += std::abs(d.value - want[d.index]);
+  for (const CalibratedDimension& d : run.result.dimensions)
+    run.dimension_error_mm += std::abs(d.value - want[d.index]);
   run.dimension_error_mm /= static_cast<double>(run.result.dimensions.size());
   return run;
 }
@@ -275,8 +276,13 @@ std::vector<std::string> ConditionRow(const Json& metrics, const std::string& ba
               std::to_string(metrics.at(Json::json_pointer(k + "/fits")).get<int>())};
 }
 
-const std::vector<std::string> kErrorHeader = {"noise", "hand model", "21 keypoints (mm)", "14 unmarked joints (mm)",
-                                               "palm orientation (deg)", "finger angles (deg)", "failed fits"};
+const std::vector<std::string> kErrorHeader = {"noise",
+                                               "hand model",
+                                               "21 keypoints (mm)",
+                                               "14 unmarked joints (mm)",
+                                               "palm orientation (deg)",
+                                               "finger angles (deg)",
+                                               "failed fits"};
 
 HtmlTable MarkersTable(const Json& metrics, const std::vector<std::string>& levels) {
   HtmlTable t;
@@ -293,18 +299,20 @@ HtmlTable MarkersTable(const Json& metrics, const std::vector<std::string>& leve
 
 HtmlTable CalibrationTable(const Json& metrics, const std::vector<std::string>& levels) {
   HtmlTable t;
-  t.caption = "The calibrations behind (c): one per hand and noise level from a range of motion of " +
-              std::to_string(metrics.at(Json::json_pointer("/markers/" + levels.front() + "/calibration/frames")).get<int>()) +
-              " frames at that noise; median / max over the hands";
+  t.caption =
+      "The calibrations behind (c): one per hand and noise level from a range of motion of " +
+      std::to_string(metrics.at(Json::json_pointer("/markers/" + levels.front() + "/calibration/frames")).get<int>()) +
+      " frames at that noise; median / max over the hands";
   t.header = {"noise", "mean |calibrated - true| over the 45 dimensions (mm)", "rms marker residual (mm)",
               "time (s, one core)"};
   for (const std::string& level : levels) {
     const std::string k = "/markers/" + level + "/calibration";
-    t.rows.push_back({level,
-                      Cell(metrics, k + "/dimension_error_mm/median", 2) + " / " + Cell(metrics, k + "/dimension_error_mm/max", 2),
-                      Cell(metrics, k + "/rms_marker_residual_mm/median", 3) + " / " +
-                          Cell(metrics, k + "/rms_marker_residual_mm/max", 3),
-                      Cell(metrics, k + "/time_s/median", 2) + " / " + Cell(metrics, k + "/time_s/max", 2)});
+    t.rows.push_back(
+        {level,
+         Cell(metrics, k + "/dimension_error_mm/median", 2) + " / " + Cell(metrics, k + "/dimension_error_mm/max", 2),
+         Cell(metrics, k + "/rms_marker_residual_mm/median", 3) + " / " +
+             Cell(metrics, k + "/rms_marker_residual_mm/max", 3),
+         Cell(metrics, k + "/time_s/median", 2) + " / " + Cell(metrics, k + "/time_s/max", 2)});
   }
   return t;
 }
@@ -334,11 +342,11 @@ ReportSection PresentHands(const ExperimentInputs& in, const ExperimentData& d) 
   s.title = "Hands that are not the model (beyond the paper)";
   std::vector<std::string> levels;
   DataBlock block{"mean error of the 14 unmarked joints per noise level and hand model",
-                  {"level_mm", "default", "auto_scale", "calibrated", "oracle"}, {}};
+                  {"level_mm", "default", "auto_scale", "calibrated", "oracle"},
+                  {}};
   for (const auto& [key, value] : d.metrics.at("markers").items()) levels.push_back(key);
-  std::sort(levels.begin(), levels.end(), [](const std::string& a, const std::string& b) {
-    return std::stod(a.substr(1)) < std::stod(b.substr(1));
-  });
+  std::sort(levels.begin(), levels.end(),
+            [](const std::string& a, const std::string& b) { return std::stod(a.substr(1)) < std::stod(b.substr(1)); });
   for (const std::string& level : levels) {
     std::vector<double> row = {std::stod(level.substr(1))};
     for (const char* c : kConditions) {
@@ -365,8 +373,9 @@ ReportSection PresentHands(const ExperimentInputs& in, const ExperimentData& d) 
   s.tables.push_back(CalibrationTable(d.metrics, levels));
   if (d.metrics.contains("e2e")) {
     HtmlTable t;
-    t.caption = "End to end: rendered with the report's rig, detected, triangulated; the calibration from the "
-                "triangulated markers of a rendered range of motion; refined with the one-view rays";
+    t.caption =
+        "End to end: rendered with the report's rig, detected, triangulated; the calibration from the "
+        "triangulated markers of a rendered range of motion; refined with the one-view rays";
     t.header = kErrorHeader;
     for (int c = 0; c < 4; ++c) t.rows.push_back(ConditionRow(d.metrics, "/e2e", c, "rendered"));
     s.tables.push_back(t);

@@ -106,16 +106,18 @@ void AddHandsTargets(const Json& m, std::vector<Target>* t) {
   const std::string no_hands = "the hands section did not run (see its section)";
   t->push_back(Make(m, "hands_noise_free_calibrated_minus_oracle",
                     "sampled hands, noise-free markers: calibrated shape's mean keypoint error minus the true shape's",
-                    "mm", TargetKind::kAtMost, 1.0, 0, "/hands/markers/L0.0mm/calibrated_minus_oracle_keypoints_mm", "-",
-                    no_hands));
-  t->push_back(Make(m, "hands_noise_free_calibrated", "sampled hands, noise-free markers: calibrated shape's mean keypoint error",
-                    "mm", TargetKind::kAtMost, 3.0, 0, "/hands/markers/L0.0mm/calibrated/keypoints_mm/mean", "-",
-                    no_hands));
+                    "mm", TargetKind::kAtMost, 1.0, 0, "/hands/markers/L0.0mm/calibrated_minus_oracle_keypoints_mm",
+                    "-", no_hands));
+  t->push_back(Make(m, "hands_noise_free_calibrated",
+                    "sampled hands, noise-free markers: calibrated shape's mean keypoint error", "mm",
+                    TargetKind::kAtMost, 3.0, 0, "/hands/markers/L0.0mm/calibrated/keypoints_mm/mean", "-", no_hands));
   t->push_back(Make(m, "hands_5mm_unmarked_ratio",
-                    "sampled hands, 5 mm marker noise: calibrated / default hand, mean error of the 14 unmarked joints", "",
-                    TargetKind::kAtMost, 0.5, 0, "/hands/markers/L5.0mm/calibrated_over_default_unmarked", "-", no_hands));
-  Target time = Make(m, "hands_calibration_time_200", "subject calibration from a 200-frame range of motion, median time",
-                     "s", TargetKind::kAtMost, 1.0, 0, "/hands/speed/calibration_median_s", "-", no_hands);
+                    "sampled hands, 5 mm marker noise: calibrated / default hand, mean error of the 14 unmarked joints",
+                    "", TargetKind::kAtMost, 0.5, 0, "/hands/markers/L5.0mm/calibrated_over_default_unmarked", "-",
+                    no_hands));
+  Target time =
+      Make(m, "hands_calibration_time_200", "subject calibration from a 200-frame range of motion, median time", "s",
+           TargetKind::kAtMost, 1.0, 0, "/hands/speed/calibration_median_s", "-", no_hands);
   const std::optional<double> frames = Lookup(m, "/hands/speed/calibration_frames");
   if (frames && *frames != 200) {
     time.measured.reset();

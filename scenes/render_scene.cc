@@ -11,10 +11,10 @@
 
 #include "core/check.h"
 #include "core/json_io.h"
-#include "hand/hand_file.h"
 #include "core/marker_set.h"
 #include "core/rng.h"
 #include "core/units.h"
+#include "hand/hand_file.h"
 #include "hand/hand_mesh.h"
 #include "hand/kinematics.h"
 #include "hand/pose_io.h"

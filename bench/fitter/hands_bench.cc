@@ -5,7 +5,6 @@
 // Markers: a hand drawn from the shape sampler (seed 7), 1 mm Gaussian noise per coordinate.
 
 #include <time.h>
-
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -42,7 +41,8 @@ MarkerSet Noisy(const HandModel& model, const HandPose& pose, Rng& rng) {
   const HandKinematics kin = ForwardKinematics(model, pose);
   MarkerSet m;
   for (int i = 0; i < kNumMarkers; ++i) {
-    m.position_mm[i] = kin.markers[i] + kNoiseMm * Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng));
+    m.position_mm[i] =
+        kin.markers[i] + kNoiseMm * Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng));
   }
   return m;
 }

@@ -136,8 +136,7 @@ TEST(DatasetConfigFromJson, HandShapeAndHandednessSections) {
   EXPECT_EQ(c.hand_shape.pool, 16);
   EXPECT_EQ(c.handedness.left_fraction, 0.25);
   EXPECT_EQ(ConfigHash(DatasetConfigFromJson(ConfigToJson(c), "again")), ConfigHash(c));
-  for (const auto& [key, value, message] :
-       std::vector<std::tuple<std::string, Json, std::string>>{
+  for (const auto& [key, value, message] : std::vector<std::tuple<std::string, Json, std::string>>{
            {"hand_shape", {{"sampler", "mano"}}, "cfg.hand_shape.sampler"},
            {"hand_shape", {{"pool", 0}}, "cfg.hand_shape.pool"},
            {"hand_shape", {{"radius", 1}}, "unknown key 'radius'"},

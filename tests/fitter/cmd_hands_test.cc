@@ -22,8 +22,8 @@
 namespace handfit {
 namespace {
 
-using ::testing::HasSubstr;
 using testing::CreateTestDir;
+using ::testing::HasSubstr;
 using testing::RunCli;
 
 std::string Path(const std::filesystem::path& p) { return p.string(); }
@@ -36,8 +36,8 @@ TEST(CmdHands, SampleRangeOfMotionCalibrateFit) {
   ASSERT_EQ(RunCli("hand sample --seed 5 --out " + Path(hand)).exit_code, 0);
   Rng rng(5);
   EXPECT_TRUE(ReadHandFile(Path(hand)).shape == SampleHandShape(rng).shape);  // the same draw as the library's
-  auto r = RunCli("pose --hand-model " + Path(hand) + " --range-of-motion 120 --seed 3 --marker-noise-mm 0.2 --markers-out " +
-                  Path(rom));
+  auto r = RunCli("pose --hand-model " + Path(hand) +
+                  " --range-of-motion 120 --seed 3 --marker-noise-mm 0.2 --markers-out " + Path(rom));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   r = RunCli("calibrate --markers " + Path(rom) + " --marker-noise-mm 0.2 --name subject --out " + Path(calibrated));
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -58,7 +58,9 @@ TEST(CmdHands, SampleRangeOfMotionCalibrateFit) {
   const auto frame = dir / "frame.json", with = dir / "with.json", without = dir / "without.json";
   WriteJsonFile(Path(frame), MarkerSetToJson(markers));
   ASSERT_EQ(RunCli("fit --markers " + Path(frame) + " --method refined --hand-model " + Path(calibrated) + " --out " +
-                   Path(with)).exit_code, 0);
+                   Path(with))
+                .exit_code,
+            0);
   ASSERT_EQ(RunCli("fit --markers " + Path(frame) + " --method refined --out " + Path(without)).exit_code, 0);
   const auto keypoint_error = [&](const Json& fit) {
     double e = 0;
@@ -68,7 +70,8 @@ TEST(CmdHands, SampleRangeOfMotionCalibrateFit) {
     }
     return e / kNumKeypoints;
   };
-  const double e_with = keypoint_error(ReadJsonFile(Path(with))), e_without = keypoint_error(ReadJsonFile(Path(without)));
+  const double e_with = keypoint_error(ReadJsonFile(Path(with))),
+               e_without = keypoint_error(ReadJsonFile(Path(without)));
   EXPECT_LT(e_with, 1.5);
   EXPECT_LT(e_with, 0.5 * e_without);
 }
@@ -83,7 +86,8 @@ TEST(CmdHands, FitLeftHandIsTheMirroredRightFit) {
   for (const std::string method : {"paper", "exact", "refined", "generic"}) {
     const auto right = dir / ("right_" + method + ".json"), left = dir / ("left_" + method + ".json");
     ASSERT_EQ(RunCli("fit --markers " + Path(markers) + " --method " + method + " --out " + Path(right)).exit_code, 0);
-    const auto r = RunCli("fit --markers " + Path(mirrored) + " --hand left --method " + method + " --out " + Path(left));
+    const auto r =
+        RunCli("fit --markers " + Path(mirrored) + " --hand left --method " + method + " --out " + Path(left));
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const Json jr = ReadJsonFile(Path(right)), jl = ReadJsonFile(Path(left));
     EXPECT_EQ(jl.at("hand"), "left");

@@ -77,7 +77,8 @@ TEST(LeftHand, OwnMarkersFitExactly) {
     const HandPose pose = testing::RandomPose(left, rng);
     const HandKinematics kin = ForwardKinematics(left, pose);
     const FitResult fit = fitter.Fit(testing::MarkersOf(left, pose), options);
-    for (int k = 0; k < kNumKeypoints; ++k) worst_left = std::max(worst_left, (fit.keypoints[k] - kin.keypoints[k]).norm());
+    for (int k = 0; k < kNumKeypoints; ++k)
+      worst_left = std::max(worst_left, (fit.keypoints[k] - kin.keypoints[k]).norm());
     const FitResult as_right = wrong.Fit(testing::MarkersOf(left, pose), options);
     best_wrong = std::min(best_wrong, as_right.error_rate);
   }

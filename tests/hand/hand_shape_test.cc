@@ -33,10 +33,10 @@ struct LegacyFinger {
   std::array<double, 3> proportions;
 };
 constexpr std::array<LegacyFinger, kNumFingers> kLegacy = {{{60.0, {0.55, 0.45, 0.0}},
-                                                             {88.0, {0.50, 0.30, 0.20}},
-                                                             {103.9, {0.50, 0.30, 0.20}},
-                                                             {93.0, {0.50, 0.30, 0.20}},
-                                                             {77.0, {0.50, 0.30, 0.20}}}};
+                                                            {88.0, {0.50, 0.30, 0.20}},
+                                                            {103.9, {0.50, 0.30, 0.20}},
+                                                            {93.0, {0.50, 0.30, 0.20}},
+                                                            {77.0, {0.50, 0.30, 0.20}}}};
 
 HandPose RandomPose(const HandModel& model, Rng& rng) {
   HandPose pose = SampleFingerPose(model, rng);
@@ -104,7 +104,7 @@ struct Corruption {
   std::string name;
   std::string json_pointer;  // where to write `value` ("" = nothing)
   Json value;
-  std::string remove;        // a top-level key to delete
+  std::string remove;  // a top-level key to delete
   std::vector<std::string> message_parts;
   std::string json_pointer2 = "";  // a second write, for rules that relate two fields
   Json value2 = nullptr;
@@ -137,27 +137,55 @@ INSTANTIATE_TEST_SUITE_P(
         Corruption{"unknown_key", "/scale", 1.0, "", {"unknown key 'scale'"}},
         Corruption{"missing_side", "", Json(), "side", {"missing 'side'"}},
         Corruption{"bad_side", "/side", "both", "", {"unknown hand 'both'"}},
-        Corruption{"phalanx_in_cm", "/phalanges_mm/index/0", 4.4, "",
+        Corruption{"phalanx_in_cm",
+                   "/phalanges_mm/index/0",
+                   4.4,
+                   "",
                    {"phalanges_mm.index[0] (proximal) = 4.4 mm outside [20, 70] mm"}},
         Corruption{"phalanx_not_number", "/phalanges_mm/ring/2", "long", "", {"phalanges_mm.ring[2] must be a number"}},
         Corruption{"phalanx_null", "/phalanges_mm/thumb/1", nullptr, "", {"phalanges_mm.thumb[1] must be a number"}},
-        Corruption{"phalanx_two_values", "/phalanges_mm/little", Json::array({30, 20}), "",
+        Corruption{"phalanx_two_values",
+                   "/phalanges_mm/little",
+                   Json::array({30, 20}),
+                   "",
                    {"phalanges_mm.little must be an array of 3 numbers"}},
-        Corruption{"thumb_metacarpal", "/phalanges_mm/thumb/0", 90.0, "",
+        Corruption{"thumb_metacarpal",
+                   "/phalanges_mm/thumb/0",
+                   90.0,
+                   "",
                    {"phalanges_mm.thumb[0] (metacarpal) = 90 mm outside [25, 70] mm"}},
         Corruption{"missing_finger", "/mcp_in_wrist_mm", Json{{"index", {90, 0, 22}}}, "", {"missing 'middle'"}},
-        Corruption{"mcp_far", "/mcp_in_wrist_mm/ring/0", 300.0, "", {"mcp_in_wrist_mm.ring[0] (x) = 300 mm outside [50, 140]"}},
+        Corruption{"mcp_far",
+                   "/mcp_in_wrist_mm/ring/0",
+                   300.0,
+                   "",
+                   {"mcp_in_wrist_mm.ring[0] (x) = 300 mm outside [50, 140]"}},
         Corruption{"middle_mcp_off_axis", "/mcp_in_wrist_mm/middle/2", 3.0, "", {"mcp_in_wrist_mm.middle", "x axis"}},
         Corruption{"index_mcp_off_plane", "/mcp_in_wrist_mm/index/1", 2.0, "", {"mcp_in_wrist_mm.index y = 2", "roll"}},
-        Corruption{"mirrored_palm", "/mcp_in_wrist_mm/index/2", -22.0, "", {"out of order", "index > 0 > ring > little"}},
-        Corruption{"short_metacarpal", "/cmc_in_wrist_mm/little/0", 39.0, "", {"little metacarpal runs 16 mm"},
-                   "/mcp_in_wrist_mm/little/0", 55.0},
+        Corruption{
+            "mirrored_palm", "/mcp_in_wrist_mm/index/2", -22.0, "", {"out of order", "index > 0 > ring > little"}},
+        Corruption{"short_metacarpal",
+                   "/cmc_in_wrist_mm/little/0",
+                   39.0,
+                   "",
+                   {"little metacarpal runs 16 mm"},
+                   "/mcp_in_wrist_mm/little/0",
+                   55.0},
         Corruption{"yaw", "/thumb_base_yaw_deg", 90.0, "", {"thumb_base_yaw_deg = 90 deg outside [-60, 40] deg"}},
         Corruption{"narrow_palm", "/palm_width_mm", 55.0, "", {"palm_width_mm = 55 is narrower"}},
         Corruption{"short_palm", "/palm_length_mm", 80.0, "", {"palm_length_mm = 80 ends before the middle MP"}},
-        Corruption{"site_inside_hand", "/marker_sites_mm/palm/1", 0.0, "", {"marker_sites_mm.palm[1] (y) = 0 mm outside [5, 30]"}},
-        Corruption{"tip_offset", "/marker_sites_mm/tip_offset", -1.0, "", {"marker_sites_mm.tip_offset = -1 mm outside [0, 50]"}},
-        Corruption{"sites_swapped", "/marker_sites_mm/wrist/0", 40.0, "", {"marker_sites_mm.wrist[0] (x) = 40 mm outside"}}),
+        Corruption{"site_inside_hand",
+                   "/marker_sites_mm/palm/1",
+                   0.0,
+                   "",
+                   {"marker_sites_mm.palm[1] (y) = 0 mm outside [5, 30]"}},
+        Corruption{"tip_offset",
+                   "/marker_sites_mm/tip_offset",
+                   -1.0,
+                   "",
+                   {"marker_sites_mm.tip_offset = -1 mm outside [0, 50]"}},
+        Corruption{
+            "sites_swapped", "/marker_sites_mm/wrist/0", 40.0, "", {"marker_sites_mm.wrist[0] (x) = 40 mm outside"}}),
     [](const ::testing::TestParamInfo<Corruption>& param_info) { return param_info.param.name; });
 
 TEST(HandFile, MissingOrMalformedFileNamesThePath) {
@@ -180,7 +208,8 @@ TEST(LeftHand, KinematicsMirrorTheRightHand) {
     const HandKinematics kr = ForwardKinematics(right, pose), kl = ForwardKinematics(left, pose);
     const Eigen::Isometry3d wrist_from_world = pose.WorldFromWrist().inverse();
     for (int k = 0; k < kNumKeypoints; ++k) {
-      ASSERT_THAT(wrist_from_world * kl.keypoints[k], EigenNear(MirrorPoint(wrist_from_world * kr.keypoints[k]), kTolMm));
+      ASSERT_THAT(wrist_from_world * kl.keypoints[k],
+                  EigenNear(MirrorPoint(wrist_from_world * kr.keypoints[k]), kTolMm));
     }
     for (int m = 0; m < kNumMarkers; ++m) {
       ASSERT_THAT(wrist_from_world * kl.markers[m], EigenNear(MirrorPoint(wrist_from_world * kr.markers[m]), kTolMm));
@@ -228,7 +257,8 @@ TEST(LeftHand, MeshIsTheMirroredRightMesh) {
 TEST(SideFromName, RefusesOtherNames) {
   EXPECT_EQ(SideFromName("left"), Side::kLeft);
   EXPECT_EQ(SideName(Side::kRight), "right");
-  EXPECT_THAT([] { SideFromName("Left"); }, ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("right or left")));
+  EXPECT_THAT([] { SideFromName("Left"); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("right or left")));
 }
 
 }  // namespace
