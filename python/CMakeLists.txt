@@ -22,7 +22,7 @@ set(handfit_python_libs handfit_core handfit_hand handfit_fitter handfit_rendere
 set_target_properties(${handfit_python_libs} PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 pybind11_add_module(_handfit MODULE
-  module.cc convert.cc bind_hand.cc bind_fitter.cc bind_tracker.cc bind_render.cc bind_vision.cc bind_dataset.cc)
+  module.cc convert.cc bind_shape.cc bind_hand.cc bind_fitter.cc bind_tracker.cc bind_render.cc bind_vision.cc bind_dataset.cc)
 target_link_libraries(_handfit PRIVATE ${handfit_python_libs} handfit_version_header)
 set_target_properties(_handfit PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${HANDFIT_PYTHON_DIR})
 handfit_target_options(_handfit)

@@ -6,14 +6,14 @@
 #include <exception>
 #include <mutex>
 #include <optional>
+#include <pybind11/stl.h>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include <pybind11/stl.h>
-
 #include "fitter/fitter.h"
 #include "fitter/ray_refine.h"
+#include "hand/handedness.h"
 #include "hand/pose_io.h"
 #include "python/convert.h"
 
@@ -157,29 +157,38 @@ py::array_t<bool> BoolArray(const std::array<bool, N>& values) {
 
 void RegisterFitResult(py::module_& m) {
   py::class_<FitResult>(m, "FitResult", "One fit: the pose, what follows from it, and why the fit ended as it did.")
-      .def_property_readonly("status", [](const FitResult& r) { return FitStatusName(r.status); },
-                             "'ok', 'clamped' (a tip target outside the reachable region), 'partial' (some markers "
-                             "missing) or 'failed' (no fit; the pose is zero)")
+      .def_property_readonly(
+          "status", [](const FitResult& r) { return FitStatusName(r.status); },
+          "'ok', 'clamped' (a tip target outside the reachable region), 'partial' (some markers "
+          "missing) or 'failed' (no fit; the pose is zero)")
       .def_readonly("message", &FitResult::message)
+      .def_property_readonly(
+          "hand", [](const FitResult& r) { return SideName(r.hand); }, "'right' or 'left'")
       .def_property_readonly("method", [](const FitResult& r) { return FitMethodName(r.method); })
-      .def_property_readonly("pose", [](const FitResult& r) { return PoseArray(r.pose); },
-                             "(27,) fitted pose in handfit.DOF_NAMES order: wrist in the markers' frame (mm, rad), "
-                             "joint angles (rad)")
-      .def_property_readonly("angles_deg", [](const FitResult& r) { return JsonToPy(DofsToJson(r.pose)); },
-                             "The pose by name: wrist translation mm, every angle in degrees")
-      .def_property_readonly("world_from_wrist", [](const FitResult& r) { return Matrix4(r.pose.WorldFromWrist()); },
-                             "(4, 4) the markers' frame from the wrist frame")
+      .def_property_readonly(
+          "pose", [](const FitResult& r) { return PoseArray(r.pose); },
+          "(27,) fitted pose in handfit.DOF_NAMES order: wrist in the markers' frame (mm, rad), "
+          "joint angles (rad)")
+      .def_property_readonly(
+          "angles_deg", [](const FitResult& r) { return JsonToPy(DofsToJson(r.pose)); },
+          "The pose by name: wrist translation mm, every angle in degrees")
+      .def_property_readonly(
+          "world_from_wrist", [](const FitResult& r) { return Matrix4(r.pose.WorldFromWrist()); },
+          "(4, 4) the markers' frame from the wrist frame")
       .def_readonly("hand_scale", &FitResult::hand_scale)
-      .def_property_readonly("fitted_markers_mm", [](const FitResult& r) { return Vector3Rows(r.fitted_markers); },
-                             "(7, 3) the model's marker sites, markers' frame, mm")
-      .def_property_readonly("keypoints_mm", [](const FitResult& r) { return Vector3Rows(r.keypoints); },
-                             "(21, 3) keypoints in handfit.KEYPOINT_NAMES order, markers' frame, mm")
-      .def_property_readonly("tip_distance_mm",
-                             [](const FitResult& r) { return VectorArray(r.tip_distance_mm.data(), kNumFingers); },
-                             "(5,) |fitted tip - measured tip| per finger (thumb ... little), 0 where missing, mm")
+      .def_property_readonly(
+          "fitted_markers_mm", [](const FitResult& r) { return Vector3Rows(r.fitted_markers); },
+          "(7, 3) the model's marker sites, markers' frame, mm")
+      .def_property_readonly(
+          "keypoints_mm", [](const FitResult& r) { return Vector3Rows(r.keypoints); },
+          "(21, 3) keypoints in handfit.KEYPOINT_NAMES order, markers' frame, mm")
+      .def_property_readonly(
+          "tip_distance_mm", [](const FitResult& r) { return VectorArray(r.tip_distance_mm.data(), kNumFingers); },
+          "(5,) |fitted tip - measured tip| per finger (thumb ... little), 0 where missing, mm")
       .def_property_readonly("tip_measured", [](const FitResult& r) { return BoolArray(r.tip_measured); })
-      .def_property_readonly("fitted_to_ray", [](const FitResult& r) { return BoolArray(r.fitted_to_ray); },
-                             "(7,) the marker was fitted to its camera ray")
+      .def_property_readonly(
+          "fitted_to_ray", [](const FitResult& r) { return BoolArray(r.fitted_to_ray); },
+          "(7,) the marker was fitted to its camera ray")
       .def_readonly("error_rate", &FitResult::error_rate, "E of Eq. (20) over the measured tips")
       .def_property_readonly(
           "error_rate_per_step",
@@ -206,8 +215,9 @@ void RegisterFitResult(py::module_& m) {
           },
           "Wall time per phase, microseconds (wrist, fingers, thumb, refine, total)")
       .def("summary", &FitResult::Summary)
-      .def("to_json", [](const FitResult& r) { return JsonToPy(FitResultToJson(r)); },
-           "The object `handfit fit` writes for this fit (docs/fitter.md, Output)")
+      .def(
+          "to_json", [](const FitResult& r) { return JsonToPy(FitResultToJson(r)); },
+          "The object `handfit fit` writes for this fit (docs/fitter.md, Output)")
       .def("__repr__", [](const FitResult& r) { return "<FitResult " + r.Summary() + ">"; });
 }
 

@@ -2,13 +2,14 @@
 // gestures and pose files (hand/).
 
 #include <cmath>
+#include <pybind11/stl.h>
 #include <string>
 
-#include <pybind11/stl.h>
-
 #include "core/rng.h"
+#include "hand/hand_file.h"
 #include "hand/hand_model.h"
 #include "hand/hand_pose.h"
+#include "hand/handedness.h"
 #include "hand/joints.h"
 #include "hand/kinematics.h"
 #include "hand/pose_io.h"
@@ -17,12 +18,22 @@
 namespace handfit::python {
 namespace {
 
-HandModel MakeModel(double hand_scale, const std::optional<std::array<double, kNumFingers>>& finger_scale) {
+// `shape`: None (the default hand), a HandShape, or the path of a handfit.hand/1 file.
+HandModel MakeModel(double hand_scale, const std::optional<std::array<double, kNumFingers>>& finger_scale,
+                    const std::string& hand, py::handle shape) {
   HandScale scale;
   scale.uniform = hand_scale;
   if (finger_scale) scale.finger = *finger_scale;
   scale.Check();
-  return HandModel(scale);
+  HandShape dims = HandShape::Default();
+  if (py::isinstance<HandShape>(shape)) {
+    dims = shape.cast<HandShape>();
+  } else if (py::isinstance<py::str>(shape) || py::hasattr(shape, "__fspath__")) {
+    dims = ReadHandFile(py::str(shape).cast<std::string>()).shape;
+  } else if (!shape.is_none()) {
+    throw py::type_error("HandModel: shape is a HandShape, the path of a hand file, or None");
+  }
+  return HandModel(dims, scale, SideFromName(hand));
 }
 
 // The poses of a (27,) or (N, 27) array; `batched` says which it was.
@@ -126,8 +137,13 @@ void RegisterModel(py::module_& m) {
                         "The 27-DOF hand model (Lien & Huang 1998): a rigid palm and one D-H chain per finger, with "
                         "joint limits and constraints. Immutable.")
       .def(py::init(&MakeModel), py::arg("hand_scale") = 1.0, py::arg("finger_scale") = py::none(),
-           "The default adult right hand: palm geometry times hand_scale, each finger's phalanges times "
-           "hand_scale * finger_scale[f] (thumb, index, middle, ring, little); factors in [0.5, 2].")
+           py::arg("hand") = "right", py::arg("shape") = py::none(),
+           "A hand: its shape (default: the default adult hand; a HandShape or a handfit.hand/1 path) with palm "
+           "geometry times hand_scale and each finger's phalanges times hand_scale * finger_scale[f] (thumb, index, "
+           "middle, ring, little; factors in [0.5, 2]); hand 'left' is the right hand's mirror image (docs/hands.md).")
+      .def_property_readonly(
+          "hand", [](const HandModel& h) { return SideName(h.side()); }, "'right' or 'left'")
+      .def_property_readonly("shape", &HandModel::shape, "the unscaled HandShape")
       .def_property_readonly("hand_scale", [](const HandModel& h) { return h.scale().uniform; })
       .def_property_readonly("finger_scale", [](const HandModel& h) { return VectorArray(h.scale().finger.data(), 5); })
       .def_property_readonly("limits", &LimitsArray, "(27, 2) lower and upper limit per DOF (mm, rad)")
@@ -157,8 +173,8 @@ void RegisterModel(py::module_& m) {
           py::arg("pose"), "(7, 3) marker sites of a (27,) pose, or (N, 7, 3) of (N, 27) poses, mm.")
       .def(
           "pose_to_degrees",
-          [](const HandModel&, py::handle pose) { return JsonToPy(DofsToJson(PoseFromArray(pose))); },
-          py::arg("pose"), "The 27 DOF by name: wrist translation in mm, every angle in degrees.")
+          [](const HandModel&, py::handle pose) { return JsonToPy(DofsToJson(PoseFromArray(pose))); }, py::arg("pose"),
+          "The 27 DOF by name: wrist translation in mm, every angle in degrees.")
       .def(
           "pose_from_degrees",
           [](const HandModel& h, const py::dict& values, bool constrained) {
@@ -176,7 +192,9 @@ void RegisterModel(py::module_& m) {
           py::arg("pose"), py::arg("name") = "", "The pose as a handfit.pose/1 object (a pose file's content).")
       .def(
           "pose_from_json",
-          [](const HandModel& h, py::handle json) { return PoseArray(PoseFromJson(h, PyToJson(json, "pose"), "pose")); },
+          [](const HandModel& h, py::handle json) {
+            return PoseArray(PoseFromJson(h, PyToJson(json, "pose"), "pose"));
+          },
           py::arg("pose"), "A (27,) pose from a handfit.pose/1 object (a dict).")
       .def(
           "load_pose", [](const HandModel& h, const std::string& path) { return PoseArray(LoadPoseFile(h, path)); },

@@ -85,6 +85,7 @@ FitOptions FitOptionsFromArgs(const HandModel& model, const std::string& method,
                               double prior_sigma_deg);
 
 // One part of the module each (bind_*.cc).
+void RegisterShape(py::module_& m);
 void RegisterHand(py::module_& m);
 void RegisterFitter(py::module_& m);
 void RegisterTracker(py::module_& m);

@@ -28,14 +28,18 @@ from ._handfit import (
     Detector,
     Fitter,
     FitResult,
+    HandCalibration,
     HandModel,
+    HandShape,
     Kinematics,
     RenderedView,
     Renderer,
     SmoothedFit,
     StereoRender,
     Tracker,
+    SHAPE_DIM_NAMES,
     __version__,
+    calibrate_hand,
     default_scene,
     gesture_names,
     gl_available,
@@ -43,18 +47,20 @@ from ._handfit import (
     load_scene,
     read_depth_tiff,
     read_image,
+    read_hand_side,
     read_mask_png,
     write_image,
 )
 from . import dataset
 
 __all__ = [
-    "DOF_NAMES", "KEYPOINT_NAMES", "MARKER_NAMES", "METHODS", "REDUCED_NAMES", "STATUS_NAMES",
-    "BatchFitResult", "Calibration", "Detection", "Detector", "Fitter", "FitResult", "HandModel",
-    "Kinematics", "RenderedView", "Renderer", "SmoothedFit", "StereoRender", "Tracker",
-    "dataset", "default_fitter", "default_renderer", "default_scene", "detect", "fit", "fit_batch",
-    "gesture_names", "gl_available", "load_rig", "load_scene", "read_depth_tiff", "read_image",
-    "read_mask_png", "render", "write_image",
+    "DOF_NAMES", "KEYPOINT_NAMES", "MARKER_NAMES", "METHODS", "REDUCED_NAMES", "SHAPE_DIM_NAMES",
+    "STATUS_NAMES", "BatchFitResult", "Calibration", "Detection", "Detector", "Fitter", "FitResult",
+    "HandCalibration", "HandModel", "HandShape", "Kinematics", "RenderedView", "Renderer", "SmoothedFit",
+    "StereoRender", "Tracker", "calibrate_hand", "dataset", "default_fitter", "default_renderer",
+    "default_scene", "detect", "fit", "fit_batch", "gesture_names", "gl_available", "load_rig",
+    "load_scene", "read_depth_tiff", "read_hand_side", "read_image", "read_mask_png", "render",
+    "write_image",
 ]
 
 # The module-level helpers share one Fitter (its solution functions are built once, a few ms) and

@@ -195,6 +195,9 @@ class Dataset:
             "index": index,
             "pose": np.array(truth["pose"]["q_mm_rad"], dtype=np.float64),
             "hand_scale": np.array([truth["hand_scale"]["uniform"], *truth["hand_scale"]["finger"]]),
+            "hand": truth.get("hand", "right"),
+            "hand_shape": (_handfit.HandShape.parse(json.dumps(truth["hand_shape"]), f"sample {index} hand_shape")
+                           if "hand_shape" in truth else _handfit.HandShape()).vector,
             "cam1_from_world": _transform(truth["cam1_from_world"]["rotation"],
                                           truth["cam1_from_world"]["translation_mm"]),
             "markers_in_cam1_mm": np.array([m["in_cam1_mm"] for m in truth["markers"]]),

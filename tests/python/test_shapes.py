@@ -1,0 +1,89 @@
+"""Hand shapes, hand files, left hands and subject calibration from Python, against the CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+import handfit
+from conftest import run_cli
+
+
+def test_default_shape_is_the_default_hand_file(tmp_path):
+    shape = handfit.HandShape()
+    assert len(handfit.SHAPE_DIM_NAMES) == 49 and shape.vector.shape == (49,)
+    path = tmp_path / "default.json"
+    shape.save(str(path), name="default")
+    assert handfit.HandShape.load(str(path)) == shape
+    assert handfit.HandShape.from_vector(shape.vector) == shape
+    np.testing.assert_array_equal(handfit.HandModel(shape=shape).keypoints(handfit.HandModel().gesture("fist")),
+                                  handfit.HandModel().keypoints(handfit.HandModel().gesture("fist")))
+
+
+def test_sampled_shape_equals_the_cli_draw(tmp_path):
+    path = tmp_path / "hand.json"
+    run_cli("hand", "sample", "--seed", 5, "--hand", "left", "--out", path)
+    assert handfit.HandShape.load(str(path)) == handfit.HandShape.sample(5)
+    assert handfit.read_hand_side(str(path)) == "left"
+    model = handfit.HandModel(shape=str(path), hand="left")
+    assert model.hand == "left" and model.shape == handfit.HandShape.sample(5)
+    assert handfit.HandShape.sample(5) != handfit.HandShape.sample(6)
+
+
+def test_left_hand_is_the_mirror_image_and_fits_as_one():
+    right, left = handfit.HandModel(), handfit.HandModel(hand="left")
+    assert right.hand == "right" and left.hand == "left"
+    pose = right.gesture("three")
+    pose[:6] = 0.0
+    # The same finger angles at the identity wrist: the left hand's points are the right's with z
+    # negated (the mirror of docs/conventions.md, "Left hands").
+    np.testing.assert_allclose(left.keypoints(pose), right.keypoints(pose) * np.array([1, 1, -1]), atol=1e-9)
+    pose[:6] = [10.0, -20.0, 450.0, 0.3, -0.2, 0.1]
+    markers = left.marker_sites(pose)
+    result = handfit.Fitter(left).fit(markers, method="refined")
+    assert result.hand == "left" and result.status == "ok", result.message
+    np.testing.assert_allclose(result.fitted_markers_mm, markers, atol=1e-3)
+    np.testing.assert_allclose(result.keypoints_mm, left.keypoints(pose), atol=0.05)
+
+
+def test_bad_shapes_name_the_field(tmp_path):
+    vector = handfit.HandShape().vector.copy()
+    vector[0] = -3.0
+    with pytest.raises(ValueError, match="thumb"):
+        handfit.HandShape.from_vector(vector)
+    with pytest.raises(ValueError, match="left|right"):
+        handfit.HandModel(hand="middle")
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": "handfit.hand/1"}))
+    with pytest.raises(ValueError):
+        handfit.HandShape.load(str(bad))
+    with pytest.raises(TypeError):
+        handfit.HandModel(shape=3)
+
+
+def test_calibration_from_a_range_of_motion_beats_the_default_hand(tmp_path):
+    """The sampled hand's range of motion through the CLI, calibrated in Python: the calibrated hand's
+    fit of a new pose comes closer to the truth than the default hand's (docs/hands.md)."""
+    hand, rom = tmp_path / "hand.json", tmp_path / "rom.jsonl"
+    run_cli("hand", "sample", "--seed", 5, "--out", hand)
+    run_cli("pose", "--hand-model", hand, "--range-of-motion", 120, "--seed", 3, "--markers-out", rom)
+    frames = []
+    for line in rom.read_text().splitlines():
+        markers = json.loads(line)["markers"]
+        frames.append([markers[n] if markers.get(n) is not None else [np.nan] * 3 for n in handfit.MARKER_NAMES])
+    result = handfit.calibrate_hand(np.array(frames), marker_noise_mm=0.2)
+    assert result.frames_used == 120 and result.poses.shape == (120, 27)
+    assert result.rms_marker_residual_mm < 0.1
+    assert {d["name"] for d in result.dimensions} >= {"site.palm.x_mm", "index.proximal_mm"}
+
+    truth = handfit.HandModel(shape=handfit.HandShape.load(str(hand)))
+    pose = truth.gesture("three")
+    markers, keypoints = truth.marker_sites(pose), truth.keypoints(pose)
+    errors = {}
+    for name, model in (("calibrated", handfit.HandModel(shape=result.shape)), ("default", handfit.HandModel())):
+        fit = handfit.Fitter(model).fit(markers, method="refined")
+        errors[name] = np.linalg.norm(fit.keypoints_mm - keypoints, axis=1).mean()
+    assert errors["calibrated"] < 1.5 and errors["calibrated"] < 0.5 * errors["default"], errors
+
+    with pytest.raises(ValueError, match="frames"):
+        handfit.calibrate_hand(np.array(frames[:5]))
