@@ -63,7 +63,7 @@ struct CalibratedDimension {
 
 struct CalibrationResult {
   HandShape shape;
-  std::vector<CalibratedDimension> dimensions;  // the 31 calibrated ones, in ShapeVector order
+  std::vector<CalibratedDimension> dimensions;  // the 45 calibrated ones, in ShapeVector order
   std::vector<HandPose> poses;                  // one per input frame (zero for unusable frames)
   std::vector<bool> frame_used;
   int frames_used = 0;
