@@ -139,7 +139,7 @@ TEST(FittedHandScale, RecoversScaledHandsAndRefusesOtherUnits) {
   for (auto& p : metres.position_mm) *p /= 1000.0;
   const FitResult fit = fitter.Fit(metres, options);
   EXPECT_EQ(fit.status, FitStatus::kFailed);
-  EXPECT_THAT(fit.message, HasSubstr("millimetres"));
+  EXPECT_THAT(fit.message, HasSubstr("markers in metres written as mm?"));
 }
 
 // On sampled hands (other proportions) the fitted scale is the least-squares one: its marker cost is
