@@ -86,7 +86,7 @@ void RegisterShapeClass(py::module_& m) {
   py::class_<HandShape>(m, "HandShape",
                         "A hand's dimensions (docs/hands.md): phalanx lengths, CMC and MP joint positions in the "
                         "wrist frame, palm size and marker sites, mm (the thumb's base yaw in degrees).")
-      .def(py::init([] { return HandShape::Default(); }), "The default hand, today's model bit for bit.")
+      .def(py::init([] { return HandShape::Default(); }), "The default hand (assets/hands/default.json).")
       .def_static("from_vector", &ShapeFromVectorArg, py::arg("vector"),
                   "The shape of a (49,) vector in handfit.SHAPE_DIM_NAMES order; checked like a hand file.")
       .def_static("load", [](const std::string& path) { return ReadHandFile(path).shape; }, py::arg("path"),
