@@ -89,8 +89,9 @@ void RegisterShapeClass(py::module_& m) {
       .def(py::init([] { return HandShape::Default(); }), "The default hand (assets/hands/default.json).")
       .def_static("from_vector", &ShapeFromVectorArg, py::arg("vector"),
                   "The shape of a (49,) vector in handfit.SHAPE_DIM_NAMES order; checked like a hand file.")
-      .def_static("load", [](const std::string& path) { return ReadHandFile(path).shape; }, py::arg("path"),
-                  "The shape of a handfit.hand/1 file (its side: handfit.read_hand_side).")
+      .def_static(
+          "load", [](const std::string& path) { return ReadHandFile(path).shape; }, py::arg("path"),
+          "The shape of a handfit.hand/1 file (its side: handfit.read_hand_side).")
       .def_static(
           "parse",
           [](const std::string& text, const std::string& context) {
