@@ -19,23 +19,26 @@ namespace handfit {
 
 // A scene of the report's hand (`model`: its shape, side and scale) at `pose`, seen by the report's
 // rig: the default rig tilted by -20 deg of elevation (the camera on the palm side and a little
-// towards the wrist; exp_e2e.cc says why); `default_rig` keeps the default rig.
+// towards the wrist; reports/e2e_common.h says why); `default_rig` keeps the default rig.
 SceneSpec MakeReportScene(const HandModel& model, const HandPose& pose, uint64_t seed, bool default_rig = false);
 
-// The end-to-end sections, each on the shared OSMesa renderer and marker detector:
-// Fig. 14 (gestures rendered, fitted, skeleton over the left image; with E(j) end to end);
-ReportSection RunFig14(const ExperimentContext& ctx, const HandFitter& fitter, const GestureClassifier& classifier,
-                       Renderer& renderer, const MarkerDetector& detector);
+// The end-to-end sections (reports/registry.h), each on the shared OSMesa renderer and marker
+// detector: Fig. 14 (gestures rendered, fitted, skeleton over the left image; with E(j) end to end);
+struct ExperimentInputs;
+struct ExperimentData;
+ExperimentData ComputeFig14(const ExperimentInputs& in);
+ReportSection PresentFig14(const ExperimentInputs& in, const ExperimentData& data);
 // the accuracy run with per-stage error attribution;
-ReportSection RunAccuracy(const ExperimentContext& ctx, const HandFitter& fitter, Renderer& renderer,
-                          const MarkerDetector& detector);
+ExperimentData ComputeE2eAccuracy(const ExperimentInputs& in);
+ReportSection PresentE2eAccuracy(const ExperimentInputs& in, const ExperimentData& data);
 // gesture recognition on rendered images;
-ReportSection RunE2eGestures(const ExperimentContext& ctx, const HandFitter& fitter, const GestureClassifier& classifier,
-                             Renderer& renderer, const MarkerDetector& detector);
+ExperimentData ComputeE2eGestures(const ExperimentInputs& in);
+ReportSection PresentE2eGestures(const ExperimentInputs& in, const ExperimentData& data);
 // tracking over rendered sequences;
-ReportSection RunE2eTracking(const ExperimentContext& ctx, const HandFitter& fitter, Renderer& renderer,
-                             const MarkerDetector& detector);
+ExperimentData ComputeE2eTracking(const ExperimentInputs& in);
+ReportSection PresentE2eTracking(const ExperimentInputs& in, const ExperimentData& data);
 // and the frame-rate table (its own renderers, one per worker).
-ReportSection RunSpeed(const ExperimentContext& ctx, const HandFitter& fitter);
+ExperimentData ComputeE2eSpeed(const ExperimentInputs& in);
+ReportSection PresentE2eSpeed(const ExperimentInputs& in, const ExperimentData& data);
 
 }  // namespace handfit

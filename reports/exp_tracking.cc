@@ -99,23 +99,18 @@ struct Row {
   const FrameErrors* run;
   int first_frame;
 };
-// `prefix`: the rows' metrics key prefix; `label`: the first cell, the level when empty.
-void AddRows(double level, const std::vector<Row>& rows, Json& metrics, HtmlTable* table,
-             const std::string& prefix = "", const std::string& label = "") {
+// Records every row's numbers at <prefix>/<name>/<level>/ in `metrics`.
+void RecordRows(double level, const std::vector<Row>& rows, Json& metrics, const std::string& prefix = "") {
   for (const Row& row : rows) {
     const std::string key = prefix + "/" + row.name + "/" + LevelKey(level);
     const std::vector<double> wrist = Column(*row.run, row.first_frame, WristMax);
     metrics[Json::json_pointer(key + "/frames")] = wrist.size();
     const double n = static_cast<double>(row.run->errors.size());
-    const bool tracked = row.name != "refined";
-    const std::vector<double> little = Column(*row.run, row.first_frame, LittleMax);
-    const std::vector<double> finger = Column(*row.run, row.first_frame, FingerMean);
-    table->rows.push_back({label.empty() ? FormatNumber(level, 1) : label, row.name, std::to_string(wrist.size()),
-                           RecordStats(metrics, key + "/wrist_max_deg", wrist),
-                           RecordStats(metrics, key + "/little_max_deg", little),
-                           RecordStats(metrics, key + "/finger_mean_deg", finger),
-                           tracked ? Record(metrics, key + "/prior_rejected", row.run->rejected, 0) : "-",
-                           Record(metrics, key + "/mean_total_us", row.run->total_us / n, 1)});
+    RecordStats(metrics, key + "/wrist_max_deg", wrist);
+    RecordStats(metrics, key + "/little_max_deg", Column(*row.run, row.first_frame, LittleMax));
+    RecordStats(metrics, key + "/finger_mean_deg", Column(*row.run, row.first_frame, FingerMean));
+    if (row.name != "refined") Record(metrics, key + "/prior_rejected", row.run->rejected, 0);
+    Record(metrics, key + "/mean_total_us", row.run->total_us / n, 1);
   }
 }
 
@@ -145,20 +140,11 @@ std::vector<Row> MotionRows(const std::vector<TrackerVariant>& trackers, const L
   return rows;
 }
 
-// The third table: every method at `level` on each motion generator. The eased keys' runs are the
-// first tables' (`eased`, their metrics already recorded); the others are run here and recorded at
-// /motion/<kind>/<method>/<level>/, with /motion/<kind>/max_step.
-HtmlTable CompareMotions(const ExperimentContext& ctx, const HandFitter& fitter, const MotionSequenceSpec& spec,
-                         int sequences, double level, LevelRuns eased, ReportSection* s) {
+// The other motion generators at `level` (the third table; the eased keys' runs are the first
+// tables'): every method recorded at /motion/<kind>/<method>/<level>/, with /motion/<kind>/max_step.
+void RunOtherMotions(const ExperimentContext& ctx, const HandFitter& fitter, const MotionSequenceSpec& spec,
+                     int sequences, double level, Json& metrics) {
   const std::vector<TrackerVariant> trackers = ReportTrackers(NoiseSigmaMm(ctx.options.marker_noise, level));
-  HtmlTable table;
-  table.caption = "Other motions at " + FormatNumber(level, 1) + " mm: " + std::to_string(sequences) +
-                  " sequences of each generator, every frame, median / p95 / max (deg); eased_keys is the "
-                  "tables' above";
-  table.header = {"motion", "method", "frames", "wrist max-axis error", "little-finger max-joint error",
-                  "finger mean error", "prior rejected", "mean time (us)"};
-  Json already_recorded;
-  AddRows(level, MotionRows(trackers, eased), already_recorded, &table, "", MotionKindName(MotionKind::kEasedKeys));
   for (MotionKind kind : {MotionKind::kSplineKeys, MotionKind::kGestureHolds}) {
     MotionSequenceSpec other = spec;
     other.kind = kind;
@@ -173,12 +159,11 @@ HtmlTable CompareMotions(const ExperimentContext& ctx, const HandFitter& fitter,
       for (size_t f = 1; f < truth.size(); ++f) speeds.Add(ctx.model, truth[f - 1], truth[f]);
       RunSequence(fitter, trackers, truth, level, ctx.options.marker_noise, rng, &runs, nullptr);
     }
-    s->metrics["motion"][name]["max_step"] = {{"finger_deg", speeds.finger_deg},
-                                              {"rotation_deg", speeds.rotation_deg},
-                                              {"translation_mm", speeds.translation_mm}};
-    AddRows(level, MotionRows(trackers, runs), s->metrics, &table, "/motion/" + name, name);
+    metrics["motion"][name]["max_step"] = {{"finger_deg", speeds.finger_deg},
+                                           {"rotation_deg", speeds.rotation_deg},
+                                           {"translation_mm", speeds.translation_mm}};
+    RecordRows(level, MotionRows(trackers, runs), metrics, "/motion/" + name);
   }
-  return table;
 }
 
 // "eased_keys: filters, wrist X m, little Y m; smoothed, ..." naming, per motion, the tracker
@@ -259,29 +244,59 @@ std::vector<TrackerVariant> ReportTrackers(double marker_noise_mm) {
   return out;
 }
 
-ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitter& fitter) {
-  ReportSection s;
-  s.id = "tracking";
-  s.title = "Tracking - the previous frames as a prior (beyond the paper; markers)";
+namespace {
+
+// The rows of the first table at one level: refined, then each tracker over all frames and from frame 10.
+std::vector<Row> FilterRows(const std::vector<TrackerVariant>& trackers, const LevelRuns& runs) {
+  std::vector<Row> rows = {{"refined", &runs.refined, 0}};
+  for (size_t k = 0; k < trackers.size(); ++k) {
+    rows.push_back({trackers[k].name, &runs.tracked[k], 0});
+    rows.push_back({trackers[k].name + "_from_frame_10", &runs.tracked[k], kWarmUpFrames});
+  }
+  return rows;
+}
+
+std::vector<Row> SmoothedRows(const LevelRuns& runs) {
+  std::vector<Row> rows;
+  for (size_t v = 0; v < ReportSmoothers().size(); ++v)
+    rows.push_back({ReportSmoothers()[v].name, &runs.smoothed[v], 0});
+  return rows;
+}
+
+void RecordSettings(const MotionSequenceSpec& spec, int sequences, const MotionSpeeds& speeds, ExperimentData* d) {
+  const TrackerOptions defaults;
+  const MotionNoise& motion = defaults.motion;
+  const MotionNoise& acceleration = defaults.acceleration;
+  d->metrics["sequences"] = sequences;
+  d->metrics["frames_per_sequence"] = spec.frames;
+  d->metrics["frames_per_key"] = spec.frames_per_key;
+  d->metrics["motion_noise"] = {{"translation_mm", motion.translation_mm},
+                                {"rotation_deg", motion.rotation_deg},
+                                {"finger_deg", motion.finger_deg}};
+  d->metrics["acceleration_noise"] = {{"translation_mm", acceleration.translation_mm},
+                                      {"rotation_deg", acceleration.rotation_deg},
+                                      {"finger_deg", acceleration.finger_deg}};
+  d->metrics["max_step"] = {{"finger_deg", speeds.finger_deg},
+                            {"rotation_deg", speeds.rotation_deg},
+                            {"translation_mm", speeds.translation_mm}};
+  d->page["max_translation_mm"] = spec.max_translation_mm;
+  d->page["hold_frames"] = spec.hold_frames;
+}
+
+constexpr std::array<double, 3> kTrackingLevelsMm = {2.5, 5.0, 7.5};
+
+}  // namespace
+
+ExperimentData ComputeTracking(const ExperimentInputs& in) {
+  const ExperimentContext& ctx = in.ctx;
+  ExperimentData d;
   const int sequences = ctx.options.quick ? 6 : 40;
   MotionSequenceSpec spec;
   spec.frames = ctx.options.quick ? 30 : 60;
-  const std::array<double, 3> levels = {2.5, 5.0, 7.5};
-  const std::vector<std::string> header = {"noise (mm)", "method", "frames", "wrist max-axis error",
-                                           "little-finger max-joint error", "finger mean error", "prior rejected",
-                                           "mean time (us)"};
-  HtmlTable t, smoothing;
-  t.caption = "Per-frame errors over " + std::to_string(sequences) + " sequences of " + std::to_string(spec.frames) +
-              " frames, median / p95 / max (deg); the paper's per-frame maxima at 7.5 mm: wrist about 12 deg, little "
-              "finger about 18 deg; time: the fit (refined) or Track (the filter with the smoother's record)";
-  smoothing.caption = "Smoothed: each frame given the frames after it too, 5 of them (fixed lag) or the whole "
-                      "sequence; the same frames as above, errors over all of them; time: Track and the smoother";
-  t.header = smoothing.header = header;
   DataBlock series{"one sequence at 7.5 mm: per-frame errors (deg)",
                    {"frame", "refined_wrist", "tracked_wrist", "refined_little", "tracked_little"}, {}};
   MotionSpeeds speeds;  // the same sequences at every level: measured at the first
-  LevelRuns at_worst_level;  // kept for the motions' table
-  for (double level : levels) {
+  for (double level : kTrackingLevelsMm) {
     const std::vector<TrackerVariant> trackers = ReportTrackers(NoiseSigmaMm(ctx.options.marker_noise, level));
     LevelRuns runs;
     runs.tracked.resize(trackers.size());
@@ -289,31 +304,98 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
     for (int q = 0; q < sequences; ++q) {
       Rng rng = RngForItem(ctx.options.seed ^ 0x7ac4, static_cast<uint64_t>(q));
       const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
-      for (size_t f = 1; level == levels[0] && f < truth.size(); ++f) speeds.Add(ctx.model, truth[f - 1], truth[f]);
-      RunSequence(fitter, trackers, truth, level, ctx.options.marker_noise, rng, &runs,
+      for (size_t f = 1; level == kTrackingLevelsMm[0] && f < truth.size(); ++f) {
+        speeds.Add(ctx.model, truth[f - 1], truth[f]);
+      }
+      RunSequence(in.fitter, trackers, truth, level, ctx.options.marker_noise, rng, &runs,
                   level == 7.5 && q == 0 ? &series : nullptr);
     }
-    std::vector<Row> rows = {{"refined", &runs.refined, 0}}, smoothed_rows;
-    for (size_t k = 0; k < trackers.size(); ++k) {
-      rows.push_back({trackers[k].name, &runs.tracked[k], 0});
-      rows.push_back({trackers[k].name + "_from_frame_10", &runs.tracked[k], kWarmUpFrames});
-    }
-    for (size_t v = 0; v < ReportSmoothers().size(); ++v) {
-      smoothed_rows.push_back({ReportSmoothers()[v].name, &runs.smoothed[v], 0});
-    }
-    AddRows(level, rows, s.metrics, &t);
-    AddRows(level, smoothed_rows, s.metrics, &smoothing);
-    if (level == levels.back()) at_worst_level = std::move(runs);
+    RecordRows(level, FilterRows(trackers, runs), d.metrics);
+    RecordRows(level, SmoothedRows(runs), d.metrics);
   }
-  HtmlTable motions = CompareMotions(ctx, fitter, spec, sequences, levels.back(), std::move(at_worst_level), &s);
-  for (HtmlTable* table : {&t, &smoothing, &motions}) {
-    table->rows.push_back({"7.5", "paper (per frame)", "-", "- / - / 12", "- / - / 18", "-", "-", "-"});
-    table->row_classes.assign(table->rows.size() - 1, "");
-    table->row_classes.push_back("note");
-    s.tables.push_back(*table);
-  }
+  RunOtherMotions(ctx, in.fitter, spec, sequences, kTrackingLevelsMm.back(), d.metrics);
+  d.series.push_back({"tracking_series.dat", {series}});
+  RecordSettings(spec, sequences, speeds, &d);
+  return d;
+}
 
-  WriteDataFile(ctx.DataPath("tracking_series.dat"), {series});
+namespace {
+
+const std::vector<std::string> kTrackingHeader = {
+    "noise (mm)",        "method",         "frames",        "wrist max-axis error", "little-finger max-joint error",
+    "finger mean error", "prior rejected", "mean time (us)"};
+
+// The row of method `name` recorded at <prefix>/<name>/<level>/ (RecordRows).
+std::vector<std::string> TrackingRow(const Json& m, const std::string& prefix, const std::string& name, double level,
+                                     const std::string& label) {
+  const std::string key = prefix + "/" + name + "/" + LevelKey(level);
+  return {label,
+          name,
+          std::to_string(m.at(Json::json_pointer(key + "/frames")).get<size_t>()),
+          StatsCell(m, key + "/wrist_max_deg"),
+          StatsCell(m, key + "/little_max_deg"),
+          StatsCell(m, key + "/finger_mean_deg"),
+          name == "refined" ? "-" : Cell(m, key + "/prior_rejected", 0),
+          Cell(m, key + "/mean_total_us", 1)};
+}
+
+std::vector<std::string> FilterNames(bool from_frame_10) {
+  std::vector<std::string> names = {"refined"};
+  for (const TrackerVariant& v : ReportTrackers(1.0)) {
+    names.push_back(v.name);
+    if (from_frame_10) names.push_back(v.name + "_from_frame_10");
+  }
+  return names;
+}
+
+std::vector<std::string> SmootherNames() {
+  std::vector<std::string> names;
+  for (const SmoothedVariant& v : ReportSmoothers()) names.push_back(v.name);
+  return names;
+}
+
+// The paper's per-frame maxima as the last row, for scale.
+void AddPaperRow(HtmlTable* table) {
+  table->rows.push_back({"7.5", "paper (per frame)", "-", "- / - / 12", "- / - / 18", "-", "-", "-"});
+  table->row_classes.assign(table->rows.size() - 1, "");
+  table->row_classes.push_back("note");
+}
+
+std::vector<HtmlTable> TrackingTables(const Json& m) {
+  const int sequences = m.at("sequences").get<int>();
+  HtmlTable t, smoothing, motions;
+  t.caption = "Per-frame errors over " + std::to_string(sequences) + " sequences of " +
+              std::to_string(m.at("frames_per_sequence").get<int>()) +
+              " frames, median / p95 / max (deg); the paper's per-frame maxima at 7.5 mm: wrist about 12 deg, little "
+              "finger about 18 deg; time: the fit (refined) or Track (the filter with the smoother's record)";
+  smoothing.caption =
+      "Smoothed: each frame given the frames after it too, 5 of them (fixed lag) or the whole "
+      "sequence; the same frames as above, errors over all of them; time: Track and the smoother";
+  const double level = kTrackingLevelsMm.back();
+  motions.caption = "Other motions at " + FormatNumber(level, 1) + " mm: " + std::to_string(sequences) +
+                    " sequences of each generator, every frame, median / p95 / max (deg); eased_keys is the "
+                    "tables' above";
+  t.header = smoothing.header = kTrackingHeader;
+  motions.header = kTrackingHeader;
+  motions.header[0] = "motion";
+  for (double l : kTrackingLevelsMm) {
+    for (const std::string& name : FilterNames(true)) t.rows.push_back(TrackingRow(m, "", name, l, FormatNumber(l, 1)));
+    for (const std::string& name : SmootherNames())
+      smoothing.rows.push_back(TrackingRow(m, "", name, l, FormatNumber(l, 1)));
+  }
+  std::vector<std::string> rows = FilterNames(false);
+  for (const std::string& name : SmootherNames()) rows.push_back(name);
+  for (MotionKind kind : {MotionKind::kEasedKeys, MotionKind::kSplineKeys, MotionKind::kGestureHolds}) {
+    const std::string motion = MotionKindName(kind);
+    const std::string prefix = kind == MotionKind::kEasedKeys ? "" : "/motion/" + motion;
+    for (const std::string& name : rows) motions.rows.push_back(TrackingRow(m, prefix, name, level, motion));
+  }
+  std::vector<HtmlTable> out = {t, smoothing, motions};
+  for (HtmlTable& table : out) AddPaperRow(&table);
+  return out;
+}
+
+std::string TrackingSeriesScript() {
   std::ostringstream p;
   p << "set title 'One sequence at 7.5 mm: refined per frame against the tracker'\nset xlabel 'frame'\n"
     << "set ylabel 'error (deg)'\nset key top right\nplot"
@@ -321,35 +403,25 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
     << " '' using 1:3 with lines lw 2 lc rgb '#1b9e77' title 'tracked wrist',"
     << " '' using 1:4 with lines dt 2 lc rgb '#d95f02' title 'refined little finger',"
     << " '' using 1:5 with lines dt 2 lw 2 lc rgb '#1b9e77' title 'tracked little finger'\n";
-  s.figures.push_back({RenderGnuplotFigure(ctx.Dir(), {"tracking_series", p.str(), 900, 480}),
-                       "Wrist (max-axis) and little-finger (max-joint) errors per frame of the first sequence, "
-                       "7.5 mm"});
+  return p.str();
+}
 
-  const TrackerOptions defaults;
-  const MotionNoise& motion = defaults.motion;
-  const MotionNoise& acceleration = defaults.acceleration;
-  s.metrics["sequences"] = sequences;
-  s.metrics["frames_per_sequence"] = spec.frames;
-  s.metrics["frames_per_key"] = spec.frames_per_key;
-  s.metrics["motion_noise"] = {{"translation_mm", motion.translation_mm},
-                               {"rotation_deg", motion.rotation_deg},
-                               {"finger_deg", motion.finger_deg}};
-  s.metrics["acceleration_noise"] = {{"translation_mm", acceleration.translation_mm},
-                                     {"rotation_deg", acceleration.rotation_deg},
-                                     {"finger_deg", acceleration.finger_deg}};
-  s.metrics["max_step"] = {{"finger_deg", speeds.finger_deg},
-                           {"rotation_deg", speeds.rotation_deg},
-                           {"translation_mm", speeds.translation_mm}};
-  s.paragraphs.push_back(
-      "Sequences (reports/experiment.h SampleMotionSequence): a key pose every " +
-      std::to_string(spec.frames_per_key) +
+std::vector<std::string> TrackingParagraphs(const ExperimentContext& ctx, const ExperimentData& d) {
+  const Json& m = d.metrics;
+  const double level = kTrackingLevelsMm.back();
+  const auto step = [&m](const char* k) { return m.at("max_step").at(k).get<double>(); };
+  std::vector<std::string> p;
+  p.push_back(
+      "Sequences (scenes/pose_sampling.h SampleMotionSequence): a key pose every " +
+      std::to_string(m.at("frames_per_key").get<int>()) +
       " frames, each a noise-protocol pose (every finger parameter uniform within its limits, the wrist rotated by "
-      "up to +-30 deg per Euler angle) moved by up to +-" + FormatNumber(spec.max_translation_mm, 0) +
+      "up to +-30 deg per Euler angle) moved by up to +-" +
+      FormatNumber(d.page.at("max_translation_mm").get<double>(), 0) +
       " mm per axis, eased between keys. The largest change between two frames (measured): " +
-      FormatNumber(speeds.finger_deg, 1) + " deg for a finger parameter, " + FormatNumber(speeds.rotation_deg, 1) +
-      " deg of wrist rotation, " + FormatNumber(speeds.translation_mm, 1) +
+      FormatNumber(step("finger_deg"), 1) + " deg for a finger parameter, " + FormatNumber(step("rotation_deg"), 1) +
+      " deg of wrist rotation, " + FormatNumber(step("translation_mm"), 1) +
       " mm of wrist translation; at 30 frames/s a finger joint turns by up to " +
-      FormatNumber(30 * speeds.finger_deg, 0) +
+      FormatNumber(30 * step("finger_deg"), 0) +
       " deg/s. Every frame gets fresh marker noise of the report's reading (" +
       NoiseDistributionName(ctx.options.marker_noise) +
       "). refined fits each frame alone; the tracker (fitter/tracker.h, docs/fitter.md \"Tracking\") fits it under "
@@ -359,24 +431,43 @@ ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitt
       "(tracked_constant_velocity; a white-noise acceleration), or the wrist so and the fingers on the random walk "
       "(tracked_constant_velocity_wrist). The noises are TrackerOptions' defaults, set once from the sequences' "
       "speeds before the first run. The first frame of a sequence has no prior, so the "
-      "tracked rows are given over all frames and from frame " + std::to_string(kWarmUpFrames) + ".");
-  s.paragraphs.push_back(
+      "tracked rows are given over all frames and from frame " +
+      std::to_string(kWarmUpFrames) + ".");
+  p.push_back(
       "Smoothed (second table): the filter's frames corrected backwards by a Rauch-Tung-Striebel pass "
       "(fitter/tracker.h SmoothTrack, FixedLagSmoother), so each frame also uses the frames after it: 5 of them "
       "(tracked_lag_5, a frame comes out 5 frames late: 1/6 s at 30 frames/s) or all of its sequence (offline, "
       "the *_smoothed rows). Its own cost is the gain each frame records and one matrix-vector product per frame "
       "and lag step.");
-  s.paragraphs.push_back(
-      "Other motions (third table, " + FormatNumber(levels.back(), 1) + " mm only): the same methods on " +
-      std::to_string(sequences) + " sequences of each of two more generators, so that the choice of a default "
-      "motion model does not rest on the one above (eased_keys, which stops at every key): spline_keys passes "
-      "through its keys on a Catmull-Rom spline and never stops; gesture_holds holds one of the nine gestures "
-      "still for " + std::to_string(spec.hold_frames) + " frames, then eases to another (wrist as above). "
-      "Lowest median per motion (" + MotionWinners(s.metrics, levels.back()) + "). The tracker's default motion model, "
-      "constant-velocity-wrist, was chosen from this table (docs/fitter.md, \"Which motion model\").");
-  s.paragraphs.push_back(
+  p.push_back("Other motions (third table, " + FormatNumber(level, 1) + " mm only): the same methods on " +
+              std::to_string(m.at("sequences").get<int>()) +
+              " sequences of each of two more generators, so that the choice of a default "
+              "motion model does not rest on the one above (eased_keys, which stops at every key): spline_keys passes "
+              "through its keys on a Catmull-Rom spline and never stops; gesture_holds holds one of the nine gestures "
+              "still for " +
+              std::to_string(d.page.at("hold_frames").get<int>()) +
+              " frames, then eases to another (wrist as above). "
+              "Lowest median per motion (" +
+              MotionWinners(m, level) +
+              "). The tracker's default motion model, "
+              "constant-velocity-wrist, was chosen from this table (docs/fitter.md, \"Which motion model\").");
+  p.push_back(
       "This is not the paper's protocol, whose fits are per frame: it shows what the title's 'tracking' adds to "
       "seven markers. The paper's per-frame maxima are shown for scale.");
+  return p;
+}
+
+}  // namespace
+
+ReportSection PresentTracking(const ExperimentInputs& in, const ExperimentData& d) {
+  ReportSection s;
+  s.title = "Tracking - the previous frames as a prior (beyond the paper; markers)";
+  s.tables = TrackingTables(d.metrics);
+  WriteSeries(in.ctx, d);
+  s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"tracking_series", TrackingSeriesScript(), 900, 480}),
+                       "Wrist (max-axis) and little-finger (max-joint) errors per frame of the first sequence, "
+                       "7.5 mm"});
+  s.paragraphs = TrackingParagraphs(in.ctx, d);
   return s;
 }
 

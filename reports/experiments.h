@@ -53,7 +53,8 @@ ReportSection PresentIkAccuracy(const ExperimentInputs& in, const ExperimentData
 
 // Figs. 9-11: wrist angle and little-finger joint errors under marker noise (uniform per axis,
 // 2.5 / 5 / 7.5 mm, plus a 0-10 mm sweep), every method, on markers (the paper's protocol).
-ReportSection RunMarkerNoiseFigures(const ExperimentContext& ctx, const HandFitter& fitter);
+ExperimentData ComputeNoise(const ExperimentInputs& in);
+ReportSection PresentNoise(const ExperimentInputs& in, const ExperimentData& data);
 
 // Hands that are not the model (beyond the paper): sampled hands, right and left, fitted with the
 // default hand, a fitted scale, a calibrated shape and the true shape; markers and end to end.
@@ -75,7 +76,8 @@ ReportSection PresentGestureRecognition(const ExperimentInputs& in, const Experi
 
 // Tracking over frames (beyond the paper): smooth motion sequences (SampleMotionSequence) with fresh
 // marker noise per frame at 2.5 / 5 / 7.5 mm, refined per frame against the tracker (fitter/tracker.h).
-ReportSection RunTrackingExperiment(const ExperimentContext& ctx, const HandFitter& fitter);
+ExperimentData ComputeTracking(const ExperimentInputs& in);
+ReportSection PresentTracking(const ExperimentInputs& in, const ExperimentData& data);
 // The trackers of the tracking sections, each with its metrics name ("tracked", "tracked_constant_velocity",
 // "tracked_constant_velocity_wrist"): refined, the three motion models with TrackerOptions' defaults,
 // and `marker_noise_mm` as the stated marker noise.

@@ -1,7 +1,6 @@
 #include "reports/registry.h"
 
 #include <stdexcept>
-#include <utility>
 
 #include "reports/e2e_experiments.h"
 #include "reports/experiments.h"
@@ -26,55 +25,22 @@ void WriteSeries(const ExperimentContext& ctx, const ExperimentData& data) {
   for (const DataSeries& s : data.series) WriteDataFile(ctx.DataPath(s.file), s.blocks);
 }
 
-Experiment Unsplit(const std::string& id, const std::string& title,
-                   std::function<ReportSection(const ExperimentInputs&)> run) {
-  Experiment e;
-  e.id = id;
-  e.title = title;
-  e.compute = [run = std::move(run)](const ExperimentInputs& in) {
-    ExperimentData d;
-    d.unsplit = run(in);
-    d.metrics = d.unsplit->metrics;
-    return d;
-  };
-  e.present = [](const ExperimentInputs&, const ExperimentData& d) { return *d.unsplit; };
-  return e;
-}
-
 const std::vector<Experiment>& ReportExperiments() {
   static const std::vector<Experiment> experiments = {
       {"fig3", "Fig. 3", ComputeSolutionFunctions, PresentSolutionFunctions},
       {"fig12", "Fig. 12", ComputeReachableRegion, PresentReachableRegion},
       {"fig13", "Fig. 13", ComputeIkAccuracy, PresentIkAccuracy},
-      Unsplit("noise", "Figs. 9-11",
-              [](const ExperimentInputs& in) { return RunMarkerNoiseFigures(in.ctx, in.fitter); }),
+      {"noise", "Figs. 9-11", ComputeNoise, PresentNoise},
       {"fig15", "Fig. 15", ComputeErrorRate, PresentErrorRate},
       {"timing", "Timing", ComputeTiming, PresentTiming},
       {"gestures", "Gesture recognition", ComputeGestureRecognition, PresentGestureRecognition},
-      Unsplit("tracking", "Tracking",
-              [](const ExperimentInputs& in) { return RunTrackingExperiment(in.ctx, in.fitter); }),
-      Unsplit("fig14", "Fig. 14 (end to end)",
-              [](const ExperimentInputs& in) {
-                return RunFig14(in.ctx, in.fitter, in.classifier, in.RendererOrThrow(), *in.detector);
-              }),
-      Unsplit("e2e_accuracy", "End to end - accuracy",
-              [](const ExperimentInputs& in) {
-                return RunAccuracy(in.ctx, in.fitter, in.RendererOrThrow(), *in.detector);
-              }),
-      Unsplit("e2e_gestures", "End to end - gesture recognition",
-              [](const ExperimentInputs& in) {
-                return RunE2eGestures(in.ctx, in.fitter, in.classifier, in.RendererOrThrow(), *in.detector);
-              }),
-      Unsplit("e2e_tracking", "End to end - tracking",
-              [](const ExperimentInputs& in) {
-                return RunE2eTracking(in.ctx, in.fitter, in.RendererOrThrow(), *in.detector);
-              }),
+      {"tracking", "Tracking", ComputeTracking, PresentTracking},
+      {"fig14", "Fig. 14 (end to end)", ComputeFig14, PresentFig14},
+      {"e2e_accuracy", "End to end - accuracy", ComputeE2eAccuracy, PresentE2eAccuracy},
+      {"e2e_gestures", "End to end - gesture recognition", ComputeE2eGestures, PresentE2eGestures},
+      {"e2e_tracking", "End to end - tracking", ComputeE2eTracking, PresentE2eTracking},
       {"hands", "Hands that are not the model", ComputeHands, PresentHands},
-      Unsplit("e2e_speed", "End to end - frames per second",
-              [](const ExperimentInputs& in) {
-                in.RendererOrThrow();
-                return RunSpeed(in.ctx, in.fitter);
-              }),
+      {"e2e_speed", "End to end - frames per second", ComputeE2eSpeed, PresentE2eSpeed},
   };
   return experiments;
 }

@@ -28,8 +28,6 @@
 #include <string>
 #include <vector>
 
-#include <optional>
-
 #include "core/json_io.h"
 #include "fitter/fitter.h"
 #include "gestures/gesture_classifier.h"
@@ -38,6 +36,7 @@
 #include "reports/html_writer.h"
 #include "reports/metrics.h"
 #include "reports/report_options.h"
+#include "reports/skeleton_overlay.h"
 #include "vision/marker_detection.h"
 
 namespace handfit {
@@ -67,9 +66,7 @@ struct ExperimentData {
   Json metrics = Json::object();   // every number of the section, by JSON pointer (metrics.json)
   Json page = Json::object();      // what the page shows besides, not part of metrics.json
   std::vector<DataSeries> series;  // what its figures plot
-  // Transitional: a section not yet split into the two steps, made whole by its compute step
-  // (Unsplit below); present returns it as it is.
-  std::optional<ReportSection> unsplit;
+  std::vector<OverlayFigure> overlays;  // the images its figures draw on, and what they draw
   // The series named `file`; throws std::out_of_range naming it when there is none.
   const DataSeries& Series(const std::string& file) const;
 };
@@ -86,10 +83,6 @@ const std::vector<Experiment>& ReportExperiments();
 
 // The ids of ReportExperiments(), in page order.
 std::vector<std::string> ReportExperimentIds();
-
-// Transitional: an experiment whose `run` still makes its whole section in one step.
-Experiment Unsplit(const std::string& id, const std::string& title,
-                   std::function<ReportSection(const ExperimentInputs&)> run);
 
 // Writes every series of `data` under DIR/data/ (reports/gnuplot.h WriteDataFile).
 void WriteSeries(const ExperimentContext& ctx, const ExperimentData& data);

@@ -61,4 +61,12 @@ void WriteSkeletonOverlayPng(const std::string& path, const OverlayInputs& in) {
   if (!cv::imwrite(path, bgr)) throw std::runtime_error("skeleton overlay: cannot write " + path);
 }
 
+void WriteOverlayFigure(const std::filesystem::path& dir, const OverlayFigure& figure) {
+  const std::filesystem::path path = dir / figure.png;
+  std::filesystem::create_directories(path.parent_path());
+  OverlayInputs inputs = figure.overlay;
+  inputs.image = &figure.image;
+  WriteSkeletonOverlayPng(path.string(), inputs);
+}
+
 }  // namespace handfit

@@ -4,6 +4,7 @@
 // report's plots are gnuplot's, this is an annotated image, not a plot.
 
 #include <array>
+#include <filesystem>
 #include <optional>
 #include <string>
 
@@ -26,5 +27,17 @@ struct OverlayInputs {
 // Throws std::invalid_argument for a missing/empty image, std::runtime_error when the PNG
 // cannot be written.
 void WriteSkeletonOverlayPng(const std::string& path, const OverlayInputs& inputs);
+
+// An overlay figure of the report page: the image and what is drawn over it, kept by an
+// experiment's compute step and written by its present step.
+struct OverlayFigure {
+  std::string png;      // path relative to the page's folder
+  std::string caption;  // plain text
+  ImageRgb8 image;
+  OverlayInputs overlay;  // its `image` is ignored: `image` above is drawn
+};
+
+// Writes `figure` to DIR/<figure.png>, making its folder; throws as WriteSkeletonOverlayPng.
+void WriteOverlayFigure(const std::filesystem::path& dir, const OverlayFigure& figure);
 
 }  // namespace handfit

@@ -141,7 +141,7 @@ std::vector<Target> CollectTargets(const Json& m) {
   // refined_silhouette: refined + the silhouette refinement (silhouette/, docs/silhouette.md).
   for (const char* method : {"exact", "refined", "refined_silhouette"}) {
     const std::string mm = method;
-    // The report's rig (reports/exp_e2e.cc); the default rig's numbers are in the e2e_accuracy section.
+    // The report's rig (reports/e2e_common.h); the default rig's numbers are in the e2e_accuracy section.
     t.push_back(Make(m, "e2e_noise_free_E_" + mm,
                      "noise-free, end to end through rendering (report's rig), " + mm + ": E (Eq. 20), mean", "",
                      TargetKind::kAtMost, 0.002, 0, "/e2e_accuracy/report_rig_noise_free/" + mm + "/E/mean",

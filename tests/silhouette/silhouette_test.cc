@@ -33,7 +33,7 @@ constexpr double kHiddenBehindTolDeg = 10.0;
 constexpr double kRayOnlyTolDeg = 1.5;  // a ray-only finger's mean angle error at the end
 constexpr double kMinShownMarkerPx = 10.0;    // reduced px of a hidden marker the less-flexed pose shows (at least)
 
-// The report's rig: the default rig tilted 20 deg towards the wrist (reports/exp_e2e.cc).
+// The report's rig: the default rig tilted 20 deg towards the wrist (reports/e2e_common.h).
 SceneSpec TestScene(const HandPose& pose, double image_noise = 0.0) {
   SceneSpec spec = MakeScene(pose, 7);
   spec.rig.placement.elevation_rad = DegToRad(-20);
