@@ -27,10 +27,11 @@ if [ ! -f "$build/compile_commands.json" ]; then
   exit 1
 fi
 # The Python module is compiled with GCC's -fno-fat-lto-objects (pybind11's LTO), which
-# clang's driver rejects as an error unless told to ignore it.
+# clang's driver rejects as an error unless told to ignore it; the same for GCC-only warning
+# flags (reports/ builds with -Wno-restrict).
 lint=$(git diff -U0 --no-color "$base" -- "${files[@]}" |
        clang-tidy-diff-14.py -p1 -path "$build" -quiet -j "$(nproc)" -iregex '.*\.cc' \
-         -extra-arg=-Wno-ignored-optimization-argument 2>&1 || true)
+         -extra-arg=-Wno-ignored-optimization-argument -extra-arg=-Wno-unknown-warning-option 2>&1 || true)
 if grep -qE "(warning|error): " <<<"$lint"; then
   grep -E -A3 "(warning|error): " <<<"$lint"
   echo "check-style: clang-tidy found the problems above (.clang-tidy)" >&2
