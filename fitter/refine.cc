@@ -153,14 +153,19 @@ LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerRe
     Mat20 h = jac.transpose() * jac;
     Vec20 g = jac.transpose() * res;
     if (prior != nullptr) AddPriorTerms(*prior, diagonal_prior, out.pose, &h, &g);
-    // Active set: a parameter at a bound whose descent direction points outwards stays fixed.
+    // Active set: a parameter at a bound whose descent direction points outwards, or nowhere (a
+    // gradient that is zero to rounding), stays fixed. The tolerance makes the choice the same for
+    // the same markers in any frame: a zero gradient's sign is rounding, and a free parameter with a
+    // zero gradient would be moved off its bound by the coupling alone, on a different path.
+    const double zero_gradient = 1e-12 * (1.0 + g.norm());
     std::array<bool, kNumReduced> active{};
     for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
-      active[i] = (out.pose[i] <= limits[i].lower + 1e-12 && g[i] > 0) ||
-                  (out.pose[i] >= limits[i].upper - 1e-12 && g[i] < 0);
+      active[i] = (out.pose[i] <= limits[i].lower + 1e-12 && g[i] > -zero_gradient) ||
+                  (out.pose[i] >= limits[i].upper - 1e-12 && g[i] < zero_gradient);
       if (active[i]) g[i] = 0.0;
     }
-    if (g.lpNorm<Eigen::Infinity>() < 1e-9) {
+    // Euclidean norms: unlike the max norm they do not depend on the frame's axes.
+    if (g.norm() < 1e-9) {
       out.converged = true;
       break;
     }
@@ -197,7 +202,7 @@ LeastSquaresFit BoundedLevenbergMarquardt(const HandModel& model, const MarkerRe
       cost = cand_cost;
       need_jacobian = true;
       lambda = std::max(lambda * 0.2, 1e-10);
-      if (decrease < 1e-10 * (1.0 + cost) || delta.lpNorm<Eigen::Infinity>() < 1e-10) {
+      if (decrease < 1e-10 * (1.0 + cost) || delta.norm() < 1e-10) {
         out.converged = true;
         break;
       }

@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -94,7 +96,54 @@ Eigen::Matrix3d RotationBetween(const Eigen::Vector3d& from, const Eigen::Vector
   return Eigen::Quaterniond::FromTwoVectors(from, to).toRotationMatrix();
 }
 
+// Below this spread (mm, perpendicular to a->b) a pair of fingertips does not set the marker
+// frame's radial axis; the next pair does.
+constexpr double kMinRadialSpreadMm = 5.0;
+
+// The markers moved into the marker frame: p' = world_from_markers^T (p - a).
+Measured InMarkerFrame(const Measured& m, const Eigen::Matrix3d& world_from_markers) {
+  Measured out = m;
+  for (int i = 0; i < kNumMarkers; ++i) {
+    if (m.present[i]) out.p[i] = world_from_markers.transpose() * (m.p[i] - m.p[kWristMarker]);
+  }
+  return out;
+}
+
 }  // namespace
+
+Eigen::Matrix3d WorldFromMarkerFrame(const Measured& m) {
+  const Eigen::Vector3d x = (m.p[kPalmMarker] - m.p[kWristMarker]).normalized();
+  const auto perpendicular = [&](const Eigen::Vector3d& d) -> Eigen::Vector3d { return d - d.dot(x) * x; };
+  // Radial minus ulnar fingertips, the widest-spread pairs first; then single tips from a.
+  constexpr std::array<std::array<int, 2>, 6> kPairs = {{{kThumbTip, kLittleTip},
+                                                         {kIndexTip, kLittleTip},
+                                                         {kThumbTip, kRingTip},
+                                                         {kIndexTip, kRingTip},
+                                                         {kThumbTip, kMiddleTip},
+                                                         {kMiddleTip, kLittleTip}}};
+  std::optional<Eigen::Vector3d> z;
+  for (const auto& [radial, ulnar] : kPairs) {
+    if (!m.present[radial] || !m.present[ulnar]) continue;
+    const Eigen::Vector3d d = perpendicular(m.p[radial] - m.p[ulnar]);
+    if (d.norm() > kMinRadialSpreadMm) {
+      z = d.normalized();
+      break;
+    }
+  }
+  for (int tip = kThumbTip; !z && tip <= kLittleTip; ++tip) {
+    if (!m.present[tip]) continue;
+    const Eigen::Vector3d d = perpendicular(m.p[tip] - m.p[kWristMarker]);
+    if (d.norm() > kMinRadialSpreadMm) z = d.normalized();
+  }
+  if (!z) {  // every tip on the a-b line: no direction the markers define; any perpendicular
+    z = perpendicular(std::abs(x.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY()).normalized();
+  }
+  Eigen::Matrix3d r;
+  r.col(0) = x;
+  r.col(2) = *z;
+  r.col(1) = z->cross(x);
+  return r;
+}
 
 WristSolver::WristSolver(const HandModel& model, const ReducedPose& initial) {
   wrist_marker_ = model.WristMarkerInWrist();
@@ -218,12 +267,12 @@ double WristSolver::AlignmentAt(const Measured& m, Eigen::Vector3d* phi) const {
   return AlignmentU(m, r);
 }
 
-// The grid point (phi_x, phi_y, 0) of least U: phi_x in [-pi, pi) in grid_steps steps, phi_y in
-// [-pi/2, pi/2] in grid_steps / 2 + 1 samples.
-Eigen::Vector3d WristSolver::CoarseGrid(const WristSearch& ws, int grid_steps) const {
+// The `count` grid points (phi_x, phi_y, 0) of least U, least first: phi_x in [-pi, pi) in
+// grid_steps steps, phi_y in [-pi/2, pi/2] in grid_steps / 2 + 1 samples.
+std::vector<Eigen::Vector3d> WristSolver::CoarseGrid(const WristSearch& ws, int grid_steps, int count) const {
   const int nx = grid_steps, ny = grid_steps / 2 + 1;
-  double best_u = std::numeric_limits<double>::infinity();
-  int best_ix = 0, best_iy = 0;
+  std::vector<std::pair<double, Eigen::Vector3d>> points;
+  points.reserve(static_cast<size_t>(nx * ny));
   // cos/sin of the phi_y samples once per fit (the grid evaluates them nx times).
   std::vector<Eigen::Vector2d> cs_y(static_cast<size_t>(ny));
   for (int iy = 0; iy < ny; ++iy) {
@@ -236,79 +285,106 @@ Eigen::Vector3d WristSolver::CoarseGrid(const WristSearch& ws, int grid_steps) c
     for (int iy = 0; iy < ny; ++iy) {
       const Eigen::Vector2d& cy = cs_y[static_cast<size_t>(iy)];
       Eigen::Vector2d cs;
-      const double u = SearchU(ws, cx, sx, cy.x(), cy.y(), &cs);
-      if (u < best_u) {
-        best_u = u;
-        best_ix = ix;
-        best_iy = iy;
-      }
+      points.emplace_back(SearchU(ws, cx, sx, cy.x(), cy.y(), &cs),
+                          Eigen::Vector3d(px, -kPi / 2 + kPi * iy / (ny - 1), 0.0));
     }
   }
-  return {-kPi + 2 * kPi * best_ix / nx, -kPi / 2 + kPi * best_iy / (ny - 1), 0.0};
+  const size_t kept = std::min(points.size(), static_cast<size_t>(std::max(count, 1)));
+  // Ties keep the grid's order (stable), so the choice does not depend on rounding of the sort.
+  std::stable_sort(points.begin(), points.end(), [](const auto& l, const auto& r) { return l.first < r.first; });
+  std::vector<Eigen::Vector3d> best;
+  for (size_t k = 0; k < kept; ++k) best.push_back(points[k].second);
+  return best;
 }
 
-// The fine adjustment from `phi` (where U = u): rotate by small deviations (pattern search with
-// halving steps from half the grid step) while U decreases, down to 0.1 deg. Each candidate
-// changes one angle: one sincos per candidate (the cos/sin of the current angles are kept),
-// phi_z's angle only for the accepted one.
+// The fine adjustment from `phi` (where U = u): rotate by small deviations while U decreases, in
+// halving steps from half the grid step down to 0.1 deg. The deviations are kFineDirections
+// directions evenly spread in the (phi_x, phi_y) plane, not only the two axes: U is a sum of
+// absolute values, so its valleys are kinks, and a search along the axes alone stops on a kink
+// whose descent runs between them (noise-free fist, y, thumbs_up: 7 deg from the truth, where U = 0).
+// *u_out: U at the result.
 Eigen::Vector3d WristSolver::FineAdjust(const WristSearch& ws, double grid_step, double u,
-                                        const Eigen::Vector3d& phi_start) const {
+                                        const Eigen::Vector3d& phi_start, double* u_out) const {
+  static const std::array<Eigen::Vector2d, kFineDirections> kDirections = [] {
+    std::array<Eigen::Vector2d, kFineDirections> d;
+    for (int k = 0; k < kFineDirections; ++k) {
+      d[static_cast<size_t>(k)] = {std::cos(2 * kPi * k / kFineDirections), std::sin(2 * kPi * k / kFineDirections)};
+    }
+    return d;
+  }();
   Eigen::Vector3d phi = phi_start;
-  std::array<Eigen::Vector2d, 2> cs_phi = {Eigen::Vector2d(std::cos(phi.x()), std::sin(phi.x())),
-                                           Eigen::Vector2d(std::cos(phi.y()), std::sin(phi.y()))};
   Eigen::Vector2d cs_z_best(std::cos(phi.z()), std::sin(phi.z()));
   bool moved = false;
   for (double step = 0.5 * grid_step; step > DegToRad(0.1); step *= 0.5) {
     bool improved = true;
-    for (int pass = 0; pass < 3 && improved; ++pass) {
+    for (int pass = 0; pass < kMaxFinePasses && improved; ++pass) {
       improved = false;
-      for (int axis = 0; axis < 2; ++axis) {
-        for (double sign : {1.0, -1.0}) {
-          const double angle = phi[axis] + sign * step;
-          std::array<Eigen::Vector2d, 2> cs = cs_phi;
-          cs[axis] = {std::cos(angle), std::sin(angle)};
-          Eigen::Vector2d cs_z;
-          const double cu = SearchU(ws, cs[0].x(), cs[0].y(), cs[1].x(), cs[1].y(), &cs_z);
-          if (cu < u) {
-            u = cu;
-            phi[axis] = angle;
-            cs_phi = cs;
-            cs_z_best = cs_z;
-            moved = true;
-            improved = true;
-            break;
-          }
+      for (const Eigen::Vector2d& dir : kDirections) {
+        const double ax = phi.x() + step * dir.x(), ay = phi.y() + step * dir.y();
+        Eigen::Vector2d cs_z;
+        const double cu = SearchU(ws, std::cos(ax), std::sin(ax), std::cos(ay), std::sin(ay), &cs_z);
+        if (cu < u) {
+          u = cu;
+          phi.x() = ax;
+          phi.y() = ay;
+          cs_z_best = cs_z;
+          moved = true;
+          improved = true;
+          break;
         }
       }
     }
   }
   if (moved) phi.z() = std::atan2(cs_z_best.y(), cs_z_best.x());
+  *u_out = u;
   return phi;
 }
 
 Eigen::Matrix3d WristSolver::PaperWrist(const Measured& m, int grid_steps, const ReducedPose& fingers,
                                         StepLog* log) const {
-  const WristSearch ws = PrepareWristSearch(m);
-  Eigen::Vector3d phi = CoarseGrid(ws, grid_steps);
-  const double u = AlignmentAt(m, &phi);
+  // The search runs in the marker frame, so its grid samples the same orientations relative to
+  // the markers whatever the camera; phi are the angles of markers_from_wrist (Eq. 11).
+  const Eigen::Matrix3d world_from_markers = WorldFromMarkerFrame(m);
+  const Measured in_markers = InMarkerFrame(m, world_from_markers);
+  const WristSearch ws = PrepareWristSearch(in_markers);
+  const std::vector<Eigen::Vector3d> starts = CoarseGrid(ws, grid_steps, kFineStarts);
+  Eigen::Vector3d phi = starts.front();
+  AlignmentAt(in_markers, &phi);
   ReducedPose snapshot = fingers;
   auto record = [&](const char* name) {
-    const Eigen::Matrix3d r_phi = EulerMatrix(phi);
-    SetWrist(r_phi, WristTranslation(m, r_phi), &snapshot);
+    const Eigen::Matrix3d r = world_from_markers * EulerMatrix(phi);
+    SetWrist(r, WristTranslation(m, r), &snapshot);
     if (log != nullptr) log->Add(name, snapshot);
   };
   record("wrist_coarse");
-  phi = FineAdjust(ws, 2 * kPi / grid_steps, u, phi);
+  // The fine adjustment from each of the best grid points; the least U wins (the first on a tie).
+  double best_u = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d best_phi = phi;
+  for (Eigen::Vector3d start : starts) {
+    const double u = AlignmentAt(in_markers, &start);
+    double u_end = u;
+    const Eigen::Vector3d end = FineAdjust(ws, 2 * kPi / grid_steps, u, start, &u_end);
+    if (u_end < best_u) {
+      best_u = u_end;
+      best_phi = end;
+    }
+  }
+  phi = best_phi;
   record("wrist_fine_phi_z");
-  return EulerMatrix(phi);
+  return world_from_markers * EulerMatrix(phi);
+}
+
+// The rotation mapping the model's a->b direction onto the measured one, built through the marker
+// frame so that it, and every roll measured from it, moves with the markers.
+Eigen::Matrix3d WristSolver::AlignedAb(const Measured& m) const {
+  return WorldFromMarkerFrame(m) * RotationBetween((palm_marker_ - wrist_marker_).normalized(), Eigen::Vector3d::UnitX());
 }
 
 // ---- the exact wrist ----------------------------------------------------------------------
 
 std::vector<Eigen::Matrix3d> WristSolver::ExactWrist(const Measured& m) const {
-  const Eigen::Vector3d u_w = (palm_marker_ - wrist_marker_).normalized();
   const Eigen::Vector3d u_m = (m.p[kPalmMarker] - m.p[kWristMarker]).normalized();
-  const Eigen::Matrix3d r0 = RotationBetween(u_w, u_m);
+  const Eigen::Matrix3d r0 = AlignedAb(m);
   const Eigen::Vector3d v = r0 * middle_normal_;
   const Eigen::Vector3d d = m.p[kMiddleTip] - m.p[kWristMarker];
   // (Rot(u_m, psi) v) . d + n . (a_W - mp_point) = 0.
@@ -327,7 +403,7 @@ std::vector<Eigen::Matrix3d> WristSolver::ExactWrist(const Measured& m) const {
 Eigen::Matrix3d WristSolver::RollScanWrist(const Measured& m, const FingerSolver& limbs,
                                            const ReducedPose& initial) const {
   const Eigen::Vector3d u_m = (m.p[kPalmMarker] - m.p[kWristMarker]).normalized();
-  const Eigen::Matrix3d r0 = RotationBetween((palm_marker_ - wrist_marker_).normalized(), u_m);
+  const Eigen::Matrix3d r0 = AlignedAb(m);
   auto cost_at = [&](double psi) {
     const Eigen::Matrix3d r = AxisRotation(u_m, psi) * r0;
     LimbFit lf = limbs.FitFingers(m, r, WristTranslation(m, r), initial, true);

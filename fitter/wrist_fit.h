@@ -18,6 +18,13 @@
 
 namespace handfit::internal {
 
+// A frame the markers alone define (world from marker frame): x along a->b, z the radial side
+// (the component perpendicular to x of a radial minus an ulnar fingertip: thumb - little, else the
+// next pair present and at least 5 mm apart across x, else a single tip from a), y = z x x. For a
+// hand at the model's wrist orientation it is close to the wrist frame W. It moves with the
+// markers: the same markers under any rigid motion give the same frame, moved.
+Eigen::Matrix3d WorldFromMarkerFrame(const Measured& m);
+
 class WristSolver {
  public:
   // The alignment measure's constants come from `model` in the pose `initial` (§4.3: fingers II-IV
@@ -25,7 +32,8 @@ class WristSolver {
   WristSolver(const HandModel& model, const ReducedPose& initial);
 
   // Paper §3.2.1: coarse grid of grid_steps x (grid_steps / 2 + 1) over (phi_x, phi_y) minimising U
-  // (Eq. 13), then the fine adjustment in halving steps down to 0.1 deg. phi_z (Fig. 6) is solved
+  // (Eq. 13), the angles of the wrist relative to the marker frame (WorldFromMarkerFrame, so the
+  // result moves with the markers), then the fine adjustment in halving steps down to 0.1 deg. phi_z (Fig. 6) is solved
   // in closed form for every candidate (phi_x, phi_y), so U is always evaluated with the palm in
   // place (docs/fitter.md). Logs "wrist_coarse" and "wrist_fine_phi_z" with `fingers`' angles.
   Eigen::Matrix3d PaperWrist(const Measured& m, int grid_steps, const ReducedPose& fingers, StepLog* log) const;
@@ -41,10 +49,15 @@ class WristSolver {
   // of the best.
   Eigen::Matrix3d RollScanWrist(const Measured& m, const FingerSolver& limbs, const ReducedPose& initial) const;
 
+  // U of Eq. (13) for the world-from-wrist rotation r (the paper's alignment measure; 0 when every
+  // weighted measured tip lies in its finger's flexion plane of the initial model).
+  double AlignmentMeasure(const Measured& m, const Eigen::Matrix3d& r) const { return AlignmentU(m, r); }
+
   // The translation that puts the model's wrist marker a on the measured one under rotation r.
   Eigen::Vector3d WristTranslation(const Measured& m, const Eigen::Matrix3d& r) const;
 
  private:
+  Eigen::Matrix3d AlignedAb(const Measured& m) const;
   // The wrist search's per-fit constants (PrepareWristSearch).
   struct WristSearch {
     Eigen::Vector3d ba;  // measured b - a
@@ -58,8 +71,14 @@ class WristSolver {
   WristSearch PrepareWristSearch(const Measured& m) const;
   double SearchU(const WristSearch& ws, double cx, double sx, double cy, double sy, Eigen::Vector2d* cs_z) const;
   double AlignmentAt(const Measured& m, Eigen::Vector3d* phi) const;
-  Eigen::Vector3d CoarseGrid(const WristSearch& ws, int grid_steps) const;
-  Eigen::Vector3d FineAdjust(const WristSearch& ws, double grid_step, double u, const Eigen::Vector3d& phi) const;
+  std::vector<Eigen::Vector3d> CoarseGrid(const WristSearch& ws, int grid_steps, int count) const;
+  Eigen::Vector3d FineAdjust(const WristSearch& ws, double grid_step, double u, const Eigen::Vector3d& phi,
+                             double* u_out) const;
+  // The paper wrist's search (docs/fitter.md, "Phase 1: wrist"): the fine adjustment runs from the
+  // kFineStarts best grid points, in kFineDirections directions, at most kMaxFinePasses moves per step.
+  static constexpr int kFineStarts = 4;
+  static constexpr int kFineDirections = 32;
+  static constexpr int kMaxFinePasses = 100;
 
   Eigen::Vector3d wrist_marker_, palm_marker_;  // a, b in W
   // Wrist coarse grid (Eq. 12-13), in W for the initial model.

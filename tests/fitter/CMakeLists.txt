@@ -10,3 +10,4 @@ handfit_add_test(NAME fitter/marker_plausibility_test SRCS marker_plausibility_t
 handfit_add_test(NAME fitter/calibration_test SRCS calibration_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/left_hand_test SRCS left_hand_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/cmd_hands_test SRCS cmd_hands_test.cc LIBS handfit::fitter)
+handfit_add_test(NAME fitter/rotation_independence_test SRCS rotation_independence_test.cc LIBS handfit::fitter)

@@ -103,12 +103,15 @@ TEST(HandFitter, PaperAccuracyOnNoiseFreePoses) {
 // The paper's method on the nine gestures: E(j) after each of its eight steps, in order, and the
 // properties the steps promise: the finger IK brings E down from the wrist's, each forward-
 // kinematics fine adjustment never raises it (it keeps a step only when the tip comes closer),
-// and the curled gestures fit best. Measured wrist errors (deg): fist 10.0, four 38.5, ok 17.4,
-// open 52.6, point 7.7, three 45.5, thumbs_up 31.1, victory 2.2, y 34.7; bounds + 10 % + 0.5 deg.
+// and the curled gestures fit best. Measured wrist errors (deg; the same at every orientation,
+// "Frame independence"): fist 0.1, four 44.4, ok 0.1, open 48.4, point 0.1, three 47.8,
+// thumbs_up 0.0, victory 0.1, y 0.1; bounds + 10 % + 0.5 deg. The three open-finger gestures are
+// where the alignment measure itself prefers another orientation (docs/fitter.md, "Where the
+// paper's wrist fails").
 TEST(HandFitter, PaperOnGestures) {
-  const std::map<std::string, double> max_wrist_deg = {{"fist", 11.5},  {"four", 42.9},      {"ok", 19.7},
-                                                       {"open", 58.4},  {"point", 9.0},      {"three", 50.6},
-                                                       {"thumbs_up", 34.8}, {"victory", 2.9}, {"y", 38.7}};
+  const std::map<std::string, double> max_wrist_deg = {{"fist", 0.6},  {"four", 49.3},      {"ok", 0.6},
+                                                       {"open", 53.7},  {"point", 0.6},      {"three", 53.1},
+                                                       {"thumbs_up", 0.5}, {"victory", 0.6}, {"y", 0.6}};
   const std::vector<std::string> kSteps = {"wrist_coarse", "wrist_fine_phi_z", "mp_abduction", "finger_ik",
                                            "finger_fk_adjust", "thumb_cmc", "thumb_ik", "thumb_fk_adjust"};
   constexpr double kTol = 1e-12;
