@@ -52,6 +52,16 @@ Json FitResultToJson(const FitResult& result) {
       tips[FingerName(f)] = result.tip_measured[i] ? Number(result.tip_distance_mm[i]) : Json(nullptr);  // missing: null
     }
     out["tip_distance_mm"] = tips;
+    // The tips out of reach (status clamped), by how far, and the fingers no marker informs.
+    Json clamped = Json::object();
+    Json guessed = Json::array();
+    for (Finger f : kAllFingers) {
+      const int i = FingerIndex(f);
+      if (result.tip_clamped[i]) clamped[FingerName(f)] = Number(result.tip_distance_mm[i]);
+      if (result.finger_guessed[i]) guessed.push_back(FingerName(f));
+    }
+    out["clamped_tips_mm"] = clamped;
+    out["guessed_fingers"] = guessed;
     out["error_rate"] = Number(result.error_rate);
     Json steps = Json::array();
     for (size_t k = 0; k < result.error_rate_per_step.size(); ++k) {

@@ -67,6 +67,8 @@ void FitOptions::Check() const {
   HANDFIT_CHECK(refine_starts >= 1 && refine_starts <= 64, "refine starts " << refine_starts << " outside [1, 64]");
   HANDFIT_CHECK(std::isfinite(refine_retry_rms_mm) && refine_retry_rms_mm >= 0,
                 "refine retry rms " << refine_retry_rms_mm << " mm is negative or not finite");
+  HANDFIT_CHECK(std::isfinite(reach_tolerance_mm) && reach_tolerance_mm >= 0,
+                "reach tolerance " << reach_tolerance_mm << " mm is negative or not finite");
   if (finger_prior.has_value()) {
     HANDFIT_CHECK(method == FitMethod::kRefined,
                   "a finger prior needs method 'refined', not '" << FitMethodName(method) << "'");

@@ -5,12 +5,14 @@
 // phases are fitter/wrist_fit.h, fitter/finger_fit.h and fitter/refined_fit.h.
 
 #include <array>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
 #include "core/palette.h"
+#include "fitter/fitter.h"
 #include "hand/hand_model.h"
 #include "hand/hand_pose.h"
 
@@ -56,6 +58,18 @@ void SetWrist(const Eigen::Matrix3d& world_from_wrist_rot, const Eigen::Vector3d
 // The rotation of `pose`'s wrist (world from wrist) and its translation (mm).
 Eigen::Matrix3d WristRotationOf(const ReducedPose& pose);
 Eigen::Vector3d WristTranslationOf(const ReducedPose& pose);
+
+// §4.3: the fingers' initial pose, II-IV bent (flexion 30 deg, PIP 45 deg), the rest at 0 within
+// the limits; the wrist (zero here) is set by the fit.
+ReducedPose InitialPose(const std::array<JointLimit, kNumReduced>& limits);
+
+// Whether a parameter of finger f (abduction, flexion or PIP) is at one of its joint limits.
+bool FingerAtLimit(const ReducedPose& pose, const std::array<JointLimit, kNumReduced>& limits, Finger f);
+
+// The message part of status `clamped`: "tip out of reach, clamped: index 7.3 mm (missed by more than
+// 3 mm) - " and what to try (options say whether the hand scale was fitted). Distances in input units.
+std::string ClampedTipsNote(const std::array<bool, kNumFingers>& clamped,
+                            const std::array<double, kNumFingers>& missed_by_mm, const FitOptions& options);
 
 // Rotation by `angle` (rad) about the unit vector `axis`.
 inline Eigen::Matrix3d AxisRotation(const Eigen::Vector3d& axis, double angle) {

@@ -25,6 +25,7 @@
 namespace handfit {
 
 using internal::FingerSolver;
+using internal::InitialPose;
 using internal::kFingersIIToV;
 using internal::LimbFit;
 using internal::Measured;
@@ -36,18 +37,6 @@ namespace {
 
 // Below this distance of the middle tip from the a-b line the exact wrist's roll is undefined.
 constexpr double kMinMiddleOffAxisMm = 1.0;
-
-// §4.3: the fingers' initial pose, II-IV bent (flexion 30 deg, PIP 45 deg), the rest at 0 within
-// the limits; the wrist is set by the fit.
-ReducedPose InitialPose(const std::array<JointLimit, kNumReduced>& limits) {
-  ReducedPose pose;
-  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) pose[i] = std::clamp(0.0, limits[i].lower, limits[i].upper);
-  for (Finger f : {Finger::kIndex, Finger::kMiddle, Finger::kRing}) {
-    pose[ReducedParamsOf(f).flex] = DegToRad(30);
-    pose[ReducedParamsOf(f).pip] = DegToRad(45);
-  }
-  return pose;
-}
 
 // `generic`'s start: every finger slightly bent (10 deg), the thumb's CMC rotated 20 deg.
 ReducedPose NeutralPose(const std::array<JointLimit, kNumReduced>& limits) {
@@ -64,6 +53,41 @@ ReducedPose NeutralPose(const std::array<JointLimit, kNumReduced>& limits) {
 }  // namespace
 
 namespace internal {
+
+ReducedPose InitialPose(const std::array<JointLimit, kNumReduced>& limits) {
+  ReducedPose pose;
+  for (int i = kRThumbCmcRot; i < kNumReduced; ++i) pose[i] = std::clamp(0.0, limits[i].lower, limits[i].upper);
+  for (Finger f : {Finger::kIndex, Finger::kMiddle, Finger::kRing}) {
+    pose[ReducedParamsOf(f).flex] = DegToRad(30);
+    pose[ReducedParamsOf(f).pip] = DegToRad(45);
+  }
+  return pose;
+}
+
+bool FingerAtLimit(const ReducedPose& pose, const std::array<JointLimit, kNumReduced>& limits, Finger f) {
+  const FingerReducedParams fp = ReducedParamsOf(f);
+  for (int idx : {fp.abd, fp.flex, fp.pip}) {
+    if (idx >= 0 && (pose[idx] <= limits[idx].lower + 1e-9 || pose[idx] >= limits[idx].upper - 1e-9)) return true;
+  }
+  return false;
+}
+
+std::string ClampedTipsNote(const std::array<bool, kNumFingers>& clamped,
+                            const std::array<double, kNumFingers>& missed_by_mm, const FitOptions& options) {
+  std::ostringstream note;
+  note << "tip out of reach, clamped:";
+  for (Finger f : kAllFingers) {
+    const int i = FingerIndex(f);
+    if (clamped[i]) note << " " << FingerName(f) << " " << std::round(missed_by_mm[i] * 10.0) / 10.0 << " mm";
+  }
+  note << " (missed by more than " << options.reach_tolerance_mm << " mm) - "
+       << (options.auto_hand_scale || options.hand_scale
+               ? "the hand's proportions may differ from the model's, or a marker is off its fingertip (a wrong "
+                 "blob?)"
+               : "a hand larger than the model? try the hand scale fitted to the markers (--hand-scale auto); or a "
+                 "marker is off its fingertip");
+  return note.str();
+}
 
 // Everything the phases need, built once per model (HandFitter's constructor).
 struct FitterParts {
@@ -150,6 +174,7 @@ struct PhaseOutcome {
   StepLog log;
   ReducedPose pose;
   std::array<bool, kNumFingers> clamped{};
+  std::array<double, kNumFingers> missed_by{};  // each tip's distance the clamping was judged on (working units)
   std::optional<ReducedPose> before_prior;
 };
 
@@ -389,21 +414,25 @@ double ErrorRate(const HandModel& model, const std::array<Eigen::Vector3d, kNumF
   return den > 0 ? num / den : 0.0;
 }
 
-// After a solver (refined, generic), clamped means a finger that misses its tip by > 1 mm with a
-// parameter at a joint limit. With a finger prior, judged on the fit before it: the prior moves
-// tips off their markers on purpose, and whether a tip is reachable is the markers' property.
-void JudgeClamped(const Parts& im, const FitInput& in, const FitResult& result, PhaseOutcome* out) {
+// A tip is out of reach when the fit misses it by more than the reach tolerance and, after a solver
+// (refined, generic), a parameter of its finger is at a joint limit; for paper and exact, when its IK
+// target was outside the reachable region. With a finger prior, judged on the fit before it: the
+// prior moves tips off their markers on purpose, and whether a tip is reachable is the markers'
+// property.
+void JudgeClamped(const Parts& im, const FitInput& in, const FitOptions& options, const FitResult& result,
+                  PhaseOutcome* out) {
+  const bool solver = options.method == FitMethod::kRefined || options.method == FitMethod::kGeneric;
   const ReducedPose& judged = out->before_prior ? *out->before_prior : out->pose;
-  std::array<double, kNumFingers> judged_distance = result.tip_distance_mm;
-  if (out->before_prior) ErrorRate(im.model, im.limbs.TipMarkers(*out->before_prior), in.m, &judged_distance);
+  out->missed_by = result.tip_distance_mm;
+  if (out->before_prior) ErrorRate(im.model, im.limbs.TipMarkers(*out->before_prior), in.m, &out->missed_by);
   for (Finger f : kAllFingers) {
-    const FingerReducedParams fp = ReducedParamsOf(f);
-    if (judged_distance[FingerIndex(f)] <= 1.0) continue;
-    for (int idx : {fp.abd, fp.flex, fp.pip}) {
-      if (idx >= 0 && (judged[idx] <= im.limits[idx].lower + 1e-9 || judged[idx] >= im.limits[idx].upper - 1e-9)) {
-        out->clamped[FingerIndex(f)] = true;
-      }
+    const int i = FingerIndex(f);
+    if (!(out->missed_by[i] > options.reach_tolerance_mm / in.s)) {
+      out->clamped[i] = false;
+      continue;
     }
+    if (!solver) continue;  // the IK's own verdict
+    if (internal::FingerAtLimit(judged, im.limits, f)) out->clamped[i] = true;
   }
 }
 
@@ -424,10 +453,10 @@ void WriteOutputs(const Parts& im, const FitInput& in, const FitOptions& options
     }
     result->step_names.assign(out->log.names.begin(), out->log.names.end());
   }
-  if (options.method == FitMethod::kRefined || options.method == FitMethod::kGeneric) {
-    JudgeClamped(im, in, *result, out);
-  }
+  JudgeClamped(im, in, options, *result, out);
   const double s = in.s;
+  result->tip_clamped = out->clamped;
+  for (Finger f : kAllFingers) result->finger_guessed[FingerIndex(f)] = !in.m.present[TipMarkerOf(f)];
   result->pose = full;
   result->pose[kWristTx] *= s;
   result->pose[kWristTy] *= s;
@@ -437,9 +466,33 @@ void WriteOutputs(const Parts& im, const FitInput& in, const FitOptions& options
   for (double& d : result->tip_distance_mm) d *= s;
 }
 
+// A value rounded to 0.1 for messages.
+double Rounded(double mm) { return std::round(mm * 10.0) / 10.0; }
+
+// ": the F finger is guessed, left at the initial pose (...)" for the fingers without a tip marker:
+// how they were guessed, in the initial pose's angles (§4.3).
+std::string GuessedFingersNote(const ReducedPose& initial, const std::array<bool, kNumFingers>& guessed) {
+  std::ostringstream note;
+  int count = 0;
+  for (Finger f : kAllFingers) {
+    if (!guessed[FingerIndex(f)]) continue;
+    const FingerReducedParams fp = ReducedParamsOf(f);
+    note << (count++ == 0 ? "" : ", ") << FingerName(f);
+    const double flex = RadToDeg(initial[fp.flex]), pip = RadToDeg(initial[fp.pip]);
+    if (flex == 0.0 && pip == 0.0) {
+      note << " straight";
+    } else {
+      note << " MP " << Rounded(flex) << " deg, PIP " << Rounded(pip) << " deg";
+    }
+  }
+  if (count == 0) return "";
+  return StrCat(": finger(s) guessed, left at the initial pose (", note.str(), ")");
+}
+
 // The status (ok, partial, clamped) and the message: missing markers, clamped fingers, the roll
 // from the other tips, the priors' outcome, a solver at its iteration limit.
-void WriteStatus(const FitInput& in, const PhaseOutcome& out, const FitOptions& options, FitResult* result) {
+void WriteStatus(const FitInput& in, const PhaseOutcome& out, const FitOptions& options,
+                 const ReducedPose& initial, FitResult* result) {
   std::vector<std::string> clamped_names;
   for (Finger f : kAllFingers) {
     if (out.clamped[FingerIndex(f)]) clamped_names.push_back(FingerName(f));
@@ -448,15 +501,16 @@ void WriteStatus(const FitInput& in, const PhaseOutcome& out, const FitOptions& 
   result->status = FitStatus::kOk;
   if (!in.missing.empty()) {
     result->status = FitStatus::kPartial;
-    msg << "fitted without marker(s)";
+    msg << "no 3-D point for marker(s)";
     for (const std::string& n : in.missing) msg << " " << n;
-    msg << " (those fingers keep the initial pose)";
+    msg << GuessedFingersNote(initial, result->finger_guessed);
   }
   if (!clamped_names.empty()) {
     if (result->status == FitStatus::kOk) result->status = FitStatus::kClamped;
     if (!in.missing.empty()) msg << "; ";
-    msg << "tip outside the reachable region, clamped:";
-    for (const std::string& n : clamped_names) msg << " " << n;
+    std::array<double, kNumFingers> missed_by_mm = out.missed_by;
+    for (double& d : missed_by_mm) d *= in.s;
+    msg << internal::ClampedTipsNote(out.clamped, missed_by_mm, options);
   }
   if (in.middle_on_axis && options.method != FitMethod::kPaper && options.method != FitMethod::kGeneric) {
     if (msg.tellp() > 0) msg << "; ";
@@ -577,7 +631,7 @@ FitResult HandFitter::FitRightHand(const MarkerSet& markers, const FitOptions& o
     if (options.method == FitMethod::kRefined) RefinePhase(im, in, options, wrists, &out, &result);
   }
   WriteOutputs(im, in, options, &out, &result);
-  WriteStatus(in, out, options, &result);
+  WriteStatus(in, out, options, im.initial, &result);
   if (!result.pose.AllFinite()) return fail("internal error: non-finite pose");
   result.time.total_us = t_start.ElapsedUs();
   return result;

@@ -96,6 +96,12 @@ struct FitOptions {
   double refine_retry_rms_mm = 4.0;
   // Record E(j) (Eq. 20) after every adjustment step (costs one FK per step).
   bool record_error_steps = true;
+  // A fingertip the fit misses by more than this (input units, mm), with its finger at a joint
+  // limit (or its IK target outside the reachable region), is reported as out of reach: status
+  // `clamped`. Below it a miss is the markers' measurement error, not an unreachable tip: the
+  // default, 3 mm, is about twice the largest triangulation error of the rendered scenes
+  // (docs/vision.md).
+  double reach_tolerance_mm = 3.0;
   // refined only: the MAP fit under a prior on the finger angles (FingerPrior). nullopt: none.
   std::optional<FingerPrior> finger_prior;
   // refined only, not with finger_prior: the MAP fit under a prior on the whole pose. nullopt: none.
@@ -104,10 +110,12 @@ struct FitOptions {
   void Check() const;
 };
 
+// What a fit's status means (docs/fitter.md, "Statuses"; the message says the details):
 enum class FitStatus {
-  kOk,
-  kClamped,  // a usable fit, but some fingertip target was outside the reachable region (clamped)
-  kPartial,  // fitted without some markers (missing / non-finite); see message
+  kOk,       // every marker measured and every fingertip reached within reach_tolerance_mm
+  kClamped,  // a usable fit, but some fingertip could not be reached (FitResult::tip_clamped, by
+             // tip_distance_mm): a hand larger than the model, a marker off its fingertip, a wrong blob
+  kPartial,  // some marker had no 3-D point: its finger is guessed or fitted to one view's ray
   kFailed,   // no fit possible (missing wrist/palm/middle marker, degenerate markers); pose is zero
 };
 std::string FitStatusName(FitStatus status);  // "ok", "clamped", "partial", "failed"
@@ -124,6 +132,10 @@ struct FitResult {
   std::array<double, kNumFingers> tip_distance_mm{};           // |fitted tip - measured tip|, 0 if missing
   std::array<bool, kNumFingers> tip_measured{};                // false: that tip marker was missing
   std::array<bool, kNumMarkers> fitted_to_ray{};  // FitWithRays: the marker was fitted to its camera ray
+  // The fingertips the fit could not reach (status clamped; tip_distance_mm says by how much), and
+  // the fingers no marker informs, whose angles are a default (status partial; the message says which).
+  std::array<bool, kNumFingers> tip_clamped{};
+  std::array<bool, kNumFingers> finger_guessed{};
   double error_rate = 0.0;                                     // E of Eq. (20) over present tips
   std::vector<double> error_rate_per_step;                     // E(j) after each adjustment step
   std::vector<std::string> step_names;                         // same length: "wrist_coarse", ...

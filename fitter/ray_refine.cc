@@ -13,6 +13,7 @@
 
 #include "core/check.h"
 #include "core/units.h"
+#include "fitter/fit_state.h"
 #include "fitter/pose_prior.h"
 #include "hand/kinematics.h"
 
@@ -368,8 +369,20 @@ struct RayFitLog {
   int tried = 0;
 };
 
+// How a finger that no marker informs was placed.
+std::string HiddenFingerPlacement(HiddenFingerDefault mode, bool prior_kept) {
+  if (prior_kept) return "held at the tracker's prediction from the previous frames";
+  switch (mode) {
+    case HiddenFingerDefault::kInitialPose:
+      return "left at the initial pose (fingers II-IV MP 30 deg, PIP 45 deg; little finger and thumb straight)";
+    case HiddenFingerDefault::kNeighbourMean: return "bent like the measured neighbours (their mean MP and PIP)";
+    case HiddenFingerDefault::kMidRange: return "at the middle of each joint's range";
+  }
+  return "";
+}
+
 std::string RayFitMessage(const MarkerSet& pts, const MarkerTargets& targets, const RayFitOptions& options,
-                          const RayFitLog& log, const FitResult& result, bool converged) {
+                          const RayFitLog& log, const FitResult& result, bool converged, bool prior_kept) {
   std::ostringstream msg;
   std::vector<std::string> no_point, on_ray;
   for (int i = 0; i < kNumMarkers; ++i) {
@@ -383,7 +396,16 @@ std::string RayFitMessage(const MarkerSet& pts, const MarkerTargets& targets, co
     if (!on_ray.empty()) {
       msg << "; fitted to the camera ray of";
       for (const std::string& n : on_ray) msg << " " << n;
+      msg << " (seen in one view: the depth along the ray comes from the hand model)";
     }
+  }
+  std::string guessed;
+  for (Finger f : kAllFingers) {
+    if (result.finger_guessed[FingerIndex(f)]) guessed += " " + FingerName(f);
+  }
+  if (!guessed.empty()) {
+    msg << "; finger(s) guessed, seen in neither view:" << guessed << ", "
+        << HiddenFingerPlacement(options.hidden_finger, prior_kept);
   }
   if (!log.dropped_far.empty()) {
     msg << "; ray(s) dropped, farther than " << options.max_ray_distance_mm << " mm from the fit:";
@@ -393,6 +415,9 @@ std::string RayFitMessage(const MarkerSet& pts, const MarkerTargets& targets, co
     msg << "; ray dropped, the points contradict it (a point over " << *options.max_point_residual_mm
         << " mm off with it): " << MarkerNames()[log.contradicted];
   }
+  bool any_clamped = false;
+  for (bool c : result.tip_clamped) any_clamped = any_clamped || c;
+  if (any_clamped) msg << (msg.tellp() > 0 ? "; " : "") << internal::ClampedTipsNote(result.tip_clamped, result.tip_distance_mm, options.fit);
   if (log.critical_missing) msg << "; wrist from the best of " << log.starts << " starts (" << log.tried << " tried)";
   if (options.fit.pose_prior) AppendPosePriorOutcome(result, options.fit.pose_prior->gate_chi2, &msg);
   if (!converged) msg << "; solver stopped at the iteration limit";
@@ -447,6 +472,7 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
   std::array<bool, kNumFingers> informed{};
   for (Finger f : kAllFingers) informed[FingerIndex(f)] = !targets.weight[TipOf(f)].isZero();
   if (!prior_kept) ApplyHiddenDefault(model, options.hidden_finger, informed, &best.pose);
+  for (Finger f : kAllFingers) result.finger_guessed[FingerIndex(f)] = !informed[FingerIndex(f)];
   result.method = FitMethod::kRefined;
   result.hand_scale = model.scale().uniform * s;
   SetFittedPose(model, best.pose, s, pts, &result);
@@ -460,7 +486,16 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
   result.converged = best.converged;
   bool all_points = true;
   for (int i = 0; i < kNumMarkers; ++i) all_points = all_points && HasPoint(pts, i);
-  result.status = all_points ? FitStatus::kOk : FitStatus::kPartial;
+  // Out of reach, as Fit judges it: a triangulated tip missed by more than the tolerance, its finger at a limit.
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+  bool any_clamped = false;
+  for (Finger f : kAllFingers) {
+    const int i = FingerIndex(f);
+    result.tip_clamped[i] = result.tip_measured[i] && result.tip_distance_mm[i] > fo.reach_tolerance_mm &&
+                            internal::FingerAtLimit(best.pose, limits, f);
+    any_clamped = any_clamped || result.tip_clamped[i];
+  }
+  result.status = !all_points ? FitStatus::kPartial : any_clamped ? FitStatus::kClamped : FitStatus::kOk;
   if (!result.pose.AllFinite()) {
     FitResult fail;
     fail.status = FitStatus::kFailed;
@@ -468,7 +503,7 @@ FitResult FitWithRays(const HandFitter& fitter, const MarkerObservations& observ
     fail.message = "internal error: non-finite pose in the ray fit";
     return fail;
   }
-  result.message = RayFitMessage(pts, targets, options, log, result, best.converged);
+  result.message = RayFitMessage(pts, targets, options, log, result, best.converged, prior_kept);
   result.time.refine_us = MicrosSince(t_start);
   result.time.total_us = result.time.refine_us;
   return result;

@@ -168,6 +168,69 @@ TEST(HandFitter, MissingTipFitsTheRestAndSaysSo) {
   }
 }
 
+// partial says which fingers were guessed and how: the initial pose's angles (§4.3).
+TEST(HandFitter, PartialNamesTheGuessedFingersAndHowTheyWerePlaced) {
+  MarkerSet m = VictoryMarkers();
+  m.position_mm[kRingTip].reset();
+  m.position_mm[kLittleTip].reset();
+  for (FitMethod method : kAllFitMethods) {
+    FitOptions o;
+    o.method = method;
+    const FitResult r = DefaultFitter().Fit(m, o);
+    ASSERT_EQ(r.status, FitStatus::kPartial) << r.Summary();
+    EXPECT_TRUE(r.finger_guessed[FingerIndex(Finger::kRing)]);
+    EXPECT_TRUE(r.finger_guessed[FingerIndex(Finger::kLittle)]);
+    EXPECT_FALSE(r.finger_guessed[FingerIndex(Finger::kIndex)]);
+    EXPECT_NE(r.message.find("ring MP 30 deg, PIP 45 deg"), std::string::npos) << r.message;
+    EXPECT_NE(r.message.find("little straight"), std::string::npos) << r.message;
+    const Json j = FitResultToJson(r);
+    EXPECT_EQ(j["guessed_fingers"], Json::array({"ring", "little"}));
+  }
+}
+
+// A tip beyond reach by less than the reach tolerance is measurement error (status ok); by more,
+// status clamped names the tip, by how many mm, and what to try.
+TEST(HandFitter, ClampedSaysWhichTipByHowMuchAndWhatToTry) {
+  const HandModel& model = DefaultFitter().model();
+  const HandPose open = LoadGesture(model, "open");
+  const HandKinematics kin = ForwardKinematics(model, open);
+  const int tip = TipKeypoint(Finger::kIndex);
+  const Eigen::Vector3d along_index = (kin.keypoints[tip] - kin.keypoints[tip - 1]).normalized();
+  // exact and refined reach the open hand's tips (paper's own wrist does not, "Phase 1: wrist";
+  // generic ends where its fixed start leads).
+  for (FitMethod method : {FitMethod::kExact, FitMethod::kRefined}) {
+    FitOptions o;
+    o.method = method;
+    MarkerSet m = MarkersOf(model, open);
+    *m.position_mm[kIndexTip] += 1.5 * along_index;  // a straight finger measured 1.5 mm too long
+    FitResult r = DefaultFitter().Fit(m, o);
+    EXPECT_EQ(r.status, FitStatus::kOk) << FitMethodName(method) << ": " << r.Summary();
+    *m.position_mm[kIndexTip] += 10.0 * along_index;
+    r = DefaultFitter().Fit(m, o);
+    ASSERT_EQ(r.status, FitStatus::kClamped) << FitMethodName(method) << ": " << r.Summary();
+    EXPECT_TRUE(r.tip_clamped[FingerIndex(Finger::kIndex)]) << FitMethodName(method);
+    EXPECT_NE(r.message.find("clamped: index "), std::string::npos) << r.message;
+    EXPECT_NE(r.message.find("--hand-scale auto"), std::string::npos) << r.message;
+    const Json j = FitResultToJson(r);
+    ASSERT_TRUE(j["clamped_tips_mm"].contains("index")) << j["clamped_tips_mm"].dump();
+    EXPECT_GT(j["clamped_tips_mm"]["index"].get<double>(), 3.0);
+  }
+}
+
+// A hand 15 % larger than the model: the model's size cannot reach its tips (clamped, pointing to
+// the fitted scale); the scale fitted to the markers fits it (ok).
+TEST(HandFitter, ALargerHandIsClampedAtTheModelsSizeAndOkWithTheFittedScale) {
+  const MarkerSet m = VictoryMarkers(1.15);
+  FitOptions o;
+  o.method = FitMethod::kRefined;
+  FitResult r = DefaultFitter().Fit(m, o);
+  EXPECT_EQ(r.status, FitStatus::kClamped) << r.Summary();
+  EXPECT_NE(r.message.find("--hand-scale auto"), std::string::npos) << r.message;
+  o.auto_hand_scale = true;
+  r = DefaultFitter().Fit(m, o);
+  EXPECT_EQ(r.status, FitStatus::kOk) << r.Summary();
+}
+
 TEST(HandFitter, NonFiniteMarkerIsTreatedAsMissing) {
   MarkerSet m = VictoryMarkers();
   m.position_mm[kThumbTip] = Eigen::Vector3d(std::nan(""), 0, 0);
