@@ -52,7 +52,7 @@ void RegisterReportCommand(CLI::App& app) {
       ->capture_default_str();
   AddHandOptions(cmd, &args->hand);
   cmd->add_option("--only", args->only,
-                  "run only these sections (comma-separated ids: fig3 fig12 fig13 noise fig15 timing gestures fig14 "
+                  "run only these sections (comma-separated ids: fig3 fig12 fig13 noise fig15 rotations timing gestures fig14 "
                   "e2e_accuracy e2e_gestures e2e_speed); the others are shown as not selected")
       ->delimiter(',');
   cmd->add_option("--baseline", args->baseline,

@@ -65,6 +65,11 @@ ReportSection PresentHands(const ExperimentInputs& in, const ExperimentData& dat
 ExperimentData ComputeErrorRate(const ExperimentInputs& in);
 ReportSection PresentErrorRate(const ExperimentInputs& in, const ExperimentData& data);
 
+// The nine gestures' noise-free markers under random rigid motions, per method (frame independence),
+// and the paper's alignment measure at the true and the found wrist (where its wrist fails).
+ExperimentData ComputeRotations(const ExperimentInputs& in);
+ReportSection PresentRotations(const ExperimentInputs& in, const ExperimentData& data);
+
 // Timing per phase and in total per method (markers), beside the paper's 12 s and Lee & Kunii's 45 min.
 ExperimentData ComputeTiming(const ExperimentInputs& in);
 ReportSection PresentTiming(const ExperimentInputs& in, const ExperimentData& data);

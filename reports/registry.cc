@@ -32,6 +32,7 @@ const std::vector<Experiment>& ReportExperiments() {
       {"fig13", "Fig. 13", ComputeIkAccuracy, PresentIkAccuracy},
       {"noise", "Figs. 9-11", ComputeNoise, PresentNoise},
       {"fig15", "Fig. 15", ComputeErrorRate, PresentErrorRate},
+      {"rotations", "Gestures under rigid motions", ComputeRotations, PresentRotations},
       {"timing", "Timing", ComputeTiming, PresentTiming},
       {"gestures", "Gesture recognition", ComputeGestureRecognition, PresentGestureRecognition},
       {"tracking", "Tracking", ComputeTracking, PresentTracking},
