@@ -23,6 +23,7 @@ PACKAGES=(
   libssl-dev             # SHA-256 of dataset files (OpenSSL EVP)
   libdeflate-dev         # dataset PNG encoding (deflate ~3x faster than zlib's, standard output)
   libpng-dev             # PNG decoding that reports a corrupt file instead of printing on stderr
+  libwebp-dev            # animated WebP of rendered sequences (render --sequence; libwebpmux, libwebpdemux)
   libceres-dev           # nonlinear least squares (refined, generic fitters)
   gnuplot-nox            # report figures (pngcairo terminal)
   chromium               # headless check of the HTML report

@@ -37,7 +37,7 @@ void CheckPngBeforeDecoding(const std::string& path, const std::string& bytes) {
 
 }  // namespace
 
-ImageRgb8 ReadImageRgb(const std::string& path) {
+ImageRgb8 ReadImageRgb(const std::string& path, ImageFileFormat* format) {
   if (!std::filesystem::is_regular_file(path)) {
     throw std::runtime_error(StrCat("image file '", path, "' does not exist"));
   }
@@ -52,6 +52,15 @@ ImageRgb8 ReadImageRgb(const std::string& path) {
   }
   if (raw.empty()) throw std::runtime_error(StrCat("image file '", path, "' cannot be decoded as an image"));
   CheckImageSize(raw.cols, raw.rows, StrCat("image file '", path, "'"));
+  if (format != nullptr) {
+    format->channels = raw.channels();
+    format->bits = raw.depth() == CV_16U ? 16 : 8;
+    double max_value = 0.0;
+    cv::Mat colour = raw;
+    if (raw.channels() == 4) cv::cvtColor(raw, colour, cv::COLOR_BGRA2BGR);  // alpha is not image content
+    cv::minMaxLoc(colour.reshape(1), nullptr, &max_value);
+    format->max_value = static_cast<int>(max_value);
+  }
   cv::Mat bytes;
   if (raw.depth() == CV_16U) {
     raw.convertTo(bytes, CV_8U, 1.0 / 257.0);
