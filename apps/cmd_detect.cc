@@ -8,12 +8,14 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "apps/commands.h"
 #include "apps/fit_options_cli.h"
 #include "apps/hand_cli.h"
+#include "apps/overlay_cli.h"
 #include "core/check.h"
 #include "core/input_file.h"
 #include "core/json_io.h"
@@ -22,6 +24,7 @@
 #include "hand/hand_model.h"
 #include "vision/calibration_io.h"
 #include "vision/image_io.h"
+#include "vision/input_checks.h"
 #include "vision/stereo_markers.h"
 
 namespace handfit::cli {
@@ -34,11 +37,12 @@ struct DetectArgs {
   std::string calib_file;
   std::string palette_file;
   std::string out_file;
+  std::string overlay_dir;  // --overlay: pictures of each detection (and fit)
   double marker_radius_mm = StereoMatchOptions().marker_radius_mm;
   double max_epipolar_px = StereoMatchOptions().max_epipolar_distance_px;
   // track only
-  std::string method = "exact";
-  std::string hand_scale;
+  std::string method = kDefaultMethod;
+  std::string hand_scale = kDefaultHandScale;
   HandArgs hand;
   FingerPriorArgs prior;
   bool ignore_rays = false;
@@ -61,6 +65,25 @@ void AddDetectOptions(CLI::App* cmd, DetectArgs* args, bool one_pair_required) {
       ->capture_default_str();
   cmd->add_option("--max-epipolar-px", args->max_epipolar_px, "largest accepted epipolar distance, pixels")
       ->capture_default_str();
+  cmd->add_option("--overlay", args->overlay_dir, kOverlayHelp);
+}
+
+// One pair's detection and what the checks of the inputs found (vision/input_checks.h): notes that
+// do not stop the run. The mistakes that leave nothing to measure (a calibration in metres, grey
+// images, no marker colour at all) throw instead.
+struct Measured {
+  StereoMarkers markers;
+  std::vector<std::string> hints;
+  std::string left_file, right_file, calib_file;
+  ImageRgb8 left, right;  // for the pictures
+};
+
+// An image's format checks: a grey image throws, a 16-bit one adds a note.
+void CheckImageFormat(const std::string& file, const ImageRgb8& image, const ImageFileFormat& format,
+                      std::vector<std::string>* hints) {
+  const std::string what = StrCat("'", file, "'");
+  if (const auto grey = GreyImageProblem(image, format, what)) throw std::invalid_argument(*grey);
+  if (const auto note = SixteenBitNote(format, what)) hints->push_back(*note);
 }
 
 // What every pair of a run shares: the calibration, the detector and the matching options.
@@ -71,13 +94,32 @@ struct Measurer {
         detector(args.palette_file.empty() ? DefaultPalette() : LoadPalette(args.palette_file)) {
     options.marker_radius_mm = args.marker_radius_mm;
     options.max_epipolar_distance_px = args.max_epipolar_px;
+    if (const auto units = CalibrationUnitsProblem(calibration, StrCat("'", calib_file, "'"))) {
+      throw std::invalid_argument(*units);
+    }
   }
-  StereoMarkers operator()(const std::string& left_file, const std::string& right_file) const {
-    const ImageRgb8 left = ReadImageRgb(left_file);
-    const ImageRgb8 right = ReadImageRgb(right_file);
+  Measured operator()(const std::string& left_file, const std::string& right_file) const {
+    Measured out;
+    out.left_file = left_file;
+    out.right_file = right_file;
+    out.calib_file = calib_file;
+    ImageFileFormat left_format, right_format;
+    out.left = ReadImageRgb(left_file, &left_format);
+    out.right = ReadImageRgb(right_file, &right_format);
+    const ImageRgb8& left = out.left;
+    const ImageRgb8& right = out.right;
     CheckImageSizesMatch(calibration, {left.width, left.height}, {right.width, right.height},
                          StrCat("'", left_file, "' and '", right_file, "' with '", calib_file, "'"));
-    return DetectStereoMarkers(left, right, calibration, detector, options);
+    CheckImageFormat(left_file, left, left_format, &out.hints);
+    CheckImageFormat(right_file, right, right_format, &out.hints);
+    out.markers = DetectStereoMarkers(left, right, calibration, detector, options);
+    if (const auto none = NoMarkerColourProblem(out.markers, left, detector)) {
+      std::string notes;
+      for (const std::string& hint : out.hints) notes += "\n" + hint;
+      throw std::runtime_error(StrCat("'", left_file, "' and '", right_file, "': ", *none, notes));
+    }
+    if (const auto swapped = SwappedViewsProblem(out.markers, calibration, options)) out.hints.push_back(*swapped);
+    return out;
   }
 
   std::string calib_file;
@@ -86,7 +128,33 @@ struct Measurer {
   StereoMatchOptions options;
 };
 
-StereoMarkers Measure(const DetectArgs& args) { return Measurer(args)(args.left_file, args.right_file); }
+// The detection's JSON with the hints, when there are any, and the files it came from (what
+// fit --overlay draws on).
+Json MeasuredToJson(const Measured& measured) {
+  Json json = StereoMarkersToJson(measured.markers);
+  if (!measured.hints.empty()) json["hints"] = measured.hints;
+  const auto absolute = [](const std::string& file) { return std::filesystem::absolute(file).string(); };
+  json["images"] = {{"left", absolute(measured.left_file)}, {"right", absolute(measured.right_file)}};
+  json["calibration"] = absolute(measured.calib_file);
+  return json;
+}
+
+// The picture of one detection, and of its fit when there is one.
+void WriteMeasuredOverlay(const std::string& dir, const std::string& name, const Measured& measured,
+                          const StereoCalibration& calibration, const FitResult* fit, const std::string& title) {
+  OverlayInput input;
+  input.left = &measured.left;
+  input.right = &measured.right;
+  input.calibration = &calibration;
+  input.detection = &measured.markers;
+  if (fit != nullptr && fit->status != FitStatus::kFailed) input.fit = SkeletonOfFit(*fit);
+  input.title = title;
+  WriteOverlay(dir, name, input);
+}
+
+std::string DetectionTitle(const Measured& measured) {
+  return StrCat(measured.markers.markers_in_cam1.NumPresent(), "/", kNumMarkers, " markers triangulated");
+}
 
 // A line of a --pairs list: two image paths, relative ones taken from the list's folder.
 std::pair<std::string, std::string> PairOfLine(const std::string& line, const std::filesystem::path& folder,
@@ -119,9 +187,13 @@ void RunDetectPairs(const DetectArgs& args) {
     Json record;
     try {
       const auto [left, right] = PairOfLine(line, folder, args.pairs_file + " line " + std::to_string(line_no));
-      const StereoMarkers result = measure(left, right);
-      record = StereoMarkersToJson(result);
-      markers += result.markers_in_cam1.NumPresent();
+      const Measured result = measure(left, right);
+      record = MeasuredToJson(result);
+      markers += result.markers.markers_in_cam1.NumPresent();
+      if (!args.overlay_dir.empty()) {
+        WriteMeasuredOverlay(args.overlay_dir, FramePictureName(line_no), result, measure.calibration, nullptr,
+                             StrCat("line ", line_no, ": ", DetectionTitle(result)));
+      }
       ++pairs;
     } catch (const std::exception& e) {
       record = {{"status", "error"}, {"message", e.what()}};
@@ -135,7 +207,8 @@ void RunDetectPairs(const DetectArgs& args) {
                                << " pairs failed\nwrote " << args.out_file << "\n";
 }
 
-void PrintSummary(const StereoMarkers& result, std::ostream& out) {
+void PrintSummary(const Measured& measured, std::ostream& out) {
+  const StereoMarkers& result = measured.markers;
   const auto& names = MarkerNames();
   out << "markers: " << result.markers_in_cam1.NumPresent() << "/" << kNumMarkers << " measured (camera-1 frame)\n";
   for (int m = 0; m < kNumMarkers; ++m) {
@@ -148,6 +221,7 @@ void PrintSummary(const StereoMarkers& result, std::ostream& out) {
     }
     out << "\n";
   }
+  for (const std::string& hint : measured.hints) out << "hint: " << hint << "\n";
 }
 
 void RunDetect(const DetectArgs& args) {
@@ -159,22 +233,34 @@ void RunDetect(const DetectArgs& args) {
     return;
   }
   HANDFIT_CHECK(!args.left_file.empty() && !args.right_file.empty(), "detect: give both --left and --right");
-  const StereoMarkers result = Measure(args);
-  WriteJsonFile(args.out_file, StereoMarkersToJson(result));
+  const Measurer measure(args);
+  const Measured result = measure(args.left_file, args.right_file);
+  WriteJsonFile(args.out_file, MeasuredToJson(result));
   PrintSummary(result, MessageStream(args.out_file));
+  if (!args.overlay_dir.empty()) {
+    WriteMeasuredOverlay(args.overlay_dir, "detect.png", result, measure.calibration, nullptr, DetectionTitle(result));
+    MessageStream(args.out_file) << "wrote " << (std::filesystem::path(args.overlay_dir) / "detect.png").string()
+                                 << "\n";
+  }
   MessageStream(args.out_file) << "wrote " << args.out_file << "\n";
 }
 
 void RunTrack(const DetectArgs& args) {
   const FitOptions options = FitOptionsFromCli("track", args.method, args.hand_scale, args.prior);
-  const StereoMarkers markers = Measure(args);
-  PrintSummary(markers, MessageStream(args.out_file));
+  const Measurer measure(args);
+  const Measured measured = measure(args.left_file, args.right_file);
+  PrintSummary(measured, MessageStream(args.out_file));
   const HandFitter fitter(HandModelFromCli("track", args.hand));
-  const FitResult fit = FitObservations(fitter, markers.Observations(), options, !args.ignore_rays);
+  const FitResult fit = FitObservations(fitter, measured.markers.Observations(), options, !args.ignore_rays);
   Json json = FitResultToJson(fit);
   json["frame"] = "camera1";
-  json["detection"] = StereoMarkersToJson(markers);
+  json["detection"] = MeasuredToJson(measured);
   WriteJsonFile(args.out_file, json);
+  if (!args.overlay_dir.empty()) {
+    WriteMeasuredOverlay(args.overlay_dir, "track.png", measured, measure.calibration, &fit, FitTitle(fit));
+    MessageStream(args.out_file) << "wrote " << (std::filesystem::path(args.overlay_dir) / "track.png").string()
+                                 << "\n";
+  }
   MessageStream(args.out_file) << fit.Summary() << "\nwrote " << args.out_file << "\n";
   HANDFIT_CHECK(fit.status != FitStatus::kFailed, "track: fit failed: " << fit.message);
 }
@@ -199,7 +285,7 @@ void RegisterDetectCommands(CLI::App& app) {
       app.add_subcommand("track", "Detect, triangulate and fit the hand model to a stereo pair in one call");
   AddDetectOptions(track, track_args.get(), /*one_pair_required=*/true);
   track->add_option("--method", track_args->method, "paper | exact | refined | generic")->capture_default_str();
-  track->add_option("--hand-scale", track_args->hand_scale, "uniform hand scale in [0.5, 2], or 'auto'");
+  track->add_option("--hand-scale", track_args->hand_scale, kHandScaleHelp)->capture_default_str();
   AddHandOptions(track, &track_args->hand);
   AddFingerPriorOptions(track, &track_args->prior);
   AddIgnoreRaysFlag(track, &track_args->ignore_rays);

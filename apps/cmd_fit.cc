@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -14,6 +15,7 @@
 #include "apps/commands.h"
 #include "apps/fit_options_cli.h"
 #include "apps/hand_cli.h"
+#include "apps/overlay_cli.h"
 #include "core/check.h"
 #include "core/input_file.h"
 #include "core/json_io.h"
@@ -30,8 +32,8 @@ namespace {
 
 struct FitArgs {
   std::string markers_file;
-  std::string method = "exact";
-  std::string hand_scale;  // "" (model as is), a number, or "auto"
+  std::string method = kDefaultMethod;
+  std::string hand_scale;  // "model" (as is), a number, "auto", or "" (auto; model with --track)
   HandArgs hand;
   std::string out_file;
   bool batch = false;
@@ -43,6 +45,7 @@ struct FitArgs {
   std::optional<double> motion_mm, motion_rotation_deg, motion_finger_deg;
   std::optional<int> smooth_lag;  // --track: each frame smoothed over this many later frames
   bool ignore_rays = false;       // fit the points only, leaving the input's one-view rays out
+  std::string overlay_dir;        // pictures of each fit on the images handfit detect recorded
 };
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
@@ -57,7 +60,9 @@ std::optional<TrackerOptions> TrackerOptionsFromCli(const FitArgs& args, bool ba
   HANDFIT_CHECK(args.prior.marker_noise_mm.has_value(),
                 "fit: --track needs --marker-noise-mm (the markers' per-axis sigma, the prior's weight against them)");
   TrackerOptions tracker;
-  tracker.fit = FitOptionsFromCli("fit", args.method, args.hand_scale);
+  // One size for the whole track: a size fitted per frame would move the prior and the smoother
+  // between frames (README, "Defaults").
+  tracker.fit = FitOptionsFromCli("fit", args.method, args.hand_scale.empty() ? "model" : args.hand_scale);
   tracker.marker_noise_mm = *args.prior.marker_noise_mm;
   tracker.model = MotionModelFromName(args.motion_model);
   tracker.SetMotionNoise(args.motion_mm, args.motion_rotation_deg, args.motion_finger_deg);
@@ -131,7 +136,9 @@ void RunFit(const FitArgs& args) {
   const bool batch = args.batch || EndsWith(args.markers_file, ".jsonl") || EndsWith(args.markers_file, ".ndjson");
   const std::optional<TrackerOptions> tracking = TrackerOptionsFromCli(args, batch);
   const FitOptions options =
-      tracking ? tracking->fit : FitOptionsFromCli("fit", args.method, args.hand_scale, args.prior);
+      tracking ? tracking->fit
+               : FitOptionsFromCli("fit", args.method, args.hand_scale.empty() ? kDefaultHandScale : args.hand_scale,
+                                   args.prior);
   HANDFIT_CHECK(!args.out_file.empty(), "fit: give --out FILE");
   HANDFIT_CHECK(!args.smooth_lag || *args.smooth_lag >= 1,
                 "fit: --smooth-lag " << *args.smooth_lag << " must be at least 1 (later frames per frame)");
@@ -144,6 +151,11 @@ void RunFit(const FitArgs& args) {
     const FitResult result = FitObservations(fitter, observations, options, !args.ignore_rays);
     WriteJsonFile(args.out_file, FitResultToJson(result));
     MessageStream(args.out_file) << result.Summary() << "\nwrote " << args.out_file << "\n";
+    if (!args.overlay_dir.empty()) {
+      LineOverlays(args.overlay_dir, "fit.png").Write(0, json, result);
+      MessageStream(args.out_file) << "wrote " << (std::filesystem::path(args.overlay_dir) / "fit.png").string()
+                                   << "\n";
+    }
     HANDFIT_CHECK(result.status != FitStatus::kFailed, "fit failed: " << result.message);
     return;
   }
@@ -151,6 +163,8 @@ void RunFit(const FitArgs& args) {
   std::ifstream in(args.markers_file);
   HANDFIT_CHECK(in.good(), "fit: cannot read '" << args.markers_file << "'");
   BatchOutput out(fitter.model(), args.smooth_lag, args.out_file);
+  std::optional<LineOverlays> overlays;
+  if (!args.overlay_dir.empty()) overlays.emplace(args.overlay_dir);
   std::string line;
   long line_no = 0, fitted = 0, errors = 0;
   std::array<long, 4> by_status{};
@@ -161,9 +175,9 @@ void RunFit(const FitArgs& args) {
     std::optional<MarkerObservations> observations;
     std::optional<FitResult> result;
     TrackedFrame frame;
+    Json json;
     try {
       const std::string context = args.markers_file + " line " + std::to_string(line_no);
-      Json json;
       try {
         json = Json::parse(line);
       } catch (const Json::parse_error& e) {
@@ -179,6 +193,7 @@ void RunFit(const FitArgs& args) {
       if (tracker) tracker->Reset();  // a lost frame: the track starts again at the next good one
       continue;
     }
+    if (overlays) overlays->Write(line_no, json, *result);  // a line without its images stops the run
     const bool tracked = tracker && result->status != FitStatus::kFailed;
     const ReducedMatrix covariance = tracked ? tracker->PoseCovariance() : ReducedMatrix::Zero();
     out.Fitted(line_no, *result, observations->points, tracked && args.smooth_lag ? &frame : nullptr,
@@ -237,7 +252,7 @@ void RegisterFitCommand(CLI::App& app) {
       ->required();
   cmd->add_option("--method", args->method, "paper | exact | refined | generic")->capture_default_str();
   cmd->add_option("--hand-scale", args->hand_scale,
-                  "uniform hand scale S in [0.5, 2] of the hand model, or 'auto' (fitted with the pose)");
+                  std::string(kHandScaleHelp) + "; default 'auto', with --track 'model' (one size for the track)");
   AddHandOptions(cmd, &args->hand);
   cmd->add_option("--out", args->out_file, "output JSON (single) or JSON Lines (batch, one result per input line)")
       ->required();
@@ -267,6 +282,9 @@ void RegisterFitCommand(CLI::App& app) {
                   "a frame's line comes N frames late, fewer at the end of a track; a lag at least the input's "
                   "length smooths each track whole)")
       ->needs(track);
+  cmd->add_option("--overlay", args->overlay_dir,
+                  std::string(kOverlayHelp) + " (the input's lines as handfit detect writes them: their images and "
+                  "calibration; with --smooth-lag the frame's filtered fit)");
   cmd->callback([args] { RunFit(*args); });
 
   auto sargs = std::make_shared<SolutionFunctionArgs>();

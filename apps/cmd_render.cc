@@ -6,6 +6,7 @@
 
 #include "apps/commands.h"
 #include "apps/hand_cli.h"
+#include "apps/render_sequence.h"
 #include "core/check.h"
 #include "renderer/renderer.h"
 #include "scenes/render_scene.h"
@@ -21,10 +22,18 @@ struct RenderArgs {
   std::string view;
   std::string mesh;
   HandArgs hand;
+  RenderSequenceArgs sequence;  // --sequence FILE: render a pose sequence instead
 };
 
 void RunRender(const RenderArgs& args) {
   HANDFIT_CHECK(!args.out_dir.empty(), "render: give --out DIR");
+  if (!args.sequence.sequence_file.empty()) {
+    RenderSequenceArgs sequence = args.sequence;
+    sequence.scene_file = args.scene_file;
+    sequence.out_dir = args.out_dir;
+    RunRenderSequence(sequence);
+    return;
+  }
   SceneSpec spec = args.scene_file.empty() ? DefaultScene() : LoadSceneFile(args.scene_file);
   if (!args.mesh.empty()) spec.mesh = ParseMeshKind(args.mesh);
   if (!args.hand.model_file.empty()) {
@@ -70,6 +79,20 @@ void RegisterRenderCommand(CLI::App& app) {
   cmd->add_option("--view", args->view, "also render an illustrative camera: three-quarter");
   cmd->add_option("--mesh", args->mesh, "override the scene's mesh: procedural | webxr-right");
   AddHandOptions(cmd, &args->hand);
+  CLI::Option* sequence = cmd->add_option(
+      "--sequence", args->sequence.sequence_file,
+      "render a pose sequence instead: fit --track output or JSON Lines of handfit.pose/1 poses, into "
+      "DIR/frame_NNNNNN.png and the animation DIR/sequence.webp");
+  cmd->add_option("--truth", args->sequence.truth_file,
+                  "with --sequence: the true poses, one per frame, rendered beside the fit")
+      ->needs(sequence);
+  cmd->add_option("--calib", args->sequence.calib_file,
+                  "with --sequence: render from camera 1 of this calibration (the poses in its frame, as "
+                  "detect's fits are); default: the scene's rig, the poses in its world frame")
+      ->needs(sequence);
+  cmd->add_option("--frame-ms", args->sequence.frame_ms, "with --sequence: each frame's duration in the animation")
+      ->capture_default_str()
+      ->needs(sequence);
   cmd->callback([args] { RunRender(*args); });
 }
 

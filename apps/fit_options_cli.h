@@ -67,15 +67,25 @@ inline FingerPrior FingerPriorFromCli(const std::string& command, const FingerPr
   return prior;
 }
 
-// `hand_scale` is "" (the model as is), a number, or "auto". Throws std::invalid_argument,
-// prefixed with `command`, for an unknown method, a scale that is neither, or a bad prior.
+// The defaults of fit, track and fit --track: the most accurate method the report measures
+// (refined: finger mean 1.3 deg against exact's 8.6 deg end to end) and the hand's size fitted to the
+// markers (README, "Defaults").
+inline constexpr const char* kDefaultMethod = "refined";
+inline constexpr const char* kDefaultHandScale = "auto";
+inline constexpr const char* kHandScaleHelp =
+    "the hand's uniform scale: 'auto' (fitted to the markers), 'model' (the model's own size) or a number S in "
+    "[0.5, 2]";
+
+// `hand_scale` is "model" or "" (the model as is), a number, or "auto". Throws
+// std::invalid_argument, prefixed with `command`, for an unknown method, a scale that is none of
+// these, or a bad prior.
 inline FitOptions FitOptionsFromCli(const std::string& command, const std::string& method,
                                     const std::string& hand_scale, const FingerPriorArgs& prior = {}) {
   FitOptions options;
   options.method = FitMethodFromName(method);
   if (hand_scale == "auto") {
     options.auto_hand_scale = true;
-  } else if (!hand_scale.empty()) {
+  } else if (!hand_scale.empty() && hand_scale != "model") {
     size_t used = 0;
     double s = 0.0;
     try {
@@ -84,7 +94,7 @@ inline FitOptions FitOptionsFromCli(const std::string& command, const std::strin
       used = 0;
     }
     HANDFIT_CHECK(used == hand_scale.size() && std::isfinite(s),
-                  command << ": --hand-scale '" << hand_scale << "' is neither a number nor 'auto'");
+                  command << ": --hand-scale '" << hand_scale << "' is neither a number, 'auto' nor 'model'");
     options.hand_scale = s;
   }
   if (!prior.source.empty()) {

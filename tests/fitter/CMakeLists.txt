@@ -11,3 +11,4 @@ handfit_add_test(NAME fitter/calibration_test SRCS calibration_test.cc LIBS hand
 handfit_add_test(NAME fitter/left_hand_test SRCS left_hand_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/cmd_hands_test SRCS cmd_hands_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/rotation_independence_test SRCS rotation_independence_test.cc LIBS handfit::fitter)
+handfit_add_test(NAME fitter/hand_scale_default_test SRCS hand_scale_default_test.cc LIBS handfit::fitter)

@@ -28,7 +28,7 @@ def test_fit_sequence_records_and_tracks(gl, tmp_path):
     errors = [float(m) for m in re.findall(r"keypoint error mean\s+([\d.]+) mm", out)]
     assert len(errors) == 6 and max(errors) < 10.0, out  # rendered, detected, tracked: a few mm
     # The recorded frames are `handfit detect` lines: the CLI tracks the same file.
-    run_cli("fit", "--markers", tmp_path / "frames.jsonl", "--method", "refined", "--track",
+    run_cli("fit", "--hand-scale", "model", "--markers", tmp_path / "frames.jsonl", "--method", "refined", "--track",
             "--marker-noise-mm", 1, "--smooth-lag", 2, "--out", tmp_path / "cli.jsonl")
     cli = read_jsonl(tmp_path / "cli.jsonl")
     assert [c["keypoints_mm"] for c in cli] == [f["keypoints_mm"] for f in fits]

@@ -36,7 +36,7 @@ def test_exact_fit_recovers_a_noise_free_pose(model, fitter):
 def test_fit_equals_the_cli(model, tmp_path, method):
     markers = noisy_markers(model, model.gesture("three"), sigma_mm=2.0, seed=4)
     path = write_json(tmp_path / "m.json", markers_json(markers))
-    run_cli("fit", "--markers", path, "--method", method, "--out", tmp_path / "o.json")
+    run_cli("fit", "--hand-scale", "model", "--markers", path, "--method", method, "--out", tmp_path / "o.json")
     cli = json.loads((tmp_path / "o.json").read_text())
     result = handfit.fit(markers, method=method)
     assert without_times(result.to_json()) == without_times(cli)
@@ -48,7 +48,7 @@ def test_missing_marker_is_a_nan_row_like_the_clis_null(model, tmp_path):
     markers = model.marker_sites(model.gesture("point"))
     markers[handfit.MARKER_NAMES.index("ring")] = np.nan
     path = write_json(tmp_path / "m.json", markers_json(markers))
-    run_cli("fit", "--markers", path, "--out", tmp_path / "o.json")
+    run_cli("fit", "--method", "exact", "--hand-scale", "model", "--markers", path, "--out", tmp_path / "o.json")
     cli = json.loads((tmp_path / "o.json").read_text())
     result = handfit.fit(markers)
     assert result.status == "partial" and not result.tip_measured[3]
@@ -64,7 +64,7 @@ def test_hand_scale_and_finger_prior_equal_the_cli(model, tmp_path):
     assert without_times(auto.to_json()) == without_times(json.loads((tmp_path / "a.json").read_text()))
     clean = handfit.fit(big.marker_sites(big.gesture("fist")), method="refined", hand_scale="auto")
     assert clean.hand_scale == pytest.approx(1.1, abs=1e-9)  # noise-free markers give the scale back
-    run_cli("fit", "--markers", path, "--method", "refined", "--finger-prior", "gestures", "--marker-noise-mm", 3,
+    run_cli("fit", "--hand-scale", "model", "--markers", path, "--method", "refined", "--finger-prior", "gestures", "--marker-noise-mm", 3,
             "--out", tmp_path / "p.json")
     prior = handfit.fit(markers, method="refined", finger_prior="gestures", marker_noise_mm=3.0)
     assert prior.prior_used
@@ -79,7 +79,7 @@ def test_rays_are_fitted_as_the_cli_fits_them(model, tmp_path):
     rays[ring] = [[0.0, 0.0, 0.0], markers[ring] / np.linalg.norm(markers[ring])]
     markers[ring] = np.nan
     path = write_json(tmp_path / "m.json", markers_json(markers, rays))
-    run_cli("fit", "--markers", path, "--method", "refined", "--out", tmp_path / "o.json")
+    run_cli("fit", "--hand-scale", "model", "--markers", path, "--method", "refined", "--out", tmp_path / "o.json")
     result = handfit.fit(markers, rays=rays, method="refined")
     assert result.fitted_to_ray[ring]
     assert without_times(result.to_json()) == without_times(json.loads((tmp_path / "o.json").read_text()))
@@ -110,7 +110,7 @@ def test_batch_equals_single_fits_and_the_cli_batch(model, fitter, tmp_path):
 
     lines = tmp_path / "batch.jsonl"
     lines.write_text("".join(json.dumps(markers_json(m)) + "\n" for m in markers))
-    run_cli("fit", "--markers", lines, "--method", "refined", "--out", tmp_path / "out.jsonl")
+    run_cli("fit", "--hand-scale", "model", "--markers", lines, "--method", "refined", "--out", tmp_path / "out.jsonl")
     cli = read_jsonl(tmp_path / "out.jsonl")
     assert len(cli) == 40
     for i, record in enumerate(cli):

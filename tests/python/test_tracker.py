@@ -37,7 +37,7 @@ def _without_line(record):
 def test_filter_equals_the_cli(model, tmp_path):
     frames = _sequence(model)
     path = _write_lines(tmp_path / "seq.jsonl", frames)
-    run_cli("fit", "--markers", path, "--method", "refined", "--track", "--marker-noise-mm", K_NOISE_MM,
+    run_cli("fit", "--hand-scale", "model", "--markers", path, "--method", "refined", "--track", "--marker-noise-mm", K_NOISE_MM,
             "--out", tmp_path / "out.jsonl")
     cli = read_jsonl(tmp_path / "out.jsonl")
     tracker = handfit.Tracker(marker_noise_mm=K_NOISE_MM)
@@ -54,7 +54,7 @@ def test_filter_equals_the_cli(model, tmp_path):
 def test_smoother_equals_the_cli(model, tmp_path):
     frames = _sequence(model, seed=6)
     path = _write_lines(tmp_path / "seq.jsonl", frames)
-    run_cli("fit", "--markers", path, "--method", "refined", "--track", "--marker-noise-mm", K_NOISE_MM,
+    run_cli("fit", "--hand-scale", "model", "--markers", path, "--method", "refined", "--track", "--marker-noise-mm", K_NOISE_MM,
             "--motion-model", "random-walk", "--smooth-lag", 3, "--out", tmp_path / "out.jsonl")
     cli = read_jsonl(tmp_path / "out.jsonl")
     tracker = handfit.Tracker(marker_noise_mm=K_NOISE_MM, motion_model="random-walk", smooth_lag=3)

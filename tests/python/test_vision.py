@@ -63,6 +63,9 @@ def test_detect_on_a_render_equals_the_cli(gl, tmp_path):
     run_cli("detect", "--left", out / "left.png", "--right", out / "right.png", "--calib", out / "calib.yml",
             "--out", tmp_path / "markers.json")
     cli = json.loads((tmp_path / "markers.json").read_text())
+    # The CLI also records the files the detection came from (for fit --overlay).
+    assert cli.pop("images") == {"left": str(out / "left.png"), "right": str(out / "right.png")}
+    assert cli.pop("calibration") == str(out / "calib.yml")
     r = handfit.render()
     detection = handfit.detect(r.left.rgb, r.right.rgb, r.calibration)
     assert detection.to_json() == cli
@@ -75,7 +78,7 @@ def test_detect_on_a_render_equals_the_cli(gl, tmp_path):
     assert set(detection.diagnostics) == set(handfit.MARKER_NAMES)
 
     # ... and the fit of the detected markers equals `handfit fit` on the detect output.
-    run_cli("fit", "--markers", tmp_path / "markers.json", "--method", "refined", "--out", tmp_path / "fit.json")
+    run_cli("fit", "--hand-scale", "model", "--markers", tmp_path / "markers.json", "--method", "refined", "--out", tmp_path / "fit.json")
     fit = handfit.fit(detection.markers_mm, rays=detection.rays, method="refined")
     assert without_times(fit.to_json()) == without_times(json.loads((tmp_path / "fit.json").read_text()))
 

@@ -29,6 +29,7 @@
 #include "scenes/scene.h"
 #include "tests/matchers.h"
 #include "tests/test_util.h"
+#include "vision/animation_io.h"
 #include "vision/image_io.h"
 
 namespace handfit {
@@ -698,6 +699,76 @@ TEST_F(SceneGl, CliTrackFitsAMarkerSeenInOneView) {
               ring_error_deg(points_only));
   EXPECT_LT(ring_error_deg(with_ray), 5.0);
   EXPECT_GT(ring_error_deg(points_only), 20.0);
+}
+
+// The README's default scene, rendered and tracked with the defaults (refined, the hand's size
+// fitted to the markers), comes back `ok`, with the fit near the truth; the picture is written.
+TEST_F(SceneGl, CliTrackOfTheDefaultSceneWithTheDefaultsIsOk) {
+  const std::filesystem::path dir = testing::CreateTestDir();
+  const std::string out = (dir / "pair").string();
+  ASSERT_EQ(testing::RunCli("render --out " + out).exit_code, 0);
+  const auto r = testing::RunCli("track --left " + out + "/left.png --right " + out + "/right.png --calib " + out +
+                                 "/calib.yml --out " + (dir / "fit.json").string() + " --overlay " +
+                                 (dir / "pictures").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const Json fit = ReadJsonFile((dir / "fit.json").string());
+  EXPECT_EQ(fit["status"], "ok") << fit["message"];
+  EXPECT_EQ(fit["method"], "refined");
+  EXPECT_NEAR(fit["hand_scale"].get<double>(), 1.0, 0.02);
+  EXPECT_TRUE(fit["clamped_tips_mm"].empty());
+  const Json truth = ReadJsonFile(out + "/truth.json");
+  double worst_deg = 0.0;
+  for (const auto& [dof, value] : fit["angles_deg"].items()) {
+    if (dof.rfind("wrist", 0) == 0 || !truth["dofs"].contains(dof)) continue;
+    worst_deg = std::max(worst_deg, std::fabs(value.get<double>() - truth["dofs"][dof].get<double>()));
+  }
+  EXPECT_LT(worst_deg, 5.0);
+  EXPECT_TRUE(std::filesystem::exists(dir / "pictures" / "track.png"));
+}
+
+// render --sequence: a motion file beside itself as the truth, one line without a pose (a failed
+// fit): one frame per line, truth | fit side by side, and an animation of the same frames.
+TEST_F(SceneGl, CliRenderSequenceWritesFramesAndAnAnimation) {
+  const std::filesystem::path dir = testing::CreateTestDir();
+  const HandModel model;
+  std::ofstream poses(dir / "poses.jsonl"), fits(dir / "fits.jsonl");
+  for (const std::string name : {"open", "fist", "point"}) {
+    poses << PoseToJson(LoadGesture(model, name)).dump() << "\n";
+    fits << Json({{"status", "ok"}, {"hand_scale", 1.0}, {"pose", PoseToJson(LoadGesture(model, name))}}).dump() << "\n";
+  }
+  poses << PoseToJson(LoadGesture(model, "y")).dump() << "\n";
+  fits << Json({{"status", "failed"}, {"message", "marker 'wrist' is missing"}}).dump() << "\n";
+  poses.close();
+  fits.close();
+  const std::string out = (dir / "frames").string();
+  auto r = testing::RunCli("render --sequence " + (dir / "fits.jsonl").string() + " --truth " +
+                           (dir / "poses.jsonl").string() + " --frame-ms 50 --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::vector<ImageRgb8> animation = ReadAnimatedWebp(out + "/sequence.webp");
+  ASSERT_EQ(animation.size(), 4u);
+  for (size_t i = 0; i < animation.size(); ++i) {
+    const ImageRgb8 frame = ReadImageRgb(out + "/frame_00000" + std::to_string(i + 1) + ".png");
+    EXPECT_EQ(frame.width, 1280);  // truth | fit
+    EXPECT_EQ(frame.data, animation[i].data) << "the animation is lossless: frame " << i;
+  }
+  // The truth and the fit are the same pose on the first three frames: the two halves agree (below
+  // the captions), and the gestures differ from each other.
+  const auto half_difference = [](const ImageRgb8& f) {
+    long differ = 0;
+    for (int y = 60; y < f.height; ++y) {
+      for (int x = 0; x < 640; ++x) differ += f.Pixel(x, y)[1] != f.Pixel(x + 640, y)[1];
+    }
+    return differ;
+  };
+  EXPECT_EQ(half_difference(animation[0]), 0);
+  EXPECT_NE(animation[0].data, animation[1].data);
+  EXPECT_GT(half_difference(animation[3]), 10000);  // no pose: the fit's half is blank
+  // A truth of another length is refused, naming both.
+  std::ofstream(dir / "short.jsonl") << PoseToJson(LoadGesture(model, "open")).dump() << "\n";
+  r = testing::RunCli("render --sequence " + (dir / "fits.jsonl").string() + " --truth " +
+                      (dir / "short.jsonl").string() + " --out " + out);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.output, ::testing::HasSubstr("has 1 poses, the sequence 4"));
 }
 
 }  // namespace

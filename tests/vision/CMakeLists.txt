@@ -11,4 +11,5 @@ if(HANDFIT_GL_TESTS AND TARGET handfit_scenes)
   handfit_add_test(NAME vision/stereo_markers_gltest SRCS stereo_markers_gltest.cc
     LIBS handfit_vision_synthetic handfit::scenes ${OpenCV_LIBS})
 endif()
-handfit_add_test(NAME vision/cmd_detect_test SRCS cmd_detect_test.cc LIBS handfit_vision_synthetic)
+handfit_add_test(NAME vision/cmd_detect_test SRCS cmd_detect_test.cc LIBS handfit_vision_synthetic ${OpenCV_LIBS})
+handfit_add_test(NAME vision/fit_overlay_test SRCS fit_overlay_test.cc LIBS handfit::vision)
