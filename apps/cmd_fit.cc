@@ -283,8 +283,9 @@ void RegisterFitCommand(CLI::App& app) {
                   "length smooths each track whole)")
       ->needs(track);
   cmd->add_option("--overlay", args->overlay_dir,
-                  std::string(kOverlayHelp) + " (the input's lines as handfit detect writes them: their images and "
-                  "calibration; with --smooth-lag the frame's filtered fit)");
+                  std::string(kOverlayHelp) +
+                      " (the input's lines as handfit detect writes them: their images and "
+                      "calibration; with --smooth-lag the frame's filtered fit)");
   cmd->callback([args] { RunFit(*args); });
 
   auto sargs = std::make_shared<SolutionFunctionArgs>();

@@ -79,10 +79,10 @@ void RegisterRenderCommand(CLI::App& app) {
   cmd->add_option("--view", args->view, "also render an illustrative camera: three-quarter");
   cmd->add_option("--mesh", args->mesh, "override the scene's mesh: procedural | webxr-right");
   AddHandOptions(cmd, &args->hand);
-  CLI::Option* sequence = cmd->add_option(
-      "--sequence", args->sequence.sequence_file,
-      "render a pose sequence instead: fit --track output or JSON Lines of handfit.pose/1 poses, into "
-      "DIR/frame_NNNNNN.png and the animation DIR/sequence.webp");
+  CLI::Option* sequence =
+      cmd->add_option("--sequence", args->sequence.sequence_file,
+                      "render a pose sequence instead: fit --track output or JSON Lines of handfit.pose/1 poses, into "
+                      "DIR/frame_NNNNNN.png and the animation DIR/sequence.webp");
   cmd->add_option("--truth", args->sequence.truth_file,
                   "with --sequence: the true poses, one per frame, rendered beside the fit")
       ->needs(sequence);

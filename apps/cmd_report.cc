@@ -51,9 +51,10 @@ void RegisterReportCommand(CLI::App& app) {
                   "[-L, L] per axis), half-cube ([-L/2, L/2]), ball (uniform, radius L), gaussian (sigma L)")
       ->capture_default_str();
   AddHandOptions(cmd, &args->hand);
-  cmd->add_option("--only", args->only,
-                  "run only these sections (comma-separated ids: fig3 fig12 fig13 noise fig15 rotations timing gestures fig14 "
-                  "e2e_accuracy e2e_gestures e2e_speed); the others are shown as not selected")
+  cmd->add_option(
+         "--only", args->only,
+         "run only these sections (comma-separated ids: fig3 fig12 fig13 noise fig15 rotations timing gestures fig14 "
+         "e2e_accuracy e2e_gestures e2e_speed); the others are shown as not selected")
       ->delimiter(',');
   cmd->add_option("--baseline", args->baseline,
                   "an earlier report (folder or metrics.json): the page opens with the changes since it, every "

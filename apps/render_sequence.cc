@@ -95,8 +95,7 @@ ImageRgb8 RenderPose(Renderer& renderer, const Viewpoint& v, const SequenceFrame
   spec.hand_scale = frame.hand_scale;
   RenderOutputs outputs;
   outputs.depth = outputs.mask = false;
-  return renderer.Render(PoseScene(spec).mesh, v.camera, v.cam_from_world, spec.lighting, spec.background, outputs)
-      .rgb;
+  return renderer.Render(PoseScene(spec).mesh, v.camera, v.cam_from_world, spec.lighting, spec.background, outputs).rgb;
 }
 
 }  // namespace

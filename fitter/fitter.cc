@@ -491,8 +491,8 @@ std::string GuessedFingersNote(const ReducedPose& initial, const std::array<bool
 
 // The status (ok, partial, clamped) and the message: missing markers, clamped fingers, the roll
 // from the other tips, the priors' outcome, a solver at its iteration limit.
-void WriteStatus(const FitInput& in, const PhaseOutcome& out, const FitOptions& options,
-                 const ReducedPose& initial, FitResult* result) {
+void WriteStatus(const FitInput& in, const PhaseOutcome& out, const FitOptions& options, const ReducedPose& initial,
+                 FitResult* result) {
   std::vector<std::string> clamped_names;
   for (Finger f : kAllFingers) {
     if (out.clamped[FingerIndex(f)]) clamped_names.push_back(FingerName(f));

@@ -8,7 +8,8 @@
 
 namespace handfit {
 
-double PaperAlignmentMeasure(const HandModel& model, const MarkerSet& markers, const Eigen::Matrix3d& world_from_wrist) {
+double PaperAlignmentMeasure(const HandModel& model, const MarkerSet& markers,
+                             const Eigen::Matrix3d& world_from_wrist) {
   HANDFIT_CHECK(markers.position_mm[kWristMarker].has_value(), "alignment measure: the wrist marker is needed");
   internal::Measured m;
   for (int i = 0; i < kNumMarkers; ++i) {

@@ -417,7 +417,9 @@ std::string RayFitMessage(const MarkerSet& pts, const MarkerTargets& targets, co
   }
   bool any_clamped = false;
   for (bool c : result.tip_clamped) any_clamped = any_clamped || c;
-  if (any_clamped) msg << (msg.tellp() > 0 ? "; " : "") << internal::ClampedTipsNote(result.tip_clamped, result.tip_distance_mm, options.fit);
+  if (any_clamped)
+    msg << (msg.tellp() > 0 ? "; " : "")
+        << internal::ClampedTipsNote(result.tip_clamped, result.tip_distance_mm, options.fit);
   if (log.critical_missing) msg << "; wrist from the best of " << log.starts << " starts (" << log.tried << " tried)";
   if (options.fit.pose_prior) AppendPosePriorOutcome(result, options.fit.pose_prior->gate_chi2, &msg);
   if (!converged) msg << "; solver stopped at the iteration limit";

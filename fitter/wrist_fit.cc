@@ -377,7 +377,8 @@ Eigen::Matrix3d WristSolver::PaperWrist(const Measured& m, int grid_steps, const
 // The rotation mapping the model's a->b direction onto the measured one, built through the marker
 // frame so that it, and every roll measured from it, moves with the markers.
 Eigen::Matrix3d WristSolver::AlignedAb(const Measured& m) const {
-  return WorldFromMarkerFrame(m) * RotationBetween((palm_marker_ - wrist_marker_).normalized(), Eigen::Vector3d::UnitX());
+  return WorldFromMarkerFrame(m) *
+         RotationBetween((palm_marker_ - wrist_marker_).normalized(), Eigen::Vector3d::UnitX());
 }
 
 // ---- the exact wrist ----------------------------------------------------------------------

@@ -24,7 +24,8 @@ Eigen::Isometry3d RandomMotion(Rng& rng) {
   q.normalize();
   Eigen::Isometry3d x = Eigen::Isometry3d::Identity();
   x.linear() = q.toRotationMatrix();
-  x.translation() = Eigen::Vector3d(UniformReal(rng, -500, 500), UniformReal(rng, -500, 500), UniformReal(rng, -500, 500));
+  x.translation() =
+      Eigen::Vector3d(UniformReal(rng, -500, 500), UniformReal(rng, -500, 500), UniformReal(rng, -500, 500));
   return x;
 }
 
@@ -56,7 +57,8 @@ void GestureUnderMotions(const ExperimentInputs& in, const std::string& gesture,
     std::array<Eigen::Vector3d, kNumKeypoints> back;
     double worst_tip = 0.0;
     for (int p = 0; p < kNumKeypoints; ++p) back[p] = motion.inverse() * fit.keypoints[p];
-    for (Finger f : kAllFingers) worst_tip = std::max(worst_tip, (back[TipKeypoint(f)] - kin.keypoints[TipKeypoint(f)]).norm());
+    for (Finger f : kAllFingers)
+      worst_tip = std::max(worst_tip, (back[TipKeypoint(f)] - kin.keypoints[TipKeypoint(f)]).norm());
     if (!first) first = back;
     for (int p = 0; p < kNumKeypoints; ++p) spread_mm = std::max(spread_mm, (back[p] - (*first)[p]).norm());
     const Eigen::Matrix3d fitted = motion.linear().transpose() * fit.pose.WorldFromWrist().linear();
@@ -106,9 +108,10 @@ namespace {
 
 HtmlTable RotationTable(const ExperimentData& d, const std::vector<std::string>& gestures) {
   HtmlTable t;
-  t.caption = "Noise-free markers of each gesture under random rigid motions: E (Eq. 20) median / max, the "
-              "largest fingertip error against the truth (mm, max), the keypoints' largest spread between "
-              "motions (mm, after moving back: 0 for a frame-independent method)";
+  t.caption =
+      "Noise-free markers of each gesture under random rigid motions: E (Eq. 20) median / max, the "
+      "largest fingertip error against the truth (mm, max), the keypoints' largest spread between "
+      "motions (mm, after moving back: 0 for a frame-independent method)";
   t.header = {"gesture"};
   for (FitMethod m : kAllFitMethods) {
     t.header.push_back(FitMethodName(m) + ": E");
@@ -129,11 +132,11 @@ HtmlTable RotationTable(const ExperimentData& d, const std::vector<std::string>&
 
 HtmlTable AlignmentTable(const ExperimentData& d, const std::vector<std::string>& gestures) {
   HtmlTable t;
-  t.caption = "paper: the alignment measure U (Eq. 13) at the true wrist and at the wrist its search found, the "
-              "wrist error and E (Fig. 15's target: E 0.013); U lower at the found wrist than at the truth means "
-              "the measure, not the search, prefers the wrong orientation";
-  t.header = {"gesture", "U at the truth", "U at the fit", "wrist error deg (median)", "E (median)",
-              "E <= 0.013"};
+  t.caption =
+      "paper: the alignment measure U (Eq. 13) at the true wrist and at the wrist its search found, the "
+      "wrist error and E (Fig. 15's target: E 0.013); U lower at the found wrist than at the truth means "
+      "the measure, not the search, prefers the wrong orientation";
+  t.header = {"gesture", "U at the truth", "U at the fit", "wrist error deg (median)", "E (median)", "E <= 0.013"};
   for (const std::string& g : gestures) {
     const std::string a = "/paper_alignment/" + g, p = "/paper/" + g;
     t.rows.push_back({g, Cell(d.metrics, a + "/U_at_truth", 4), Cell(d.metrics, a + "/U_at_fit", 4),

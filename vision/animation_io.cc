@@ -7,7 +7,6 @@
 #include <iterator>
 #include <memory>
 #include <stdexcept>
-
 #include <webp/demux.h>
 #include <webp/encode.h>
 #include <webp/mux.h>
@@ -54,8 +53,8 @@ void WriteAnimatedWebp(const std::string& path, const std::vector<ImageRgb8>& fr
     const bool added = imported && WebPAnimEncoderAdd(encoder.get(), &picture, timestamp_ms, &config) != 0;
     WebPPictureFree(&picture);
     if (!added) {
-      throw std::runtime_error(StrCat("animation '", path, "': cannot encode frame at ", timestamp_ms, " ms: ",
-                                      WebPAnimEncoderGetError(encoder.get())));
+      throw std::runtime_error(StrCat("animation '", path, "': cannot encode frame at ", timestamp_ms,
+                                      " ms: ", WebPAnimEncoderGetError(encoder.get())));
     }
     timestamp_ms += frame_ms;
   }

@@ -230,11 +230,13 @@ namespace {
 std::string SizeFactorHint(const Eigen::Vector2i& image_px, int calibrated_width, int calibrated_height) {
   for (int k : {2, 3, 4}) {
     if (image_px.x() * k == calibrated_width && image_px.y() * k == calibrated_height) {
-      return StrCat(" (1/", k, " of the calibrated size: downscaled images, or a calibration made at another "
+      return StrCat(" (1/", k,
+                    " of the calibrated size: downscaled images, or a calibration made at another "
                     "resolution? calibrate at the images' size)");
     }
     if (image_px.x() == calibrated_width * k && image_px.y() == calibrated_height * k) {
-      return StrCat(" (", k, " times the calibrated size: a calibration made on downscaled images? calibrate at the "
+      return StrCat(" (", k,
+                    " times the calibrated size: a calibration made on downscaled images? calibrate at the "
                     "images' size)");
     }
   }
@@ -257,11 +259,11 @@ void CheckImageSizesMatch(const StereoCalibration& calibration,
                      << " but the calibration says " << calibration.camera1.width_px << "x"
                      << calibration.camera1.height_px
                      << SizeFactorHint(left_size_px, calibration.camera1.width_px, calibration.camera1.height_px));
-  HANDFIT_CHECK(
-      right_size_px.x() == calibration.camera2.width_px && right_size_px.y() == calibration.camera2.height_px,
-      what << ": right image is " << right_size_px.x() << "x" << right_size_px.y() << " but the calibration says "
-           << calibration.camera2.width_px << "x" << calibration.camera2.height_px
-           << SizeFactorHint(right_size_px, calibration.camera2.width_px, calibration.camera2.height_px));
+  HANDFIT_CHECK(right_size_px.x() == calibration.camera2.width_px && right_size_px.y() == calibration.camera2.height_px,
+                what << ": right image is " << right_size_px.x() << "x" << right_size_px.y()
+                     << " but the calibration says " << calibration.camera2.width_px << "x"
+                     << calibration.camera2.height_px
+                     << SizeFactorHint(right_size_px, calibration.camera2.width_px, calibration.camera2.height_px));
 }
 
 Eigen::Vector2d PixelToNormalized(const CameraIntrinsics& camera, const Eigen::Vector2d& pixel) {

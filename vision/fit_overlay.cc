@@ -113,7 +113,8 @@ void DrawDetections(cv::Mat& canvas, const OverlayInput& in, const Palette& pale
   const StereoMarkers& d = *in.detection;
   for (int m = 0; m < kNumMarkers; ++m) {
     const cv::Scalar colour = Bgr(palette[m].srgb);
-    for (const auto& [view, detection] : {std::pair{&left, &d.left.markers[m]}, std::pair{&right, &d.right.markers[m]}}) {
+    for (const auto& [view, detection] :
+         {std::pair{&left, &d.left.markers[m]}, std::pair{&right, &d.right.markers[m]}}) {
       for (const BlobCandidate& c : detection->candidates) {
         cv::circle(canvas, Fixed(c.centroid_px, view->x_offset), static_cast<int>(std::lround(c.radius_px * 16)),
                    kGuessedBgr, 1, cv::LINE_AA, kShift);
@@ -127,7 +128,8 @@ void DrawDetections(cv::Mat& canvas, const OverlayInput& in, const Palette& pale
       if (!px) continue;
       cv::circle(canvas, Fixed(*px, view->x_offset), static_cast<int>(std::lround(std::max(radius, 3.0) * 16 + 32)),
                  colour, 2, cv::LINE_AA, kShift);
-      Label(canvas, one_view ? name + " (one view)" : name, Whole(*px, view->x_offset) + cv::Point(8, -8), 0.45, colour);
+      Label(canvas, one_view ? name + " (one view)" : name, Whole(*px, view->x_offset) + cv::Point(8, -8), 0.45,
+            colour);
     }
     if (diag.left_px && diag.right_px) {
       DrawEpipolarCurve(canvas, *in.calibration, *diag.left_px, right, colour);

@@ -9,9 +9,9 @@ namespace handfit {
 
 // What an image file held before ReadImageRgb converted it.
 struct ImageFileFormat {
-  int channels = 3;       // 1 grey, 3 colour, 4 colour with alpha
-  int bits = 8;           // per channel: 8 or 16
-  int max_value = 0;      // the largest channel value in the file (before any scaling)
+  int channels = 3;   // 1 grey, 3 colour, 4 colour with alpha
+  int bits = 8;       // per channel: 8 or 16
+  int max_value = 0;  // the largest channel value in the file (before any scaling)
 };
 
 // Reads any image OpenCV can decode (PNG, JPEG, TIFF, ...) as 8-bit sRGB; grey images are

@@ -55,8 +55,9 @@ std::optional<std::string> SixteenBitNote(const ImageFileFormat& format, const s
   if (format.bits != 16) return std::nullopt;
   std::string note = StrCat(what, " is a 16-bit image, read as 8 bits (value / 257)");
   if (format.max_value > 0 && format.max_value < 16384) {
-    note += StrCat("; its largest value is ", format.max_value,
-                   " of 65535 (10- or 12-bit data?), so it reads dark: scale it to the full 16-bit range or save 8 bits");
+    note +=
+        StrCat("; its largest value is ", format.max_value,
+               " of 65535 (10- or 12-bit data?), so it reads dark: scale it to the full 16-bit range or save 8 bits");
   }
   return note;
 }
@@ -74,8 +75,7 @@ std::array<NearestColour, kNumMarkers> NearestPaletteColours(const ImageRgb8& im
     for (int x = 0; x < image.width; x += 2) {
       const uint8_t* p = image.Pixel(x, y);
       const internal::Hsv hsv = internal::ToHsv(p[0], p[1], p[2]);
-      const bool passes =
-          hsv.saturation >= o.min_saturation && hsv.chroma >= o.min_chroma && hsv.value >= o.min_value;
+      const bool passes = hsv.saturation >= o.min_saturation && hsv.chroma >= o.min_chroma && hsv.value >= o.min_value;
       for (int m = 0; m < kNumMarkers; ++m) {
         const double d = internal::HueDistanceDeg(hsv.hue_deg, palette_hue[m]);
         NearestColour& n = nearest[m];

@@ -109,8 +109,8 @@ TEST(HandFitter, PaperAccuracyOnNoiseFreePoses) {
 // where the alignment measure itself prefers another orientation (docs/fitter.md, "Where the
 // paper's wrist fails").
 TEST(HandFitter, PaperOnGestures) {
-  const std::map<std::string, double> max_wrist_deg = {{"fist", 0.6},  {"four", 49.3},      {"ok", 0.6},
-                                                       {"open", 53.7},  {"point", 0.6},      {"three", 53.1},
+  const std::map<std::string, double> max_wrist_deg = {{"fist", 0.6},      {"four", 49.3},   {"ok", 0.6},
+                                                       {"open", 53.7},     {"point", 0.6},   {"three", 53.1},
                                                        {"thumbs_up", 0.5}, {"victory", 0.6}, {"y", 0.6}};
   const std::vector<std::string> kSteps = {"wrist_coarse", "wrist_fine_phi_z", "mp_abduction", "finger_ik",
                                            "finger_fk_adjust", "thumb_cmc", "thumb_ik", "thumb_fk_adjust"};

@@ -98,7 +98,9 @@ TEST_P(RotationIndependence, NoisyGestureMarkers) {
 
 INSTANTIATE_TEST_SUITE_P(Methods, RotationIndependence,
                          ::testing::Values(FitMethod::kPaper, FitMethod::kExact, FitMethod::kRefined),
-                         [](const ::testing::TestParamInfo<FitMethod>& param_info) { return FitMethodName(param_info.param); });
+                         [](const ::testing::TestParamInfo<FitMethod>& param_info) {
+                           return FitMethodName(param_info.param);
+                         });
 
 // generic is the baseline without the paper, from a fixed start in the input frame: it is not
 // rotation-independent, and stays so (docs/fitter.md).
@@ -111,8 +113,8 @@ TEST(RotationIndependence, GenericIsTheFixedStartBaseline) {
   double worst = 0.0;
   for (int trial = 0; trial < 20; ++trial) {
     const Eigen::Isometry3d motion = testing::RandomWorldFromWrist(rng);
-    worst = std::max(worst, KeypointDifferenceMm(reference, fitter.Fit(Moved(markers, motion),
-                                                                       Options(FitMethod::kGeneric)), motion));
+    worst = std::max(worst, KeypointDifferenceMm(
+                                reference, fitter.Fit(Moved(markers, motion), Options(FitMethod::kGeneric)), motion));
   }
   EXPECT_GT(worst, 1.0);
 }

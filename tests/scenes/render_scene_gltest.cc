@@ -707,9 +707,9 @@ TEST_F(SceneGl, CliTrackOfTheDefaultSceneWithTheDefaultsIsOk) {
   const std::filesystem::path dir = testing::CreateTestDir();
   const std::string out = (dir / "pair").string();
   ASSERT_EQ(testing::RunCli("render --out " + out).exit_code, 0);
-  const auto r = testing::RunCli("track --left " + out + "/left.png --right " + out + "/right.png --calib " + out +
-                                 "/calib.yml --out " + (dir / "fit.json").string() + " --overlay " +
-                                 (dir / "pictures").string());
+  const auto r =
+      testing::RunCli("track --left " + out + "/left.png --right " + out + "/right.png --calib " + out +
+                      "/calib.yml --out " + (dir / "fit.json").string() + " --overlay " + (dir / "pictures").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const Json fit = ReadJsonFile((dir / "fit.json").string());
   EXPECT_EQ(fit["status"], "ok") << fit["message"];
@@ -734,7 +734,8 @@ TEST_F(SceneGl, CliRenderSequenceWritesFramesAndAnAnimation) {
   std::ofstream poses(dir / "poses.jsonl"), fits(dir / "fits.jsonl");
   for (const std::string name : {"open", "fist", "point"}) {
     poses << PoseToJson(LoadGesture(model, name)).dump() << "\n";
-    fits << Json({{"status", "ok"}, {"hand_scale", 1.0}, {"pose", PoseToJson(LoadGesture(model, name))}}).dump() << "\n";
+    fits << Json({{"status", "ok"}, {"hand_scale", 1.0}, {"pose", PoseToJson(LoadGesture(model, name))}}).dump()
+         << "\n";
   }
   poses << PoseToJson(LoadGesture(model, "y")).dump() << "\n";
   fits << Json({{"status", "failed"}, {"message", "marker 'wrist' is missing"}}).dump() << "\n";

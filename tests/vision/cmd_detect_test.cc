@@ -224,7 +224,7 @@ TEST(CmdDetect, OverlayPicturesOfDetectionTrackAndFit) {
   for (int y = 0; y < 480; ++y) {
     for (int x = 0; x < 640; ++x) changed += picture.Pixel(x, y + band)[1] != left.Pixel(x, y)[1];
   }
-  EXPECT_GT(changed, 500);   // circles, labels, epipolar curves
+  EXPECT_GT(changed, 500);     // circles, labels, epipolar curves
   EXPECT_LT(changed, 100000);  // over the image, which shows through
   // The detection records its files; fit draws on them.
   const Json markers = ReadJsonFile((f.dir / "m.json").string());

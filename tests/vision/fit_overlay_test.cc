@@ -26,7 +26,8 @@ OverlaySkeleton TwoBones() {
 int TitleBand(int lines) { return lines * 18 + 8; }
 
 std::array<int, 3> At(const ImageRgb8& image, const Eigen::Vector2d& px, int x_offset, int band) {
-  const uint8_t* p = image.Pixel(static_cast<int>(std::lround(px.x())) + x_offset, static_cast<int>(std::lround(px.y())) + band);
+  const uint8_t* p =
+      image.Pixel(static_cast<int>(std::lround(px.x())) + x_offset, static_cast<int>(std::lround(px.y())) + band);
   return {p[0], p[1], p[2]};
 }
 
