@@ -69,8 +69,8 @@ void AddDetectOptions(CLI::App* cmd, DetectArgs* args, bool one_pair_required) {
 }
 
 // One pair's detection and what the checks of the inputs found (vision/input_checks.h): notes that
-// do not stop the run. The mistakes that leave nothing to measure (a calibration in metres, grey
-// images, no marker colour at all) throw instead.
+// do not stop the run. The mistakes that leave nothing to measure (grey images, no marker colour
+// at all; a calibration in metres is refused when it is read) throw instead.
 struct Measured {
   StereoMarkers markers;
   std::vector<std::string> hints;
@@ -94,9 +94,6 @@ struct Measurer {
         detector(args.palette_file.empty() ? DefaultPalette() : LoadPalette(args.palette_file)) {
     options.marker_radius_mm = args.marker_radius_mm;
     options.max_epipolar_distance_px = args.max_epipolar_px;
-    if (const auto units = CalibrationUnitsProblem(calibration, StrCat("'", calib_file, "'"))) {
-      throw std::invalid_argument(*units);
-    }
   }
   Measured operator()(const std::string& left_file, const std::string& right_file) const {
     Measured out;

@@ -23,15 +23,6 @@ double Rounded(double v, double step) { return std::round(v / step) * step; }
 
 }  // namespace
 
-std::optional<std::string> CalibrationUnitsProblem(const StereoCalibration& calibration, const std::string& what) {
-  const double baseline = calibration.BaselineMm();
-  if (baseline >= 1.0) return std::nullopt;
-  return StrCat(what, ": the baseline |T| is ", baseline, " (T = ", calibration.T.x(), ", ", calibration.T.y(), ", ",
-                calibration.T.z(),
-                "): T must be in mm, and this looks like metres (give cv::stereoCalibrate the board's square "
-                "size in mm, or multiply T by 1000)");
-}
-
 std::optional<std::string> GreyImageProblem(const ImageRgb8& image, const ImageFileFormat& format,
                                             const std::string& what) {
   const std::string fix =

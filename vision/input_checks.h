@@ -18,10 +18,6 @@
 
 namespace handfit {
 
-// A baseline |T| under 1 mm: T is almost surely in metres (a rig's cameras are centimetres apart),
-// and every triangulated point would come out 1000 times too close. `what` names the file.
-std::optional<std::string> CalibrationUnitsProblem(const StereoCalibration& calibration, const std::string& what);
-
 // A grey image (one channel, or three equal ones everywhere): the markers are told apart by colour
 // alone, so nothing can be found in it. `what` names the file.
 std::optional<std::string> GreyImageProblem(const ImageRgb8& image, const ImageFileFormat& format,

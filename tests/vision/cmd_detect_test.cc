@@ -128,8 +128,8 @@ TEST(CmdDetect, TInMetresIsRefusedNamingTheUnit) {
   const Fixture f = MakeFixture();
   const auto r = testing::RunCli(Args(f, f.left, f.right, WithMatrix(f, "T", "-0.12, 0., 0.")));
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_THAT(r.output, HasSubstr("baseline |T| is 0.12"));
-  EXPECT_THAT(r.output, HasSubstr("looks like metres"));
+  EXPECT_THAT(r.output, HasSubstr("stereo baseline |T| = 0.12"));
+  EXPECT_THAT(r.output, HasSubstr("is T in metres?"));
 }
 
 TEST(CmdDetect, GreyImagesAreRefused) {
@@ -243,10 +243,6 @@ TEST(CmdDetect, OverlayPicturesOfDetectionTrackAndFit) {
 }
 
 TEST(InputChecks, EachCheckSaysNothingOnGoodInput) {
-  StereoCalibration calibration;
-  EXPECT_FALSE(CalibrationUnitsProblem(calibration, "c.yml"));
-  calibration.T = {-0.12, 0, 0};
-  EXPECT_TRUE(CalibrationUnitsProblem(calibration, "c.yml"));
   ImageFileFormat eight;
   eight.max_value = 255;
   EXPECT_FALSE(SixteenBitNote(eight, "x.png"));
