@@ -42,7 +42,7 @@ struct DetectArgs {
   double max_epipolar_px = StereoMatchOptions().max_epipolar_distance_px;
   // track only
   std::string method = kDefaultMethod;
-  std::string hand_scale = kDefaultHandScale;
+  std::string hand_scale;  // "" : auto, or model with --hand-model
   HandArgs hand;
   FingerPriorArgs prior;
   bool ignore_rays = false;
@@ -243,7 +243,8 @@ void RunDetect(const DetectArgs& args) {
 }
 
 void RunTrack(const DetectArgs& args) {
-  const FitOptions options = FitOptionsFromCli("track", args.method, args.hand_scale, args.prior);
+  const FitOptions options =
+      FitOptionsFromCli("track", args.method, DefaultedHandScale(args.hand_scale, args.hand), args.prior);
   const Measurer measure(args);
   const Measured measured = measure(args.left_file, args.right_file);
   PrintSummary(measured, MessageStream(args.out_file));
@@ -282,7 +283,8 @@ void RegisterDetectCommands(CLI::App& app) {
       app.add_subcommand("track", "Detect, triangulate and fit the hand model to a stereo pair in one call");
   AddDetectOptions(track, track_args.get(), /*one_pair_required=*/true);
   track->add_option("--method", track_args->method, "paper | exact | refined | generic")->capture_default_str();
-  track->add_option("--hand-scale", track_args->hand_scale, kHandScaleHelp)->capture_default_str();
+  track->add_option("--hand-scale", track_args->hand_scale,
+                    std::string(kHandScaleHelp) + "; default 'auto', with --hand-model 'model' (the hand file's size)");
   AddHandOptions(track, &track_args->hand);
   AddFingerPriorOptions(track, &track_args->prior);
   AddIgnoreRaysFlag(track, &track_args->ignore_rays);

@@ -137,8 +137,7 @@ void RunFit(const FitArgs& args) {
   const std::optional<TrackerOptions> tracking = TrackerOptionsFromCli(args, batch);
   const FitOptions options =
       tracking ? tracking->fit
-               : FitOptionsFromCli("fit", args.method, args.hand_scale.empty() ? kDefaultHandScale : args.hand_scale,
-                                   args.prior);
+               : FitOptionsFromCli("fit", args.method, DefaultedHandScale(args.hand_scale, args.hand), args.prior);
   HANDFIT_CHECK(!args.out_file.empty(), "fit: give --out FILE");
   HANDFIT_CHECK(!args.smooth_lag || *args.smooth_lag >= 1,
                 "fit: --smooth-lag " << *args.smooth_lag << " must be at least 1 (later frames per frame)");
@@ -252,7 +251,9 @@ void RegisterFitCommand(CLI::App& app) {
       ->required();
   cmd->add_option("--method", args->method, "paper | exact | refined | generic")->capture_default_str();
   cmd->add_option("--hand-scale", args->hand_scale,
-                  std::string(kHandScaleHelp) + "; default 'auto', with --track 'model' (one size for the track)");
+                  std::string(kHandScaleHelp) +
+                      "; default 'auto', with --track or --hand-model 'model' (one size for the track, the "
+                      "hand file's size)");
   AddHandOptions(cmd, &args->hand);
   cmd->add_option("--out", args->out_file, "output JSON (single) or JSON Lines (batch, one result per input line)")
       ->required();

@@ -69,9 +69,9 @@ inline FingerPrior FingerPriorFromCli(const std::string& command, const FingerPr
 
 // The defaults of fit, track and fit --track: the most accurate method the report measures
 // (refined: finger mean 1.3 deg against exact's 8.6 deg end to end) and the hand's size fitted to the
-// markers (README, "Defaults").
+// markers unless a hand file gives the hand's own (README, "Defaults"; DefaultedHandScale in
+// apps/hand_cli.h).
 inline constexpr const char* kDefaultMethod = "refined";
-inline constexpr const char* kDefaultHandScale = "auto";
 inline constexpr const char* kHandScaleHelp =
     "the hand's uniform scale: 'auto' (fitted to the markers), 'model' (the model's own size) or a number S in "
     "[0.5, 2]";

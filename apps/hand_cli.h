@@ -38,4 +38,11 @@ inline HandModel HandModelFromCli(const std::string& command, const HandArgs& ar
   }
 }
 
+// --hand-scale's value, defaulted: a hand file is a subject's own size ("model"); otherwise the
+// scale is fitted to the markers ("auto").
+inline std::string DefaultedHandScale(const std::string& given, const HandArgs& args) {
+  if (!given.empty()) return given;
+  return args.model_file.empty() ? "auto" : "model";
+}
+
 }  // namespace handfit::cli
