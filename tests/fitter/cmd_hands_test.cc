@@ -29,7 +29,8 @@ using testing::RunCli;
 std::string Path(const std::filesystem::path& p) { return p.string(); }
 
 // A sampled hand, its range of motion through the CLI, its calibration: the hand file recovers
-// the hand well enough that its fit of a new pose is closer to the truth than the default hand's.
+// the hand well enough that its fit of a new pose is closer to the truth than the default hand's, at
+// the model's size or at a size fitted to the markers.
 TEST(CmdHands, SampleRangeOfMotionCalibrateFit) {
   const auto dir = CreateTestDir();
   const auto hand = dir / "hand.json", rom = dir / "rom.jsonl", calibrated = dir / "calibrated.json";
@@ -61,7 +62,11 @@ TEST(CmdHands, SampleRangeOfMotionCalibrateFit) {
                    Path(with))
                 .exit_code,
             0);
-  ASSERT_EQ(RunCli("fit --markers " + Path(frame) + " --method refined --out " + Path(without)).exit_code, 0);
+  ASSERT_EQ(RunCli("fit --markers " + Path(frame) + " --method refined --hand-scale model --out " + Path(without))
+                .exit_code,
+            0);
+  const auto fitted_size = dir / "fitted_size.json";  // the default: the default hand at a fitted size
+  ASSERT_EQ(RunCli("fit --markers " + Path(frame) + " --out " + Path(fitted_size)).exit_code, 0);
   const auto keypoint_error = [&](const Json& fit) {
     double e = 0;
     for (int k = 0; k < kNumKeypoints; ++k) {
@@ -74,6 +79,7 @@ TEST(CmdHands, SampleRangeOfMotionCalibrateFit) {
                e_without = keypoint_error(ReadJsonFile(Path(without)));
   EXPECT_LT(e_with, 1.5);
   EXPECT_LT(e_with, 0.5 * e_without);
+  EXPECT_LT(e_with, keypoint_error(ReadJsonFile(Path(fitted_size))));
 }
 
 // fit --hand left on the mirrored markers of a right hand: the mirrored fit, named left.
