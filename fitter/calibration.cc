@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 #include <numeric>
+#include <span>
 #include <utility>
 
 #include <Eigen/Cholesky>
@@ -381,7 +382,7 @@ std::string MissingSummary(const std::vector<MarkerSet>& frames) {
 // with every frame's block eliminated (its Schur complement), inverted.
 Eigen::MatrixXd PosteriorCovariance(const std::vector<std::vector<std::pair<ceres::CostFunction*, int>>>& costs,
                                     const std::vector<ceres::CostFunction*>& limit_costs, std::vector<Frame>& frames,
-                                    std::array<std::vector<double>, kNumFingers + 1>& blocks,
+                                    const std::array<std::span<double>, kNumFingers + 1>& blocks,
                                     const Eigen::MatrixXd& prior_information) {
   const int n = static_cast<int>(CalibratedShapeDims().size());
   std::array<int, kNumFingers + 1> offset{};
@@ -467,9 +468,15 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
   for (int d = 0; d < kNumShapeDims; ++d) {
     if (d != kYaw && d != kNumShapeDims - 1) theta0[d] *= initial.hand_scale;
   }
-  std::array<std::vector<double>, kNumFingers + 1> blocks;
-  for (size_t b = 0; b < Blocks().size(); ++b) {
-    for (int d : Blocks()[b].dims) blocks[b].push_back(theta0[d]);
+  // One buffer, blocks in block order: Ceres orders the blocks of an elimination group by address,
+  // so separate allocations would make the solve (and its last digits) depend on the heap.
+  std::vector<double> shape_values;
+  for (const ShapeBlock& block : Blocks()) {
+    for (int d : block.dims) shape_values.push_back(theta0[d]);
+  }
+  std::array<std::span<double>, kNumFingers + 1> blocks;
+  for (size_t b = 0, offset = 0; b < Blocks().size(); offset += Blocks()[b].dims.size(), ++b) {
+    blocks[b] = std::span<double>(shape_values).subspan(offset, Blocks()[b].dims.size());
   }
   std::vector<Frame> frames;
   for (size_t i = 0; i < usable.size(); ++i) {
@@ -535,7 +542,7 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
   }
   const CalibrationPrior& prior = Prior();
   std::vector<double*> shape_blocks;
-  for (auto& b : blocks) {
+  for (const std::span<double>& b : blocks) {
     shape_blocks.push_back(b.data());
     ordering->AddElementToGroup(b.data(), 1);
   }

@@ -126,6 +126,17 @@ TEST(Calibration, LeftHandIsTheMirroredRightHand) {
   EXPECT_THAT(ShapeToVector(l.shape), EigenNear(ShapeToVector(r.shape), 1e-6));
 }
 
+// The same frames give the same bits however the heap lies (Ceres orders a group's blocks by address).
+TEST(Calibration, IsDeterministic) {
+  Rng rng(6);
+  const HandModel model(SampleHandShape(rng).shape);
+  const std::vector<MarkerSet> frames = MarkersOf(model, RangeOfMotion(model, 40, 2));
+  const CalibrationResult first = CalibrateHandShape(frames, {});
+  std::vector<std::vector<double>> clutter(100, std::vector<double>(37));  // moves later allocations
+  const CalibrationResult second = CalibrateHandShape(frames, {});
+  EXPECT_THAT(ShapeToVector(second.shape), EigenNear(ShapeToVector(first.shape), 0.0));
+}
+
 MarkerSet Frame0(const std::vector<MarkerSet>& frames) { return frames.front(); }
 
 TEST(Calibration, RefusesSequencesThatCannotCalibrate) {
