@@ -272,7 +272,7 @@ double WristSolver::AlignmentAt(const Measured& m, Eigen::Vector3d* phi) const {
 std::vector<Eigen::Vector3d> WristSolver::CoarseGrid(const WristSearch& ws, int grid_steps, int count) const {
   const int nx = grid_steps, ny = grid_steps / 2 + 1;
   std::vector<std::pair<double, Eigen::Vector3d>> points;
-  points.reserve(static_cast<size_t>(nx * ny));
+  points.reserve(static_cast<size_t>(nx) * static_cast<size_t>(ny));
   // cos/sin of the phi_y samples once per fit (the grid evaluates them nx times).
   std::vector<Eigen::Vector2d> cs_y(static_cast<size_t>(ny));
   for (int iy = 0; iy < ny; ++iy) {

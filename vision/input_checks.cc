@@ -35,7 +35,7 @@ std::optional<std::string> GreyImageProblem(const ImageRgb8& image, const ImageF
     const int mn = std::min({image.data[i], image.data[i + 1], image.data[i + 2]});
     if (mx - mn > 8) ++coloured;
   }
-  const double pixels = static_cast<double>(image.data.size() / 3);
+  const double pixels = static_cast<double>(image.data.size()) / 3.0;
   if (pixels > 0 && static_cast<double>(coloured) / pixels < kMinColouredFraction) {
     return StrCat(what, " holds no colour (its three channels are equal, to within 8 levels, everywhere)", fix);
   }

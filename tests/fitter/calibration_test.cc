@@ -20,8 +20,6 @@ namespace {
 using ::testing::HasSubstr;
 
 constexpr double kTolMm = 1e-9;
-constexpr double kDimensionTolMm = 0.5;  // the bound: each calibrated dimension within 0.5 mm
-constexpr double kYawTolDeg = 1.0;
 
 std::vector<MarkerSet> MarkersOf(const HandModel& model, const std::vector<HandPose>& poses) {
   std::vector<MarkerSet> frames;

@@ -62,9 +62,9 @@ TEST(CmdHands, SampleRangeOfMotionCalibrateFit) {
                    Path(with))
                 .exit_code,
             0);
-  ASSERT_EQ(RunCli("fit --markers " + Path(frame) + " --method refined --hand-scale model --out " + Path(without))
-                .exit_code,
-            0);
+  ASSERT_EQ(
+      RunCli("fit --markers " + Path(frame) + " --method refined --hand-scale model --out " + Path(without)).exit_code,
+      0);
   const auto fitted_size = dir / "fitted_size.json";  // the default: the default hand at a fitted size
   ASSERT_EQ(RunCli("fit --markers " + Path(frame) + " --out " + Path(fitted_size)).exit_code, 0);
   const auto keypoint_error = [&](const Json& fit) {

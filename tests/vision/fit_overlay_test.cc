@@ -55,7 +55,10 @@ TEST(DrawStereoOverlay, MeasuredBonesInTheirColourGuessedOnesDashedGrey) {
   for (const auto& [camera, from_cam1, x_offset] :
        {std::tuple{s.calibration.camera1, Eigen::Isometry3d::Identity(), 0},
         std::tuple{s.calibration.camera2, s.calibration.Cam2FromCam1(), 640}}) {
-    const auto px = [&](const Eigen::Vector3d& p) { return *ProjectToPixel(camera, from_cam1 * p); };
+    // Copies: clang 14 does not let a lambda capture structured bindings.
+    const CameraIntrinsics cam = camera;
+    const Eigen::Isometry3d cam_from_cam1 = from_cam1;
+    const auto px = [&](const Eigen::Vector3d& p) { return *ProjectToPixel(cam, cam_from_cam1 * p); };
     const Eigen::Vector2d a = px(Eigen::Vector3d(-40, 0, 500)), b = px(Eigen::Vector3d(40, 0, 500));
     const Eigen::Vector2d c = px(Eigen::Vector3d(-40, 80, 500));
     // The measured bone, in the index finger's colour (RGB 60, 220, 60) at its middle.
