@@ -2,7 +2,6 @@
 // handfit hand sample: a plausible adult hand from the shape sampler (hand/hand_shape_sampler.h).
 
 #include <cstdio>
-#include <fstream>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -26,27 +25,6 @@ struct CalibrateArgs {
   std::string name;
   std::string out_file;
 };
-
-// Every non-empty line of a JSON Lines file as a marker set. A line that is not one is an error
-// naming it: a calibration from the lines that happened to parse would be silently wrong.
-std::vector<MarkerSet> ReadMarkerFrames(const std::string& path) {
-  std::ifstream in(path);
-  HANDFIT_CHECK(in.good(), "calibrate: cannot read --markers '" << path << "'");
-  std::vector<MarkerSet> frames;
-  std::string line;
-  for (long number = 1; std::getline(in, line); ++number) {
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const std::string context = "calibrate: " + path + " line " + std::to_string(number);
-    Json json;
-    try {
-      json = Json::parse(line);
-    } catch (const Json::parse_error& e) {
-      HANDFIT_CHECK(false, context << ": not JSON (" << e.what() << ")");
-    }
-    frames.push_back(MarkerSetFromJson(json, context));
-  }
-  return frames;
-}
 
 Json CalibrationJson(const CalibrationResult& r, const CalibrateArgs& args, size_t frames) {
   Json dims = Json::object();
@@ -86,7 +64,7 @@ void RunCalibrate(const CalibrateArgs& args) {
   options.side = SideFromName(args.side);
   options.marker_noise_mm = args.marker_noise_mm;
   options.Check();
-  const std::vector<MarkerSet> frames = ReadMarkerFrames(args.markers_file);
+  const std::vector<MarkerSet> frames = ReadMarkerSetLines(args.markers_file);
   const CalibrationResult result = CalibrateHandShape(frames, options);
   PrintSummary(result, args, frames.size());
   HandFile file;

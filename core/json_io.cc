@@ -5,6 +5,7 @@
 
 #include "core/check.h"
 #include "core/input_file.h"
+#include "core/json_error.h"
 #include "core/output_file.h"
 
 namespace handfit {
@@ -17,8 +18,8 @@ Json ReadJsonFile(const std::string& path) {
   buffer << in.rdbuf();
   try {
     return Json::parse(buffer.str());
-  } catch (const Json::parse_error& e) {
-    throw std::runtime_error(StrCat("malformed JSON in '", path, "': ", e.what()));
+  } catch (const Json::exception& e) {  // parse_error, and out_of_range for a number like 1e999
+    throw std::runtime_error(StrCat("malformed JSON in '", path, "': ", JsonErrorReason(e)));
   }
 }
 

@@ -1,9 +1,12 @@
 #include "core/marker_set.h"
 
 #include <cmath>
+#include <fstream>
 #include <string>
 
 #include "core/check.h"
+#include "core/input_file.h"
+#include "core/json_error.h"
 
 namespace handfit {
 
@@ -75,6 +78,31 @@ MarkerSet MarkerSetFromJson(const Json& json, const std::string& context) {
     set.position_mm[i] = Vector3FromJson(v, context, "marker '" + name + "'", to_mm);
   }
   return set;
+}
+
+std::vector<MarkerSet> MarkerSetsFromJsonLines(std::istream& in, const std::string& context) {
+  std::vector<MarkerSet> frames;
+  std::string line;
+  for (long number = 1; std::getline(in, line); ++number) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::string line_context = context + " line " + std::to_string(number);
+    Json json;
+    try {
+      json = Json::parse(line);
+    } catch (const Json::exception& e) {  // parse_error, and out_of_range for a number like 1e999
+      HANDFIT_CHECK(false, line_context << ": not JSON (" << JsonErrorReason(e) << ")");
+    }
+    frames.push_back(MarkerSetFromJson(json, line_context));
+  }
+  if (in.bad()) throw std::runtime_error(context + ": read failed");
+  return frames;
+}
+
+std::vector<MarkerSet> ReadMarkerSetLines(const std::string& path) {
+  CheckInputFile(path, "marker file");
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot open marker file '" + path + "'");
+  return MarkerSetsFromJsonLines(in, path);
 }
 
 Json MarkerSetToJson(const MarkerSet& markers) {

@@ -8,8 +8,10 @@
 // back in it.
 
 #include <array>
+#include <istream>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -37,6 +39,15 @@ struct MarkerSet {
 MarkerSet MarkerSetFromJson(const Json& json, const std::string& context);
 Json MarkerSetToJson(const MarkerSet& markers);
 Json Vector3ToJson(const Eigen::Vector3d& v);
+
+// JSON Lines of marker sets, one MarkerSetFromJson object a line (blank lines skipped): a
+// sequence of frames, as `handfit calibrate` reads. A line that is not JSON or not a marker set
+// throws std::invalid_argument naming `context` and the line number, never skipped: a sequence
+// without the lines that failed would be silently wrong.
+std::vector<MarkerSet> MarkerSetsFromJsonLines(std::istream& in, const std::string& context);
+// The same from a file; a missing file or a directory throws std::runtime_error naming the path
+// (core/input_file.h).
+std::vector<MarkerSet> ReadMarkerSetLines(const std::string& path);
 
 // A camera ray in the markers' frame: the marker centre is origin_mm + t * direction, t > 0.
 struct MarkerRay {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <stdexcept>
 
@@ -24,9 +25,30 @@ bool IsSupportedExtension(const std::string& ext) {
   return ext == ".yml" || ext == ".yaml" || ext == ".json" || ext == ".xml";
 }
 
+// No calibration field holds more values than this (K and R: 9, distortion: at most 14).
+constexpr int kMaxMatrixValues = 64;
+
+// The declared size of an `!!opencv-matrix` node, checked before OpenCV reads it: `node >> mat`
+// allocates rows x cols first, so "cols: 2147483647" would ask for gigabytes.
+void CheckMatrixNodeSize(const cv::FileNode& node, const std::string& path, const std::string& name) {
+  if (!node.isMap()) return;
+  const cv::FileNode rows = node["rows"], cols = node["cols"], data = node["data"];
+  HANDFIT_CHECK(rows.isInt() && cols.isInt(),
+                path << ": calibration field '" << name << "': 'rows' and 'cols' must be integers");
+  const int64_t r = static_cast<int>(rows), c = static_cast<int>(cols);
+  HANDFIT_CHECK(r >= 1 && c >= 1 && r * c <= kMaxMatrixValues,
+                path << ": calibration field '" << name << "' declares " << r << " x " << c
+                     << " values: a calibration matrix has 1 to " << kMaxMatrixValues);
+  HANDFIT_CHECK(data.isSeq() && static_cast<int64_t>(data.size()) == r * c,
+                path << ": calibration field '" << name << "' declares " << r << " x " << c
+                     << " values but 'data' holds "
+                     << (data.isSeq() ? std::to_string(data.size()) : std::string("no list")));
+}
+
 cv::Mat ReadMatrix(const cv::FileStorage& fs, const std::string& path, const std::string& name) {
   const cv::FileNode node = fs[name];
   HANDFIT_CHECK(!node.empty() && !node.isNone(), path << ": calibration field '" << name << "' is missing");
+  CheckMatrixNodeSize(node, path, name);
   cv::Mat mat;
   try {
     if (node.isSeq()) {
@@ -144,6 +166,9 @@ namespace {
 
 // The calibration an opened FileStorage holds; `path` names it in the messages.
 StereoCalibration CalibrationFromStorage(const cv::FileStorage& fs, const std::string& path) {
+  // fs[name] on any other top level is an OpenCV assertion.
+  HANDFIT_CHECK(fs.root().isMap(), path << ": not a calibration: the top level must be a map of named fields "
+                                           "(imageSize, cameraMatrix1, ...)");
   StereoCalibration calib;
   const Eigen::Vector2i size1 = ReadSize(fs, path, "imageSize");
   const cv::FileNode size2_node = fs["imageSize2"];
@@ -169,6 +194,10 @@ void OpenStorage(cv::FileStorage& fs, const std::string& source, int flags, cons
     fs.open(source, cv::FileStorage::READ | flags);
   } catch (const cv::Exception& e) {
     throw std::runtime_error(StrCat(what, " cannot be parsed: ", e.what()));
+  } catch (const std::length_error& e) {
+    // OpenCV's YAML reader can take a malformed key as a string of negative length.
+    throw std::runtime_error(
+        StrCat(what, " cannot be parsed: OpenCV's reader failed on malformed text (", e.what(), ")"));
   }
   if (!fs.isOpened()) {
     throw std::runtime_error(StrCat(what, " cannot be opened as OpenCV FileStorage (YAML with %YAML:1.0 header, "

@@ -124,6 +124,12 @@ def make_marker_fixtures(cli, d):
     write_json(os.path.join(d, "mm_labelled_m.json"), {"units": "m", "markers": markers["markers"]})
     with open(os.path.join(d, "huge.jsonl"), "w", encoding="utf-8") as f:
         f.write(json.dumps(huge) + "\n")
+    # A number beyond double's range: the JSON library calls it out_of_range, not a parse error.
+    overflow = '{"units": "mm", "markers": {"wrist": [1e999, 0, 0]}}\n'
+    with open(os.path.join(d, "overflow.json"), "w", encoding="utf-8") as f:
+        f.write(overflow)
+    with open(os.path.join(d, "overflow.jsonl"), "w", encoding="utf-8") as f:
+        f.write(json.dumps(markers) + "\n" + overflow)
     os.mkdir(os.path.join(d, "folder"))
     with open(os.path.join(d, "bad_constrained.json"), "w", encoding="utf-8") as f:
         json.dump({"format": "handfit.pose/1", "constrained": "yes", "angles_deg": {}}, f)

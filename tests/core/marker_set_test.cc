@@ -1,12 +1,17 @@
 #include "core/marker_set.h"
 
+#include <sstream>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include "tests/test_util.h"
 
 namespace handfit {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::ThrowsMessage;
 
 Json Valid() {
   return Json::parse(R"({"units":"mm","markers":{"wrist":[0,0,0],"palm":[50,14,0],"thumb":[1,2,3],
@@ -105,6 +110,44 @@ TEST(MarkerObservationsFromJson, RejectsBadRays) {
   j = WithRay();
   j["rays"] = Json::array();
   EXPECT_THAT(ObservationsErrorOf(j), HasSubstr("'rays' must be an object"));
+}
+
+TEST(MarkerSetsFromJsonLines, ReadsEveryLineAndSkipsBlankOnes) {
+  const std::string line = Valid().dump();
+  std::istringstream in(line + "\n\n  \r\n" + line + "\r\n" + line);
+  const std::vector<MarkerSet> frames = MarkerSetsFromJsonLines(in, "seq.jsonl");
+  ASSERT_EQ(frames.size(), 3U);
+  for (const MarkerSet& f : frames) EXPECT_EQ(MarkerSetToJson(f), Valid());
+}
+
+TEST(MarkerSetsFromJsonLines, NamesTheLineThatFails) {
+  const auto error_of = [](const std::string& text) {
+    std::istringstream in(text);
+    try {
+      MarkerSetsFromJsonLines(in, "seq.jsonl");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const std::string line = Valid().dump() + "\n";
+  EXPECT_THAT(error_of(line + "\n{\"units\": \"mm\"\n"), HasSubstr("seq.jsonl line 3: not JSON"));
+  EXPECT_THAT(error_of(line + "[1, 2]\n"), HasSubstr("seq.jsonl line 2: expected a JSON object, got array"));
+  // nlohmann reports a number beyond double's range as out_of_range, not as a parse error.
+  EXPECT_THAT(error_of(line + R"({"units": "mm", "markers": {"wrist": [1e999, 0, 0]}})"),
+              HasSubstr("seq.jsonl line 2: not JSON"));
+  Json far = Valid();
+  far["markers"]["wrist"] = Json::array({0, 0, 1e300});
+  EXPECT_THAT(error_of(line + line + far.dump()),
+              HasSubstr("seq.jsonl line 3: marker 'wrist' coordinate 2 is 1e+300 mm"));
+}
+
+TEST(ReadMarkerSetLines, RefusesADirectoryAndAMissingFile) {
+  const auto dir = testing::CreateTestDir();
+  EXPECT_THAT([&] { ReadMarkerSetLines(dir.string()); },
+              ThrowsMessage<std::runtime_error>(HasSubstr("is a directory")));
+  EXPECT_THAT([&] { ReadMarkerSetLines((dir / "absent.jsonl").string()); },
+              ThrowsMessage<std::runtime_error>(HasSubstr("cannot open marker file")));
 }
 
 }  // namespace

@@ -34,6 +34,8 @@ set(HANDFIT_FUZZ_SEEDS_dataset_config "scenes/datasets/*.json;tests/dataset/data
 set(HANDFIT_FUZZ_SEEDS_calibration "tests/fuzz/seeds/calibration/*")
 set(HANDFIT_FUZZ_SEEDS_palette "assets/markers.json")
 set(HANDFIT_FUZZ_SEEDS_dataset_index "tests/fuzz/seeds/dataset_index/*")
+set(HANDFIT_FUZZ_SEEDS_hand_file "assets/hands/*.json;tests/fuzz/seeds/hand_file/*")
+set(HANDFIT_FUZZ_SEEDS_marker_lines "tests/fuzz/seeds/marker_lines/*;tests/fuzz/seeds/markers/*.jsonl")
 
 handfit_add_fuzzer(fuzz_markers LIBS handfit::fitter SEEDS ${HANDFIT_FUZZ_SEEDS_markers})
 handfit_add_fuzzer(fuzz_pose LIBS handfit::hand SEEDS ${HANDFIT_FUZZ_SEEDS_pose})
@@ -43,10 +45,12 @@ handfit_add_fuzzer(fuzz_dataset_config LIBS handfit::dataset SEEDS ${HANDFIT_FUZ
 handfit_add_fuzzer(fuzz_calibration LIBS handfit::vision SEEDS ${HANDFIT_FUZZ_SEEDS_calibration})
 handfit_add_fuzzer(fuzz_palette LIBS handfit::core SEEDS ${HANDFIT_FUZZ_SEEDS_palette})
 handfit_add_fuzzer(fuzz_dataset_index LIBS handfit::dataset SEEDS ${HANDFIT_FUZZ_SEEDS_dataset_index})
+handfit_add_fuzzer(fuzz_hand_file LIBS handfit::hand SEEDS ${HANDFIT_FUZZ_SEEDS_hand_file})
+handfit_add_fuzzer(fuzz_marker_lines LIBS handfit::core SEEDS ${HANDFIT_FUZZ_SEEDS_marker_lines})
 
 # The seed lists for scripts/fuzz.sh.
 set(seed_lines "")
-foreach(target markers pose scene rig dataset_config calibration palette dataset_index)
+foreach(target markers pose scene rig dataset_config calibration palette dataset_index hand_file marker_lines)
   string(APPEND seed_lines "fuzz_${target} ${HANDFIT_FUZZ_SEEDS_${target}}\n")
 endforeach()
 file(WRITE ${PROJECT_BINARY_DIR}/fuzz/seeds.txt "${seed_lines}")

@@ -7,11 +7,10 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace handfit;
-  try {
-    const dataset::DatasetConfig config =
-        dataset::DatasetConfigFromJson(Json::parse(fuzz::AsText(data, size)), "fuzz", HANDFIT_SCENES_DIR);
-    for (const auto& [w, h] : config.rig.resolutions) FUZZ_EXPECT(int64_t{w} * h <= kMaxImagePixels);
-  } catch (const std::exception&) {
-  }
+  const std::optional<Json> json = fuzz::AsJson(data, size);
+  if (!json) return 0;
+  const auto config = fuzz::Accepted([&] { return dataset::DatasetConfigFromJson(*json, "fuzz", HANDFIT_SCENES_DIR); });
+  if (!config) return 0;
+  for (const auto& [w, h] : config->rig.resolutions) FUZZ_EXPECT(int64_t{w} * h <= kMaxImagePixels);
   return 0;
 }

@@ -1,6 +1,7 @@
 // The dataset's own index files as `dataset verify` and `dataset merge` read them: the input is
 // written as a dataset's manifest.json, as a tar file's index, and as a shard index; verify must
-// report problems (never throw or read outside the folder), the others refuse with exceptions.
+// report problems (never throw or read outside the folder), the others refuse with exceptions
+// naming the file and key.
 
 #include <sstream>
 
@@ -16,16 +17,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fuzz::WriteFile(dir / "manifest.json", text);
   const dataset::VerifyReport report = dataset::VerifyDataset(dir.string(), 1);
   FUZZ_EXPECT(!report.ok() || report.samples_checked > 0 || report.files_checked == 0);
-  try {
-    dataset::ParseTarIndex(Json::parse(text), "fuzz");
-  } catch (const std::exception&) {
+  if (const std::optional<Json> json = fuzz::AsJson(data, size)) {
+    fuzz::Accepted([&] { return dataset::ParseTarIndex(*json, "fuzz"); });
   }
   std::filesystem::create_directories(dir / "shards");
   fuzz::WriteFile(dir / "shards" / "shard-0-of-1.json", text);
   std::ostringstream log;
-  try {
+  fuzz::Accepted([&] {
     dataset::MergeShards((dir / "merged").string(), {dir.string()}, log);
-  } catch (const std::exception&) {
-  }
+    return true;
+  });
   return 0;
 }

@@ -12,20 +12,21 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace handfit;
   static const HandFitter fitter{HandModel()};
-  try {
-    const MarkerObservations o = MarkerObservationsFromJson(Json::parse(fuzz::AsText(data, size)), "fuzz");
-    for (const auto& p : o.points.position_mm) {
-      if (p) FUZZ_EXPECT(p->allFinite() && p->cwiseAbs().maxCoeff() <= kMaxMarkerCoordinateMm);
-    }
-    FitOptions options;
-    options.method = o.NumRays() > 0 ? FitMethod::kRefined : FitMethod::kExact;
-    options.refine_starts = 1;
-    const FitResult fit = FitObservations(fitter, o, options);
-    if (fit.status != FitStatus::kFailed) {
-      FUZZ_EXPECT(std::isfinite(fit.error_rate));
-      for (const Eigen::Vector3d& k : fit.keypoints) FUZZ_EXPECT(k.allFinite());
-    }
-  } catch (const std::exception&) {
+  const std::optional<Json> json = fuzz::AsJson(data, size);
+  if (!json) return 0;
+  const auto o = fuzz::Accepted([&] { return MarkerObservationsFromJson(*json, "fuzz"); });
+  if (!o) return 0;
+  for (const auto& p : o->points.position_mm) {
+    if (p) FUZZ_EXPECT(p->allFinite() && p->cwiseAbs().maxCoeff() <= kMaxMarkerCoordinateMm);
+  }
+  FitOptions options;
+  options.method = o->NumRays() > 0 ? FitMethod::kRefined : FitMethod::kExact;
+  options.refine_starts = 1;
+  // The fit refuses implausible markers (fitter/marker_plausibility.h) with std::invalid_argument.
+  const auto fit = fuzz::Accepted([&] { return FitObservations(fitter, *o, options); });
+  if (fit && fit->status != FitStatus::kFailed) {
+    FUZZ_EXPECT(std::isfinite(fit->error_rate));
+    for (const Eigen::Vector3d& k : fit->keypoints) FUZZ_EXPECT(k.allFinite());
   }
   return 0;
 }

@@ -8,10 +8,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace handfit;
   const std::filesystem::path path = fuzz::FreshScratchDir() / "palette.json";
   fuzz::WriteFile(path, fuzz::AsText(data, size));
-  try {
-    const Palette palette = LoadPalette(path.string());
-    for (int i = 0; i < kNumMarkers; ++i) FUZZ_EXPECT(palette[i].name == MarkerNames()[i]);
-  } catch (const std::exception&) {
-  }
+  const auto palette = fuzz::Accepted([&] { return LoadPalette(path.string()); });
+  if (!palette) return 0;
+  for (int i = 0; i < kNumMarkers; ++i) FUZZ_EXPECT((*palette)[i].name == MarkerNames()[i]);
   return 0;
 }

@@ -6,12 +6,12 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace handfit;
-  try {
-    const RigSpec rig = RigFromJson(Json::parse(fuzz::AsText(data, size)), "fuzz");
-    rig.Check();
-    RigCalibration(rig).Check();
-    FUZZ_EXPECT(Cam1FromWorld(rig).matrix().allFinite());
-  } catch (const std::exception&) {
-  }
+  const std::optional<Json> json = fuzz::AsJson(data, size);
+  if (!json) return 0;
+  const auto rig = fuzz::Accepted([&] { return RigFromJson(*json, "fuzz"); });
+  if (!rig) return 0;
+  rig->Check();
+  RigCalibration(*rig).Check();
+  FUZZ_EXPECT(Cam1FromWorld(*rig).matrix().allFinite());
   return 0;
 }

@@ -7,13 +7,13 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace handfit;
-  try {
-    const SceneSpec scene = SceneFromJson(Json::parse(fuzz::AsText(data, size)), "fuzz", HANDFIT_SCENES_DIR);
-    scene.rig.Check();
-    const CameraIntrinsics& c = scene.rig.camera1;
-    FUZZ_EXPECT(int64_t{c.width_px} * c.height_px <= kMaxImagePixels);
-    RigCalibration(scene.rig).Check();
-  } catch (const std::exception&) {
-  }
+  const std::optional<Json> json = fuzz::AsJson(data, size);
+  if (!json) return 0;
+  const auto scene = fuzz::Accepted([&] { return SceneFromJson(*json, "fuzz", HANDFIT_SCENES_DIR); });
+  if (!scene) return 0;
+  scene->rig.Check();
+  const CameraIntrinsics& c = scene->rig.camera1;
+  FUZZ_EXPECT(int64_t{c.width_px} * c.height_px <= kMaxImagePixels);
+  RigCalibration(scene->rig).Check();
   return 0;
 }

@@ -145,6 +145,31 @@ TEST(StereoCalibrationIo, RejectsGarbage) {
   EXPECT_THROW(WriteStereoCalibration((dir / "c.txt").string(), MakeCalibration()), std::invalid_argument);
 }
 
+// A matrix's declared size is checked before it is read: OpenCV would allocate what "cols" says.
+TEST(StereoCalibrationIo, RefusesAMatrixSizeBeforeReadingIt) {
+  const std::string valid = ValidYaml();
+  const auto with = [&valid](const std::string& from, const std::string& to) {
+    std::string text = valid;
+    text.replace(text.find(from), from.size(), to);
+    return text;
+  };
+  const auto error_of = [](const std::string& text) {
+    try {
+      ParseStereoCalibration(text, "c.yml");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_THAT(error_of(with("rows: 3\n   cols: 3", "rows: 3\n   cols: 2147483647")),
+              HasSubstr("c.yml: calibration field 'cameraMatrix1' declares 3 x 2147483647 values: a calibration matrix "
+                        "has 1 to 64"));
+  EXPECT_THAT(error_of(with("rows: 3\n   cols: 3", "rows: 3\n   cols: \"x\"")),
+              HasSubstr("'cameraMatrix1': 'rows' and 'cols' must be integers"));
+  EXPECT_THAT(error_of(with("rows: 1\n   cols: 5", "rows: 1\n   cols: 6")),
+              HasSubstr("'distCoeffs1' declares 1 x 6 values but 'data' holds 5"));
+}
+
 // The text of a file parses to what the file reads as, in each format; bad text names the context.
 TEST(StereoCalibrationIo, ParsesTheTextOfAFile) {
   const auto dir = testing::CreateTestDir();
@@ -163,6 +188,14 @@ TEST(StereoCalibrationIo, ParsesTheTextOfAFile) {
     EXPECT_NE(std::string(e.what()).find("000003.calib.yml"), std::string::npos) << e.what();
   }
   EXPECT_ANY_THROW(ParseStereoCalibration("this is : not [ a calibration", "garbage"));
+  // A top level that is not a map of fields (here a list): OpenCV asserts on fs["imageSize"].
+  EXPECT_THAT([&] { ParseStereoCalibration("%YAML:1.0\n---\n- 1\n- 2\n", "list.yml"); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("list.yml: not a calibration: the top level")));
+  // A key split over two lines, which OpenCV's YAML reader takes as a string of negative length.
+  std::string split_key = ValidYaml();
+  split_key.replace(split_key.rfind("   data: ["), 10, "   data dt: d\n   : [");
+  EXPECT_THAT([&] { ParseStereoCalibration(split_key, "split.yml"); },
+              ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("calibration 'split.yml' cannot be parsed")));
 }
 
 TEST(CheckImageSizesMatch, NamesBothSizes) {
