@@ -6,6 +6,8 @@
 #include <ostream>
 
 #include "core/check.h"
+#include "core/json_error.h"
+#include "dataset/json_fields.h"
 #include "dataset/sha256.h"
 
 namespace handfit::dataset {
@@ -22,19 +24,15 @@ Json HeaderJson(const DatasetHeader& h) {
   return j;
 }
 
-DatasetHeader HeaderFromJson(const Json& j, const std::string& context) {
+DatasetHeader HeaderFromJson(const Json& j, const std::string& where) {
   DatasetHeader h;
-  try {
-    h.name = j.at("name").get<std::string>();
-    h.config = j.at("config");
-    h.config_hash = j.at("config_hash").get<std::string>();
-    h.seed = j.at("seed").get<uint64_t>();
-    h.count = j.at("count").get<uint64_t>();
-    h.version = j.at("version").get<std::string>();
-    h.layout = LayoutFromJson(j);
-  } catch (const std::exception& e) {
-    throw std::invalid_argument(context + ": malformed header: " + e.what());
-  }
+  h.name = StringField(j, "name", where);
+  h.config = Field(j, "config", where);
+  h.config_hash = StringField(j, "config_hash", where);
+  h.seed = UnsignedField(j, "seed", where);
+  h.count = UnsignedField(j, "count", where);
+  h.version = StringField(j, "version", where);
+  h.layout = LayoutFromJson(j, where);
   return h;
 }
 
@@ -50,14 +48,19 @@ Json RecordJson(const SampleRecord& r, const OutputLayout& layout) {
   return j;
 }
 
-SampleRecord RecordFromJson(const Json& j) {
+SampleRecord RecordFromJson(const Json& j, const std::string& where) {
   SampleRecord r;
-  r.index = j.at("index").get<uint64_t>();
+  r.index = UnsignedField(j, "index", where);
   if (j.contains("files")) {
-    for (const Json& f : j.at("files"))
-      r.files.push_back({f.at("name").get<std::string>(), f.at("sha256").get<std::string>(), f.at("bytes").get<uint64_t>()});
+    for (const Json& f : ArrayField(j, "files", where)) {
+      const std::string file_where = where + " file";
+      r.files.push_back({StringField(f, "name", file_where), StringField(f, "sha256", file_where),
+                         UnsignedField(f, "bytes", file_where)});
+    }
   }
-  r.coco = {j.at("coco").at(0), j.at("coco").at(1)};
+  const Json& coco = ArrayField(j, "coco", where);
+  HANDFIT_CHECK(coco.size() == 2, where << ": 'coco' must hold the left and right entries, got " << coco.size());
+  r.coco = {coco[0], coco[1]};
   return r;
 }
 
@@ -70,13 +73,15 @@ Json TarEntryJson(const TarEntry& t) {
           {"index", ManifestFileJson(t.index.name, t.index)}};
 }
 
-TarEntry TarEntryFromJson(const Json& j) {
+TarEntry TarEntryFromJson(const Json& j, const std::string& where) {
   TarEntry t;
-  t.file = {j.at("path").get<std::string>(), j.at("sha256").get<std::string>(), j.at("bytes").get<uint64_t>(), 0};
-  t.first = j.at("first").get<uint64_t>();
-  t.end = j.at("end").get<uint64_t>();
-  const Json& index = j.at("index");
-  t.index = {index.at("path").get<std::string>(), index.at("sha256").get<std::string>(), index.at("bytes").get<uint64_t>(), 0};
+  t.file = {StringField(j, "path", where), StringField(j, "sha256", where), UnsignedField(j, "bytes", where), 0};
+  t.first = UnsignedField(j, "first", where);
+  t.end = UnsignedField(j, "end", where);
+  const Json& index = Field(j, "index", where);
+  const std::string index_where = where + " index";
+  t.index = {StringField(index, "path", index_where), StringField(index, "sha256", index_where),
+             UnsignedField(index, "bytes", index_where), 0};
   return t;
 }
 
@@ -134,10 +139,13 @@ DatasetHeader MakeHeader(const DatasetConfig& config, uint64_t count, const std:
   return h;
 }
 
-OutputLayout LayoutFromJson(const Json& j) {
+OutputLayout LayoutFromJson(const Json& j, const std::string& where) {
   OutputLayout layout;
-  layout.format = ParseOutputFormat(j.value("layout", std::string("folders")));
-  if (layout.webdataset()) layout.samples_per_tar = j.at("samples_per_tar").get<uint64_t>();
+  const std::string format = j.contains("layout") ? StringField(j, "layout", where) : std::string("folders");
+  HANDFIT_CHECK(format == "folders" || format == "webdataset",
+                where << ": 'layout' must be \"folders\" or \"webdataset\", got " << Json(format).dump());
+  layout.format = ParseOutputFormat(format);
+  if (layout.webdataset()) layout.samples_per_tar = UnsignedField(j, "samples_per_tar", where);
   layout.Check();
   return layout;
 }
@@ -164,8 +172,8 @@ SampleRecord ReadSampleRecord(const std::string& dataset_dir, uint64_t index, ui
   const std::string truth_path = (dir / "truth.json").string();
   try {
     return MakeSampleRecord(index, std::move(files), ReadFileBytes(truth_path), count, OutputLayout{});
-  } catch (const Json::parse_error& e) {
-    throw std::runtime_error("malformed JSON in '" + truth_path + "': " + e.what());
+  } catch (const Json::exception& e) {  // parse_error, and out_of_range for a number like 1e999
+    throw std::runtime_error("malformed JSON in '" + truth_path + "': " + JsonErrorReason(e));
   }
 }
 
@@ -242,6 +250,30 @@ struct ShardPart {
   std::vector<TarEntry> tars;
 };
 
+// Throws std::invalid_argument naming the file and the key of a malformed field.
+ShardPart ShardPartFromJson(const Json& j, const std::string& input, const std::string& file) {
+  const std::string where = "merge: shard index '" + file + "'";
+  HANDFIT_CHECK(j.is_object() && j.contains("format") && j["format"] == kShardFormat,
+                where << " is not a " << kShardFormat << " file");
+  ShardPart p;
+  p.input = input;
+  p.file = file;
+  p.header = HeaderFromJson(j, where);
+  const Json& shard = Field(j, "shard", where);
+  p.shard.index = UnsignedField(shard, "index", where + " shard");
+  p.shard.count = UnsignedField(shard, "count", where + " shard");
+  const Json& records = ArrayField(j, "records", where);
+  for (size_t i = 0; i < records.size(); ++i) {
+    p.records.push_back(RecordFromJson(records[i], where + " record " + std::to_string(i)));
+  }
+  if (j.contains("tars")) {
+    const Json& tars = ArrayField(j, "tars", where);
+    for (size_t i = 0; i < tars.size(); ++i)
+      p.tars.push_back(TarEntryFromJson(tars[i], where + " tar " + std::to_string(i)));
+  }
+  return p;
+}
+
 std::vector<ShardPart> ReadShardParts(const std::vector<std::string>& inputs) {
   std::vector<ShardPart> parts;
   for (const std::string& input : inputs) {
@@ -251,20 +283,7 @@ std::vector<ShardPart> ReadShardParts(const std::vector<std::string>& inputs) {
     for (const auto& e : fs::directory_iterator(dir))
       if (e.path().extension() == ".json") files.push_back(e.path());
     std::sort(files.begin(), files.end());
-    for (const fs::path& f : files) {
-      const Json j = ReadJsonFile(f.string());
-      HANDFIT_CHECK(j.value("format", "") == kShardFormat, "merge: '" << f.string() << "' is not a " << kShardFormat << " file");
-      ShardPart p;
-      p.input = input;
-      p.file = f.string();
-      p.header = HeaderFromJson(j, f.string());
-      p.shard.index = j.at("shard").at("index").get<uint64_t>();
-      p.shard.count = j.at("shard").at("count").get<uint64_t>();
-      for (const Json& r : j.at("records")) p.records.push_back(RecordFromJson(r));
-      if (j.contains("tars"))
-        for (const Json& t : j.at("tars")) p.tars.push_back(TarEntryFromJson(t));
-      parts.push_back(std::move(p));
-    }
+    for (const fs::path& f : files) parts.push_back(ShardPartFromJson(ReadJsonFile(f.string()), input, f.string()));
   }
   HANDFIT_CHECK(!parts.empty(), "merge: no shard files found");
   return parts;

@@ -93,6 +93,7 @@ void MergeShards(const std::string& out_dir, const std::vector<std::string>& inp
 // JSON helpers shared with verify.
 Json ManifestFileJson(const std::string& path, const FileEntry& entry);
 // The layout a manifest or shard index records ("layout", "samples_per_tar"; folders when absent).
-OutputLayout LayoutFromJson(const Json& j);
+// Throws std::invalid_argument naming `where` and the key.
+OutputLayout LayoutFromJson(const Json& j, const std::string& where);
 
 }  // namespace handfit::dataset

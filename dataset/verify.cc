@@ -13,6 +13,7 @@
 #include "core/check.h"
 #include "core/json_io.h"
 #include "dataset/dataset_index.h"
+#include "dataset/json_fields.h"
 #include "dataset/sample_io.h"
 #include "dataset/sha256.h"
 #include "dataset/tar_io.h"
@@ -53,30 +54,6 @@ void ParallelFor(size_t n, int jobs, const std::function<void(size_t)>& fn) {
   }
   for (std::thread& t : threads) t.join();
   if (first_error) std::rethrow_exception(first_error);
-}
-
-// The manifest's fields by name and type, so that a malformed entry is reported with its key
-// rather than as a JSON library error.
-const Json& Field(const Json& object, const std::string& key, const std::string& where) {
-  HANDFIT_CHECK(object.is_object(), where << " must be an object, got " << object.dump());
-  HANDFIT_CHECK(object.contains(key), where << ": missing key '" << key << "'");
-  return object[key];
-}
-const Json& ArrayField(const Json& object, const std::string& key, const std::string& where) {
-  const Json& value = Field(object, key, where);
-  HANDFIT_CHECK(value.is_array(), where << ": '" << key << "' must be an array, got " << value.type_name());
-  return value;
-}
-std::string StringField(const Json& object, const std::string& key, const std::string& where) {
-  const Json& value = Field(object, key, where);
-  HANDFIT_CHECK(value.is_string(), where << ": '" << key << "' must be a string, got " << value.dump());
-  return value.get<std::string>();
-}
-uint64_t UnsignedField(const Json& object, const std::string& key, const std::string& where) {
-  const Json& value = Field(object, key, where);
-  HANDFIT_CHECK(value.is_number_unsigned(),
-                where << ": '" << key << "' must be a non-negative integer, got " << value.dump());
-  return value.get<uint64_t>();
 }
 
 // Reads the annotation files the manifest lists (checksums) and indexes their entries.
@@ -380,7 +357,7 @@ VerifyReport VerifyDataset(const std::string& dataset_dir, int jobs) {
     HANDFIT_CHECK(manifest["config_hash"].is_string(),
                   "'config_hash' must be a string, got " << manifest["config_hash"].dump());
     ctx.count = manifest.at("count").get<uint64_t>();
-    ctx.layout = LayoutFromJson(manifest);
+    ctx.layout = LayoutFromJson(manifest, "manifest");
     const std::string hash = "sha256:" + Sha256Hex(manifest.at("config").dump());
     if (hash != manifest.at("config_hash").get<std::string>())
       out.Add("", "manifest.json", "config_hash " + manifest.at("config_hash").get<std::string>() +

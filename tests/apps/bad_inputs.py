@@ -181,6 +181,14 @@ def make_dataset_fixtures(cli, d):
     with open(png, "r+b") as f:
         f.seek(100)
         f.write(b"\xff\xff\xff\xff")
+    # Shard indexes whose entries have the wrong types: named by file and key, not by the JSON library.
+    for name, change in [("shard_records_text", lambda s: s.update(records="x")),
+                         ("shard_index_text", lambda s: s["shard"].update(index="a"))]:
+        shutil.copytree(os.path.join(d, "shards"), os.path.join(d, name))
+        index_path = os.path.join(d, name, "shards", "shard-00000-of-00002.json")
+        index = json.load(open(index_path))
+        change(index)
+        write_json(index_path, index)
     shutil.copytree(os.path.join(d, "shards"), os.path.join(d, "dataset"))
     r = run_cli(cli, ["dataset", "merge", "--out", "dataset"], d)
     if r.returncode != 0:
