@@ -6,3 +6,4 @@ add_test(NAME apps/bad_inputs
                  --cli ${PROJECT_BINARY_DIR}/bin/handfit --doc ${PROJECT_SOURCE_DIR}/docs/bad-inputs.md)
 set_tests_properties(apps/bad_inputs PROPERTIES TIMEOUT 900)
 handfit_add_test(NAME apps/output_cli_test SRCS output_cli_test.cc LIBS handfit::core)
+handfit_add_test(NAME apps/memory_cli_test SRCS memory_cli_test.cc LIBS handfit::core)
