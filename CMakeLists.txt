@@ -17,6 +17,7 @@ option(HANDFIT_ASAN "Build with AddressSanitizer" OFF)
 option(HANDFIT_UBSAN "Build with UndefinedBehaviorSanitizer" OFF)
 option(HANDFIT_NAN_INIT "Initialise Eigen matrices with NaN (test builds)" OFF)
 option(HANDFIT_FUZZ "Build the libFuzzer targets in tests/fuzz (clang)" OFF)
+option(HANDFIT_TESTS_NEED_CLI "Build the CLI before any test executable (the tests that run it need it)" ON)
 option(HANDFIT_BUILD_PYTHON "Build the Python module (python/, pybind11 + numpy)" ON)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -62,7 +62,10 @@ function(handfit_add_test)
   if(ARG_LABELS)
     list(APPEND props LABELS "${ARG_LABELS}")
   endif()
-  # Tests that run the CLI need it built first.
-  add_dependencies(${exe} handfit)
+  # Tests that run the CLI need it built first (a build of the parser tests alone, such as the
+  # sanitizer job's, leaves it out: HANDFIT_TESTS_NEED_CLI=OFF).
+  if(HANDFIT_TESTS_NEED_CLI)
+    add_dependencies(${exe} handfit)
+  endif()
   gtest_discover_tests(${exe} TEST_PREFIX "${ARG_NAME}." DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
 endfunction()
