@@ -100,17 +100,9 @@ void RegisterReportCommand(CLI::App& app) {
       }
     }
     const ReportSummary summary = RunReport(options);
-    int met = 0, missed = 0, unmeasured = 0;
-    for (const Target& t : summary.targets) {
-      const std::optional<bool> ok = TargetMet(t);
-      if (!ok) ++unmeasured;
-      else if (*ok) ++met;
-      else ++missed;
-    }
     std::cout << "wrote " << summary.index_html << " (" << summary.sections << " sections, "
               << summary.unavailable_sections << " unavailable) and " << summary.metrics_json << " in "
-              << static_cast<int>(summary.run_time_s) << " s; targets: " << met << " met, " << missed << " missed, "
-              << unmeasured << " not measured\n";
+              << static_cast<int>(summary.run_time_s) << " s; targets: " << TargetCounts(summary.targets) << "\n";
     if (summary.changes) {
       std::cout << "against the baseline " << args->baseline << ":\n" << FormatComparison(*summary.changes, false);
     }

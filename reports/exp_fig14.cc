@@ -22,7 +22,9 @@ OverlayFigure Fig14Overlay(const Rendered& r, const FitResult& shown, const std:
   f.image = r.scene.left.rgb;
   f.overlay.fitted_keypoints_px = ProjectKeypointsLeft(r.scene.calibration, shown);
   for (int m = 0; m < kNumMarkers; ++m) f.overlay.detected_markers_px[m] = r.markers.diagnostics[m].left_px;
-  f.overlay.label = letter + gesture + ": refined fit, E = " + FormatNumber(shown.error_rate, 4);
+  f.overlay.label = letter + gesture +
+                    (shown.status == FitStatus::kFailed ? std::string(": the refined fit failed")
+                                                        : ": refined fit, E = " + FormatNumber(shown.error_rate, 4));
   return f;
 }
 
@@ -57,6 +59,7 @@ ExperimentData ComputeFig14(const ExperimentInputs& in) {
       Record(d.metrics, key + "/E", e.E, 4);
       Record(d.metrics, key + "/finger_mean_deg", e.pose.finger_mean_deg, 2);
       d.metrics[Json::json_pointer(key + "/recognised")] = ClassifyVariant(in.classifier, v, fit, obs).name;
+      d.metrics[Json::json_pointer(key + "/status")] = FitStatusName(fit.status);
       if (v.method == FitMethod::kRefined) shown = fit;
       if (v.method == FitMethod::kPaper || v.method == FitMethod::kExact) {
         steps.push_back(ErrorSteps(FitMethodName(v.method) + " " + gestures[g], fit));
@@ -71,18 +74,26 @@ ExperimentData ComputeFig14(const ExperimentInputs& in) {
 
 namespace {
 
-std::string E2eErrorRateScript(const std::vector<std::string>& gestures) {
+// A failed fit has no pose: its E and joint errors are not measurements.
+bool Failed(const Json& metrics, const std::string& key) {
+  return metrics.at(Json::json_pointer(key + "/status")).get<std::string>() == "failed";
+}
+
+// Fig. 15 end to end, the phase methods' E(j); a failed fit (no steps) is not drawn.
+std::string E2eErrorRateScript(const Json& metrics, const std::vector<std::string>& gestures) {
   std::ostringstream p;
   p << "set multiplot layout 1,2 title 'Fig. 15 end to end: E(j) per adjustment step on rendered gestures'\n"
     << "set xlabel 'adjustment step j'\nset ylabel 'E(j)'\nset logscale y\nset format y '10^{%L}'\n"
-    << "set key top right font ',8'\n";
+    << "set key outside right top font ',8'\n";
   for (int m = 0; m < 2; ++m) {
-    p << "set title " << GnuplotQuote(m == 0 ? "paper method" : "exact method") << "\nplot";
+    const std::string method = m == 0 ? "paper" : "exact";
+    p << "set title " << GnuplotQuote(method + " method") << "\nplot";
     for (size_t g = 0; g < gestures.size(); ++g) {
-      p << (g ? "," : "") << " 'data/fig15_e2e_error_rate.dat' index " << 2 * g + m
-        << " using 1:2 with linespoints pt 7 ps 0.5 title " << GnuplotQuote(gestures[g]);
+      if (Failed(metrics, "/" + gestures[g] + "/" + method)) continue;
+      p << " 'data/fig15_e2e_error_rate.dat' index " << 2 * g + m << " using 1:2 with linespoints pt 7 ps 0.5 title "
+        << GnuplotQuote(gestures[g]) << ",";
     }
-    p << ", 0.013 with lines dt 2 lc rgb '#555555' title 'paper 0.013'\n";
+    p << " 0.013 with lines dt 2 lc rgb '#555555' title 'paper 0.013'\n";
   }
   p << "unset multiplot\n";
   return p.str();
@@ -99,6 +110,10 @@ HtmlTable Fig14Table(const ExperimentData& d, const std::vector<std::string>& ge
     std::vector<std::string> row = {gestures[g], std::to_string(d.page.at("markers_found")[g].get<int>()) + " / 7"};
     for (FitMethod m : kAllFitMethods) {
       const std::string key = "/" + gestures[g] + "/" + FitMethodName(m);
+      if (Failed(d.metrics, key)) {
+        row.push_back("fit failed (recognised as none)");
+        continue;
+      }
       row.push_back(Cell(d.metrics, key + "/E", 4) + " / " + Cell(d.metrics, key + "/finger_mean_deg", 2) + " / " +
                     d.metrics.at(Json::json_pointer(key + "/recognised")).get<std::string>());
     }
@@ -118,10 +133,18 @@ ReportSection PresentFig14(const ExperimentInputs& in, const ExperimentData& d) 
     s.figures.push_back({f.png, f.caption});
   }
   WriteSeries(in.ctx, d);
+  std::string not_drawn;
+  for (const std::string& g : gestures) {
+    for (const char* method : {"paper", "exact"}) {
+      if (Failed(d.metrics, "/" + g + "/" + method))
+        not_drawn += (not_drawn.empty() ? "" : ", ") + g + " (" + method + ")";
+    }
+  }
   s.figures.push_back(
-      {RenderGnuplotFigure(in.ctx.Dir(), {"fig15_e2e_error_rate", E2eErrorRateScript(gestures), 1300, 520}),
-       "Fig. 15 end to end: E(j) per adjustment step on the rendered, detected and triangulated "
-       "markers of each gesture"});
+      {RenderGnuplotFigure(in.ctx.Dir(), {"fig15_e2e_error_rate", E2eErrorRateScript(d.metrics, gestures), 1300, 520}),
+       "Fig. 15 end to end: E(j) per adjustment step on the rendered, detected and triangulated markers of each "
+       "gesture; E = 0 is drawn at 1e-9. Not drawn, their fit failed (a marker it needs was not found): " +
+           (not_drawn.empty() ? std::string("none") : not_drawn)});
   s.tables.push_back(Fig14Table(d, gestures));
   s.paragraphs.push_back(
       "Each gesture is posed with the wrist at phi = (10, -15, 20) deg, rendered by the default stereo rig "

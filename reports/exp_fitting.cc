@@ -121,7 +121,7 @@ std::string ErrorRateScript(const std::vector<std::string>& gestures) {
   std::ostringstream p;
   p << "set multiplot layout 1,2 title 'Fig. 15: error rate E(j) (Eq. 20) after each adjustment step, noise-free "
        "markers'\nset xlabel 'adjustment step j'\nset ylabel 'E(j)'\nset logscale y\nset format y '10^{%L}'\n"
-       "set key top right font ',8'\n";
+       "set key outside right top font ',8'\n";
   for (size_t m = 0; m < kPhaseMethods.size(); ++m) {
     p << "set title " << GnuplotQuote(FitMethodName(kPhaseMethods[m]) + " method") << "\nplot";
     for (size_t g = 0; g < gestures.size(); ++g) {
@@ -310,7 +310,7 @@ namespace {
 std::string GestureAccuracyScript(const std::vector<MethodVariant>& variants) {
   std::ostringstream p;
   p << "set title 'Gesture recognition accuracy against marker noise (markers)'\nset xlabel 'noise (mm)'\n"
-    << "set ylabel 'accuracy (%)'\nset yrange [*:100.5]\nset key bottom left\nplot";
+    << "set ylabel 'accuracy (%)'\nset yrange [*:100.5]\nset key below\nplot";
   for (size_t m = 0; m < variants.size(); ++m) {
     p << (m ? "," : "") << " 'data/gesture_accuracy.dat' using 1:" << m + 2 << " with linespoints pt 7 title "
       << GnuplotQuote(variants[m].name);

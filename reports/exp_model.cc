@@ -130,9 +130,9 @@ namespace {
 std::array<std::string, 2> SolutionFunctionScripts() {
   std::ostringstream a, b;
   a << Multiplot("Fig. 3(a): r = f(theta3), Eq. (8), against forward-kinematics samples")
-    << "set xlabel 'theta3 (deg)'\nset ylabel 'r (mm)'\nset key bottom left\n";
+    << "set xlabel 'theta3 (deg)'\nset ylabel 'r (mm)'\nset key outside right top\n";
   b << Multiplot("Fig. 3(b): eta = g(r, theta2), Eq. (9), against samples at theta3 = 0, 30, 60, 90 deg")
-    << "set xlabel 'theta2 (deg)'\nset ylabel 'eta (deg)'\nset key top left font ',8'\n";
+    << "set xlabel 'theta2 (deg)'\nset ylabel 'eta (deg)'\nset key outside right top font ',8'\n";
   for (int fi = 0; fi < kNumFingers; ++fi) {
     const std::string name = FingerName(kAllFingers[fi]);
     a << "set title " << GnuplotQuote(name) << "\nplot 'data/fig3a_r.dat' index " << 2 * fi
@@ -226,7 +226,7 @@ ReportSection PresentReachableRegion(const ExperimentInputs& in, const Experimen
   WriteSeries(in.ctx, d);
   std::ostringstream p;
   p << Multiplot("Fig. 12: reachable (r, eta) per finger and its second-order bounds")
-    << "set xlabel 'r (mm)'\nset ylabel 'eta (deg)'\nset key top right font ',8'\n";
+    << "set xlabel 'r (mm)'\nset ylabel 'eta (deg)'\nset key outside right top font ',8'\n";
   for (int fi = 0; fi < kNumFingers; ++fi) {
     p << "set title " << GnuplotQuote(FingerName(kAllFingers[fi])) << "\nplot 'data/fig12_region.dat' index " << 2 * fi
       << " using 1:2 with dots lc rgb '#7f7f7f' title 'samples', '' index " << 2 * fi + 1

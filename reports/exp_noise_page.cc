@@ -1,6 +1,7 @@
 // Figs. 9-11, present: the noise section's figures, tables and paragraphs, from the metrics and
 // series of ComputeNoise (reports/exp_noise.cc) alone.
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -46,7 +47,7 @@ std::string SignedErrorsScript(bool wrist) {
   f << "set multiplot layout 1,3 title "
     << (wrist ? "'Fig. 10: wrist angle errors (paper method), signed, per trial'\n"
               : "'Fig. 11: little-finger joint errors (paper method), signed, per trial'\n")
-    << "set xlabel 'trial'\nset ylabel 'error (deg)'\nset key top right font ',8'\nset yrange "
+    << "set xlabel 'trial'\nset ylabel 'error (deg)'\nset key below horizontal font ',8'\nset yrange "
     << (wrist ? "[-25:25]" : "[-40:40]") << "\n";
   const std::vector<std::string> names = wrist ? std::vector<std::string>{"phi_x", "phi_y", "phi_z"}
                                                : std::vector<std::string>{"abd", "mcp flex", "pip", "dip"};
@@ -72,7 +73,7 @@ std::string SweepScript(const std::vector<std::string>& variants, int sweep_tria
   std::ostringstream sw;
   sw << "set multiplot layout 1,2 title 'Noise sweep 0-10 mm (" << sweep_trials
      << " trials per level): 95th percentile (solid) and max (dashed)'\n"
-     << "set xlabel 'uniform noise half-width per axis (mm)'\nset ylabel 'error (deg)'\nset key top left font ',8'\n";
+     << "set xlabel 'uniform noise half-width per axis (mm)'\nset ylabel 'error (deg)'\nset key below font ',8'\n";
   for (const bool wrist : {true, false}) {
     sw << (wrist ? "set title 'wrist (max of phi_x, phi_y, phi_z)'\nplot"
                  : "\nset title 'little finger (max of 4 joints)'\nplot");
@@ -91,7 +92,7 @@ std::string SweepScript(const std::vector<std::string>& variants, int sweep_tria
 std::string MaximaScript() {
   std::ostringstream mx;
   mx << "set multiplot layout 1,2 title 'refined, 7.5 mm: wrist roll error (about the a-b line) per trial'\n"
-     << "set ylabel 'roll error (deg)'\nset key top right font ',8'\nset yrange [0:*]\n"
+     << "set ylabel 'roll error (deg)'\nset key below font ',8'\nset yrange [0:*]\n"
      << "set title 'against the middle tip marker''s distance from the a-b line'\n"
      << "set xlabel 'distance of the true middle tip from the a-b line (mm)'\nset xrange [0:*]\n"
      << "plot 'data/noise_maxima.dat' index 0 using 1:3 with points pt 7 ps 0.3 lc rgb '#1f77b4' title 'random poses', "
@@ -106,16 +107,38 @@ std::string MaximaScript() {
   return mx.str();
 }
 
+// What a y range of +-`bound` leaves out of columns [first, last] of every block of `series`.
+std::string ClippingText(const DataSeries& series, size_t first, size_t last, double bound) {
+  int beyond = 0, points = 0;
+  double largest = 0.0;
+  for (const DataBlock& block : series.blocks) {
+    for (const std::vector<double>& row : block.rows) {
+      for (size_t c = first; c <= last && c < row.size(); ++c) {
+        ++points;
+        largest = std::max(largest, std::abs(row[c]));
+        if (std::abs(row[c]) > bound) ++beyond;
+      }
+    }
+  }
+  const std::string range = "The y axis is clipped at +-" + FormatNumber(bound, 0) + " deg: ";
+  if (beyond == 0) return range + "no point lies beyond it.";
+  return range + std::to_string(beyond) + " of " + std::to_string(points) +
+         " points lie beyond it and are not drawn (largest |error| " + FormatNumber(largest, 1) + " deg).";
+}
+
 std::vector<HtmlFigure> NoiseFigures(const ExperimentInputs& in, const ExperimentData& d) {
   const Json& m = d.metrics;
   const std::filesystem::path dir = in.ctx.Dir();
   std::vector<HtmlFigure> figures = {NoiseCubeFigure(in, d)};
+  const DataSeries& signed_errors = d.Series("fig10_11_paper_signed.dat");
   figures.push_back({RenderGnuplotFigure(dir, {"fig10_wrist_errors", SignedErrorsScript(true), 1350, 450}),
                      "Fig. 10: signed wrist angle errors of the paper method at (a) 2.5, (b) 5.0, (c) 7.5 mm "
-                     "(first 300 trials); dashed: the paper's 12 deg maximum"});
+                     "(first 300 trials); dashed: the paper's 12 deg maximum. " +
+                         ClippingText(signed_errors, 1, 3, 25.0)});
   figures.push_back({RenderGnuplotFigure(dir, {"fig11_little_errors", SignedErrorsScript(false), 1350, 450}),
-                     "Fig. 11: signed little-finger joint errors of the paper method at (a) 2.5, (b) 5.0, (c) 7.5 mm; "
-                     "dashed: the paper's 18 deg maximum"});
+                     "Fig. 11: signed little-finger joint errors of the paper method at (a) 2.5, (b) 5.0, (c) 7.5 mm "
+                     "(first 300 trials); dashed: the paper's 18 deg maximum. " +
+                         ClippingText(signed_errors, 4, 7, 40.0)});
   figures.push_back(
       {RenderGnuplotFigure(dir,
                            {"noise_sweep", SweepScript(VariantNames(d), m.at("sweep_trials").get<int>()), 1350, 520}),

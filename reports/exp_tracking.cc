@@ -398,7 +398,7 @@ std::vector<HtmlTable> TrackingTables(const Json& m) {
 std::string TrackingSeriesScript() {
   std::ostringstream p;
   p << "set title 'One sequence at 7.5 mm: refined per frame against the tracker'\nset xlabel 'frame'\n"
-    << "set ylabel 'error (deg)'\nset key top right\nplot"
+    << "set ylabel 'error (deg)'\nset key below horizontal\nplot"
     << " 'data/tracking_series.dat' using 1:2 with lines lw 1.5 lc rgb '#d95f02' title 'refined wrist',"
     << " '' using 1:3 with lines lw 2 lc rgb '#1b9e77' title 'tracked wrist',"
     << " '' using 1:4 with lines dt 2 lc rgb '#d95f02' title 'refined little finger',"
@@ -429,8 +429,8 @@ std::vector<std::string> TrackingParagraphs(const ExperimentContext& ctx, const 
       "sigma as the marker noise and one of two motion models: a random walk of 5 mm, 3 deg and 5 deg per frame "
       "(tracked), or a constant velocity whose change per frame has sd 0.5 mm, 0.3 deg and 0.5 deg "
       "(tracked_constant_velocity; a white-noise acceleration), or the wrist so and the fingers on the random walk "
-      "(tracked_constant_velocity_wrist). The noises are TrackerOptions' defaults, set once from the sequences' "
-      "speeds before the first run. The first frame of a sequence has no prior, so the "
+      "(tracked_constant_velocity_wrist). The noises are TrackerOptions' defaults, set from the sequences' "
+      "speeds, not from the errors. The first frame of a sequence has no prior, so the "
       "tracked rows are given over all frames and from frame " +
       std::to_string(kWarmUpFrames) + ".");
   p.push_back(

@@ -34,8 +34,8 @@ struct MethodVariant {
 };
 
 // The four methods, then kGesturePriorVariant: refined with `templates` as its finger prior
-// (docs/fitter.md, "Finger prior"; beyond the paper), sigma 10 deg (a round number chosen before the
-// report ran with it; docs/reports.md has the sensitivity), uniform weight 0.5. Its trials are the
+// (docs/fitter.md, "Finger prior"; beyond the paper), sigma 10 deg (a round number, not tuned on
+// the report's errors; docs/reports.md has the sensitivity), uniform weight 0.5. Its trials are the
 // templates in the noise section, so an upper bound on what such a prior gives.
 inline const std::string kGesturePriorVariant = "refined_gesture_prior";
 std::vector<MethodVariant> MethodVariants(const std::vector<HandPose>& templates,

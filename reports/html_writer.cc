@@ -20,6 +20,9 @@ figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.85em; color: #555; max-width: 900px; }
 .meta td { text-align: left; } .unavailable { background: #fff4d6; border: 1px solid #e0b84a; padding: 0.6em; }
 nav li { margin: 0.1em 0; } #image-check { color: #666; font-size: 0.85em; }
+p.lead { font-size: 1.05em; background: #f6f8fa; border-left: 4px solid #4a7ab5; padding: 0.5em 0.8em; }
+p.counts { font-size: 1.15em; } details { margin: 0.5em 0 1em 0; } summary { cursor: pointer; color: #335; }
+figure.headline { width: 48%; margin: 0.5em 1% 0.5em 0; } figure.headline img { width: 100%; }
 )";
 
 // Marks every image once the page (and so every image) has finished loading.
@@ -55,6 +58,55 @@ void WriteTable(std::ostringstream& out, const HtmlTable& table) {
     out << "</tr>\n";
   }
   out << "</table>\n";
+}
+
+// A long table folds away, its caption as the summary.
+void WriteFoldedTable(std::ostringstream& out, const HtmlTable& table) {
+  out << "<details><summary>" << HtmlEscape(table.caption.empty() ? "table" : table.caption) << " ("
+      << table.rows.size() << " rows)</summary>\n";
+  WriteTable(out, table);
+  out << "</details>\n";
+}
+
+void WriteFigure(std::ostringstream& out, const HtmlFigure& f, const std::string& css_class = "",
+                 const std::string& link = "") {
+  out << "<figure" << (css_class.empty() ? "" : " class=\"" + css_class + "\"") << ">"
+      << (link.empty() ? "" : "<a href=\"#" + HtmlEscape(link) + "\">") << "<img src=\"" << HtmlEscape(f.src)
+      << "\" alt=\"" << HtmlEscape(f.caption) << "\">" << (link.empty() ? "" : "</a>") << "<figcaption>"
+      << HtmlEscape(f.caption) << "</figcaption></figure>\n";
+}
+
+void WriteSection(std::ostringstream& out, const ReportSection& s) {
+  out << "<section id=\"" << HtmlEscape(s.id) << "\">\n<h2>" << HtmlEscape(s.title) << "</h2>\n";
+  if (!s.unavailable.empty()) {
+    out << "<p class=\"unavailable\">Section unavailable: " << HtmlEscape(s.unavailable) << "</p>\n";
+  }
+  if (!s.lead.empty()) out << "<p class=\"lead\">" << HtmlEscape(s.lead) << "</p>\n";
+  for (const HtmlFigure& f : s.figures) WriteFigure(out, f);
+  for (const std::string& p : s.paragraphs) out << "<p>" << HtmlEscape(p) << "</p>\n";
+  for (const HtmlTable& t : s.tables) {
+    if (!s.front && t.rows.size() > kFoldRows) {
+      WriteFoldedTable(out, t);
+    } else {
+      WriteTable(out, t);
+    }
+  }
+  out << "</section>\n";
+}
+
+void WriteRunTable(std::ostringstream& out, const ReportMeta& meta) {
+  HtmlTable info;
+  info.caption = "What was run";
+  info.rows = {{"mode", meta.quick ? "quick (--quick: fewer trials, same code)" : "full"},
+               {"seed", std::to_string(meta.seed)},
+               {"version (git describe)", meta.version},
+               {"machine", meta.cpu_model + ", " + std::to_string(meta.cores) + " cores"},
+               {"date (UTC)", meta.date_utc},
+               {"run time", FormatNumber(meta.run_time_s, 1) + " s"},
+               {"command", meta.command}};
+  out << "<div class=\"meta\">";
+  WriteTable(out, info);
+  out << "</div>\n<div id=\"image-check\">images: not checked (JavaScript off)</div>\n";
 }
 
 }  // namespace
@@ -95,36 +147,27 @@ std::string RenderReportHtml(const ReportMeta& meta, const std::vector<ReportSec
       << "<title>" << HtmlEscape(meta.title) << "</title>\n<style>" << kStyle << "</style>\n"
       << "<script>" << kImageCheckScript << "</script>\n</head>\n<body>\n"
       << "<h1>" << HtmlEscape(meta.title) << "</h1>\n";
-  HtmlTable info;
-  info.caption = "Run";
-  info.rows = {{"mode", meta.quick ? "quick (--quick: fewer trials, same code)" : "full"},
-               {"seed", std::to_string(meta.seed)},
-               {"version (git describe)", meta.version},
-               {"machine", meta.cpu_model + ", " + std::to_string(meta.cores) + " cores"},
-               {"date (UTC)", meta.date_utc},
-               {"run time", FormatNumber(meta.run_time_s, 1) + " s"},
-               {"command", meta.command}};
-  out << "<div class=\"meta\">";
-  WriteTable(out, info);
-  out << "</div>\n<div id=\"image-check\">images: not checked (JavaScript off)</div>\n";
+  WriteRunTable(out, meta);
+  if (!meta.targets_counts.empty()) {
+    out << "<p class=\"counts\"><b>Targets:</b> " << HtmlEscape(meta.targets_counts) << "</p>\n";
+  }
+  for (const ReportSection& s : sections) {
+    if (s.front) WriteSection(out, s);
+  }
+  if (!meta.headline.empty()) {
+    out << "<section id=\"headline\">\n<h2>Headline figures</h2>\n";
+    for (const HeadlineFigure& h : meta.headline) WriteFigure(out, h.figure, "headline", h.section_id);
+    out << "</section>\n";
+  }
   out << "<nav><h2>Contents</h2><ol>\n";
   for (const ReportSection& s : sections) {
+    if (s.front) continue;
     out << "<li><a href=\"#" << HtmlEscape(s.id) << "\">" << HtmlEscape(s.title) << "</a>"
         << (s.unavailable.empty() ? "" : " (unavailable)") << "</li>\n";
   }
   out << "</ol></nav>\n";
   for (const ReportSection& s : sections) {
-    out << "<section id=\"" << HtmlEscape(s.id) << "\">\n<h2>" << HtmlEscape(s.title) << "</h2>\n";
-    if (!s.unavailable.empty()) {
-      out << "<p class=\"unavailable\">Section unavailable: " << HtmlEscape(s.unavailable) << "</p>\n";
-    }
-    for (const std::string& p : s.paragraphs) out << "<p>" << HtmlEscape(p) << "</p>\n";
-    for (const HtmlFigure& f : s.figures) {
-      out << "<figure><img src=\"" << HtmlEscape(f.src) << "\" alt=\"" << HtmlEscape(f.caption) << "\">"
-          << "<figcaption>" << HtmlEscape(f.caption) << "</figcaption></figure>\n";
-    }
-    for (const HtmlTable& t : s.tables) WriteTable(out, t);
-    out << "</section>\n";
+    if (!s.front) WriteSection(out, s);
   }
   out << "<p style=\"color:#888;font-size:0.8em\">Every number in these tables is also in metrics.json; the "
          "figures' data and gnuplot scripts are under data/ and plots/.</p>\n</body>\n</html>\n";

@@ -1,8 +1,10 @@
 #pragma once
-// The report page: DIR/index.html with a header (seed, version, machine, date, run time), a
-// table of contents and one section per figure (its PNGs, its tables with the paper's number
-// beside ours). The page is self-contained (inline CSS, no network) and carries a small inline
-// script that, on window load, marks every <img> data-load="ok"/"failed" and fills
+// The report page: DIR/index.html, read top-down. First what was run (mode, seed, version, machine,
+// date, run time), the count of targets met and missed, the front sections (changes since a
+// baseline, the targets table) and the headline figures; then the contents and one section per
+// experiment: its lead (what it is, what the paper found, what we find), its figures, its notes and
+// its tables (a table of more than kFoldRows rows folds into <details>). The page is self-contained (inline CSS, no
+// network) and carries a small inline script that, on window load, marks every <img> data-load="ok"/"failed" and fills
 // <div id="image-check" data-total data-loaded data-failed>, so a headless browser's dumped
 // DOM shows whether every figure loaded (tests/reports/report_html_chromium_test.cc).
 
@@ -27,15 +29,28 @@ struct HtmlFigure {
   std::string caption;  // plain text
 };
 
+// Tables with more rows than this fold into <details> (not in front sections).
+inline constexpr size_t kFoldRows = 12;
+
 struct ReportSection {
   std::string id;     // HTML anchor and metrics.json key
   std::string title;  // "Fig. 13 - closed-form IK error"
+  // Two or three plain sentences opening the section: what the experiment is, what the paper found,
+  // what this run finds.
+  std::string lead;
   std::vector<std::string> paragraphs;  // plain text, escaped on output
   std::vector<HtmlFigure> figures;
   std::vector<HtmlTable> tables;
   // Non-empty: the section could not run (e.g. "renderer not built"); shown as a warning.
   std::string unavailable;
   Json metrics = Json::object();  // every number the section's tables show
+  bool front = false;             // shown before the contents (changes since a baseline, the targets)
+};
+
+// A figure shown near the top of the page, linking to its section.
+struct HeadlineFigure {
+  std::string section_id;
+  HtmlFigure figure;
 };
 
 struct ReportMeta {
@@ -48,6 +63,8 @@ struct ReportMeta {
   std::string date_utc;  // ISO 8601
   double run_time_s = 0.0;
   std::string command;
+  std::string targets_counts;            // "14 met, 12 missed, ..." (reports/targets.h TargetCounts)
+  std::vector<HeadlineFigure> headline;  // shown after the front sections
 };
 
 std::string HtmlEscape(const std::string& text);

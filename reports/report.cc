@@ -1,5 +1,6 @@
 #include "reports/report.h"
 
+#include <algorithm>
 #include <memory>
 #include <stdexcept>
 
@@ -9,6 +10,7 @@
 #include "reports/html_writer.h"
 #include "reports/machine_info.h"
 #include "reports/registry.h"
+#include "reports/section_leads.h"
 
 namespace handfit {
 namespace {
@@ -31,6 +33,7 @@ ReportSection RunExperiment(const ProgressLog& log, const Experiment& e, const E
     ReportSection s = e.present(in, data);
     s.id = e.id;
     s.metrics = data.metrics;
+    if (s.lead.empty()) s.lead = SectionLead(e.id, data.metrics);
     log.Line(e.id + ": done");
     return s;
   } catch (const std::exception& ex) {
@@ -51,6 +54,28 @@ std::vector<ReportSection> RunExperiments(const ExperimentInputs& in, std::vecto
     sections.push_back(RunExperiment(in.ctx.log, e, in, failed));
   }
   return sections;
+}
+
+// The five figures shown near the top: the paper's Fig. 10 and the noise sweep (what the markers
+// allow), one Fig. 14 overlay (the fit end to end), the tracking series (what frames add) and the
+// hands section's unmarked joints (what a calibrated hand gives). Those of sections that ran.
+std::vector<HeadlineFigure> HeadlineFigures(const std::vector<ReportSection>& sections) {
+  const std::vector<std::pair<std::string, std::string>> wanted = {{"noise", "plots/fig10_wrist_errors.png"},
+                                                                   {"noise", "plots/noise_sweep.png"},
+                                                                   {"fig14", "fig14/"},
+                                                                   {"tracking", "plots/tracking_series.png"},
+                                                                   {"hands", "plots/hands_unmarked.png"}};
+  std::vector<HeadlineFigure> out;
+  for (const auto& want : wanted) {
+    const std::string& prefix = want.second;
+    for (const ReportSection& s : sections) {
+      if (s.id != want.first) continue;
+      const auto f = std::find_if(s.figures.begin(), s.figures.end(),
+                                  [&prefix](const HtmlFigure& fig) { return fig.src.rfind(prefix, 0) == 0; });
+      if (f != s.figures.end()) out.push_back({want.first, *f});
+    }
+  }
+  return out;
 }
 
 }  // namespace
@@ -93,9 +118,11 @@ ReportSummary RunReport(const ReportOptions& options) {
   targets.tables.push_back(TargetsTable(summary.targets));
   const Json noise_per_gesture = NoiseGestureTargets(metrics);
   if (!noise_per_gesture.empty()) targets.tables.push_back(NoiseGestureTargetsTable(noise_per_gesture));
+  targets.front = true;
   targets.paragraphs.push_back(
-      "The issue's list of expected results, each with the number measured in this run and how far it is from its "
-      "target. Rows marked MISSED are reported as measured, not hidden.");
+      "Each target with the number measured in this run and its margin. Rows marked MISSED are reported as "
+      "measured, not hidden; 'not measured in this mode' marks a target that this run's smaller sample (--quick) "
+      "cannot judge, with the measurement shown (a run without --quick judges it).");
   sections.insert(sections.begin(), targets);
 
   const MachineInfo machine = ReadMachineInfo();
@@ -109,6 +136,8 @@ ReportSummary RunReport(const ReportOptions& options) {
   meta.command = options.command;
   summary.run_time_s = log.ElapsedS();
   meta.run_time_s = summary.run_time_s;
+  meta.targets_counts = TargetCounts(summary.targets);
+  meta.headline = HeadlineFigures(sections);
 
   Json out = Json::object();
   out["format"] = "handfit.report_metrics/1";
@@ -128,6 +157,7 @@ ReportSummary RunReport(const ReportOptions& options) {
   if (baseline) {
     summary.changes = CompareMetrics(&*baseline, out, *thresholds);
     sections.insert(sections.begin(), ChangesSection(*summary.changes, options.baseline));
+    sections.front().front = true;
   }
   summary.index_html = (options.out_dir / "index.html").string();
   WriteTextFile(summary.index_html, RenderReportHtml(meta, sections));

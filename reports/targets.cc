@@ -21,7 +21,7 @@ std::string TargetText(const Target& t) {
 }  // namespace
 
 std::optional<bool> TargetMet(const Target& t) {
-  if (!t.measured || !std::isfinite(*t.measured)) return std::nullopt;
+  if (!t.measured || !std::isfinite(*t.measured) || !t.mode_gap.empty()) return std::nullopt;
   switch (t.kind) {
     case TargetKind::kAtMost: return *t.measured <= t.target;
     case TargetKind::kAtLeast: return *t.measured >= t.target;
@@ -30,7 +30,34 @@ std::optional<bool> TargetMet(const Target& t) {
   return std::nullopt;
 }
 
+TargetStatus StatusOf(const Target& t) {
+  if (!t.mode_gap.empty()) return TargetStatus::kNotMeasuredInThisMode;
+  const std::optional<bool> met = TargetMet(t);
+  if (!met) return TargetStatus::kNotMeasured;
+  return *met ? TargetStatus::kMet : TargetStatus::kMissed;
+}
+
+std::string TargetStatusText(TargetStatus status) {
+  switch (status) {
+    case TargetStatus::kMet: return "met";
+    case TargetStatus::kMissed: return "MISSED";
+    case TargetStatus::kNotMeasured: return "not measured";
+    case TargetStatus::kNotMeasuredInThisMode: return "not measured in this mode";
+  }
+  return "";
+}
+
+std::string TargetCounts(const std::vector<Target>& targets) {
+  std::array<int, 4> n{};
+  for (const Target& t : targets) ++n[static_cast<size_t>(StatusOf(t))];
+  std::string out = std::to_string(n[0]) + " met, " + std::to_string(n[1]) + " missed";
+  if (n[2] > 0) out += ", " + std::to_string(n[2]) + " not measured";
+  if (n[3] > 0) out += ", " + std::to_string(n[3]) + " not measured in this mode";
+  return out;
+}
+
 std::string TargetHowFar(const Target& t) {
+  if (!t.mode_gap.empty()) return "not measured in this mode: " + t.mode_gap;
   if (!t.measured || !std::isfinite(*t.measured)) return "not measured" + (t.note.empty() ? "" : ": " + t.note);
   const double m = *t.measured;
   const std::string unit = t.unit.empty() ? "" : " " + t.unit;
@@ -51,14 +78,16 @@ std::string TargetHowFar(const Target& t) {
 
 HtmlTable TargetsTable(const std::vector<Target>& targets) {
   HtmlTable table;
-  table.caption = "Where the numbers should land (the issue's list), measured in this run";
+  table.caption = "Where the numbers should land, measured in this run (" + TargetCounts(targets) + ")";
   table.header = {"target", "paper", "bound", "measured", "how far", "status"};
   for (const Target& t : targets) {
-    const std::optional<bool> met = TargetMet(t);
+    const TargetStatus status = StatusOf(t);
     table.rows.push_back({t.description, t.paper, TargetText(t),
                           t.measured ? FormatNumber(*t.measured, 4) + (t.unit.empty() ? "" : " " + t.unit) : "n/a",
-                          TargetHowFar(t), !met ? "not measured" : (*met ? "met" : "MISSED")});
-    table.row_classes.push_back(!met ? "note" : (*met ? "met" : "missed"));
+                          TargetHowFar(t), TargetStatusText(status)});
+    table.row_classes.push_back(status == TargetStatus::kMet      ? "met"
+                                : status == TargetStatus::kMissed ? "missed"
+                                                                  : "note");
   }
   return table;
 }
@@ -73,7 +102,13 @@ Json TargetsToJson(const std::vector<Target>& targets) {
     if (t.kind == TargetKind::kNear) j["tolerance"] = t.tolerance;
     j["measured"] = t.measured ? Json(*t.measured) : Json(nullptr);
     j["met"] = met ? Json(*met) : Json(nullptr);
+    const TargetStatus status = StatusOf(t);
+    j["status"] = status == TargetStatus::kMet           ? "met"
+                  : status == TargetStatus::kMissed      ? "missed"
+                  : status == TargetStatus::kNotMeasured ? "not_measured"
+                                                         : "not_measured_in_this_mode";
     if (!t.note.empty()) j["note"] = t.note;
+    if (!t.mode_gap.empty()) j["mode_gap"] = t.mode_gap;
     out[t.id] = j;
   }
   return out;
@@ -95,7 +130,7 @@ std::optional<double> Lookup(const Json& metrics, const std::string& pointer) {
 Target Make(const Json& metrics, const std::string& id, const std::string& description, const std::string& unit,
             TargetKind kind, double target, double tolerance, const std::string& pointer, const std::string& paper,
             const std::string& missing_note) {
-  Target t{id, description, unit, kind, target, tolerance, Lookup(metrics, pointer), paper, ""};
+  Target t{id, description, unit, kind, target, tolerance, Lookup(metrics, pointer), paper, "", ""};
   if (!t.measured) t.note = missing_note;
   t.id = id;
   return t;
@@ -119,10 +154,7 @@ void AddHandsTargets(const Json& m, std::vector<Target>* t) {
       Make(m, "hands_calibration_time_200", "subject calibration from a 200-frame range of motion, median time", "s",
            TargetKind::kAtMost, 1.0, 0, "/hands/speed/calibration_median_s", "-", no_hands);
   const std::optional<double> frames = Lookup(m, "/hands/speed/calibration_frames");
-  if (frames && *frames != 200) {
-    time.measured.reset();
-    time.note = "this mode calibrates from " + FormatNumber(*frames, 0) + " frames (the full report uses 200)";
-  }
+  if (frames && *frames < 200) time.mode_gap = FormatNumber(*frames, 0) + " frames where 200 are required";
   t->push_back(time);
   t->push_back(Make(m, "hands_fit_time_ratio", "fit time per frame, calibrated / default hand (refined)", "",
                     TargetKind::kAtMost, 1.2, 0, "/hands/speed/fit_time_ratio_calibrated_to_default", "-", no_hands));
@@ -153,6 +185,12 @@ std::vector<Target> CollectTargets(const Json& m) {
   }
   t.push_back(Make(m, "noise_trials_7_5", "trials at 7.5 mm marker noise (per method)", "", TargetKind::kAtLeast, 1000, 0,
                    "/noise/trials", "not stated", no_fitter));
+  // A maximum over fewer trials than the target's can only grow with more: a bound it already
+  // crosses is missed, one it stays under is not established.
+  const std::optional<double> noise_trials = Lookup(m, "/noise/trials");
+  const std::string few_trials =
+      noise_trials && *noise_trials < 1000 ? FormatNumber(*noise_trials, 0) + " trials where 1000 are required" : "";
+  t.back().mode_gap = few_trials;
   // refined_gesture_prior: refined with the nine gestures as a finger prior - the protocol's own
   // poses, so the label says so (reports/exp_noise.cc, docs/fitter.md "Finger prior").
   for (const char* method : {"paper", "exact", "refined", "generic", "refined_gesture_prior"}) {
@@ -166,6 +204,9 @@ std::vector<Target> CollectTargets(const Json& m) {
     t.push_back(Make(m, "noise_7_5_little_max_" + mm, "7.5 mm marker noise, " + label + ": max little-finger joint error",
                      "deg", TargetKind::kAtMost, 18.0, 0, "/noise/" + mm + "/L7.5mm/little_max_deg/max", "about 18 deg",
                      no_fitter));
+    for (size_t k = t.size() - 2; k < t.size(); ++k) {
+      if (TargetMet(t[k]).value_or(false)) t[k].mode_gap = few_trials;
+    }
   }
   t.push_back(Make(m, "gestures_noise_free_markers", "gesture recognition, noise-free markers (refined)", "%",
                    TargetKind::kAtLeast, 100.0, 0, "/gestures/refined/L0.0mm/accuracy_percent", "not measured",

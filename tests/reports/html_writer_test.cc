@@ -39,19 +39,78 @@ TEST(RenderReportHtml, HasSectionsImagesMetaAndImageCheck) {
 }
 
 TEST(TargetMet, KindsAndMissing) {
-  Target at_most{"a", "a", "deg", TargetKind::kAtMost, 2.0, 0.0, 1.5, "", ""};
+  Target at_most{"a", "a", "deg", TargetKind::kAtMost, 2.0, 0.0, 1.5, "", "", ""};
   EXPECT_TRUE(*TargetMet(at_most));
   at_most.measured = 2.5;
   EXPECT_FALSE(*TargetMet(at_most));
   EXPECT_NE(TargetHowFar(at_most).find("0.500 deg over"), std::string::npos) << TargetHowFar(at_most);
-  Target near{"b", "b", "deg", TargetKind::kNear, 1.5, 0.5, 1.9, "", ""};
+  Target near{"b", "b", "deg", TargetKind::kNear, 1.5, 0.5, 1.9, "", "", ""};
   EXPECT_TRUE(*TargetMet(near));
-  Target at_least{"c", "c", "%", TargetKind::kAtLeast, 99.0, 0.0, std::nullopt, "", "renderer not built"};
+  Target at_least{"c", "c", "%", TargetKind::kAtLeast, 99.0, 0.0, std::nullopt, "", "renderer not built", ""};
   EXPECT_FALSE(TargetMet(at_least).has_value());
   EXPECT_NE(TargetHowFar(at_least).find("renderer not built"), std::string::npos);
   const Json j = TargetsToJson({at_most, near, at_least});
   EXPECT_EQ(j["a"]["met"], false);
+  EXPECT_EQ(j["a"]["status"], "missed");
   EXPECT_TRUE(j["c"]["measured"].is_null());
+  EXPECT_EQ(j["c"]["status"], "not_measured");
+}
+
+// A quick run's smaller sample is neither met nor missed: the measurement stays, the status says why.
+TEST(TargetMet, NotMeasuredInThisModeKeepsTheMeasurement) {
+  Target trials{"t", "trials", "", TargetKind::kAtLeast, 1000, 0.0, 100, "", "", "100 trials where 1000 are required"};
+  EXPECT_FALSE(TargetMet(trials).has_value());
+  EXPECT_EQ(StatusOf(trials), TargetStatus::kNotMeasuredInThisMode);
+  EXPECT_EQ(TargetHowFar(trials), "not measured in this mode: 100 trials where 1000 are required");
+  const Json j = TargetsToJson({trials});
+  EXPECT_EQ(j["t"]["status"], "not_measured_in_this_mode");
+  EXPECT_EQ(j["t"]["measured"], 100.0);
+  const HtmlTable table = TargetsTable({trials});
+  EXPECT_EQ(table.rows[0][5], "not measured in this mode");
+  EXPECT_EQ(table.row_classes[0], "note");
+  Target met{"m", "m", "deg", TargetKind::kAtMost, 2.0, 0.0, 1.0, "", "", ""};
+  Target missed{"x", "x", "deg", TargetKind::kAtMost, 2.0, 0.0, 3.0, "", "", ""};
+  EXPECT_EQ(TargetCounts({trials, met, missed, missed}), "1 met, 2 missed, 1 not measured in this mode");
+}
+
+// The page reads top-down: the run, the count, the front sections and the headline figures before the
+// contents; a section's lead before its figures; a long table folded, a short one not.
+TEST(RenderReportHtml, FrontSectionsHeadlineLeadAndFoldedTables) {
+  ReportMeta meta;
+  meta.targets_counts = "3 met, 1 missed";
+  ReportSection targets;
+  targets.id = "targets";
+  targets.title = "Targets";
+  targets.front = true;
+  HtmlTable long_table{"long", {"k", "v"}, {}, {}};
+  for (size_t i = 0; i <= kFoldRows; ++i) long_table.rows.push_back({std::to_string(i), "x"});
+  targets.tables.push_back(long_table);
+  ReportSection s;
+  s.id = "noise";
+  s.title = "Noise";
+  s.lead = "What it is; what the paper found; what we find.";
+  s.figures.push_back({"plots/fig10.png", "Fig. 10"});
+  s.tables = {long_table, {"short", {"k"}, {{"1"}}, {}}};
+  meta.headline.push_back({"noise", s.figures[0]});
+  const std::string html = RenderReportHtml(meta, {targets, s});
+  const size_t counts = html.find("3 met, 1 missed"), front = html.find("<section id=\"targets\">");
+  const size_t headline = html.find("<a href=\"#noise\"><img src=\"plots/fig10.png\""), nav = html.find("<nav>");
+  const size_t lead = html.find("<p class=\"lead\">What it is"), section = html.find("<section id=\"noise\">");
+  ASSERT_NE(counts, std::string::npos);
+  ASSERT_NE(front, std::string::npos);
+  ASSERT_NE(headline, std::string::npos);
+  ASSERT_NE(lead, std::string::npos);
+  EXPECT_LT(counts, front);
+  EXPECT_LT(front, headline);
+  EXPECT_LT(headline, nav);
+  EXPECT_LT(nav, section);
+  EXPECT_LT(section, lead);
+  EXPECT_LT(lead, html.find("<img src=\"plots/fig10.png\"", section));
+  // The front section's long table is shown, the section's folds; the short one does not.
+  EXPECT_EQ(html.find("<details>"), html.find("<details>", section));
+  EXPECT_NE(html.find("<details><summary>long (13 rows)</summary>", section), std::string::npos);
+  EXPECT_EQ(html.find("<details><summary>short"), std::string::npos);
+  EXPECT_EQ(html.find("<li><a href=\"#targets\">"), std::string::npos);  // front sections are not in the contents
 }
 
 // Per-gesture 7.5 mm targets: a gesture is "met" only when its max is strictly below the bound.

@@ -1,6 +1,7 @@
 // The quick report, run once for the whole suite: its headline numbers against the versioned
 // thresholds (tests/reports/report_thresholds.json), its page in headless Chromium (every image
-// must load), and its structure (every section, every target, metrics behind the tables).
+// must load), its structure (every section, every target, metrics behind the tables) and its
+// words (no project history).
 
 #include <sys/wait.h>
 
@@ -181,6 +182,19 @@ void CheckRaysInformTheEndToEndTrack() {
             e2e.at("tracked").at("finger_mean_deg").at("count"));
 }
 
+// The page is a reference for the system as it is: no word of how its development was organised
+// ("the issue's list", "session 8", "round 5", "stage 3"), in any text of it.
+void CheckNoProjectHistoryWords() {
+  const std::string html = ReadText(QuickReport().index_html);
+  const std::regex history(R"((\bissues?\b|\bsessions?\b|\b[Rr]ound [0-9]|\b[Ss]tage [0-9]|\bsprint\b|earlier work))",
+                           std::regex::icase);
+  for (std::sregex_iterator it(html.begin(), html.end(), history), end; it != end; ++it) {
+    const size_t at = static_cast<size_t>(it->position());
+    ADD_FAILURE() << "project-history word '" << it->str() << "' in the page: ..."
+                  << html.substr(at > 60 ? at - 60 : 0, 120) << "...";
+  }
+}
+
 // Runs `command`, returns its stdout and exit code.
 int RunCapture(const std::string& command, std::string& output) {
   FILE* pipe = popen(command.c_str(), "r");
@@ -257,6 +271,10 @@ TEST(QuickReport, MeetsThresholdsAndEveryImageLoadsInChromium) {
   {
     SCOPED_TRACE("end to end, one-view rays inform the fit and the track");
     CheckRaysInformTheEndToEndTrack();
+  }
+  {
+    SCOPED_TRACE("no project-history words in the page");
+    CheckNoProjectHistoryWords();
   }
   {
     SCOPED_TRACE("headless Chromium: every image loads");
