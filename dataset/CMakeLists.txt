@@ -8,7 +8,7 @@ handfit_add_library(NAME handfit_dataset
        dataset_index.cc generator.cc verify.cc verify_sample.cc sha256.cc
   PUBLIC handfit::renderer handfit::vision handfit::hand Threads::Threads
   PRIVATE OpenSSL::Crypto PkgConfig::LIBDEFLATE)
-# The scene layer (rig geometry, ground truth) may land after this file.
+# Links the scene layer (rig geometry, ground truth) when the build has it.
 if(TARGET handfit_scenes)
   target_link_libraries(handfit_dataset PUBLIC handfit::scenes)
 endif()

@@ -9,7 +9,7 @@
 // the set-up for each of its trial runs, so without a warm-up that one-off cost lands in the
 // per-iteration time of short runs (the floor at 640x480 read 25 ms/pair, at 1280x960 13 ms).
 // BM_VsFloor interleaves one floor pair and one pair of ours per iteration (the same load for
-// both) and reports ours / floor as `ratio` (issue target: <= 1.5).
+// both) and reports ours / floor as `ratio` (target: <= 1.5, docs/renderer.md "Speed").
 //
 // Counters: pairs/s (stereo pairs per second), and per pair: draw_ms (draw calls + glFinish),
 // readback_ms (glReadPixels + RGBA split), upload_ms.

@@ -92,7 +92,7 @@ TEST(CmdFit, BatchWithOneBadLineFitsTheOthers) {
   EXPECT_NE(ReadText(dir / "out.jsonl").find("furlong"), std::string::npos);
 }
 
-// The "checked by": thousands of marker sets from hands whose proportions differ from the
+// Robustness of `fit` on batches: thousands of marker sets from hands whose proportions differ from the
 // model (uniform 0.8-1.25, each finger 0.85-1.15 on top), with +-3 mm noise and every 40th set missing
 // its ring tip, fitted in one batch: every line a pose, no NaN, no null angle, and the fitted markers
 // still near the measured ones (the model is the wrong hand, so not exact).

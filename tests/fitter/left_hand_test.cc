@@ -20,7 +20,7 @@ namespace {
 
 using ::testing::HasSubstr;
 
-constexpr double kMirrorTolMm = 1e-6;  // the bound for mirrored fits
+constexpr double kMirrorTolMm = 1e-6;  // a left fit is the right fit mirrored: only rounding may differ
 
 void ExpectMirrored(const FitResult& right, const FitResult& left, const HandModel& left_model) {
   ASSERT_EQ(left.status, right.status) << left.message;

@@ -94,7 +94,7 @@ Mesh MarkersOnly(const Mesh& mesh) {
 }
 
 
-// Issue tolerances.
+// The scenes' accuracy targets (docs/renderer.md "Accuracy").
 constexpr double kCentroidTolPx = 0.25;
 constexpr double kDepthTolMm = 0.5;
 constexpr double kTriangulationTolMm = 0.5;
@@ -441,7 +441,7 @@ TEST_F(SceneGl, TriangulatedMaskCentroidsMatchTrueMarkers) {
   EXPECT_LT(exact_ellipse.max, 0.05);
 }
 
-// The issue's wording taken literally: every wholly visible marker triangulated from the
+// The strict triangulation check: every wholly visible marker triangulated from the
 // scene's native-resolution mask centroids within 0.5 mm. Measured at f = 800 px: 68 whole markers,
 // rms 0.155 mm, max 0.376 mm (seeds 2000-2007, both rigs). At f = 600 px it missed (max 0.74 mm):
 // the binary mask's pixel quantisation of a ~110-pixel disc, one pixel of disparity being 3.5 mm of

@@ -22,7 +22,7 @@
 namespace handfit {
 namespace {
 
-// Issue targets (3-D marker error against ground truth, camera-1 frame).
+// Targets (docs/vision.md; 3-D marker error against ground truth, camera-1 frame).
 constexpr double kRmsTolMm = 0.5;
 constexpr double kMaxTolMm = 2.0;
 constexpr double kNoisyRmsTolMm = 1.0;  // with Gaussian pixel noise sigma = 5/255
