@@ -93,7 +93,6 @@ Mesh MarkersOnly(const Mesh& mesh) {
   return FilterByLabel(mesh, [](uint8_t label) { return label >= kLabelFirstMarker; });
 }
 
-
 // The scenes' accuracy targets (docs/renderer.md "Accuracy").
 constexpr double kCentroidTolPx = 0.25;
 constexpr double kDepthTolMm = 0.5;
