@@ -116,7 +116,7 @@ struct RenderConfig {
 };
 
 struct OutputConfig {
-  int png_compression = 1;       // zlib level 0..9 for every PNG (docs/datasets.md: why 1)
+  int png_compression = 1;  // deflate level 0..9 of the RGB PNGs; depth and masks: DeflateLevelForRuns (png_codec.h)
   double depth_units_per_mm = 10.0;  // 16-bit depth PNG value = round(depth_mm * this); 0 = background
 };
 

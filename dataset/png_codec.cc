@@ -108,8 +108,11 @@ std::string EncodePngDepth16(const ImageDepth32f& depth_mm, double units_per_mm,
   thread_local std::vector<uint8_t> big_endian;
   big_endian.resize(2 * depth_mm.data.size());
   for (size_t i = 0; i < depth_mm.data.size(); ++i) {
-    const double v = std::round(static_cast<double>(depth_mm.data[i]) * units_per_mm);
-    const auto value = static_cast<uint16_t>(std::clamp(v, 0.0, 65535.0));
+    // round(clamp(x)) = clamp(round(x)) here; std::round of x in [0, 65535] without the libm
+    // call: trunc plus one when the (exact) fraction is at least a half, bit for bit the same.
+    const double x = std::clamp(static_cast<double>(depth_mm.data[i]) * units_per_mm, 0.0, 65535.0);
+    const auto whole = static_cast<uint32_t>(x);
+    const auto value = static_cast<uint16_t>(whole + (x - whole >= 0.5 ? 1 : 0));
     big_endian[2 * i] = static_cast<uint8_t>(value >> 8);
     big_endian[2 * i + 1] = static_cast<uint8_t>(value);
   }

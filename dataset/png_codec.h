@@ -12,6 +12,11 @@
 
 namespace handfit::dataset {
 
+// The deflate level for the depth and mask images when `level` is asked for: on their long runs
+// of one value libdeflate's level 2 is faster than its level 1 and no larger (docs/datasets.md,
+// "Where the time goes"), so 1 becomes 2; other levels stay.
+inline int DeflateLevelForRuns(int level) { return level == 1 ? 2 : level; }
+
 // `compression`: deflate level 0 (stored) .. 9; std::invalid_argument outside.
 std::string EncodePngRgb(const ImageRgb8& image, int compression);
 std::string EncodePngGray8(const ImageGray8& image, int compression);

@@ -181,12 +181,14 @@ std::vector<EncodedFile> EncodeSample(const SampledScene& scene,
   auto t0 = std::chrono::steady_clock::now();
   std::vector<EncodedFile> files;
   const int level = output.png_compression;
+  const int runs_level = DeflateLevelForRuns(level);
+  const double units = output.depth_units_per_mm;
   files.push_back({"left.png", EncodePngRgb(rendered.left.rgb, level)});
-  files.push_back({"left_depth.png", EncodePngDepth16(rendered.left.depth_mm, output.depth_units_per_mm, level)});
-  files.push_back({"left_mask.png", EncodePngGray8(rendered.left.mask, level)});
+  files.push_back({"left_depth.png", EncodePngDepth16(rendered.left.depth_mm, units, runs_level)});
+  files.push_back({"left_mask.png", EncodePngGray8(rendered.left.mask, runs_level)});
   files.push_back({"right.png", EncodePngRgb(rendered.right.rgb, level)});
-  files.push_back({"right_depth.png", EncodePngDepth16(rendered.right.depth_mm, output.depth_units_per_mm, level)});
-  files.push_back({"right_mask.png", EncodePngGray8(rendered.right.mask, level)});
+  files.push_back({"right_depth.png", EncodePngDepth16(rendered.right.depth_mm, units, runs_level)});
+  files.push_back({"right_mask.png", EncodePngGray8(rendered.right.mask, runs_level)});
   if (timing) timing->png_s += Seconds(t0);
   t0 = std::chrono::steady_clock::now();
   Json truth = SampleTruthToJson(scene, rendered, count);

@@ -58,7 +58,8 @@ struct EncodeTiming {
 Json SampleTruthToJson(const SampledScene& scene, const RenderedSample& rendered, uint64_t count);
 
 // Encodes every file of the sample except calib.yml (written by OpenCV FileStorage straight to
-// its file by WriteSample). `png_compression` is the zlib level.
+// its file by WriteSample). `png_compression` is the deflate level of the RGB images; the depth
+// and mask images use DeflateLevelForRuns of it (dataset/png_codec.h).
 std::vector<EncodedFile> EncodeSample(const SampledScene& scene,
                                       const RenderedSample& rendered,
                                       const OutputConfig& output,

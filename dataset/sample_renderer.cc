@@ -201,17 +201,23 @@ void AddImageNoise(double sigma, uint64_t seed, ImageRgb8* image) {
   std::array<int, 4096> offsets{};
   for (int i = 0; i < 4096; ++i) offsets[i] = static_cast<int>(std::lround(sigma * kQuantiles[i]));
   Rng rng(seed);
-  uint64_t bits = 0;
-  int left = 0;
-  for (uint8_t& v : image->data) {
-    if (left == 0) {
-      bits = rng();
-      left = 5;  // five 12-bit slices per 64-bit draw
-    }
-    const int noisy = v + offsets[bits & 4095];
-    bits >>= 12;
-    --left;
-    v = static_cast<uint8_t>(std::clamp(noisy, 0, 255));
+  // Five 12-bit slices per 64-bit draw, lowest first, one per byte in order. Whole groups of five
+  // bytes take one draw each without a per-byte branch (the hot loop: ~1.8 M bytes per sample).
+  const auto noisy = [&](uint8_t v, uint64_t slice) { return static_cast<uint8_t>(std::clamp(v + offsets[slice], 0, 255)); };
+  uint8_t* v = image->data.data();
+  const size_t n = image->data.size();
+  size_t i = 0;
+  for (; i + 5 <= n; i += 5) {
+    const uint64_t bits = rng();
+    v[i] = noisy(v[i], bits & 4095);
+    v[i + 1] = noisy(v[i + 1], (bits >> 12) & 4095);
+    v[i + 2] = noisy(v[i + 2], (bits >> 24) & 4095);
+    v[i + 3] = noisy(v[i + 3], (bits >> 36) & 4095);
+    v[i + 4] = noisy(v[i + 4], (bits >> 48) & 4095);
+  }
+  if (i < n) {
+    uint64_t bits = rng();
+    for (; i < n; ++i, bits >>= 12) v[i] = noisy(v[i], bits & 4095);
   }
 }
 
