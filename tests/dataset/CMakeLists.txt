@@ -3,6 +3,7 @@ handfit_add_test(NAME dataset/scene_sampler_test SRCS scene_sampler_test.cc LIBS
 handfit_add_test(NAME dataset/output_layout_test SRCS output_layout_test.cc LIBS handfit::dataset)
 handfit_add_test(NAME dataset/tar_io_test SRCS tar_io_test.cc LIBS handfit::dataset)
 handfit_add_test(NAME dataset/png_codec_test SRCS png_codec_test.cc LIBS handfit::dataset)
+handfit_add_test(NAME dataset/image_noise_test SRCS image_noise_test.cc LIBS handfit::dataset)
 if(HANDFIT_GL_TESTS)
   # Spawn the CLI: determinism, shards + merge, SIGKILL + --resume, verify on damaged datasets.
   handfit_add_test(NAME dataset/dataset_cli_gltest SRCS dataset_cli_gltest.cc LIBS handfit::dataset)

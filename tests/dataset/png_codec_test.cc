@@ -3,6 +3,8 @@
 
 #include "dataset/png_codec.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -40,15 +42,16 @@ TEST(PngCodec, RgbGreyAndDepthRoundTripExactly) {
   EXPECT_EQ(mask_back.data, mask.data);
 
   // 16-bit depth is stored linearly: no gamma may touch it. Values span 0..65535.
-  ImageDepth32f depth_mm(5, 4);
-  const std::vector<float> mm = {0, 0.25F, 1, 255.5F, 256, 1000, 4095.75F, 16383.75F, 16000, 123.25F};
+  ImageDepth32f depth_mm(5, 6);
+  const std::vector<float> mm = {0, 0.25F, 1, 255.5F, 256, 1000, 4095.75F, 16383.75F, 16000, 123.25F,
+                                 0.125F, 2.625F, 16383.875F, -1, 20000};  // exact halves, below 0, above 65535
   for (size_t i = 0; i < depth_mm.data.size(); ++i) depth_mm.data[i] = mm[i % mm.size()];
   int w = 0, h = 0;
   std::vector<uint16_t> units;
   ASSERT_TRUE(DecodePng16(EncodePngDepth16(depth_mm, 4.0, 6), &w, &h, &units));
   ASSERT_EQ(units.size(), depth_mm.data.size());
   for (size_t i = 0; i < units.size(); ++i) {
-    EXPECT_EQ(units[i], static_cast<uint16_t>(std::min(65535.0, std::round(depth_mm.data[i] * 4.0)))) << i;
+    EXPECT_EQ(units[i], static_cast<uint16_t>(std::clamp(std::round(depth_mm.data[i] * 4.0), 0.0, 65535.0))) << i;
   }
 }
 
