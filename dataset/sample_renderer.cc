@@ -203,7 +203,9 @@ void AddImageNoise(double sigma, uint64_t seed, ImageRgb8* image) {
   Rng rng(seed);
   // Five 12-bit slices per 64-bit draw, lowest first, one per byte in order. Whole groups of five
   // bytes take one draw each without a per-byte branch (the hot loop: ~1.8 M bytes per sample).
-  const auto noisy = [&](uint8_t v, uint64_t slice) { return static_cast<uint8_t>(std::clamp(v + offsets[slice], 0, 255)); };
+  const auto noisy = [&](uint8_t v, uint64_t slice) {
+    return static_cast<uint8_t>(std::clamp(v + offsets[slice], 0, 255));
+  };
   uint8_t* v = image->data.data();
   const size_t n = image->data.size();
   size_t i = 0;
@@ -236,6 +238,7 @@ SampleRenderer::SampleRenderer(const DatasetConfig& config, std::vector<std::str
   DefaultSampleMeshModel();
   RendererOptions options;
   options.msaa_samples = config.render.msaa_samples;
+  options.msaa_edges_only = true;  // anti-aliasing only where it changes pixels (docs/datasets.md, "Speed")
   renderer_ = std::make_unique<Renderer>(options);
 }
 

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/check.h"
+#include "renderer/msaa_edges.h"
 
 namespace handfit {
 namespace {
@@ -159,6 +160,7 @@ Renderer::Impl::~Impl() {
   glDeleteVertexArrays(1, &empty_vao);
   glDeleteBuffers(1, &vbo);
   glDeleteBuffers(1, &ibo);
+  if (ibo_edges != 0) glDeleteBuffers(1, &ibo_edges);
   glDeleteTextures(1, &background_texture);
   glDeleteFramebuffers(1, &fbo);
   glDeleteRenderbuffers(1, &rb_color);
@@ -371,12 +373,19 @@ void Renderer::Impl::CacheBackgroundRgb(const Background& background, int width,
   background_rgb_height = height;
 }
 
-void Renderer::Impl::DrawMesh(const Mesh& mesh, GLuint program, const SphereProgram& spheres) {
+void Renderer::Impl::DrawMesh(const Mesh& mesh, GLuint program, const SphereProgram& spheres, bool edges_only) {
   glEnable(GL_DEPTH_TEST);
   glEnable(GL_CULL_FACE);
   glUseProgram(program);
   glBindVertexArray(mesh_vao);
-  glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(mesh.triangles.size() * 3), GL_UNSIGNED_INT, nullptr);
+  if (edges_only) {
+    // The element buffer is the VAO's: switched for this draw, then back.
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_edges);
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(edge_triangles.size() * 3), GL_UNSIGNED_INT, nullptr);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);
+  } else {
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(mesh.triangles.size() * 3), GL_UNSIGNED_INT, nullptr);
+  }
   if (staging_spheres.empty()) return;
   glDisable(GL_CULL_FACE);  // the quads' winding is arbitrary
   glUseProgram(spheres.program);
@@ -456,7 +465,19 @@ PixelBox Renderer::Impl::LabelPass(Frame& frame) {
   return box;
 }
 
-void Renderer::Impl::MsaaRgbPass(Frame& frame, const PixelBox& box) {
+void Renderer::Impl::UploadEdgeTriangles() {
+  if (ibo_edges == 0) glGenBuffers(1, &ibo_edges);
+  glBindVertexArray(empty_vao);  // not to change mesh_vao's element buffer
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_edges);
+  const size_t bytes = edge_triangles.size() * sizeof(Eigen::Vector3i);
+  if (bytes > ibo_edges_capacity_bytes) {
+    ibo_edges_capacity_bytes = std::max(bytes, ibo_edges_capacity_bytes * 3 / 2);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(ibo_edges_capacity_bytes), nullptr, GL_STREAM_DRAW);
+  }
+  if (bytes > 0) glBufferSubData(GL_ELEMENT_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(bytes), edge_triangles.data());
+}
+
+void Renderer::Impl::MsaaRgbPass(Frame& frame, const PixelBox& box, uint8_t* rgb, bool edges_only) {
   using Clock = std::chrono::steady_clock;
   if (box.Empty()) return;
   const Clock::time_point p0 = Clock::now();
@@ -470,7 +491,7 @@ void Renderer::Impl::MsaaRgbPass(Frame& frame, const PixelBox& box) {
   glClearBufferfv(GL_COLOR, 0, clear_rgba.data());
   glClearBufferfv(GL_DEPTH, 0, &kDepthClear);
   DrawBackground(frame.background, 0, 0, frame.Width(), frame.Height());
-  DrawMesh(frame.mesh, frame.lit.program, frame.lit_spheres);
+  DrawMesh(frame.mesh, frame.lit.program, frame.lit_spheres, edges_only);
   glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_ms);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
@@ -485,7 +506,7 @@ void Renderer::Impl::MsaaRgbPass(Frame& frame, const PixelBox& box) {
   glReadBuffer(GL_COLOR_ATTACHMENT0);
   glPixelStorei(GL_PACK_ROW_LENGTH, frame.Width());
   glReadPixels(box.x0, box.y0, box.Width(), box.Height(), GL_RGB, GL_UNSIGNED_BYTE,
-               frame.view.rgb.data.data() + 3 * (static_cast<size_t>(box.y0) * frame.Width() + box.x0));
+               rgb + 3 * (static_cast<size_t>(box.y0) * frame.Width() + box.x0));
   glPixelStorei(GL_PACK_ROW_LENGTH, 0);
   gl::CheckGlError("read-back");
   frame.readback_s += Seconds(p1, Clock::now());
@@ -534,6 +555,31 @@ void Renderer::Impl::PostProcess(Frame& frame, const PixelBox& box, const Revers
     if (depth != nullptr) WindowDepthToCameraZ(depth, reversed.a, reversed.b, begin, end);
   };
   post.Run(frame.Height(), PostChunks(frame.Pixels()), rows_fn);
+}
+
+void Renderer::Impl::EdgeMsaaPass(Frame& frame, const Eigen::Isometry3d& cam_from_world, double near_mm,
+                                  double r2_max) {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point t0 = Clock::now();
+  RenderedView& view = frame.view;
+  const int width = frame.Width();
+  const PixelBox edge_box = internal::MarkEdgePixels(view.mask.data.data(), view.depth_mm.data.data(), width,
+                                                     frame.Height(), internal::kMsaaEdgeDepthStepMm, &edge_marks);
+  if (edge_box.Empty()) {
+    frame.readback_s += Seconds(t0, Clock::now());
+    return;
+  }
+  edge_triangles.clear();
+  internal::SelectEdgeTriangles(frame.mesh, frame.camera, cam_from_world, near_mm, r2_max, edge_marks, edge_box,
+                                &edge_triangles);
+  UploadEdgeTriangles();
+  edge_msaa_rgb.resize(frame.Pixels() * 3);
+  frame.readback_s += Seconds(t0, Clock::now());
+  // A pixel's resolve depends on its own samples only: the edges' box is enough.
+  MsaaRgbPass(frame, edge_box, edge_msaa_rgb.data(), true);
+  const Clock::time_point t1 = Clock::now();
+  internal::CopyEdgePixels(edge_msaa_rgb.data(), edge_marks, width, edge_box, view.rgb.data.data());
+  frame.readback_s += Seconds(t1, Clock::now());
 }
 
 }  // namespace handfit

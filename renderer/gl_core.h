@@ -85,6 +85,13 @@ struct Renderer::Impl {
   size_t vbo_capacity_bytes = 0;
   size_t ibo_capacity_bytes = 0;
   std::vector<Eigen::Vector3i> uploaded_triangles;
+  // Edge-only multisampling (renderer/msaa_edges.h): the triangles drawn multisampled, their index
+  // buffer, the edge marks and the resolved colour of the edges' box (width wide).
+  GLuint ibo_edges = 0;
+  size_t ibo_edges_capacity_bytes = 0;
+  std::vector<Eigen::Vector3i> edge_triangles;
+  std::vector<uint8_t> edge_marks;
+  std::vector<uint8_t> edge_msaa_rgb;
   std::vector<GpuVertex> staging_vertices;
   // Single-sample framebuffer: colour+label (RGBA8) and depth (float, read back as camera z).
   GLuint fbo = 0;
@@ -125,7 +132,8 @@ struct Renderer::Impl {
   void Upload(const Mesh& mesh, const Eigen::Isometry3d& cam_from_world, double near_mm);
   void DrawBackground(const Background& background, int offset_x, int offset_y, int width, int height);
   // The triangles with `program`, then the uploaded sphere quads with `spheres` (when any).
-  void DrawMesh(const Mesh& mesh, GLuint program, const SphereProgram& spheres);
+  // edges_only: the triangles of ibo_edges (UploadEdgeTriangles) instead of all.
+  void DrawMesh(const Mesh& mesh, GLuint program, const SphereProgram& spheres, bool edges_only = false);
   const LitProgram& Lit(int num_lights, bool per_pixel);
   const SphereProgram& LitSpheres(int num_lights);
   // Sets this frame's uniforms of the label and the lit sphere programs and returns the lit one
@@ -157,8 +165,15 @@ struct Renderer::Impl {
   void ReadSingleSample(Frame& frame, bool label_rgba);
   // Pass 1 of an MSAA render: label and depth, single-sample, unlit; returns the box of pass 2.
   PixelBox LabelPass(Frame& frame);
-  // Pass 2: the RGB image, multisampled, over `box`, resolved and read back into view.rgb.
-  void MsaaRgbPass(Frame& frame, const PixelBox& box);
+  // Pass 2: the RGB image, multisampled, over `box`, resolved and read back into `rgb` (the view's
+  // size; only the box is written). edges_only: the triangles of edge_triangles instead of all.
+  void MsaaRgbPass(Frame& frame, const PixelBox& box, uint8_t* rgb, bool edges_only);
+  // Edge-only multisampling after the single-sample pass and its post-processing (view complete):
+  // marks the edge pixels, selects and uploads their triangles, draws them multisampled over the
+  // edges' box and copies the resolved colour of the edge pixels into view.rgb.
+  void EdgeMsaaPass(Frame& frame, const Eigen::Isometry3d& cam_from_world, double near_mm, double r2_max);
+  // Uploads edge_triangles into ibo_edges.
+  void UploadEdgeTriangles();
   // Without MSAA: one single-sample pass for RGB (lit) or label, and depth.
   void SingleSamplePass(Frame& frame);
   // The CPU post-processing in row chunks: RGBA split into RGB and label, background outside

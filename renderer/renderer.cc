@@ -248,7 +248,12 @@ void Renderer::RenderInto(const Mesh& mesh_in,
   glUseProgram(lit.program);
   lit.camera.Set(camera_values);
   lit.lighting.Set(lighting, cam_from_world);
-  const bool msaa_pass = im.samples > 0 && outputs.rgb;
+  const bool msaa_requested = im.samples > 0 && outputs.rgb;
+  // Edge-only multisampling: a single-sample lit pass first (so the spheres' lit program starts
+  // single-sampled), the multisampled pass after it (RenderEdgesMultisampled).
+  const bool edges_only =
+      msaa_requested && options_.msaa_edges_only && !options_.msaa_whole_view && outputs.mask && outputs.depth;
+  const bool msaa_pass = msaa_requested && !edges_only;
   const Impl::SphereProgram& lit_spheres =
       im.PrepareSpheres(camera_values, lighting, reversed, cam_from_world, msaa_pass ? im.drawn_samples : 0);
   gl::CheckGlError("upload");
@@ -278,7 +283,7 @@ void Renderer::RenderInto(const Mesh& mesh_in,
   frame.readback_s += Seconds(t1, Clock::now());
   if (label_pass) box = im.LabelPass(frame);
   if (msaa_pass) {
-    im.MsaaRgbPass(frame, box);
+    im.MsaaRgbPass(frame, box, view.rgb.data.data(), false);
   } else {
     im.SingleSamplePass(frame);
   }
@@ -286,6 +291,12 @@ void Renderer::RenderInto(const Mesh& mesh_in,
   const Clock::time_point t2 = Clock::now();
   im.PostProcess(frame, box, reversed);
   const Clock::time_point t3 = Clock::now();
+  if (edges_only) {
+    current.emplace(im.context);
+    im.PrepareSpheres(camera_values, lighting, reversed, cam_from_world, im.drawn_samples);
+    im.EdgeMsaaPass(frame, cam_from_world, options_.near_mm, r2_max);
+    current.reset();
+  }
 
   timing_.upload_s = Seconds(t0, t1);
   timing_.draw_s = frame.draw_s;

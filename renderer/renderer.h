@@ -91,6 +91,15 @@ struct RendererOptions {
   // over the whole view (a reference for tests and benchmarks).
   // Depth and mask are the same either way; RGB differs by at most a level (docs/renderer.md).
   bool msaa_whole_view = false;
+  // With multisampling, and RGB, mask and depth all asked for: multisample only where it changes
+  // pixels. A single-sample lit pass gives the mask, the depth and the RGB; the pixels with
+  // another label or a depth step beyond kMsaaEdgeDepthStepMm (renderer/msaa_edges.h) in their
+  // 8-neighbourhood are the edges; only the triangles that can reach an edge pixel (and the
+  // spheres) are drawn multisampled, over the edges' box, and only edge pixels take the resolved
+  // colour. Edge pixels are the full multisampled pass's bytes; the others differ from it by the
+  // resolve's blend across interior triangle edges (docs/renderer.md, "Edge-only multisampling").
+  // Mask and depth are those of the other modes. Ignored with msaa_whole_view.
+  bool msaa_edges_only = false;
   // Where the Lighting model is evaluated. false (default): at the vertices, the display-encoded
   // colour interpolated across each triangle (the procedural hand's triangles cover a few pixels,
   // its marker spheres' about one). true: per pixel (a reference for tests and benchmarks, ~20 %

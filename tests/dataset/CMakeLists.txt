@@ -7,6 +7,7 @@ handfit_add_test(NAME dataset/image_noise_test SRCS image_noise_test.cc LIBS han
 if(HANDFIT_GL_TESTS)
   # Spawn the CLI: determinism, shards + merge, SIGKILL + --resume, verify on damaged datasets.
   handfit_add_test(NAME dataset/dataset_cli_gltest SRCS dataset_cli_gltest.cc LIBS handfit::dataset)
+  handfit_add_test(NAME dataset/msaa_edges_gltest SRCS msaa_edges_gltest.cc LIBS handfit::dataset)
   # The same for --format webdataset, and GNU tar reading its tar files.
   handfit_add_test(NAME dataset/dataset_webdataset_gltest SRCS dataset_webdataset_gltest.cc LIBS handfit::dataset)
 endif()

@@ -64,7 +64,7 @@ TEST(ImageNoise, HasTheRequestedSpreadAndNoBias) {
     sum2 += (v - 128.0) * (v - 128.0);
   }
   const double n = static_cast<double>(image.data.size());
-  EXPECT_NEAR(sum / n, 0.0, 0.02);                // 60000 draws: the mean's sd is ~0.008
+  EXPECT_NEAR(sum / n, 0.0, 0.02);               // 60000 draws: the mean's sd is ~0.008
   EXPECT_NEAR(std::sqrt(sum2 / n), 2.06, 0.05);  // sd 2, plus the rounding's 1/12 variance
 }
 

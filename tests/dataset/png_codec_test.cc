@@ -43,8 +43,9 @@ TEST(PngCodec, RgbGreyAndDepthRoundTripExactly) {
 
   // 16-bit depth is stored linearly: no gamma may touch it. Values span 0..65535.
   ImageDepth32f depth_mm(5, 6);
-  const std::vector<float> mm = {0, 0.25F, 1, 255.5F, 256, 1000, 4095.75F, 16383.75F, 16000, 123.25F,
-                                 0.125F, 2.625F, 16383.875F, -1, 20000};  // exact halves, below 0, above 65535
+  const std::vector<float> mm = {
+      0,     0.25F,   1,      255.5F, 256,        1000, 4095.75F, 16383.75F,
+      16000, 123.25F, 0.125F, 2.625F, 16383.875F, -1,   20000};  // exact halves, below 0, above 65535
   for (size_t i = 0; i < depth_mm.data.size(); ++i) depth_mm.data[i] = mm[i % mm.size()];
   int w = 0, h = 0;
   std::vector<uint16_t> units;
