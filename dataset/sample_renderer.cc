@@ -195,6 +195,20 @@ ImageRgb8 MakeBackgroundImage(const BackgroundSpec& spec, int width, int height,
   return image;
 }
 
+Background RendererBackground(const BackgroundSpec& spec, int width, int height, const ImageRgb8* source_image) {
+  Background background;
+  if (spec.kind == BackgroundSpec::Kind::kSolid || spec.kind == BackgroundSpec::Kind::kGradient) {
+    background.kind =
+        spec.kind == BackgroundSpec::Kind::kSolid ? Background::Kind::kSolid : Background::Kind::kGradient;
+    background.color_top = spec.color_a;
+    background.color_bottom = spec.kind == BackgroundSpec::Kind::kSolid ? spec.color_a : spec.color_b;
+  } else {
+    background.kind = Background::Kind::kImage;
+    background.image = MakeBackgroundImage(spec, width, height, source_image);
+  }
+  return background;
+}
+
 void AddImageNoise(double sigma, uint64_t seed, ImageRgb8* image) {
   if (sigma <= 0) return;
   static const std::array<double, 4096> kQuantiles = MakeNormalQuantiles();
@@ -319,19 +333,9 @@ RenderedSample SampleRenderer::Render(const SampledScene& scene) {
 
   const CameraIntrinsics& cam1 = scene.calibration.camera1;
   const CameraIntrinsics& cam2 = scene.calibration.camera2;
-  // Solid and gradient backgrounds are drawn by the renderer itself; noise and photos are
-  // synthesised here and passed as an image.
-  Background background;
   const BackgroundSpec& bs = scene.background;
-  if (bs.kind == BackgroundSpec::Kind::kSolid || bs.kind == BackgroundSpec::Kind::kGradient) {
-    background.kind = bs.kind == BackgroundSpec::Kind::kSolid ? Background::Kind::kSolid : Background::Kind::kGradient;
-    background.color_top = bs.color_a;
-    background.color_bottom = bs.kind == BackgroundSpec::Kind::kSolid ? bs.color_a : bs.color_b;
-  } else {
-    background.kind = Background::Kind::kImage;
-    const ImageRgb8* source = bs.kind == BackgroundSpec::Kind::kImage ? &BackgroundImage(bs.image_index) : nullptr;
-    background.image = MakeBackgroundImage(bs, cam1.width_px, cam1.height_px, source);
-  }
+  const ImageRgb8* source = bs.kind == BackgroundSpec::Kind::kImage ? &BackgroundImage(bs.image_index) : nullptr;
+  Background background = RendererBackground(bs, cam1.width_px, cam1.height_px, source);
   timing_.background_s = Seconds(t0);
 
   RenderedSample out;

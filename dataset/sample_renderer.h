@@ -41,6 +41,11 @@ std::vector<std::string> ListBackgroundImages(const std::string& dir);
 // The background of one view (both views share it: a backdrop at infinity), width x height.
 ImageRgb8 MakeBackgroundImage(const BackgroundSpec& spec, int width, int height, const ImageRgb8* source_image);
 
+// The renderer's background for a sample's spec (both views): solid and gradient backgrounds are
+// drawn by the renderer itself, noise and photos (`source_image`, kImage only) are synthesised by
+// MakeBackgroundImage and passed as an image.
+Background RendererBackground(const BackgroundSpec& spec, int width, int height, const ImageRgb8* source_image);
+
 // Adds zero-mean Gaussian noise (sd `sigma`, 8-bit units) to every channel, seeded. A 4096-entry
 // quantile table of the standard normal is indexed by 12-bit slices of the generator's output.
 void AddImageNoise(double sigma, uint64_t seed, ImageRgb8* image);

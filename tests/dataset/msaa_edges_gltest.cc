@@ -34,21 +34,6 @@ constexpr double kMaxDifferingFraction = 0.04;
 constexpr double kMaxOver2LevelsFraction = 0.003;
 constexpr double kMaxOver8LevelsFraction = 1e-4;
 
-Background SceneBackground(const SampledScene& scene) {
-  Background background;
-  const BackgroundSpec& bs = scene.background;
-  const CameraIntrinsics& cam = scene.calibration.camera1;
-  if (bs.kind == BackgroundSpec::Kind::kSolid || bs.kind == BackgroundSpec::Kind::kGradient) {
-    background.kind = bs.kind == BackgroundSpec::Kind::kSolid ? Background::Kind::kSolid : Background::Kind::kGradient;
-    background.color_top = bs.color_a;
-    background.color_bottom = bs.kind == BackgroundSpec::Kind::kSolid ? bs.color_a : bs.color_b;
-  } else {
-    background.kind = Background::Kind::kImage;
-    background.image = MakeBackgroundImage(bs, cam.width_px, cam.height_px, nullptr);
-  }
-  return background;
-}
-
 TEST(MsaaEdgesGl, EdgeOnlyEqualsFullMultisamplingAtEdgesAndNearlyElsewhere) {
   if (!OsMesaAvailable()) GTEST_SKIP() << "no OSMesa context";
   DatasetConfig config = LoadDatasetConfig(DefaultConfigPath());
@@ -69,7 +54,8 @@ TEST(MsaaEdgesGl, EdgeOnlyEqualsFullMultisamplingAtEdgesAndNearlyElsewhere) {
     SCOPED_TRACE(::testing::Message() << "sample " << i);
     const SampledScene scene = SampleScene(config, gestures, 0, i);
     const Mesh mesh = sample_renderer.BuildSampleMesh(scene);
-    const Background background = SceneBackground(scene);
+    const CameraIntrinsics& size = scene.calibration.camera1;
+    const Background background = RendererBackground(scene.background, size.width_px, size.height_px, nullptr);
     with_occluders += scene.occluders.empty() ? 0 : 1;
     for (int view = 0; view < 2; ++view) {
       const CameraIntrinsics& camera = view == 0 ? scene.calibration.camera1 : scene.calibration.camera2;
