@@ -6,9 +6,10 @@
 Exit 0 when every number, string and list is equal (within --rel-tol, default 0: bit-equal as
 written), 1 with one line per difference otherwise, 2 on bad input. Left out of the comparison:
 the run's provenance (version, date, machine, command line, run time) and every timing, i.e. a
-key (the last component of its JSON pointer) that ends in _us, _ms, _s or per_s or starts with
-speedup or ms_per (us_per, s_per), a target_met beside such a key, and a target row whose unit is
-a time or a rate (frames/s). Keys present on one side
+key (the last component of its JSON pointer) that ends in _us, _ms, _s or per_s, starts with
+speedup or ms_per (us_per, s_per) or holds time_ratio (a ratio of two times, e.g.
+fit_time_ratio_calibrated_to_default), a target_met beside such a key, and a target row whose
+unit is a time or a rate (frames/s). Keys present on one side
 only are differences.
 Used to show that a change which should not alter results (a refactoring) does not:
 
@@ -23,7 +24,7 @@ import re
 import sys
 
 PROVENANCE = {"/version", "/date_utc", "/machine", "/run_time_s", "/command"}
-TIMING_KEY = re.compile(r"(_us|_ms|_s|per_s)$|^(speedup|us_per|ms_per|s_per)")
+TIMING_KEY = re.compile(r"(_us|_ms|_s|per_s)$|^(speedup|us_per|ms_per|s_per)|time_ratio")
 TIMING_UNITS = {"us", "µs", "ms", "s", "frames/s", "samples/s"}
 
 

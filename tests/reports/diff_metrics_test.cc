@@ -25,6 +25,8 @@ Json Metrics() {
   m["sections"]["e2e_speed"]["msaa4"]["two_workers"]["frames_per_s"] = 99.3;
   m["sections"]["e2e_speed"]["msaa4"]["two_workers"]["target_met"] = true;
   m["sections"]["gestures"]["target_met"] = true;
+  m["sections"]["hands"]["speed"]["fit_time_ratio_calibrated_to_default"] = 1.24;
+  m["sections"]["hands"]["markers"]["L0.0mm"]["calibrated_over_default_unmarked"] = 0.61;
   m["sections"]["gestures"]["labels"] = {"fist", "open"};
   m["targets"]["e2e_frames_per_s_msaa0"] = {{"unit", "frames/s"}, {"target", 60.0}, {"measured", 120.0}};
   m["targets"]["noise_7_5_wrist_max_refined"] = {{"unit", "deg"}, {"target", 12.0}, {"measured", 31.5}};
@@ -61,6 +63,7 @@ TEST_F(DiffMetrics, TimingsAndProvenanceAreIgnored) {
   after["sections"]["e2e_speed"]["msaa4"]["two_workers"]["frames_per_s"] = 50.0;
   after["sections"]["e2e_speed"]["msaa4"]["two_workers"]["target_met"] = false;
   after["targets"]["e2e_frames_per_s_msaa0"]["measured"] = 59.0;
+  after["sections"]["hands"]["speed"]["fit_time_ratio_calibrated_to_default"] = 1.9;  // a ratio of two times
   const testing::CliResult r = Diff(Metrics(), after);
   EXPECT_EQ(r.exit_code, 0) << r.output;
 }
@@ -85,6 +88,9 @@ TEST_F(DiffMetrics, MissingKeyChangedStringAndAccuracyTargetAreDifferences) {
   Json target = Metrics();
   target["targets"]["noise_7_5_wrist_max_refined"]["measured"] = 31.4;
   EXPECT_EQ(Diff(Metrics(), target).exit_code, 1);
+  Json ratio = Metrics();  // a ratio of two errors is a result
+  ratio["sections"]["hands"]["markers"]["L0.0mm"]["calibrated_over_default_unmarked"] = 0.62;
+  EXPECT_EQ(Diff(Metrics(), ratio).exit_code, 1);
   Json met = Metrics();  // not beside a timing: a result
   met["sections"]["gestures"]["target_met"] = false;
   EXPECT_EQ(Diff(Metrics(), met).exit_code, 1);
