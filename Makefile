@@ -16,9 +16,11 @@ BASELINE ?=
 deps:
 	@./scripts/install-deps.sh
 
-# The WebXR generic hand the mesh tests use (npm); without network the tests that need it skip.
+# The WebXR generic hand the mesh tests use and the report page's 3-D viewer (npm); without
+# network the tests that need them skip, and the page says how to get the viewer.
 assets: | deps
 	@./assets/fetch-webxr-hand.sh || echo "make: WebXR hand asset not fetched; tests that need it will skip"
+	@./assets/fetch-model-viewer.sh || echo "make: 3-D viewer not fetched; the report page says so"
 
 $(BUILD)/CMakeCache.txt: | deps
 	cmake -S . -B $(BUILD) $(CMAKE_FLAGS)
@@ -35,7 +37,7 @@ test-cluster: configure
 	cmake --build $(BUILD) -j $(JOBS) --target handfit
 	cd $(BUILD) && HANDFIT_CLUSTER_TEST=1 ctest --output-on-failure -L cluster $(CTEST_FLAGS)
 
-report: build
+report: build assets
 	$(BUILD)/bin/handfit report --out $(REPORT_DIR)
 
 # Exit 1 when a bound in tests/reports/report_thresholds.json is crossed or a bounded metric is missing.

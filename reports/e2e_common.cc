@@ -26,6 +26,42 @@ Rendered RenderAndMeasure(Renderer& renderer, const MarkerDetector& detector, co
   return r;
 }
 
+FrameView ViewOf(const Rendered& r) {
+  FrameView v;
+  v.left = r.scene.left.rgb;
+  v.calibration = r.scene.calibration;
+  v.truth_keypoints_in_cam1 = r.scene.truth.keypoints_in_cam1;
+  for (int k = 0; k < kNumKeypoints; ++k) {
+    v.truth_keypoints_px[k] = ProjectToPixel(v.calibration.camera1, v.truth_keypoints_in_cam1[k]);
+  }
+  for (int m = 0; m < kNumMarkers; ++m) v.detected_left_px[m] = r.markers.diagnostics[m].left_px;
+  v.measured_in_cam1 = r.markers.markers_in_cam1.position_mm;
+  return v;
+}
+
+OverlayFigure FitOverlay(const FrameView& view, const FitResult& fit, const std::string& png,
+                         const std::string& caption, const std::string& label) {
+  OverlayFigure f;
+  f.png = png;
+  f.caption = caption;
+  f.image = view.left;
+  if (fit.status != FitStatus::kFailed) f.overlay.fitted_keypoints_px = ProjectKeypointsLeft(view.calibration, fit);
+  f.overlay.truth_keypoints_px = view.truth_keypoints_px;
+  f.overlay.detected_markers_px = view.detected_left_px;
+  f.overlay.label = label;
+  return f;
+}
+
+SkeletonCase FitCase(const FrameView& view, const FitResult& fit, const std::string& name, const std::string& caption) {
+  SkeletonCase c;
+  c.name = name;
+  c.caption = caption;
+  c.truth_in_cam1 = view.truth_keypoints_in_cam1;
+  if (fit.status != FitStatus::kFailed) c.fit_in_cam1 = fit.keypoints;
+  c.measured_markers_in_cam1 = view.measured_in_cam1;
+  return c;
+}
+
 GestureMatch ClassifyFit(const GestureClassifier& classifier, const FitResult& fit, const MarkerSet& measured) {
   if (fit.status == FitStatus::kFailed) return GestureMatch{};
   return classifier.Classify(fit.pose, MeasuredFingers(measured));

@@ -14,6 +14,8 @@
 #include "renderer/renderer.h"
 #include "reports/e2e_experiments.h"
 #include "reports/pose_errors.h"
+#include "reports/skeleton_model.h"
+#include "reports/skeleton_overlay.h"
 #include "scenes/scene.h"
 #include "scenes/stereo_pipeline.h"
 #include "silhouette/silhouette_refine.h"
@@ -39,6 +41,25 @@ struct Rendered {
 // Renders both views (one renderer: accuracy, not speed, matters here), then detects and
 // triangulates.
 Rendered RenderAndMeasure(Renderer& renderer, const MarkerDetector& detector, const SceneSpec& spec);
+
+// What the page shows of one rendered frame (its overlay and its 3-D view), kept by a compute
+// step for its present step: the left image and what is drawn over it.
+struct FrameView {
+  ImageRgb8 left;
+  KeypointsPx truth_keypoints_px{};  // the true keypoints projected into the left image
+  std::array<Eigen::Vector3d, kNumKeypoints> truth_keypoints_in_cam1{};  // mm
+  std::array<std::optional<Eigen::Vector2d>, kNumMarkers> detected_left_px{};
+  std::array<std::optional<Eigen::Vector3d>, kNumMarkers> measured_in_cam1{};  // triangulated, mm
+  StereoCalibration calibration;
+};
+FrameView ViewOf(const Rendered& r);
+
+// The overlay of `fit` (its skeleton over the truth's, thin and white, over the left image; the
+// detected centroids as crosses), labelled `label` in the image; a failed fit draws the truth only.
+OverlayFigure FitOverlay(const FrameView& view, const FitResult& fit, const std::string& png,
+                         const std::string& caption, const std::string& label);
+// The case for the 3-D view: the truth, `fit` (unless it failed) and the triangulated markers.
+SkeletonCase FitCase(const FrameView& view, const FitResult& fit, const std::string& name, const std::string& caption);
 
 // The silhouette refinement's views of a rendered frame: the hand segmented from the RGB images
 // (background subtraction, never the renderer's mask) and, as visibility evidence, which markers

@@ -2,8 +2,10 @@
 // fitted by every variant; the error of each stage and the fit's error split between the fitter,
 // the markers vision missed and vision's position error.
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "core/stopwatch.h"
 #include "core/units.h"
@@ -163,6 +165,59 @@ void RecordCondition(const ConditionRun& run, const Condition& c, const std::vec
   }
 }
 
+// The frames the page shows (report's rig, noise-free: what the targets read): the first and the
+// one whose refined fit is worst (largest mean finger joint error; a failed fit is worst of all).
+constexpr const char* kShownCondition = "report_rig_noise_free";
+struct ShownFrame {
+  FrameView view;
+  FitResult fit;
+  int frame = 0;
+  double finger_mean_deg = 0;
+};
+struct ShownFrames {
+  std::optional<ShownFrame> first, worst;
+};
+
+void KeepShownFrame(const HandFitter& fitter, const std::vector<E2eVariant>& variants, const Rendered& r, int frame,
+                    const ConditionRun& run, ShownFrames* shown) {
+  const auto refined =
+      std::find_if(variants.begin(), variants.end(), [](const E2eVariant& v) { return v.name == "refined"; });
+  const size_t mi = static_cast<size_t>(refined - variants.begin());
+  FitOptions o;
+  o.record_error_steps = false;
+  const FitResult fit = FitVariant(fitter, *refined, r.markers.Observations(), o);  // as FitFrame fitted it
+  const double error_deg = fit.status == FitStatus::kFailed ? INFINITY : run.per_method[mi].back().pose.finger_mean_deg;
+  const bool worst = !shown->worst || error_deg > shown->worst->finger_mean_deg;
+  if (frame != 0 && !worst) return;
+  const ShownFrame s{ViewOf(r), fit, frame, error_deg};
+  if (frame == 0) shown->first = s;
+  if (worst) shown->worst = s;
+}
+
+std::string ShownLabel(const ShownFrame& s) {
+  return "pose " + std::to_string(s.frame + 1) + ": " +
+         (s.fit.status == FitStatus::kFailed ? std::string("the refined fit failed")
+                                             : "refined, finger error " + FormatNumber(s.finger_mean_deg, 2) + " deg");
+}
+
+void AddShownFrames(const ShownFrames& shown, ExperimentData* d) {
+  if (!shown.first || !shown.worst) return;
+  const std::string what =
+      ": the refined fit (in colour) over the true skeleton (thin, white) on the left image of the report's rig, "
+      "noise-free; crosses: detected marker centroids";
+  d->overlays.push_back(FitOverlay(shown.first->view, shown.first->fit, "e2e_accuracy/first.png",
+                                   "The first random pose" + what, ShownLabel(*shown.first)));
+  if (shown.worst->frame != shown.first->frame) {
+    d->overlays.push_back(FitOverlay(shown.worst->view, shown.worst->fit, "e2e_accuracy/worst.png",
+                                     "The pose whose refined fit is worst" + what, ShownLabel(*shown.worst)));
+  }
+  d->models.push_back(FitCase(shown.worst->view, shown.worst->fit, "e2e_accuracy_worst",
+                              "The worst random pose end to end (report's rig, noise-free), " +
+                                  ShownLabel(*shown.worst) +
+                                  ". Green: the true skeleton; orange: the fit; spheres in the marker colours: the "
+                                  "triangulated markers. Camera-1 frame, seen first from camera 1."));
+}
+
 }  // namespace
 
 ExperimentData ComputeE2eAccuracy(const ExperimentInputs& in) {
@@ -176,6 +231,7 @@ ExperimentData ComputeE2eAccuracy(const ExperimentInputs& in) {
   // from the scenes': one context each keeps both sets of buffers).
   Renderer silhouette_renderer;
   const SilhouetteRefiner refiner(in.fitter.model(), silhouette_renderer);
+  ShownFrames shown;
   for (const Condition& c : Conditions()) {
     ctx.log.Line("e2e accuracy: " + c.label + ", " + std::to_string(frames) + " frames");
     ConditionRun run(variants.size());
@@ -189,10 +245,12 @@ ExperimentData ComputeE2eAccuracy(const ExperimentInputs& in) {
       const Rendered r = RenderAndMeasure(renderer, *in.detector, spec);
       MeasureStages(r, c, &run, &tri_block);
       FitFrame(in.fitter, refiner, variants, r, c, &run);
+      if (c.key == kShownCondition) KeepShownFrame(in.fitter, variants, r, i, run, &shown);
     }
     RecordCondition(run, c, variants, frames, d.metrics);
   }
   d.series.push_back({"e2e_triangulation.dat", {tri_block}});
+  AddShownFrames(shown, &d);
   return d;
 }
 
@@ -292,8 +350,12 @@ ReportSection PresentE2eAccuracy(const ExperimentInputs& in, const ExperimentDat
   ReportSection s;
   s.title = "End to end - accuracy and the error attributed to each stage (detection px, triangulation mm, fit deg)";
   WriteSeries(in.ctx, d);
-  s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"e2e_triangulation", kTriangulationScript, 900, 480}),
-                       "Triangulation error of each marker (camera-1 frame) against the true sphere centre"});
+  s.figures.push_back(
+      {RenderGnuplotFigure(in.ctx.Dir(), {"e2e_triangulation", kTriangulationScript, 900, 480}),
+       "Triangulation error of each marker (camera-1 frame) against the true sphere centre; points spread "
+       "sideways by up to 0.15 so they do not hide each other",
+       kNothingClipped});
+  PresentViews(in.ctx, d, &s);
   s.tables.push_back(StageTable(d.metrics, d.metrics.at("noise_free").at("frames").get<int>()));
   for (HtmlTable& t : FitTables(d.metrics)) s.tables.push_back(std::move(t));
   s.paragraphs.push_back(

@@ -67,6 +67,7 @@ E2eTrackingMethods MakeE2eTrackingMethods(double stated_noise_mm) {
 
 // One rendered sequence: per frame, its truth, its observations and every method's fit (Names' order).
 struct RenderedSequence {
+  std::vector<FrameView> views;
   std::vector<SceneTruth> truth;
   std::vector<MarkerObservations> observations;
   std::vector<std::vector<FitResult>> fits;
@@ -84,6 +85,7 @@ RenderedSequence TrackRenderedSequence(const HandFitter& fitter, Renderer& rende
   RenderedSequence out;
   for (const HandPose& pose : poses) {
     const Rendered r = RenderAndMeasure(renderer, detector, MakeReportScene(fitter.model(), pose, scene_seed));
+    out.views.push_back(ViewOf(r));
     out.truth.push_back(r.scene.truth);
     out.observations.push_back(r.markers.Observations());
     const MarkerObservations& obs = out.observations.back();
@@ -149,6 +151,78 @@ void ScoreSequence(const RenderedSequence& seq, std::vector<E2eTrackingRun>* run
   }
 }
 
+// What the page shows: the first sequence as an animation and the frame whose filtered fit (the
+// ray tracker, tracked_rays) is worst, as overlays and in the 3-D view; beside the filter, its
+// smoother over the whole sequence (tracked_rays_smoothed).
+constexpr const char* kShownFilter = "tracked_rays";
+constexpr const char* kShownSmoother = "tracked_rays_smoothed";
+struct WorstFrame {
+  FrameView view;
+  FitResult filter, smoother;
+  int sequence = 0, frame = 0;
+  double finger_mean_deg = -1;
+};
+
+// A panel's label, short enough for a panel cropped to the hand: the method and its mean finger
+// joint error.
+std::string FitLabel(const char* method, const FitResult& fit, const SceneTruth& truth, const MarkerSet& measured) {
+  if (fit.status == FitStatus::kFailed) return std::string(method) + ": failed";
+  return std::string(method) + " " + FormatNumber(Score(truth, fit, measured).pose.finger_mean_deg, 2) + " deg";
+}
+
+AnimationFigure SequenceAnimation(const RenderedSequence& seq, size_t filter, size_t smoother) {
+  AnimationFigure a;
+  a.webp = "e2e_tracking/sequence.webp";
+  a.caption = "The first sequence, frame by frame (" + std::to_string(seq.views.size()) +
+              " frames, looping): left, the ray tracker's filtered fit (" + kShownFilter +
+              ", the frames up to this one); right, the same smoothed over the whole sequence (" + kShownSmoother +
+              "); in colour over the true skeleton (thin, white) on the rendered left image, each panel labelled "
+              "with its mean finger joint error; crosses: detected marker centroids";
+  a.frame_ms = 250;
+  for (size_t f = 0; f < seq.views.size(); ++f) {
+    AnimationFigure::Frame frame;
+    frame.title = "frame " + std::to_string(f + 1) + " / " + std::to_string(seq.views.size());
+    const MarkerSet& measured = seq.observations[f].points;
+    frame.panels.push_back(FitOverlay(seq.views[f], seq.fits[f][filter], "", "",
+                                      FitLabel("filter", seq.fits[f][filter], seq.truth[f], measured)));
+    frame.panels.push_back(FitOverlay(seq.views[f], seq.fits[f][smoother], "", "",
+                                      FitLabel("smoother", seq.fits[f][smoother], seq.truth[f], measured)));
+    a.frames.push_back(std::move(frame));
+  }
+  return a;
+}
+
+void KeepWorstFrame(const RenderedSequence& seq, int sequence, size_t filter, size_t smoother, WorstFrame* worst) {
+  for (size_t f = 0; f < seq.views.size(); ++f) {
+    const FitResult& fit = seq.fits[f][filter];
+    if (fit.status == FitStatus::kFailed) continue;  // counted as a failed frame, not scored
+    const double e = Score(seq.truth[f], fit, seq.observations[f].points).pose.finger_mean_deg;
+    if (e <= worst->finger_mean_deg) continue;
+    *worst = {seq.views[f], fit, seq.fits[f][smoother], sequence, static_cast<int>(f), e};
+  }
+}
+
+void AddWorstFrame(const WorstFrame& w, ExperimentData* d) {
+  if (w.finger_mean_deg < 0) return;
+  const std::string where = "sequence " + std::to_string(w.sequence + 1) + ", frame " + std::to_string(w.frame + 1);
+  const std::string what =
+      " (in colour) over the true skeleton (thin, white) on the left image; crosses: detected "
+      "marker centroids";
+  const std::string error = FormatNumber(w.finger_mean_deg, 2);
+  d->overlays.push_back(FitOverlay(w.view, w.filter, "e2e_tracking/worst_filter.png",
+                                   "The frame whose filtered fit is worst, " + where + ": " + kShownFilter + what,
+                                   "filter (" + std::string(kShownFilter) + "), finger error " + error + " deg"));
+  d->overlays.push_back(
+      FitOverlay(w.view, w.smoother, "e2e_tracking/worst_smoother.png",
+                 "The same frame smoothed over the whole sequence: " + std::string(kShownSmoother) + what,
+                 "smoother (" + std::string(kShownSmoother) + ")"));
+  d->models.push_back(FitCase(w.view, w.filter, "e2e_tracking_worst",
+                              "The frame whose filtered fit (" + std::string(kShownFilter) + ") is worst, " + where +
+                                  ", mean finger joint error " + error +
+                                  " deg. Green: the true skeleton; orange: the filtered fit; spheres in the marker "
+                                  "colours: the triangulated markers. Camera-1 frame, seen first from camera 1."));
+}
+
 void RecordE2eTracking(const std::vector<E2eTrackingRun>& runs, const E2eTrackingCounts& c, int sequences, Json& m) {
   for (const E2eTrackingRun& run : runs) {
     const std::string k = "/" + run.name;
@@ -189,13 +263,22 @@ ExperimentData ComputeE2eTracking(const ExperimentInputs& in) {
   std::vector<E2eTrackingRun> runs;
   for (const std::string& name : methods.Names()) runs.push_back({name, {}, {}, {}, 0});
   E2eTrackingCounts counts;
+  const std::vector<std::string> names = methods.Names();
+  const auto index = [&names](const char* name) {
+    return static_cast<size_t>(std::find(names.begin(), names.end(), name) - names.begin());
+  };
+  WorstFrame worst;
   for (int q = 0; q < sequences; ++q) {
     ctx.log.Line("e2e tracking: sequence " + std::to_string(q + 1) + " / " + std::to_string(sequences));
     Rng rng = RngForItem(ctx.options.seed ^ 0xe2e7, static_cast<uint64_t>(q));
     const std::vector<HandPose> truth = SampleMotionSequence(ctx.model, spec, rng);
-    ScoreSequence(TrackRenderedSequence(in.fitter, renderer, *in.detector, methods, truth, ctx.options.seed + q), &runs,
-                  &counts);
+    const RenderedSequence seq =
+        TrackRenderedSequence(in.fitter, renderer, *in.detector, methods, truth, ctx.options.seed + q);
+    ScoreSequence(seq, &runs, &counts);
+    if (q == 0) d.animations.push_back(SequenceAnimation(seq, index(kShownFilter), index(kShownSmoother)));
+    KeepWorstFrame(seq, q, index(kShownFilter), index(kShownSmoother), &worst);
   }
+  AddWorstFrame(worst, &d);
   RecordE2eTracking(runs, counts, sequences, d.metrics);
   d.page["methods"] = methods.Names();
   d.page["frames_per_sequence"] = spec.frames;
@@ -234,9 +317,10 @@ HtmlTable E2eTrackingTable(const ExperimentData& d) {
 
 }  // namespace
 
-ReportSection PresentE2eTracking(const ExperimentInputs&, const ExperimentData& d) {
+ReportSection PresentE2eTracking(const ExperimentInputs& in, const ExperimentData& d) {
   ReportSection s;
   s.title = "End to end - tracking over rendered frames (beyond the paper)";
+  PresentViews(in.ctx, d, &s);
   const Json& m = d.metrics;
   const auto count = [&m](const char* key) { return std::to_string(m.at(key).get<int>()); };
   s.tables.push_back(E2eTrackingTable(d));

@@ -2,6 +2,7 @@
 // fitted by every method; the refined fit's skeleton over the left image; E(j) end to end.
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "hand/pose_io.h"
@@ -13,19 +14,32 @@ namespace handfit {
 namespace {
 
 // The overlay of gesture `g`'s refined fit on the left image.
-OverlayFigure Fig14Overlay(const Rendered& r, const FitResult& shown, const std::string& gesture, size_t g) {
+OverlayFigure Fig14Overlay(const FrameView& view, const FitResult& shown, const std::string& gesture, size_t g) {
   const std::string letter = "(" + std::string(1, static_cast<char>('a' + g)) + ") ";
-  OverlayFigure f;
-  f.png = "fig14/" + gesture + ".png";
-  f.caption = letter + gesture +
-              ": fitted skeleton (refined method) over the rendered left image; crosses: detected marker centroids";
-  f.image = r.scene.left.rgb;
-  f.overlay.fitted_keypoints_px = ProjectKeypointsLeft(r.scene.calibration, shown);
-  for (int m = 0; m < kNumMarkers; ++m) f.overlay.detected_markers_px[m] = r.markers.diagnostics[m].left_px;
-  f.overlay.label = letter + gesture +
-                    (shown.status == FitStatus::kFailed ? std::string(": the refined fit failed")
-                                                        : ": refined fit, E = " + FormatNumber(shown.error_rate, 4));
-  return f;
+  return FitOverlay(
+      view, shown, "fig14/" + gesture + ".png",
+      letter + gesture +
+          ": fitted skeleton (refined method, in colour) over the true one (thin, white) on the rendered "
+          "left image; crosses: detected marker centroids",
+      letter + gesture +
+          (shown.status == FitStatus::kFailed ? std::string(": the refined fit failed")
+                                              : ": refined fit, E = " + FormatNumber(shown.error_rate, 4)));
+}
+
+// The 3-D view of the gesture whose refined fit is worst (largest mean finger joint error; a
+// failed fit is worst of all).
+void KeepWorstCase(const FrameView& view, const FitResult& fit, const E2eFrameErrors& e, const std::string& gesture,
+                   double* worst_deg, ExperimentData* d) {
+  const double error_deg = fit.status == FitStatus::kFailed ? INFINITY : e.pose.finger_mean_deg;
+  if (!d->models.empty() && !(error_deg > *worst_deg)) return;
+  *worst_deg = error_deg;
+  const std::string how = fit.status == FitStatus::kFailed
+                              ? std::string("the refined fit failed (only the truth is drawn)")
+                              : "refined fit, mean finger joint error " + FormatNumber(error_deg, 2) + " deg";
+  d->models.assign(1, FitCase(view, fit, "fig14_worst",
+                              "The worst of the nine gestures end to end: " + gesture + ", " + how +
+                                  ". Green: the true skeleton; orange: the fit; spheres in the marker colours: "
+                                  "the triangulated markers. Camera-1 frame, seen first from camera 1."));
 }
 
 // E(j) of a phase method's fit (E = 0 drawn at 1e-9; a fit without steps as its final E).
@@ -46,11 +60,13 @@ ExperimentData ComputeFig14(const ExperimentInputs& in) {
   ExperimentData d;
   const std::vector<std::string> gestures = GestureNames();
   std::vector<DataBlock> steps;  // block index = g * 2 + (0 paper, 1 exact)
+  double worst_deg = 0;
   for (size_t g = 0; g < gestures.size(); ++g) {
     const SceneSpec spec = MakeReportScene(ctx.model, PresentedGesture(ctx.model, gestures[g]), ctx.options.seed + g);
     const Rendered r = RenderAndMeasure(renderer, *in.detector, spec);
     d.page["markers_found"].push_back(r.markers.markers_in_cam1.NumPresent());
     FitResult shown;
+    E2eFrameErrors shown_errors;
     const MarkerObservations obs = r.markers.Observations();
     for (const E2eVariant& v : E2eVariants(false)) {
       const FitResult fit = FitVariant(in.fitter, v, obs, FitOptions());
@@ -60,12 +76,17 @@ ExperimentData ComputeFig14(const ExperimentInputs& in) {
       Record(d.metrics, key + "/finger_mean_deg", e.pose.finger_mean_deg, 2);
       d.metrics[Json::json_pointer(key + "/recognised")] = ClassifyVariant(in.classifier, v, fit, obs).name;
       d.metrics[Json::json_pointer(key + "/status")] = FitStatusName(fit.status);
-      if (v.method == FitMethod::kRefined) shown = fit;
+      if (v.method == FitMethod::kRefined) {
+        shown = fit;
+        shown_errors = e;
+      }
       if (v.method == FitMethod::kPaper || v.method == FitMethod::kExact) {
         steps.push_back(ErrorSteps(FitMethodName(v.method) + " " + gestures[g], fit));
       }
     }
-    d.overlays.push_back(Fig14Overlay(r, shown, gestures[g], g));
+    const FrameView view = ViewOf(r);
+    d.overlays.push_back(Fig14Overlay(view, shown, gestures[g], g));
+    KeepWorstCase(view, shown, shown_errors, gestures[g], &worst_deg, &d);
   }
   d.series.push_back({"fig15_e2e_error_rate.dat", steps});
   d.page["gestures"] = gestures;
@@ -128,10 +149,7 @@ ReportSection PresentFig14(const ExperimentInputs& in, const ExperimentData& d) 
   ReportSection s;
   s.title = "Fig. 14 - the nine gestures rendered, fitted, skeleton over the left image (end to end)";
   const std::vector<std::string> gestures = d.page.at("gestures").get<std::vector<std::string>>();
-  for (const OverlayFigure& f : d.overlays) {
-    WriteOverlayFigure(in.ctx.Dir(), f);
-    s.figures.push_back({f.png, f.caption});
-  }
+  PresentViews(in.ctx, d, &s);
   WriteSeries(in.ctx, d);
   std::string not_drawn;
   for (const std::string& g : gestures) {
@@ -144,7 +162,8 @@ ReportSection PresentFig14(const ExperimentInputs& in, const ExperimentData& d) 
       {RenderGnuplotFigure(in.ctx.Dir(), {"fig15_e2e_error_rate", E2eErrorRateScript(d.metrics, gestures), 1300, 520}),
        "Fig. 15 end to end: E(j) per adjustment step on the rendered, detected and triangulated markers of each "
        "gesture; E = 0 is drawn at 1e-9. Not drawn, their fit failed (a marker it needs was not found): " +
-           (not_drawn.empty() ? std::string("none") : not_drawn)});
+           (not_drawn.empty() ? std::string("none") : not_drawn),
+       "Nothing clipped: the log axis covers every E above 1e-9 (E = 0 is drawn at 1e-9)."});
   s.tables.push_back(Fig14Table(d, gestures));
   s.paragraphs.push_back(
       "Each gesture is posed with the wrist at phi = (10, -15, 20) deg, rendered by the default stereo rig "

@@ -144,7 +144,8 @@ ReportSection PresentErrorRate(const ExperimentInputs& in, const ExperimentData&
   s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"fig15_error_rate", ErrorRateScript(gestures), 1300, 520}),
                        "Fig. 15: E(j) per adjustment step for the nine gestures (paper and exact methods); the "
                        "refined and generic methods are solvers without the paper's steps, so only their final E is "
-                       "tabulated. E = 0 is drawn at 1e-9."});
+                       "tabulated. E = 0 is drawn at 1e-9.",
+                       "Nothing clipped: the log axis covers every E above 1e-9."});
   s.tables.push_back(ErrorRateTable(d, gestures));
   for (FitMethod m : kPhaseMethods) {
     std::string names;
@@ -326,8 +327,9 @@ ReportSection PresentGestureRecognition(const ExperimentInputs& in, const Experi
   s.title = "Gesture recognition - nine gestures or none, confusion matrix per noise level (markers)";
   const std::vector<MethodVariant> variants = GestureVariants(in);
   WriteSeries(in.ctx, d);
-  s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"gesture_accuracy", GestureAccuracyScript(variants), 800, 480}),
-                       "Recognition accuracy per method and marker noise level"});
+  s.figures.push_back(
+      {RenderGnuplotFigure(in.ctx.Dir(), {"gesture_accuracy", GestureAccuracyScript(variants), 800, 480}),
+       "Recognition accuracy per method and marker noise level", kNothingClipped});
   HtmlTable acc;
   acc.caption = "Accuracy over all samples (gestures and none), per method and marker noise (uniform per axis); "
                 "target: 100 % noise-free, >= 99 % at 5 mm";

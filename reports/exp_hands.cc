@@ -367,7 +367,8 @@ ReportSection PresentHands(const ExperimentInputs& in, const ExperimentData& d) 
       "range of motion determines'), so (c) stays short of (d) even on noise-free markers.");
   if (GnuplotAvailable()) {
     s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"hands_unmarked", UnmarkedScript(levels), 900, 480}),
-                         "Mean error of the 14 joints no marker sits on, per noise level and hand model (markers)"});
+                         "Mean error of the 14 joints no marker sits on, per noise level and hand model (markers)",
+                         kNothingClipped});
   }
   s.tables.push_back(MarkersTable(d.metrics, levels));
   s.tables.push_back(CalibrationTable(d.metrics, levels));

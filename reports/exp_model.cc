@@ -158,10 +158,13 @@ ReportSection PresentSolutionFunctions(const ExperimentInputs& in, const Experim
   s.title = "Fig. 3 - solution functions against their samples";
   WriteSeries(in.ctx, d);
   const std::array<std::string, 2> scripts = SolutionFunctionScripts();
-  s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"fig3a_solution_r", scripts[0], 1200, 720}),
-                       "Fig. 3(a): the first solution function r(theta3) (Eq. 8, red) and the forward-kinematics samples"});
+  s.figures.push_back(
+      {RenderGnuplotFigure(in.ctx.Dir(), {"fig3a_solution_r", scripts[0], 1200, 720}),
+       "Fig. 3(a): the first solution function r(theta3) (Eq. 8, red) and the forward-kinematics samples",
+       kNothingClipped});
   s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"fig3b_solution_eta", scripts[1], 1200, 720}),
-                       "Fig. 3(b): the second solution function eta(r, theta2) (Eq. 9, lines) and samples (points)"});
+                       "Fig. 3(b): the second solution function eta(r, theta2) (Eq. 9, lines) and samples (points)",
+                       kNothingClipped});
   HtmlTable table;
   table.caption = "Regression fit of the solution functions on the §4.2 grid (paper: Appendix A, no residuals given)";
   table.header = {"finger", "Eq. (8) A", "B", "C", "max |r - Eq. 8| (mm)", "RMS r (mm)", "max |eta - Eq. 9| (deg)",
@@ -236,7 +239,8 @@ ReportSection PresentReachableRegion(const ExperimentInputs& in, const Experimen
   p << "unset multiplot\n";
   s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"fig12_reachable_region", p.str(), 1200, 720}),
                        "Fig. 12: (a) the (r, eta) values of the grid (grey) and (b) their lower and upper second-order "
-                       "bounds; targets outside are clamped by the fitter and reported"});
+                       "bounds; targets outside are clamped by the fitter and reported",
+                       kNothingClipped});
   HtmlTable table;
   table.caption = "Reachable region per finger: r range and how well the second-order bounds enclose the samples";
   table.header = {"finger", "r min (mm)", "r max (mm)", "samples outside bounds (%)", "max violation (deg)",
@@ -362,9 +366,12 @@ ReportSection PresentIkAccuracy(const ExperimentInputs& in, const ExperimentData
   WriteSeries(in.ctx, d);
   const std::array<std::string, 2> scripts = IkAccuracyScripts();
   s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"fig13_error_maps", scripts[0], 1200, 760}),
-                       "Fig. 13: error maps of the paper's closed-form (regression) IK per finger"});
-  s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"fig13_per_finger", scripts[1], 900, 500}),
-                       "Fig. 13: mean and max error per finger; dashed: the paper's 1.5 deg mean, dotted: its 3 deg max"});
+                       "Fig. 13: error maps of the paper's closed-form (regression) IK per finger",
+                       "Nothing clipped: the colour scale runs from 0 to the largest error."});
+  s.figures.push_back(
+      {RenderGnuplotFigure(in.ctx.Dir(), {"fig13_per_finger", scripts[1], 900, 500}),
+       "Fig. 13: mean and max error per finger; dashed: the paper's 1.5 deg mean, dotted: its 3 deg max",
+       kNothingClipped});
   HtmlTable table;
   table.caption = "Mean and max absolute joint error over the §4.2 grid (Eq. 19, both angles theta2, theta3); "
                   "paper: mean about 1.5 deg, max about 3 deg";

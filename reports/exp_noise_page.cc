@@ -38,7 +38,8 @@ HtmlFigure NoiseCubeFigure(const ExperimentInputs& in, const ExperimentData& d) 
       "\nset view 60, 30\nset ticslevel 0\n"
       "splot 'data/fig9_cube.dat' using 1:2:3 with points pt 7 ps 0.4 lc rgb '#1f77b4' title '500 draws'\n";
   return {RenderGnuplotFigure(in.ctx.Dir(), {"fig9_noise_cube", script, 700, 600}),
-          "Fig. 9: 500 draws of the 7.5 mm marker noise around the index tip (" + reading + ")"};
+          "Fig. 9: 500 draws of the 7.5 mm marker noise around the index tip (" + reading + ")",
+          "Nothing clipped: each axis spans +-" + half + " mm, beyond the largest draw."};
 }
 
 // Figs. 10 (wrist) and 11 (little finger): the paper method's signed errors per trial at each level.
@@ -133,21 +134,23 @@ std::vector<HtmlFigure> NoiseFigures(const ExperimentInputs& in, const Experimen
   const DataSeries& signed_errors = d.Series("fig10_11_paper_signed.dat");
   figures.push_back({RenderGnuplotFigure(dir, {"fig10_wrist_errors", SignedErrorsScript(true), 1350, 450}),
                      "Fig. 10: signed wrist angle errors of the paper method at (a) 2.5, (b) 5.0, (c) 7.5 mm "
-                     "(first 300 trials); dashed: the paper's 12 deg maximum. " +
-                         ClippingText(signed_errors, 1, 3, 25.0)});
+                     "(first 300 trials); dashed: the paper's 12 deg maximum.",
+                     ClippingText(signed_errors, 1, 3, 25.0)});
   figures.push_back({RenderGnuplotFigure(dir, {"fig11_little_errors", SignedErrorsScript(false), 1350, 450}),
                      "Fig. 11: signed little-finger joint errors of the paper method at (a) 2.5, (b) 5.0, (c) 7.5 mm "
-                     "(first 300 trials); dashed: the paper's 18 deg maximum. " +
-                         ClippingText(signed_errors, 4, 7, 40.0)});
+                     "(first 300 trials); dashed: the paper's 18 deg maximum.",
+                     ClippingText(signed_errors, 4, 7, 40.0)});
   figures.push_back(
       {RenderGnuplotFigure(dir,
                            {"noise_sweep", SweepScript(VariantNames(d), m.at("sweep_trials").get<int>()), 1350, 520}),
        "Noise sweep from 0 to 10 mm, every method: 95th percentile and maximum of the wrist and "
-       "little-finger errors"});
+       "little-finger errors",
+       kNothingClipped});
   figures.push_back({RenderGnuplotFigure(dir, {"noise_maxima", MaximaScript(), 1350, 500}),
                      "What sets the maxima: refined at 7.5 mm, wrist roll error about the a-b line against the "
                      "middle tip's distance from that line (left, with atan(7.5 mm / distance) as a guide) and "
-                     "against the middle finger's flexion (right)"});
+                     "against the middle finger's flexion (right)",
+                     kNothingClipped});
   return figures;
 }
 

@@ -466,7 +466,8 @@ ReportSection PresentTracking(const ExperimentInputs& in, const ExperimentData& 
   WriteSeries(in.ctx, d);
   s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"tracking_series", TrackingSeriesScript(), 900, 480}),
                        "Wrist (max-axis) and little-finger (max-joint) errors per frame of the first sequence, "
-                       "7.5 mm"});
+                       "7.5 mm",
+                       kNothingClipped});
   s.paragraphs = TrackingParagraphs(in.ctx, d);
   return s;
 }

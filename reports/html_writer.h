@@ -5,8 +5,11 @@
 // experiment: its lead (what it is, what the paper found, what we find), its figures, its notes and
 // its tables (a table of more than kFoldRows rows folds into <details>). The page is self-contained (inline CSS, no
 // network) and carries a small inline script that, on window load, marks every <img> data-load="ok"/"failed" and fills
-// <div id="image-check" data-total data-loaded data-failed>, so a headless browser's dumped
-// DOM shows whether every figure loaded (tests/reports/report_html_chromium_test.cc).
+// <div id="image-check" data-total data-loaded data-failed>; with 3-D views, as each
+// <model-viewer> loads its model (or fails), it fills <div id="model-check" data-viewer
+// data-total data-loaded data-failed>; and every uncaught error or console.error call counts in
+// <div id="error-check" data-errors>. So a headless browser's dumped DOM shows whether every
+// figure and model loaded and whether the page logged an error (tests/reports/report_quick_test.cc).
 
 #include <cstdint>
 #include <string>
@@ -27,7 +30,27 @@ struct HtmlTable {
 struct HtmlFigure {
   std::string src;      // path relative to index.html
   std::string caption;  // plain text
+  // What the figure leaves out: the axis ranges that clip data (and how many points lie beyond
+  // them), or kNothingClipped. Shown after the caption; every figure of the page states one.
+  std::string clipping;
 };
+
+// The clipping of a figure whose axes are autoscaled to its data (or fixed to cover all of it).
+inline constexpr const char* kNothingClipped = "Nothing clipped: the axes cover every point.";
+// The clipping of an image drawn over a rendered view.
+inline constexpr const char* kWholeView =
+    "Nothing clipped: the whole rendered view; a point projected outside it is not drawn.";
+
+// A model of the page's 3-D view (reports/skeleton_model.h), shown by <model-viewer>.
+struct HtmlModel {
+  std::string src;       // the .glb, relative to index.html (a download link)
+  std::string data_uri;  // the same bytes, embedded: what the viewer loads (file:// blocks fetch)
+  std::string caption;   // plain text
+};
+
+// The viewer's script, copied next to the page by the report when assets/fetch-model-viewer.sh
+// has fetched it; without it each 3-D view says so and how to get it.
+inline constexpr const char* kModelViewerScript = "model-viewer-umd.min.js";
 
 // Tables with more rows than this fold into <details> (not in front sections).
 inline constexpr size_t kFoldRows = 12;
@@ -40,6 +63,8 @@ struct ReportSection {
   std::string lead;
   std::vector<std::string> paragraphs;  // plain text, escaped on output
   std::vector<HtmlFigure> figures;
+  std::vector<HtmlFigure> views;  // pictures of fits (overlays, animations): a grid after the figures
+  std::vector<HtmlModel> models;  // the 3-D views, after the pictures
   std::vector<HtmlTable> tables;
   // Non-empty: the section could not run (e.g. "renderer not built"); shown as a warning.
   std::string unavailable;

@@ -25,6 +25,18 @@ void WriteSeries(const ExperimentContext& ctx, const ExperimentData& data) {
   for (const DataSeries& s : data.series) WriteDataFile(ctx.DataPath(s.file), s.blocks);
 }
 
+void PresentViews(const ExperimentContext& ctx, const ExperimentData& data, ReportSection* section) {
+  for (const OverlayFigure& f : data.overlays) {
+    WriteOverlayFigure(ctx.Dir(), f);
+    section->views.push_back({f.png, f.caption, kWholeView});
+  }
+  for (const AnimationFigure& a : data.animations) {
+    const std::string clipping = WriteAnimationFigure(ctx.Dir(), a);
+    section->views.push_back({a.webp, a.caption, clipping});
+  }
+  for (const SkeletonCase& c : data.models) section->models.push_back(WriteSkeletonCase(ctx.Dir(), c));
+}
+
 const std::vector<Experiment>& ReportExperiments() {
   static const std::vector<Experiment> experiments = {
       {"fig3", "Fig. 3", ComputeSolutionFunctions, PresentSolutionFunctions},

@@ -36,6 +36,7 @@
 #include "reports/html_writer.h"
 #include "reports/metrics.h"
 #include "reports/report_options.h"
+#include "reports/skeleton_model.h"
 #include "reports/skeleton_overlay.h"
 #include "vision/marker_detection.h"
 
@@ -67,6 +68,8 @@ struct ExperimentData {
   Json page = Json::object();      // what the page shows besides, not part of metrics.json
   std::vector<DataSeries> series;  // what its figures plot
   std::vector<OverlayFigure> overlays;  // the images its figures draw on, and what they draw
+  std::vector<AnimationFigure> animations;  // animated figures, the same way
+  std::vector<SkeletonCase> models;         // chosen cases for the 3-D view
   // The series named `file`; throws std::out_of_range naming it when there is none.
   const DataSeries& Series(const std::string& file) const;
 };
@@ -86,5 +89,9 @@ std::vector<std::string> ReportExperimentIds();
 
 // Writes every series of `data` under DIR/data/ (reports/gnuplot.h WriteDataFile).
 void WriteSeries(const ExperimentContext& ctx, const ExperimentData& data);
+
+// Writes the overlays and animations of `data` (the pictures of `section`, in that order) and its
+// chosen cases (DIR/models/*.glb, the 3-D views of `section`).
+void PresentViews(const ExperimentContext& ctx, const ExperimentData& data, ReportSection* section);
 
 }  // namespace handfit

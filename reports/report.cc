@@ -1,6 +1,7 @@
 #include "reports/report.h"
 
 #include <algorithm>
+#include <filesystem>
 #include <memory>
 #include <stdexcept>
 
@@ -60,22 +61,44 @@ std::vector<ReportSection> RunExperiments(const ExperimentInputs& in, std::vecto
 // allow), one Fig. 14 overlay (the fit end to end), the tracking series (what frames add) and the
 // hands section's unmarked joints (what a calibrated hand gives). Those of sections that ran.
 std::vector<HeadlineFigure> HeadlineFigures(const std::vector<ReportSection>& sections) {
-  const std::vector<std::pair<std::string, std::string>> wanted = {{"noise", "plots/fig10_wrist_errors.png"},
-                                                                   {"noise", "plots/noise_sweep.png"},
+  const std::vector<std::pair<std::string, std::string>> wanted = {{"noise", "fig10_wrist_errors.png"},
+                                                                   {"noise", "noise_sweep.png"},
                                                                    {"fig14", "fig14/"},
-                                                                   {"tracking", "plots/tracking_series.png"},
-                                                                   {"hands", "plots/hands_unmarked.png"}};
+                                                                   {"tracking", "tracking_series.png"},
+                                                                   {"hands", "hands_unmarked.png"}};
   std::vector<HeadlineFigure> out;
   for (const auto& want : wanted) {
     const std::string& prefix = want.second;
     for (const ReportSection& s : sections) {
       if (s.id != want.first) continue;
-      const auto f = std::find_if(s.figures.begin(), s.figures.end(),
-                                  [&prefix](const HtmlFigure& fig) { return fig.src.rfind(prefix, 0) == 0; });
-      if (f != s.figures.end()) out.push_back({want.first, *f});
+      const auto starts = [&prefix](const HtmlFigure& fig) { return fig.src.rfind(prefix, 0) == 0; };
+      const auto f = std::find_if(s.figures.begin(), s.figures.end(), starts);
+      const auto v = std::find_if(s.views.begin(), s.views.end(), starts);
+      if (f != s.figures.end()) {
+        out.push_back({want.first, *f});
+      } else if (v != s.views.end()) {
+        out.push_back({want.first, *v});
+      }
     }
   }
   return out;
+}
+
+// Copies the 3-D viewer (assets/fetch-model-viewer.sh) next to the page when a section has a 3-D
+// view; without it the page's views say how to get it.
+void CopyViewer(const ProgressLog& log, const std::filesystem::path& out_dir,
+                const std::vector<ReportSection>& sections) {
+  const bool has_models =
+      std::any_of(sections.begin(), sections.end(), [](const ReportSection& s) { return !s.models.empty(); });
+  if (!has_models) return;
+  const std::filesystem::path fetched = std::filesystem::path(HANDFIT_ASSETS_DIR) / "external" / "model-viewer";
+  if (!std::filesystem::exists(fetched / kModelViewerScript)) {
+    log.Line("3-D views: the viewer was not fetched (assets/fetch-model-viewer.sh); the page says so");
+    return;
+  }
+  const auto overwrite = std::filesystem::copy_options::overwrite_existing;
+  std::filesystem::copy_file(fetched / kModelViewerScript, out_dir / kModelViewerScript, overwrite);
+  std::filesystem::copy_file(fetched / "LICENSE", out_dir / "model-viewer-LICENSE.txt", overwrite);
 }
 
 }  // namespace
@@ -159,6 +182,7 @@ ReportSummary RunReport(const ReportOptions& options) {
     sections.insert(sections.begin(), ChangesSection(*summary.changes, options.baseline));
     sections.front().front = true;
   }
+  CopyViewer(log, options.out_dir, sections);
   summary.index_html = (options.out_dir / "index.html").string();
   WriteTextFile(summary.index_html, RenderReportHtml(meta, sections));
   summary.sections = static_cast<int>(sections.size());

@@ -8,3 +8,4 @@ target_compile_definitions(reports_report_quick_test PRIVATE
   HANDFIT_THRESHOLDS_FILE="${CMAKE_CURRENT_SOURCE_DIR}/report_thresholds.json")
 handfit_add_test(NAME reports/diff_metrics_test SRCS diff_metrics_test.cc LIBS handfit::core)
 handfit_add_test(NAME reports/compare_test SRCS compare_test.cc LIBS handfit::reports)
+handfit_add_test(NAME reports/skeleton_model_test SRCS skeleton_model_test.cc LIBS handfit::reports)

@@ -23,7 +23,7 @@ TEST(RenderReportHtml, HasSectionsImagesMetaAndImageCheck) {
   ReportSection s;
   s.id = "fig13";
   s.title = "Fig. 13 <IK>";
-  s.figures.push_back({"fig13.png", "error per finger"});
+  s.figures.push_back({"fig13.png", "error per finger", "The y axis is clipped at 3 deg: 2 points lie beyond it."});
   s.tables.push_back({"caption", {"finger", "mean"}, {{"index", "1.50"}}, {}});
   ReportSection missing;
   missing.id = "e2e";
@@ -36,6 +36,34 @@ TEST(RenderReportHtml, HasSectionsImagesMetaAndImageCheck) {
   EXPECT_NE(html.find("v0-test"), std::string::npos);
   EXPECT_NE(html.find(">42<"), std::string::npos);
   EXPECT_NE(html.find("Section unavailable: renderer not built"), std::string::npos);
+  EXPECT_NE(html.find("error per finger. <span class=\"clip\">The y axis is clipped at 3 deg: 2 points lie beyond "
+                      "it.</span></figcaption>"),
+            std::string::npos);
+  EXPECT_NE(html.find("id=\"error-check\" data-errors=\"0\""), std::string::npos);
+  // No 3-D view: no viewer script.
+  EXPECT_EQ(html.find(kModelViewerScript), std::string::npos);
+}
+
+// A 3-D view: the model embedded, the viewer's script loaded, the note for a missing viewer and the
+// download link; the model check after the body's content.
+TEST(RenderReportHtml, ModelViewWithItsNoteAndCheck) {
+  ReportSection s;
+  s.id = "e2e_tracking";
+  s.title = "Tracking";
+  s.models.push_back({"models/worst.glb", "data:model/gltf-binary;base64,Z2xURg==", "The worst frame."});
+  const std::string html = RenderReportHtml(ReportMeta{}, {s});
+  const size_t script = html.find("<script src=\"model-viewer-umd.min.js\"></script>");
+  const size_t viewer = html.find(
+      "<model-viewer id=\"model-worst\" src=\"data:model/gltf-binary;base64,Z2xURg==\" alt=\"The worst frame.\"");
+  const size_t note = html.find("<p class=\"viewer-missing\">3-D view not shown");
+  ASSERT_NE(script, std::string::npos);
+  ASSERT_NE(viewer, std::string::npos);
+  ASSERT_NE(note, std::string::npos);
+  EXPECT_LT(script, html.find("<body>"));
+  EXPECT_LT(viewer, note);
+  EXPECT_NE(html.find("<a href=\"models/worst.glb\">models/worst.glb</a>", note), std::string::npos);
+  EXPECT_NE(html.find("id=\"model-check\""), std::string::npos);
+  EXPECT_GT(html.rfind("getElementsByTagName('model-viewer')"), viewer);
 }
 
 TEST(TargetMet, KindsAndMissing) {
@@ -89,7 +117,7 @@ TEST(RenderReportHtml, FrontSectionsHeadlineLeadAndFoldedTables) {
   s.id = "noise";
   s.title = "Noise";
   s.lead = "What it is; what the paper found; what we find.";
-  s.figures.push_back({"plots/fig10.png", "Fig. 10"});
+  s.figures.push_back({"plots/fig10.png", "Fig. 10", kNothingClipped});
   s.tables = {long_table, {"short", {"k"}, {{"1"}}, {}}};
   meta.headline.push_back({"noise", s.figures[0]});
   const std::string html = RenderReportHtml(meta, {targets, s});

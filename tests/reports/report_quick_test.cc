@@ -3,8 +3,6 @@
 // must load), its structure (every section, every target, metrics behind the tables) and its
 // words (no project history).
 
-#include <sys/wait.h>
-
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -14,12 +12,14 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <sys/wait.h>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "core/json_io.h"
 #include "reports/compare.h"
+#include "reports/html_writer.h"
 #include "reports/report.h"
 
 #ifndef HANDFIT_THRESHOLDS_FILE
@@ -89,6 +89,12 @@ void CheckEveryTargetAndSectionPresent() {
   for (const char* id : {"fig14", "e2e_accuracy", "e2e_gestures", "e2e_tracking", "e2e_speed"}) {
     EXPECT_NE(html.find(std::string("<section id=\"") + id + "\">"), std::string::npos) << id;
   }
+  // The five headline figures: Figs. 10 and the noise sweep, a Fig. 14 overlay, tracking, hands.
+  int headline = 0;
+  for (size_t pos = html.find("<figure class=\"headline\">"); pos != std::string::npos;
+       pos = html.find("<figure class=\"headline\">", pos + 1))
+    ++headline;
+  EXPECT_EQ(headline, 5);
 }
 
 // The oracle fits of the noise section (true fingers given / true wrist given) know more than any
@@ -195,6 +201,36 @@ void CheckNoProjectHistoryWords() {
   }
 }
 
+// Every figure's caption says what its axes (or its crop) leave out, or that they leave out nothing.
+void CheckEveryFigureStatesItsClipping() {
+  const std::string html = ReadText(QuickReport().index_html);
+  const std::regex figure(R"re(<figure( class="(headline|view)")?><(a|img)[\s\S]*?</figure>)re");
+  int figures = 0;
+  for (std::sregex_iterator it(html.begin(), html.end(), figure), end; it != end; ++it) {
+    ++figures;
+    const std::string f = it->str();
+    const size_t clip = f.find("<span class=\"clip\">");
+    EXPECT_TRUE(clip != std::string::npos && f.find("</span>", clip) > clip + 22)
+        << "no clipping stated: " << f.substr(0, 300);
+  }
+  EXPECT_GT(figures, 20);
+}
+
+// The chosen cases of the end-to-end sections: overlays of the fit over the truth, the animated
+// tracked sequence, and the 3-D views (a .glb per case, embedded in the page).
+void CheckChosenCasesAreShown() {
+  const ReportSummary& s = QuickReport();
+  const std::string html = ReadText(s.index_html);
+  for (const char* file : {"fig14/fist.png", "e2e_accuracy/first.png", "e2e_tracking/worst_filter.png",
+                           "e2e_tracking/worst_smoother.png", "e2e_tracking/sequence.webp", "models/fig14_worst.glb",
+                           "models/e2e_accuracy_worst.glb", "models/e2e_tracking_worst.glb"}) {
+    EXPECT_TRUE(std::filesystem::exists(ReportDir() / file)) << file;
+    EXPECT_NE(html.find(file), std::string::npos) << file << " not in the page";
+  }
+  EXPECT_NE(html.find("<model-viewer id=\"model-e2e_tracking_worst\" src=\"data:model/gltf-binary;base64,"),
+            std::string::npos);
+}
+
 // Runs `command`, returns its stdout and exit code.
 int RunCapture(const std::string& command, std::string& output) {
   FILE* pipe = popen(command.c_str(), "r");
@@ -206,11 +242,41 @@ int RunCapture(const std::string& command, std::string& output) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-int Attribute(const std::string& dom, const std::string& name) {
-  const std::regex re("id=\"image-check\"[^>]*" + name + "=\"([0-9]+)\"");
+// The value of attribute `name` of the element with id `id` in a dumped DOM; "" when absent.
+std::string AttributeText(const std::string& dom, const std::string& id, const std::string& name) {
+  const std::regex element("<[a-z]+ id=\"" + id + "\"[^>]*>");
+  std::smatch e;
+  if (!std::regex_search(dom, e, element)) return "";
+  const std::string tag = e.str();
+  const std::regex re(" " + name + "=\"([^\"]*)\"");
   std::smatch m;
-  if (!std::regex_search(dom, m, re)) return -1;
-  return std::stoi(m[1]);
+  return std::regex_search(tag, m, re) ? m[1].str() : "";
+}
+
+int Attribute(const std::string& dom, const std::string& name, const std::string& id = "image-check") {
+  const std::string text = AttributeText(dom, id, name);
+  return text.empty() ? -1 : std::stoi(text);
+}
+
+// The 3-D views: with the viewer fetched (assets/fetch-model-viewer.sh, as `make test` does)
+// every model must load; without it each view must say how to get it.
+void CheckModelsLoad(const std::string& dom, const std::string& html) {
+  int models = 0;
+  for (size_t pos = html.find("<model-viewer "); pos != std::string::npos; pos = html.find("<model-viewer ", pos + 1))
+    ++models;
+  EXPECT_GE(models, 3);
+  if (!std::filesystem::exists(std::filesystem::path(HANDFIT_ASSETS_DIR) / "external/model-viewer" /
+                               kModelViewerScript)) {
+    std::cout << "SKIPPED the 3-D viewer check: run assets/fetch-model-viewer.sh (npm)\n";
+    EXPECT_EQ(AttributeText(dom, "model-check", "data-viewer"), "absent");
+    EXPECT_NE(html.find("Run assets/fetch-model-viewer.sh"), std::string::npos);
+    return;
+  }
+  EXPECT_TRUE(std::filesystem::exists(ReportDir() / kModelViewerScript));
+  EXPECT_EQ(AttributeText(dom, "model-check", "data-viewer"), "present");
+  EXPECT_EQ(Attribute(dom, "data-total", "model-check"), models);
+  EXPECT_EQ(Attribute(dom, "data-loaded", "model-check"), models) << "dumped: " << dom.substr(0, 300);
+  EXPECT_EQ(Attribute(dom, "data-failed", "model-check"), 0);
 }
 
 void CheckEveryImageLoadsInHeadlessChromium() {
@@ -222,11 +288,14 @@ void CheckEveryImageLoadsInHeadlessChromium() {
   const std::filesystem::path profile = ReportDir().parent_path() / "chromium_profile";
   std::filesystem::remove_all(profile);
   std::filesystem::create_directories(profile);
-  const std::string command = "timeout 120 chromium --headless --no-sandbox --disable-gpu --disable-quic "
-                              "--no-first-run --disable-background-networking --disable-component-update "
-                              "--disable-sync --user-data-dir=" + profile.string() +
-                              " --dump-dom 'file://" + std::filesystem::absolute(s.index_html).string() +
-                              "' 2>/dev/null";
+  // WebGL (the 3-D views) on SwiftShader, the CPU; the virtual time lets the models load before
+  // the DOM is dumped.
+  const std::string command =
+      "timeout 180 chromium --headless --no-sandbox --disable-gpu --enable-unsafe-swiftshader "
+      "--disable-quic --no-first-run --disable-background-networking "
+      "--disable-component-update --disable-sync --virtual-time-budget=30000 "
+      "--user-data-dir=" +
+      profile.string() + " --dump-dom 'file://" + std::filesystem::absolute(s.index_html).string() + "' 2>/dev/null";
   std::string dom;
   const int code = RunCapture(command, dom);
   ASSERT_EQ(code, 0) << "chromium exited with " << code;
@@ -244,6 +313,11 @@ void CheckEveryImageLoadsInHeadlessChromium() {
   // Name the failed images, if any.
   const std::regex bad("<img src=\"([^\"]+)\"[^>]*data-load=\"failed\"");
   for (std::sregex_iterator it(dom.begin(), dom.end(), bad), end; it != end; ++it) ADD_FAILURE() << "not loaded: " << (*it)[1];
+  CheckModelsLoad(dom, html);
+  // No uncaught error, unhandled rejection or console.error on the page (its error check's count).
+  const size_t errors = dom.find("id=\"error-check\"");
+  EXPECT_EQ(Attribute(dom, "data-errors", "error-check"), 0)
+      << "the page logged errors: " << (errors == std::string::npos ? "(no error check)" : dom.substr(errors, 600));
   std::filesystem::remove_all(profile);
 }
 
@@ -277,7 +351,15 @@ TEST(QuickReport, MeetsThresholdsAndEveryImageLoadsInChromium) {
     CheckNoProjectHistoryWords();
   }
   {
-    SCOPED_TRACE("headless Chromium: every image loads");
+    SCOPED_TRACE("every figure states its clipping");
+    CheckEveryFigureStatesItsClipping();
+  }
+  {
+    SCOPED_TRACE("the chosen cases: overlays, animation, 3-D views");
+    CheckChosenCasesAreShown();
+  }
+  {
+    SCOPED_TRACE("headless Chromium: every image and model loads, no error logged");
     CheckEveryImageLoadsInHeadlessChromium();
   }
 }
