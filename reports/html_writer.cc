@@ -28,6 +28,7 @@ figure.headline { width: 48%; margin: 0.5em 1% 0.5em 0; } figure.headline img { 
 div.views { display: flex; flex-wrap: wrap; gap: 0.6em; } figure.view { width: 32%; margin: 0; }
 figure.view img { width: 100%; }
 figure.model model-viewer { width: 540px; height: 420px; background: #f4f4f4; border: 1px solid #ddd; display: block; }
+figure.model model-viewer:not(:defined) { display: none; }
 p.viewer-missing { width: 520px; background: #fff4d6; border: 1px solid #e0b84a; padding: 0.5em; font-size: 0.9em; }
 #image-check, #model-check, #error-check { color: #666; font-size: 0.85em; }
 )";
