@@ -19,18 +19,9 @@ if [[ -f "${DEST}/${BUNDLE}" ]]; then
   echo "fetch-model-viewer: ${DEST}/${BUNDLE} already present"
   exit 0
 fi
-command -v npm >/dev/null || { echo "fetch-model-viewer: npm not found (apt-get install npm)" >&2; exit 1; }
-
-mkdir -p "${EXTERNAL}"
-if [[ ! -f "${EXTERNAL}/${TARBALL}" ]]; then
-  (cd "${EXTERNAL}" && npm pack --silent "${PACKAGE}" >/dev/null)
-fi
-actual="$(sha1sum "${EXTERNAL}/${TARBALL}" | cut -d' ' -f1)"
-if [[ "${actual}" != "${SHA1}" ]]; then
-  echo "fetch-model-viewer: ${TARBALL} sha1 ${actual}, expected ${SHA1}" >&2
-  rm -f "${EXTERNAL}/${TARBALL}"
-  exit 1
-fi
+# shellcheck source=assets/npm-pack.sh
+source "${HERE}/npm-pack.sh"
+npm_pack_verified "${PACKAGE}" "${TARBALL}" "${SHA1}" "${EXTERNAL}"
 
 tmp="$(mktemp -d)"
 trap 'rm -rf "${tmp}"' EXIT
