@@ -162,6 +162,9 @@ void RunOnMarkers(const ExperimentInputs& in, const Plan& plan, ExperimentData* 
         m["calibrated"]["keypoints_mm"]["mean"].get<double>() - m["oracle"]["keypoints_mm"]["mean"].get<double>();
     m["calibrated_over_default_unmarked"] = m["calibrated"]["unmarked_joints_mm"]["mean"].get<double>() /
                                             std::max(1e-9, m["default"]["unmarked_joints_mm"]["mean"].get<double>());
+    // The same ratio for the true shape: the best any calibration can do with these per-frame fits.
+    m["oracle_over_default_unmarked"] = m["oracle"]["unmarked_joints_mm"]["mean"].get<double>() /
+                                        std::max(1e-9, m["default"]["unmarked_joints_mm"]["mean"].get<double>());
     m["calibration"] = {{"time_s", SummaryToJson(Summarize(calibration_s))},
                         {"dimension_error_mm", SummaryToJson(Summarize(dimension_error))},
                         {"rms_marker_residual_mm", SummaryToJson(Summarize(residual))},

@@ -141,7 +141,8 @@ std::string Hands(const Json& m) {
   return "Sampled hands, half of them left, fitted with the default hand, a fitted scale, a calibrated shape and the "
          "true shape (beyond the paper, which names hand size as its main open problem, §5, without numbers). At 5 mm "
          "noise the calibrated hand's error on the 14 unmarked joints is " +
-         N(m, "/markers/L5.0mm/calibrated_over_default_unmarked", 2) + " of the default hand's.";
+         N(m, "/markers/L5.0mm/calibrated_over_default_unmarked", 2) + " of the default hand's; the true shape's is " +
+         N(m, "/markers/L5.0mm/oracle_over_default_unmarked", 2) + ", the best a calibration can reach.";
 }
 
 std::string E2eSpeed(const Json& m) {

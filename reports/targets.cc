@@ -64,14 +64,13 @@ std::string TargetHowFar(const Target& t) {
   const double diff = m - t.target;
   const std::string amount = FormatNumber(std::abs(diff), 3) + unit;
   const bool met = *TargetMet(t);
+  const std::string note = t.note.empty() ? "" : "; " + t.note;
   switch (t.kind) {
-    case TargetKind::kAtMost:
-      return met ? amount + " under the bound" : amount + " over the bound";
-    case TargetKind::kAtLeast:
-      return met ? amount + " above the bound" : amount + " short of the bound";
+    case TargetKind::kAtMost: return (met ? amount + " under the bound" : amount + " over the bound") + note;
+    case TargetKind::kAtLeast: return (met ? amount + " above the bound" : amount + " short of the bound") + note;
     case TargetKind::kNear:
       return amount + (diff >= 0 ? " above" : " below") + " the paper's value" +
-             (met ? " (within tolerance)" : " (outside tolerance)");
+             (met ? " (within tolerance)" : " (outside tolerance)") + note;
   }
   return "";
 }
@@ -146,10 +145,17 @@ void AddHandsTargets(const Json& m, std::vector<Target>* t) {
   t->push_back(Make(m, "hands_noise_free_calibrated",
                     "sampled hands, noise-free markers: calibrated shape's mean keypoint error", "mm",
                     TargetKind::kAtMost, 3.0, 0, "/hands/markers/L0.0mm/calibrated/keypoints_mm/mean", "-", no_hands));
-  t->push_back(Make(m, "hands_5mm_unmarked_ratio",
-                    "sampled hands, 5 mm marker noise: calibrated / default hand, mean error of the 14 unmarked joints",
-                    "", TargetKind::kAtMost, 0.5, 0, "/hands/markers/L5.0mm/calibrated_over_default_unmarked", "-",
-                    no_hands));
+  Target ratio =
+      Make(m, "hands_5mm_unmarked_ratio",
+           "sampled hands, 5 mm marker noise: calibrated / default hand, mean error of the 14 unmarked joints", "",
+           TargetKind::kAtMost, 0.5, 0, "/hands/markers/L5.0mm/calibrated_over_default_unmarked", "-", no_hands);
+  const std::optional<double> oracle = Lookup(m, "/hands/markers/L5.0mm/oracle_over_default_unmarked");
+  if (ratio.measured && oracle) {
+    // Above the bound, the target is out of reach of any calibration: the page says so.
+    ratio.note = "the true shape gives " + FormatNumber(*oracle, 2) +
+                 (*oracle > ratio.target ? ", also over the bound: no calibration reaches it with per-frame fits" : "");
+  }
+  t->push_back(ratio);
   Target time =
       Make(m, "hands_calibration_time_200", "subject calibration from a 200-frame range of motion, median time", "s",
            TargetKind::kAtMost, 1.0, 0, "/hands/speed/calibration_median_s", "-", no_hands);

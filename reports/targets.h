@@ -27,6 +27,7 @@ struct Target {
   double tolerance = 0.0;         // kNear only
   std::optional<double> measured; // nullopt: not measured (why: `note`)
   std::string paper;              // the paper's number, as text ("1.5 deg (§4.2)")
+  // Why it was not measured, or (when measured) what bounds it, e.g. an oracle's value.
   std::string note;
   // Non-empty: this run's mode is too small to judge the target ("100 trials where 1000 are
   // required"); the measurement is shown but neither met nor missed.

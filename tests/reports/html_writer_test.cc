@@ -84,6 +84,26 @@ TEST(TargetMet, KindsAndMissing) {
   EXPECT_EQ(j["c"]["status"], "not_measured");
 }
 
+// The 5 mm hands target carries the true shape's ratio: the best any calibration can reach.
+TEST(CollectTargets, HandsRatioNamesTheTrueShapesBound) {
+  Json m;
+  m["hands"]["markers"]["L5.0mm"]["calibrated_over_default_unmarked"] = 0.77;
+  m["hands"]["markers"]["L5.0mm"]["oracle_over_default_unmarked"] = 0.62;
+  const auto find = [](const std::vector<Target>& targets) {
+    for (const Target& t : targets) {
+      if (t.id == "hands_5mm_unmarked_ratio") return t;
+    }
+    return Target{};
+  };
+  const Target unreachable = find(CollectTargets(m));
+  EXPECT_EQ(StatusOf(unreachable), TargetStatus::kMissed);
+  EXPECT_EQ(TargetHowFar(unreachable),
+            "0.270 over the bound; the true shape gives 0.62, also over the bound: no calibration reaches it with "
+            "per-frame fits");
+  m["hands"]["markers"]["L5.0mm"]["oracle_over_default_unmarked"] = 0.4;
+  EXPECT_EQ(find(CollectTargets(m)).note, "the true shape gives 0.40");
+}
+
 // A quick run's smaller sample is neither met nor missed: the measurement stays, the status says why.
 TEST(TargetMet, NotMeasuredInThisModeKeepsTheMeasurement) {
   Target trials{"t", "trials", "", TargetKind::kAtLeast, 1000, 0.0, 100, "", "", "100 trials where 1000 are required"};
