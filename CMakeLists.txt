@@ -19,11 +19,24 @@ option(HANDFIT_NAN_INIT "Initialise Eigen matrices with NaN (test builds)" OFF)
 option(HANDFIT_FUZZ "Build the libFuzzer targets in tests/fuzz (clang)" OFF)
 option(HANDFIT_TESTS_NEED_CLI "Build the CLI before any test executable (the tests that run it need it)" ON)
 option(HANDFIT_BUILD_PYTHON "Build the Python module (python/, pybind11 + numpy)" ON)
+option(HANDFIT_TEST_PCH "Precompile GoogleTest and Eigen once for every test executable" ON)
+# The linker: `auto` takes mold, else lld, when the compiler can use it (about 80 executables
+# link the static stages, Ceres and OpenCV; GNU ld spends most of a rebuild's time there).
+set(HANDFIT_LINKER auto CACHE STRING "Linker for -fuse-ld: auto, mold, lld, bfd or default")
+option(HANDFIT_CCACHE "Compile through ccache when it is installed and no launcher is set" ON)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
 include(HandfitHelpers)
+handfit_choose_linker()
+find_program(HANDFIT_CCACHE_PROGRAM ccache)
+if(HANDFIT_CCACHE AND HANDFIT_CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  # ccache caches compiles that use a precompiled header only with this sloppiness.
+  set(launcher ${CMAKE_COMMAND} -E env CCACHE_SLOPPINESS=pch_defines,time_macros ${HANDFIT_CCACHE_PROGRAM})
+  set(CMAKE_C_COMPILER_LAUNCHER ${launcher})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${launcher})
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
@@ -67,6 +80,7 @@ if(HANDFIT_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 include(HandfitInstall)
+# The benchmarks are not part of `all` (nor of `make test`): `make bench` builds them.
 if(HANDFIT_BUILD_BENCH)
-  add_subdirectory(bench)
+  add_subdirectory(bench EXCLUDE_FROM_ALL)
 endif()

@@ -1,6 +1,7 @@
 # handfit: the two quick-start commands and a few conveniences.
 #   make report   install what is missing, build, and write the paper-reproduction report
 #   make test     install what is missing, build, and run every test
+#   make bench    build the benchmarks (build/bin/*_bench; not part of `make test`)
 #   make test-cluster  also install Slurm and munge, and run the one-node Slurm cluster test (root)
 #   make regress  the quick report (seed 1) against the regression bounds, every margin printed;
 #                 BASELINE=DIR also compares it with an earlier report
@@ -11,7 +12,7 @@ REPORT_DIR ?= report
 REGRESS_DIR ?= $(BUILD)/regress
 BASELINE ?=
 
-.PHONY: deps assets configure build test test-cluster report regress clean
+.PHONY: deps assets configure build bench test test-cluster report regress clean
 
 deps:
 	@./scripts/install-deps.sh
@@ -29,6 +30,9 @@ configure: deps $(BUILD)/CMakeCache.txt
 
 build: configure
 	cmake --build $(BUILD) -j $(JOBS)
+
+bench: configure
+	cmake --build $(BUILD) -j $(JOBS) --target bench
 
 test: build assets
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_FLAGS)

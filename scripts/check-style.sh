@@ -29,8 +29,19 @@ fi
 # The Python module is compiled with GCC's -fno-fat-lto-objects (pybind11's LTO), which
 # clang's driver rejects as an error unless told to ignore it; the same for GCC-only warning
 # flags (reports/ builds with -Wno-restrict).
+# The tests' precompiled header is GCC's, which clang cannot read: lint from a copy of the
+# compile database without it (every test file includes what it uses).
+db=$(mktemp -d)
+trap 'rm -rf "$db"' EXIT
+python3 - "$build/compile_commands.json" "$db/compile_commands.json" <<'PY'
+import json, re, sys
+entries = json.load(open(sys.argv[1]))
+for e in entries:
+    e["command"] = re.sub(r" -Winvalid-pch| -include \S*cmake_pch\.hxx", "", e["command"])
+json.dump(entries, open(sys.argv[2], "w"))
+PY
 lint=$(git diff -U0 --no-color "$base" -- "${files[@]}" |
-       clang-tidy-diff-14.py -p1 -path "$build" -quiet -j "$(nproc)" -iregex '.*\.cc' \
+       clang-tidy-diff-14.py -p1 -path "$db" -quiet -j "$(nproc)" -iregex '.*\.cc' \
          -extra-arg=-Wno-ignored-optimization-argument -extra-arg=-Wno-unknown-warning-option 2>&1 || true)
 if grep -qE "(warning|error): " <<<"$lint"; then
   grep -E -A3 "(warning|error): " <<<"$lint"

@@ -20,7 +20,10 @@
 namespace handfit::dataset::cli_test {
 
 // 160x120, MSAA 4, every background kind, removed markers and occluders.
-inline std::string SmallConfig() { return std::string(HANDFIT_SOURCE_DIR) + "/tests/dataset/data/small.json"; }
+// (A path join, not std::string + literal: GCC 12 at -O3 warns falsely on that, -Warray-bounds.)
+inline std::string SmallConfig() {
+  return (std::filesystem::path(HANDFIT_SOURCE_DIR) / "tests/dataset/data/small.json").string();
+}
 
 // Every file under `dir` except run records, temporaries and shard indexes: what a user gets.
 inline std::map<std::string, std::string> ReadTree(const std::filesystem::path& dir) {
