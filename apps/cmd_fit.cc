@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <new>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -178,14 +179,22 @@ void RunFit(const FitArgs& args) {
     try {
       const std::string context = args.markers_file + " line " + std::to_string(line_no);
       try {
-        json = Json::parse(line);
-      } catch (const Json::parse_error& e) {
+        json = ParseJson(line);
+      } catch (const JsonSyntaxError& e) {  // a syntax error, or a number like 1e999
         throw std::invalid_argument(context + ": malformed JSON (" + e.what() + ")");
       }
       observations = MarkerObservationsFromJson(json, context);
       TrackedFrame* record = args.smooth_lag ? &frame : nullptr;
       result = tracker ? TrackObservations(*tracker, *observations, !args.ignore_rays, record)
                        : FitObservations(fitter, *observations, options, !args.ignore_rays);
+    } catch (const std::bad_alloc&) {  // the line's memory is given back: the next line may fit
+      out.Other(line_no, {{"status", "error"},
+                          {"message",
+                           "out of memory: this line needs more memory than the "
+                           "machine can give"}});
+      ++errors;
+      if (tracker) tracker->Reset();
+      continue;
     } catch (const std::exception& e) {
       out.Other(line_no, {{"status", "error"}, {"message", e.what()}});
       ++errors;

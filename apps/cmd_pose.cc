@@ -83,7 +83,7 @@ void RunPose(const PoseArgs& args) {
   mesh_options.marker_radius_mm = args.marker_radius_mm;
   mesh_options.Check();
   HANDFIT_CHECK(args.mesh_name == "procedural" || args.mesh_name == "webxr-right",
-                "pose: unknown --mesh '" << args.mesh_name << "' (procedural, webxr-right)");
+                "pose: unknown --mesh " << Quoted(args.mesh_name) << " (procedural, webxr-right)");
   HANDFIT_CHECK(args.mesh_name != "webxr-right" || model.side() == Side::kRight,
                 "pose: --mesh webxr-right is a right hand; use the procedural mesh for --hand left");
   const HandPose pose = args.gesture.empty() ? LoadPoseFile(model, args.angles_file) : LoadGesture(model, args.gesture);

@@ -61,11 +61,10 @@ void RunRender(const RenderArgs& args) {
     visible_left += scene.truth.left.marker_visible[m] ? 1 : 0;
     visible_right += scene.truth.right.marker_visible[m] ? 1 : 0;
   }
-  std::cout << "rendered scene '" << spec.name << "' (" << MeshKindName(spec.mesh) << " mesh, "
+  std::cout << "rendered scene " << Quoted(spec.name) << " (" << MeshKindName(spec.mesh) << " mesh, "
             << scene.mesh.NumTriangles() << " triangles + " << scene.mesh.spheres.size() << " exact spheres, "
-            << spec.rig.camera1.width_px << "x"
-            << spec.rig.camera1.height_px << ") to " << args.out_dir << ": markers visible left " << visible_left
-            << "/7, right " << visible_right << "/7\n";
+            << spec.rig.camera1.width_px << "x" << spec.rig.camera1.height_px << ") to " << args.out_dir
+            << ": markers visible left " << visible_left << "/7, right " << visible_right << "/7\n";
 }
 
 }  // namespace

@@ -94,7 +94,7 @@ inline FitOptions FitOptionsFromCli(const std::string& command, const std::strin
       used = 0;
     }
     HANDFIT_CHECK(used == hand_scale.size() && std::isfinite(s),
-                  command << ": --hand-scale '" << hand_scale << "' is neither a number, 'auto' nor 'model'");
+                  command << ": --hand-scale " << Quoted(hand_scale) << " is neither a number, 'auto' nor 'model'");
     options.hand_scale = s;
   }
   if (!prior.source.empty()) {

@@ -57,8 +57,8 @@ std::vector<SequenceFrame> ReadSequence(const std::string& file) {
     const std::string context = file + " line " + std::to_string(line_no);
     Json json;
     try {
-      json = Json::parse(text);
-    } catch (const Json::parse_error& e) {
+      json = ParseJson(text);
+    } catch (const JsonSyntaxError& e) {  // a syntax error, or a number like 1e999
       throw std::invalid_argument(context + ": malformed JSON (" + e.what() + ")");
     }
     frames.push_back(FrameOfLine(model, json, context));

@@ -6,7 +6,7 @@
 
 #include "core/check.h"
 #include "core/input_file.h"
-#include "core/json_error.h"
+#include "core/json_io.h"
 
 namespace handfit {
 
@@ -28,7 +28,7 @@ double ToMillimetres(const Json& json, const std::string& context) {
   if (units == "mm") return 1.0;
   if (units == "cm") return 10.0;
   if (units == "m") return 1000.0;
-  HANDFIT_CHECK(false, context << ": unsupported units '" << units << "' (use \"mm\", \"cm\" or \"m\")");
+  HANDFIT_CHECK(false, context << ": unsupported units " << Quoted(units) << " (use \"mm\", \"cm\" or \"m\")");
   return 1.0;
 }
 
@@ -39,8 +39,8 @@ Eigen::Vector3d Vector3FromJson(const Json& v, const std::string& context, const
   HANDFIT_CHECK(v.is_array() && v.size() == 3, context << ": " << what << " must be [x, y, z]");
   Eigen::Vector3d p;
   for (int c = 0; c < 3; ++c) {
-    HANDFIT_CHECK(v[c].is_number(), context << ": " << what << " coordinate " << c << " is not a number ("
-                                            << v[c].dump() << ")");
+    HANDFIT_CHECK(v[c].is_number(),
+                  context << ": " << what << " coordinate " << c << " is not a number (" << ShownJson(v[c]) << ")");
     p[c] = v[c].get<double>() * scale.value_or(1.0);
     HANDFIT_CHECK(std::isfinite(p[c]), context << ": " << what << " coordinate " << c << " is not finite");
     HANDFIT_CHECK(!scale || std::abs(p[c]) <= kMaxMarkerCoordinateMm,
@@ -71,10 +71,12 @@ MarkerSet MarkerSetFromJson(const Json& json, const std::string& context) {
   MarkerSet set;
   for (int i = 0; i < kNumMarkers; ++i) {
     const std::string& name = MarkerNames()[i];
-    HANDFIT_CHECK(markers.contains(name), context << ": marker '" << name << "' is absent (write null if it is missing)");
+    HANDFIT_CHECK(markers.contains(name),
+                  context << ": marker " << Quoted(name) << " is absent (write null if it is missing)");
     const Json& v = markers[name];
     if (v.is_null()) continue;
-    HANDFIT_CHECK(v.is_array() && v.size() == 3, context << ": marker '" << name << "' must be [x, y, z] or null");
+    HANDFIT_CHECK(v.is_array() && v.size() == 3,
+                  context << ": marker " << Quoted(name) << " must be [x, y, z] or null");
     set.position_mm[i] = Vector3FromJson(v, context, "marker '" + name + "'", to_mm);
   }
   return set;
@@ -88,9 +90,9 @@ std::vector<MarkerSet> MarkerSetsFromJsonLines(std::istream& in, const std::stri
     const std::string line_context = context + " line " + std::to_string(number);
     Json json;
     try {
-      json = Json::parse(line);
-    } catch (const Json::exception& e) {  // parse_error, and out_of_range for a number like 1e999
-      HANDFIT_CHECK(false, line_context << ": not JSON (" << JsonErrorReason(e) << ")");
+      json = ParseJson(line);
+    } catch (const JsonSyntaxError& e) {  // a syntax error, or a number like 1e999
+      HANDFIT_CHECK(false, line_context << ": not JSON (" << e.what() << ")");
     }
     frames.push_back(MarkerSetFromJson(json, line_context));
   }

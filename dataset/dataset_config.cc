@@ -19,7 +19,7 @@ constexpr char kFormat[] = "handfit.dataset-config/1";
 std::string Key(const std::string& context, const std::string& key) { return context + "." + key; }
 
 double ReadNumber(const Json& j, const std::string& name, double lo, double hi) {
-  HANDFIT_CHECK(j.is_number(), name << ": expected a number, got " << j.type_name() << " " << j.dump());
+  HANDFIT_CHECK(j.is_number(), name << ": expected a number, got " << j.type_name() << " " << ShownJson(j));
   const double v = j.get<double>();
   HANDFIT_CHECK(std::isfinite(v), name << ": value must be finite");
   HANDFIT_CHECK(v >= lo && v <= hi, name << ": value " << v << " outside the admissible [" << lo << ", " << hi << "]");
@@ -35,7 +35,7 @@ void OptInt(const Json& obj, const std::string& ctx, const char* key, int lo, in
   if (!obj.contains(key)) return;
   const Json& j = obj.at(key);
   const std::string name = Key(ctx, key);
-  HANDFIT_CHECK(j.is_number_integer(), name << ": expected an integer, got " << j.dump());
+  HANDFIT_CHECK(j.is_number_integer(), name << ": expected an integer, got " << ShownJson(j));
   const int64_t v = j.get<int64_t>();
   HANDFIT_CHECK(v >= lo && v <= hi, name << ": value " << v << " outside the admissible [" << lo << ", " << hi << "]");
   *out = static_cast<int>(v);
@@ -49,7 +49,7 @@ Range ParseRange(const Json& j, const std::string& name, double min, double max,
     r.lo = r.hi = ReadNumber(j, name, min, max);
   } else {
     HANDFIT_CHECK(j.is_array() && j.size() == 2,
-                  name << ": expected a number or a range [lo, hi], got " << j.dump());
+                  name << ": expected a number or a range [lo, hi], got " << ShownJson(j));
     r.lo = ReadNumber(j[0], name + "[0]", min, max);
     r.hi = ReadNumber(j[1], name + "[1]", min, max);
     HANDFIT_CHECK(r.lo <= r.hi, name << ": impossible range, lo " << r.lo << " > hi " << r.hi);
@@ -69,7 +69,7 @@ void OptIntRange(const Json& obj, const std::string& ctx, const char* key, int m
   const std::string name = Key(ctx, key);
   const Json& j = obj.at(key);
   auto read = [&](const Json& v, const std::string& n) {
-    HANDFIT_CHECK(v.is_number_integer(), n << ": expected an integer, got " << v.dump());
+    HANDFIT_CHECK(v.is_number_integer(), n << ": expected an integer, got " << ShownJson(v));
     const int64_t x = v.get<int64_t>();
     HANDFIT_CHECK(x >= min && x <= max, n << ": value " << x << " outside the admissible [" << min << ", " << max << "]");
     return static_cast<int>(x);
@@ -77,7 +77,8 @@ void OptIntRange(const Json& obj, const std::string& ctx, const char* key, int m
   if (j.is_number()) {
     (*out)[0] = (*out)[1] = read(j, name);
   } else {
-    HANDFIT_CHECK(j.is_array() && j.size() == 2, name << ": expected an integer or a range [lo, hi], got " << j.dump());
+    HANDFIT_CHECK(j.is_array() && j.size() == 2,
+                  name << ": expected an integer or a range [lo, hi], got " << ShownJson(j));
     (*out)[0] = read(j[0], name + "[0]");
     (*out)[1] = read(j[1], name + "[1]");
     HANDFIT_CHECK((*out)[0] <= (*out)[1], name << ": impossible range, lo " << (*out)[0] << " > hi " << (*out)[1]);
@@ -103,17 +104,17 @@ void ParsePose(const Json& j, const std::string& ctx, PoseSamplingConfig* c) {
   c->gesture_jitter_rad = DegToRad(jitter_deg);
   if (j.contains("gestures")) {
     const Json& g = j.at("gestures");
-    HANDFIT_CHECK(g.is_array(), Key(ctx, "gestures") << ": expected an array of gesture names, got " << g.dump());
+    HANDFIT_CHECK(g.is_array(), Key(ctx, "gestures") << ": expected an array of gesture names, got " << ShownJson(g));
     const std::vector<std::string> known = GestureNames();
     c->gestures.clear();
     for (const Json& name : g) {
-      HANDFIT_CHECK(name.is_string(), Key(ctx, "gestures") << ": expected a gesture name, got " << name.dump());
+      HANDFIT_CHECK(name.is_string(), Key(ctx, "gestures") << ": expected a gesture name, got " << ShownJson(name));
       bool found = false;
       for (const auto& k : known) found = found || k == name.get<std::string>();
       std::string list;
       for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-      HANDFIT_CHECK(found, Key(ctx, "gestures") << ": unknown gesture '" << name.get<std::string>() << "' (known: " << list
-                                                << ")");
+      HANDFIT_CHECK(found, Key(ctx, "gestures") << ": unknown gesture " << Quoted(name.get<std::string>())
+                                                << " (known: " << list << ")");
       c->gestures.push_back(name.get<std::string>());
     }
   }
@@ -121,7 +122,8 @@ void ParsePose(const Json& j, const std::string& ctx, PoseSamplingConfig* c) {
   if (j.contains("wrist_rotation_deg")) {
     const Json& w = j.at("wrist_rotation_deg");
     const std::string name = Key(ctx, "wrist_rotation_deg");
-    HANDFIT_CHECK(w.is_array() && w.size() == 3, name << ": expected three ranges (phi_x, phi_y, phi_z), got " << w.dump());
+    HANDFIT_CHECK(w.is_array() && w.size() == 3,
+                  name << ": expected three ranges (phi_x, phi_y, phi_z), got " << ShownJson(w));
     for (int a = 0; a < 3; ++a) c->wrist_rotation_rad[a] = ParseRange(w[a], StrCat(name, "[", a, "]"), -180, 180, kPi / 180);
   }
 }
@@ -141,7 +143,7 @@ void ParseHandShape(const Json& j, const std::string& ctx, HandShapeConfig* c) {
   if (j.contains("sampler")) {
     const Json& s = j.at("sampler");
     HANDFIT_CHECK(s == "default" || s == "anthropometric",
-                  Key(ctx, "sampler") << ": expected \"default\" or \"anthropometric\", got " << s.dump());
+                  Key(ctx, "sampler") << ": expected \"default\" or \"anthropometric\", got " << ShownJson(s));
     c->sampler = s.get<std::string>();
   }
   OptNumber(j, ctx, "female_fraction", 0.0, 1.0, &c->female_fraction);
@@ -168,17 +170,19 @@ void ParseRig(const Json& j, const std::string& ctx, RigConfig* c) {
   OptRange(j, ctx, "focal_length_px", 1, 1e5, 1, &c->focal_length_px);
   OptRange(j, ctx, "principal_offset_px", -1e4, 1e4, 1, &c->principal_offset_px);
   if (j.contains("verge")) {
-    HANDFIT_CHECK(j.at("verge").is_boolean(), Key(ctx, "verge") << ": expected true or false, got " << j.at("verge").dump());
+    HANDFIT_CHECK(j.at("verge").is_boolean(), Key(ctx, "verge")
+                                                  << ": expected true or false, got " << ShownJson(j.at("verge")));
     c->verge = j.at("verge").get<bool>();
   }
   if (j.contains("resolutions")) {
     const Json& r = j.at("resolutions");
     const std::string name = Key(ctx, "resolutions");
-    HANDFIT_CHECK(r.is_array() && !r.empty(), name << ": expected a non-empty array of [width, height], got " << r.dump());
+    HANDFIT_CHECK(r.is_array() && !r.empty(),
+                  name << ": expected a non-empty array of [width, height], got " << ShownJson(r));
     c->resolutions.clear();
     for (const Json& wh : r) {
       HANDFIT_CHECK(wh.is_array() && wh.size() == 2 && wh[0].is_number_integer() && wh[1].is_number_integer(),
-                    name << ": expected [width, height] integers, got " << wh.dump());
+                    name << ": expected [width, height] integers, got " << ShownJson(wh));
       const int64_t w = wh[0].get<int64_t>(), h = wh[1].get<int64_t>();
       HANDFIT_CHECK(w >= 16 && h >= 16 && w <= 8192 && h <= 8192,
                     name << ": resolution " << w << "x" << h << " outside 16..8192 pixels");
@@ -212,14 +216,15 @@ void ParseSkin(const Json& j, const std::string& ctx, SkinConfig* c) {
   if (j.contains("tones_srgb")) {
     const Json& t = j.at("tones_srgb");
     const std::string name = Key(ctx, "tones_srgb");
-    HANDFIT_CHECK(t.is_array() && !t.empty(), name << ": expected a non-empty array of [r, g, b], got " << t.dump());
+    HANDFIT_CHECK(t.is_array() && !t.empty(),
+                  name << ": expected a non-empty array of [r, g, b], got " << ShownJson(t));
     c->tones.clear();
     for (const Json& rgb : t) {
-      HANDFIT_CHECK(rgb.is_array() && rgb.size() == 3, name << ": expected [r, g, b], got " << rgb.dump());
+      HANDFIT_CHECK(rgb.is_array() && rgb.size() == 3, name << ": expected [r, g, b], got " << ShownJson(rgb));
       std::array<int, 3> tone{};
       for (int k = 0; k < 3; ++k) {
         HANDFIT_CHECK(rgb[k].is_number_integer() && rgb[k].get<int64_t>() >= 0 && rgb[k].get<int64_t>() <= 255,
-                      name << ": colour channels must be integers 0..255, got " << rgb.dump());
+                      name << ": colour channels must be integers 0..255, got " << ShownJson(rgb));
         tone[k] = static_cast<int>(rgb[k].get<int64_t>());
       }
       c->tones.push_back(tone);
@@ -295,7 +300,7 @@ DatasetConfig DatasetConfigFromJson(const Json& json, const std::string& context
                  context);
   HANDFIT_CHECK(json.contains("format") && json.at("format") == kFormat,
                 context << ": 'format' must be \"" << kFormat << "\", got "
-                        << (json.contains("format") ? json.at("format").dump() : std::string("nothing")));
+                        << (json.contains("format") ? ShownJson(json.at("format")) : std::string("nothing")));
   DatasetConfig c;
   if (json.contains("name")) {
     HANDFIT_CHECK(json.at("name").is_string(), Key(context, "name") << ": expected a string");
@@ -304,7 +309,7 @@ DatasetConfig DatasetConfigFromJson(const Json& json, const std::string& context
   if (json.contains("seed")) {
     const Json& s = json.at("seed");
     HANDFIT_CHECK(s.is_number_unsigned() || (s.is_number_integer() && s.get<int64_t>() >= 0),
-                  Key(context, "seed") << ": expected a non-negative integer, got " << s.dump());
+                  Key(context, "seed") << ": expected a non-negative integer, got " << ShownJson(s));
     c.seed = s.get<uint64_t>();
   }
   ParsePose(Section(json, "pose", context), Key(context, "pose"), &c.pose);

@@ -6,7 +6,7 @@
 #include <ostream>
 
 #include "core/check.h"
-#include "core/json_error.h"
+#include "core/json_io.h"
 #include "dataset/json_fields.h"
 #include "dataset/sha256.h"
 
@@ -143,7 +143,7 @@ OutputLayout LayoutFromJson(const Json& j, const std::string& where) {
   OutputLayout layout;
   const std::string format = j.contains("layout") ? StringField(j, "layout", where) : std::string("folders");
   HANDFIT_CHECK(format == "folders" || format == "webdataset",
-                where << ": 'layout' must be \"folders\" or \"webdataset\", got " << Json(format).dump());
+                where << ": 'layout' must be \"folders\" or \"webdataset\", got " << ShownJson(Json(format)));
   layout.format = ParseOutputFormat(format);
   if (layout.webdataset()) layout.samples_per_tar = UnsignedField(j, "samples_per_tar", where);
   layout.Check();
@@ -159,7 +159,7 @@ SampleRecord MakeSampleRecord(uint64_t index,
   r.index = index;
   r.files = std::move(files);
   std::sort(r.files.begin(), r.files.end(), [](const FileEntry& a, const FileEntry& b) { return a.name < b.name; });
-  const Json truth = Json::parse(truth_json);
+  const Json truth = ParseJson(truth_json);
   for (int view = 0; view < 2; ++view) r.coco[view] = CocoEntriesFromTruth(truth, view, count, layout);
   return r;
 }
@@ -172,8 +172,8 @@ SampleRecord ReadSampleRecord(const std::string& dataset_dir, uint64_t index, ui
   const std::string truth_path = (dir / "truth.json").string();
   try {
     return MakeSampleRecord(index, std::move(files), ReadFileBytes(truth_path), count, OutputLayout{});
-  } catch (const Json::exception& e) {  // parse_error, and out_of_range for a number like 1e999
-    throw std::runtime_error("malformed JSON in '" + truth_path + "': " + JsonErrorReason(e));
+  } catch (const JsonSyntaxError& e) {  // a syntax error, or a number like 1e999
+    throw std::runtime_error("malformed JSON in '" + truth_path + "': " + e.what());
   }
 }
 
@@ -278,7 +278,8 @@ std::vector<ShardPart> ReadShardParts(const std::vector<std::string>& inputs) {
   std::vector<ShardPart> parts;
   for (const std::string& input : inputs) {
     const fs::path dir = fs::path(input) / "shards";
-    HANDFIT_CHECK(fs::is_directory(dir), "merge: '" << input << "' has no shards/ folder (was it written with --shard?)");
+    HANDFIT_CHECK(fs::is_directory(dir),
+                  "merge: " << Quoted(input) << " has no shards/ folder (was it written with --shard?)");
     std::vector<fs::path> files;
     for (const auto& e : fs::directory_iterator(dir))
       if (e.path().extension() == ".json") files.push_back(e.path());
@@ -328,7 +329,7 @@ bool CopyIfMissing(const fs::path& input, const fs::path& out, const std::string
   // Paths come from shard files: only what lies inside the dataset folder is copied.
   const fs::path normal = fs::path(rel).lexically_normal();
   HANDFIT_CHECK(!rel.empty() && normal.is_relative() && *normal.begin() != "..",
-                "merge: path " << Json(rel).dump() << " in a shard index leaves the dataset folder");
+                "merge: path " << ShownJson(Json(rel)) << " in a shard index leaves the dataset folder");
   const fs::path target = out / rel;
   if (fs::exists(target)) return false;
   const fs::path source = input / rel;

@@ -12,27 +12,27 @@
 namespace handfit::dataset {
 
 inline const Json& Field(const Json& object, const std::string& key, const std::string& where) {
-  HANDFIT_CHECK(object.is_object(), where << " must be an object, got " << object.dump());
-  HANDFIT_CHECK(object.contains(key), where << ": missing key '" << key << "'");
+  HANDFIT_CHECK(object.is_object(), where << " must be an object, got " << ShownJson(object));
+  HANDFIT_CHECK(object.contains(key), where << ": missing key " << Quoted(key));
   return object[key];
 }
 
 inline const Json& ArrayField(const Json& object, const std::string& key, const std::string& where) {
   const Json& value = Field(object, key, where);
-  HANDFIT_CHECK(value.is_array(), where << ": '" << key << "' must be an array, got " << value.type_name());
+  HANDFIT_CHECK(value.is_array(), where << ": " << Quoted(key) << " must be an array, got " << value.type_name());
   return value;
 }
 
 inline std::string StringField(const Json& object, const std::string& key, const std::string& where) {
   const Json& value = Field(object, key, where);
-  HANDFIT_CHECK(value.is_string(), where << ": '" << key << "' must be a string, got " << value.dump());
+  HANDFIT_CHECK(value.is_string(), where << ": " << Quoted(key) << " must be a string, got " << ShownJson(value));
   return value.get<std::string>();
 }
 
 inline uint64_t UnsignedField(const Json& object, const std::string& key, const std::string& where) {
   const Json& value = Field(object, key, where);
   HANDFIT_CHECK(value.is_number_unsigned(),
-                where << ": '" << key << "' must be a non-negative integer, got " << value.dump());
+                where << ": " << Quoted(key) << " must be a non-negative integer, got " << ShownJson(value));
   return value.get<uint64_t>();
 }
 

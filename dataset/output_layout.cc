@@ -44,14 +44,14 @@ uint64_t DefaultSamplesPerTar(const DatasetConfig& config) {
 ShardSpec ParseShard(const std::string& text) {
   const size_t slash = text.find('/');
   HANDFIT_CHECK(slash != std::string::npos && slash > 0 && slash + 1 < text.size(),
-                "--shard: expected I/K (e.g. 0/4), got '" << text << "'");
+                "--shard: expected I/K (e.g. 0/4), got " << Quoted(text));
   ShardSpec s;
   try {
     size_t used_i = 0, used_k = 0;
     const long long i = std::stoll(text.substr(0, slash), &used_i);
     const long long k = std::stoll(text.substr(slash + 1), &used_k);
-    HANDFIT_CHECK(used_i == slash && used_k == text.size() - slash - 1, "--shard: expected I/K, got '" << text << "'");
-    HANDFIT_CHECK(k >= 1 && i >= 0 && i < k, "--shard: need 0 <= I < K, got '" << text << "'");
+    HANDFIT_CHECK(used_i == slash && used_k == text.size() - slash - 1, "--shard: expected I/K, got " << Quoted(text));
+    HANDFIT_CHECK(k >= 1 && i >= 0 && i < k, "--shard: need 0 <= I < K, got " << Quoted(text));
     s.index = static_cast<uint64_t>(i);
     s.count = static_cast<uint64_t>(k);
   } catch (const std::logic_error& e) {

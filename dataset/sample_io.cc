@@ -253,7 +253,7 @@ std::vector<FileEntry> ReadSampleChecksums(const std::string& sample_dir) {
   std::vector<FileEntry> entries;
   std::string line;
   while (std::getline(in, line)) {
-    HANDFIT_CHECK(line.size() > 66 && line.compare(64, 2, "  ") == 0, path << ": malformed line '" << line << "'");
+    HANDFIT_CHECK(line.size() > 66 && line.compare(64, 2, "  ") == 0, path << ": malformed line " << Quoted(line));
     FileEntry e{line.substr(66), line.substr(0, 64), 0};
     const fs::path file = fs::path(sample_dir) / e.name;
     std::error_code ec;

@@ -53,9 +53,11 @@ uint64_t Padded(uint64_t size) { return (size + kTarBlockBytes - 1) / kTarBlockB
 
 uint64_t AppendTarMember(const std::string& name, std::string_view data, std::string* archive) {
   HANDFIT_CHECK(!name.empty() && name.size() <= kTarMaxNameBytes,
-                "tar: member name '" << name << "' must have 1 to " << kTarMaxNameBytes << " bytes");
-  for (char c : name) HANDFIT_CHECK(c > ' ' && c < 127, "tar: member name '" << name << "' has a byte outside printable ASCII");
-  HANDFIT_CHECK(data.size() <= kMaxMemberBytes, "tar: member '" << name << "' has " << data.size() << " bytes (ustar: < 8 GiB)");
+                "tar: member name " << Quoted(name) << " must have 1 to " << kTarMaxNameBytes << " bytes");
+  for (char c : name)
+    HANDFIT_CHECK(c > ' ' && c < 127, "tar: member name " << Quoted(name) << " has a byte outside printable ASCII");
+  HANDFIT_CHECK(data.size() <= kMaxMemberBytes,
+                "tar: member " << Quoted(name) << " has " << data.size() << " bytes (ustar: < 8 GiB)");
   std::array<char, kTarBlockBytes> header{};
   std::memcpy(header.data() + kNameAt, name.data(), name.size());
   PutOctal(0644, 7, kModeAt, &header);

@@ -63,7 +63,7 @@ void ReadAnnotations(const Json& manifest, DatasetContext* ctx, VerifyReport* re
       const std::string path = StringField(a, "path", "annotation entry");
       if (path != "annotations/left.json" && path != "annotations/right.json") {
         out->Add("", "manifest.json",
-                 StrCat("annotation path ", Json(path).dump(),
+                 StrCat("annotation path ", ShownJson(Json(path)),
                         " is not annotations/left.json or annotations/right.json (not read)"));
         continue;
       }
@@ -77,10 +77,10 @@ void ReadAnnotations(const Json& manifest, DatasetContext* ctx, VerifyReport* re
       ++report->files_checked;
       if (Sha256Hex(bytes) != StringField(a, "sha256", path)) out->Add("", path, "SHA-256 does not match the manifest");
       try {
-        const Json j = Json::parse(bytes);
+        const Json j = ParseJson(bytes);
         for (int view = 0; view < 2; ++view)
           if (path == std::string("annotations/") + kViewNames[view] + ".json") ctx->coco[view] = j;
-      } catch (const Json::exception& e) {
+      } catch (const JsonSyntaxError& e) {
         out->Add("", path, std::string("does not parse: ") + e.what());
       }
     }
@@ -154,7 +154,7 @@ uint64_t VerifyFolders(const Json& manifest, const DatasetContext& ctx, int jobs
     uint64_t index = s;
     try {
       const std::string where = StrCat("sample entry ", s);
-      HANDFIT_CHECK(entry.is_object(), where << " must be an object, got " << entry.dump());
+      HANDFIT_CHECK(entry.is_object(), where << " must be an object, got " << ShownJson(entry));
       if (entry.contains("index")) index = UnsignedField(entry, "index", where);
     } catch (const std::exception& e) {
       out->Add(SampleDirName(s, ctx.count), "manifest.json", e.what());
@@ -173,7 +173,7 @@ uint64_t VerifyFolders(const Json& manifest, const DatasetContext& ctx, int jobs
                                      : std::string();
         if (!IsSampleFileName(name)) {
           out->Add(check.sample, "manifest.json",
-                   StrCat("file path ", Json(path).dump(), " is not one of the files of ", rel_dir, " (not read)"));
+                   StrCat("file path ", ShownJson(Json(path)), " is not one of the files of ", rel_dir, " (not read)"));
           continue;
         }
         listed_names.insert(name);
@@ -226,7 +226,8 @@ std::optional<TarIndex> VerifyTarFile(const Json& entry, const DatasetContext& c
   const std::string index_rel = TarIndexRelPath(tar, ctx.count, ctx.layout);
   const std::string where = StrCat("tar entry ", tar);
   if (StringField(entry, "path", where) != tar_rel)
-    out->Add("", "manifest.json", StrCat("tar file ", tar, " is listed as ", entry.at("path").dump(), ", expected ", tar_rel));
+    out->Add("", "manifest.json",
+             StrCat("tar file ", tar, " is listed as ", ShownJson(entry.at("path")), ", expected ", tar_rel));
   std::string index_text;
   try {
     index_text = ReadFileBytes((ctx.root / index_rel).string());
@@ -237,14 +238,14 @@ std::optional<TarIndex> VerifyTarFile(const Json& entry, const DatasetContext& c
   CheckBytes("", index_rel, index_text, Field(entry, "index", where), "manifest", out);
   std::optional<TarIndex> index;
   try {
-    index = ParseTarIndex(Json::parse(index_text), index_rel);
+    index = ParseTarIndex(ParseJson(index_text), index_rel);
   } catch (const std::exception& e) {
     out->Add("", index_rel, e.what());
     return std::nullopt;
   }
   if (index->tar_path != tar_rel) {
     out->Add("", index_rel,
-             StrCat("names its tar file ", Json(index->tar_path).dump(), ", expected ", tar_rel, " (not read)"));
+             StrCat("names its tar file ", ShownJson(Json(index->tar_path)), ", expected ", tar_rel, " (not read)"));
     return std::nullopt;
   }
   const std::string tar_path = (ctx.root / tar_rel).string();
@@ -351,11 +352,11 @@ VerifyReport VerifyDataset(const std::string& dataset_dir, int jobs) {
     HANDFIT_CHECK(manifest.is_object() && manifest.value("format", Json()) == "handfit.dataset/1",
                   "not a handfit.dataset/1 manifest");
     for (const char* key : {"count", "config", "config_hash"})
-      HANDFIT_CHECK(manifest.contains(key), "missing key '" << key << "'");
+      HANDFIT_CHECK(manifest.contains(key), "missing key " << Quoted(key));
     HANDFIT_CHECK(manifest["count"].is_number_unsigned(),
-                  "'count' must be a non-negative integer, got " << manifest["count"].dump());
+                  "'count' must be a non-negative integer, got " << ShownJson(manifest["count"]));
     HANDFIT_CHECK(manifest["config_hash"].is_string(),
-                  "'config_hash' must be a string, got " << manifest["config_hash"].dump());
+                  "'config_hash' must be a string, got " << ShownJson(manifest["config_hash"]));
     ctx.count = manifest.at("count").get<uint64_t>();
     ctx.layout = LayoutFromJson(manifest, "manifest");
     const std::string hash = "sha256:" + Sha256Hex(manifest.at("config").dump());

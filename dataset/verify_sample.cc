@@ -5,6 +5,7 @@
 
 #include "core/camera.h"
 #include "core/check.h"
+#include "core/json_io.h"
 #include "dataset/sample_io.h"
 #include "hand/mesh.h"
 #include "vision/calibration_io.h"
@@ -66,8 +67,8 @@ void CheckSampleContents(const SampleToCheck& s, VerifyCollector* out) {
   Json truth;
   if (const std::string* t = get("truth.json")) {
     try {
-      truth = Json::parse(*t);
-    } catch (const Json::exception& e) {
+      truth = ParseJson(*t);
+    } catch (const JsonSyntaxError& e) {
       problem("truth.json", std::string("does not parse: ") + e.what());
     }
   }
@@ -138,7 +139,7 @@ void CheckSampleContents(const SampleToCheck& s, VerifyCollector* out) {
         const auto px = ProjectToPixel(cam, p);
         if (!px || stored.is_null()) {
           if (px.has_value() != !stored.is_null())
-            problem("truth.json", StrCat(name, " view, ", what, ": stored 2-D point ", stored.dump(),
+            problem("truth.json", StrCat(name, " view, ", what, ": stored 2-D point ", ShownJson(stored),
                                          " but the 3-D point ", px ? "projects" : "is behind the camera"));
           return;
         }

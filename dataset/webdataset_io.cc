@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "core/check.h"
+#include "core/json_io.h"
 #include "dataset/tar_io.h"
 
 namespace handfit::dataset {
@@ -184,8 +185,8 @@ TarIndex ParseTarIndex(const Json& j, const std::string& context) {
         const std::string& name = sample.members.back().name;
         HANDFIT_CHECK(name.size() > sample.key.size() + 1 && name.compare(0, sample.key.size(), sample.key) == 0 &&
                           name[sample.key.size()] == '.',
-                      "member " << Json(name).dump() << " does not start with its sample's key "
-                                << Json(sample.key).dump() << " and a dot");
+                      "member " << ShownJson(Json(name)) << " does not start with its sample's key "
+                                << ShownJson(Json(sample.key)) << " and a dot");
       }
       index.samples.push_back(std::move(sample));
     }
@@ -203,7 +204,13 @@ TarEntry ReadCompleteTar(const std::string& dataset_dir,
   const fs::path root(dataset_dir);
   const std::string index_rel = TarIndexRelPath(tar, count, layout);
   const std::string index_text = ReadFileBytes((root / index_rel).string());
-  const TarIndex index = ParseTarIndex(Json::parse(index_text), index_rel);
+  Json index_json;
+  try {
+    index_json = ParseJson(index_text);
+  } catch (const JsonSyntaxError& e) {
+    throw std::runtime_error("malformed JSON in '" + index_rel + "': " + e.what());
+  }
+  const TarIndex index = ParseTarIndex(index_json, index_rel);
   TarEntry entry;
   entry.tar = tar;
   std::tie(entry.first, entry.end) = TarSampleRange(tar, count, layout);

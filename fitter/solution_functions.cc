@@ -502,10 +502,10 @@ Json ArrayToJson(const std::array<double, N>& a) {
 template <size_t N>
 std::array<double, N> ArrayFromJson(const Json& obj, const std::string& key, const std::string& context) {
   HANDFIT_CHECK(obj.contains(key) && obj[key].is_array() && obj[key].size() == N,
-                context << ": '" << key << "' must be an array of " << N << " numbers");
+                context << ": " << Quoted(key) << " must be an array of " << N << " numbers");
   std::array<double, N> a{};
   for (size_t i = 0; i < N; ++i) {
-    HANDFIT_CHECK(obj[key][i].is_number(), context << ": '" << key << "'[" << i << "] is not a number");
+    HANDFIT_CHECK(obj[key][i].is_number(), context << ": " << Quoted(key) << "[" << i << "] is not a number");
     a[i] = obj[key][i].get<double>();
   }
   return a;

@@ -65,7 +65,7 @@ GestureClassifier::GestureClassifier(std::vector<std::string> names, const std::
   std::set<std::string> seen;
   for (const std::string& n : names_) {
     HANDFIT_CHECK(n != "none", "gesture classifier: 'none' is reserved for rejected poses");
-    HANDFIT_CHECK(seen.insert(n).second, "gesture classifier: duplicate template name '" << n << "'");
+    HANDFIT_CHECK(seen.insert(n).second, "gesture classifier: duplicate template name " << Quoted(n));
   }
   for (const HandPose& p : poses) {
     HANDFIT_CHECK(p.AllFinite(), "gesture classifier: a template pose is not finite");
@@ -164,7 +164,7 @@ Json ConfusionMatrix::ToJson() const {
 
 ConfusionMatrix ConfusionMatrix::FromJson(const Json& json) {
   HANDFIT_CHECK(json.is_object() && json.contains("labels") && json.contains("counts"),
-                "confusion matrix: expected an object with labels and counts, got " << json.dump());
+                "confusion matrix: expected an object with labels and counts, got " << ShownJson(json));
   const std::vector<std::string> labels = json.at("labels").get<std::vector<std::string>>();
   HANDFIT_CHECK(!labels.empty() && labels.back() == "none", "confusion matrix: the last label must be 'none'");
   ConfusionMatrix m(std::vector<std::string>(labels.begin(), labels.end() - 1));

@@ -33,13 +33,13 @@ Eigen::Vector3d ReadPoint(const Json& value, const std::string& field) {
 }
 
 const Json& Require(const Json& object, const std::string& key, const std::string& context) {
-  HANDFIT_CHECK(object.contains(key), context << ": missing '" << key << "'");
+  HANDFIT_CHECK(object.contains(key), context << ": missing " << Quoted(key));
   return object.at(key);
 }
 
 const Json& RequireObject(const Json& object, const std::string& key, const std::string& context) {
   const Json& value = Require(object, key, context);
-  HANDFIT_CHECK(value.is_object(), context << ": '" << key << "' must be an object, got " << value.type_name());
+  HANDFIT_CHECK(value.is_object(), context << ": " << Quoted(key) << " must be an object, got " << value.type_name());
   return value;
 }
 
@@ -95,9 +95,9 @@ HandFile HandFileFromJson(const Json& json, const std::string& context) {
        "thumb_base_yaw_deg", "palm_width_mm", "palm_length_mm", "marker_sites_mm", "calibration"},
       context);
   HANDFIT_CHECK(Require(json, "format", context) == kFormat,
-                context << ": unsupported format " << json["format"].dump() << " (expected \"" << kFormat << "\")");
+                context << ": unsupported format " << ShownJson(json["format"]) << " (expected \"" << kFormat << "\")");
   const Json& units = Require(json, "units", context);
-  HANDFIT_CHECK(units == "mm", context << ": units " << units.dump()
+  HANDFIT_CHECK(units == "mm", context << ": units " << ShownJson(units)
                                        << " not supported: hand files are in millimetres (\"units\": \"mm\")");
   HandFile file;
   const Json& name = Require(json, "name", context);

@@ -9,7 +9,7 @@ std::string SideName(Side side) { return side == Side::kLeft ? "left" : "right";
 Side SideFromName(const std::string& name) {
   if (name == "right") return Side::kRight;
   if (name == "left") return Side::kLeft;
-  HANDFIT_CHECK(false, "unknown hand '" << name << "' (expected right or left)");
+  HANDFIT_CHECK(false, "unknown hand " << Quoted(name) << " (expected right or left)");
   return Side::kRight;
 }
 

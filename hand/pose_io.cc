@@ -13,15 +13,15 @@ namespace {
 constexpr double kDependentToleranceDeg = 0.01;
 
 Eigen::Vector3d ReadVector3(const Json& object, const std::string& key, const std::string& context) {
-  HANDFIT_CHECK(object.contains(key), context << ": missing '" << key << "'");
+  HANDFIT_CHECK(object.contains(key), context << ": missing " << Quoted(key));
   const Json& v = object.at(key);
-  HANDFIT_CHECK(v.is_array() && v.size() == 3, context << ": '" << key << "' must be an array of 3 numbers");
+  HANDFIT_CHECK(v.is_array() && v.size() == 3, context << ": " << Quoted(key) << " must be an array of 3 numbers");
   Eigen::Vector3d out;
   for (int i = 0; i < 3; ++i) {
-    HANDFIT_CHECK(v[i].is_number(), context << ": '" << key << "'[" << i << "] must be a number, got "
-                                            << v[i].type_name());
+    HANDFIT_CHECK(v[i].is_number(),
+                  context << ": " << Quoted(key) << "[" << i << "] must be a number, got " << v[i].type_name());
     out[i] = v[i].get<double>();
-    HANDFIT_CHECK(std::isfinite(out[i]), context << ": '" << key << "'[" << i << "] is not finite");
+    HANDFIT_CHECK(std::isfinite(out[i]), context << ": " << Quoted(key) << "[" << i << "] is not finite");
   }
   return out;
 }
@@ -51,26 +51,27 @@ HandPose PoseFromJson(const HandModel& model, const Json& json, const std::strin
   CheckKnownKeys(json, {"format", "name", "description", "angles_deg", "constrained", "wrist"}, context);
   if (json.contains("format")) {
     HANDFIT_CHECK(json["format"] == "handfit.pose/1",
-                  context << ": unsupported format " << json["format"].dump() << " (expected \"handfit.pose/1\")");
+                  context << ": unsupported format " << ShownJson(json["format"]) << " (expected \"handfit.pose/1\")");
   }
   HANDFIT_CHECK(json.contains("angles_deg") && json["angles_deg"].is_object(),
                 context << ": missing object 'angles_deg'");
   HANDFIT_CHECK(!json.contains("constrained") || json["constrained"].is_boolean(),
-                context << ": 'constrained' must be true or false, got " << json["constrained"].dump());
+                context << ": 'constrained' must be true or false, got " << ShownJson(json["constrained"]));
   const bool constrained = json.value("constrained", true);
   const Json& angles = json["angles_deg"];
   for (const auto& [key, value] : angles.items()) {
     const int dof = DofFromName(key);
-    HANDFIT_CHECK(dof >= kThumbCmcRot, context << ": unknown joint '" << key << "' in angles_deg");
-    HANDFIT_CHECK(value.is_number(), context << ": joint '" << key << "' must be a number, got " << value.type_name());
-    HANDFIT_CHECK(std::isfinite(value.get<double>()), context << ": joint '" << key << "' is not finite");
+    HANDFIT_CHECK(dof >= kThumbCmcRot, context << ": unknown joint " << Quoted(key) << " in angles_deg");
+    HANDFIT_CHECK(value.is_number(),
+                  context << ": joint " << Quoted(key) << " must be a number, got " << value.type_name());
+    HANDFIT_CHECK(std::isfinite(value.get<double>()), context << ": joint " << Quoted(key) << " is not finite");
   }
   HandPose pose;
   ReadWrist(json, context, pose);
   for (int dof = kThumbCmcRot; dof < kNumDofs; ++dof) {
     const std::string& name = DofNames()[dof];
     const bool required = !constrained || !IsDependentDof(dof);
-    HANDFIT_CHECK(!required || angles.contains(name), context << ": missing joint '" << name << "'");
+    HANDFIT_CHECK(!required || angles.contains(name), context << ": missing joint " << Quoted(name));
     if (angles.contains(name)) pose[dof] = DegToRad(angles[name].get<double>());
   }
   if (constrained) {
@@ -83,7 +84,7 @@ HandPose PoseFromJson(const HandModel& model, const Json& json, const std::strin
       const std::string& name = DofNames()[dof];
       if (!IsDependentDof(dof) || !angles.contains(name)) continue;
       HANDFIT_CHECK(std::abs(RadToDeg(given[dof] - pose[dof])) <= kDependentToleranceDeg,
-                    context << ": joint '" << name << "' = " << RadToDeg(given[dof])
+                    context << ": joint " << Quoted(name) << " = " << RadToDeg(given[dof])
                             << " deg violates its constraint (expected " << RadToDeg(pose[dof])
                             << " deg); omit it, or set \"constrained\": false");
     }
@@ -134,7 +135,7 @@ HandPose LoadGesture(const HandModel& model, const std::string& name) {
   if (std::find(names.begin(), names.end(), name) == names.end()) {
     std::string list;
     for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
-    HANDFIT_CHECK(false, "unknown gesture '" << name << "' (known: " << list << ")");
+    HANDFIT_CHECK(false, "unknown gesture " << Quoted(name) << " (known: " << list << ")");
   }
   return LoadPoseFile(model, GestureDir() + "/" + name + ".json");
 }

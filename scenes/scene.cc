@@ -23,10 +23,10 @@ constexpr double kMaxRadialDistortion = 10.0;
 constexpr double kMaxTangentialDistortion = 1.0;
 
 Eigen::Vector3d ReadVec3(const Json& object, const std::string& key, const std::string& context) {
-  HANDFIT_CHECK(object.contains(key), context << ": missing key '" << key << "'");
+  HANDFIT_CHECK(object.contains(key), context << ": missing key " << Quoted(key));
   const Json& v = object[key];
   HANDFIT_CHECK(v.is_array() && v.size() == 3 && v[0].is_number() && v[1].is_number() && v[2].is_number(),
-                context << ": '" << key << "' must be an array of 3 numbers, got " << v.dump());
+                context << ": " << Quoted(key) << " must be an array of 3 numbers, got " << ShownJson(v));
   return Eigen::Vector3d(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
 }
 
@@ -35,7 +35,7 @@ std::array<uint8_t, 3> ReadColor(const Json& object, const std::string& key, con
   std::array<uint8_t, 3> out{};
   for (int k = 0; k < 3; ++k) {
     HANDFIT_CHECK(c[k] >= 0 && c[k] <= 255 && c[k] == std::floor(c[k]),
-                  context << ": '" << key << "' component " << c[k] << " is not an integer in [0, 255]");
+                  context << ": " << Quoted(key) << " component " << c[k] << " is not an integer in [0, 255]");
     out[k] = static_cast<uint8_t>(c[k]);
   }
   return out;
@@ -78,7 +78,7 @@ void ReadDistortion(const Json& object, CameraIntrinsics& camera, const std::str
   if (!object.contains("distortion")) return;
   const Json& d = object["distortion"];
   HANDFIT_CHECK(d.is_array() && (d.size() == 4 || d.size() == 5),
-                context << ": 'distortion' must be [k1, k2, p1, p2] or [k1, k2, p1, p2, k3], got " << d.dump());
+                context << ": 'distortion' must be [k1, k2, p1, p2] or [k1, k2, p1, p2, k3], got " << ShownJson(d));
   camera.distortion = {0, 0, 0, 0, 0};
   for (size_t i = 0; i < d.size(); ++i) {
     HANDFIT_CHECK(d[i].is_number(), context << ": distortion[" << i << "] is not a number");
@@ -161,10 +161,11 @@ void RigSpec::Check() const {
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument("rig '" + name + "': " + e.what());
   }
-  HANDFIT_CHECK(std::isfinite(baseline_mm) && baseline_mm > 0, "rig '" << name << "': baseline_mm " << baseline_mm << " must be > 0");
+  HANDFIT_CHECK(std::isfinite(baseline_mm) && baseline_mm > 0,
+                "rig " << Quoted(name) << ": baseline_mm " << baseline_mm << " must be > 0");
   placement.Check();  // first: a camera inside the hand also shows as a vergence near 180 deg
   HANDFIT_CHECK(std::isfinite(vergence_rad) && std::abs(vergence_rad) < DegToRad(90),
-                "rig '" << name << "': vergence " << RadToDeg(vergence_rad) << " deg outside (-90, 90)");
+                "rig " << Quoted(name) << ": vergence " << RadToDeg(vergence_rad) << " deg outside (-90, 90)");
 }
 
 Eigen::Isometry3d Cam1FromWorld(const RigSpec& rig) { return WorldFromRigCamera(rig, 0).inverse(); }
@@ -191,13 +192,14 @@ RigSpec RigFromJson(const Json& json, const std::string& context) {
   HANDFIT_CHECK(json.contains("format") && json["format"] == "handfit.rig/1",
                 context << ": missing or unsupported 'format' (expected \"handfit.rig/1\")");
   for (const char* key : {"image_size", "intrinsics", "baseline_mm", "placement"}) {
-    HANDFIT_CHECK(json.contains(key), context << ": missing key '" << key << "'");
+    HANDFIT_CHECK(json.contains(key), context << ": missing key " << Quoted(key));
   }
   RigSpec rig;
   rig.name = json.value("name", std::string("rig"));
   const Json& size = json["image_size"];
-  HANDFIT_CHECK(size.is_array() && size.size() == 2 && size[0].is_number_integer() && size[1].is_number_integer(),
-                context << ": 'image_size' must be [width, height] in pixels (positive integers), got " << size.dump());
+  HANDFIT_CHECK(
+      size.is_array() && size.size() == 2 && size[0].is_number_integer() && size[1].is_number_integer(),
+      context << ": 'image_size' must be [width, height] in pixels (positive integers), got " << ShownJson(size));
   // Read wide, so that 4294967936 is refused as itself rather than wrapped into an int.
   const auto side = [](const Json& v) {
     return v.is_number_unsigned() ? static_cast<int64_t>(std::min<uint64_t>(v.get<uint64_t>(), 1ull << 62))
@@ -238,7 +240,8 @@ RigSpec RigFromJson(const Json& json, const std::string& context) {
   if (json.contains("vergence_deg")) {
     const Json& v = json["vergence_deg"];
     if (v.is_string()) {
-      HANDFIT_CHECK(v == "converge", context << ": vergence_deg must be a number or \"converge\", got " << v.dump());
+      HANDFIT_CHECK(v == "converge",
+                    context << ": vergence_deg must be a number or \"converge\", got " << ShownJson(v));
       rig.vergence_rad = 2.0 * std::atan2(0.5 * rig.baseline_mm, rig.placement.distance_mm);
     } else {
       rig.vergence_rad = Degrees(RequireNumber(json, "vergence_deg", context)).ToRad();
@@ -293,20 +296,23 @@ MeshKind ParseMeshKind(const std::string& name) {
 }
 
 void SceneSpec::Check() const {
-  HANDFIT_CHECK(hand_scale >= 0.5 && hand_scale <= 2.0, "scene '" << name << "': hand_scale " << hand_scale << " outside [0.5, 2]");
+  HANDFIT_CHECK(hand_scale >= 0.5 && hand_scale <= 2.0,
+                "scene " << Quoted(name) << ": hand_scale " << hand_scale << " outside [0.5, 2]");
   hand_shape.Check();
-  HANDFIT_CHECK(mesh != MeshKind::kWebXrRight || hand_side == Side::kRight,
-                "scene '" << name << "': the webxr-right mesh is a right hand; a left hand needs the procedural mesh");
+  HANDFIT_CHECK(
+      mesh != MeshKind::kWebXrRight || hand_side == Side::kRight,
+      "scene " << Quoted(name) << ": the webxr-right mesh is a right hand; a left hand needs the procedural mesh");
   HANDFIT_CHECK(marker_radius_mm > 0 && marker_radius_mm <= 50,
-                "scene '" << name << "': marker_radius_mm " << marker_radius_mm << " outside (0, 50]");
-  HANDFIT_CHECK(msaa_samples >= 0 && msaa_samples <= 16, "scene '" << name << "': msaa_samples " << msaa_samples << " outside [0, 16]");
+                "scene " << Quoted(name) << ": marker_radius_mm " << marker_radius_mm << " outside (0, 50]");
+  HANDFIT_CHECK(msaa_samples >= 0 && msaa_samples <= 16,
+                "scene " << Quoted(name) << ": msaa_samples " << msaa_samples << " outside [0, 16]");
   HANDFIT_CHECK(image_noise_sigma >= 0 && image_noise_sigma <= 100,
-                "scene '" << name << "': image_noise_sigma " << image_noise_sigma << " outside [0, 100]");
-  HANDFIT_CHECK(pose.AllFinite(), "scene '" << name << "': pose is not finite");
+                "scene " << Quoted(name) << ": image_noise_sigma " << image_noise_sigma << " outside [0, 100]");
+  HANDFIT_CHECK(pose.AllFinite(), "scene " << Quoted(name) << ": pose is not finite");
   rig.Check();
   lighting.Check();
   if (background.kind == Background::Kind::kImage) {
-    HANDFIT_CHECK(!background.image.Empty(), "scene '" << name << "': image background without an image");
+    HANDFIT_CHECK(!background.image.Empty(), "scene " << Quoted(name) << ": image background without an image");
   }
 }
 
@@ -352,14 +358,15 @@ SceneSpec SceneFromJson(const Json& json, const std::string& context, const std:
                  context);
   HANDFIT_CHECK(json.contains("format") && json["format"] == "handfit.scene/1",
                 context << ": missing or unsupported 'format' (expected \"handfit.scene/1\")");
-  for (const char* key : {"pose", "rig"}) HANDFIT_CHECK(json.contains(key), context << ": missing key '" << key << "'");
+  for (const char* key : {"pose", "rig"}) HANDFIT_CHECK(json.contains(key), context << ": missing key " << Quoted(key));
   SceneSpec s;
   s.name = json.value("name", std::string("scene"));
   s.hand_scale = OptNumber(json, "hand_scale", 1.0, context);
   HANDFIT_CHECK(s.hand_scale >= 0.5 && s.hand_scale <= 2.0, context << ": hand_scale " << s.hand_scale << " outside [0.5, 2]");
   if (json.contains("seed")) {
-    HANDFIT_CHECK(json["seed"].is_number_unsigned() || (json["seed"].is_number_integer() && json["seed"].get<int64_t>() >= 0),
-                  context << ": 'seed' must be a non-negative integer, got " << json["seed"].dump());
+    HANDFIT_CHECK(
+        json["seed"].is_number_unsigned() || (json["seed"].is_number_integer() && json["seed"].get<int64_t>() >= 0),
+        context << ": 'seed' must be a non-negative integer, got " << ShownJson(json["seed"]));
     s.seed = json["seed"].get<uint64_t>();
   }
   ReadHand(json, context, base_dir, &s);
@@ -376,8 +383,9 @@ SceneSpec SceneFromJson(const Json& json, const std::string& context, const std:
     HANDFIT_CHECK(pose["gesture"].is_string(), pctx << ": 'gesture' must be a string");
     s.pose_source.gesture = pose["gesture"].get<std::string>();
     const std::vector<std::string> names = GestureNames();
-    HANDFIT_CHECK(std::find(names.begin(), names.end(), s.pose_source.gesture) != names.end(),
-                  pctx << ": unknown gesture '" << s.pose_source.gesture << "' (known: " << KnownGestures() << ")");
+    HANDFIT_CHECK(
+        std::find(names.begin(), names.end(), s.pose_source.gesture) != names.end(),
+        pctx << ": unknown gesture " << Quoted(s.pose_source.gesture) << " (known: " << KnownGestures() << ")");
     s.pose = LoadGesture(model, s.pose_source.gesture);
   } else if (pose.contains("file")) {
     CheckKnownKeys(pose, {"file"}, pctx);

@@ -34,20 +34,20 @@ void CheckMatrixNodeSize(const cv::FileNode& node, const std::string& path, cons
   if (!node.isMap()) return;
   const cv::FileNode rows = node["rows"], cols = node["cols"], data = node["data"];
   HANDFIT_CHECK(rows.isInt() && cols.isInt(),
-                path << ": calibration field '" << name << "': 'rows' and 'cols' must be integers");
+                path << ": calibration field " << Quoted(name) << ": 'rows' and 'cols' must be integers");
   const int64_t r = static_cast<int>(rows), c = static_cast<int>(cols);
   HANDFIT_CHECK(r >= 1 && c >= 1 && r * c <= kMaxMatrixValues,
-                path << ": calibration field '" << name << "' declares " << r << " x " << c
+                path << ": calibration field " << Quoted(name) << " declares " << r << " x " << c
                      << " values: a calibration matrix has 1 to " << kMaxMatrixValues);
   HANDFIT_CHECK(data.isSeq() && static_cast<int64_t>(data.size()) == r * c,
-                path << ": calibration field '" << name << "' declares " << r << " x " << c
+                path << ": calibration field " << Quoted(name) << " declares " << r << " x " << c
                      << " values but 'data' holds "
                      << (data.isSeq() ? std::to_string(data.size()) : std::string("no list")));
 }
 
 cv::Mat ReadMatrix(const cv::FileStorage& fs, const std::string& path, const std::string& name) {
   const cv::FileNode node = fs[name];
-  HANDFIT_CHECK(!node.empty() && !node.isNone(), path << ": calibration field '" << name << "' is missing");
+  HANDFIT_CHECK(!node.empty() && !node.isNone(), path << ": calibration field " << Quoted(name) << " is missing");
   CheckMatrixNodeSize(node, path, name);
   cv::Mat mat;
   try {
@@ -62,16 +62,17 @@ cv::Mat ReadMatrix(const cv::FileStorage& fs, const std::string& path, const std
   } catch (const cv::Exception& e) {
     throw std::invalid_argument(StrCat(path, ": calibration field '", name, "' is not a matrix: ", e.what()));
   }
-  HANDFIT_CHECK(!mat.empty(), path << ": calibration field '" << name << "' is not a matrix (empty or wrong type)");
-  HANDFIT_CHECK(mat.channels() == 1, path << ": calibration field '" << name << "' has " << mat.channels()
-                                          << " channels, expected 1");
+  HANDFIT_CHECK(!mat.empty(),
+                path << ": calibration field " << Quoted(name) << " is not a matrix (empty or wrong type)");
+  HANDFIT_CHECK(mat.channels() == 1,
+                path << ": calibration field " << Quoted(name) << " has " << mat.channels() << " channels, expected 1");
   cv::Mat as_double;
   mat.convertTo(as_double, CV_64F);
   for (int r = 0; r < as_double.rows; ++r) {
     for (int c = 0; c < as_double.cols; ++c) {
-      HANDFIT_CHECK(std::isfinite(as_double.at<double>(r, c)),
-                    path << ": calibration field '" << name << "' has a non-finite value at (" << r << ", " << c
-                         << ")");
+      HANDFIT_CHECK(std::isfinite(as_double.at<double>(r, c)), path << ": calibration field " << Quoted(name)
+                                                                    << " has a non-finite value at (" << r << ", " << c
+                                                                    << ")");
     }
   }
   return as_double;
@@ -80,8 +81,8 @@ cv::Mat ReadMatrix(const cv::FileStorage& fs, const std::string& path, const std
 Eigen::Matrix3d ReadMatrix3(const cv::FileStorage& fs, const std::string& path, const std::string& name) {
   cv::Mat mat = ReadMatrix(fs, path, name);
   if (mat.total() == 9) mat = mat.reshape(1, 3);
-  HANDFIT_CHECK(mat.rows == 3 && mat.cols == 3, path << ": calibration field '" << name << "' must be 3x3, got "
-                                                     << mat.rows << "x" << mat.cols);
+  HANDFIT_CHECK(mat.rows == 3 && mat.cols == 3,
+                path << ": calibration field " << Quoted(name) << " must be 3x3, got " << mat.rows << "x" << mat.cols);
   Eigen::Matrix3d m;
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) m(r, c) = mat.at<double>(r, c);
@@ -91,7 +92,7 @@ Eigen::Matrix3d ReadMatrix3(const cv::FileStorage& fs, const std::string& path, 
 
 Eigen::Vector3d ReadVector3(const cv::FileStorage& fs, const std::string& path, const std::string& name) {
   const cv::Mat mat = ReadMatrix(fs, path, name);
-  HANDFIT_CHECK(mat.total() == 3, path << ": calibration field '" << name << "' must have 3 values, got "
+  HANDFIT_CHECK(mat.total() == 3, path << ": calibration field " << Quoted(name) << " must have 3 values, got "
                                        << mat.rows << "x" << mat.cols);
   const cv::Mat flat = mat.reshape(1, 1);
   return {flat.at<double>(0, 0), flat.at<double>(0, 1), flat.at<double>(0, 2)};
@@ -105,12 +106,13 @@ std::array<double, 5> ReadDistortion(const cv::FileStorage& fs, const std::strin
   const cv::Mat flat = mat.reshape(1, 1);
   const int n = static_cast<int>(flat.total());
   HANDFIT_CHECK(n == 0 || n == 4 || n == 5 || n == 8 || n == 12 || n == 14,
-                path << ": calibration field '" << name << "' has " << n
+                path << ": calibration field " << Quoted(name) << " has " << n
                      << " coefficients; expected 4, 5, 8, 12 or 14 (OpenCV's layouts)");
   for (int i = 0; i < std::min(n, 5); ++i) d[i] = flat.at<double>(0, i);
   for (int i = 5; i < n; ++i) {
     HANDFIT_CHECK(flat.at<double>(0, i) == 0.0,
-                  path << ": calibration field '" << name << "' coefficient " << i << " = " << flat.at<double>(0, i)
+                  path << ": calibration field " << Quoted(name) << " coefficient " << i << " = "
+                       << flat.at<double>(0, i)
                        << " is not supported (only k1, k2, p1, p2, k3; recalibrate without "
                           "CALIB_RATIONAL_MODEL/THIN_PRISM/TILTED)");
   }
@@ -119,13 +121,13 @@ std::array<double, 5> ReadDistortion(const cv::FileStorage& fs, const std::strin
 
 Eigen::Vector2i ReadSize(const cv::FileStorage& fs, const std::string& path, const std::string& name) {
   const cv::Mat mat = ReadMatrix(fs, path, name);
-  HANDFIT_CHECK(mat.total() == 2, path << ": calibration field '" << name << "' must be [width, height], got "
+  HANDFIT_CHECK(mat.total() == 2, path << ": calibration field " << Quoted(name) << " must be [width, height], got "
                                        << mat.total() << " values");
   const cv::Mat flat = mat.reshape(1, 1);
   const double w = flat.at<double>(0, 0), h = flat.at<double>(0, 1);
   HANDFIT_CHECK(w >= 1 && h >= 1 && w == std::floor(w) && h == std::floor(h) && w < 1e6 && h < 1e6,
-                path << ": calibration field '" << name << "' must be positive integers [width, height], got [" << w
-                     << ", " << h << "]");
+                path << ": calibration field " << Quoted(name) << " must be positive integers [width, height], got ["
+                     << w << ", " << h << "]");
   return {static_cast<int>(w), static_cast<int>(h)};
 }
 

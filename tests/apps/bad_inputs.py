@@ -23,6 +23,8 @@ import zlib
 BEGIN = "<!-- catalogue:begin -->"
 END = "<!-- catalogue:end -->"
 TIMEOUT_S = 180
+# A refusal is one line: longer stderr means a message echoes a whole value (or a library chatters).
+MAX_STDERR_BYTES = 2000
 # What a crash or a sanitizer prints; none of it may appear in any run.
 FORBIDDEN = ["AddressSanitizer", "LeakSanitizer", "runtime error:", "terminate called", "Segmentation fault",
              "std::bad_alloc", "Assertion", "json.exception",
@@ -130,6 +132,13 @@ def make_marker_fixtures(cli, d):
         f.write(overflow)
     with open(os.path.join(d, "overflow.jsonl"), "w", encoding="utf-8") as f:
         f.write(json.dumps(markers) + "\n" + overflow)
+    # A 40 MiB string: as a value the message quotes its start and length, and without its
+    # closing quote the JSON library's reason (which quotes the rest of the file) is cut the same way.
+    long_text = "x" * (40 << 20)
+    with open(os.path.join(d, "long_units.json"), "w", encoding="utf-8") as f:
+        f.write('{"units": "' + long_text + '", "markers": {}}')
+    with open(os.path.join(d, "unterminated.json"), "w", encoding="utf-8") as f:
+        f.write('{"units": "' + long_text)
     os.mkdir(os.path.join(d, "folder"))
     with open(os.path.join(d, "bad_constrained.json"), "w", encoding="utf-8") as f:
         json.dump({"format": "handfit.pose/1", "constrained": "yes", "angles_deg": {}}, f)
@@ -268,6 +277,8 @@ def main():
             if message not in output:
                 problems.append(f"no '{message}' in the output")
             problems += [f"the output has '{f}'" for f in FORBIDDEN if f in output]
+            if len(r.stderr) > MAX_STDERR_BYTES:
+                problems.append(f"{len(r.stderr)} bytes on stderr, over {MAX_STDERR_BYTES}")
             left = [t for t in temporaries(scratch) if t not in before]
             if left:
                 problems.append(f"left temporaries {left}")
