@@ -7,7 +7,7 @@
 #
 # The default subset (sized for CI's 2 cores): the libraries the fuzzers link (core, hand,
 # fitter, vision, renderer, scenes, dataset), the fuzzers, and the unit tests of the parsers and
-# file IO a user's input reaches (marker sets and JSON Lines, output files, hand and pose files, calibration files, scene and rig
+# file IO a user's input reaches (marker sets and JSON Lines, JSON parsing and quoting, output files, hand and pose files, calibration files, scene and rig
 # files, dataset configs, tar, layout and PNG codecs, the fitter's marker plausibility check);
 # CTest replays each fuzzer's seeds and regression inputs (fuzz/TARGET). The CLI is not built
 # (HANDFIT_TESTS_NEED_CLI=OFF): it would add 36 source files (reports, silhouette, gestures,
@@ -37,10 +37,10 @@ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER=clang-14 -D
       -DHANDFIT_BUILD_PYTHON=OFF -DHANDFIT_BUILD_BENCH=OFF "${launcher[@]}" >/dev/null
 fuzzers=$(cut -d' ' -f1 "$build/fuzz/seeds.txt")
 # Test executables, and the CTest names selected from them ("stage/file_test." or one suite).
-targets=(core_marker_set_test core_output_file_test hand_hand_shape_test hand_pose_io_test vision_calibration_io_test
+targets=(core_marker_set_test core_output_file_test core_json_io_test hand_hand_shape_test hand_pose_io_test vision_calibration_io_test
          scenes_scene_test dataset_dataset_config_test dataset_tar_io_test dataset_output_layout_test
          dataset_png_codec_test fitter_marker_plausibility_test)
-selected='core/(marker_set|output_file)_test\.|hand/hand_shape_test\.|hand/pose_io_test\.(Gestures|LoadGesture|PoseFromJson)\.'
+selected='core/(marker_set|output_file|json_io)_test\.|hand/hand_shape_test\.|hand/pose_io_test\.(Gestures|LoadGesture|PoseFromJson)\.'
 selected+='|vision/calibration_io_test\.|scenes/scene_test\.|dataset/(dataset_config|tar_io|output_layout|png_codec)_test\.'
 selected+='|fitter/marker_plausibility_test\.|fuzz/'
 if [ $with_cli = 1 ]; then

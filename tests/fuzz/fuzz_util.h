@@ -15,6 +15,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <unistd.h>
 
 #include "core/json_io.h"
@@ -44,13 +45,25 @@ auto Accepted(Parse&& parse) -> std::optional<decltype(parse())> {
   return std::nullopt;
 }
 
-// A scratch folder of this process, emptied for each input (for the parsers that read files).
+// A scratch folder of this process, emptied for each input (for the parsers that read files) and
+// removed when the process exits normally (libFuzzer ends a timed run, and a replay of inputs,
+// with exit(); a crash leaves it behind beside the finding).
 inline std::filesystem::path FreshScratchDir() {
-  static const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() / ("handfit_fuzz_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  struct ScratchDir {
+    std::filesystem::path path =
+        std::filesystem::temp_directory_path() / ("handfit_fuzz_" + std::to_string(::getpid()));
+    ScratchDir() = default;
+    ScratchDir(const ScratchDir&) = delete;
+    ScratchDir& operator=(const ScratchDir&) = delete;
+    ~ScratchDir() {
+      std::error_code ignored;  // nothing to report to at exit
+      std::filesystem::remove_all(path, ignored);
+    }
+  };
+  static const ScratchDir dir;
+  std::filesystem::remove_all(dir.path);
+  std::filesystem::create_directories(dir.path);
+  return dir.path;
 }
 
 inline void WriteFile(const std::filesystem::path& path, const std::string& text) {
