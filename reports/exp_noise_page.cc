@@ -132,13 +132,18 @@ std::vector<HtmlFigure> NoiseFigures(const ExperimentInputs& in, const Experimen
   const std::filesystem::path dir = in.ctx.Dir();
   std::vector<HtmlFigure> figures = {NoiseCubeFigure(in, d)};
   const DataSeries& signed_errors = d.Series("fig10_11_paper_signed.dat");
+  // The trials drawn per level: the first 300, fewer in a quick run.
+  const std::string drawn =
+      signed_errors.blocks.empty() ? std::string("no") : std::to_string(signed_errors.blocks.front().rows.size());
   figures.push_back({RenderGnuplotFigure(dir, {"fig10_wrist_errors", SignedErrorsScript(true), 1350, 450}),
                      "Fig. 10: signed wrist angle errors of the paper method at (a) 2.5, (b) 5.0, (c) 7.5 mm "
-                     "(first 300 trials); dashed: the paper's 12 deg maximum.",
+                     "(the first " +
+                         drawn + " trials); dashed: the paper's 12 deg maximum.",
                      ClippingText(signed_errors, 1, 3, 25.0)});
   figures.push_back({RenderGnuplotFigure(dir, {"fig11_little_errors", SignedErrorsScript(false), 1350, 450}),
                      "Fig. 11: signed little-finger joint errors of the paper method at (a) 2.5, (b) 5.0, (c) 7.5 mm "
-                     "(first 300 trials); dashed: the paper's 18 deg maximum.",
+                     "(the first " +
+                         drawn + " trials); dashed: the paper's 18 deg maximum.",
                      ClippingText(signed_errors, 4, 7, 40.0)});
   figures.push_back(
       {RenderGnuplotFigure(dir,
