@@ -189,7 +189,7 @@ void CheckRaysInformTheEndToEndTrack() {
 }
 
 // The page is a reference for the system as it is: no word of how its development was organised
-// ("the issue's list", "session 8", "round 5", "stage 3"), in any text of it.
+// (issues, sessions, numbered rounds or stages, sprints), in any text of it.
 void CheckNoProjectHistoryWords() {
   const std::string html = ReadText(QuickReport().index_html);
   const std::regex history(R"((\bissues?\b|\bsessions?\b|\b[Rr]ound [0-9]|\b[Ss]tage [0-9]|\bsprint\b|earlier work))",
