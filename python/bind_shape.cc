@@ -1,12 +1,12 @@
 // handfit.HandShape, hand files and subject calibration (hand/hand_shape.h, hand/hand_file.h,
 // hand/hand_shape_sampler.h, fitter/calibration.h).
 
+#include <pybind11/stl.h>
 #include <string>
 #include <vector>
 
-#include <pybind11/stl.h>
-
 #include "core/check.h"
+#include "core/json_io.h"
 #include "core/rng.h"
 #include "fitter/calibration.h"
 #include "hand/hand_file.h"
@@ -97,8 +97,8 @@ void RegisterShapeClass(py::module_& m) {
           [](const std::string& text, const std::string& context) {
             Json json;
             try {
-              json = Json::parse(text);
-            } catch (const Json::parse_error& e) {
+              json = ParseJson(text);
+            } catch (const JsonSyntaxError& e) {  // a syntax error, or a number like 1e999
               throw std::invalid_argument(context + ": not JSON (" + e.what() + ")");
             }
             return HandFileFromJson(json, context).shape;

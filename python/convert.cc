@@ -38,6 +38,22 @@ bool ShapeMatches(const py::array& a, const std::vector<py::ssize_t>& shape) {
   return true;
 }
 
+// A Python int as JSON's 64-bit integers hold it; ValueError (not a cast error) beyond them.
+Json IntToJson(py::handle obj, const std::string& what) {
+  int overflow = 0;
+  const long long value = PyLong_AsLongLongAndOverflow(obj.ptr(), &overflow);
+  if (overflow == 0 && !PyErr_Occurred()) return static_cast<int64_t>(value);
+  PyErr_Clear();
+  if (overflow > 0) {
+    const unsigned long long unsigned_value = PyLong_AsUnsignedLongLong(obj.ptr());
+    if (!PyErr_Occurred()) return static_cast<uint64_t>(unsigned_value);
+    PyErr_Clear();
+  }
+  // Not its digits: a huge int's text is itself refused by Python (over 4300 digits).
+  throw py::value_error(what + ": an integer of " + py::str(obj.attr("bit_length")()).cast<std::string>() +
+                        " bits, outside the 64-bit range");
+}
+
 }  // namespace
 
 py::array_t<double, py::array::c_style> RealArray(py::handle obj, const std::string& what,
@@ -232,8 +248,15 @@ py::object JsonToPy(const Json& json) {
 Json PyToJson(py::handle obj, const std::string& what) {
   if (obj.is_none()) return nullptr;
   if (py::isinstance<py::bool_>(obj)) return obj.cast<bool>();
-  if (py::isinstance<py::int_>(obj)) return obj.cast<int64_t>();
-  if (py::isinstance<py::float_>(obj)) return obj.cast<double>();
+  if (py::isinstance<py::int_>(obj)) return IntToJson(obj, what);
+  if (py::isinstance<py::float_>(obj)) {
+    // The JSON parser never gives inf or nan: the C++ readers that take this value do not expect them.
+    const double value = obj.cast<double>();
+    if (!std::isfinite(value)) {
+      throw py::value_error(what + ": " + py::repr(obj).cast<std::string>() + " is not a finite number");
+    }
+    return value;
+  }
   if (py::isinstance<py::str>(obj)) return obj.cast<std::string>();
   if (py::isinstance<py::dict>(obj)) {
     Json out = Json::object();

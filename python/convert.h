@@ -73,7 +73,8 @@ Eigen::Isometry3d IsometryFromArray(py::handle obj, const std::string& what);
 double NumberFrom(py::handle obj, const std::string& what);
 
 // JSON values as Python objects (dict, list, str, float, int, bool, None) and back. PyToJson
-// takes numpy arrays and scalars too (as lists and numbers); anything else raises ValueError.
+// takes numpy arrays and scalars too (as lists and numbers); anything else, an integer beyond
+// 64 bits or a float that is not finite (which no JSON text gives) raises ValueError.
 py::object JsonToPy(const Json& json);
 Json PyToJson(py::handle obj, const std::string& what);
 

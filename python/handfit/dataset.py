@@ -15,6 +15,7 @@ every key.
 """
 
 import json
+import math
 import os
 
 import numpy as np
@@ -29,6 +30,35 @@ _VIEWS = ("left", "right")
 _MANIFEST_FORMAT = "handfit.dataset/1"
 _TRUTH_FORMAT = "handfit.dataset-truth/1"
 _TAR_INDEX_FORMAT = "handfit.webdataset-index/1"
+
+
+def _parse_json(text, where):
+    """JSON text as the C++ readers take it: ValueError naming `where` for text that is not JSON, and
+    for what Python's json module would accept but they refuse (NaN, Infinity, a number beyond a
+    double's range such as 1e999, which Python reads as inf)."""
+
+    def number(token):
+        value = float(token)
+        if not math.isfinite(value):
+            shown = f"'{token}'" if len(token) <= 64 else f"'{token[:64]}...' ({len(token)} bytes)"
+            raise ValueError(f"{where}: malformed JSON (number overflow parsing {shown})")
+        return value
+
+    def integer(token):  # beyond 64 bits a JSON integer is read as a double, as in C++
+        return int(token) if len(token) <= 20 and -2**63 <= int(token) < 2**64 else number(token)
+
+    def constant(name):
+        raise ValueError(f"{where}: malformed JSON ({name} is not a JSON value)")
+
+    try:
+        return json.loads(text, parse_float=number, parse_int=integer, parse_constant=constant)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{where}: malformed JSON ({e})") from None
+
+
+def _read_json(path):
+    with open(path, "rb") as f:
+        return _parse_json(f.read(), path)
 
 
 def _points(entries, key, width):
@@ -100,8 +130,7 @@ class _TarSample:
 
 def _tar_samples(root, tar):
     """The samples of one tar file of the manifest, from its index (handfit.webdataset-index/1)."""
-    with open(os.path.join(root, tar["index"]["path"]), encoding="utf-8") as f:
-        index = json.load(f)
+    index = _read_json(os.path.join(root, tar["index"]["path"]))
     if index.get("format") != _TAR_INDEX_FORMAT:
         raise ValueError(f"{tar['index']['path']}: format {index.get('format')!r}, expected {_TAR_INDEX_FORMAT!r}")
     samples = []
@@ -135,8 +164,7 @@ class Dataset:
             if os.path.isdir(os.path.join(self.root, "shards")):
                 hint = " (a sharded run: join the shards with `handfit dataset merge` first)"
             raise FileNotFoundError(f"{self.root}: no manifest.json, not a handfit dataset{hint}")
-        with open(manifest_path, encoding="utf-8") as f:
-            manifest = json.load(f)
+        manifest = _read_json(manifest_path)
         if manifest.get("format") != _MANIFEST_FORMAT:
             raise ValueError(f"{manifest_path}: format {manifest.get('format')!r}, expected {_MANIFEST_FORMAT!r}")
         self.name = manifest.get("name", "")
@@ -175,7 +203,7 @@ class Dataset:
 
     def truth(self, index):
         """The sample's truth.json as a dict (every field, including the record of its draws)."""
-        truth = json.loads(self.read_file(index, "truth.json"))
+        truth = _parse_json(self.read_file(index, "truth.json"), f"sample {index} truth.json")
         if truth.get("format") != _TRUTH_FORMAT:
             raise ValueError(f"sample {index}: truth.json format {truth.get('format')!r}, expected {_TRUTH_FORMAT!r}")
         return truth
@@ -184,8 +212,7 @@ class Dataset:
         """annotations/<view>.json, the COCO keypoint annotations of one view ("left" or "right")."""
         if view not in _VIEWS:
             raise ValueError(f"view: {view!r}, expected one of {list(_VIEWS)}")
-        with open(os.path.join(self.root, "annotations", view + ".json"), encoding="utf-8") as f:
-            return json.load(f)
+        return _read_json(os.path.join(self.root, "annotations", view + ".json"))
 
     def __getitem__(self, index):
         index = self._checked(index)

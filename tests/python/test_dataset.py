@@ -159,3 +159,18 @@ def test_torch_dataloader_if_installed(root):
     loader = torch.utils.data.DataLoader(Dataset(root), batch_size=3, num_workers=2)
     batches = list(loader)
     assert len(batches) == 2 and batches[0]["left_rgb"].shape[0] == 3
+
+
+@pytest.mark.parametrize("text, reason", [
+    ('{"format": "handfit.dataset/1", "seed": 1e999}', r"number overflow parsing '1e999'"),
+    ('{"format": "handfit.dataset/1", "seed": NaN}', r"NaN is not a JSON value"),
+    ('{"format": "handfit.dataset/1", "seed": -Infinity}', r"-Infinity is not a JSON value"),
+    ('{"format": "handfit.dataset/1", "seed": 1' + "0" * 400 + "}",
+     r"number overflow parsing '1000000000000000000000000000000000000000000000000000000000000000\.\.\.' \(401 bytes\)"),
+    ('{"format": "handfit.dataset/1", "seed": ', r"Expecting value"),
+])
+def test_manifest_json_is_read_as_the_cli_reads_it(tmp_path, text, reason):
+    """Python's json module reads 1e999 as inf and takes NaN: the C++ readers refuse both, so does Dataset."""
+    (tmp_path / "manifest.json").write_text(text)
+    with pytest.raises(ValueError, match=rf"manifest\.json: malformed JSON \({reason}"):
+        Dataset(str(tmp_path))

@@ -120,3 +120,21 @@ def test_no_gl_is_a_runtime_error(tmp_path):
     assert cli.returncode != 0
     assert error == "RuntimeError: " + cli.stderr.strip().removeprefix("handfit: error: ")
     assert "OpenGL 3.3 needed" in error
+
+
+def test_values_no_json_text_holds_are_refused_by_name(model):
+    """A dict given where a JSON document is read (a pose, a scene) may hold what no JSON text can:
+    inf, nan, an integer beyond 64 bits. Each is a ValueError naming its key, not a cast error."""
+    pose = model.pose_to_json(model.gesture("open"))
+    name = next(iter(pose["angles_deg"]))
+    for value, message in [(float("inf"), r"inf is not a finite number"),
+                           (float("nan"), r"nan is not a finite number"),
+                           (2**70, r"an integer of 71 bits, outside the 64-bit range"),
+                           (-2**64, r"an integer of 65 bits, outside the 64-bit range"),
+                           (10**5000, r"an integer of 16610 bits, outside the 64-bit range")]:
+        bad = dict(pose, angles_deg=dict(pose["angles_deg"], **{name: value}))
+        with pytest.raises(ValueError, match=rf"^pose\.angles_deg\.{name}: {message}$"):
+            model.pose_from_json(bad)
+    # The 64-bit integers themselves are JSON numbers (a finger angle of 0 given as an int).
+    exact = dict(pose, angles_deg=dict(pose["angles_deg"], **{name: 0}))
+    assert np.isfinite(model.pose_from_json(exact)).all()

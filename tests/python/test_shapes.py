@@ -87,3 +87,12 @@ def test_calibration_from_a_range_of_motion_beats_the_default_hand(tmp_path):
 
     with pytest.raises(ValueError, match="frames"):
         handfit.calibrate_hand(np.array(frames[:5]))
+
+
+def test_hand_text_beyond_doubles_range_names_the_context():
+    """1e999 is valid JSON syntax the JSON library refuses as out of range: the message is ours."""
+    text = '{"format": "handfit.hand/1", "shape": {"palm_width_mm": 1e999}}'
+    with pytest.raises(ValueError, match=r"^my hand: not JSON \(number overflow parsing '1e999'\)$"):
+        handfit.HandShape.parse(text, "my hand")
+    with pytest.raises(ValueError, match=r"^hand file: not JSON \(parse error at line 1, column 2: syntax error"):
+        handfit.HandShape.parse("{")
