@@ -56,9 +56,9 @@ SkeletonCase FitCase(const FrameView& view, const FitResult& fit, const std::str
   SkeletonCase c;
   c.name = name;
   c.caption = caption;
-  c.truth_in_cam1 = view.truth_keypoints_in_cam1;
-  if (fit.status != FitStatus::kFailed) c.fit_in_cam1 = fit.keypoints;
-  c.measured_markers_in_cam1 = view.measured_in_cam1;
+  c.truth_mm = view.truth_keypoints_in_cam1;
+  c.fits_mm.push_back(KeypointsOf(fit));
+  c.markers_mm = view.measured_in_cam1;
   return c;
 }
 

@@ -58,6 +58,10 @@ struct GestureRun {
   std::vector<PerGesture> per;
   SilhouetteCheck check_report_rig, check_default_rig;
   Json wrong = Json::array();  // every misrecognised instance of refined
+  // The 3-D view: refined's worst instance from the report's rig (a failed fit, then a misrecognised
+  // one, then the largest mean finger joint error) and its rank (ShownRank).
+  std::optional<SkeletonCase> shown;
+  std::pair<int, double> shown_rank{-1, 0.0};
   explicit GestureRun(const std::vector<std::string>& names)
       : cms(kAllFitMethods.size(), ConfusionMatrix(names)), cms_all(cms), cms_true_markers(cms), cms_default_rig(cms),
         cm_truth(names), cm_points_only(names), per(names.size()), check_report_rig(names), check_default_rig(names) {}
@@ -126,6 +130,31 @@ std::string CountMissing(const MarkerSet& measured, PerGesture* per) {
   return missing;
 }
 
+// How bad refined's fit of an instance is, compared lexicographically: failed (2), misrecognised
+// (1) or recognised (0), then the mean finger joint error.
+std::pair<int, double> ShownRank(const FitResult& fit, bool recognised, double finger_mean_deg) {
+  if (fit.status == FitStatus::kFailed) return {2, 0.0};
+  return {recognised ? 0 : 1, finger_mean_deg};
+}
+
+void OfferShownInstance(const Rendered& r, const FitResult& fit, const GestureMatch& match, const std::string& truth,
+                        int i, GestureRun* run) {
+  const double error_deg = Score(r.scene.truth, fit, r.markers.markers_in_cam1).pose.finger_mean_deg;
+  const std::pair<int, double> rank = ShownRank(fit, match.name == truth, error_deg);
+  if (run->shown && !(rank > run->shown_rank)) return;
+  run->shown_rank = rank;
+  const std::string how =
+      fit.status == FitStatus::kFailed
+          ? std::string("the refined fit failed (only the truth is drawn)")
+          : "refined, recognised as " + match.name + ", mean finger joint error " + FormatNumber(error_deg, 2) + " deg";
+  run->shown = FitCase(ViewOf(r), fit, "e2e_gestures_worst",
+                       "The worst instance end to end (report's rig; a failed fit first, then a misrecognised one, "
+                       "then the largest finger error): " +
+                           truth + ", instance " + std::to_string(i + 1) + ", " + how +
+                           ". Green: the true skeleton; orange: the fit; spheres in the marker colours: the "
+                           "triangulated markers. Camera-1 frame, seen first from camera 1.");
+}
+
 // Instance i of gesture g from the report's rig, fitted by every method.
 void RunReportRig(const GestureStep& st, const ExperimentContext& ctx, const HandPose& truth, size_t g, int i,
                   GestureRun* run) {
@@ -166,6 +195,7 @@ void RunReportRig(const GestureStep& st, const ExperimentContext& ctx, const Han
                             {"on_true_markers", on_truth.name}});
     }
     RunCheck(st, run->check_report_rig, r, obs, fit, gi);
+    OfferShownInstance(r, fit, match, st.classifier.names()[g], i, run);
   }
 }
 
@@ -260,6 +290,7 @@ ExperimentData ComputeE2eGestures(const ExperimentInputs& in) {
   d.page["per_gesture"] = per_gesture;
   d.page["names"] = names;
   d.page["wrong"] = run.wrong;
+  if (run.shown) d.models.push_back(*run.shown);
   return d;
 }
 
@@ -373,9 +404,10 @@ HtmlTable WrongTable(const Json& wrong) {
 
 }  // namespace
 
-ReportSection PresentE2eGestures(const ExperimentInputs&, const ExperimentData& d) {
+ReportSection PresentE2eGestures(const ExperimentInputs& in, const ExperimentData& d) {
   ReportSection s;
   s.title = "End to end - gesture recognition on rendered images";
+  PresentViews(in.ctx, d, &s);
   const Json& m = d.metrics;
   const int per_gesture = d.page.at("per_gesture").get<int>();
   const std::vector<std::string> names = d.page.at("names").get<std::vector<std::string>>();

@@ -32,11 +32,33 @@ namespace {
 
 const std::array<double, 2> kErrorRateLevels = {0.0, 5.0};
 
+// The 3-D view: at 5 mm, the method and gesture whose final E is largest (a failed fit is worst).
+struct ShownFit {
+  double e = -INFINITY;
+  SkeletonCase c;
+};
+void OfferShownFit(const HandModel& model, const HandPose& truth, const MarkerSet& markers, const FitResult& fit,
+                   const std::string& what, ShownFit* shown) {
+  const double e = fit.status == FitStatus::kFailed ? INFINITY : fit.error_rate;
+  if (!shown->c.name.empty() && !(e > shown->e)) return;
+  shown->e = e;
+  shown->c = {"fig15_worst", "", CaseFrame::kWorld, KeypointsOf(model, truth), {KeypointsOf(fit)}, markers.position_mm};
+  shown->c.caption =
+      "The largest final E at 5 mm marker noise over every method and gesture: " + what +
+      (fit.status == FitStatus::kFailed ? std::string(", the fit failed (only the truth is drawn)")
+                                        : ", E = " + FormatNumber(fit.error_rate, 4) +
+                                              ", mean finger "
+                                              "joint error " +
+                                              FormatNumber(ComparePoses(truth, fit.pose).finger_mean_deg, 2) + " deg") +
+      ". Green: the true skeleton; orange: the fit; spheres in the marker colours: the noisy markers. "
+      "The unposed hand's wrist frame, seen first from the palm side, fingers up.";
+}
+
 // One method's fits of the nine gestures at one noise level: final E and E(j) recorded under
 // /<method>/<level>/<gesture>, and for the phase methods noise-free the E(j) curve (series) and
 // the steps' names (page).
 void ErrorRateRun(const ExperimentInputs& in, FitMethod m, double level, const std::vector<std::string>& gestures,
-                  std::vector<DataBlock>* blocks, ExperimentData* d) {
+                  std::vector<DataBlock>* blocks, ExperimentData* d, ShownFit* shown) {
   FitOptions options;
   options.method = m;
   options.record_error_steps = true;
@@ -51,6 +73,7 @@ void ErrorRateRun(const ExperimentInputs& in, FitMethod m, double level, const s
     d->metrics[Json::json_pointer(key + "/final_E")] = fit.error_rate;
     finals.push_back(fit.error_rate);
     d->metrics[Json::json_pointer(key + "/E_per_step")] = fit.error_rate_per_step;
+    if (level == 5.0) OfferShownFit(in.ctx.model, truth, markers, fit, FitMethodName(m) + ", " + gestures[g], shown);
     if (level != 0.0 || !phase_method) continue;
     DataBlock b{FitMethodName(m) + " " + gestures[g], {"step", "E"}, {}};
     for (size_t j = 0; j < fit.error_rate_per_step.size(); ++j) {
@@ -72,9 +95,11 @@ ExperimentData ComputeErrorRate(const ExperimentInputs& in) {
   const std::vector<std::string> gestures = GestureNames();
   ExperimentData d;
   std::vector<DataBlock> blocks;  // [method][gesture] E(j), noise-free
+  ShownFit shown;
   for (FitMethod m : kAllFitMethods) {
-    for (double level : kErrorRateLevels) ErrorRateRun(in, m, level, gestures, &blocks, &d);
+    for (double level : kErrorRateLevels) ErrorRateRun(in, m, level, gestures, &blocks, &d, &shown);
   }
+  if (!shown.c.name.empty()) d.models.push_back(shown.c);
   d.page["gestures"] = gestures;
   d.series = {{"fig15_error_rate.dat", blocks}};
   return d;
@@ -146,6 +171,7 @@ ReportSection PresentErrorRate(const ExperimentInputs& in, const ExperimentData&
                        "refined and generic methods are solvers without the paper's steps, so only their final E is "
                        "tabulated. E = 0 is drawn at 1e-9.",
                        "Nothing clipped: the log axis covers every E above 1e-9."});
+  PresentViews(in.ctx, d, &s);
   s.tables.push_back(ErrorRateTable(d, gestures));
   for (FitMethod m : kPhaseMethods) {
     std::string names;
@@ -238,10 +264,40 @@ constexpr double kNoneMinDistanceDeg = 35.0;
 int PerGestureSamples(const ExperimentContext& ctx) { return ctx.options.quick ? 15 : 100; }
 int NoneSamples(const ExperimentContext& ctx) { return ctx.options.quick ? 30 : 200; }
 
+// The 3-D view: refined's worst instance at the highest noise level, ranked failed (2), then
+// misrecognised (1), then recognised (0), then by the mean finger joint error.
+struct ShownInstance {
+  std::pair<int, double> rank{-1, 0.0};
+  SkeletonCase c;
+};
+void OfferShownInstance(const ExperimentInputs& in, const HandPose& truth, const MarkerSet& markers,
+                        const FitResult& fit, int g, int recognised, size_t li, ShownInstance* shown) {
+  const bool failed = fit.status == FitStatus::kFailed;
+  const double error_deg = failed ? 0.0 : ComparePoses(truth, fit.pose).finger_mean_deg;
+  const std::pair<int, double> rank = failed ? std::pair(2, 0.0) : std::pair(recognised == g ? 0 : 1, error_deg);
+  if (!(rank > shown->rank)) return;
+  shown->rank = rank;
+  const auto name = [&in](int i) {
+    return i < 0 ? std::string("none") : in.classifier.names()[static_cast<size_t>(i)];
+  };
+  shown->c = {"gestures_worst",   "", CaseFrame::kWorld, KeypointsOf(in.ctx.model, truth), {KeypointsOf(fit)},
+              markers.position_mm};
+  shown->c.caption = "The worst instance at " + FormatNumber(kGestureLevelsMm[li], 1) +
+                     " mm marker noise (refined; a failed fit first, then a misrecognised one, then the largest "
+                     "finger error): truth " +
+                     name(g) +
+                     (failed ? std::string(", the fit failed (only the truth is drawn)")
+                             : ", recognised as " + name(recognised) + ", mean finger joint error " +
+                                   FormatNumber(error_deg, 2) + " deg") +
+                     ". Green: the true skeleton; orange: the fit; spheres in the marker colours: the noisy markers. "
+                     "The unposed hand's wrist frame, seen first from the palm side, fingers up.";
+}
+
 // The confusion matrix of one method variant at one noise level: per gesture jittered instances
-// with a random wrist, and random "none" poses clearly away from every gesture.
+// with a random wrist, and random "none" poses clearly away from every gesture; with `shown`, each
+// instance is offered to it.
 ConfusionMatrix ClassifyRun(const ExperimentInputs& in, const FitOptions& options, size_t li,
-                            const std::vector<HandPose>& templates) {
+                            const std::vector<HandPose>& templates, ShownInstance* shown) {
   const ExperimentContext& ctx = in.ctx;
   const std::vector<std::string>& names = in.classifier.names();
   ConfusionMatrix cm(names);
@@ -260,7 +316,9 @@ ConfusionMatrix ClassifyRun(const ExperimentInputs& in, const FitOptions& option
       const MarkerSet markers =
           PerturbMarkers(MarkersOf(ctx.model, truth), kGestureLevelsMm[li], ctx.options.marker_noise, rng);
       const FitResult fit = in.fitter.Fit(markers, options);
-      cm.Add(g, in.classifier.Classify(fit.pose).index);
+      const int recognised = in.classifier.Classify(fit.pose).index;
+      cm.Add(g, recognised);
+      if (shown != nullptr) OfferShownInstance(in, truth, markers, fit, g, recognised, li, shown);
     }
   }
   return cm;
@@ -287,10 +345,12 @@ ExperimentData ComputeGestureRecognition(const ExperimentInputs& in) {
   for (const MethodVariant& v : variants) plot.columns.push_back(v.name);
   plot.rows.assign(kGestureLevelsMm.size(), std::vector<double>(variants.size() + 1, 0.0));
   for (size_t li = 0; li < kGestureLevelsMm.size(); ++li) plot.rows[li][0] = kGestureLevelsMm[li];
+  ShownInstance shown;
   for (size_t mi = 0; mi < variants.size(); ++mi) {
     for (size_t li = 0; li < kGestureLevelsMm.size(); ++li) {
-      const ConfusionMatrix cm =
-          ClassifyRun(in, variants[mi].At(in.ctx.options.marker_noise, kGestureLevelsMm[li]), li, templates);
+      const bool shows = variants[mi].name == "refined" && li + 1 == kGestureLevelsMm.size();
+      const ConfusionMatrix cm = ClassifyRun(in, variants[mi].At(in.ctx.options.marker_noise, kGestureLevelsMm[li]), li,
+                                             templates, shows ? &shown : nullptr);
       const std::string key = "/" + variants[mi].name + "/" + LevelKey(kGestureLevelsMm[li]);
       d.metrics[Json::json_pointer(key + "/confusion")] = cm.ToJson();
       d.metrics[Json::json_pointer(key + "/accuracy_percent")] = 100.0 * cm.Accuracy();
@@ -303,6 +363,7 @@ ExperimentData ComputeGestureRecognition(const ExperimentInputs& in) {
   d.metrics["rejection_threshold_deg"] = in.classifier.rejection_threshold_deg();
   d.metrics["min_template_distance_deg"] = in.classifier.MinTemplateDistanceDeg();
   d.series = {{"gesture_accuracy.dat", {plot}}};
+  if (!shown.c.name.empty()) d.models.push_back(shown.c);
   return d;
 }
 
@@ -330,6 +391,7 @@ ReportSection PresentGestureRecognition(const ExperimentInputs& in, const Experi
   s.figures.push_back(
       {RenderGnuplotFigure(in.ctx.Dir(), {"gesture_accuracy", GestureAccuracyScript(variants), 800, 480}),
        "Recognition accuracy per method and marker noise level", kNothingClipped});
+  PresentViews(in.ctx, d, &s);
   HtmlTable acc;
   acc.caption = "Accuracy over all samples (gestures and none), per method and marker noise (uniform per axis); "
                 "target: 100 % noise-free, >= 99 % at 5 mm";

@@ -130,9 +130,50 @@ CalibrationRun CalibrateOnMarkers(const ExperimentContext& ctx, const TestHand& 
   return run;
 }
 
+double MeanKeypointErrorMm(const FitResult& fit, const HandKinematics& kin) {
+  if (fit.status == FitStatus::kFailed) return INFINITY;
+  double sum = 0.0;
+  for (int k = 0; k < kNumKeypoints; ++k) sum += (fit.keypoints[k] - kin.keypoints[k]).norm();
+  return sum / kNumKeypoints;
+}
+
+// The 3-D view: at the highest noise level, the test pose whose calibrated-hand fit is worst (the
+// largest mean keypoint error; a failed fit is worst of all), with the default hand's fit beside it.
+struct ShownPose {
+  double calibrated_mm = -INFINITY, default_mm = 0;
+  SkeletonCase c;
+};
+void OfferShownPose(const HandKinematics& kin, const MarkerSet& markers, const std::array<FitResult, 4>& fits,
+                    const std::string& what, ShownPose* shown) {
+  const double calibrated = MeanKeypointErrorMm(fits[2], kin);
+  if (!shown->c.name.empty() && !(calibrated > shown->calibrated_mm)) return;
+  shown->calibrated_mm = calibrated;
+  shown->default_mm = MeanKeypointErrorMm(fits[0], kin);
+  shown->c.name = "hands_worst";
+  shown->c.frame = CaseFrame::kWorld;
+  shown->c.truth_mm = kin.keypoints;
+  shown->c.fits_mm = {KeypointsOf(fits[0]), KeypointsOf(fits[2])};
+  shown->c.markers_mm = markers.position_mm;
+  shown->c.caption = what;
+}
+
+void AddShownPose(const ShownPose& shown, ExperimentData* d) {
+  if (shown.c.name.empty()) return;
+  SkeletonCase c = shown.c;
+  const auto error = [](double mm) { return std::isfinite(mm) ? FormatNumber(mm, 1) + " mm" : std::string("failed"); };
+  c.caption = "The worst test pose for the calibrated hand (markers, " + c.caption +
+              "): mean error of the 21 keypoints, default hand " + error(shown.default_mm) + ", calibrated hand " +
+              error(shown.calibrated_mm) +
+              ". Green: the true hand's skeleton; orange: the fit with the default hand; grey: the fit with the "
+              "calibrated hand (a failed fit is not drawn); spheres in the marker colours: the noisy markers. The "
+              "markers' world frame, seen first from the palm side of the unposed hand, fingers up.";
+  d->models.push_back(c);
+}
+
 // Markers: every hand, every noise level: calibrate, then fit the test poses four ways.
 void RunOnMarkers(const ExperimentInputs& in, const Plan& plan, ExperimentData* d) {
   const ExperimentContext& ctx = in.ctx;
+  ShownPose shown;
   for (size_t li = 0; li < plan.levels_mm.size(); ++li) {
     const double level = plan.levels_mm[li];
     std::array<ErrorPool, 4> pools;
@@ -152,7 +193,17 @@ void RunOnMarkers(const ExperimentInputs& in, const Plan& plan, ExperimentData* 
         const HandPose truth = SampleTestPose(model, rng, DegToRad(kTestWristDeg));
         const MarkerSet markers = PerturbMarkers(MarkersOf(model, truth), level, ctx.options.marker_noise, rng);
         const HandKinematics kin = ForwardKinematics(model, truth);
-        for (int c = 0; c < 4; ++c) pools[c].Add(fitters.For(c).Fit(markers, RefinedOptions(c == 1)), truth, kin);
+        std::array<FitResult, 4> fits;
+        for (int c = 0; c < 4; ++c) {
+          fits[c] = fitters.For(c).Fit(markers, RefinedOptions(c == 1));
+          pools[c].Add(fits[c], truth, kin);
+        }
+        if (li + 1 == plan.levels_mm.size()) {
+          OfferShownPose(kin, markers, fits,
+                         StrCat(level, " mm noise, hand ", h + 1, " (", hand.side == Side::kRight ? "right" : "left",
+                                "), test pose ", t + 1),
+                         &shown);
+        }
       }
     }
     Json& m = d->metrics["markers"][LevelKey(level)];
@@ -171,6 +222,7 @@ void RunOnMarkers(const ExperimentInputs& in, const Plan& plan, ExperimentData* 
                         {"frames", plan.rom_frames}};
     ctx.log.Line(StrCat("hands: markers at ", level, " mm done"));
   }
+  AddShownPose(shown, d);
 }
 
 // One rendered frame of hand `hand` at `pose` (the report's rig): its truth and what vision measured.
@@ -373,6 +425,7 @@ ReportSection PresentHands(const ExperimentInputs& in, const ExperimentData& d) 
                          "Mean error of the 14 joints no marker sits on, per noise level and hand model (markers)",
                          kNothingClipped});
   }
+  PresentViews(in.ctx, d, &s);
   s.tables.push_back(MarkersTable(d.metrics, levels));
   s.tables.push_back(CalibrationTable(d.metrics, levels));
   if (d.metrics.contains("e2e")) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <utility>
 
+#include "core/check.h"
 #include "core/units.h"
 #include "hand/pose_io.h"
 #include "reports/experiments.h"
@@ -249,6 +250,37 @@ void RunReadings(const NoisePlan& plan, const NoiseRuns& runs, ExperimentData* d
   }
 }
 
+// The 3-D view of the trial that sets refined's wrist maximum at 7.5 mm (the mixed protocol, the
+// targets' run), replayed from its seed.
+void KeepWorstTrial(const NoisePlan& plan, size_t refined, const LevelRun& run, ExperimentData* d) {
+  const int worst = WorstTrial(run, [](const PoseErrors& e) { return e.WristMaxDeg(); });
+  if (worst < 0) return;
+  const FitOptions options = plan.variants[refined].At(plan.ctx.options.marker_noise, 7.5);
+  const TrialReplay r =
+      ReplayTrial(plan.ctx, plan.fitter, options, 7.5, 102, MixedPoseOf(plan.ctx, plan.gestures), worst);
+  const TrialRecord& record = run.trials[static_cast<size_t>(worst)];
+  const double replayed_deg = ComparePoses(r.truth, r.fit.pose).WristMaxDeg();
+  HANDFIT_CHECK(std::abs(replayed_deg - record.errors.WristMaxDeg()) < 1e-9,
+                "noise: trial " << worst << " replayed gives wrist error " << replayed_deg << " deg, the run had "
+                                << record.errors.WristMaxDeg() << " deg");
+  SkeletonCase c;
+  c.name = "noise_worst";
+  c.frame = CaseFrame::kWorld;
+  c.truth_mm = KeypointsOf(plan.ctx.model, r.truth);
+  c.fits_mm.push_back(KeypointsOf(r.fit));
+  c.markers_mm = r.markers.position_mm;
+  const std::string how = r.fit.status == FitStatus::kFailed
+                              ? std::string("the refined fit failed (only the truth is drawn)")
+                              : "refined, wrist error " + FormatNumber(record.errors.WristMaxDeg(), 1) +
+                                    " deg, little finger " + FormatNumber(record.errors.LittleMaxDeg(), 1) + " deg";
+  c.caption =
+      "The worst trial at 7.5 mm marker noise (mixed protocol: the one that sets refined's wrist maximum), trial " +
+      std::to_string(worst + 1) + ", gesture " + plan.gesture_names[static_cast<size_t>(record.gesture)] + ": " + how +
+      ". Green: the true skeleton; orange: the fit; spheres in the marker colours: the noisy markers it was "
+      "given. The unposed hand's wrist frame, seen first from the palm side, fingers up.";
+  d->models.push_back(c);
+}
+
 }  // namespace
 
 FitOptions MethodVariant::At(NoiseDistribution distribution, double level_mm) const {
@@ -302,6 +334,7 @@ ExperimentData ComputeNoise(const ExperimentInputs& in) {
   const size_t refined = VariantIndex(plan, [](const MethodVariant& v) { return v.name == "refined"; });
   ComputeNoiseMaxima(ctx, plan.fitter, plan.variants[refined], runs.mixed[refined][2], runs.fixed[refined][2],
                      plan.fixed_poses[0], &d);
+  KeepWorstTrial(plan, refined, runs.mixed[refined][2], &d);
   for (int li = 0; li < 3; ++li) {
     RecordGivenHalf(runs.mixed[refined][static_cast<size_t>(li)], d.metrics,
                     "/given_half/" + LevelKey(kPaperLevelsMm[li]));

@@ -261,6 +261,7 @@ ReportSection PresentNoise(const ExperimentInputs& in, const ExperimentData& d) 
   s.title = "Figs. 9-11 - wrist and little-finger errors under marker noise (paper's protocol, markers)";
   WriteSeries(in.ctx, d);
   s.figures = NoiseFigures(in, d);
+  PresentViews(in.ctx, d, &s);
   const std::vector<std::string> variants = VariantNames(d);
   s.tables = {HeadlineTable(d.metrics, variants), NoiseGivenHalfTable(d.metrics), NoiseReadingsTable(in.ctx, d.metrics),
               CostSplitTable(d.metrics, d)};

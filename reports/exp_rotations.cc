@@ -37,10 +37,35 @@ MarkerSet Moved(const MarkerSet& markers, const Eigen::Isometry3d& motion) {
   return out;
 }
 
+// The 3-D view: the fit with the largest fingertip error over every gesture, method and motion (a
+// failed fit is worst of all), moved back to the gesture's frame.
+struct ShownFit {
+  double tip_mm = -INFINITY;
+  SkeletonCase c;
+};
+void OfferShownFit(const Keypoints3d& truth, const MarkerSet& markers, const FitResult& fit, const Keypoints3d& back,
+                   double tip_mm, const std::string& what, ShownFit* shown) {
+  const double error = fit.status == FitStatus::kFailed ? INFINITY : tip_mm;
+  if (!shown->c.name.empty() && !(error > shown->tip_mm)) return;
+  shown->tip_mm = error;
+  shown->c.name = "rotations_worst";
+  shown->c.frame = CaseFrame::kWorld;
+  shown->c.truth_mm = truth;
+  shown->c.fits_mm = {fit.status == FitStatus::kFailed ? std::nullopt : std::optional(back)};
+  shown->c.markers_mm = markers.position_mm;
+  shown->c.caption =
+      "The worst fit under the rigid motions (the largest fingertip error over every gesture, method and motion): " +
+      what +
+      (fit.status == FitStatus::kFailed ? std::string(", the fit failed (only the truth is drawn)")
+                                        : ", largest fingertip error " + FormatNumber(tip_mm, 1) + " mm") +
+      ". Green: the true skeleton; orange: the fit, moved back by the inverse motion; spheres in the marker colours: "
+      "the noise-free markers. The gesture's wrist frame, seen first from the palm side, fingers up.";
+}
+
 // One gesture and one method over the motions: E, the fingertip error against the truth, the
 // keypoints' largest spread from the first motion's fit (moved back), the wrist error.
 void GestureUnderMotions(const ExperimentInputs& in, const std::string& gesture, FitMethod method, int motions,
-                         ExperimentData* d) {
+                         ExperimentData* d, ShownFit* shown) {
   const HandPose truth = LoadGesture(in.ctx.model, gesture);
   const HandKinematics kin = ForwardKinematics(in.ctx.model, truth);
   const MarkerSet markers = MarkersOf(in.ctx.model, truth);
@@ -66,6 +91,8 @@ void GestureUnderMotions(const ExperimentInputs& in, const std::string& gesture,
     e.push_back(fit.error_rate);
     tip_mm.push_back(worst_tip);
     ok += fit.error_rate <= 0.013 ? 1.0 : 0.0;
+    OfferShownFit(kin.keypoints, markers, fit, back, worst_tip,
+                  FitMethodName(method) + ", " + gesture + ", motion " + std::to_string(k + 1), shown);
   }
   const std::string key = "/" + FitMethodName(method) + "/" + gesture;
   d->metrics[Json::json_pointer(key + "/E")] = SummaryToJson(Summarize(e));
@@ -97,10 +124,12 @@ ExperimentData ComputeRotations(const ExperimentInputs& in) {
   ExperimentData d;
   d.page["gestures"] = GestureNames();
   d.page["motions"] = motions;
+  ShownFit shown;
   for (FitMethod m : kAllFitMethods) {
-    for (const std::string& g : GestureNames()) GestureUnderMotions(in, g, m, motions, &d);
+    for (const std::string& g : GestureNames()) GestureUnderMotions(in, g, m, motions, &d, &shown);
   }
   for (const std::string& g : GestureNames()) AlignmentAtTruthAndFit(in, g, &d);
+  if (!shown.c.name.empty()) d.models.push_back(shown.c);
   return d;
 }
 
@@ -148,9 +177,10 @@ HtmlTable AlignmentTable(const ExperimentData& d, const std::vector<std::string>
 
 }  // namespace
 
-ReportSection PresentRotations(const ExperimentInputs&, const ExperimentData& d) {
+ReportSection PresentRotations(const ExperimentInputs& in, const ExperimentData& d) {
   ReportSection s;
   s.title = "Gestures under rigid motions - frame independence, and the paper's wrist on the gestures";
+  PresentViews(in.ctx, d, &s);
   const std::vector<std::string> gestures = d.page.at("gestures").get<std::vector<std::string>>();
   s.paragraphs.push_back(
       "Each gesture's noise-free markers moved by " + std::to_string(d.page.at("motions").get<int>()) +

@@ -52,11 +52,32 @@ struct LevelRuns {
   std::vector<FrameErrors> tracked, smoothed;
 };
 
+// The frame the page shows in 3-D: at 7.5 mm, the one whose fit by the default motion model's
+// tracker (constant velocity for the wrist) is worst (largest mean finger joint error; a failed fit
+// is worst of all), with that tracker's smoothed pose of the same frame.
+constexpr size_t kShownSmoother = 3;  // ReportSmoothers(): tracked_constant_velocity_wrist_smoothed
+struct ShownFrame {
+  int sequence = -1, frame = -1;
+  double finger_mean_deg = 0;
+  HandPose truth;
+  MarkerSet markers;
+  std::optional<Keypoints3d> filtered, smoothed;
+};
+
+// Keeps frame `f` of sequence `q` in `shown` when its filtered fit is worse than the kept one's.
+void OfferShownFrame(const HandPose& truth, const MarkerSet& markers, const FitResult& filtered, int q, int f,
+                     ShownFrame* shown) {
+  const double error =
+      filtered.status == FitStatus::kFailed ? INFINITY : ComparePoses(truth, filtered.pose).finger_mean_deg;
+  if (shown->frame >= 0 && !(error > shown->finger_mean_deg)) return;
+  *shown = {q, f, error, truth, markers, KeypointsOf(filtered), std::nullopt};
+}
+
 // Fits one sequence at one level and appends every method's errors to `runs`; the first sequence
-// at 7.5 mm also fills `series`.
+// at 7.5 mm also fills `series`; with `shown`, its frames are offered to it as sequence `q`.
 void RunSequence(const HandFitter& fitter, const std::vector<TrackerVariant>& trackers,
-                 const std::vector<HandPose>& truth, double level, NoiseDistribution noise, Rng& rng,
-                 LevelRuns* runs, DataBlock* series) {
+                 const std::vector<HandPose>& truth, double level, NoiseDistribution noise, Rng& rng, LevelRuns* runs,
+                 DataBlock* series, ShownFrame* shown = nullptr, int q = 0) {
   const HandModel& model = fitter.model();
   std::vector<HandTracker> running;
   running.reserve(trackers.size());
@@ -74,6 +95,9 @@ void RunSequence(const HandFitter& fitter, const std::vector<TrackerVariant>& tr
       runs->tracked[k].Add(truth[f], fit.pose, static_cast<int>(f), us);
       runs->tracked[k].rejected += fit.pose_prior_rejected ? 1 : 0;
       tracked[k].Add(fit, frame, us);
+      if (shown != nullptr && k == ReportSmoothers()[kShownSmoother].tracker) {
+        OfferShownFrame(truth[f], markers, fit, q, static_cast<int>(f), shown);
+      }
     }
     if (series != nullptr) {
       const PoseErrors& r = runs->refined.errors.back();
@@ -89,6 +113,9 @@ void RunSequence(const HandFitter& fitter, const std::vector<TrackerVariant>& tr
     const double smoother_us = start.ElapsedUs() / static_cast<double>(truth.size());
     for (size_t f = 0; f < truth.size(); ++f) {
       runs->smoothed[v].Add(truth[f], poses[f], static_cast<int>(f), run.us[f] + smoother_us);
+    }
+    if (shown != nullptr && v == kShownSmoother && shown->sequence == q && shown->filtered) {
+      shown->smoothed = KeypointsOf(model, poses[static_cast<size_t>(shown->frame)]);
     }
   }
 }
@@ -285,6 +312,25 @@ void RecordSettings(const MotionSequenceSpec& spec, int sequences, const MotionS
 
 constexpr std::array<double, 3> kTrackingLevelsMm = {2.5, 5.0, 7.5};
 
+void AddShownCase(const ExperimentContext& ctx, const ShownFrame& shown, ExperimentData* d) {
+  if (shown.frame < 0) return;
+  SkeletonCase c;
+  c.name = "tracking_worst";
+  c.frame = CaseFrame::kWorld;
+  c.truth_mm = KeypointsOf(ctx.model, shown.truth);
+  c.fits_mm = {shown.filtered, shown.smoothed};
+  c.markers_mm = shown.markers.position_mm;
+  const std::string how = !shown.filtered
+                              ? std::string("the filter's fit failed (only the truth is drawn)")
+                              : "filtered, mean finger joint error " + FormatNumber(shown.finger_mean_deg, 2) + " deg";
+  c.caption = "The worst frame at 7.5 mm marker noise: sequence " + std::to_string(shown.sequence + 1) + ", frame " +
+              std::to_string(shown.frame + 1) + ", tracked_constant_velocity_wrist (the default motion model), " + how +
+              ". Green: the true skeleton; orange: the filter; grey: the same frame smoothed over the whole sequence "
+              "(tracked_constant_velocity_wrist_smoothed); spheres in the marker colours: the noisy markers. The "
+              "markers' world frame, seen first from the palm side of the unposed hand, fingers up.";
+  d->models.push_back(c);
+}
+
 }  // namespace
 
 ExperimentData ComputeTracking(const ExperimentInputs& in) {
@@ -296,6 +342,7 @@ ExperimentData ComputeTracking(const ExperimentInputs& in) {
   DataBlock series{"one sequence at 7.5 mm: per-frame errors (deg)",
                    {"frame", "refined_wrist", "tracked_wrist", "refined_little", "tracked_little"}, {}};
   MotionSpeeds speeds;  // the same sequences at every level: measured at the first
+  ShownFrame shown;
   for (double level : kTrackingLevelsMm) {
     const std::vector<TrackerVariant> trackers = ReportTrackers(NoiseSigmaMm(ctx.options.marker_noise, level));
     LevelRuns runs;
@@ -308,7 +355,7 @@ ExperimentData ComputeTracking(const ExperimentInputs& in) {
         speeds.Add(ctx.model, truth[f - 1], truth[f]);
       }
       RunSequence(in.fitter, trackers, truth, level, ctx.options.marker_noise, rng, &runs,
-                  level == 7.5 && q == 0 ? &series : nullptr);
+                  level == 7.5 && q == 0 ? &series : nullptr, level == 7.5 ? &shown : nullptr, q);
     }
     RecordRows(level, FilterRows(trackers, runs), d.metrics);
     RecordRows(level, SmoothedRows(runs), d.metrics);
@@ -316,6 +363,7 @@ ExperimentData ComputeTracking(const ExperimentInputs& in) {
   RunOtherMotions(ctx, in.fitter, spec, sequences, kTrackingLevelsMm.back(), d.metrics);
   d.series.push_back({"tracking_series.dat", {series}});
   RecordSettings(spec, sequences, speeds, &d);
+  AddShownCase(ctx, shown, &d);
   return d;
 }
 
@@ -468,6 +516,7 @@ ReportSection PresentTracking(const ExperimentInputs& in, const ExperimentData& 
                        "Wrist (max-axis) and little-finger (max-joint) errors per frame of the first sequence, "
                        "7.5 mm",
                        kNothingClipped});
+  PresentViews(in.ctx, d, &s);
   s.paragraphs = TrackingParagraphs(in.ctx, d);
   return s;
 }

@@ -95,6 +95,25 @@ Cost OwnCost(FitMethod method) {
   return method == FitMethod::kRefined || method == FitMethod::kGeneric ? Cost::kResidual : Cost::kE;
 }
 
+namespace {
+
+// Trial i's truth and the markers the fitter is given.
+std::pair<TrialPose, MarkerSet> DrawTrial(const ExperimentContext& ctx, double level_mm, uint64_t stream,
+                                          const PoseOfTrial& pose_of, int i, const MarkerMask& noisy,
+                                          MarkerSet* clean) {
+  Rng rng = RngForItem(ctx.options.seed ^ (stream * 0x9E3779B97F4A7C15ull), static_cast<uint64_t>(i));
+  const TrialPose truth = pose_of(i, rng);
+  *clean = MarkersOf(ctx.model, truth.pose);
+  MarkerSet markers = PerturbMarkers(*clean, level_mm, ctx.options.marker_noise, rng);
+  for (int k = 0; k < kNumMarkers; ++k) {
+    if (!noisy[static_cast<size_t>(k)])
+      markers.position_mm[static_cast<size_t>(k)] = clean->position_mm[static_cast<size_t>(k)];
+  }
+  return {truth, markers};
+}
+
+}  // namespace
+
 LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options, double level_mm,
                    int trials, uint64_t stream, const PoseOfTrial& pose_of, const MarkerMask& noisy,
                    const ExtraFits& extra) {
@@ -102,14 +121,8 @@ LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const
   run.level_mm = level_mm;
   double total_us = 0;
   for (int i = 0; i < trials; ++i) {
-    Rng rng = RngForItem(ctx.options.seed ^ (stream * 0x9E3779B97F4A7C15ull), static_cast<uint64_t>(i));
-    const TrialPose truth = pose_of(i, rng);
-    const MarkerSet clean = MarkersOf(ctx.model, truth.pose);
-    MarkerSet markers = PerturbMarkers(clean, level_mm, ctx.options.marker_noise, rng);
-    for (int k = 0; k < kNumMarkers; ++k) {
-      if (!noisy[static_cast<size_t>(k)])
-        markers.position_mm[static_cast<size_t>(k)] = clean.position_mm[static_cast<size_t>(k)];
-    }
+    MarkerSet clean;
+    const auto [truth, markers] = DrawTrial(ctx, level_mm, stream, pose_of, i, noisy, &clean);
     const FitResult fit = fitter.Fit(markers, options);
     if (fit.status == FitStatus::kFailed) ++run.failed;
     run.trials.push_back(MakeRecord(clean, truth.pose, fit.pose, truth.gesture));
@@ -122,16 +135,33 @@ LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const
   return run;
 }
 
+TrialReplay ReplayTrial(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options,
+                        double level_mm, uint64_t stream, const PoseOfTrial& pose_of, int i, const MarkerMask& noisy) {
+  MarkerSet clean;
+  const auto [truth, markers] = DrawTrial(ctx, level_mm, stream, pose_of, i, noisy, &clean);
+  return {truth.pose, markers, fitter.Fit(markers, options)};
+}
+
+int WorstTrial(const LevelRun& run, const std::function<double(const PoseErrors&)>& error) {
+  int worst = -1;
+  double worst_error = -INFINITY;
+  for (size_t i = 0; i < run.trials.size(); ++i) {
+    const double e = run.trials[i].fit_failed ? INFINITY : error(run.trials[i].errors);
+    if (worst < 0 || e > worst_error) worst = static_cast<int>(i), worst_error = e;
+  }
+  return worst;
+}
+
+PoseOfTrial MixedPoseOf(const ExperimentContext& ctx, const std::vector<HandPose>& gestures) {
+  return [&ctx, &gestures](int i, Rng& rng) {
+    const size_t g = static_cast<size_t>(i) % gestures.size();
+    return TrialPose{JitterPose(ctx.model, gestures[g], 0.0, DegToRad(kMaxWristRotationDeg), rng), static_cast<int>(g)};
+  };
+}
+
 LevelRun RunLevel(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options, double level_mm,
                   int trials, uint64_t stream, const std::vector<HandPose>& gestures, const ExtraFits& extra) {
-  return RunTrials(
-      ctx, fitter, options, level_mm, trials, stream,
-      [&](int i, Rng& rng) {
-        const size_t g = static_cast<size_t>(i) % gestures.size();
-        return TrialPose{JitterPose(ctx.model, gestures[g], 0.0, DegToRad(kMaxWristRotationDeg), rng),
-                         static_cast<int>(g)};
-      },
-      kAllMarkersNoisy, extra);
+  return RunTrials(ctx, fitter, options, level_mm, trials, stream, MixedPoseOf(ctx, gestures), kAllMarkersNoisy, extra);
 }
 
 std::vector<double> Column(const LevelRun& run, const std::function<double(const PoseErrors&)>& get) {

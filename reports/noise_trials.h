@@ -95,7 +95,21 @@ struct ExtraFits {
 LevelRun RunTrials(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options, double level_mm,
                    int trials, uint64_t stream, const PoseOfTrial& pose_of, const MarkerMask& noisy = kAllMarkersNoisy,
                    const ExtraFits& extra = {});
+// Trial i of the RunTrials call with the same arguments again, with what it fitted: for the page's
+// 3-D view of a chosen trial (the runs keep errors, not poses).
+struct TrialReplay {
+  HandPose truth;
+  MarkerSet markers;  // what the fitter was given
+  FitResult fit;
+};
+TrialReplay ReplayTrial(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options,
+                        double level_mm, uint64_t stream, const PoseOfTrial& pose_of, int i,
+                        const MarkerMask& noisy = kAllMarkersNoisy);
+// The index of the run's worst trial by `error` (a failed fit is worse than any); -1 for no trials.
+int WorstTrial(const LevelRun& run, const std::function<double(const PoseErrors&)>& error);
+
 // The mixed protocol: trial i poses gesture i mod 9 with the wrist rotated uniformly within +-30 deg.
+PoseOfTrial MixedPoseOf(const ExperimentContext& ctx, const std::vector<HandPose>& gestures);
 LevelRun RunLevel(const ExperimentContext& ctx, const HandFitter& fitter, const FitOptions& options, double level_mm,
                   int trials, uint64_t stream, const std::vector<HandPose>& gestures, const ExtraFits& extra = {});
 

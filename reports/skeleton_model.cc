@@ -7,6 +7,7 @@
 
 #include "core/check.h"
 #include "hand/hand_mesh.h"
+#include "hand/kinematics.h"
 #include "hand/mesh_io.h"
 
 namespace handfit {
@@ -17,12 +18,13 @@ constexpr float kBoneRadiusMm = 1.6f;
 constexpr float kMarkerRadiusMm = 4.0f;
 constexpr int kBoneSides = 8;
 constexpr std::array<uint8_t, 3> kTruthSrgb = {40, 160, 70};  // green
-constexpr std::array<uint8_t, 3> kFitSrgb = {235, 110, 20};   // orange
+constexpr std::array<std::array<uint8_t, 3>, kMaxCaseFits> kFitSrgb = {{{235, 110, 20}, {70, 70, 70}}};  // orange, grey
 
-Eigen::Vector3f ToViewer(const Eigen::Vector3d& p_in_cam1) {
-  HANDFIT_CHECK(p_in_cam1.allFinite(), "3-D view: non-finite point (" << p_in_cam1.transpose() << ") mm");
-  return Eigen::Vector3f(static_cast<float>(p_in_cam1.x()), static_cast<float>(-p_in_cam1.y()),
-                         static_cast<float>(-p_in_cam1.z()));
+Eigen::Vector3f ToViewer(CaseFrame frame, const Eigen::Vector3d& p) {
+  HANDFIT_CHECK(p.allFinite(), "3-D view: non-finite point (" << p.transpose() << ") mm");
+  const Eigen::Vector3d viewer =
+      frame == CaseFrame::kCamera1 ? Eigen::Vector3d(p.x(), -p.y(), -p.z()) : Eigen::Vector3d(p.z(), p.x(), p.y());
+  return viewer.cast<float>();
 }
 
 void AddVertex(Mesh* mesh, const Eigen::Vector3f& p, const Eigen::Vector3f& n, const std::array<uint8_t, 3>& srgb,
@@ -87,10 +89,10 @@ std::vector<std::pair<int, int>> SkeletonBones() {
   return bones;
 }
 
-void AddSkeleton(Mesh* mesh, const std::array<Eigen::Vector3d, kNumKeypoints>& keypoints_in_cam1,
-                 const std::array<uint8_t, 3>& srgb, uint8_t label) {
+void AddSkeleton(Mesh* mesh, CaseFrame frame, const Keypoints3d& keypoints_mm, const std::array<uint8_t, 3>& srgb,
+                 uint8_t label) {
   std::array<Eigen::Vector3f, kNumKeypoints> p;
-  for (int k = 0; k < kNumKeypoints; ++k) p[k] = ToViewer(keypoints_in_cam1[k]);
+  for (int k = 0; k < kNumKeypoints; ++k) p[k] = ToViewer(frame, keypoints_mm[k]);
   for (const Eigen::Vector3f& joint : p) AddSphere(mesh, joint, kJointRadiusMm, 0, srgb, label);
   for (const auto& [a, b] : SkeletonBones()) AddCylinder(mesh, p[a], p[b], kBoneRadiusMm, srgb, label);
 }
@@ -105,14 +107,29 @@ std::string ReadBytes(const std::filesystem::path& path) {
 
 }  // namespace
 
+std::optional<Keypoints3d> KeypointsOf(const FitResult& fit) {
+  if (fit.status == FitStatus::kFailed) return std::nullopt;
+  return fit.keypoints;
+}
+
+Keypoints3d KeypointsOf(const HandModel& model, const HandPose& pose) {
+  return ForwardKinematics(model, pose).keypoints;
+}
+
 Mesh SkeletonCaseMesh(const SkeletonCase& c) {
+  HANDFIT_CHECK(c.fits_mm.size() <= kMaxCaseFits, "3-D view: " << c.fits_mm.size() << " fits in case '" << c.name
+                                                               << "' (at most " << kMaxCaseFits << ")");
   Mesh mesh;
-  AddSkeleton(&mesh, c.truth_in_cam1, kTruthSrgb, kLabelTruthSkeleton);
-  if (c.fit_in_cam1) AddSkeleton(&mesh, *c.fit_in_cam1, kFitSrgb, kLabelFitSkeleton);
+  AddSkeleton(&mesh, c.frame, c.truth_mm, kTruthSrgb, kLabelTruthSkeleton);
+  for (size_t i = 0; i < c.fits_mm.size(); ++i) {
+    if (c.fits_mm[i]) {
+      AddSkeleton(&mesh, c.frame, *c.fits_mm[i], kFitSrgb[i], static_cast<uint8_t>(kLabelFitSkeleton + i));
+    }
+  }
   const Palette& palette = DefaultPalette();
   for (int m = 0; m < kNumMarkers; ++m) {
-    if (!c.measured_markers_in_cam1[m]) continue;
-    AddSphere(&mesh, ToViewer(*c.measured_markers_in_cam1[m]), kMarkerRadiusMm, 1, palette[m].srgb,
+    if (!c.markers_mm[m]) continue;
+    AddSphere(&mesh, ToViewer(c.frame, *c.markers_mm[m]), kMarkerRadiusMm, 1, palette[m].srgb,
               static_cast<uint8_t>(kLabelFirstMarker + m));
   }
   return mesh;

@@ -3,6 +3,7 @@
 // must load), its structure (every section, every target, metrics behind the tables) and its
 // words (no project history).
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -216,19 +217,30 @@ void CheckEveryFigureStatesItsClipping() {
   EXPECT_GT(figures, 20);
 }
 
-// The chosen cases of the end-to-end sections: overlays of the fit over the truth, the animated
-// tracked sequence, and the 3-D views (a .glb per case, embedded in the page).
+// The 3-D views: the worst case of every section that fits a hand to markers (timing and
+// e2e_speed time the noise section's and the end-to-end sections' fits).
+constexpr std::array<const char*, 10> kChosenModels = {
+    "noise_worst", "fig15_worst",        "rotations_worst",    "gestures_worst",     "tracking_worst",
+    "fig14_worst", "e2e_accuracy_worst", "e2e_gestures_worst", "e2e_tracking_worst", "hands_worst"};
+
+// The chosen cases: overlays of the fit over the truth, the animated tracked sequence, and the
+// 3-D views (a .glb per case, embedded in the page).
 void CheckChosenCasesAreShown() {
   const ReportSummary& s = QuickReport();
   const std::string html = ReadText(s.index_html);
   for (const char* file : {"fig14/fist.png", "e2e_accuracy/first.png", "e2e_tracking/worst_filter.png",
-                           "e2e_tracking/worst_smoother.png", "e2e_tracking/sequence.webp", "models/fig14_worst.glb",
-                           "models/e2e_accuracy_worst.glb", "models/e2e_tracking_worst.glb"}) {
+                           "e2e_tracking/worst_smoother.png", "e2e_tracking/sequence.webp"}) {
     EXPECT_TRUE(std::filesystem::exists(ReportDir() / file)) << file;
     EXPECT_NE(html.find(file), std::string::npos) << file << " not in the page";
   }
-  EXPECT_NE(html.find("<model-viewer id=\"model-e2e_tracking_worst\" src=\"data:model/gltf-binary;base64,"),
-            std::string::npos);
+  for (const char* name : kChosenModels) {
+    const std::string glb = "models/" + std::string(name) + ".glb";
+    EXPECT_TRUE(std::filesystem::exists(ReportDir() / glb)) << glb;
+    EXPECT_NE(html.find(glb), std::string::npos) << glb << " not in the page";
+    EXPECT_NE(html.find("<model-viewer id=\"model-" + std::string(name) + "\" src=\"data:model/gltf-binary;base64,"),
+              std::string::npos)
+        << name;
+  }
 }
 
 // Runs `command`, returns its stdout and exit code.
@@ -264,7 +276,7 @@ void CheckModelsLoad(const std::string& dom, const std::string& html) {
   int models = 0;
   for (size_t pos = html.find("<model-viewer "); pos != std::string::npos; pos = html.find("<model-viewer ", pos + 1))
     ++models;
-  EXPECT_GE(models, 3);
+  EXPECT_EQ(models, static_cast<int>(kChosenModels.size()));
   if (!std::filesystem::exists(std::filesystem::path(HANDFIT_ASSETS_DIR) / "external/model-viewer" /
                                kModelViewerScript)) {
     std::cout << "SKIPPED the 3-D viewer check: run assets/fetch-model-viewer.sh (npm)\n";

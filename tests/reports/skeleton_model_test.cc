@@ -22,12 +22,12 @@ SkeletonCase MakeCase() {
   c.name = "case";
   c.caption = "a case";
   for (int k = 0; k < kNumKeypoints; ++k) {
-    c.truth_in_cam1[k] = Eigen::Vector3d(10.0 * k, -5.0 * k, 500.0 + k);
+    c.truth_mm[k] = Eigen::Vector3d(10.0 * k, -5.0 * k, 500.0 + k);
   }
-  std::array<Eigen::Vector3d, kNumKeypoints> fit = c.truth_in_cam1;
+  Keypoints3d fit = c.truth_mm;
   for (Eigen::Vector3d& p : fit) p += Eigen::Vector3d(3, 0, 0);
-  c.fit_in_cam1 = fit;
-  c.measured_markers_in_cam1[kPalmMarker] = Eigen::Vector3d(1, 2, 480);
+  c.fits_mm.push_back(fit);
+  c.markers_mm[kPalmMarker] = Eigen::Vector3d(1, 2, 480);
   return c;
 }
 
@@ -66,15 +66,45 @@ TEST(SkeletonCaseMesh, TruthFitAndMarkersInTheViewersFrame) {
 
 TEST(SkeletonCaseMesh, FailedFitDrawsTheTruthOnly) {
   SkeletonCase c = MakeCase();
-  c.fit_in_cam1.reset();
+  c.fits_mm[0].reset();
   int fit = 0;
   Centroid(SkeletonCaseMesh(c), kLabelFitSkeleton, &fit);
   EXPECT_EQ(fit, 0);
 }
 
+// A marker-only case is in the unposed hand's wrist frame (x distal, y volar, z radial): drawn as
+// (z, x, y), fingers up and the palm towards the first view (+z in glTF).
+TEST(SkeletonCaseMesh, WorldFrameShowsThePalmWithTheFingersUp) {
+  SkeletonCase c = MakeCase();
+  c.frame = CaseFrame::kWorld;
+  c.markers_mm[kPalmMarker] = Eigen::Vector3d(80, 15, -4);
+  int palm = 0;
+  const Eigen::Vector3d centre = Centroid(SkeletonCaseMesh(c), kLabelFirstMarker + kPalmMarker, &palm);
+  EXPECT_GT(palm, 0);
+  EXPECT_NEAR((centre - Eigen::Vector3d(-4, 80, 15)).norm(), 0.0, kTolMm);
+}
+
+// A second fit (the hands section: default and calibrated hand) gets its own label; a third is an error.
+TEST(SkeletonCaseMesh, SecondFitHasItsOwnLabel) {
+  SkeletonCase c = MakeCase();
+  Keypoints3d second = c.truth_mm;
+  for (Eigen::Vector3d& p : second) p += Eigen::Vector3d(0, 7, 0);
+  c.fits_mm.push_back(second);
+  const Mesh mesh = SkeletonCaseMesh(c);
+  int truth = 0, first = 0, other = 0;
+  const Eigen::Vector3d t = Centroid(mesh, kLabelTruthSkeleton, &truth);
+  Centroid(mesh, kLabelFitSkeleton, &first);
+  const Eigen::Vector3d o = Centroid(mesh, kLabelFitSkeleton + 1, &other);
+  EXPECT_EQ(first, truth);
+  EXPECT_EQ(other, truth);
+  EXPECT_NEAR((o - t - Eigen::Vector3d(0, -7, 0)).norm(), 0.0, kTolMm);  // camera 1's y is down
+  c.fits_mm.push_back(second);
+  EXPECT_THROW(SkeletonCaseMesh(c), std::invalid_argument);
+}
+
 TEST(SkeletonCaseMesh, NonFinitePointIsAnError) {
   SkeletonCase c = MakeCase();
-  c.truth_in_cam1[3].x() = NAN;
+  c.truth_mm[3].x() = NAN;
   EXPECT_THROW(SkeletonCaseMesh(c), std::invalid_argument);
 }
 
@@ -95,7 +125,8 @@ TEST(WriteSkeletonCase, GlbRoundTripsThroughAssimpAndIsEmbedded) {
   bytes << in.rdbuf();
   EXPECT_EQ(model.data_uri, "data:model/gltf-binary;base64," + Base64(bytes.str()));
   EXPECT_EQ(bytes.str().substr(0, 4), "glTF");
-  EXPECT_THROW(WriteSkeletonCase(dir, SkeletonCase{"../x", "", {}, {}, {}}), std::invalid_argument);
+  EXPECT_THROW(WriteSkeletonCase(dir, SkeletonCase{"../x", "", CaseFrame::kCamera1, {}, {}, {}}),
+               std::invalid_argument);
 }
 
 TEST(Base64, Rfc4648Vectors) {
