@@ -376,7 +376,7 @@ HtmlTable CalibrationTable(const Json& metrics, const std::vector<std::string>& 
 std::string UnmarkedScript(const std::vector<std::string>& levels) {
   std::string s =
       "set xlabel 'marker noise L (mm)'\nset ylabel '14 unmarked joints, mean error (mm)'\n"
-      "set key outside right top\nset grid\nset xtics (";
+      "set key below maxcols 2 spacing 1.2\nset grid\nset xtics (";
   for (size_t i = 0; i < levels.size(); ++i) {
     const double mm = std::stod(levels[i].substr(1));
     s += StrCat(i == 0 ? "" : ", ", GnuplotQuote(StrCat(mm)), " ", mm);
@@ -421,7 +421,7 @@ ReportSection PresentHands(const ExperimentInputs& in, const ExperimentData& d) 
       "leave the split between the phalanges to the joint limits and the population prior (docs/hands.md, 'What a "
       "range of motion determines'), so (c) stays short of (d) even on noise-free markers.");
   if (GnuplotAvailable()) {
-    s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"hands_unmarked", UnmarkedScript(levels), 900, 480}),
+    s.figures.push_back({RenderGnuplotFigure(in.ctx.Dir(), {"hands_unmarked", UnmarkedScript(levels), 900, 540}),
                          "Mean error of the 14 joints no marker sits on, per noise level and hand model (markers)",
                          kNothingClipped});
   }
