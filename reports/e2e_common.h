@@ -75,7 +75,7 @@ FingerMask InformedFingers(const MarkerObservations& o);
 
 // How one method is run on a frame. The refined method end to end uses the one-view rays
 // (FitWithRays, fitter/ray_refine.h); "refined_points_only" is the refined fit of the
-// triangulated markers alone (HandFitter::Fit, before the rays), kept for comparison. A finger
+// triangulated markers alone (HandFitter::Fit, without the rays), kept for comparison. A finger
 // whose tip was seen in neither view takes its measured neighbours' mean flexion
 // (kNeighbourMean: lower error than the initial pose on every e2e_accuracy condition, full run);
 // the hidden-finger variants show the alternatives.

@@ -372,7 +372,7 @@ ReportSection PresentE2eAccuracy(const ExperimentInputs& in, const ExperimentDat
       "every marker detected in one image only to its camera ray (fitter/ray_refine.h, FitWithRays: the residual is "
       "the marker site's distance to the ray; without the palm or middle marker the wrist is fitted from several "
       "starts); its 'true markers minus missing' fit uses the rays through the true centres. refined_points_only "
-      "is the refined fit of the triangulated markers alone (before the rays). A finger whose tip was seen in "
+      "is the refined fit of the triangulated markers alone (without the rays). A finger whose tip was seen in "
       "neither view takes the mean flexion and PIP of the measured fingers II-V (abduction 0; hand synergy) in "
       "refined; refined_hidden_initial_pose leaves it at the fitter's initial pose (30/45 deg) and "
       "refined_hidden_mid_range at the middle of its ranges (diagnostics).");
