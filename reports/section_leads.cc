@@ -51,6 +51,26 @@ std::string Fig13(const Json& m) {
          " deg max, the exact method's " + N(m, "/all/exact_max_deg", 6) + " deg max.";
 }
 
+// The largest keypoint spread between motions of `method` over the nine gestures (mm).
+double MaxSpreadMm(const Json& m, const std::string& method) {
+  double out = 0.0;
+  for (const auto& [gesture, v] : m.at(method).items()) out = std::max(out, Num(v, "/keypoint_spread_mm"));
+  return out;
+}
+
+std::string Rotations(const Json& m) {
+  double paper_wrist_deg = 0.0;
+  for (const auto& [gesture, v] : m.at("paper").items())
+    paper_wrist_deg = std::max(paper_wrist_deg, Num(v, "/wrist_deg/median"));
+  return "Each gesture's noise-free markers moved by random rigid motions and fitted again by every method: a fit that "
+         "depends on the markers alone moves with them. The paper has no such experiment. Here the keypoints of "
+         "paper, exact and refined spread by at most " +
+         FormatNumber(std::max({MaxSpreadMm(m, "paper"), MaxSpreadMm(m, "exact"), MaxSpreadMm(m, "refined")}), 4) +
+         " mm between motions, generic's (which starts from a fixed pose) by " +
+         FormatNumber(MaxSpreadMm(m, "generic"), 1) + " mm; the paper method's median wrist error reaches " +
+         FormatNumber(paper_wrist_deg, 1) + " deg on the worst gesture.";
+}
+
 std::string Noise(const Json& m) {
   return "The seven markers are disturbed by uniform noise of up to 2.5, 5 and 7.5 mm per axis and the pose is fitted "
          "again, " +
@@ -160,6 +180,7 @@ std::string SectionLead(const std::string& id, const Json& metrics) {
                                                                                        {"fig13", Fig13},
                                                                                        {"noise", Noise},
                                                                                        {"fig15", Fig15},
+                                                                                       {"rotations", Rotations},
                                                                                        {"timing", Timing},
                                                                                        {"gestures", Gestures},
                                                                                        {"tracking", Tracking},

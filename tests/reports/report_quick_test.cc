@@ -21,6 +21,7 @@
 #include "core/json_io.h"
 #include "reports/compare.h"
 #include "reports/html_writer.h"
+#include "reports/registry.h"
 #include "reports/report.h"
 
 #ifndef HANDFIT_THRESHOLDS_FILE
@@ -89,6 +90,13 @@ void CheckEveryTargetAndSectionPresent() {
   }
   for (const char* id : {"fig14", "e2e_accuracy", "e2e_gestures", "e2e_tracking", "e2e_speed"}) {
     EXPECT_NE(html.find(std::string("<section id=\"") + id + "\">"), std::string::npos) << id;
+  }
+  // Every section opens with its lead, right under its heading.
+  for (const std::string& id : ReportExperimentIds()) {
+    const size_t at = html.find("<section id=\"" + id + "\">");
+    ASSERT_NE(at, std::string::npos) << id;
+    const size_t heading_end = html.find("</h2>\n", at);
+    EXPECT_EQ(html.compare(heading_end + 6, 16, "<p class=\"lead\">"), 0) << id << " has no lead";
   }
   // The five headline figures: Figs. 10 and the noise sweep, a Fig. 14 overlay, tracking, hands.
   int headline = 0;
