@@ -137,8 +137,9 @@ double MeanKeypointErrorMm(const FitResult& fit, const HandKinematics& kin) {
   return sum / kNumKeypoints;
 }
 
-// The 3-D view: at the highest noise level, the test pose whose calibrated-hand fit is worst (the
-// largest mean keypoint error; a failed fit is worst of all), with the default hand's fit beside it.
+// The 3-D view: on noise-free markers (the shape's share alone, as the first targets read), the
+// test pose whose calibrated-hand fit is worst (the largest mean keypoint error; a failed fit is
+// worst of all), with the default hand's fit beside it.
 struct ShownPose {
   double calibrated_mm = -INFINITY, default_mm = 0;
   SkeletonCase c;
@@ -198,9 +199,9 @@ void RunOnMarkers(const ExperimentInputs& in, const Plan& plan, ExperimentData* 
           fits[c] = fitters.For(c).Fit(markers, RefinedOptions(c == 1));
           pools[c].Add(fits[c], truth, kin);
         }
-        if (li + 1 == plan.levels_mm.size()) {
+        if (level == 0.0) {
           OfferShownPose(kin, markers, fits,
-                         StrCat(level, " mm noise, hand ", h + 1, " (", hand.side == Side::kRight ? "right" : "left",
+                         StrCat("noise-free, hand ", h + 1, " (", hand.side == Side::kRight ? "right" : "left",
                                 "), test pose ", t + 1),
                          &shown);
         }

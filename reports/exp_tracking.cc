@@ -52,9 +52,10 @@ struct LevelRuns {
   std::vector<FrameErrors> tracked, smoothed;
 };
 
-// The frame the page shows in 3-D: at 7.5 mm, the one whose fit by the default motion model's
-// tracker (constant velocity for the wrist) is worst (largest mean finger joint error; a failed fit
-// is worst of all), with that tracker's smoothed pose of the same frame.
+// The frame the page shows in 3-D: at 7.5 mm and from frame kWarmUpFrames on (before it the prior
+// has not settled: frame 0 has none), the one whose fit by the default motion model's tracker
+// (constant velocity for the wrist) is worst (largest mean finger joint error; a failed fit is
+// worst of all), with that tracker's smoothed pose of the same frame.
 constexpr size_t kShownSmoother = 3;  // ReportSmoothers(): tracked_constant_velocity_wrist_smoothed
 struct ShownFrame {
   int sequence = -1, frame = -1;
@@ -95,7 +96,7 @@ void RunSequence(const HandFitter& fitter, const std::vector<TrackerVariant>& tr
       runs->tracked[k].Add(truth[f], fit.pose, static_cast<int>(f), us);
       runs->tracked[k].rejected += fit.pose_prior_rejected ? 1 : 0;
       tracked[k].Add(fit, frame, us);
-      if (shown != nullptr && k == ReportSmoothers()[kShownSmoother].tracker) {
+      if (shown != nullptr && k == ReportSmoothers()[kShownSmoother].tracker && static_cast<int>(f) >= kWarmUpFrames) {
         OfferShownFrame(truth[f], markers, fit, q, static_cast<int>(f), shown);
       }
     }
@@ -323,8 +324,9 @@ void AddShownCase(const ExperimentContext& ctx, const ShownFrame& shown, Experim
   const std::string how = !shown.filtered
                               ? std::string("the filter's fit failed (only the truth is drawn)")
                               : "filtered, mean finger joint error " + FormatNumber(shown.finger_mean_deg, 2) + " deg";
-  c.caption = "The worst frame at 7.5 mm marker noise: sequence " + std::to_string(shown.sequence + 1) + ", frame " +
-              std::to_string(shown.frame + 1) + ", tracked_constant_velocity_wrist (the default motion model), " + how +
+  c.caption = "The worst frame at 7.5 mm marker noise from frame " + std::to_string(kWarmUpFrames + 1) +
+              " on: sequence " + std::to_string(shown.sequence + 1) + ", frame " + std::to_string(shown.frame + 1) +
+              ", tracked_constant_velocity_wrist (the default motion model), " + how +
               ". Green: the true skeleton; orange: the filter; grey: the same frame smoothed over the whole sequence "
               "(tracked_constant_velocity_wrist_smoothed); spheres in the marker colours: the noisy markers. The "
               "markers' world frame, seen first from the palm side of the unposed hand, fingers up.";
