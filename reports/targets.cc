@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <utility>
 
 namespace handfit {
@@ -75,6 +76,18 @@ std::string TargetHowFar(const Target& t) {
   return "";
 }
 
+namespace {
+
+// A measurement with 4 decimals, or 3 significant digits below 0.01 (an E of 6e-6 is not 0.0000).
+std::string MeasuredText(double value) {
+  if (value == 0.0 || !std::isfinite(value) || std::abs(value) >= 0.01) return FormatNumber(value, 4);
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.3g", value);
+  return buffer;
+}
+
+}  // namespace
+
 HtmlTable TargetsTable(const std::vector<Target>& targets) {
   HtmlTable table;
   table.caption = "Where the numbers should land, measured in this run (" + TargetCounts(targets) + ")";
@@ -82,7 +95,7 @@ HtmlTable TargetsTable(const std::vector<Target>& targets) {
   for (const Target& t : targets) {
     const TargetStatus status = StatusOf(t);
     table.rows.push_back({t.description, t.paper, TargetText(t),
-                          t.measured ? FormatNumber(*t.measured, 4) + (t.unit.empty() ? "" : " " + t.unit) : "n/a",
+                          t.measured ? MeasuredText(*t.measured) + (t.unit.empty() ? "" : " " + t.unit) : "n/a",
                           TargetHowFar(t), TargetStatusText(status)});
     table.row_classes.push_back(status == TargetStatus::kMet      ? "met"
                                 : status == TargetStatus::kMissed ? "missed"

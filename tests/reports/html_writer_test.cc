@@ -84,6 +84,18 @@ TEST(TargetMet, KindsAndMissing) {
   EXPECT_EQ(j["c"]["status"], "not_measured");
 }
 
+// A measurement below 0.01 keeps 3 significant digits: an E of 6.09e-6 is not shown as 0.0000.
+TEST(TargetsTable, SmallMeasurementsKeepTheirDigits) {
+  Target e{"e", "E", "", TargetKind::kAtMost, 0.002, 0.0, 6.09e-6, "", "", ""};
+  Target zero{"z", "zero", "", TargetKind::kAtMost, 0.002, 0.0, 0.0, "", "", ""};
+  Target deg{"d", "deg", "deg", TargetKind::kAtMost, 0.5, 0.0, 1.51063, "", "", ""};
+  const HtmlTable table = TargetsTable({e, zero, deg});
+  ASSERT_EQ(table.rows.size(), 3u);
+  EXPECT_EQ(table.rows[0][3], "6.09e-06");
+  EXPECT_EQ(table.rows[1][3], "0.0000");
+  EXPECT_EQ(table.rows[2][3], "1.5106 deg");
+}
+
 // The 5 mm hands target carries the true shape's ratio: the best any calibration can reach.
 TEST(CollectTargets, HandsRatioNamesTheTrueShapesBound) {
   Json m;
