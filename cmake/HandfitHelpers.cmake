@@ -38,8 +38,9 @@ function(handfit_target_options target)
     target_compile_options(${target} PRIVATE -fsanitize=undefined -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=undefined)
   endif()
-  if(HANDFIT_FUZZ)
-    # Coverage feedback for libFuzzer in every handfit target; the fuzzers link the fuzzer itself.
+  if(HANDFIT_FUZZ AND (HANDFIT_FUZZ_COVERAGE STREQUAL "all" OR target IN_LIST HANDFIT_FUZZ_COVERAGE))
+    # Coverage feedback for libFuzzer (every target, or those HANDFIT_FUZZ_COVERAGE lists: it adds
+    # a third to a compile); the fuzzers link the fuzzer itself.
     target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
   endif()
   if(HANDFIT_NAN_INIT)

@@ -4,9 +4,12 @@
 Every row of the catalogue's table is one command, run in a scratch folder that holds the
 fixtures made below; the row says the exit code and a part of the message the command must give.
 Each run must also end by itself (a time limit), never by a signal, never with a sanitizer
-report, and leave no temporary file behind. The same script runs the sanitizer build's CLI in CI.
+report, and leave no temporary file behind. The same script runs the sanitizer build's CLI in CI,
+with --fixture-cli naming the normal build's CLI: the fixtures' renders (a two-sample dataset)
+take minutes under ASan at -O0, and only the commands of the rows are under test.
 
-  bad_inputs.py --cli build/bin/handfit --doc docs/bad-inputs.md [--only SUBSTRING] [--skip-gl]
+  bad_inputs.py --cli build/bin/handfit --doc docs/bad-inputs.md [--fixture-cli CLI] [--only SUBSTRING]
+                [--skip-gl]
 """
 
 import argparse
@@ -246,9 +249,11 @@ def main():
     parser.add_argument("--doc", required=True)
     parser.add_argument("--only", default="", help="run only the rows whose command contains this")
     parser.add_argument("--skip-gl", action="store_true", help="leave out the rows that need a rendered dataset")
+    parser.add_argument("--fixture-cli", default="", help="the CLI that makes the fixtures (default: --cli)")
     args = parser.parse_args()
     SOURCE_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     cli = os.path.abspath(args.cli)
+    fixture_cli = os.path.abspath(args.fixture_cli) if args.fixture_cli else cli
     rows = [r for r in catalogue_rows(args.doc) if args.only in r[0]]
     needs_dataset = lambda command: "dataset verify" in command or "dataset merge" in command
     if args.skip_gl:
@@ -256,12 +261,12 @@ def main():
     scratch = tempfile.mkdtemp(prefix="handfit_bad_inputs_")
     failures = []
     try:
-        make_marker_fixtures(cli, scratch)
+        make_marker_fixtures(fixture_cli, scratch)
         make_scene_fixtures(scratch)
         make_image_fixtures(scratch)
         make_config_fixtures(scratch)
         if any(needs_dataset(r[0]) for r in rows):
-            make_dataset_fixtures(cli, scratch)
+            make_dataset_fixtures(fixture_cli, scratch)
         before = temporaries(scratch)
         for command, exit_code, message in rows:
             words = shlex.split(command)[1:]
