@@ -22,6 +22,8 @@ struct CalibrateArgs {
   std::string markers_file;
   std::string side = "right";
   double marker_noise_mm = CalibrationOptions().marker_noise_mm;
+  int max_iterations = CalibrationOptions().max_iterations;
+  int flat_frames = 0;
   std::string name;
   std::string out_file;
 };
@@ -35,16 +37,27 @@ Json CalibrationJson(const CalibrationResult& r, const CalibrateArgs& args, size
           {"frames", frames},
           {"frames_used", r.frames_used},
           {"marker_noise_mm", args.marker_noise_mm},
+          {"flat_frames", args.flat_frames},
           {"rms_marker_residual_mm", r.rms_marker_residual_mm},
           {"converged", r.converged},
+          {"solver_iterations", r.iterations},
+          {"solver_message", r.solver_message},
           {"dimensions", dims},
           {"notes", r.notes}};
 }
 
 void PrintSummary(const CalibrationResult& r, const CalibrateArgs& args, size_t frames) {
-  std::printf("calibrated the %s hand from %d of %zu frames in %.2f s: %zu dimensions, rms marker residual %.3f mm%s\n",
-              args.side.c_str(), r.frames_used, frames, r.time_s, r.dimensions.size(), r.rms_marker_residual_mm,
-              r.converged ? "" : " (solver stopped at its iteration limit)");
+  std::printf("calibrated the %s hand from %d of %zu frames in %.2f s: %zu dimensions, rms marker residual %.3f mm\n",
+              args.side.c_str(), r.frames_used, frames, r.time_s, r.dimensions.size(), r.rms_marker_residual_mm);
+  if (r.converged) {
+    std::printf("the solver converged in %d iterations\n", r.iterations);
+  } else {
+    std::fprintf(stderr,
+                 "warning: the calibration did not converge: the solver stopped after %d iterations%s (%s); the "
+                 "shape written is its last iterate\n",
+                 r.iterations, r.stopped_at_iteration_limit ? " at its limit, --max-iterations" : "",
+                 r.solver_message.c_str());
+  }
   std::printf("%-22s %9s %7s %9s  %s\n", "dimension", "value", "sd", "prior sd", "constrained by the sequence");
   int constrained = 0;
   for (const CalibratedDimension& d : r.dimensions) {
@@ -63,6 +76,8 @@ void RunCalibrate(const CalibrateArgs& args) {
   CalibrationOptions options;
   options.side = SideFromName(args.side);
   options.marker_noise_mm = args.marker_noise_mm;
+  options.max_iterations = args.max_iterations;
+  options.flat_frames = args.flat_frames;
   options.Check();
   const std::vector<MarkerSet> frames = ReadMarkerSetLines(args.markers_file);
   const CalibrationResult result = CalibrateHandShape(frames, options);
@@ -113,6 +128,14 @@ void RegisterCalibrateCommands(CLI::App& app) {
   cmd->add_option("--hand", args->side, "right or left")->capture_default_str();
   cmd->add_option("--marker-noise-mm", args->marker_noise_mm,
                   "the markers' per-axis noise sd, mm: weighs them against the population prior, scales the sds")
+      ->capture_default_str();
+  cmd->add_option("--flat-frames", args->flat_frames,
+                  "the first N frames hold the hand flat (as on a table, as pose --range-of-motion starts): their "
+                  "finger flexions get a prior N(0, 2 deg), which pins each straight finger's reach (docs/hands.md)")
+      ->capture_default_str();
+  cmd->add_option("--max-iterations", args->max_iterations,
+                  "the solver's iteration limit, a safety net: a calibration that stops there is not converged and "
+                  "says so")
       ->capture_default_str();
   cmd->add_option("--name", args->name, "the hand file's name");
   cmd->add_option("--out", args->out_file, "the hand file to write (handfit.hand/1)")->required();

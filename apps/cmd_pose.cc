@@ -25,6 +25,7 @@ namespace {
 struct PoseArgs {
   HandArgs hand;
   int range_of_motion_frames = 0;  // > 0: a range-of-motion sequence instead of one pose
+  int flat_frames = RangeOfMotionOptions().flat_frames;  // its first frames: the hand held flat
   uint64_t seed = 1;
   double marker_noise_mm = 0.0;  // the sequence's Gaussian marker noise, per axis
   std::string gesture;
@@ -43,6 +44,7 @@ void WriteRangeOfMotion(const PoseArgs& args, const HandModel& model) {
                 "pose: --marker-noise-mm " << args.marker_noise_mm << " outside [0, 50]");
   RangeOfMotionOptions options;
   options.frames = args.range_of_motion_frames;
+  options.flat_frames = args.flat_frames;
   Rng rng(args.seed);
   const std::vector<HandPose> poses = RangeOfMotionSequence(model, options, rng);
   std::string text;
@@ -62,7 +64,8 @@ void WriteRangeOfMotion(const PoseArgs& args, const HandModel& model) {
   }
   WriteTextFile(args.markers_out, text);
   std::cout << "wrote " << args.markers_out << " (" << poses.size() << " frames of a range of motion, "
-            << SideName(model.side()) << " hand, marker noise " << args.marker_noise_mm << " mm)\n";
+            << SideName(model.side()) << " hand, the first " << options.flat_frames << " held flat, marker noise "
+            << args.marker_noise_mm << " mm)\n";
 }
 
 void RunPose(const PoseArgs& args) {
@@ -129,8 +132,12 @@ void RegisterPoseCommand(CLI::App& app) {
   cmd->add_option("--hand-scale", args->hand_scale, "uniform hand scale")->capture_default_str();
   AddHandOptions(cmd, &args->hand);
   cmd->add_option("--range-of-motion", args->range_of_motion_frames,
-                  "instead of one pose: write N >= 10 frames of a calibration range of motion (fingers bending, the "
-                  "hand turning) to --markers-out as JSON Lines, for handfit calibrate");
+                  "instead of one pose: write N frames of a calibration range of motion (the hand held flat, then "
+                  "fingers bending, the hand turning) to --markers-out as JSON Lines, for handfit calibrate");
+  cmd->add_option("--flat-frames", args->flat_frames,
+                  "--range-of-motion: how many of its first frames hold the hand flat (every finger angle 0 within "
+                  "1 deg, the wrist still); N >= this + 10; give the same to calibrate --flat-frames")
+      ->capture_default_str();
   cmd->add_option("--seed", args->seed, "--range-of-motion: the seed of its jitter and noise")->capture_default_str();
   cmd->add_option("--marker-noise-mm", args->marker_noise_mm,
                   "--range-of-motion: Gaussian noise on each marker coordinate, sd in mm")

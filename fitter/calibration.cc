@@ -15,6 +15,7 @@
 
 #include "core/check.h"
 #include "core/units.h"
+#include "fitter/calibration_costs.h"
 #include "fitter/fitter.h"
 #include "fitter/shape_kinematics.h"
 #include "hand/hand_shape_sampler.h"
@@ -58,81 +59,7 @@ const std::array<ShapeBlock, kNumFingers + 1>& Blocks() {
   return blocks;
 }
 constexpr int kPalmBlock = kNumFingers;
-constexpr int kThumbBlockSize = 7, kIndexBlockSize = 8, kMiddleBlockSize = 7, kOuterBlockSize = 9, kPalmBlockSize = 5;
-
-// Per-frame parameters: body-frame rotation increment (3) about the frame's initial rotation,
-// translation (3), the 14 finger parameters (reduced order from kRThumbCmcRot).
-constexpr int kFrameBlockSize = kNumReduced;
-
-template <typename T>
-Vec3<T> WorldPoint(const T* frame, const Eigen::Matrix3d& rotation0, const Vec3<T>& p_in_wrist) {
-  T rotated[3];
-  const T p[3] = {p_in_wrist.x(), p_in_wrist.y(), p_in_wrist.z()};
-  ceres::AngleAxisRotatePoint(frame, p, rotated);
-  // rotation0 stays double: a Jet matrix product would cost 27 Jet multiplications.
-  Vec3<T> world(frame[3], frame[4], frame[5]);
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) world[r] += rotated[c] * rotation0(r, c);
-  }
-  return world;
-}
-
-// Marker a: fixed in W (a.x = 0 defines the origin along x); its y and z come from the palm block.
-struct WristMarkerCost {
-  Eigen::Matrix3d rotation0;
-  Eigen::Vector3d measured;
-  double inv_sigma;
-  template <typename T>
-  bool operator()(const T* frame, const T* palm, T* residual) const {
-    const Vec3<T> site = WorldPoint(frame, rotation0, Vec3<T>(T(0), palm[0], palm[1]));
-    for (int i = 0; i < 3; ++i) residual[i] = (site[i] - measured[i]) * inv_sigma;
-    return true;
-  }
-};
-
-struct PalmMarkerCost {
-  Eigen::Matrix3d rotation0;
-  Eigen::Vector3d measured;
-  double inv_sigma;
-  template <typename T>
-  bool operator()(const T* frame, const T* palm, T* residual) const {
-    const Vec3<T> site = WorldPoint(frame, rotation0, Vec3<T>(palm[2], palm[3], palm[4]));
-    for (int i = 0; i < 3; ++i) residual[i] = (site[i] - measured[i]) * inv_sigma;
-    return true;
-  }
-};
-
-// A fingertip marker; `block` holds the finger's ShapeBlock values.
-struct TipMarkerCost {
-  Finger finger;
-  Eigen::Matrix3d rotation0;
-  Eigen::Vector3d measured;
-  double inv_sigma;
-  double tip_offset_mm;
-  HandConstraints constraints;
-  template <typename T>
-  bool operator()(const T* frame, const T* block, T* residual) const {
-    const FingerReducedParams rp = ReducedParamsOf(finger);
-    const Vec3<T> cmc(block[3], block[4], block[5]);
-    Vec3<T> tip;
-    if (finger == Finger::kThumb) {
-      tip = ThumbTipMarkerInWrist(block, cmc, block[6] * T(kPi / 180.0), frame[rp.abd], frame[rp.flex], frame[rp.pip],
-                                  tip_offset_mm, constraints);
-    } else {
-      Vec3<T> mcp(T(0), T(0), T(0));
-      const T abd = rp.abd >= 0 ? frame[rp.abd] : T(0);
-      switch (finger) {
-        case Finger::kIndex: mcp = Vec3<T>(block[6], T(0), block[7]); break;
-        case Finger::kMiddle: mcp = Vec3<T>(block[6], T(0), T(0)); break;
-        default: mcp = Vec3<T>(block[6], block[7], block[8]); break;
-      }
-      tip = FingerTipMarkerInWrist(block, cmc, mcp, abd, frame[rp.flex], frame[rp.pip], tip_offset_mm, constraints);
-    }
-    const Vec3<T> site = WorldPoint(frame, rotation0, tip);
-    for (int i = 0; i < 3; ++i) residual[i] = (site[i] - measured[i]) * inv_sigma;
-    return true;
-  }
-};
+using calibration_internal::kFrameBlockSize;
 
 // The joint limits of one frame's finger parameters as a stiff penalty, (q - clamp(q, lo, hi)) / e:
 // zero within the limits, growing linearly beyond. Hard bounds in the solver (projected steps) stall
@@ -160,6 +87,27 @@ class JointLimitCost final : public ceres::SizedCostFunction<kNumReduced - kRThu
   std::array<JointLimit, kNumReduced> limits_;
   double stiffness_;
 };
+// A frame of the hand held flat: its flexion angles, q / s, each N(0, s).
+constexpr std::array<int, 10> kFlexionParams = {kRThumbMcpFlex,  kRThumbIp,   kRIndexMcpFlex, kRIndexPip,
+                                                kRMiddleMcpFlex, kRMiddlePip, kRRingMcpFlex,  kRRingPip,
+                                                kRLittleMcpFlex, kRLittlePip};
+class FlatHandCost final : public ceres::SizedCostFunction<kFlexionParams.size(), kFrameBlockSize> {
+ public:
+  explicit FlatHandCost(double sd_rad) : inv_sd_(1.0 / sd_rad) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    constexpr int kN = kFlexionParams.size();
+    for (int i = 0; i < kN; ++i) residuals[i] = inv_sd_ * parameters[0][kFlexionParams[i]];
+    if (jacobians != nullptr && jacobians[0] != nullptr) {
+      std::fill(jacobians[0], jacobians[0] + kN * kFrameBlockSize, 0.0);
+      for (int i = 0; i < kN; ++i) jacobians[0][i * kFrameBlockSize + kFlexionParams[i]] = inv_sd_;
+    }
+    return true;
+  }
+
+ private:
+  double inv_sd_;
+};
+
 // A limit crossed by 0.5 deg costs as much as a marker off by one noise sd (stiffer limits fit the
 // sampled hands less well, docs/hands.md).
 constexpr double kLimitScaleRad = 0.5 * kPi / 180.0;
@@ -279,6 +227,9 @@ void CalibrationOptions::Check() const {
   HANDFIT_CHECK(min_frames >= 5, "calibration: min_frames " << min_frames << " < 5");
   HANDFIT_CHECK(std::isfinite(min_flexion_range_deg) && min_flexion_range_deg >= 0 && min_flexion_range_deg <= 90,
                 "calibration: min_flexion_range_deg " << min_flexion_range_deg << " outside [0, 90]");
+  HANDFIT_CHECK(flat_frames >= 0, "calibration: flat_frames " << flat_frames << " < 0");
+  HANDFIT_CHECK(std::isfinite(flat_prior_sd_deg) && flat_prior_sd_deg > 0 && flat_prior_sd_deg <= 30,
+                "calibration: flat_prior_sd_deg " << flat_prior_sd_deg << " outside (0, 30]");
   HANDFIT_CHECK(max_iterations >= 1 && max_iterations <= 10000,
                 "calibration: max_iterations " << max_iterations << " outside [1, 10000]");
   HANDFIT_CHECK(num_threads >= 1 && num_threads <= 256,
@@ -336,10 +287,17 @@ InitialFits FitFramesWithTheDefaultHand(const std::vector<const MarkerSet*>& fra
   options.method = FitMethod::kRefined;
   options.auto_hand_scale = true;
   options.record_error_steps = false;
+  // The median over about kScaleFrames frames spread over the sequence (every frame's scale fit
+  // costs as much as the rest of the set-up); over the others too if none of them fits.
+  constexpr size_t kScaleFrames = 25;
+  const size_t stride = std::max<size_t>(1, frames.size() / kScaleFrames);
   std::vector<double> scales;
-  for (const MarkerSet* m : frames) {
-    const FitResult fit = unit.Fit(*m, options);
-    if (fit.status != FitStatus::kFailed) scales.push_back(fit.hand_scale);
+  for (size_t pass = 0; pass < 2 && scales.empty(); ++pass) {
+    for (size_t i = 0; i < frames.size(); ++i) {
+      if ((i % stride == 0) == (pass == 1)) continue;
+      const FitResult fit = unit.Fit(*frames[i], options);
+      if (fit.status != FitStatus::kFailed) scales.push_back(fit.hand_scale);
+    }
   }
   HANDFIT_CHECK(!scales.empty(), "calibration: no frame could be fitted with the default hand");
   out.hand_scale = Median(scales);
@@ -381,7 +339,8 @@ std::string MissingSummary(const std::vector<MarkerSet>& frames) {
 // Posterior covariance of the calibrated dimensions: the Gauss-Newton Hessian of the whole problem
 // with every frame's block eliminated (its Schur complement), inverted.
 Eigen::MatrixXd PosteriorCovariance(const std::vector<std::vector<std::pair<ceres::CostFunction*, int>>>& costs,
-                                    const std::vector<ceres::CostFunction*>& limit_costs, std::vector<Frame>& frames,
+                                    const std::vector<std::vector<ceres::CostFunction*>>& frame_costs,
+                                    std::vector<Frame>& frames,
                                     const std::array<std::span<double>, kNumFingers + 1>& blocks,
                                     const Eigen::MatrixXd& prior_information) {
   const int n = static_cast<int>(CalibratedShapeDims().size());
@@ -404,13 +363,13 @@ Eigen::MatrixXd PosteriorCovariance(const std::vector<std::vector<std::pair<cere
       h_ps.middleCols(offset[block], width) += j_p.transpose() * j_s;
       schur.block(offset[block], offset[block], width, width) += j_s.transpose() * j_s;
     }
-    {  // the joint limits a frame presses against
-      constexpr int kN = kNumReduced - kRThumbCmcRot;
-      Eigen::Matrix<double, kN, kFrameBlockSize, Eigen::RowMajor> j;
-      double residual[kN];
+    for (const ceres::CostFunction* cost : frame_costs[k]) {  // the joint limits, the flat hand
+      const int rows = cost->num_residuals();
+      Eigen::Matrix<double, Eigen::Dynamic, kFrameBlockSize, Eigen::RowMajor> j(rows, kFrameBlockSize);
+      std::vector<double> residual(rows);
       const double* params[1] = {frames[k].x.data()};
       double* jacobians[1] = {j.data()};
-      limit_costs[k]->Evaluate(params, residual, jacobians);
+      cost->Evaluate(params, residual.data(), jacobians);
       h_pp += j.transpose() * j;
     }
     // A frame block can be singular (a finger whose tip is missing): damp it slightly.
@@ -442,6 +401,9 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
       usable_index.push_back(static_cast<int>(i));
     }
   }
+  HANDFIT_CHECK(options.flat_frames <= static_cast<int>(all.size()),
+                "calibration: " << options.flat_frames << " flat-hand frames asked for, but the sequence has only "
+                                << all.size() << " frames");
   HANDFIT_CHECK(static_cast<int>(usable.size()) >= options.min_frames,
                 "calibration needs at least "
                     << options.min_frames << " frames with the wrist, palm and middle markers; " << usable.size()
@@ -499,7 +461,7 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
   const std::array<JointLimit, kNumReduced> limits = ReducedLimits(right);
   const double inv_sigma = 1.0 / options.marker_noise_mm;
   std::vector<std::vector<std::pair<ceres::CostFunction*, int>>> costs(frames.size());
-  std::vector<ceres::CostFunction*> limit_costs(frames.size());
+  std::vector<std::vector<ceres::CostFunction*>> frame_costs(frames.size());
   ceres::ParameterBlockOrdering* ordering = new ceres::ParameterBlockOrdering;
   for (size_t k = 0; k < frames.size(); ++k) {
     Frame& fr = frames[k];
@@ -509,35 +471,18 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
       costs[k].push_back({cost, block});
     };
     const auto& p = fr.markers->position_mm;
-    add(new ceres::AutoDiffCostFunction<WristMarkerCost, 3, kFrameBlockSize, kPalmBlockSize>(
-            new WristMarkerCost{fr.rotation0, *p[kWristMarker], inv_sigma}),
-        kPalmBlock);
-    add(new ceres::AutoDiffCostFunction<PalmMarkerCost, 3, kFrameBlockSize, kPalmBlockSize>(
-            new PalmMarkerCost{fr.rotation0, *p[kPalmMarker], inv_sigma}),
-        kPalmBlock);
+    add(new calibration_internal::PalmSiteCost(true, fr.rotation0, *p[kWristMarker], inv_sigma), kPalmBlock);
+    add(new calibration_internal::PalmSiteCost(false, fr.rotation0, *p[kPalmMarker], inv_sigma), kPalmBlock);
     for (Finger f : kAllFingers) {
       const auto& tip = p[kThumbTip + FingerIndex(f)];
       if (!tip || !tip->allFinite()) continue;
-      auto* functor = new TipMarkerCost{f, fr.rotation0, *tip, inv_sigma, tip_offset_mm, right.constraints()};
-      ceres::CostFunction* cost = nullptr;
-      switch (f) {
-        case Finger::kThumb:
-          cost = new ceres::AutoDiffCostFunction<TipMarkerCost, 3, kFrameBlockSize, kThumbBlockSize>(functor);
-          break;
-        case Finger::kIndex:
-          cost = new ceres::AutoDiffCostFunction<TipMarkerCost, 3, kFrameBlockSize, kIndexBlockSize>(functor);
-          break;
-        case Finger::kMiddle:
-          cost = new ceres::AutoDiffCostFunction<TipMarkerCost, 3, kFrameBlockSize, kMiddleBlockSize>(functor);
-          break;
-        default:
-          cost = new ceres::AutoDiffCostFunction<TipMarkerCost, 3, kFrameBlockSize, kOuterBlockSize>(functor);
-          break;
-      }
-      add(cost, FingerIndex(f));
+      add(calibration_internal::NewTipMarkerCost(f, fr.rotation0, *tip, inv_sigma, tip_offset_mm, right.constraints()),
+          FingerIndex(f));
     }
-    limit_costs[k] = new JointLimitCost(limits, kLimitScaleRad);
-    problem.AddResidualBlock(limit_costs[k], nullptr, x);
+    frame_costs[k].push_back(new JointLimitCost(limits, kLimitScaleRad));
+    if (fr.input_index < options.flat_frames)
+      frame_costs[k].push_back(new FlatHandCost(DegToRad(options.flat_prior_sd_deg)));
+    for (ceres::CostFunction* cost : frame_costs[k]) problem.AddResidualBlock(cost, nullptr, x);
     ordering->AddElementToGroup(x, 0);
   }
   const CalibrationPrior& prior = Prior();
@@ -553,16 +498,25 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
   solver.linear_solver_ordering.reset(ordering);
   solver.max_num_iterations = options.max_iterations;
   solver.num_threads = options.num_threads;
-  // Stop when the cost changes by less than 1e-9 of itself: well below what moves a dimension by
-  // 0.01 mm (the measured effect of tighter tolerances, docs/hands.md).
-  solver.function_tolerance = 1e-9;
+  // Frames pressing against a joint limit (a straight finger, a fist) meet the penalty's kink: a
+  // step that crosses many limits at once is rejected, and a monotone Levenberg-Marquardt then
+  // crawls (about 350 iterations on the benchmark's sequence); accepting a few steps that raise the
+  // cost converges in well under half of that (docs/hands.md, "Solver").
+  solver.use_nonmonotonic_steps = true;
+  // Stop when a step changes the cost by less than 1e-7 of itself: on six 200-frame sequences at
+  // 1 mm noise that moves no dimension by more than 0.044 (mm, or deg for the thumb's yaw) from the
+  // solution at 1e-11 (docs/hands.md, "Solver").
+  solver.function_tolerance = 1e-7;
   solver.gradient_tolerance = 1e-10;
   solver.parameter_tolerance = 1e-9;
   solver.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(solver, &problem, &summary);
-  result.iterations = static_cast<int>(summary.iterations.size());
+  result.iterations = static_cast<int>(summary.iterations.size()) - 1;  // the first entry is the start
   result.converged = summary.termination_type == ceres::CONVERGENCE;
+  result.stopped_at_iteration_limit =
+      summary.termination_type == ceres::NO_CONVERGENCE && result.iterations >= options.max_iterations;
+  result.solver_message = summary.message;
 
   // The shape: calibrated dimensions, the unseen ones conditioned on them.
   Eigen::VectorXd calibrated(static_cast<int>(CalibratedShapeDims().size()));
@@ -591,7 +545,7 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
 
   // Posterior sds.
   Eigen::MatrixXd information = prior.sqrt_information.transpose() * prior.sqrt_information;
-  const Eigen::MatrixXd covariance = PosteriorCovariance(costs, limit_costs, frames, blocks, information);
+  const Eigen::MatrixXd covariance = PosteriorCovariance(costs, frame_costs, frames, blocks, information);
   const std::vector<int>& dims = CalibratedShapeDims();
   for (size_t i = 0; i < dims.size(); ++i) {
     CalibratedDimension d;

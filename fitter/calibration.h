@@ -6,16 +6,17 @@
 //
 //   minimise  sum_k sum_m |site_m(shape, pose_k) - marker_km|^2 / sigma^2  +  |L (theta - mu)|^2
 //
-// over the 20 reduced parameters of every frame and the calibrated dimensions theta of the shape:
-// the 15 phalanges, the MP joints (9 coordinates; the frame's zeros stay zero), the thumb's CMC
-// point and base yaw, and marker site b (31 in all). The prior N(mu, Sigma), L^T L = Sigma^-1, is the
-// sampled population's (hand/hand_shape_sampler.h SampledShapePopulation): it keeps dimensions the
-// sequence does not constrain (a finger that never bends) near their population values given the
-// constrained ones. The dimensions no marker can see (marker site a, the CMC points of II-V, the
-// palm's outer size, the tip marker offset) are set to their conditional mean given the calibrated
-// ones. Ceres, Levenberg-Marquardt with the frames eliminated (Schur complement), autodiff of
-// fitter/shape_kinematics.h. Initial poses: `refined` fits of each frame with the default shape at
-// the frames' median fitted hand scale (FitOptions::auto_hand_scale).
+// over the 20 reduced parameters of every frame and the 45 calibrated dimensions theta of the
+// shape: the 15 phalanges, the 15 CMC coordinates, the 9 free MP coordinates (the wrist frame's
+// zeros stay zero), the thumb's base yaw, site a's y and z and site b. The prior N(mu, Sigma),
+// L^T L = Sigma^-1, is the sampled population's (hand/hand_shape_sampler.h SampledShapePopulation)
+// with a floor on its diagonal: it keeps dimensions the sequence does not constrain (a finger that
+// never bends) near their population values given the constrained ones. The palm's outer size,
+// which no marker sees, is set to its conditional mean given the calibrated dimensions; the tip
+// marker offset stays the marker's. Ceres, Levenberg-Marquardt with non-monotonic steps and the
+// frames eliminated (Schur complement), the Jacobians of fitter/calibration_costs.h. Initial
+// poses: `refined` fits of each frame with the default shape at the median hand scale fitted to
+// about 25 frames spread over the sequence (FitOptions::auto_hand_scale).
 //
 // The posterior standard deviation of each calibrated dimension (from the Gauss-Newton Hessian at
 // the solution, the poses marginalised out, for markers of sd sigma per axis) says what the sequence
@@ -40,10 +41,18 @@ struct CalibrationOptions {
   // Per-axis sd of the markers, mm (> 0): weighs them against the prior and scales the reported sds.
   double marker_noise_mm = 1.0;
   int min_frames = 20;  // usable frames (wrist, palm and middle markers present), >= 5
+  // The first flat_frames input frames are the hand held flat (hand/range_of_motion.h): their
+  // flexion angles (MP and PIP of II-V, the thumb's MP and IP) get the prior N(0, flat_prior_sd_deg),
+  // which tells the calibration the reach of each straight finger. 0: no such frames.
+  int flat_frames = 0;
+  double flat_prior_sd_deg = 2.0;  // (0, 30]
   // At least one finger must flex over at least this range (its MP or PIP angle, deg) in the
   // initial fits, or the sequence cannot calibrate the fingers: refused.
   double min_flexion_range_deg = 30.0;
-  int max_iterations = 100;
+  // A safety net: the solver stops at its tolerances well before it on the range-of-motion
+  // sequences measured (docs/hands.md, "Solver"); a result that stops here is not converged
+  // (CalibrationResult::stopped_at_iteration_limit).
+  int max_iterations = 1000;
   int num_threads = 1;  // Ceres' residual evaluation; the result does not depend on it
   // Start from this shape (a previous calibration) instead of the default hand at the frames'
   // fitted scale; the initial poses are then fitted with it.
@@ -69,8 +78,10 @@ struct CalibrationResult {
   int frames_used = 0;
   double initial_hand_scale = 1.0;    // median of the initial fits' hand scales
   double rms_marker_residual_mm = 0;  // over every used marker coordinate, at the solution
-  int iterations = 0;
-  bool converged = false;
+  int iterations = 0;                 // the solver's steps, accepted or not
+  bool converged = false;             // the solver stopped at its tolerances
+  bool stopped_at_iteration_limit = false;  // not converged: the shape is the last iterate
+  std::string solver_message;               // why the solver stopped (Ceres' summary)
   double time_s = 0;
   std::vector<std::string> notes;  // fingers whose dimensions the sequence left to the prior, ...
 };

@@ -30,7 +30,12 @@ double Ease(double t) { return 0.5 - 0.5 * std::cos(kPi * t); }
 }  // namespace
 
 void RangeOfMotionOptions::Check() const {
-  HANDFIT_CHECK(frames >= 10, "range of motion: frames " << frames << " < 10");
+  HANDFIT_CHECK(flat_frames >= 0 && flat_frames <= 1000,
+                "range of motion: flat_frames " << flat_frames << " outside [0, 1000]");
+  HANDFIT_CHECK(frames >= flat_frames + 10,
+                "range of motion: frames " << frames << " < flat_frames + 10 = " << flat_frames + 10);
+  HANDFIT_CHECK(std::isfinite(flat_jitter_deg) && flat_jitter_deg >= 0 && flat_jitter_deg <= 5,
+                "range of motion: flat_jitter_deg " << flat_jitter_deg << " outside [0, 5]");
   HANDFIT_CHECK(std::isfinite(jitter_deg) && jitter_deg >= 0 && jitter_deg <= 10,
                 "range of motion: jitter_deg " << jitter_deg << " outside [0, 10]");
   HANDFIT_CHECK(std::isfinite(wrist_turn_deg) && wrist_turn_deg >= 0 && wrist_turn_deg <= 90,
@@ -44,8 +49,19 @@ std::vector<HandPose> RangeOfMotionSequence(const HandModel& model, const RangeO
   const int segments = static_cast<int>(kKeys.size()) - 1;
   std::vector<HandPose> poses;
   poses.reserve(options.frames);
-  for (int k = 0; k < options.frames; ++k) {
-    const double u = static_cast<double>(k) / (options.frames - 1);  // 0..1 over the sequence
+  for (int k = 0; k < options.flat_frames; ++k) {
+    ReducedPose reduced;
+    for (int i = kRThumbCmcRot; i < kNumReduced; ++i) {
+      reduced[i] =
+          std::clamp(DegToRad(options.flat_jitter_deg * StandardNormal(rng)), limits[i].lower, limits[i].upper);
+    }
+    HandPose pose = ToFull(model, reduced);
+    pose.SetWorldFromWrist(options.world_from_start);
+    poses.push_back(pose);
+  }
+  const int moving = options.frames - options.flat_frames;
+  for (int k = 0; k < moving; ++k) {
+    const double u = static_cast<double>(k) / (moving - 1);  // 0..1 over the motion
     const double position = u * segments;
     const int seg = std::min(static_cast<int>(position), segments - 1);
     const double w = Ease(position - seg);

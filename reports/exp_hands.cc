@@ -120,6 +120,7 @@ CalibrationRun CalibrateOnMarkers(const ExperimentContext& ctx, const TestHand& 
   }
   CalibrationOptions options;
   options.side = hand.side;
+  options.flat_frames = rom.flat_frames;
   options.marker_noise_mm = std::max(0.1, NoiseSigmaMm(ctx.options.marker_noise, level_mm));
   CalibrationRun run;
   run.result = CalibrateHandShape(sequence, options);
@@ -250,6 +251,7 @@ CalibrationResult CalibrateEndToEnd(const ExperimentInputs& in, const TestHand& 
   }
   CalibrationOptions options;
   options.side = hand.side;
+  options.flat_frames = rom.flat_frames;
   options.min_frames = std::min(20, plan.e2e_rom_frames / 2);
   return CalibrateHandShape(sequence, options);
 }

@@ -2,7 +2,8 @@
 // 200-frame range of motion, and the per-frame cost of fitting with a calibrated hand against the
 // default hand on the same markers (measured in the same run; the target is at most 1.2x).
 //   build/bin/hands_bench [--benchmark_filter=...]   (read cpu_s / cpu_us_per_fit and the ratio)
-// Markers: a hand drawn from the shape sampler (seed 7), 1 mm Gaussian noise per coordinate.
+// Markers: a hand drawn from the shape sampler (seed 7), 1 mm Gaussian noise per coordinate; the
+// range of motion starts with its flat-hand hold, which the calibration is told of.
 
 #include <time.h>
 #include <vector>
@@ -63,19 +64,23 @@ void BM_Calibrate(benchmark::State& state) {
   const std::vector<MarkerSet>& frames = RangeOfMotionFrames(static_cast<int>(state.range(0)));
   CalibrationOptions options;
   options.marker_noise_mm = kNoiseMm;
+  options.flat_frames = RangeOfMotionOptions().flat_frames;
   SampledShapePopulation();  // the prior, built once per process, outside the timing
   double cpu = 0.0;
   int runs = 0, iterations = 0;
+  bool converged = true;
   for (auto _ : state) {
     const double start = CpuSeconds();
     const CalibrationResult r = CalibrateHandShape(frames, options);
     cpu += CpuSeconds() - start;
     ++runs;
     iterations = r.iterations;
+    converged = converged && r.converged;
     benchmark::DoNotOptimize(r);
   }
   state.counters["cpu_s"] = cpu / runs;
   state.counters["solver_iterations"] = iterations;
+  state.counters["converged"] = converged;
 }
 
 // Refined fits of the same 256 marker sets of the subject with `fitter`, CPU us per fit.
@@ -101,6 +106,7 @@ void BM_FitCalibratedVsDefault(benchmark::State& state) {
   }
   CalibrationOptions options;
   options.marker_noise_mm = kNoiseMm;
+  options.flat_frames = RangeOfMotionOptions().flat_frames;
   const HandFitter fitter_default{HandModel()};
   const HandFitter fitter_calibrated{HandModel(CalibrateHandShape(RangeOfMotionFrames(200), options).shape)};
   double default_us = 0.0, calibrated_us = 0.0;

@@ -7,7 +7,7 @@ handfit_add_test(NAME fitter/ray_refine_test SRCS ray_refine_test.cc LIBS handfi
 handfit_add_test(NAME fitter/finger_prior_test SRCS finger_prior_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/tracker_test SRCS tracker_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/marker_plausibility_test SRCS marker_plausibility_test.cc LIBS handfit::fitter)
-handfit_add_test(NAME fitter/calibration_test SRCS calibration_test.cc LIBS handfit::fitter)
+handfit_add_test(NAME fitter/calibration_test SRCS calibration_test.cc LIBS handfit::fitter Ceres::ceres)
 handfit_add_test(NAME fitter/left_hand_test SRCS left_hand_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/cmd_hands_test SRCS cmd_hands_test.cc LIBS handfit::fitter)
 handfit_add_test(NAME fitter/rotation_independence_test SRCS rotation_independence_test.cc LIBS handfit::fitter)

@@ -1,13 +1,19 @@
 #include "fitter/calibration.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include <ceres/autodiff_cost_function.h>
+#include <ceres/rotation.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "core/units.h"
+#include "fitter/calibration_costs.h"
 #include "fitter/fitter.h"
 #include "hand/hand_shape_sampler.h"
 #include "hand/kinematics.h"
@@ -57,6 +63,130 @@ TEST(ShapeMarkerSites, AgreeWithForwardKinematicsForSampledShapes) {
   }
 }
 
+// The hand-written Jacobians of fitter/calibration_costs.h against autodiff of the whole chain:
+// the site mapped to the world by rotation0 R(omega) + t, every parameter a Jet.
+template <Finger F>
+struct WholeChainTip {
+  Eigen::Matrix3d rotation0;
+  Eigen::Vector3d measured;
+  double inv_sigma, tip_offset_mm;
+  HandConstraints constraints;
+  template <typename T>
+  bool operator()(const T* frame, const T* block, T* residual) const {
+    constexpr std::array<int, 3> kAngleIndex = ReducedParamsOf(F).Present();
+    const T angles[3] = {frame[kAngleIndex[0]], frame[kAngleIndex[1]],
+                         kAngleIndex[2] >= 0 ? frame[kAngleIndex[2]] : T(0)};
+    const Vec3<T> tip = calibration_internal::TipSiteInWrist<F, T>(block, angles, tip_offset_mm, constraints);
+    return ToWorldResidual(frame, tip, residual);
+  }
+  template <typename T>
+  bool ToWorldResidual(const T* frame, const Vec3<T>& p_in_wrist, T* residual) const {
+    const T p[3] = {p_in_wrist.x(), p_in_wrist.y(), p_in_wrist.z()};
+    T rotated[3];
+    ceres::AngleAxisRotatePoint(frame, p, rotated);
+    for (int r = 0; r < 3; ++r) {
+      T world = frame[3 + r];
+      for (int c = 0; c < 3; ++c) world += rotation0(r, c) * rotated[c];
+      residual[r] = (world - measured[r]) * inv_sigma;
+    }
+    return true;
+  }
+};
+struct WholeChainPalmSite {
+  bool wrist_marker;
+  Eigen::Matrix3d rotation0;
+  Eigen::Vector3d measured;
+  double inv_sigma;
+  template <typename T>
+  bool operator()(const T* frame, const T* palm, T* residual) const {
+    const Vec3<T> p = wrist_marker ? Vec3<T>(T(0), palm[0], palm[1]) : Vec3<T>(palm[2], palm[3], palm[4]);
+    return WholeChainTip<Finger::kIndex>{rotation0, measured, inv_sigma, 0.0, {}}.ToWorldResidual(frame, p, residual);
+  }
+};
+
+// Residuals and Jacobians of `got` and `want` at the same parameters agree to `tol` (relative to the
+// largest Jacobian entry).
+void ExpectSameCost(const ceres::CostFunction& got, const ceres::CostFunction& want, const double* frame,
+                    const double* block, int block_size) {
+  constexpr double kTol = 1e-10;
+  using calibration_internal::kFrameBlockSize;
+  const double* params[2] = {frame, block};
+  std::vector<double> jg0(3 * kFrameBlockSize), jg1(3 * block_size), jw0(jg0.size()), jw1(jg1.size());
+  double rg[3], rw[3];
+  double* jg[2] = {jg0.data(), jg1.data()};
+  double* jw[2] = {jw0.data(), jw1.data()};
+  ASSERT_TRUE(got.Evaluate(params, rg, jg));
+  ASSERT_TRUE(want.Evaluate(params, rw, jw));
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(rg[i], rw[i], kTol * (1 + std::abs(rw[i]))) << "residual " << i;
+  double scale = 1.0;
+  for (double v : jw0) scale = std::max(scale, std::abs(v));
+  for (double v : jw1) scale = std::max(scale, std::abs(v));
+  for (size_t i = 0; i < jw0.size(); ++i) EXPECT_NEAR(jg0[i], jw0[i], kTol * scale) << "frame Jacobian " << i;
+  for (size_t i = 0; i < jw1.size(); ++i) EXPECT_NEAR(jg1[i], jw1[i], kTol * scale) << "block Jacobian " << i;
+  // Without Jacobians: the same residual.
+  double r_only[3];
+  ASSERT_TRUE(got.Evaluate(params, r_only, nullptr));
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(r_only[i], rg[i], kTol * (1 + std::abs(rg[i])));
+}
+
+template <Finger F>
+void CheckTipJacobians(Rng& rng, const Eigen::Matrix3d& rotation0, const double* frame) {
+  constexpr int kBlock = calibration_internal::ShapeBlockSize(F);
+  const HandShape shape = SampleHandShape(rng).shape;
+  const int i = FingerIndex(F);
+  std::array<double, kBlock> block{};
+  for (int j = 0; j < 3; ++j) block[j] = shape.phalanx_mm[i][j];
+  for (int a = 0; a < 3; ++a) block[3 + a] = shape.cmc_in_wrist[i][a];
+  if constexpr (F == Finger::kThumb) {
+    block[6] = shape.thumb_base_yaw_deg;
+  } else if constexpr (F == Finger::kIndex) {
+    block[6] = shape.mcp_in_wrist[i].x(), block[7] = shape.mcp_in_wrist[i].z();
+  } else if constexpr (F == Finger::kMiddle) {
+    block[6] = shape.mcp_in_wrist[i].x();
+  } else {
+    for (int a = 0; a < 3; ++a) block[6 + a] = shape.mcp_in_wrist[i][a];
+  }
+  const Eigen::Vector3d measured(UniformReal(rng, -100, 100), UniformReal(rng, -100, 100), 450);
+  const HandModel model(shape);
+  const std::unique_ptr<ceres::CostFunction> got(
+      calibration_internal::NewTipMarkerCost(F, rotation0, measured, 0.7, 5.0, model.constraints()));
+  ceres::AutoDiffCostFunction<WholeChainTip<F>, 3, calibration_internal::kFrameBlockSize, kBlock> want(
+      new WholeChainTip<F>{rotation0, measured, 0.7, 5.0, model.constraints()});
+  ExpectSameCost(*got, want, frame, block.data(), kBlock);
+}
+
+// Seeded random frames, and the rotation increment at zero and tiny (where the angle-axis map
+// switches to its first-order form).
+TEST(CalibrationCosts, JacobiansMatchAutodiffOfTheWholeChain) {
+  Rng rng(3);
+  for (int trial = 0; trial < 30; ++trial) {
+    const Eigen::Vector3d axis(UniformReal(rng, -1, 1), UniformReal(rng, -1, 1), UniformReal(rng, -1, 1));
+    const Eigen::Matrix3d rotation0 =
+        Eigen::AngleAxisd(UniformReal(rng, -kPi, kPi), axis.normalized()).toRotationMatrix();
+    std::array<double, calibration_internal::kFrameBlockSize> frame{};
+    const double omega_scale = trial == 0 ? 0.0 : trial == 1 ? 1e-8 : 0.3;
+    for (int a = 0; a < 3; ++a) frame[a] = omega_scale * UniformReal(rng, -1, 1);
+    for (int a = 3; a < 6; ++a) frame[a] = UniformReal(rng, -100, 100);
+    const HandPose pose = SampleFingerPose(HandModel(), rng);
+    const ReducedPose reduced = ToReduced(HandModel(), pose);
+    for (int r = kRThumbCmcRot; r < kNumReduced; ++r) frame[r] = reduced[r];
+    SCOPED_TRACE(trial);
+    CheckTipJacobians<Finger::kThumb>(rng, rotation0, frame.data());
+    CheckTipJacobians<Finger::kIndex>(rng, rotation0, frame.data());
+    CheckTipJacobians<Finger::kMiddle>(rng, rotation0, frame.data());
+    CheckTipJacobians<Finger::kRing>(rng, rotation0, frame.data());
+    CheckTipJacobians<Finger::kLittle>(rng, rotation0, frame.data());
+    const double palm[5] = {UniformReal(rng, -10, 10), UniformReal(rng, -10, 10), 60, 5, -3};
+    for (bool wrist : {true, false}) {
+      const calibration_internal::PalmSiteCost got(wrist, rotation0, Eigen::Vector3d(1, 2, 400), 0.7);
+      ceres::AutoDiffCostFunction<WholeChainPalmSite, 3, calibration_internal::kFrameBlockSize,
+                                  calibration_internal::kPalmBlockSize>
+          want(new WholeChainPalmSite{wrist, rotation0, Eigen::Vector3d(1, 2, 400), 0.7});
+      ExpectSameCost(got, want, frame.data(), palm, calibration_internal::kPalmBlockSize);
+    }
+  }
+}
+
 // Noise-free range-of-motion sequences of random sampled hands, right and left. Seven markers do not
 // determine every dimension (docs/hands.md, "What a range of motion determines": a fingertip marker
 // and three finger angles per frame leave the split between phalanges to the joint limits and the
@@ -75,6 +205,11 @@ TEST_P(CalibrationRecovers, TheHandFromANoiseFreeRangeOfMotion) {
   CalibrationOptions options;
   options.side = side;
   options.marker_noise_mm = 0.1;
+  // Noise-free markers weighed at 0.1 mm make a stiff problem whose cost creeps on for hundreds of
+  // iterations (three of these four hands reach 1000) without moving what is asserted here: the
+  // dimensions' mean error is 0.19 mm both when run to convergence at a looser step tolerance and
+  // at 1000 iterations (docs/hands.md, "Solver"). Stopped at 150 to keep the test's time.
+  options.max_iterations = 150;
   const CalibrationResult result = CalibrateHandShape(frames, options);
   EXPECT_EQ(result.frames_used, 200);
   EXPECT_LT(result.rms_marker_residual_mm, 0.05);
@@ -169,7 +304,10 @@ TEST(Calibration, RefusesSequencesThatCannotCalibrate) {
 // limits), and the palm marker's distance along the hand, which the markers see directly, is
 // constrained (sd under half the prior's). The yaw, which the CMC abduction absorbs in every frame
 // but at the limits, comes out biased by 7-12 deg on three of those six hands, 4-8 sd: a known
-// defect (docs/hands.md), checked here only to stay within the sampled population's range.
+// defect (docs/hands.md), checked here only to stay within the sampled population's range. The
+// calibration is told of the sequence's flat-hand hold: run to convergence without it, the straight
+// fingers' reach is bounded only one-sidedly by the joint limits, and noise lengthens the proximal
+// phalanges by about 5 mm (4-5 sd) on this hand.
 TEST(Calibration, PosteriorSdsCoverTheErrorsAtTwoMillimetres) {
   Rng rng(201);
   const HandShape truth = SampleHandShape(rng).shape;
@@ -182,6 +320,7 @@ TEST(Calibration, PosteriorSdsCoverTheErrorsAtTwoMillimetres) {
   }
   CalibrationOptions options;
   options.marker_noise_mm = 2.0;
+  options.flat_frames = RangeOfMotionOptions().flat_frames;
   const CalibrationResult result = CalibrateHandShape(frames, options);
   const ShapeVector want = ShapeToVector(truth);
   int within_2sd = 0;

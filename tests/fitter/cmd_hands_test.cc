@@ -24,6 +24,7 @@ namespace {
 
 using testing::CreateTestDir;
 using ::testing::HasSubstr;
+using ::testing::Not;
 using testing::RunCli;
 
 std::string Path(const std::filesystem::path& p) { return p.string(); }
@@ -40,14 +41,27 @@ TEST(CmdHands, SampleRangeOfMotionCalibrateFit) {
   auto r = RunCli("pose --hand-model " + Path(hand) +
                   " --range-of-motion 120 --seed 3 --marker-noise-mm 0.2 --markers-out " + Path(rom));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = RunCli("calibrate --markers " + Path(rom) + " --marker-noise-mm 0.2 --name subject --out " + Path(calibrated));
+  r = RunCli("calibrate --markers " + Path(rom) + " --flat-frames 10 --marker-noise-mm 0.2 --name subject --out " +
+             Path(calibrated));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("calibrated the right hand from 120 of 120 frames"));
+  EXPECT_THAT(r.output, HasSubstr("the solver converged in"));
+  EXPECT_THAT(r.output, Not(HasSubstr("did not converge")));
   EXPECT_THAT(r.output, HasSubstr("site.palm.x_mm"));
   const HandFile file = ReadHandFile(Path(calibrated));
   EXPECT_EQ(file.name, "subject");
   EXPECT_EQ(file.calibration.at("frames_used").get<int>(), 120);
   EXPECT_TRUE(file.calibration.at("dimensions").contains("index.proximal_mm"));
+  EXPECT_TRUE(file.calibration.at("converged").get<bool>());
+  EXPECT_EQ(file.calibration.at("flat_frames").get<int>(), 10);
+  // Stopped at an iteration limit it never reaches on its own, the calibration says it did not
+  // converge, on stderr and in the file, and still writes its last iterate.
+  const auto capped = dir / "capped.json";
+  r = RunCli("calibrate --markers " + Path(rom) + " --flat-frames 10 --max-iterations 3 --out " + Path(capped));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("warning: the calibration did not converge: the solver stopped after 3 iterations at "
+                                  "its limit, --max-iterations"));
+  EXPECT_FALSE(ReadHandFile(Path(capped)).calibration.at("converged").get<bool>());
 
   // A new pose of the sampled hand: fitted with the calibrated hand and with the default hand.
   const HandModel truth_model(ReadHandFile(Path(hand)).shape);
@@ -117,11 +131,15 @@ TEST(CmdHands, BadInputFailsClearly) {
   const auto dir = CreateTestDir();
   const auto rom = dir / "rom.jsonl", out = dir / "out.json";
   // Too few frames.
-  ASSERT_EQ(RunCli("pose --range-of-motion 12 --markers-out " + Path(rom)).exit_code, 0);
+  ASSERT_EQ(RunCli("pose --range-of-motion 12 --flat-frames 0 --markers-out " + Path(rom)).exit_code, 0);
   auto r = RunCli("calibrate --markers " + Path(rom) + " --out " + Path(out));
   EXPECT_NE(r.exit_code, 0);
   EXPECT_THAT(r.output, HasSubstr("at least 20 frames"));
   EXPECT_FALSE(std::filesystem::exists(out));
+  // More flat-hand frames than the sequence has.
+  r = RunCli("calibrate --markers " + Path(rom) + " --flat-frames 500 --out " + Path(out));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.output, HasSubstr("500 flat-hand frames asked for"));
   // A malformed line is named, not skipped.
   std::ofstream(Path(rom), std::ios::app) << "{\"units\": \"mm\", \"markers\": 3}\n";
   r = RunCli("calibrate --markers " + Path(rom) + " --out " + Path(out));
