@@ -67,6 +67,11 @@ times
 export ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 export LSAN_OPTIONS=suppressions=$PWD/tests/fuzz/lsan.supp:print_suppressions=0
+# The tests' folders in the build's own temporary folder, not shared with another tree's run.
+TMPDIR=$build/tmp
+[[ $build = /* ]] || TMPDIR=$PWD/$build/tmp
+export TMPDIR
+mkdir -p "$TMPDIR"
 # A mesh, not a parser: over 60 s of CPU time at -O0 under ASan (6 s at -O1); the normal build runs it.
 excluded='hand/hand_shape_test\.LeftHand\.MeshIsTheMirroredRightMesh$'
 (cd "$build" && ctest --output-on-failure -j "$jobs" -R "^(${selected})" -E "^${excluded}")
