@@ -146,6 +146,38 @@ class ShapePriorCost final : public ceres::CostFunction {
   Eigen::VectorXd mean_;
 };
 
+// Stops the solver when the best cost found has improved by less than `tolerance` over the last
+// `window` accepted steps and the current iterate is within `tolerance` of it. The cost is half the
+// chi-square (every residual in units of its sd), so an absolute tolerance means the same for any
+// stated marker noise: a cost change of 1e-4 is a move of about sqrt(2e-4) = 0.014 posterior sds.
+// Ceres' own tolerances do not end the noise-free calibrations: its function tolerance is relative
+// to the cost, which with noise-free markers is a few units (the prior's share) instead of hundreds,
+// and with non-monotonic steps the frames at a joint limit keep circling the minimum across the
+// penalty's kink, so steps stay far above its step tolerance (docs/hands.md, "Solver").
+class CostStallCallback final : public ceres::IterationCallback {
+ public:
+  CostStallCallback(double tolerance, int window) : tolerance_(tolerance), window_(window) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    if (!summary.step_is_successful) return ceres::SOLVER_CONTINUE;
+    best_.push_back(best_.empty() ? summary.cost : std::min(best_.back(), summary.cost));
+    const size_t n = best_.size(), window = static_cast<size_t>(window_);
+    if (n > window && best_[n - 1 - window] - best_.back() < tolerance_ && summary.cost - best_.back() < tolerance_) {
+      stopped_ = true;
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+  bool stopped() const { return stopped_; }
+
+ private:
+  double tolerance_;
+  int window_;
+  std::vector<double> best_;  // the lowest cost so far after each accepted step, the start first
+  bool stopped_ = false;
+};
+constexpr double kCostStallTolerance = 1e-4;
+constexpr int kCostStallWindow = 5;
+
 // ---------------------------------------------------------------------------------------------
 
 double Median(std::vector<double> v) {
@@ -503,20 +535,24 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
   // crawls (about 350 iterations on the benchmark's sequence); accepting a few steps that raise the
   // cost converges in well under half of that (docs/hands.md, "Solver").
   solver.use_nonmonotonic_steps = true;
-  // Stop when a step changes the cost by less than 1e-7 of itself: on six 200-frame sequences at
-  // 1 mm noise that moves no dimension by more than 0.044 (mm, or deg for the thumb's yaw) from the
-  // solution at 1e-11 (docs/hands.md, "Solver").
+  // Stop when a step changes the cost by less than 1e-7 of itself, or when CostStallCallback
+  // stops it, whichever comes first (docs/hands.md, "Solver").
   solver.function_tolerance = 1e-7;
   solver.gradient_tolerance = 1e-10;
   solver.parameter_tolerance = 1e-9;
   solver.logging_type = ceres::SILENT;
+  CostStallCallback stall(kCostStallTolerance, kCostStallWindow);
+  solver.callbacks.push_back(&stall);
   ceres::Solver::Summary summary;
   ceres::Solve(solver, &problem, &summary);
   result.iterations = static_cast<int>(summary.iterations.size()) - 1;  // the first entry is the start
-  result.converged = summary.termination_type == ceres::CONVERGENCE;
+  result.converged = summary.termination_type == ceres::CONVERGENCE || stall.stopped();
   result.stopped_at_iteration_limit =
       summary.termination_type == ceres::NO_CONVERGENCE && result.iterations >= options.max_iterations;
-  result.solver_message = summary.message;
+  result.solver_message = stall.stopped()
+                              ? StrCat("Cost tolerance reached: the lowest cost improved by less than ",
+                                       kCostStallTolerance, " over the last ", kCostStallWindow, " accepted steps")
+                              : summary.message;
 
   // The shape: calibrated dimensions, the unseen ones conditioned on them.
   Eigen::VectorXd calibrated(static_cast<int>(CalibratedShapeDims().size()));

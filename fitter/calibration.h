@@ -14,7 +14,8 @@
 // never bends) near their population values given the constrained ones. The palm's outer size,
 // which no marker sees, is set to its conditional mean given the calibrated dimensions; the tip
 // marker offset stays the marker's. Ceres, Levenberg-Marquardt with non-monotonic steps and the
-// frames eliminated (Schur complement), the Jacobians of fitter/calibration_costs.h. Initial
+// frames eliminated (Schur complement), the Jacobians of fitter/calibration_costs.h, stopped by
+// an absolute tolerance on the cost besides Ceres' relative ones (docs/hands.md, "Solver"). Initial
 // poses: `refined` fits of each frame with the default shape at the median hand scale fitted to
 // about 25 frames spread over the sequence (FitOptions::auto_hand_scale).
 //

@@ -205,12 +205,10 @@ TEST_P(CalibrationRecovers, TheHandFromANoiseFreeRangeOfMotion) {
   CalibrationOptions options;
   options.side = side;
   options.marker_noise_mm = 0.1;
-  // Noise-free markers weighed at 0.1 mm make a stiff problem whose cost creeps on for hundreds of
-  // iterations (three of these four hands reach 1000) without moving what is asserted here: the
-  // dimensions' mean error is 0.19 mm both when run to convergence at a looser step tolerance and
-  // at 1000 iterations (docs/hands.md, "Solver"). Stopped at 150 to keep the test's time.
-  options.max_iterations = 150;
   const CalibrationResult result = CalibrateHandShape(frames, options);
+  // It stops at its tolerances, well before the iteration limit (docs/hands.md, "Solver").
+  EXPECT_TRUE(result.converged) << result.solver_message;
+  EXPECT_LT(result.iterations, 500);
   EXPECT_EQ(result.frames_used, 200);
   EXPECT_LT(result.rms_marker_residual_mm, 0.05);
   const ShapeVector want = ShapeToVector(truth), got = ShapeToVector(result.shape);
