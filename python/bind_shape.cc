@@ -55,11 +55,12 @@ std::vector<MarkerSet> FramesFromArray(py::handle obj) {
   return frames;
 }
 
-CalibrationResult Calibrate(py::handle frames_obj, const std::string& hand, double marker_noise_mm,
+CalibrationResult Calibrate(py::handle frames_obj, const std::string& hand, double marker_noise_mm, int flat_frames,
                             int max_iterations) {
   CalibrationOptions options;
   options.side = SideFromName(hand);
   options.marker_noise_mm = marker_noise_mm;
+  options.flat_frames = flat_frames;
   options.max_iterations = max_iterations;
   options.Check();
   const std::vector<MarkerSet> frames = FramesFromArray(frames_obj);
@@ -145,11 +146,13 @@ void RegisterCalibration(py::module_& m) {
       .def_readonly("rms_marker_residual_mm", &CalibrationResult::rms_marker_residual_mm)
       .def_readonly("converged", &CalibrationResult::converged)
       .def_readonly("iterations", &CalibrationResult::iterations)
+      .def_readonly("solver_message", &CalibrationResult::solver_message)
       .def_readonly("notes", &CalibrationResult::notes);
   m.def("calibrate_hand", &Calibrate, py::arg("frames"), py::arg("hand") = "right", py::arg("marker_noise_mm") = 1.0,
-        py::arg("max_iterations") = 100,
-        "One subject's HandShape from a range of motion: (N, 7, 3) marker frames, mm, NaN for missing markers "
-        "(docs/hands.md). Raises ValueError naming the reason when the frames cannot calibrate a hand.");
+        py::arg("flat_frames") = 0, py::arg("max_iterations") = CalibrationOptions().max_iterations,
+        "One subject's HandShape from a range of motion: (N, 7, 3) marker frames, mm, NaN for missing markers; "
+        "flat_frames: the first frames are the hand held flat, as handfit calibrate --flat-frames (docs/hands.md). "
+        "Raises ValueError naming the reason when the frames cannot calibrate a hand.");
   m.def("read_hand_side", [](const std::string& path) { return SideName(ReadHandFile(path).side); },
         py::arg("path"), "'left' or 'right': the side a handfit.hand/1 file records.");
   py::list names;

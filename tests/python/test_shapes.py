@@ -61,17 +61,23 @@ def test_bad_shapes_name_the_field(tmp_path):
         handfit.HandModel(shape=3)
 
 
+def read_marker_lines(path):
+    """(N, 7, 3) frames of a marker-set JSONL file, NaN for a missing marker."""
+    frames = []
+    for line in path.read_text().splitlines():
+        markers = json.loads(line)["markers"]
+        frames.append([markers[n] if markers.get(n) is not None else [np.nan] * 3 for n in handfit.MARKER_NAMES])
+    return np.array(frames)
+
+
 def test_calibration_from_a_range_of_motion_beats_the_default_hand(tmp_path):
     """The sampled hand's range of motion through the CLI, calibrated in Python: the calibrated hand's
     fit of a new pose comes closer to the truth than the default hand's (docs/hands.md)."""
     hand, rom = tmp_path / "hand.json", tmp_path / "rom.jsonl"
     run_cli("hand", "sample", "--seed", 5, "--out", hand)
     run_cli("pose", "--hand-model", hand, "--range-of-motion", 120, "--seed", 3, "--markers-out", rom)
-    frames = []
-    for line in rom.read_text().splitlines():
-        markers = json.loads(line)["markers"]
-        frames.append([markers[n] if markers.get(n) is not None else [np.nan] * 3 for n in handfit.MARKER_NAMES])
-    result = handfit.calibrate_hand(np.array(frames), marker_noise_mm=0.2)
+    frames = read_marker_lines(rom)
+    result = handfit.calibrate_hand(frames, marker_noise_mm=0.2)
     assert result.frames_used == 120 and result.poses.shape == (120, 27)
     assert result.rms_marker_residual_mm < 0.1
     assert {d["name"] for d in result.dimensions} >= {"site.palm.x_mm", "index.proximal_mm"}
@@ -87,6 +93,27 @@ def test_calibration_from_a_range_of_motion_beats_the_default_hand(tmp_path):
 
     with pytest.raises(ValueError, match="frames"):
         handfit.calibrate_hand(np.array(frames[:5]))
+
+
+def test_calibrate_hand_takes_the_flat_hold_as_the_cli_does(tmp_path):
+    """flat_frames is handfit calibrate --flat-frames: the same shape from the same frames, one that
+    differs from the calibration not told of the hold; more flat frames than frames are refused."""
+    hand, rom, cli_hand = tmp_path / "hand.json", tmp_path / "rom.jsonl", tmp_path / "calibrated.json"
+    run_cli("hand", "sample", "--seed", 6, "--out", hand)
+    run_cli("pose", "--hand-model", hand, "--range-of-motion", 60, "--flat-frames", 10, "--seed", 4,
+            "--markers-out", rom)
+    run_cli("calibrate", "--markers", rom, "--flat-frames", 10, "--marker-noise-mm", 0.5, "--out", cli_hand)
+    frames = read_marker_lines(rom)
+    held = handfit.calibrate_hand(frames, marker_noise_mm=0.5, flat_frames=10)
+    assert held.converged, held.solver_message
+    want = handfit.HandShape.load(str(cli_hand)).vector
+    np.testing.assert_allclose(held.shape.vector, want, rtol=0, atol=1e-9)
+    untold = handfit.calibrate_hand(frames, marker_noise_mm=0.5)
+    assert np.abs(untold.shape.vector - want).max() > 1e-3
+    with pytest.raises(ValueError, match="61 flat-hand frames asked for, but the sequence has only 60"):
+        handfit.calibrate_hand(frames, flat_frames=61)
+    with pytest.raises(ValueError, match="flat_frames -1 < 0"):
+        handfit.calibrate_hand(frames, flat_frames=-1)
 
 
 def test_hand_text_beyond_doubles_range_names_the_context():
