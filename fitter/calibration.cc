@@ -61,32 +61,7 @@ const std::array<ShapeBlock, kNumFingers + 1>& Blocks() {
 constexpr int kPalmBlock = kNumFingers;
 using calibration_internal::kFrameBlockSize;
 
-// The joint limits of one frame's finger parameters as a stiff penalty, (q - clamp(q, lo, hi)) / e:
-// zero within the limits, growing linearly beyond. Hard bounds in the solver (projected steps) stall
-// on this problem, whose information about the shape comes largely from frames at the limits (a
-// straight finger, a fist); smooth hinges, which are not zero at the limit, bias those frames.
-class JointLimitCost final : public ceres::SizedCostFunction<kNumReduced - kRThumbCmcRot, kFrameBlockSize> {
- public:
-  JointLimitCost(const std::array<JointLimit, kNumReduced>& limits, double scale_rad)
-      : limits_(limits), stiffness_(1.0 / scale_rad) {}
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    const double* x = parameters[0];
-    constexpr int kN = kNumReduced - kRThumbCmcRot;
-    double* jac = jacobians != nullptr ? jacobians[0] : nullptr;
-    if (jac != nullptr) std::fill(jac, jac + kN * kFrameBlockSize, 0.0);
-    for (int i = 0; i < kN; ++i) {
-      const int r = kRThumbCmcRot + i;
-      const double clamped = std::clamp(x[r], limits_[r].lower, limits_[r].upper);
-      residuals[i] = stiffness_ * (x[r] - clamped);
-      if (jac != nullptr && x[r] != clamped) jac[i * kFrameBlockSize + r] = stiffness_;
-    }
-    return true;
-  }
-
- private:
-  std::array<JointLimit, kNumReduced> limits_;
-  double stiffness_;
-};
+using calibration_internal::JointLimitCost;
 // A frame of the hand held flat: its flexion angles, q / s, each N(0, s).
 constexpr std::array<int, 10> kFlexionParams = {kRThumbMcpFlex,  kRThumbIp,   kRIndexMcpFlex, kRIndexPip,
                                                 kRMiddleMcpFlex, kRMiddlePip, kRRingMcpFlex,  kRRingPip,
@@ -109,8 +84,10 @@ class FlatHandCost final : public ceres::SizedCostFunction<kFlexionParams.size()
 };
 
 // A limit crossed by 0.5 deg costs as much as a marker off by one noise sd (stiffer limits fit the
-// sampled hands less well, docs/hands.md).
+// sampled hands less well, docs/hands.md); the penalty's corner is rounded over 0.02 deg either side
+// of the limit (JointLimitCost).
 constexpr double kLimitScaleRad = 0.5 * kPi / 180.0;
+constexpr double kLimitRoundingRad = 0.02 * kPi / 180.0;
 
 // The prior on every calibrated dimension at once: L (theta - mu), L^T L = Sigma^-1.
 class ShapePriorCost final : public ceres::CostFunction {
@@ -150,10 +127,9 @@ class ShapePriorCost final : public ceres::CostFunction {
 // `window` accepted steps and the current iterate is within `tolerance` of it. The cost is half the
 // chi-square (every residual in units of its sd), so an absolute tolerance means the same for any
 // stated marker noise: a cost change of 1e-4 is a move of about sqrt(2e-4) = 0.014 posterior sds.
-// Ceres' own tolerances do not end the noise-free calibrations: its function tolerance is relative
-// to the cost, which with noise-free markers is a few units (the prior's share) instead of hundreds,
-// and with non-monotonic steps the frames at a joint limit keep circling the minimum across the
-// penalty's kink, so steps stay far above its step tolerance (docs/hands.md, "Solver").
+// Ceres' function tolerance is relative to the cost, which with noise-free markers is a few units
+// (the prior's share) instead of hundreds; and where frames at a joint limit circle the minimum
+// with non-monotonic steps, the steps stay far above its step tolerance (docs/hands.md, "Solver").
 class CostStallCallback final : public ceres::IterationCallback {
  public:
   CostStallCallback(double tolerance, int window) : tolerance_(tolerance), window_(window) {}
@@ -511,7 +487,7 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
       add(calibration_internal::NewTipMarkerCost(f, fr.rotation0, *tip, inv_sigma, tip_offset_mm, right.constraints()),
           FingerIndex(f));
     }
-    frame_costs[k].push_back(new JointLimitCost(limits, kLimitScaleRad));
+    frame_costs[k].push_back(new JointLimitCost(limits, kLimitScaleRad, kLimitRoundingRad));
     if (fr.input_index < options.flat_frames)
       frame_costs[k].push_back(new FlatHandCost(DegToRad(options.flat_prior_sd_deg)));
     for (ceres::CostFunction* cost : frame_costs[k]) problem.AddResidualBlock(cost, nullptr, x);

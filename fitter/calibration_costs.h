@@ -1,7 +1,8 @@
 #pragma once
 // The marker residuals of subject calibration (fitter/calibration.cc) with their Jacobians written
 // out: one marker of one frame, (site(shape, pose) - measured) / sigma, a function of the frame's
-// 20 parameters and of one block of calibrated shape dimensions.
+// 20 parameters and of one block of calibrated shape dimensions; and the frames' joint-limit
+// penalty (JointLimitCost).
 //
 // A frame's parameters are its wrist rotation as an angle-axis increment omega about the frame's
 // initial rotation (world_from_wrist = rotation0 R(omega), rad), its wrist translation t (mm) and
@@ -13,7 +14,9 @@
 // closed-form chain rule above. tests/fitter/calibration_costs_test.cc checks every Jacobian
 // against autodiff of the whole chain.
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 
 #include <Eigen/Core>
 #include <ceres/jet.h>
@@ -191,6 +194,46 @@ class TipMarkerCost final : public ceres::SizedCostFunction<3, kFrameBlockSize, 
   double inv_sigma_;
   double tip_offset_mm_;
   HandConstraints constraints_;
+};
+
+// The joint limits of one frame's finger parameters as a stiff penalty of scale e (rad): zero
+// within the limits, (q - limit) / e beyond them, the corner between rounded over `rounding` (rad)
+// either side of the limit: with d = q - clamp(q, lo + rounding, hi - rounding), the residual is
+// sign(d) (sqrt(d^2 + rounding^2) - rounding) / e, whose slope is continuous. Hard bounds in the
+// solver (projected steps) stall on this problem, whose information about the shape comes largely
+// from frames at the limits (a straight finger, a fist). With a sharp corner the Gauss-Newton model
+// of a frame just inside a limit has no penalty: the steps cross the limit and come back, and the
+// solver circles the minimum for hundreds of iterations. A hinge that is not zero well inside the
+// limit would bias those frames; this one is nonzero only within `rounding` of it (docs/hands.md,
+// "Solver").
+class JointLimitCost final : public ceres::SizedCostFunction<kNumReduced - kRThumbCmcRot, kFrameBlockSize> {
+ public:
+  JointLimitCost(const std::array<JointLimit, kNumReduced>& limits, double scale_rad, double rounding_rad)
+      : limits_(limits), stiffness_(1.0 / scale_rad), rounding_(rounding_rad) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* x = parameters[0];
+    constexpr int kN = kNumReduced - kRThumbCmcRot;
+    double* jac = jacobians != nullptr ? jacobians[0] : nullptr;
+    if (jac != nullptr) std::fill(jac, jac + kN * kFrameBlockSize, 0.0);
+    for (int i = 0; i < kN; ++i) {
+      const int r = kRThumbCmcRot + i;
+      const double rounding = std::min(rounding_, 0.25 * (limits_[r].upper - limits_[r].lower));
+      const double d = x[r] - std::clamp(x[r], limits_[r].lower + rounding, limits_[r].upper - rounding);
+      if (d == 0.0) {
+        residuals[i] = 0.0;
+        continue;
+      }
+      const double h = std::hypot(d, rounding);
+      residuals[i] = stiffness_ * std::copysign(h - rounding, d);
+      if (jac != nullptr) jac[i * kFrameBlockSize + r] = stiffness_ * std::abs(d) / h;
+    }
+    return true;
+  }
+
+ private:
+  std::array<JointLimit, kNumReduced> limits_;
+  double stiffness_;
+  double rounding_;
 };
 
 // The cost of finger f's tip marker in one frame (owned by the caller, or by a ceres::Problem).

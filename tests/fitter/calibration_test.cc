@@ -187,6 +187,61 @@ TEST(CalibrationCosts, JacobiansMatchAutodiffOfTheWholeChain) {
   }
 }
 
+// The joint-limit penalty: zero within its limits, (q - limit) / e beyond them, and between, over
+// the rounding either side of a limit, a corner whose slope is continuous (the analytic Jacobian
+// against central differences at each side of it).
+TEST(CalibrationCosts, JointLimitPenaltyIsZeroInsideLinearBeyondAndRoundedAtTheLimit) {
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(HandModel());
+  constexpr double kScale = DegToRad(0.5), kRounding = DegToRad(0.02);
+  const calibration_internal::JointLimitCost cost(limits, kScale, kRounding);
+  constexpr int kRows = kNumReduced - kRThumbCmcRot;
+  std::array<double, calibration_internal::kFrameBlockSize> x{};
+  for (int r = kRThumbCmcRot; r < kNumReduced; ++r) x[r] = 0.5 * (limits[r].lower + limits[r].upper);
+  // The residual and the Jacobian entry of parameter r, with x[r] = q.
+  const auto eval = [&](int r, double q, double* slope) {
+    std::array<double, calibration_internal::kFrameBlockSize> at = x;
+    at[r] = q;
+    std::array<double, kRows> residual{};
+    std::vector<double> jacobian(kRows * calibration_internal::kFrameBlockSize);
+    const double* params[1] = {at.data()};
+    double* jacobians[1] = {jacobian.data()};
+    EXPECT_TRUE(cost.Evaluate(params, residual.data(), slope != nullptr ? jacobians : nullptr));
+    for (int i = 0; i < kRows; ++i) {
+      if (i != r - kRThumbCmcRot) {
+        EXPECT_EQ(residual[i], 0.0) << "row " << i << " at the middle of its range";
+      }
+    }
+    if (slope != nullptr) *slope = jacobian[(r - kRThumbCmcRot) * calibration_internal::kFrameBlockSize + r];
+    return residual[r - kRThumbCmcRot];
+  };
+  for (int r : {kRIndexPip, kRThumbMcpFlex, kRLittleMcpAbd}) {
+    SCOPED_TRACE(r);
+    const double lo = limits[r].lower, hi = limits[r].upper;
+    EXPECT_EQ(eval(r, x[r], nullptr), 0.0);
+    EXPECT_EQ(eval(r, hi - 1.01 * kRounding, nullptr), 0.0);
+    EXPECT_EQ(eval(r, lo + 1.01 * kRounding, nullptr), 0.0);
+    // At the limit: (sqrt 2 - 1) rounding / e, a fraction of the penalty of a 0.5 deg crossing.
+    EXPECT_NEAR(eval(r, hi, nullptr), (std::sqrt(2.0) - 1.0) * kRounding / kScale, 1e-12);
+    // Beyond: within rounding^2 / (2 d e) of the linear penalty.
+    const double beyond = DegToRad(5.0);
+    EXPECT_NEAR(eval(r, hi + beyond, nullptr), beyond / kScale, kRounding * kRounding / (beyond * kScale));
+    EXPECT_NEAR(eval(r, lo - beyond, nullptr), -beyond / kScale, kRounding * kRounding / (beyond * kScale));
+    for (double q : {hi - 0.5 * kRounding, hi, hi + 0.5 * kRounding, hi + 3 * kRounding, hi + beyond,
+                     lo + 0.5 * kRounding, lo - 3 * kRounding}) {
+      double slope = 0.0;
+      eval(r, q, &slope);
+      const double h = 1e-4 * kRounding;
+      const double numeric = (eval(r, q + h, nullptr) - eval(r, q - h, nullptr)) / (2 * h);
+      EXPECT_NEAR(slope, numeric, 1e-6 / kScale) << "q - hi = " << RadToDeg(q - hi) << " deg";
+    }
+    double slope = 1.0;
+    eval(r, hi - kRounding + 1e-9 * kRounding, &slope);
+    EXPECT_LT(slope, 1e-3 / kScale);  // the slope starts from zero at the corner's start
+    eval(r, hi + beyond, &slope);
+    EXPECT_NEAR(slope, 1.0 / kScale, 1e-4 / kScale);
+  }
+}
+
 // Noise-free range-of-motion sequences of random sampled hands, right and left. Seven markers do not
 // determine every dimension (docs/hands.md, "What a range of motion determines": a fingertip marker
 // and three finger angles per frame leave the split between phalanges to the joint limits and the
