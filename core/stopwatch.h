@@ -19,4 +19,9 @@ class Stopwatch {
   Clock::time_point start_;
 };
 
+// Seconds from `since` until now, for code that keeps time points rather than stopwatches.
+inline double SecondsSince(Stopwatch::Clock::time_point since) {
+  return std::chrono::duration<double>(Stopwatch::Clock::now() - since).count();
+}
+
 }  // namespace handfit

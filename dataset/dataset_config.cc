@@ -85,7 +85,7 @@ void OptIntRange(const Json& obj, const std::string& ctx, const char* key, int m
   }
 }
 
-const Json& Section(const Json& root, const char* key, const std::string& ctx) {
+const Json& ConfigSection(const Json& root, const char* key, const std::string& ctx) {
   static const Json kEmpty = Json::object();
   if (!root.contains(key)) return kEmpty;
   const Json& s = root.at(key);
@@ -312,17 +312,17 @@ DatasetConfig DatasetConfigFromJson(const Json& json, const std::string& context
                   Key(context, "seed") << ": expected a non-negative integer, got " << ShownJson(s));
     c.seed = s.get<uint64_t>();
   }
-  ParsePose(Section(json, "pose", context), Key(context, "pose"), &c.pose);
-  ParseScale(Section(json, "hand_scale", context), Key(context, "hand_scale"), &c.hand_scale);
-  ParseHandShape(Section(json, "hand_shape", context), Key(context, "hand_shape"), &c.hand_shape);
-  ParseHandedness(Section(json, "handedness", context), Key(context, "handedness"), &c.handedness);
-  ParseRig(Section(json, "rig", context), Key(context, "rig"), &c.rig);
-  ParseLights(Section(json, "lights", context), Key(context, "lights"), &c.lights);
-  ParseSkin(Section(json, "skin", context), Key(context, "skin"), &c.skin);
-  ParseBackground(Section(json, "background", context), Key(context, "background"), base_dir, &c.background);
-  ParseMarkers(Section(json, "markers", context), Key(context, "markers"), &c.markers);
-  ParseRender(Section(json, "render", context), Key(context, "render"), &c.render);
-  ParseOutput(Section(json, "output", context), Key(context, "output"), &c.output);
+  ParsePose(ConfigSection(json, "pose", context), Key(context, "pose"), &c.pose);
+  ParseScale(ConfigSection(json, "hand_scale", context), Key(context, "hand_scale"), &c.hand_scale);
+  ParseHandShape(ConfigSection(json, "hand_shape", context), Key(context, "hand_shape"), &c.hand_shape);
+  ParseHandedness(ConfigSection(json, "handedness", context), Key(context, "handedness"), &c.handedness);
+  ParseRig(ConfigSection(json, "rig", context), Key(context, "rig"), &c.rig);
+  ParseLights(ConfigSection(json, "lights", context), Key(context, "lights"), &c.lights);
+  ParseSkin(ConfigSection(json, "skin", context), Key(context, "skin"), &c.skin);
+  ParseBackground(ConfigSection(json, "background", context), Key(context, "background"), base_dir, &c.background);
+  ParseMarkers(ConfigSection(json, "markers", context), Key(context, "markers"), &c.markers);
+  ParseRender(ConfigSection(json, "render", context), Key(context, "render"), &c.render);
+  ParseOutput(ConfigSection(json, "output", context), Key(context, "output"), &c.output);
   CheckDepthRange(c, context);
   return c;
 }

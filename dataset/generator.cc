@@ -1,12 +1,10 @@
 #include "dataset/generator.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cmath>
+#include <condition_variable>
 #include <exception>
 #include <filesystem>
 #include <functional>
@@ -18,9 +16,11 @@
 #include <ostream>
 #include <sstream>
 #include <thread>
+#include <unistd.h>
 #include <vector>
 
 #include "core/check.h"
+#include "core/stopwatch.h"
 #include "dataset/sample_io.h"
 #include "dataset/sample_renderer.h"
 #include "dataset/scene_sampler.h"
@@ -31,7 +31,6 @@ namespace fs = std::filesystem;
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
 std::string FormatDuration(double s) {
   if (!std::isfinite(s) || s < 0) return "--:--";
@@ -48,8 +47,8 @@ class Progress {
       : out_(out), total_(total), already_(already), tty_(tty), interval_s_(interval_s), start_(Clock::now()), last_(start_) {}
 
   void Update(uint64_t done_now, bool final) {
-    const double elapsed = Seconds(start_);
-    if (!final && Seconds(last_) < (tty_ ? 0.2 : interval_s_)) return;
+    const double elapsed = SecondsSince(start_);
+    if (!final && SecondsSince(last_) < (tty_ ? 0.2 : interval_s_)) return;
     last_ = Clock::now();
     const uint64_t done = already_ + done_now;
     const double rate = elapsed > 0 ? done_now / elapsed : 0.0;
@@ -248,7 +247,7 @@ void RunWorker(const DatasetConfig& config, const GenerateOptions& options, cons
     PhaseTiming local;
     const auto setup_start = Clock::now();
     SampleRenderer renderer(config, images);
-    local.setup_s = Seconds(setup_start);
+    local.setup_s = SecondsSince(setup_start);
     {
       std::lock_guard<std::mutex> lock(shared->mutex);
       if (shared->gl_info.empty()) shared->gl_info = renderer.GlInfo();
@@ -266,7 +265,7 @@ void RunWorker(const DatasetConfig& config, const GenerateOptions& options, cons
       const uint64_t index = plan->todo[k];
       auto t0 = Clock::now();
       const SampledScene scene = SampleScene(config, gestures, images.size(), index);
-      local.sampling_s += Seconds(t0);
+      local.sampling_s += SecondsSince(t0);
       const RenderedSample rendered = renderer.Render(scene);
       const SampleRenderTiming& rt = renderer.last_timing();
       local.mesh_s += rt.mesh_s;
@@ -277,7 +276,7 @@ void RunWorker(const DatasetConfig& config, const GenerateOptions& options, cons
       EncodeTiming enc;
       std::vector<EncodedFile> files = EncodeSample(scene, rendered, config.output, options.count, &enc);
       if (webdataset) files.push_back({"calib.yml", EncodeCalibration(scene.calibration, scratch)});
-      local.encode_s += Seconds(t0);
+      local.encode_s += SecondsSince(t0);
       local.png_s += enc.png_s;
       local.json_s += enc.json_s;
       if (webdataset) {
@@ -289,7 +288,7 @@ void RunWorker(const DatasetConfig& config, const GenerateOptions& options, cons
         double hash_s = 0.0;
         std::vector<FileEntry> entries =
             WriteSample(options.out_dir, index, options.count, scene.calibration, files, &hash_s);
-        local.write_s += Seconds(t0) - hash_s;
+        local.write_s += SecondsSince(t0) - hash_s;
         // The sample's manifest/COCO record, from the bytes just written (the same function
         // ReadSampleRecord uses), so that the serial tail does not re-read every sample.
         t0 = Clock::now();
@@ -298,7 +297,7 @@ void RunWorker(const DatasetConfig& config, const GenerateOptions& options, cons
         HANDFIT_CHECK(truth != files.end(), "dataset: sample " << index << " has no truth.json");
         plan->records[index - plan->first] =
             MakeSampleRecord(index, std::move(entries), truth->bytes, options.count, options.layout);
-        const double record_s = Seconds(t0);
+        const double record_s = SecondsSince(t0);
         local.encode_s += hash_s + record_s;
         local.json_s += record_s;
         local.hash_s += hash_s;
@@ -337,7 +336,7 @@ class TarSequencer {
     }
     timing.hash_s = hash_s;
     timing.encode_s = hash_s;
-    timing.write_s = Seconds(t0) - hash_s;
+    timing.write_s = SecondsSince(t0) - hash_s;
     return timing;
   }
 
@@ -468,10 +467,10 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
     WriteDatasetIndex(options.out_dir, header, all_records, plan.tars);
   }
   PhaseTiming timing = shared.timing;
-  timing.index_s = Seconds(t0);
+  timing.index_s = SecondsSince(t0);
   std::error_code ec;
   fs::remove(root / ".tmp", ec);  // only when empty
-  timing.wall_s = Seconds(wall_start);
+  timing.wall_s = SecondsSince(wall_start);
   GenerateSummary summary;
   summary.generated = shared.done;
   summary.skipped = plan.skipped;

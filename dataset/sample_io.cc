@@ -12,6 +12,7 @@
 
 #include "core/check.h"
 #include "core/marker_set.h"
+#include "core/stopwatch.h"
 #include "core/units.h"
 #include "dataset/sha256.h"
 #include "hand/hand_file.h"
@@ -21,10 +22,6 @@
 namespace handfit::dataset {
 namespace fs = std::filesystem;
 namespace {
-
-double Seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
 
 bool InImage(const CameraIntrinsics& cam, const Eigen::Vector2d& px) {
   return px.x() >= -0.5 && px.y() >= -0.5 && px.x() < cam.width_px - 0.5 && px.y() < cam.height_px - 0.5;
@@ -189,12 +186,12 @@ std::vector<EncodedFile> EncodeSample(const SampledScene& scene,
   files.push_back({"right.png", EncodePngRgb(rendered.right.rgb, level)});
   files.push_back({"right_depth.png", EncodePngDepth16(rendered.right.depth_mm, units, runs_level)});
   files.push_back({"right_mask.png", EncodePngGray8(rendered.right.mask, runs_level)});
-  if (timing) timing->png_s += Seconds(t0);
+  if (timing) timing->png_s += SecondsSince(t0);
   t0 = std::chrono::steady_clock::now();
   Json truth = SampleTruthToJson(scene, rendered, count);
   truth["depth_units_per_mm"] = output.depth_units_per_mm;
   files.push_back({"truth.json", truth.dump(1) + "\n"});
-  if (timing) timing->json_s += Seconds(t0);
+  if (timing) timing->json_s += SecondsSince(t0);
   return files;
 }
 
@@ -216,7 +213,7 @@ std::vector<FileEntry> WriteSample(const std::string& dataset_dir,
     WriteBytes(tmp / f.name, f.bytes);
     const auto t0 = std::chrono::steady_clock::now();
     entries.push_back({f.name, Sha256Hex(f.bytes), f.bytes.size()});
-    hashing += Seconds(t0);
+    hashing += SecondsSince(t0);
   }
   WriteStereoCalibration((tmp / "calib.yml").string(), calibration);
   const std::string calib_bytes = ReadFileBytes((tmp / "calib.yml").string());
@@ -229,7 +226,7 @@ std::vector<FileEntry> WriteSample(const std::string& dataset_dir,
     const auto t0 = std::chrono::steady_clock::now();
     entries.push_back({"checksums.sha256", Sha256Hex(checksums), checksums.size()});
     std::sort(entries.begin(), entries.end(), [](const FileEntry& a, const FileEntry& b) { return a.name < b.name; });
-    hashing += Seconds(t0);
+    hashing += SecondsSince(t0);
   }
   const fs::path final_dir = root / SampleRelDir(index, count);
   fs::create_directories(final_dir.parent_path());

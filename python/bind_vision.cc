@@ -103,7 +103,7 @@ StereoCalibration CalibrationFromOpenCv(const py::dict& d) {
                          flat(d["T"]), d["imageSize"].cast<std::array<int, 2>>(), size2);
 }
 
-void RegisterCalibration(py::module_& m) {
+void RegisterStereoCalibration(py::module_& m) {
   py::class_<StereoCalibration>(m, "Calibration",
                                 "A stereo calibration, cv::stereoCalibrate's convention: camera 1 = left is the "
                                 "reference, x_in_cam2 = R x_in_cam1 + T, T in mm, pixel centres at integers.")
@@ -257,7 +257,7 @@ void RegisterDetector(py::module_& m) {
 }  // namespace
 
 void RegisterVision(py::module_& m) {
-  RegisterCalibration(m);
+  RegisterStereoCalibration(m);
   RegisterDetector(m);
   m.def(
       "read_image", [](const std::string& path) { return ArrayFromImage(ReadImageRgb(path)); }, py::arg("path"),

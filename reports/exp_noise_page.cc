@@ -18,8 +18,6 @@ std::vector<std::string> VariantNames(const ExperimentData& d) {
   return names;
 }
 
-const Json& At(const Json& metrics, const std::string& key) { return metrics.at(Json::json_pointer(key)); }
-
 // "p95 / max" of a summary (reports/stats.h SummaryToJson), "-" when it has no samples.
 std::string P95Max(const Json& summary) {
   if (summary.at("count").get<int>() == 0) return "-";
@@ -248,7 +246,7 @@ HtmlTable CostSplitTable(const Json& m, const ExperimentData& d) {
       const std::string name = v.at("name").get<std::string>();
       const std::string key =
           fixed ? "/fixed_gesture/" + name + "/L7.5mm/all/cost_split" : "/" + name + "/L7.5mm/cost_split";
-      t.rows.push_back(CostSplitRow(fixed ? "one fixed pose per gesture" : "mixed", name, At(m, key)));
+      t.rows.push_back(CostSplitRow(fixed ? "one fixed pose per gesture" : "mixed", name, MetricAt(m, key)));
     }
   }
   return t;

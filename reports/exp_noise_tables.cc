@@ -9,8 +9,6 @@ namespace {
 
 const std::string kMaxima = "/maxima/refined/L7.5mm";
 
-const Json& At(const Json& metrics, const std::string& key) { return metrics.at(Json::json_pointer(key)); }
-
 std::string Percent(double a, double b) { return FormatNumber(100 * a, 1) + " / " + FormatNumber(100 * b, 1) + " %"; }
 
 const std::vector<std::string> kGivenHalfHeader = {"trials",
@@ -24,8 +22,8 @@ const std::vector<std::string> kGivenHalfHeader = {"trials",
 // The oracle columns recorded at `base` (exp_noise.cc RecordGivenHalf); empty when none were.
 std::vector<std::string> GivenHalfCells(const Json& m, const std::string& base) {
   if (!m.contains(Json::json_pointer(base + "/trials"))) return {};
-  const auto share = [&](const std::string& key) { return At(m, base + "/" + key).get<double>(); };
-  return {std::to_string(At(m, base + "/trials").get<int>()),
+  const auto share = [&](const std::string& key) { return MetricAt(m, base + "/" + key).get<double>(); };
+  return {std::to_string(MetricAt(m, base + "/trials").get<int>()),
           StatsCell(m, base + "/wrist_max_deg/refined"),
           StatsCell(m, base + "/wrist_max_deg/fingers_given"),
           StatsCell(m, base + "/little_max_deg/refined"),
@@ -48,8 +46,8 @@ HtmlTable GestureTable(const ExperimentData& d, const std::string& caption, bool
   for (const std::string& g : d.page.at("gestures").get<std::vector<std::string>>()) {
     for (const Json& v : d.page.at("variants")) {
       const std::string name = v.at("name").get<std::string>();
-      const Json& st =
-          At(d.metrics, fixed ? "/fixed_gesture/" + name + "/L7.5mm/" + g : "/" + name + "/L7.5mm/per_gesture/" + g);
+      const Json& st = MetricAt(
+          d.metrics, fixed ? "/fixed_gesture/" + name + "/L7.5mm/" + g : "/" + name + "/L7.5mm/per_gesture/" + g);
       const bool wrist_ok = st.at("wrist_max_deg").at("max").get<double>() < 12.0;
       const bool little_ok = st.at("little_max_deg").at("max").get<double>() < 18.0;
       t.rows.push_back({g, name, std::to_string(st.at("trials").get<int>()), StatsOf(st.at("phi_x_deg")),
@@ -75,8 +73,8 @@ HtmlTable LowLevelsTable(const ExperimentData& d) {
         std::vector<std::string> row = {fixed ? "one fixed pose" : "mixed", FormatNumber(kPaperLevelsMm[li], 1), g};
         for (const Json& v : d.page.at("variants")) {
           const std::string name = v.at("name").get<std::string>();
-          const Json& st = At(d.metrics, fixed ? "/fixed_gesture/" + name + "/" + level + "/" + g
-                                               : "/" + name + "/" + level + "/per_gesture/" + g);
+          const Json& st = MetricAt(d.metrics, fixed ? "/fixed_gesture/" + name + "/" + level + "/" + g
+                                                     : "/" + name + "/" + level + "/per_gesture/" + g);
           row.push_back(FormatNumber(st.at("wrist_max_deg").at("max").get<double>(), 1) + " / " +
                         FormatNumber(st.at("little_max_deg").at("max").get<double>(), 1));
         }
@@ -106,7 +104,7 @@ HtmlTable LeverTable(const ExperimentData& d) {
               "/ max, deg";
   t.header = {"middle tip from a-b line (mm)",    "trials",           "middle flexion (median, deg)", "roll", "tilt",
               "wrist max of phi_x, phi_y, phi_z", "little finger max"};
-  const Json& bins = At(d.metrics, kMaxima + "/lever_bins");
+  const Json& bins = MetricAt(d.metrics, kMaxima + "/lever_bins");
   for (size_t b = 0; b < bins.size(); ++b) {
     if (bins[b].at("trials").get<int>() == 0) continue;
     const Json& edges = bins[b].at("lever_mm");
@@ -162,7 +160,7 @@ HtmlTable AttributionTable(const ExperimentData& d) {
       {"the middle tip only", "middle"},
       {"the other four tips only (thumb, index, ring, little)", "other_tips"}};
   for (const auto& [label, key] : masks) {
-    const Json& st = At(d.metrics, kMaxima + "/noisy_markers/" + key);
+    const Json& st = MetricAt(d.metrics, kMaxima + "/noisy_markers/" + key);
     t.rows.push_back({label, StatsOf(st.at("roll_about_ab_deg")), StatsOf(st.at("tilt_deg")),
                       StatsOf(st.at("wrist_max_deg")), StatsOf(st.at("little_max_deg"))});
   }
@@ -170,7 +168,7 @@ HtmlTable AttributionTable(const ExperimentData& d) {
 }
 
 std::string MaximaParagraph(const Json& metrics) {
-  const Json& mx = At(metrics, kMaxima);
+  const Json& mx = MetricAt(metrics, kMaxima);
   const Json& nm = mx.at("noisy_markers");
   const auto p95_max = [&nm](const char* k, const char* error) {
     return FormatNumber(nm.at(k).at(error).at("p95").get<double>(), 1) + " / " +
@@ -289,8 +287,8 @@ HtmlTable NoiseReadingsTable(const ExperimentContext& ctx, const Json& metrics) 
                                  FormatNumber(NoiseSigmaMm(reading, 7.5), 2)});
     cells.push_back(StatsCell(metrics, base + "/wrist_max_deg/gesture_prior"));
     cells.push_back(StatsCell(metrics, base + "/little_max_deg/gesture_prior"));
-    cells.push_back(Percent(At(metrics, base + "/share_wrist_under_12/gesture_prior").get<double>(),
-                            At(metrics, base + "/share_little_under_18/gesture_prior").get<double>()));
+    cells.push_back(Percent(MetricAt(metrics, base + "/share_wrist_under_12/gesture_prior").get<double>(),
+                            MetricAt(metrics, base + "/share_little_under_18/gesture_prior").get<double>()));
     t.rows.push_back(cells);
   }
   return t;

@@ -39,12 +39,12 @@ MarkerSet Moved(const MarkerSet& markers, const Eigen::Isometry3d& motion) {
 
 // The 3-D view: the fit with the largest fingertip error over every gesture, method and motion (a
 // failed fit is worst of all), moved back to the gesture's frame.
-struct ShownFit {
+struct WorstRotationFit {
   double tip_mm = -INFINITY;
   SkeletonCase c;
 };
-void OfferShownFit(const Keypoints3d& truth, const MarkerSet& markers, const FitResult& fit, const Keypoints3d& back,
-                   double tip_mm, const std::string& what, ShownFit* shown) {
+void OfferWorstRotationFit(const Keypoints3d& truth, const MarkerSet& markers, const FitResult& fit,
+                           const Keypoints3d& back, double tip_mm, const std::string& what, WorstRotationFit* shown) {
   const double error = fit.status == FitStatus::kFailed ? INFINITY : tip_mm;
   if (!shown->c.name.empty() && !(error > shown->tip_mm)) return;
   shown->tip_mm = error;
@@ -65,7 +65,7 @@ void OfferShownFit(const Keypoints3d& truth, const MarkerSet& markers, const Fit
 // One gesture and one method over the motions: E, the fingertip error against the truth, the
 // keypoints' largest spread from the first motion's fit (moved back), the wrist error.
 void GestureUnderMotions(const ExperimentInputs& in, const std::string& gesture, FitMethod method, int motions,
-                         ExperimentData* d, ShownFit* shown) {
+                         ExperimentData* d, WorstRotationFit* shown) {
   const HandPose truth = LoadGesture(in.ctx.model, gesture);
   const HandKinematics kin = ForwardKinematics(in.ctx.model, truth);
   const MarkerSet markers = MarkersOf(in.ctx.model, truth);
@@ -91,8 +91,8 @@ void GestureUnderMotions(const ExperimentInputs& in, const std::string& gesture,
     e.push_back(fit.error_rate);
     tip_mm.push_back(worst_tip);
     ok += fit.error_rate <= 0.013 ? 1.0 : 0.0;
-    OfferShownFit(kin.keypoints, markers, fit, back, worst_tip,
-                  FitMethodName(method) + ", " + gesture + ", motion " + std::to_string(k + 1), shown);
+    OfferWorstRotationFit(kin.keypoints, markers, fit, back, worst_tip,
+                          FitMethodName(method) + ", " + gesture + ", motion " + std::to_string(k + 1), shown);
   }
   const std::string key = "/" + FitMethodName(method) + "/" + gesture;
   d->metrics[Json::json_pointer(key + "/E")] = SummaryToJson(Summarize(e));
@@ -124,7 +124,7 @@ ExperimentData ComputeRotations(const ExperimentInputs& in) {
   ExperimentData d;
   d.page["gestures"] = GestureNames();
   d.page["motions"] = motions;
-  ShownFit shown;
+  WorstRotationFit shown;
   for (FitMethod m : kAllFitMethods) {
     for (const std::string& g : GestureNames()) GestureUnderMotions(in, g, m, motions, &d, &shown);
   }

@@ -33,6 +33,7 @@ std::string Record(Json& metrics, const std::string& key, double value, int digi
   return FormatNumber(value, digits);
 }
 
+const Json& MetricAt(const Json& metrics, const std::string& key) { return metrics.at(Json::json_pointer(key)); }
 
 std::string Cell(const Json& metrics, const std::string& key, int digits) {
   const Json::json_pointer p(key);

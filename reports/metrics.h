@@ -25,6 +25,8 @@ std::string MedianP95Max(const SummaryStats& st);
 // MedianP95Max cell.
 std::string RecordStats(Json& metrics, const std::string& key, const std::vector<double>& values);
 
+// The value at JSON pointer `key` of `metrics` (throws Json::out_of_range when it is missing).
+const Json& MetricAt(const Json& metrics, const std::string& key);
 
 // A table cell: the number at JSON pointer `key` of `metrics` with `digits` decimals ("n/a" for
 // null, which is how metrics.json stores a non-finite value). Throws std::out_of_range naming a
