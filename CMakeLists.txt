@@ -20,6 +20,7 @@ option(HANDFIT_FUZZ "Build the libFuzzer targets in tests/fuzz (clang)" OFF)
 set(HANDFIT_FUZZ_COVERAGE all CACHE STRING "With HANDFIT_FUZZ: the targets built with coverage feedback (all, or a list)")
 option(HANDFIT_TESTS_NEED_CLI "Build the CLI before any test executable (the tests that run it need it)" ON)
 option(HANDFIT_BUILD_PYTHON "Build the Python module (python/, pybind11 + numpy)" ON)
+option(HANDFIT_UNITY "Compile the libraries, the CLI and the Python module in unity batches (faster fresh builds)" ON)
 option(HANDFIT_TEST_PCH "Precompile GoogleTest and Eigen once for every test executable" ON)
 # The linker: `auto` takes mold, else lld, when the compiler can use it (about 80 executables
 # link the static stages, Ceres and OpenCV; GNU ld spends most of a rebuild's time there).

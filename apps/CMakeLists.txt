@@ -5,3 +5,4 @@ target_link_libraries(handfit PRIVATE handfit::hand handfit::fitter handfit::ren
                                       handfit::dataset handfit::reports CLI11::CLI11 handfit_version_header
                                       glog::glog opencv_core)
 handfit_target_options(handfit)
+handfit_unity_build(handfit)

@@ -48,6 +48,13 @@ function(handfit_target_options target)
   endif()
 endfunction()
 
+# With HANDFIT_UNITY, the target's sources compile in batches of eight per translation unit: the
+# Eigen, nlohmann json and Ceres templates they share are parsed, instantiated and optimised once
+# per batch instead of once per file (a library's compile CPU time falls by half or more).
+function(handfit_unity_build target)
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ${HANDFIT_UNITY} UNITY_BUILD_BATCH_SIZE 8)
+endfunction()
+
 # handfit_add_library(NAME handfit_x SRCS a.cc b.cc PUBLIC deps... PRIVATE deps...)
 # Declares the library, its alias handfit::x, its include root (the repository root when built,
 # include/handfit when installed) and its install rules: the archive into the handfitTargets
@@ -68,6 +75,7 @@ function(handfit_add_library)
     HANDFIT_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets"
     HANDFIT_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes")
   handfit_target_options(${ARG_NAME})
+  handfit_unity_build(${ARG_NAME})
   file(RELATIVE_PATH folder ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
   install(TARGETS ${ARG_NAME} EXPORT handfitTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/handfit/${folder}

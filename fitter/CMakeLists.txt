@@ -5,3 +5,7 @@ handfit_add_library(NAME handfit_fitter
        calibration.cc
   PUBLIC handfit::hand
   PRIVATE Ceres::ceres)
+# One file per translation unit: its sources' time goes to their own code generation (Ceres
+# autodiff, the solution functions), which a unity batch does not share (156 CPU-s per file,
+# 161 in two batches), and the files compile in parallel.
+set_target_properties(handfit_fitter PROPERTIES UNITY_BUILD OFF)

@@ -26,6 +26,7 @@ pybind11_add_module(_handfit MODULE
 target_link_libraries(_handfit PRIVATE ${handfit_python_libs} handfit_version_header)
 set_target_properties(_handfit PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${HANDFIT_PYTHON_DIR})
 handfit_target_options(_handfit)
+handfit_unity_build(_handfit)
 
 # The pure-Python files and the type stubs, copied next to the module on every build.
 set(handfit_python_files __init__.py _handfit.pyi dataset.py py.typed)

@@ -31,13 +31,20 @@ fi
 # flags (reports/ builds with -Wno-restrict).
 # The tests' precompiled header is GCC's, which clang cannot read: lint from a copy of the
 # compile database without it (every test file includes what it uses).
+# A unity build (HANDFIT_UNITY) lists its batch files, not the sources: each batch's entry is
+# given back to the sources it includes.
 db=$(mktemp -d)
 trap 'rm -rf "$db"' EXIT
 python3 - "$build/compile_commands.json" "$db/compile_commands.json" <<'PY'
 import json, re, sys
-entries = json.load(open(sys.argv[1]))
-for e in entries:
+entries = []
+for e in json.load(open(sys.argv[1])):
     e["command"] = re.sub(r" -Winvalid-pch| -include \S*cmake_pch\.hxx", "", e["command"])
+    if not re.search(r"/Unity/unity_\d+_cxx\.cxx$", e["file"]):
+        entries.append(e)
+        continue
+    for source in re.findall(r'^#include "(.+)"$', open(e["file"]).read(), re.M):
+        entries.append(dict(e, file=source, command=e["command"].replace(e["file"], source)))
 json.dump(entries, open(sys.argv[2], "w"))
 PY
 lint=$(git diff -U0 --no-color "$base" -- "${files[@]}" |

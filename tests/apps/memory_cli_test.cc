@@ -27,7 +27,10 @@ constexpr long kAddressSpaceKib = 600 * 1024;
 
 std::string LimitedCli(const std::string& args) {
   const char* cli = std::getenv("HANDFIT_CLI");
-  return "ulimit -v " + std::to_string(kAddressSpaceKib) + " && exec " + (cli == nullptr ? "" : cli) + " " + args;
+  // Appended, not `"literal" + std::string`, on which GCC 12 warns falsely (GCC bug 105329).
+  std::string command = "ulimit -v ";
+  command += std::to_string(kAddressSpaceKib) + " && exec " + (cli == nullptr ? "" : cli) + " " + args;
+  return command;
 }
 
 #if defined(__SANITIZE_ADDRESS__)
