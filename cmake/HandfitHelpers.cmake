@@ -49,7 +49,7 @@ function(handfit_target_options target)
 endfunction()
 
 # With HANDFIT_UNITY, the target's sources compile in batches of eight per translation unit: the
-# Eigen, nlohmann json and Ceres templates they share are parsed, instantiated and optimised once
+# Eigen, nlohmann json and OpenCV templates they share are parsed, instantiated and optimised once
 # per batch instead of once per file (a library's compile CPU time falls by half or more).
 function(handfit_unity_build target)
   set_target_properties(${target} PROPERTIES UNITY_BUILD ${HANDFIT_UNITY} UNITY_BUILD_BATCH_SIZE 8)

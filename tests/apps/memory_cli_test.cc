@@ -33,6 +33,11 @@ std::string LimitedCli(const std::string& args) {
   return command;
 }
 
+// `handfit fit --markers MARKERS --out OUT` under the address-space limit.
+testing::CliResult FitUnderTheLimit(const std::filesystem::path& markers, const std::filesystem::path& out) {
+  return testing::RunCommand(LimitedCli("fit --markers " + markers.string() + " --out " + out.string()));
+}
+
 #if defined(__SANITIZE_ADDRESS__)
 #define HANDFIT_UNDER_ASAN 1
 #elif defined(__has_feature)
@@ -71,12 +76,10 @@ TEST(CliMemory, RunningOutOfMemoryIsOneClearLine) {
     for (int i = 0; i < 100; ++i) f << megabyte;
     f << R"(", "markers": {}})";
   }
-  const testing::CliResult fits =
-      testing::RunCommand(LimitedCli("fit --markers " + small.string() + " --out " + out.string()));
+  const testing::CliResult fits = FitUnderTheLimit(small, out);
   ASSERT_EQ(fits.exit_code, 1) << fits.output;
   ASSERT_THAT(fits.output, HasSubstr("unsupported units 'furlong'")) << "the limit leaves no room for a small input";
-  ExpectOutOfMemoryLine(testing::RunCommand(LimitedCli("fit --markers " + large.string() + " --out " + out.string())),
-                        out);
+  ExpectOutOfMemoryLine(FitUnderTheLimit(large, out), out);
   std::filesystem::remove_all(dir);
 }
 
@@ -97,8 +100,7 @@ TEST(CliMemory, AHugeJsonArrayIsOneClearLine) {
       f << "]}";
     }
     SCOPED_TRACE(std::string(item) + " x " + std::to_string(count));
-    ExpectOutOfMemoryLine(testing::RunCommand(LimitedCli("fit --markers " + file.string() + " --out " + out.string())),
-                          out);
+    ExpectOutOfMemoryLine(FitUnderTheLimit(file, out), out);
   }
   std::filesystem::remove_all(dir);
 }
