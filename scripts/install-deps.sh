@@ -24,6 +24,7 @@ PACKAGES=(
   libssl-dev             # SHA-256 of dataset files (OpenSSL EVP)
   libdeflate-dev         # dataset PNG encoding (deflate ~3x faster than zlib's, standard output)
   libpng-dev             # PNG decoding that reports a corrupt file instead of printing on stderr
+  libyaml-dev libxml2-dev  # calibration files checked by strict parsers before OpenCV reads them
   libwebp-dev            # animated WebP of rendered sequences (render --sequence; libwebpmux, libwebpdemux)
   libceres-dev           # nonlinear least squares (refined, generic fitters)
   gnuplot-nox            # report figures (pngcairo terminal)

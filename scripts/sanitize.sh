@@ -47,10 +47,10 @@ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER=clang-14 -D
 fuzzers=$(cut -d' ' -f1 "$build/fuzz/seeds.txt")
 # Test executables, and the CTest names selected from them ("stage/file_test." or one suite).
 targets=(handfit core_marker_set_test core_output_file_test core_json_io_test hand_hand_shape_test hand_pose_io_test
-         vision_calibration_io_test scenes_scene_test dataset_dataset_config_test dataset_tar_io_test
-         dataset_output_layout_test dataset_png_codec_test fitter_marker_plausibility_test)
+         vision_calibration_io_test vision_storage_syntax_test scenes_scene_test dataset_dataset_config_test
+         dataset_tar_io_test dataset_output_layout_test dataset_png_codec_test fitter_marker_plausibility_test)
 selected='core/(marker_set|output_file|json_io)_test\.|hand/hand_shape_test\.|hand/pose_io_test\.(Gestures|LoadGesture|PoseFromJson)\.'
-selected+='|vision/calibration_io_test\.|scenes/scene_test\.|dataset/(dataset_config|tar_io|output_layout|png_codec)_test\.'
+selected+='|vision/(calibration_io|storage_syntax)_test\.|scenes/scene_test\.|dataset/(dataset_config|tar_io|output_layout|png_codec)_test\.'
 selected+='|fitter/marker_plausibility_test\.|fuzz/'
 if [ $with_cli = 1 ]; then
   targets+=(core_camera_test hand_kinematics_test hand_hand_pose_test fitter_cmd_fit_test

@@ -5,12 +5,14 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 #include <opencv2/core.hpp>
 
 #include "core/check.h"
 #include "core/input_file.h"
+#include "vision/storage_syntax.h"
 
 namespace handfit {
 namespace {
@@ -207,6 +209,25 @@ void OpenStorage(cv::FileStorage& fs, const std::string& source, int flags, cons
   }
 }
 
+// The text of a calibration file (or stream), refused past kMaxStorageBytes before it is all read.
+std::string ReadStorageText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(StrCat("cannot open calibration file '", path, "'"));
+  std::string text(kMaxStorageBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  if (in.bad()) throw std::runtime_error(StrCat("cannot read calibration file '", path, "'"));
+  text.resize(static_cast<size_t>(in.gcount()));
+  return text;  // one byte over the limit when the file is larger: CheckStorageSyntax names it
+}
+
+// `what` names the text in parse errors, `context` in field errors.
+StereoCalibration CalibrationFromText(const std::string& text, const std::string& context, const std::string& what) {
+  CheckStorageSyntax(text, what);  // OpenCV's readers can hang on malformed text
+  cv::FileStorage fs;
+  OpenStorage(fs, text, cv::FileStorage::MEMORY, what);
+  return CalibrationFromStorage(fs, context);
+}
+
 }  // namespace
 
 StereoCalibration ReadStereoCalibration(const std::string& path) {
@@ -214,15 +235,11 @@ StereoCalibration ReadStereoCalibration(const std::string& path) {
     throw std::runtime_error(StrCat("calibration file '", path, "' does not exist"));
   }
   CheckInputFile(path, "calibration file");  // a directory would reach OpenCV as an assertion
-  cv::FileStorage fs;
-  OpenStorage(fs, path, 0, StrCat("calibration file '", path, "'"));
-  return CalibrationFromStorage(fs, path);
+  return CalibrationFromText(ReadStorageText(path), path, StrCat("calibration file '", path, "'"));
 }
 
 StereoCalibration ParseStereoCalibration(const std::string& text, const std::string& context) {
-  cv::FileStorage fs;
-  OpenStorage(fs, text, cv::FileStorage::MEMORY, StrCat("calibration '", context, "'"));
-  return CalibrationFromStorage(fs, context);
+  return CalibrationFromText(text, context, StrCat("calibration '", context, "'"));
 }
 
 void WriteStereoCalibration(const std::string& path, const StereoCalibration& calibration) {

@@ -20,7 +20,9 @@
 
 namespace handfit {
 
-// Reads and validates a calibration file. Throws std::runtime_error when the file cannot be
+// Reads and validates a calibration file. Its text is checked by a strict parser of its format
+// first (vision/storage_syntax.h: at most 1 MiB, nested at most 8 levels), because OpenCV's
+// readers can hang on malformed text. Throws std::runtime_error when the file cannot be
 // opened or parsed, and std::invalid_argument naming the file and the field for a missing or
 // malformed field (wrong matrix size, non-finite values, unsupported distortion terms) and for
 // a calibration StereoCalibration::Check rejects (non-positive focal length, R not

@@ -172,6 +172,12 @@ def make_image_fixtures(d):
         f.write(CALIB_YAML.replace("TX", "-120."))
     with open(os.path.join(d, "calib_metres.yml"), "w", encoding="utf-8") as f:
         f.write(CALIB_YAML.replace("TX", "-0.12"))
+    # Malformed YAML on which OpenCV's reader never returns (a fuzzer's finding), and nesting deep
+    # enough to overflow the stack of OpenCV's recursive reader.
+    with open(os.path.join(d, "calib_hang.yml"), "w", encoding="utf-8") as f:
+        f.write("%YAML:1.0\n---imageSize: [ 6400 ]\ncam-3\n   dt:   rows: 3\n")
+    with open(os.path.join(d, "calib_deep.yml"), "w", encoding="utf-8") as f:
+        f.write("%YAML:1.0\n---\nimageSize: " + "[" * 60000 + "]" * 60000 + "\n")
     with open(os.path.join(d, "bomb.png"), "wb") as f:
         f.write(png_header(10000, 10000))
     corrupt = bytearray(small_png(64, 48))

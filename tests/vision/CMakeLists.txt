@@ -4,6 +4,7 @@ target_link_libraries(handfit_vision_synthetic PUBLIC handfit::vision handfit::c
 handfit_target_options(handfit_vision_synthetic)
 
 handfit_add_test(NAME vision/calibration_io_test SRCS calibration_io_test.cc LIBS handfit::vision)
+handfit_add_test(NAME vision/storage_syntax_test SRCS storage_syntax_test.cc LIBS handfit::vision)
 handfit_add_test(NAME vision/triangulation_test SRCS triangulation_test.cc LIBS handfit::vision)
 handfit_add_test(NAME vision/marker_detection_test SRCS marker_detection_test.cc LIBS handfit_vision_synthetic)
 handfit_add_test(NAME vision/stereo_markers_test SRCS stereo_markers_test.cc LIBS handfit_vision_synthetic)

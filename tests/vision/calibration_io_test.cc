@@ -195,7 +195,16 @@ TEST(StereoCalibrationIo, ParsesTheTextOfAFile) {
   std::string split_key = ValidYaml();
   split_key.replace(split_key.rfind("   data: ["), 10, "   data dt: d\n   : [");
   EXPECT_THAT([&] { ParseStereoCalibration(split_key, "split.yml"); },
-              ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("calibration 'split.yml' cannot be parsed")));
+              ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("calibration 'split.yml' is not valid YAML")));
+}
+
+// Text on which OpenCV's reader never returns is refused by the syntax check, from a file too.
+TEST(StereoCalibrationIo, RefusesTextThatHangsOpenCvsReader) {
+  const auto dir = testing::CreateTestDir();
+  const std::string path = WriteText(dir / "hang.yml", "%YAML:1.0\n---imageSize: [ 6400 ]\ncam-3\n   dt:   rows: 3\n");
+  EXPECT_THAT([&] { ReadStereoCalibration(path); },
+              ::testing::ThrowsMessage<std::runtime_error>(
+                  HasSubstr("calibration file '" + path + "' is not valid YAML: line 4, column 6")));
 }
 
 TEST(CheckImageSizesMatch, NamesBothSizes) {
