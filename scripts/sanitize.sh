@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # The sanitizer and fuzz job: builds handfit with clang-14, AddressSanitizer and
 # UndefinedBehaviorSanitizer (plus libFuzzer coverage) in its own folder, runs a subset of the
-# tests under them, and runs every fuzzer for a short time on its seed corpus (scripts/fuzz.sh).
+# tests under them, and runs every fuzzer briefly on its seed corpus (scripts/fuzz.sh).
 # Any sanitizer report fails the run.
-#   scripts/sanitize.sh [--cli] [BUILD] [FUZZ_SECONDS]      (defaults: build-asan, 5)
+#   scripts/sanitize.sh [--cli] [BUILD] [FUZZ_SECONDS]      (default BUILD: build-asan)
+# Without FUZZ_SECONDS (what CI runs), each fuzzer tries FUZZ_RUNS inputs (default 4000, a few
+# seconds each) from random seed FUZZ_SEED (default 1): the same tree fuzzes the same inputs, so a
+# finding reproduces. With it, each fuzzer runs that many seconds on its growing corpus.
 #
 # The default subset (what CI runs, sized for its 2 cores): the unit tests of the parsers and
 # file IO a user's input reaches (marker sets and JSON Lines, JSON parsing and quoting, output
@@ -33,7 +36,7 @@ cd "$(dirname "$0")/.."
 with_cli=0
 if [ "${1:-}" = "--cli" ]; then with_cli=1; shift; fi
 build=${1:-build-asan}
-fuzz_seconds=${2:-5}
+fuzz_seconds=${2:-}
 jobs=$(nproc)
 launcher=()
 command -v ccache >/dev/null 2>&1 && launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
@@ -86,6 +89,10 @@ fi
 "${catalogue[@]}"
 echo "sanitize: tests done at $(( $(date +%s) - start )) s"
 times
-scripts/fuzz.sh "$fuzz_seconds" "$build"
+if [ -n "$fuzz_seconds" ]; then
+  scripts/fuzz.sh "$fuzz_seconds" "$build"
+else
+  FUZZ_RUNS=${FUZZ_RUNS:-4000} scripts/fuzz.sh 0 "$build"
+fi
 echo "sanitize: done in $(( $(date +%s) - start )) s; CPU time (user, system) of the shell, then of its commands:"
 times
