@@ -18,7 +18,8 @@
 # builds first): under ASan at -O0 the two-sample dataset the verify and merge rows need takes
 # over 3 minutes to render. Without that CLI those 10 rows are left out (--skip-gl).
 # --cli (a developer's run) adds the CLI tests (fit, detect, outputs, the pose CLI suites) and the
-# core, hand, vision and scenes unit tests that do not render.
+# core, hand, vision and scenes unit tests that do not render, but not the two batches of
+# thousands of fits (below).
 #
 # What keeps the build short (the job's longest step; docs/testing.md has the measurements): -O0
 # (an -O1 compile of the same code under ASan + UBSan takes twice the CPU time), coverage feedback
@@ -76,8 +77,14 @@ TMPDIR=$build/tmp
 export TMPDIR
 mkdir -p "$TMPDIR"
 # A mesh, not a parser: over 60 s of CPU time at -O0 under ASan (6 s at -O1); the normal build runs it.
-excluded='hand/hand_shape_test\.LeftHand\.MeshIsTheMirroredRightMesh$'
-(cd "$build" && ctest --output-on-failure -j "$jobs" -R "^(${selected})" -E "^${excluded}")
+excluded='hand/hand_shape_test\.LeftHand\.MeshIsTheMirroredRightMesh'
+# --cli: the two batches of thousands of fits ran 2 to over 24 minutes each at -O0 under ASan; they
+# test throughput and memory, which the normal build measures, not parsing.
+if [ $with_cli = 1 ]; then
+  excluded+='|fitter/cmd_fit_test\.CmdFit\.BatchOfThousandsOfHumanProportionedHandsNeverCrashesOrNaNs'
+  excluded+='|apps/output_cli_test\.CliOutput\.BatchMemoryDoesNotGrowWithTheNumberOfLines'
+fi
+(cd "$build" && ctest --output-on-failure -j "$jobs" -R "^(${selected})" -E "^(${excluded})$")
 fixture_cli=${HANDFIT_FIXTURE_CLI:-build/bin/handfit}
 catalogue=(python3 tests/apps/bad_inputs.py --cli "$build/bin/handfit" --doc docs/bad-inputs.md)
 if [ -x "$fixture_cli" ]; then
