@@ -263,7 +263,7 @@ TEST_P(CalibrationRecovers, TheHandFromANoiseFreeRangeOfMotion) {
   const CalibrationResult result = CalibrateHandShape(frames, options);
   // It stops at its tolerances, well before the iteration limit (docs/hands.md, "Solver").
   EXPECT_TRUE(result.converged) << result.solver_message;
-  EXPECT_LT(result.iterations, 500);
+  EXPECT_LT(result.iterations, 200);  // 50-71 on these hands
   EXPECT_EQ(result.frames_used, 200);
   EXPECT_LT(result.rms_marker_residual_mm, 0.05);
   const ShapeVector want = ShapeToVector(truth), got = ShapeToVector(result.shape);
@@ -353,10 +353,10 @@ TEST(Calibration, RefusesSequencesThatCannotCalibrate) {
 
 // Noisy markers (2 mm Gaussian per axis): the posterior sds describe the errors of every dimension but
 // the thumb's yaw, each within 4 sd and at least 70 % within 2 sd (a Gaussian would put 95 % there;
-// measured on six hands, seeds 201-206: 31-45 of 45, the sds being a local approximation at the joint
+// measured on six hands, seeds 201-206: 32-44 of 44, the sds being a local approximation at the joint
 // limits), and the palm marker's distance along the hand, which the markers see directly, is
 // constrained (sd under half the prior's). The yaw, which the CMC abduction absorbs in every frame
-// but at the limits, comes out biased by 7-12 deg on three of those six hands, 4-8 sd: a known
+// but at the limits, comes out 2.3-4.5 deg too large on all six of those hands, 2.2-4.4 sd: a known
 // defect (docs/hands.md), checked here only to stay within the sampled population's range. The
 // calibration is told of the sequence's flat-hand hold: run to convergence without it, the straight
 // fingers' reach is bounded only one-sidedly by the joint limits, and noise lengthens the proximal
