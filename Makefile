@@ -8,6 +8,9 @@
 BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release
+# Ninja when installed: it compiles a target's files while the libraries it links still build
+# (Make waits for them), which keeps both cores busy through the fitter's long files.
+GENERATOR ?= $(if $(shell command -v ninja),-G Ninja)
 REPORT_DIR ?= report
 REGRESS_DIR ?= $(BUILD)/regress
 BASELINE ?=
@@ -24,7 +27,7 @@ assets: | deps
 	@./assets/fetch-model-viewer.sh || echo "make: 3-D viewer not fetched; the report page says so"
 
 $(BUILD)/CMakeCache.txt: | deps
-	cmake -S . -B $(BUILD) $(CMAKE_FLAGS)
+	cmake -S . -B $(BUILD) $(GENERATOR) $(CMAKE_FLAGS)
 
 configure: deps $(BUILD)/CMakeCache.txt
 
@@ -34,7 +37,9 @@ build: configure
 bench: configure
 	cmake --build $(BUILD) -j $(JOBS) --target bench
 
-test: build assets
+# The assets download (network) while the build compiles.
+test: configure
+	@$(MAKE) --no-print-directory -j 2 build assets
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_FLAGS)
 
 test-cluster: configure

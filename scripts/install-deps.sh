@@ -7,6 +7,7 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake pkg-config git
+  ninja-build            # the build generator `make` configures when it is installed (Makefile)
   mold                   # the linker (HANDFIT_LINKER=auto): links the ~80 executables faster than GNU ld
   python3                # scripts/diff-metrics.py (tested), tests/reports/make_thresholds.py
   clang-format clang-tidy  # scripts/check-style.sh: format and lint of the lines a change touches
