@@ -157,7 +157,7 @@ StorageFormat CheckStorageSyntax(std::string_view text, const std::string& what)
     CheckYaml(text, what);
     return StorageFormat::kYaml;
   }
-  if (body.rfind("{", 0) == 0) {
+  if (!body.empty() && body.front() == '{') {
     CheckJson(body, what);
     return StorageFormat::kJson;
   }
