@@ -192,10 +192,10 @@ StereoCalibration CalibrationFromStorage(const cv::FileStorage& fs, const std::s
   return calib;
 }
 
-// Opens `source` (a path, or with cv::FileStorage::MEMORY the text itself) for reading.
-void OpenStorage(cv::FileStorage& fs, const std::string& source, int flags, const std::string& what) {
+// Opens the text of a calibration for reading.
+void OpenStorage(cv::FileStorage& fs, const std::string& text, const std::string& what) {
   try {
-    fs.open(source, cv::FileStorage::READ | flags);
+    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
   } catch (const cv::Exception& e) {
     throw std::runtime_error(StrCat(what, " cannot be parsed: ", e.what()));
   } catch (const std::length_error& e) {
@@ -224,7 +224,7 @@ std::string ReadStorageText(const std::string& path) {
 StereoCalibration CalibrationFromText(const std::string& text, const std::string& context, const std::string& what) {
   CheckStorageSyntax(text, what);  // OpenCV's readers can hang on malformed text
   cv::FileStorage fs;
-  OpenStorage(fs, text, cv::FileStorage::MEMORY, what);
+  OpenStorage(fs, text, what);
   return CalibrationFromStorage(fs, context);
 }
 
