@@ -5,7 +5,7 @@ find_package(OpenSSL REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 handfit_add_library(NAME handfit_dataset
   SRCS dataset_config.cc scene_sampler.cc sample_renderer.cc sample_io.cc png_codec.cc output_layout.cc tar_io.cc webdataset_io.cc
-       dataset_index.cc generator.cc verify.cc verify_sample.cc sha256.cc
+       dataset_index.cc sample_worker.cc worker_process.cc generator.cc verify.cc verify_sample.cc sha256.cc
   PUBLIC handfit::renderer handfit::vision handfit::hand Threads::Threads
   PRIVATE OpenSSL::Crypto PkgConfig::LIBDEFLATE)
 # Links the scene layer (rig geometry, ground truth) when the build has it.

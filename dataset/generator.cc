@@ -23,8 +23,11 @@
 #include "core/stopwatch.h"
 #include "dataset/sample_io.h"
 #include "dataset/sample_renderer.h"
+#include "dataset/sample_worker.h"
 #include "dataset/scene_sampler.h"
 #include "dataset/webdataset_io.h"
+#include "dataset/worker_process.h"
+#include "renderer/renderer.h"
 
 namespace handfit::dataset {
 namespace fs = std::filesystem;
@@ -86,25 +89,6 @@ Json RunStateJson(const DatasetHeader& header, const ShardSpec& shard) {
             {"layout", OutputFormatName(header.layout.format)}};
   if (header.layout.webdataset()) j["samples_per_tar"] = header.layout.samples_per_tar;
   return j;
-}
-
-void AddTiming(const PhaseTiming& from, PhaseTiming* to) {
-  to->setup_s += from.setup_s;
-  to->sampling_s += from.sampling_s;
-  to->mesh_s += from.mesh_s;
-  to->render_s += from.render_s;
-  to->background_s += from.background_s;
-  to->gl_s += from.gl_s;
-  to->encode_s += from.encode_s;
-  to->png_s += from.png_s;
-  to->json_s += from.json_s;
-  to->hash_s += from.hash_s;
-  to->write_s += from.write_s;
-}
-
-// A per-thread name part for temporary files: "<pid>.<thread>".
-std::string ThreadTag() {
-  return StrCat(::getpid(), ".", std::hash<std::thread::id>{}(std::this_thread::get_id()) % 1000000);
 }
 
 // What a run does: its samples, the ones still to render, and what earlier runs left.
@@ -241,19 +225,14 @@ struct Shared {
 };
 
 // One worker thread: renders, encodes and (folders) writes samples until todo is exhausted.
-void RunWorker(const DatasetConfig& config, const GenerateOptions& options, const GestureLibrary& gestures,
-               const std::vector<std::string>& images, RunPlan* plan, Shared* shared) {
+void RunWorker(const WorkerInputs& inputs, RunPlan* plan, Shared* shared) {
   try {
-    PhaseTiming local;
-    const auto setup_start = Clock::now();
-    SampleRenderer renderer(config, images);
-    local.setup_s = SecondsSince(setup_start);
+    SampleWorker worker(inputs);
     {
       std::lock_guard<std::mutex> lock(shared->mutex);
-      if (shared->gl_info.empty()) shared->gl_info = renderer.GlInfo();
+      if (shared->gl_info.empty()) shared->gl_info = worker.GlInfo();
     }
-    const bool webdataset = options.layout.webdataset();
-    const std::string scratch = (fs::path(options.out_dir) / ".tmp" / ("calib." + ThreadTag() + ".yml")).string();
+    const bool webdataset = inputs.options.layout.webdataset();
     while (!shared->failed) {
       const size_t k = shared->next++;
       if (k >= plan->todo.size()) break;
@@ -262,50 +241,18 @@ void RunWorker(const DatasetConfig& config, const GenerateOptions& options, cons
         shared->changed.wait(lock, [&] { return shared->failed || k < shared->written + shared->window; });
         if (shared->failed) break;
       }
-      const uint64_t index = plan->todo[k];
-      auto t0 = Clock::now();
-      const SampledScene scene = SampleScene(config, gestures, images.size(), index);
-      local.sampling_s += SecondsSince(t0);
-      const RenderedSample rendered = renderer.Render(scene);
-      const SampleRenderTiming& rt = renderer.last_timing();
-      local.mesh_s += rt.mesh_s;
-      local.render_s += rt.render_s;
-      local.background_s += rt.background_s;
-      local.gl_s += rt.gl_s;
-      t0 = Clock::now();
-      EncodeTiming enc;
-      std::vector<EncodedFile> files = EncodeSample(scene, rendered, config.output, options.count, &enc);
-      if (webdataset) files.push_back({"calib.yml", EncodeCalibration(scene.calibration, scratch)});
-      local.encode_s += SecondsSince(t0);
-      local.png_s += enc.png_s;
-      local.json_s += enc.json_s;
+      SampleOutput out = worker.Produce(plan->todo[k]);
       if (webdataset) {
         std::lock_guard<std::mutex> lock(shared->mutex);
-        shared->ready.emplace(k, std::move(files));
+        shared->ready.emplace(k, std::move(out.files));
         shared->changed.notify_all();
       } else {
-        t0 = Clock::now();
-        double hash_s = 0.0;
-        std::vector<FileEntry> entries =
-            WriteSample(options.out_dir, index, options.count, scene.calibration, files, &hash_s);
-        local.write_s += SecondsSince(t0) - hash_s;
-        // The sample's manifest/COCO record, from the bytes just written (the same function
-        // ReadSampleRecord uses), so that the serial tail does not re-read every sample.
-        t0 = Clock::now();
-        const auto truth =
-            std::find_if(files.begin(), files.end(), [](const EncodedFile& f) { return f.name == "truth.json"; });
-        HANDFIT_CHECK(truth != files.end(), "dataset: sample " << index << " has no truth.json");
-        plan->records[index - plan->first] =
-            MakeSampleRecord(index, std::move(entries), truth->bytes, options.count, options.layout);
-        const double record_s = SecondsSince(t0);
-        local.encode_s += hash_s + record_s;
-        local.json_s += record_s;
-        local.hash_s += hash_s;
+        plan->records[out.index - plan->first] = std::move(out.record);
       }
       ++shared->done;
     }
     std::lock_guard<std::mutex> lock(shared->mutex);
-    AddTiming(local, &shared->timing);
+    AddTiming(worker.TakeTiming(), &shared->timing);
   } catch (...) {
     shared->Fail();
   }
@@ -395,6 +342,70 @@ void RunMainLoop(const GenerateOptions& options, RunPlan* plan, Shared* shared, 
   }
 }
 
+struct WorkersResult {
+  uint64_t done = 0;
+  PhaseTiming timing;
+  std::string gl_info;
+};
+
+// The workers as threads of this process, sharing its OSMesa rasteriser.
+WorkersResult RunThreads(const WorkerInputs& inputs, int jobs, RunPlan* plan, Progress* progress) {
+  Shared shared;
+  shared.window = 4 * static_cast<size_t>(jobs);
+  shared.workers_running = jobs;
+  std::vector<std::thread> threads;
+  threads.reserve(static_cast<size_t>(jobs));
+  for (int j = 0; j < jobs; ++j) threads.emplace_back(RunWorker, std::cref(inputs), plan, &shared);
+  RunMainLoop(inputs.options, plan, &shared, progress);
+  for (std::thread& t : threads) t.join();
+  if (shared.error) std::rethrow_exception(shared.error);
+  return {shared.done, shared.timing, shared.gl_info};
+}
+
+// The workers as child processes (dataset/worker_process.h); this thread writes the tar files.
+WorkersResult RunProcesses(const WorkerInputs& inputs, int jobs, RunPlan* plan, Progress* progress) {
+  std::optional<TarSequencer> tars;
+  if (inputs.options.layout.webdataset()) tars.emplace(inputs.options, plan);
+  std::map<size_t, std::vector<EncodedFile>> ready;  // delivered, waiting for earlier samples
+  size_t written = 0;
+  const size_t window = 4 * static_cast<size_t>(jobs);
+  PhaseTiming writer_timing;
+  WorkerProcessHooks hooks;
+  hooks.may_assign = [&](size_t k) { return !tars || k < written + window; };
+  hooks.on_result = [&](size_t k, SampleOutput out) {
+    if (!tars) {
+      plan->records[out.index - plan->first] = std::move(out.record);
+      return;
+    }
+    ready.emplace(k, std::move(out.files));
+    for (auto it = ready.find(written); it != ready.end(); it = ready.find(written)) {
+      AddTiming(tars->Write(written, it->second), &writer_timing);
+      ready.erase(it);
+      ++written;
+    }
+  };
+  hooks.on_tick = [&](uint64_t done) { progress->Update(done, false); };
+  WorkerProcessSummary s = RunWorkerProcesses(inputs, plan->todo, jobs, hooks);
+  HANDFIT_CHECK(!tars || written == plan->todo.size(),
+                "dataset: " << plan->todo.size() - written << " samples were rendered but not written");
+  AddTiming(writer_timing, &s.timing);
+  return {s.done, s.timing, s.gl_info};
+}
+
+// After a failed run: no half-written sample stays in .tmp, and a run that produced nothing
+// leaves neither empty folders nor a run record that would ask for --resume.
+void CleanUpFailedRun(const GenerateOptions& options, const RunPlan& plan, const fs::path& state_file,
+                      bool state_file_existed, bool root_existed) {
+  const fs::path root(options.out_dir);
+  std::error_code ec;
+  RemoveLeftovers(root, plan.first, plan.end);
+  fs::remove(root / ".tmp", ec);  // only when empty
+  if (state_file_existed || CountExisting(options, plan.first, plan.end) > 0) return;
+  fs::remove(state_file, ec);
+  fs::remove(root / (options.layout.webdataset() ? "webdataset" : "samples"), ec);
+  if (!root_existed) fs::remove(root, ec);
+}
+
 }  // namespace
 
 void GenerateOptions::Check() const {
@@ -413,6 +424,7 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
   const ShardSpec shard = options.shard.value_or(ShardSpec{});
   const DatasetHeader header = MakeHeader(config, options.count, options.version, options.layout);
   const fs::path root(options.out_dir);
+  const bool root_existed = fs::exists(root);
   fs::create_directories(root / (options.layout.webdataset() ? "webdataset" : "samples"));
   fs::create_directories(root / ".tmp");
 
@@ -420,6 +432,7 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
   std::tie(plan.first, plan.end) = ShardSampleRange(options.count, shard, options.layout);
   // What this run produces; --resume checks that it is the same dataset.
   const fs::path state_file = root / (".run-" + (options.shard ? ShardName(shard) : std::string("all")) + ".json");
+  const bool state_file_existed = fs::exists(state_file);
   CheckAndRecordRun(options, RunStateJson(header, shard), state_file, CountExisting(options, plan.first, plan.end));
   RemoveLeftovers(root, plan.first, plan.end);
   plan.records.resize(plan.end - plan.first);
@@ -435,21 +448,20 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
                                               ? ListBackgroundImages(config.background.image_dir_resolved)
                                               : std::vector<std::string>{};
   const int jobs = static_cast<int>(std::min<uint64_t>(options.jobs, std::max<size_t>(plan.todo.size(), 1)));
-  Shared shared;
-  shared.window = 4 * static_cast<size_t>(jobs);
+  // Worker processes need a process without OSMesa (a fork copies no rasteriser threads).
+  const bool processes = options.worker_processes && !OsMesaUsedInProcess();
+  if (processes) DefaultSampleMeshModel();  // built once here; every child inherits it
   Progress progress(log, plan.end - plan.first, plan.skipped, options.progress_tty, options.progress_interval_s);
-  std::vector<std::thread> threads;
-  if (!plan.todo.empty()) {
-    shared.workers_running = jobs;
-    for (int j = 0; j < jobs; ++j) {
-      threads.emplace_back(RunWorker, std::cref(config), std::cref(options), std::cref(gestures), std::cref(images), &plan,
-                           &shared);
-    }
+  const WorkerInputs inputs{config, options, gestures, images};
+  WorkersResult workers;
+  try {
+    if (!plan.todo.empty())
+      workers = processes ? RunProcesses(inputs, jobs, &plan, &progress) : RunThreads(inputs, jobs, &plan, &progress);
+  } catch (...) {
+    CleanUpFailedRun(options, plan, state_file, state_file_existed, root_existed);
+    throw;
   }
-  RunMainLoop(options, &plan, &shared, &progress);
-  for (std::thread& t : threads) t.join();
-  if (shared.error) std::rethrow_exception(shared.error);
-  progress.Update(shared.done, true);
+  progress.Update(workers.done, true);
 
   const auto t0 = Clock::now();
   // Folders: samples rendered by this run have their record in memory; those of an earlier run
@@ -466,16 +478,17 @@ GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptio
   } else {
     WriteDatasetIndex(options.out_dir, header, all_records, plan.tars);
   }
-  PhaseTiming timing = shared.timing;
+  PhaseTiming timing = workers.timing;
   timing.index_s = SecondsSince(t0);
   std::error_code ec;
   fs::remove(root / ".tmp", ec);  // only when empty
   timing.wall_s = SecondsSince(wall_start);
   GenerateSummary summary;
-  summary.generated = shared.done;
+  summary.generated = workers.done;
   summary.skipped = plan.skipped;
   summary.timing = timing;
-  summary.gl_info = shared.gl_info;
+  summary.gl_info = workers.gl_info;
+  summary.worker_processes = processes;
   return summary;
 }
 

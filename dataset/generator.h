@@ -1,8 +1,8 @@
 #pragma once
-// Generating a dataset (or one shard of it) with J worker threads, each with its own OSMesa
-// context (SampleRenderer). Samples are independent and written atomically (a sample folder, or
-// whole samples appended to a tar file), so a run killed at any moment leaves only complete
-// samples, and --resume keeps them.
+// Generating a dataset (or one shard of it) with J workers, each with its own OSMesa context
+// (SampleRenderer): child processes of the caller (dataset/worker_process.h), or threads. Samples are independent and
+// written atomically (a sample folder, or whole samples appended to a tar file), so a run killed at any moment leaves
+// only complete samples, and --resume keeps them.
 
 #include <cstdint>
 #include <iosfwd>
@@ -26,6 +26,9 @@ struct GenerateOptions {
   std::optional<ShardSpec> shard;  // none: the whole dataset, with manifest and annotations
   OutputLayout layout;             // folders (default) or webdataset (dataset/output_layout.h)
   int jobs = 1;
+  // Each job a child process with its own OSMesa rasteriser (dataset/worker_process.h); false, or
+  // when this process already made an OSMesa context: threads of this process, which share one.
+  bool worker_processes = true;
   bool resume = false;
   std::string version = "unknown";
   // Progress: a bar with rate and ETA when `progress_tty`, else a plain line every
@@ -57,6 +60,7 @@ struct GenerateSummary {
   uint64_t skipped = 0;  // complete before a --resume
   PhaseTiming timing;
   std::string gl_info;
+  bool worker_processes = false;  // how the workers ran (GenerateOptions::worker_processes)
 };
 
 GenerateSummary GenerateDataset(const DatasetConfig& config, const GenerateOptions& options, std::ostream& log);

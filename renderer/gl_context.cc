@@ -1,5 +1,6 @@
 #include "renderer/gl_context.h"
 
+#include <atomic>
 #include <cstdio>
 #include <stdexcept>
 #include <string>
@@ -36,9 +37,14 @@ GLuint CompileShader(GLenum type, const char* source, const char* name) {
   return shader;
 }
 
+std::atomic<bool> contexts_created{false};
+
 }  // namespace
 
+bool OsMesaContextsCreated() { return contexts_created.load(); }
+
 OsMesaContext::OsMesaContext() : buffer_(kBufferSize * kBufferSize * 4, 0) {
+  contexts_created = true;  // before creation: a failed attempt may have started the screen too
   const int core_attribs[] = {OSMESA_FORMAT,
                               OSMESA_RGBA,
                               OSMESA_DEPTH_BITS,

@@ -14,6 +14,9 @@ namespace handfit::gl {
 
 // One OSMesa context with a tiny default framebuffer (all rendering goes to FBOs). Core
 // profile 3.3 is asked for first, then a compatibility context (GL >= 3.3 is still needed).
+// True once an OsMesaContext was constructed in this process (renderer.h OsMesaUsedInProcess).
+bool OsMesaContextsCreated();
+
 class OsMesaContext {
  public:
   OsMesaContext();  // throws std::runtime_error when no context can be created

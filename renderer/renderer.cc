@@ -144,6 +144,8 @@ bool OsMesaAvailable() {
   return available;
 }
 
+bool OsMesaUsedInProcess() { return gl::OsMesaContextsCreated(); }
+
 Renderer::Renderer(const RendererOptions& options) : options_(options) {
   options_.Check();
   KeepFreedMemoryForReuse();  // a frame loop's buffers stay mapped (core/malloc_tuning.h)

@@ -147,6 +147,10 @@ struct RenderTiming {
 // True when an OSMesa context can be created here (tests use it to GTEST_SKIP).
 bool OsMesaAvailable();
 
+// True once this process has created an OSMesa context (OsMesaAvailable included): llvmpipe's
+// rasteriser threads then run, and a fork()ed child could not render (it has none of them).
+bool OsMesaUsedInProcess();
+
 class Renderer {
  public:
   // Creates an OSMesa context (core profile 3.3 when available) and the GL objects for images

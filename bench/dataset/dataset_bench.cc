@@ -9,6 +9,7 @@
 //   build/bin/dataset_bench [--benchmark_filter=...]
 //     HANDFIT_BENCH_COUNT=N  samples per run (default 40)
 //     HANDFIT_BENCH_PAIRS=P  pairs of BM_DatasetJobsPaired (default 10)
+//     HANDFIT_BENCH_THREADS=1  workers as threads of this process, not child processes
 //
 // BM_DatasetFormatsPaired makes P pairs of 2-job runs, folders and webdataset, interleaved the
 // same way, and prints the median webdataset / folders ratio.
@@ -29,16 +30,15 @@
 #include <cstdlib>
 #include <filesystem>
 #include <sstream>
+#include <stdexcept>
 #include <string>
-#include <vector>
-
 #include <sys/resource.h>
+#include <vector>
 
 #include <benchmark/benchmark.h>
 
 #include "dataset/dataset_config.h"
 #include "dataset/generator.h"
-#include "renderer/renderer.h"
 
 namespace handfit::dataset {
 namespace {
@@ -49,6 +49,12 @@ uint64_t EnvCount(const char* name, uint64_t fallback) {
 }
 uint64_t BenchCount() { return EnvCount("HANDFIT_BENCH_COUNT", 40); }
 uint64_t BenchPairs() { return EnvCount("HANDFIT_BENCH_PAIRS", 10); }
+// HANDFIT_BENCH_THREADS=1: the workers as threads of this process (GenerateOptions::worker_processes).
+bool BenchThreads() {
+  const char* env = std::getenv("HANDFIT_BENCH_THREADS");
+  return env != nullptr && std::string(env) == "1";
+}
+const char* WorkerMode() { return BenchThreads() ? "threads" : "processes"; }
 
 double Median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -90,13 +96,16 @@ struct ProcessUsage {
   double context_switches = 0.0;  // voluntary (waits, locks) + involuntary (preempted)
 };
 
+// This process and its reaped children (the worker processes of finished runs).
 ProcessUsage UsageNow() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
   ProcessUsage p;
-  p.cpu_s = u.ru_utime.tv_sec + 1e-6 * u.ru_utime.tv_usec + u.ru_stime.tv_sec + 1e-6 * u.ru_stime.tv_usec;
-  p.minor_faults = static_cast<double>(u.ru_minflt);
-  p.context_switches = static_cast<double>(u.ru_nvcsw + u.ru_nivcsw);
+  for (const int who : {RUSAGE_SELF, RUSAGE_CHILDREN}) {
+    rusage u{};
+    getrusage(who, &u);
+    p.cpu_s += u.ru_utime.tv_sec + 1e-6 * u.ru_utime.tv_usec + u.ru_stime.tv_sec + 1e-6 * u.ru_stime.tv_usec;
+    p.minor_faults += static_cast<double>(u.ru_minflt);
+    p.context_switches += static_cast<double>(u.ru_nvcsw + u.ru_nivcsw);
+  }
   return p;
 }
 
@@ -114,9 +123,12 @@ GenerateSummary RunOnce(const DatasetConfig& config, int jobs, uint64_t count, P
   options.jobs = jobs;
   options.layout = layout;
   options.version = "bench";
+  options.worker_processes = !BenchThreads();
   std::ostringstream log;
   const ProcessUsage before = UsageNow();
   const GenerateSummary summary = GenerateDataset(config, options, log);
+  if (summary.worker_processes == BenchThreads())
+    throw std::runtime_error("dataset_bench: the workers ran as the other kind");
   if (usage) *usage = UsageNow() - before;
   std::filesystem::remove_all(out);
   return summary;
@@ -141,6 +153,19 @@ void PrintSplit(const char* label, const GenerateSummary& s, int jobs, double ru
       1e3 * idle_s / runs, 1e3 * t.index_s / runs);
 }
 
+// The unmeasured first run (first-touch page faults, the file cache, the hand mesh model), which
+// also finds out whether OSMesa works here: worker processes need a process without an OSMesa
+// context, so OsMesaAvailable() (which makes one) cannot ask.
+bool WarmUp(const DatasetConfig& config, int jobs, benchmark::State* state) {
+  try {
+    RunOnce(config, jobs, std::min<uint64_t>(BenchCount(), 10));
+    return true;
+  } catch (const std::exception& e) {
+    state->SkipWithError(e.what());
+    return false;
+  }
+}
+
 DatasetConfig BenchConfig(const benchmark::State& state) {
   DatasetConfig config = LoadDatasetConfig(DefaultConfigPath());
   config.rig.resolutions = {{640, 480}};
@@ -151,22 +176,20 @@ DatasetConfig BenchConfig(const benchmark::State& state) {
 
 // Args: RGB MSAA samples (4, the default config's choice), PNG level (1 = the default).
 void BM_DatasetJobsPaired(benchmark::State& state) {
-  if (!OsMesaAvailable()) {
-    state.SkipWithError("no OSMesa context");
-    return;
-  }
   const DatasetConfig config = BenchConfig(state);
+  if (!WarmUp(config, 1, &state)) return;
   const uint64_t count = BenchCount();
   const uint64_t pairs = BenchPairs();
   std::vector<double> rate1, rate2, ratio, cpu1, cpu2, cores1, cores2;
   GenerateSummary sum1, sum2;
   const double load_before = LoadAverage1();
-  std::printf("dataset_bench paired: 640x480, msaa %d, png level %d, %llu pairs of %llu samples per run, load average %.2f\n",
-              config.render.msaa_samples, config.output.png_compression, static_cast<unsigned long long>(pairs),
-              static_cast<unsigned long long>(count), load_before);
+  std::printf(
+      "dataset_bench paired: 640x480, msaa %d, png level %d, %llu pairs of %llu samples per run, workers as %s, "
+      "load average %.2f\n",
+      config.render.msaa_samples, config.output.png_compression, static_cast<unsigned long long>(pairs),
+      static_cast<unsigned long long>(count), WorkerMode(), load_before);
   std::fflush(stdout);
   for (auto _ : state) {
-    RunOnce(config, 1, std::min<uint64_t>(count, 10));  // warm-up: first-touch page faults, file cache
     for (uint64_t p = 0; p < pairs; ++p) {
       const bool one_first = p % 2 == 0;
       GenerateSummary one, two;
@@ -241,11 +264,8 @@ BENCHMARK(BM_DatasetJobsPaired)
 
 // One pair per config. Args: RGB MSAA samples, PNG level.
 void BM_DatasetJobs1And2(benchmark::State& state) {
-  if (!OsMesaAvailable()) {
-    state.SkipWithError("no OSMesa context");
-    return;
-  }
   const DatasetConfig config = BenchConfig(state);
+  if (!WarmUp(config, 1, &state)) return;
   const uint64_t count = BenchCount();
   GenerateSummary one, two;
   const double load_before = LoadAverage1();
@@ -278,11 +298,8 @@ BENCHMARK(BM_DatasetJobs1And2)
 
 // 2-job runs in the folders and webdataset formats, interleaved. Args: as BM_DatasetJobsPaired.
 void BM_DatasetFormatsPaired(benchmark::State& state) {
-  if (!OsMesaAvailable()) {
-    state.SkipWithError("no OSMesa context");
-    return;
-  }
   const DatasetConfig config = BenchConfig(state);
+  if (!WarmUp(config, 2, &state)) return;
   const uint64_t count = BenchCount();
   const uint64_t pairs = BenchPairs();
   OutputLayout webdataset;
@@ -295,7 +312,6 @@ void BM_DatasetFormatsPaired(benchmark::State& state) {
               config.render.msaa_samples, static_cast<unsigned long long>(pairs), static_cast<unsigned long long>(count),
               load_before);
   for (auto _ : state) {
-    RunOnce(config, 2, std::min<uint64_t>(count, 10));
     for (uint64_t p = 0; p < pairs; ++p) {
       GenerateSummary folders, tars;
       if (p % 2 == 0) {

@@ -51,8 +51,9 @@ inline void ExpectSameTree(const std::filesystem::path& expected_dir, const std:
   }
 }
 
-// Starts `handfit ARGS...` (HANDFIT_CLI) with its output discarded; returns its pid.
-inline pid_t SpawnCli(const std::vector<std::string>& args) {
+// Starts `handfit ARGS...` (HANDFIT_CLI) with its output written to `log_path` (discarded when
+// empty) and SIGINT/SIGTERM at their default actions; returns its pid.
+inline pid_t SpawnCli(const std::vector<std::string>& args, const std::string& log_path = "") {
   const char* cli = std::getenv("HANDFIT_CLI");
   if (cli == nullptr) return -1;
   const pid_t pid = fork();
@@ -60,9 +61,12 @@ inline pid_t SpawnCli(const std::vector<std::string>& args) {
     std::vector<char*> argv = {const_cast<char*>(cli)};
     for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
-    const int null_fd = ::open("/dev/null", O_WRONLY);
-    dup2(null_fd, 1);
-    dup2(null_fd, 2);
+    const int out_fd =
+        log_path.empty() ? ::open("/dev/null", O_WRONLY) : ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(out_fd, 1);
+    dup2(out_fd, 2);
+    signal(SIGINT, SIG_DFL);
+    signal(SIGTERM, SIG_DFL);
     execv(cli, argv.data());
     _exit(127);
   }
