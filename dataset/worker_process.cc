@@ -1,12 +1,15 @@
 #include "dataset/worker_process.h"
 
+#include <array>
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <poll.h>
 #include <signal.h>
 #include <stdexcept>
+#include <sys/mman.h>
 #include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
@@ -15,6 +18,7 @@
 #include <utility>
 
 #include "core/check.h"
+#include "core/malloc_tuning.h"
 #include "core/stopwatch.h"
 
 namespace handfit::dataset {
@@ -173,10 +177,32 @@ SampleOutput ReadResult(FrameReader* r, size_t* k, PhaseTiming* timing) {
   return out;
 }
 
+// A fresh worker process first-touches every page of the heap it renders with (llvmpipe's
+// framebuffers and scenes, the images, the encoders: ~50 MB at 640x480), ~13k faults of 4 KiB
+// pages, the largest part of a worker's start-up cost (docs/datasets.md, "Where the time goes").
+// Transparent huge pages on that part of the heap make them 2 MiB faults. The blocks go back to
+// malloc's free list (kept mapped by KeepFreedMemoryForReuse), where the worker's allocations
+// find them; where THP is off the advice is a no-op.
+void AdviseHugePagesForTheHeap() {
+  KeepFreedMemoryForReuse();
+  constexpr size_t kBlockBytes = size_t{16} << 20;  // under malloc's mmap threshold: heap memory
+  constexpr int kBlocks = 4;
+  constexpr size_t kHugePage = size_t{2} << 20;
+  std::array<void*, kBlocks> blocks{};
+  for (void*& b : blocks) b = std::malloc(kBlockBytes);
+  for (void* b : blocks) {
+    if (b == nullptr) continue;
+    const size_t skip = (kHugePage - reinterpret_cast<uintptr_t>(b) % kHugePage) % kHugePage;  // to a 2-MiB boundary
+    ::madvise(static_cast<char*>(b) + skip, (kBlockBytes - skip) / kHugePage * kHugePage, MADV_HUGEPAGE);
+  }
+  for (void* b : blocks) std::free(b);
+}
+
 // A child's life: its own SampleWorker (OSMesa context), then one sample per position received.
 [[noreturn]] void ChildMain(const WorkerInputs& inputs, const std::vector<uint64_t>& todo, int fd) {
   int status = 0;
   try {
+    AdviseHugePagesForTheHeap();
     SampleWorker worker(inputs);
     FrameWriter ready;
     ready.Str(worker.GlInfo());
@@ -232,7 +258,7 @@ class WorkerProcesses {
   void AssignWork();
   void Receive(size_t j);
   void OnResult(size_t j, const std::string& payload);
-  void Reap(size_t j);
+  void Reap(size_t j, const std::string& receive_error = "");  // after its end-of-file
   void Fail(const std::string& message);
   void PollOnce();
   std::string JobName(size_t j) const {
@@ -341,9 +367,8 @@ void WorkerProcesses::Receive(size_t j) {
       Reap(j);
       return;
     }
-  } catch (const std::exception& e) {
-    Fail(StrCat(JobName(j), ": ", e.what()));
-    Reap(j);
+  } catch (const std::exception& e) {  // cut off mid-message: its exit status says why
+    Reap(j, e.what());
     return;
   }
   if (type == Frame::kResult) {
@@ -363,7 +388,7 @@ void WorkerProcesses::Receive(size_t j) {
   }
 }
 
-void WorkerProcesses::Reap(size_t j) {
+void WorkerProcesses::Reap(size_t j, const std::string& receive_error) {
   Child& c = children_[j];
   ::close(c.fd);
   c.fd = -1;
@@ -371,8 +396,10 @@ void WorkerProcesses::Reap(size_t j) {
   while (::waitpid(c.pid, &status, 0) < 0 && errno == EINTR) {
   }
   c.reaped = true;
-  const bool clean = c.stopped && !c.busy && WIFEXITED(status) && WEXITSTATUS(status) == 0;
-  if (!clean) Fail(StrCat(JobName(j), " ended ", DescribeStatus(status), " before finishing its samples"));
+  const bool clean = c.stopped && !c.busy && receive_error.empty() && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  if (!clean)
+    Fail(StrCat(JobName(j), " ended ", DescribeStatus(status), " before finishing its samples",
+                receive_error.empty() ? "" : " (" + receive_error + ")"));
 }
 
 void WorkerProcesses::PollOnce() {
