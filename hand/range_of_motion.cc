@@ -14,14 +14,15 @@ namespace {
 using KeyAngles = std::array<double, kNumReduced - 6>;
 
 // thumb cmc_rot, mcp_flex, ip | index abd, flex, pip | middle flex, pip | ring abd, flex, pip |
-// little abd, flex, pip.
+// little abd, flex, pip. The thumb's keys are six corners of its ranges (cmc_rot [-15, 60] once
+// narrowed by its couplings, MP [0, 45], IP [0, 90]), where the fingers' keys leave it free.
 constexpr KeyAngles kOpen = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
-constexpr KeyAngles kMpOnly = {0, 0, 0, 0, 90, 0, 90, 0, 0, 90, 0, 0, 90, 0};
-constexpr KeyAngles kPipOnly = {0, 0, 0, 0, 0, 90, 0, 90, 0, 0, 90, 0, 0, 90};
-constexpr KeyAngles kFist = {0, 5, 5, 0, 90, 90, 90, 90, 0, 90, 90, 0, 90, 90};
-constexpr KeyAngles kSpread = {0, 0, 0, 20, 0, 0, 0, 0, -20, 0, 0, -20, 0, 0};
-constexpr KeyAngles kThumbAcross = {50, 10, 10, 0, 20, 20, 20, 20, 0, 20, 20, 0, 20, 20};
-constexpr KeyAngles kThumbBent = {25, 40, 80, 0, 20, 20, 20, 20, 0, 20, 20, 0, 20, 20};
+constexpr KeyAngles kMpOnly = {-15, 0, 0, 0, 90, 0, 90, 0, 0, 90, 0, 0, 90, 0};
+constexpr KeyAngles kPipOnly = {60, 0, 0, 0, 0, 90, 0, 90, 0, 0, 90, 0, 0, 90};
+constexpr KeyAngles kFist = {60, 45, 90, 0, 90, 90, 90, 90, 0, 90, 90, 0, 90, 90};
+constexpr KeyAngles kSpread = {-15, 0, 90, 20, 0, 0, 0, 0, -20, 0, 0, -20, 0, 0};
+constexpr KeyAngles kThumbAcross = {60, 45, 0, 0, 20, 20, 20, 20, 0, 20, 20, 0, 20, 20};
+constexpr KeyAngles kThumbBent = {-15, 45, 90, 0, 20, 20, 20, 20, 0, 20, 20, 0, 20, 20};
 constexpr std::array<const KeyAngles*, 11> kKeys = {&kOpen, &kMpOnly, &kOpen,        &kPipOnly,   &kOpen, &kFist,
                                                     &kOpen, &kSpread, &kThumbAcross, &kThumbBent, &kOpen};
 

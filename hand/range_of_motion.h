@@ -5,7 +5,9 @@
 // still, for `flat_frames` frames (CalibrationOptions::flat_frames tells the calibration so). Then,
 // from the open hand, in turn: fingers
 // II-V bend at the MP joints only, then at the PIP/DIP joints only, then both (a fist); they spread
-// and close; the thumb swings across the palm, bends at its MP and IP joints. Meanwhile the hand
+// and close. Meanwhile the thumb goes to the corners of its joint ranges (CMC rotation at -15 and
+// 60 deg, MP and IP straight or fully bent): a fingertip marker fits any reachable tip, so frames
+// at the joint limits are what tells the calibration a finger's lengths. Meanwhile the hand
 // turns slowly (up to about 40 deg about each wrist axis) and drifts a little, as a hand held in
 // front of a camera does. Each phase eases in and out; a small seeded jitter on every angle keeps
 // the frames from lying on one curve.

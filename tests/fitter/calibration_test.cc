@@ -295,6 +295,48 @@ TEST_P(CalibrationRecovers, TheHandFromANoiseFreeRangeOfMotion) {
 
 INSTANTIATE_TEST_SUITE_P(SampledHands, CalibrationRecovers, ::testing::Values(0, 1, 2, 3));
 
+// Why a noise-free range of motion leaves the split between a finger's middle and distal phalanges
+// to the prior (docs/hands.md, "What a range of motion determines"): moving 1 mm from the middle
+// phalanx to the distal one moves the middle fingertip, with the PIP at its 90 deg limit, by a
+// displacement that the MP and PIP angles absorb exactly: the PIP bends 0.84 deg less (inside its
+// limit), the MP 0.12 deg less. Only with the MP at its lower limit 0 (the PIP-only key) is that
+// a crossing, and a 0.12 deg crossing costs a quarter of a marker sd (the limits' scale is 0.5 deg
+// per sd): the joint limits see the split with a lever of 0.12 deg per mm, which the prior outweighs.
+TEST(Calibration, TheDistalPhalangesSplitIsAbsorbedByTheFingerAngles) {
+  const HandShape shape = HandShape::Default();
+  HandShape split = shape;
+  constexpr double kSplitMm = 1.0;
+  split.phalanx_mm[FingerIndex(Finger::kMiddle)][1] -= kSplitMm;
+  split.phalanx_mm[FingerIndex(Finger::kMiddle)][2] += kSplitMm;
+  for (double mp_deg : {0.0, 90.0}) {
+    SCOPED_TRACE(mp_deg);
+    ReducedPose reduced;
+    reduced[kRMiddleMcpFlex] = DegToRad(mp_deg);
+    reduced[kRMiddlePip] = DegToRad(90.0);
+    const Eigen::Vector3d want = ShapeMarkerSites(shape, reduced)[kMiddleTip];
+    // Gauss-Newton on the two angles for the split hand's tip to reach the true one.
+    ReducedPose fitted = reduced;
+    for (int iteration = 0; iteration < 10; ++iteration) {
+      const Eigen::Vector3d tip = ShapeMarkerSites(split, fitted)[kMiddleTip];
+      Eigen::Matrix<double, 3, 2> jacobian;
+      for (int c = 0; c < 2; ++c) {
+        ReducedPose step = fitted;
+        step[c == 0 ? kRMiddleMcpFlex : kRMiddlePip] += 1e-7;
+        jacobian.col(c) = (ShapeMarkerSites(split, step)[kMiddleTip] - tip) / 1e-7;
+      }
+      const Eigen::Vector2d delta = jacobian.colPivHouseholderQr().solve(want - tip);
+      fitted[kRMiddleMcpFlex] += delta[0];
+      fitted[kRMiddlePip] += delta[1];
+    }
+    EXPECT_LT((ShapeMarkerSites(split, fitted)[kMiddleTip] - want).norm(), 1e-6);
+    const double mp_moved_deg = RadToDeg(fitted[kRMiddleMcpFlex] - reduced[kRMiddleMcpFlex]);
+    const double pip_moved_deg = RadToDeg(fitted[kRMiddlePip] - reduced[kRMiddlePip]);
+    EXPECT_LT(pip_moved_deg, -0.5);  // inside the PIP's upper limit
+    EXPECT_LT(mp_moved_deg, 0.0);    // against the MP's lower limit, when it is at 0
+    EXPECT_GT(mp_moved_deg, -0.2);   // by a tenth of a degree
+  }
+}
+
 // A left hand's frames calibrate the same shape as the mirrored right hand's.
 TEST(Calibration, LeftHandIsTheMirroredRightHand) {
   Rng rng(5);

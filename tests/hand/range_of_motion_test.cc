@@ -57,6 +57,27 @@ TEST(RangeOfMotion, StartsWithTheHandHeldFlat) {
   EXPECT_GT(most_index_flexion, DegToRad(170));
 }
 
+// The thumb and the flexions of II-V reach both ends of their ranges: a fingertip marker fits any
+// reachable tip by bending differently, so frames at the joint limits are what tells the calibration
+// the fingers' lengths (docs/hands.md, "What a range of motion determines").
+TEST(RangeOfMotion, TakesTheThumbAndTheFlexionsToBothLimits) {
+  Rng shape_rng(4);
+  const HandModel model(SampleHandShape(shape_rng).shape);
+  const std::vector<HandPose> poses = Sequence(model, RangeOfMotionOptions(), 9);
+  const std::array<JointLimit, kNumReduced> limits = ReducedLimits(model);
+  for (int i : {kRThumbCmcRot, kRThumbMcpFlex, kRThumbIp, kRIndexMcpFlex, kRIndexPip, kRMiddleMcpFlex, kRMiddlePip,
+                kRRingMcpFlex, kRRingPip, kRLittleMcpFlex, kRLittlePip}) {
+    int at_lower = 0, at_upper = 0;
+    for (const HandPose& pose : poses) {
+      const double angle = ToReduced(model, pose)[i];
+      at_lower += angle == limits[i].lower;
+      at_upper += angle == limits[i].upper;
+    }
+    EXPECT_GE(at_lower, 1) << "reduced angle " << i << " at its lower limit in " << at_lower << " frames";
+    EXPECT_GE(at_upper, 1) << "reduced angle " << i << " at its upper limit in " << at_upper << " frames";
+  }
+}
+
 TEST(RangeOfMotion, IsSeededAndDeterministic) {
   const HandModel model;
   const RangeOfMotionOptions options;
