@@ -23,6 +23,7 @@ struct CalibrateArgs {
   std::string side = "right";
   double marker_noise_mm = CalibrationOptions().marker_noise_mm;
   int max_iterations = CalibrationOptions().max_iterations;
+  double outlier_sd = CalibrationOptions().outlier_sd;
   int flat_frames = 0;
   std::string name;
   std::string out_file;
@@ -37,6 +38,7 @@ Json CalibrationJson(const CalibrationResult& r, const CalibrateArgs& args, size
           {"frames", frames},
           {"frames_used", r.frames_used},
           {"marker_noise_mm", args.marker_noise_mm},
+          {"outlier_sd", args.outlier_sd},
           {"flat_frames", args.flat_frames},
           {"rms_marker_residual_mm", r.rms_marker_residual_mm},
           {"converged", r.converged},
@@ -77,6 +79,7 @@ void RunCalibrate(const CalibrateArgs& args) {
   options.side = SideFromName(args.side);
   options.marker_noise_mm = args.marker_noise_mm;
   options.max_iterations = args.max_iterations;
+  options.outlier_sd = args.outlier_sd;
   options.flat_frames = args.flat_frames;
   options.Check();
   const std::vector<MarkerSet> frames = ReadMarkerSetLines(args.markers_file);
@@ -132,6 +135,11 @@ void RegisterCalibrateCommands(CLI::App& app) {
   cmd->add_option("--flat-frames", args->flat_frames,
                   "the first N frames hold the hand flat (as on a table, as pose --range-of-motion starts): their "
                   "finger flexions get a prior N(0, 2 deg), which pins each straight finger's reach (docs/hands.md)")
+      ->capture_default_str();
+  cmd->add_option("--outlier-sd", args->outlier_sd,
+                  "robust weights: a marker this many noise sds from the fitted hand weighs half, one far beyond it "
+                  "almost nothing (Cauchy), so that a few misdetected markers do not bend the shape; 0: plain least "
+                  "squares")
       ->capture_default_str();
   cmd->add_option("--max-iterations", args->max_iterations,
                   "the solver's iteration limit, a safety net: a calibration that stops there is not converged and "

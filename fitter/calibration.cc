@@ -154,6 +154,32 @@ class CostStallCallback final : public ceres::IterationCallback {
 constexpr double kCostStallTolerance = 1e-4;
 constexpr int kCostStallWindow = 5;
 
+// What one solve of the calibration problem ended with.
+struct SolveStage {
+  int iterations = 0;
+  bool converged = false;
+  bool at_iteration_limit = false;
+  std::string message;
+};
+
+SolveStage Solve(ceres::Solver::Options solver, int max_iterations, ceres::Problem* problem) {
+  solver.max_num_iterations = max_iterations;
+  CostStallCallback stall(kCostStallTolerance, kCostStallWindow);
+  solver.callbacks.push_back(&stall);
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, problem, &summary);
+  HANDFIT_CHECK(std::isfinite(summary.final_cost),
+                "calibration: the solver diverged (cost " << summary.final_cost << ")");
+  SolveStage stage;
+  stage.iterations = static_cast<int>(summary.iterations.size()) - 1;  // the first entry is the start
+  stage.converged = summary.termination_type == ceres::CONVERGENCE || stall.stopped();
+  stage.at_iteration_limit = summary.termination_type == ceres::NO_CONVERGENCE && stage.iterations >= max_iterations;
+  stage.message = stall.stopped() ? StrCat("Cost tolerance reached: the lowest cost improved by less than ",
+                                           kCostStallTolerance, " over the last ", kCostStallWindow, " accepted steps")
+                                  : summary.message;
+  return stage;
+}
+
 // ---------------------------------------------------------------------------------------------
 
 double Median(std::vector<double> v) {
@@ -238,6 +264,8 @@ void CalibrationOptions::Check() const {
   HANDFIT_CHECK(flat_frames >= 0, "calibration: flat_frames " << flat_frames << " < 0");
   HANDFIT_CHECK(std::isfinite(flat_prior_sd_deg) && flat_prior_sd_deg > 0 && flat_prior_sd_deg <= 30,
                 "calibration: flat_prior_sd_deg " << flat_prior_sd_deg << " outside (0, 30]");
+  HANDFIT_CHECK(std::isfinite(outlier_sd) && outlier_sd >= 0 && outlier_sd <= 100,
+                "calibration: outlier_sd " << outlier_sd << " outside [0, 100]");
   HANDFIT_CHECK(max_iterations >= 1 && max_iterations <= 10000,
                 "calibration: max_iterations " << max_iterations << " outside [1, 10000]");
   HANDFIT_CHECK(num_threads >= 1 && num_threads <= 256,
@@ -350,7 +378,7 @@ Eigen::MatrixXd PosteriorCovariance(const std::vector<std::vector<std::pair<cere
                                     const std::vector<std::vector<ceres::CostFunction*>>& frame_costs,
                                     std::vector<Frame>& frames,
                                     const std::array<std::span<double>, kNumFingers + 1>& blocks,
-                                    const Eigen::MatrixXd& prior_information) {
+                                    const Eigen::MatrixXd& prior_information, const ceres::LossFunction* loss) {
   const int n = static_cast<int>(CalibratedShapeDims().size());
   std::array<int, kNumFingers + 1> offset{};
   for (int b = 1; b <= kNumFingers; ++b) offset[b] = offset[b - 1] + static_cast<int>(blocks[b - 1].size());
@@ -367,6 +395,14 @@ Eigen::MatrixXd PosteriorCovariance(const std::vector<std::vector<std::pair<cere
       const double* params[2] = {frames[k].x.data(), blocks[block].data()};
       double* jacobians[2] = {j_p.data(), j_s.data()};
       cost->Evaluate(params, residual, jacobians);
+      // A robustified marker informs in proportion to its weight rho'(s) (Ceres' loss functions).
+      if (loss != nullptr) {
+        double rho[3];
+        loss->Evaluate(residual[0] * residual[0] + residual[1] * residual[1] + residual[2] * residual[2], rho);
+        const double root = std::sqrt(rho[1]);
+        j_p *= root;
+        j_s *= root;
+      }
       h_pp += j_p.transpose() * j_p;
       h_ps.middleCols(offset[block], width) += j_p.transpose() * j_s;
       schur.block(offset[block], offset[block], width, width) += j_s.transpose() * j_s;
@@ -464,7 +500,14 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
     frames.push_back(fr);
   }
 
-  ceres::Problem problem;
+  // One loss for every marker block, owned here: Huber's first, then Cauchy's (below).
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  const std::unique_ptr<ceres::LossFunctionWrapper> marker_loss(
+      options.outlier_sd > 0
+          ? new ceres::LossFunctionWrapper(new ceres::HuberLoss(options.outlier_sd), ceres::TAKE_OWNERSHIP)
+          : nullptr);
   const HandModel right;
   const std::array<JointLimit, kNumReduced> limits = ReducedLimits(right);
   const double inv_sigma = 1.0 / options.marker_noise_mm;
@@ -475,7 +518,7 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
     Frame& fr = frames[k];
     double* x = fr.x.data();
     const auto add = [&](ceres::CostFunction* cost, int block) {
-      problem.AddResidualBlock(cost, nullptr, x, blocks[block].data());
+      problem.AddResidualBlock(cost, marker_loss.get(), x, blocks[block].data());
       costs[k].push_back({cost, block});
     };
     const auto& p = fr.markers->position_mm;
@@ -504,7 +547,6 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_SCHUR;
   solver.linear_solver_ordering.reset(ordering);
-  solver.max_num_iterations = options.max_iterations;
   solver.num_threads = options.num_threads;
   // Frames pressing against a joint limit (a straight finger, a fist) meet the penalty's kink: a
   // step that crosses many limits at once is rejected, and a monotone Levenberg-Marquardt then
@@ -517,18 +559,21 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
   solver.gradient_tolerance = 1e-10;
   solver.parameter_tolerance = 1e-9;
   solver.logging_type = ceres::SILENT;
-  CostStallCallback stall(kCostStallTolerance, kCostStallWindow);
-  solver.callbacks.push_back(&stall);
-  ceres::Solver::Summary summary;
-  ceres::Solve(solver, &problem, &summary);
-  result.iterations = static_cast<int>(summary.iterations.size()) - 1;  // the first entry is the start
-  result.converged = summary.termination_type == ceres::CONVERGENCE || stall.stopped();
-  result.stopped_at_iteration_limit =
-      summary.termination_type == ceres::NO_CONVERGENCE && result.iterations >= options.max_iterations;
-  result.solver_message = stall.stopped()
-                              ? StrCat("Cost tolerance reached: the lowest cost improved by less than ",
-                                       kCostStallTolerance, " over the last ", kCostStallWindow, " accepted steps")
-                              : summary.message;
+  // Robust weights in two stages: Huber's loss (linear beyond outlier_sd) reaches the minimum
+  // without ignoring any marker while the poses are still far from it; Cauchy's, from there,
+  // discounts the markers left far off (docs/hands.md, "Robust weights"). Cauchy's alone settled a
+  // noise-free hand with some markers ignored.
+  SolveStage stage = Solve(solver, options.max_iterations, &problem);
+  int iterations = stage.iterations;
+  if (marker_loss != nullptr && !stage.at_iteration_limit && iterations < options.max_iterations) {
+    marker_loss->Reset(new ceres::CauchyLoss(options.outlier_sd), ceres::TAKE_OWNERSHIP);
+    stage = Solve(solver, options.max_iterations - iterations, &problem);
+    iterations += stage.iterations;
+  }
+  result.iterations = iterations;
+  result.converged = stage.converged;
+  result.stopped_at_iteration_limit = stage.at_iteration_limit;
+  result.solver_message = stage.message;
 
   // The shape: calibrated dimensions, the unseen ones conditioned on them.
   Eigen::VectorXd calibrated(static_cast<int>(CalibratedShapeDims().size()));
@@ -546,8 +591,6 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
   ConditionUnseen(calibrated, &v);
   result.shape = ShapeFromVector(v);
   for (int d : {0, 1, 2}) result.shape.mcp_in_wrist[0][d] = 0.0;
-  HANDFIT_CHECK(std::isfinite(summary.final_cost),
-                "calibration: the solver diverged (cost " << summary.final_cost << ")");
   try {
     result.shape.Check();
   } catch (const std::invalid_argument& e) {
@@ -557,7 +600,8 @@ CalibrationResult CalibrateHandShape(const std::vector<MarkerSet>& input, const 
 
   // Posterior sds.
   Eigen::MatrixXd information = prior.sqrt_information.transpose() * prior.sqrt_information;
-  const Eigen::MatrixXd covariance = PosteriorCovariance(costs, frame_costs, frames, blocks, information);
+  const Eigen::MatrixXd covariance =
+      PosteriorCovariance(costs, frame_costs, frames, blocks, information, marker_loss.get());
   const std::vector<int>& dims = CalibratedShapeDims();
   for (size_t i = 0; i < dims.size(); ++i) {
     CalibratedDimension d;

@@ -47,6 +47,13 @@ struct CalibrationOptions {
   // which tells the calibration the reach of each straight finger. 0: no such frames.
   int flat_frames = 0;
   double flat_prior_sd_deg = 2.0;  // (0, 30]
+  // Robust weights: in the end each marker weighs 1 / (1 + (r / outlier_sd)^2), r its residual
+  // (3-D distance) in marker sds (Cauchy's loss, after a first solve with Huber's): a marker
+  // detected on the wrong blob, tens of sds off, counts for almost nothing, one at outlier_sd for
+  // half, a Gaussian marker's typical 1.7 sd for 0.84. Rendered ranges of motion have such markers
+  // where the thumb crosses the palm (docs/hands.md, "Robust weights"). 0: plain least squares.
+  // [0, 100]
+  double outlier_sd = 4.0;
   // At least one finger must flex over at least this range (its MP or PIP angle, deg) in the
   // initial fits, or the sequence cannot calibrate the fingers: refused.
   double min_flexion_range_deg = 30.0;

@@ -56,12 +56,13 @@ std::vector<MarkerSet> FramesFromArray(py::handle obj) {
 }
 
 CalibrationResult Calibrate(py::handle frames_obj, const std::string& hand, double marker_noise_mm, int flat_frames,
-                            int max_iterations) {
+                            int max_iterations, double outlier_sd) {
   CalibrationOptions options;
   options.side = SideFromName(hand);
   options.marker_noise_mm = marker_noise_mm;
   options.flat_frames = flat_frames;
   options.max_iterations = max_iterations;
+  options.outlier_sd = outlier_sd;
   options.Check();
   const std::vector<MarkerSet> frames = FramesFromArray(frames_obj);
   py::gil_scoped_release release;
@@ -150,8 +151,10 @@ void RegisterCalibration(py::module_& m) {
       .def_readonly("notes", &CalibrationResult::notes);
   m.def("calibrate_hand", &Calibrate, py::arg("frames"), py::arg("hand") = "right", py::arg("marker_noise_mm") = 1.0,
         py::arg("flat_frames") = 0, py::arg("max_iterations") = CalibrationOptions().max_iterations,
+        py::arg("outlier_sd") = CalibrationOptions().outlier_sd,
         "One subject's HandShape from a range of motion: (N, 7, 3) marker frames, mm, NaN for missing markers; "
-        "flat_frames: the first frames are the hand held flat, as handfit calibrate --flat-frames (docs/hands.md). "
+        "flat_frames: the first frames are the hand held flat, as handfit calibrate --flat-frames (docs/hands.md); "
+        "outlier_sd: the robust weights' scale, as --outlier-sd (0: plain least squares). "
         "Raises ValueError naming the reason when the frames cannot calibrate a hand.");
   m.def("read_hand_side", [](const std::string& path) { return SideName(ReadHandFile(path).side); },
         py::arg("path"), "'left' or 'right': the side a handfit.hand/1 file records.");

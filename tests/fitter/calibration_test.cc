@@ -263,7 +263,7 @@ TEST_P(CalibrationRecovers, TheHandFromANoiseFreeRangeOfMotion) {
   const CalibrationResult result = CalibrateHandShape(frames, options);
   // It stops at its tolerances, well before the iteration limit (docs/hands.md, "Solver").
   EXPECT_TRUE(result.converged) << result.solver_message;
-  EXPECT_LT(result.iterations, 200);  // 50-71 on these hands
+  EXPECT_LT(result.iterations, 200);  // 57-76 on these hands
   EXPECT_EQ(result.frames_used, 200);
   EXPECT_LT(result.rms_marker_residual_mm, 0.05);
   const ShapeVector want = ShapeToVector(truth), got = ShapeToVector(result.shape);
@@ -294,6 +294,39 @@ TEST_P(CalibrationRecovers, TheHandFromANoiseFreeRangeOfMotion) {
 }
 
 INSTANTIATE_TEST_SUITE_P(SampledHands, CalibrationRecovers, ::testing::Values(0, 1, 2, 3));
+
+// Markers detected on the wrong blob in a few frames (the palm marker 30 mm off in 5 of 200, as
+// rendered ranges of motion gave when the thumb crossed the palm): the robust weights keep the shape
+// within 0.05 mm (mean over the dimensions) of the clean sequence's, where plain least squares bends
+// it into an implausible hand (measured: 0.62 and 0.62 mm against the truth; plain least squares
+// puts the thumb's metacarpal at 21.9 mm, outside the admissible range).
+TEST(Calibration, AFewMisdetectedMarkersDoNotBendTheShape) {
+  Rng rng(103);
+  const HandShape truth = SampleHandShape(rng).shape;
+  const HandModel model(truth);
+  std::vector<MarkerSet> frames = MarkersOf(model, RangeOfMotion(model, 200, 5));
+  for (MarkerSet& m : frames) {
+    for (auto& p : m.position_mm) {
+      *p += Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng)) * 0.3;
+    }
+  }
+  CalibrationOptions options;
+  options.marker_noise_mm = 0.3;
+  options.flat_frames = RangeOfMotionOptions().flat_frames;
+  const auto mean_error = [&](const CalibrationResult& r) {
+    const ShapeVector want = ShapeToVector(truth), got = ShapeToVector(r.shape);
+    double sum = 0.0;
+    for (const CalibratedDimension& d : r.dimensions) sum += std::abs(got[d.index] - want[d.index]);
+    return sum / r.dimensions.size();
+  };
+  const double clean = mean_error(CalibrateHandShape(frames, options));
+  for (int k : {40, 75, 110, 145, 180}) *frames[k].position_mm[kPalmMarker] += Eigen::Vector3d(18, -12, 21);
+  const double robust = mean_error(CalibrateHandShape(frames, options));
+  EXPECT_LT(robust, clean + 0.05);
+  options.outlier_sd = 0.0;
+  EXPECT_THAT([&] { CalibrateHandShape(frames, options); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("implausible hand")));
+}
 
 // Why a noise-free range of motion leaves the split between a finger's middle and distal phalanges
 // to the prior (docs/hands.md, "What a range of motion determines"): moving 1 mm from the middle
@@ -391,18 +424,23 @@ TEST(Calibration, RefusesSequencesThatCannotCalibrate) {
   CalibrationOptions bad;
   bad.marker_noise_mm = 0.0;
   EXPECT_THROW(CalibrateHandShape(frames, bad), std::invalid_argument);
+  for (double outlier_sd : {-1.0, 101.0, std::nan("")}) {
+    bad = {};
+    bad.outlier_sd = outlier_sd;
+    EXPECT_THAT([&] { CalibrateHandShape(frames, bad); },
+                ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("outlier_sd")));
+  }
 }
 
-// Noisy markers (2 mm Gaussian per axis): the posterior sds describe the errors of every dimension but
-// the thumb's yaw, each within 4 sd and at least 70 % within 2 sd (a Gaussian would put 95 % there;
-// measured on six hands, seeds 201-206: 32-44 of 44, the sds being a local approximation at the joint
-// limits), and the palm marker's distance along the hand, which the markers see directly, is
-// constrained (sd under half the prior's). The yaw, which the CMC abduction absorbs in every frame
-// but at the limits, comes out 2.3-4.5 deg too large on all six of those hands, 2.2-4.4 sd: a known
-// defect (docs/hands.md), checked here only to stay within the sampled population's range. The
-// calibration is told of the sequence's flat-hand hold: run to convergence without it, the straight
-// fingers' reach is bounded only one-sidedly by the joint limits, and noise lengthens the proximal
-// phalanges by about 5 mm (4-5 sd) on this hand.
+// Noisy markers (2 mm Gaussian per axis): the posterior sds describe the errors of every dimension,
+// each within 4 sd and at least 70 % within 2 sd (a Gaussian would put 95 % there; measured on six
+// hands, seeds 201-206: 32-44 of 44 besides the yaw, the sds being a local approximation at the
+// joint limits), and the palm marker's distance along the hand, which the markers see directly, is
+// constrained (sd under half the prior's). The thumb's yaw, which the CMC rotation absorbs in every
+// frame but at the limits, is still biased: 0.9-2.5 deg too large on all six of those hands,
+// 0.9-2.8 sd (docs/hands.md). The calibration is told of the sequence's flat-hand hold: run to
+// convergence without it, the straight fingers' reach is bounded only one-sidedly by the joint
+// limits, and noise lengthens the proximal phalanges by about 5 mm (4-5 sd) on this hand.
 TEST(Calibration, PosteriorSdsCoverTheErrorsAtTwoMillimetres) {
   Rng rng(201);
   const HandShape truth = SampleHandShape(rng).shape;
@@ -421,17 +459,13 @@ TEST(Calibration, PosteriorSdsCoverTheErrorsAtTwoMillimetres) {
   int within_2sd = 0;
   for (const CalibratedDimension& d : result.dimensions) {
     const double z = std::abs(d.value - want[d.index]) / d.sd;
-    if (d.name == "thumb_base_yaw_deg") {
-      EXPECT_NEAR(d.value, d.prior_mean, 4.0 * d.prior_sd) << d.name;
-      continue;
-    }
     EXPECT_LE(z, 4.0) << d.name << ": " << d.value << " against " << want[d.index] << ", sd " << d.sd;
     within_2sd += z <= 2.0;
     if (d.name == "site.palm.x_mm") {
       EXPECT_TRUE(d.constrained) << d.name << " sd " << d.sd << " prior sd " << d.prior_sd;
     }
   }
-  EXPECT_GE(within_2sd, 0.7 * (result.dimensions.size() - 1));
+  EXPECT_GE(within_2sd, 0.7 * result.dimensions.size());
 }
 
 }  // namespace

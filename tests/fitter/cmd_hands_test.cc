@@ -140,6 +140,10 @@ TEST(CmdHands, BadInputFailsClearly) {
   r = RunCli("calibrate --markers " + Path(rom) + " --flat-frames 500 --out " + Path(out));
   EXPECT_NE(r.exit_code, 0);
   EXPECT_THAT(r.output, HasSubstr("500 flat-hand frames asked for"));
+  // A negative outlier threshold.
+  r = RunCli("calibrate --markers " + Path(rom) + " --outlier-sd -1 --out " + Path(out));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.output, HasSubstr("outlier_sd -1 outside [0, 100]"));
   // A malformed line is named, not skipped.
   std::ofstream(Path(rom), std::ios::app) << "{\"units\": \"mm\", \"markers\": 3}\n";
   r = RunCli("calibrate --markers " + Path(rom) + " --out " + Path(out));

@@ -96,8 +96,9 @@ def test_calibration_from_a_range_of_motion_beats_the_default_hand(tmp_path):
 
 
 def test_calibrate_hand_takes_the_flat_hold_as_the_cli_does(tmp_path):
-    """flat_frames is handfit calibrate --flat-frames: the same shape from the same frames, one that
-    differs from the calibration not told of the hold; more flat frames than frames are refused."""
+    """flat_frames is handfit calibrate --flat-frames and outlier_sd --outlier-sd: the same shape from the
+    same frames, one that differs from the calibration not told of the hold; more flat frames than
+    frames and a negative outlier scale are refused."""
     hand, rom, cli_hand = tmp_path / "hand.json", tmp_path / "rom.jsonl", tmp_path / "calibrated.json"
     run_cli("hand", "sample", "--seed", 6, "--out", hand)
     run_cli("pose", "--hand-model", hand, "--range-of-motion", 60, "--flat-frames", 10, "--seed", 4,
@@ -114,6 +115,13 @@ def test_calibrate_hand_takes_the_flat_hold_as_the_cli_does(tmp_path):
         handfit.calibrate_hand(frames, flat_frames=61)
     with pytest.raises(ValueError, match="flat_frames -1 < 0"):
         handfit.calibrate_hand(frames, flat_frames=-1)
+    plain_hand = tmp_path / "plain.json"
+    run_cli("calibrate", "--markers", rom, "--flat-frames", 10, "--marker-noise-mm", 0.5, "--outlier-sd", 0,
+            "--out", plain_hand)
+    plain = handfit.calibrate_hand(frames, marker_noise_mm=0.5, flat_frames=10, outlier_sd=0)
+    np.testing.assert_allclose(plain.shape.vector, handfit.HandShape.load(str(plain_hand)).vector, rtol=0, atol=1e-9)
+    with pytest.raises(ValueError, match="outlier_sd -2 outside"):
+        handfit.calibrate_hand(frames, outlier_sd=-2)
 
 
 def test_hand_text_beyond_doubles_range_names_the_context():
