@@ -442,6 +442,10 @@ WorkerProcessSummary WorkerProcesses::Run(int jobs) {
 
 WorkerProcessSummary RunWorkerProcesses(const WorkerInputs& inputs, const std::vector<uint64_t>& todo, int jobs,
                                         const WorkerProcessHooks& hooks) {
+  // The main process receives each sample's bytes (webdataset: ~0.8 MB at 640x480) into fresh
+  // buffers; with glibc's default thresholds those are mapped and unmapped per sample, page
+  // faults each time. A process that renders has this set by its Renderer.
+  KeepFreedMemoryForReuse();
   WorkerProcesses processes(inputs, todo, hooks);
   return processes.Run(jobs);
 }
