@@ -46,6 +46,20 @@ std::vector<HandPose> RangeOfMotion(const HandModel& model, int frames, uint64_t
   return RangeOfMotionSequence(model, options, rng);
 }
 
+// A right hand's 200-frame range of motion (seeded by sequence_seed), Gaussian noise of sd noise_mm
+// on every marker coordinate drawn from noise_rng.
+std::vector<MarkerSet> NoisyRangeOfMotion(const HandShape& shape, uint64_t sequence_seed, double noise_mm,
+                                          Rng& noise_rng) {
+  const HandModel model(shape);
+  std::vector<MarkerSet> frames = MarkersOf(model, RangeOfMotion(model, 200, sequence_seed));
+  for (MarkerSet& m : frames) {
+    for (auto& p : m.position_mm) {
+      *p += Eigen::Vector3d(StandardNormal(noise_rng), StandardNormal(noise_rng), StandardNormal(noise_rng)) * noise_mm;
+    }
+  }
+  return frames;
+}
+
 // The templated chains of fitter/shape_kinematics.h are the model's forward kinematics.
 TEST(ShapeMarkerSites, AgreeWithForwardKinematicsForSampledShapes) {
   Rng rng(1);
@@ -303,13 +317,7 @@ INSTANTIATE_TEST_SUITE_P(SampledHands, CalibrationRecovers, ::testing::Values(0,
 TEST(Calibration, AFewMisdetectedMarkersDoNotBendTheShape) {
   Rng rng(103);
   const HandShape truth = SampleHandShape(rng).shape;
-  const HandModel model(truth);
-  std::vector<MarkerSet> frames = MarkersOf(model, RangeOfMotion(model, 200, 5));
-  for (MarkerSet& m : frames) {
-    for (auto& p : m.position_mm) {
-      *p += Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng)) * 0.3;
-    }
-  }
+  std::vector<MarkerSet> frames = NoisyRangeOfMotion(truth, 5, 0.3, rng);
   CalibrationOptions options;
   options.marker_noise_mm = 0.3;
   options.flat_frames = RangeOfMotionOptions().flat_frames;
@@ -444,13 +452,7 @@ TEST(Calibration, RefusesSequencesThatCannotCalibrate) {
 TEST(Calibration, PosteriorSdsCoverTheErrorsAtTwoMillimetres) {
   Rng rng(201);
   const HandShape truth = SampleHandShape(rng).shape;
-  const HandModel model(truth);
-  std::vector<MarkerSet> frames = MarkersOf(model, RangeOfMotion(model, 200, 9));
-  for (MarkerSet& m : frames) {
-    for (auto& p : m.position_mm) {
-      *p += Eigen::Vector3d(StandardNormal(rng), StandardNormal(rng), StandardNormal(rng)) * 2.0;
-    }
-  }
+  const std::vector<MarkerSet> frames = NoisyRangeOfMotion(truth, 9, 2.0, rng);
   CalibrationOptions options;
   options.marker_noise_mm = 2.0;
   options.flat_frames = RangeOfMotionOptions().flat_frames;
